@@ -1,0 +1,175 @@
+//! Coarse-grained fields on a regular x-z grid within a slab in y (the paper's midplane
+//! slice of thickness 2 d, binned at 2 d × 2 d; eq 28 uses the same grid).
+//!
+//! Binning rule: a particle contributes its whole mass and volume to the bin that holds its
+//! centre. Velocity is mass-weighted, `v = Σ m v / Σ m`, over all accumulated frames;
+//! solid fraction is `Σ V_p / (V_bin × frames)`.
+
+use super::ParticleFrame;
+
+/// A regular grid of `nx × nz` bins over `[x0, x0 + nx dx] × [z0, z0 + nz dz]`, for
+/// particles with `y_lo ≤ y < y_hi`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct SlabGrid {
+    pub x0: f64,
+    pub dx: f64,
+    pub nx: usize,
+    pub z0: f64,
+    pub dz: f64,
+    pub nz: usize,
+    pub y_lo: f64,
+    pub y_hi: f64,
+}
+
+impl SlabGrid {
+    /// Bins covering `[x0, x1] × [z0, z1]` at spacing about `dx`, `dz` (whole bins).
+    pub fn covering(x0: f64, x1: f64, dx: f64, z0: f64, z1: f64, dz: f64, y_lo: f64, y_hi: f64) -> Self {
+        let nx = ((x1 - x0) / dx).round().max(1.0) as usize;
+        let nz = ((z1 - z0) / dz).round().max(1.0) as usize;
+        SlabGrid {
+            x0,
+            dx: (x1 - x0) / nx as f64,
+            nx,
+            z0,
+            dz: (z1 - z0) / nz as f64,
+            nz,
+            y_lo,
+            y_hi,
+        }
+    }
+    pub fn x_centres(&self) -> Vec<f64> {
+        (0..self.nx).map(|i| self.x0 + (i as f64 + 0.5) * self.dx).collect()
+    }
+    pub fn z_centres(&self) -> Vec<f64> {
+        (0..self.nz).map(|k| self.z0 + (k as f64 + 0.5) * self.dz).collect()
+    }
+    fn bin(&self, x: f64, y: f64, z: f64) -> Option<usize> {
+        if y < self.y_lo || y >= self.y_hi {
+            return None;
+        }
+        let i = ((x - self.x0) / self.dx).floor();
+        let k = ((z - self.z0) / self.dz).floor();
+        (i >= 0.0 && k >= 0.0 && (i as usize) < self.nx && (k as usize) < self.nz)
+            .then(|| k as usize * self.nx + i as usize)
+    }
+    fn bin_volume(&self) -> f64 {
+        self.dx * self.dz * (self.y_hi - self.y_lo)
+    }
+}
+
+/// Running sums of one grid over many frames.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SlabSums {
+    pub grid: SlabGrid,
+    pub mass: Vec<f64>,
+    pub momentum: Vec<[f64; 3]>,
+    pub volume: Vec<f64>,
+    pub frames: usize,
+}
+
+impl SlabSums {
+    pub fn new(grid: SlabGrid) -> Self {
+        let n = grid.nx * grid.nz;
+        SlabSums {
+            grid,
+            mass: vec![0.0; n],
+            momentum: vec![[0.0; 3]; n],
+            volume: vec![0.0; n],
+            frames: 0,
+        }
+    }
+
+    /// Adds one frame.
+    pub fn accumulate(&mut self, frame: &ParticleFrame) {
+        for p in 0..frame.len() {
+            let x = frame.pos[p];
+            if let Some(b) = self.grid.bin(x.x, x.y, x.z) {
+                let m = frame.mass[p];
+                self.mass[b] += m;
+                for ax in 0..3 {
+                    self.momentum[b][ax] += m * frame.vel[p][ax];
+                }
+                self.volume[b] += std::f64::consts::PI / 6.0 * (2.0 * frame.radius[p]).powi(3);
+            }
+        }
+        self.frames += 1;
+    }
+
+    /// Averages: velocity (sqrt(g d)) and solid fraction per bin, row-major (z, then x).
+    pub fn field(&self) -> SlabField {
+        let n = self.mass.len();
+        let mut vel = vec![[f64::NAN; 3]; n];
+        let mut solid_fraction = vec![0.0; n];
+        let denom = self.grid.bin_volume() * self.frames.max(1) as f64;
+        for b in 0..n {
+            if self.mass[b] > 0.0 {
+                for ax in 0..3 {
+                    vel[b][ax] = self.momentum[b][ax] / self.mass[b];
+                }
+            }
+            solid_fraction[b] = self.volume[b] / denom;
+        }
+        SlabField {
+            grid: self.grid,
+            frames: self.frames,
+            vel,
+            solid_fraction,
+        }
+    }
+}
+
+/// Time-averaged field on a slab grid; `vel` is NaN in bins no particle visited.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SlabField {
+    pub grid: SlabGrid,
+    pub frames: usize,
+    pub vel: Vec<[f64; 3]>,
+    pub solid_fraction: Vec<f64>,
+}
+
+impl SlabField {
+    pub fn speed(&self) -> Vec<f64> {
+        self.vel
+            .iter()
+            .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+            .collect()
+    }
+}
+
+/// Solid fraction of particles whose centres lie in an axis-aligned box (a "core" region
+/// away from walls and the free surface), `Σ V_p / V_box`.
+pub fn box_solid_fraction(frame: &ParticleFrame, lo: [f64; 3], hi: [f64; 3]) -> f64 {
+    let vol_box = (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2]);
+    let v: f64 = (0..frame.len())
+        .filter(|&p| (0..3).all(|ax| frame.pos[p][ax] >= lo[ax] && frame.pos[p][ax] < hi[ax]))
+        .map(|p| std::f64::consts::PI / 6.0 * (2.0 * frame.radius[p]).powi(3))
+        .sum();
+    v / vol_box
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::V3;
+
+    #[test]
+    fn mass_weighted_velocity_and_fraction() {
+        let grid = SlabGrid::covering(0.0, 4.0, 2.0, 0.0, 2.0, 2.0, 0.0, 2.0);
+        let mut s = SlabSums::new(grid);
+        let f = ParticleFrame {
+            time: 0.0,
+            id: vec![0, 1, 2],
+            pos: vec![V3::new(0.5, 1.0, 1.0), V3::new(1.5, 1.0, 1.0), V3::new(3.0, 5.0, 1.0)],
+            vel: vec![V3::new(0.0, 0.0, -1.0), V3::new(0.0, 0.0, -3.0), V3::zeros()],
+            omega: vec![V3::zeros(); 3],
+            radius: vec![0.5; 3],
+            mass: vec![1.0, 3.0, 1.0],
+        };
+        s.accumulate(&f);
+        let fld = s.field();
+        assert!((fld.vel[0][2] - (-10.0 / 4.0)).abs() < 1e-12);
+        assert!(fld.vel[1][2].is_nan()); // third particle is outside the slab
+        let vp = std::f64::consts::PI / 6.0;
+        assert!((fld.solid_fraction[0] - 2.0 * vp / 8.0).abs() < 1e-12);
+    }
+}

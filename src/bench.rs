@@ -1,0 +1,70 @@
+//! `silo-verify bench`: particle-steps per second of the native DEM during discharge of a
+//! settled silo, at several thread counts, measured side by side in one invocation.
+
+use crate::case::{Case, Scene};
+use crate::dem::ContactModel;
+use crate::dem::silo::{self, DischargeHooks, Materials};
+use crate::run::{ProgressUi, RunOptions, settled_packing, silo_specs};
+use anyhow::{Result, bail};
+use serde::Serialize;
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchRow {
+    pub threads: usize,
+    pub particles: usize,
+    pub steps: u64,
+    pub wall_seconds: f64,
+    pub particle_steps_per_second: f64,
+}
+
+/// Discharges the case's settled packing for `steps` steps (after `warmup` steps) at each
+/// thread count. The packing comes from the cache (or is filled once, not timed).
+pub fn bench_discharge(case: &Case, opts: &RunOptions, threads: &[usize], steps: u64, warmup: u64) -> Result<Vec<BenchRow>> {
+    if case.file.scene != Scene::Silo {
+        bail!("{}: bench needs a silo case", case.source);
+    }
+    crate::with_contact_models!(case.contact, |pair, wall| bench_generic(case, opts, pair, wall, threads, steps, warmup))
+}
+
+fn bench_generic<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M, threads: &[usize], steps: u64, warmup: u64) -> Result<Vec<BenchRow>> {
+    let (spec, fill_spec, mut dspec, _) = silo_specs(case);
+    let mat = Materials { pair, wall, friction: case.file.contact.friction, wall_friction: case.file.wall.friction, dt: case.dt };
+    let mut ui = ProgressUi::new(opts.quiet, &case.name);
+    let (packing, _) = settled_packing(case, opts, &spec, &fill_spec, &mat, &mut ui)?;
+    ui.finish();
+    dspec.sample_interval = f64::INFINITY;
+    dspec.snapshot_interval = f64::INFINITY;
+    dspec.stop_fraction = 1.0;
+    dspec.stall_time = f64::INFINITY;
+    let mut rows = Vec::new();
+    for &n in threads {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
+        let row = pool.install(|| -> Result<BenchRow> {
+            let run = |nsteps: u64| -> Result<(silo::DischargeResult, f64)> {
+                let mut d = dspec.clone();
+                d.max_time = nsteps as f64 * case.dt;
+                let t = std::time::Instant::now();
+                let r = silo::discharge(&spec, &d, &packing, &mat, DischargeHooks {
+                    on_sample: &mut |_| {},
+                    on_snapshot: &mut |_| {},
+                    on_progress: &mut |_| {},
+                })?;
+                Ok((r, t.elapsed().as_secs_f64()))
+            };
+            let (_, t_warm) = run(warmup)?;
+            let (r, t_all) = run(warmup + steps)?;
+            // subtract the warm-up segment (set-up + first steps) measured separately
+            let secs = (t_all - t_warm).max(1e-9);
+            let ps_warm = packing.len() as u64 * warmup;
+            Ok(BenchRow {
+                threads: n,
+                particles: packing.len(),
+                steps,
+                wall_seconds: secs,
+                particle_steps_per_second: (r.particle_steps.saturating_sub(ps_warm)) as f64 / secs,
+            })
+        })?;
+        rows.push(row);
+    }
+    Ok(rows)
+}

@@ -1,0 +1,861 @@
+//! Case and suite files.
+//!
+//! A case is one TOML file stating the physics once, in reduced units (particle diameter d,
+//! particle mass m, gravity g; time in sqrt(d/g)). `base = "other.toml"` inherits another
+//! case and overrides keys table by table. Every key is documented in the README; unknown
+//! keys are errors. Validation errors name the file, the key and the fix.
+//!
+//! Built-in cases (the `cases/` folder) are embedded in the binary, so `silo-verify run
+//! silo-quick` works from any directory.
+
+use crate::dem::contact::{
+    HertzMindlin, HertzianSpringDashpot, LinearSpringDashpot, gamma_n_for_restitution,
+    linear_contact_time,
+};
+use crate::dem::walls::OrificeShape;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Case files shipped in `cases/`, embedded at build time.
+pub const BUILTIN_CASES: &[(&str, &str)] = &[
+    ("silo-paper", include_str!("../cases/silo-paper.toml")),
+    ("silo-quick", include_str!("../cases/silo-quick.toml")),
+    ("silo-domain-12", include_str!("../cases/silo-domain-12.toml")),
+    ("silo-domain-15", include_str!("../cases/silo-domain-15.toml")),
+    ("silo-domain-16", include_str!("../cases/silo-domain-16.toml")),
+    ("silo-domain-18", include_str!("../cases/silo-domain-18.toml")),
+    ("silo-mu-0.10", include_str!("../cases/silo-mu-0.10.toml")),
+    ("silo-mu-0.25", include_str!("../cases/silo-mu-0.25.toml")),
+    ("silo-mu-0.50", include_str!("../cases/silo-mu-0.50.toml")),
+    ("silo-orifice-6", include_str!("../cases/silo-orifice-6.toml")),
+    ("silo-orifice-7", include_str!("../cases/silo-orifice-7.toml")),
+    ("silo-orifice-8", include_str!("../cases/silo-orifice-8.toml")),
+    ("silo-orifice-9", include_str!("../cases/silo-orifice-9.toml")),
+    ("silo-wall-0.10", include_str!("../cases/silo-wall-0.10.toml")),
+    ("silo-wall-0.40", include_str!("../cases/silo-wall-0.40.toml")),
+    ("silo-wall-0.75", include_str!("../cases/silo-wall-0.75.toml")),
+    ("silo-e-0.70", include_str!("../cases/silo-e-0.70.toml")),
+    ("silo-e-0.95", include_str!("../cases/silo-e-0.95.toml")),
+];
+
+/// Suite files shipped in `cases/suites/`.
+pub const BUILTIN_SUITES: &[(&str, &str)] = &[
+    ("all", include_str!("../cases/suites/all.toml")),
+    ("ci", include_str!("../cases/suites/ci.toml")),
+    ("domain-size", include_str!("../cases/suites/domain-size.toml")),
+    ("friction", include_str!("../cases/suites/friction.toml")),
+    ("orifice", include_str!("../cases/suites/orifice.toml")),
+    ("wall-friction", include_str!("../cases/suites/wall-friction.toml")),
+    ("restitution", include_str!("../cases/suites/restitution.toml")),
+];
+
+/// An error in a case or suite file: which file, which key, what is wrong, how to fix it.
+#[derive(Debug, thiserror::Error)]
+pub enum CaseError {
+    #[error("{file}: {message}")]
+    Parse { file: String, message: String },
+    #[error("{file}: key `{key}`: {message}; fix: {fix}")]
+    Invalid {
+        file: String,
+        key: String,
+        message: String,
+        fix: String,
+    },
+    #[error(
+        "no case or suite named `{0}` (not a file, not in ./cases, not built in); `silo-verify list` shows the known ones"
+    )]
+    NotFound(String),
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        file: String,
+        source: std::io::Error,
+    },
+}
+
+fn invalid(file: &str, key: &str, message: impl Into<String>, fix: impl Into<String>) -> CaseError {
+    CaseError::Invalid {
+        file: file.to_string(),
+        key: key.to_string(),
+        message: message.into(),
+        fix: fix.into(),
+    }
+}
+
+/// Which scene a case runs.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Scene {
+    /// Fill then discharge (paper section 2.1).
+    Silo,
+    /// Particles listed in a CSV file, with planes, run for a fixed time.
+    Particles,
+}
+
+/// Contact law of a case.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ContactKind {
+    /// Linear spring-dashpot with tangential history, eqs A.1-A.8.
+    Linear,
+    /// Hertzian spring-dashpot of the appendix, f = (δ/d)^(1/2).
+    Hertz,
+    /// Hertz-Mindlin from material properties (LIGGGHTS `model hertz tangential history`).
+    HertzMindlin,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSection {
+    /// Mean diameter, d (1 by the unit convention).
+    #[serde(default = "one")]
+    pub diameter: f64,
+    /// Relative half-width of a uniform diameter distribution.
+    #[serde(default)]
+    pub diameter_spread: f64,
+    /// Density, m/d³: 6/π makes the reference particle's mass 1 (the paper's convention).
+    #[serde(default = "unit_mass_density")]
+    pub density: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSection {
+    pub model: ContactKind,
+    /// Normal stiffness k_n, m g/d (linear, hertz).
+    pub kn: Option<f64>,
+    /// k_t / k_n (default 2/7).
+    #[serde(default = "two_sevenths")]
+    pub kt_over_kn: f64,
+    /// Normal restitution of a particle pair.
+    pub restitution: f64,
+    /// γ_t / γ_n (default 0: no tangential damping, as Silbert et al. 2001).
+    #[serde(default)]
+    pub gamma_t_over_gamma_n: f64,
+    /// Interparticle friction coefficient μ_p.
+    pub friction: f64,
+    /// Young's modulus, m g/d² (hertz-mindlin).
+    pub youngs_modulus: Option<f64>,
+    /// Poisson ratio (hertz-mindlin).
+    pub poisson_ratio: Option<f64>,
+    /// Impact speed that sets the Hertzian collision time for dt, sqrt(g d).
+    #[serde(default = "one")]
+    pub characteristic_velocity: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallSection {
+    /// Particle-wall friction coefficient μ_w.
+    pub friction: f64,
+    /// Normal restitution of a particle-wall impact (default: the pair restitution). The
+    /// wall is infinitely heavy, so its damping is computed with m_eff = m.
+    pub restitution: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSection {
+    /// Fixed time step, sqrt(d/g) (default: dt_over_tc × t_c).
+    pub dt: Option<f64>,
+    /// dt / t_c when dt is not set (default 1/50, the paper's choice).
+    #[serde(default = "fiftieth")]
+    pub dt_over_tc: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FillSection {
+    /// Friction while settling (default 0: frictionless fill, friction switched on before
+    /// the orifice opens).
+    #[serde(default)]
+    pub friction: f64,
+    #[serde(default)]
+    pub wall_friction: f64,
+    #[serde(default = "fill_min_time")]
+    pub min_time: f64,
+    #[serde(default = "fill_max_time")]
+    pub max_time: f64,
+    #[serde(default = "fill_ke_tol")]
+    pub kinetic_energy_tol: f64,
+    #[serde(default = "fill_relax_time")]
+    pub relax_time: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DischargeSection {
+    #[serde(default = "discharge_max_time")]
+    pub max_time: f64,
+    #[serde(default = "one")]
+    pub stop_fraction: f64,
+    #[serde(default = "stall_time")]
+    pub stall_time: f64,
+    /// Rate window [lo, hi] as fractions of the initial mass.
+    #[serde(default = "rate_window")]
+    pub rate_window: [f64; 2],
+    #[serde(default = "rate_blocks")]
+    pub rate_blocks: usize,
+    /// Interval of analysis frames, sqrt(d/g).
+    #[serde(default = "half")]
+    pub sample_interval: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SiloSection {
+    /// Box width [x, y], d.
+    pub width: [f64; 2],
+    /// Box height, d.
+    pub height: f64,
+    #[serde(default = "circle")]
+    pub orifice_shape: OrificeShape,
+    /// Orifice diameter (circle) or side (square), d.
+    pub orifice_size: f64,
+    pub particles: usize,
+    #[serde(default = "one_u64")]
+    pub seed: u64,
+    /// Particles are removed when their centre is this far below the plate, d.
+    #[serde(default = "one")]
+    pub removal_depth: f64,
+    pub fill: Option<FillSection>,
+    pub discharge: Option<DischargeSection>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneSection {
+    pub point: [f64; 3],
+    /// Normal pointing into the domain (normalised on load).
+    pub normal: [f64; 3],
+    /// Friction (default: wall.friction).
+    pub friction: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExplicitSection {
+    /// CSV with columns x,y,z,vx,vy,vz,wx,wy,wz,diameter,density (relative to the case).
+    pub file: String,
+    /// Simulated duration, sqrt(d/g).
+    pub duration: f64,
+    /// Gravity vector, g (default [0, 0, -1]).
+    #[serde(default = "down")]
+    pub gravity: [f64; 3],
+    /// Interval of trajectory output, sqrt(d/g).
+    pub trajectory_interval: Option<f64>,
+    /// Box covered by the neighbour grid.
+    pub domain_lo: [f64; 3],
+    pub domain_hi: [f64; 3],
+    #[serde(default)]
+    pub periodic: [bool; 3],
+    /// Integrate rotation (default true).
+    #[serde(default = "yes")]
+    pub rotation: bool,
+    #[serde(default)]
+    pub planes: Vec<PlaneSection>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BeverlooSection {
+    #[serde(default = "bev_c")]
+    pub c: f64,
+    #[serde(default = "bev_k")]
+    pub k: f64,
+    /// ρ_b / ρ_s (the paper uses the initial solid fraction, 0.6).
+    #[serde(default = "bev_bulk")]
+    pub bulk_fraction: f64,
+}
+
+impl Default for BeverlooSection {
+    fn default() -> Self {
+        BeverlooSection {
+            c: bev_c(),
+            k: bev_k(),
+            bulk_fraction: bev_bulk(),
+        }
+    }
+}
+
+/// The physical particle that SI figures are given for (the paper: 1 mm, 2.9 g/cm³).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhysicalSection {
+    #[serde(default = "one")]
+    pub diameter_mm: f64,
+    #[serde(default = "glass_density")]
+    pub density_g_cm3: f64,
+    #[serde(default = "gravity_si")]
+    pub g_m_s2: f64,
+}
+
+impl Default for PhysicalSection {
+    fn default() -> Self {
+        PhysicalSection {
+            diameter_mm: 1.0,
+            density_g_cm3: glass_density(),
+            g_m_s2: gravity_si(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// Bin size of the midplane field, d (the paper's 2 d).
+    #[serde(default = "two")]
+    pub bin: f64,
+    /// Height of the outlet velocity profile above the plate, d (Figure 7b: 2 d).
+    #[serde(default = "two")]
+    pub profile_height: f64,
+    /// Bin width along x of the outlet profile, d.
+    #[serde(default = "one")]
+    pub profile_bin: f64,
+    /// Snapshot times as fractions of the discharge time T_d (Figure 3).
+    #[serde(default = "snapshot_fractions")]
+    pub snapshots: Vec<f64>,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        OutputSection {
+            bin: 2.0,
+            profile_height: 2.0,
+            profile_bin: 1.0,
+            snapshots: snapshot_fractions(),
+        }
+    }
+}
+
+/// The raw case file (after `base` merging).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseFile {
+    /// Inherit another case file (path relative to this one, or a built-in name).
+    pub base: Option<String>,
+    pub name: Option<String>,
+    #[serde(default)]
+    pub description: String,
+    pub scene: Scene,
+    pub particle: Option<ParticleSection>,
+    pub contact: ContactSection,
+    pub wall: WallSection,
+    #[serde(default)]
+    pub time: TimeSection,
+    pub silo: Option<SiloSection>,
+    pub particles: Option<ExplicitSection>,
+    #[serde(default)]
+    pub beverloo: BeverlooSection,
+    #[serde(default)]
+    pub physical: PhysicalSection,
+    #[serde(default)]
+    pub output: OutputSection,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn one_u64() -> u64 {
+    1
+}
+fn two() -> f64 {
+    2.0
+}
+fn half() -> f64 {
+    0.5
+}
+fn yes() -> bool {
+    true
+}
+fn down() -> [f64; 3] {
+    [0.0, 0.0, -1.0]
+}
+fn unit_mass_density() -> f64 {
+    6.0 / std::f64::consts::PI
+}
+fn two_sevenths() -> f64 {
+    2.0 / 7.0
+}
+fn fiftieth() -> f64 {
+    0.02
+}
+fn fill_min_time() -> f64 {
+    5.0
+}
+fn fill_max_time() -> f64 {
+    80.0
+}
+fn fill_ke_tol() -> f64 {
+    1e-5
+}
+fn fill_relax_time() -> f64 {
+    2.0
+}
+fn discharge_max_time() -> f64 {
+    2000.0
+}
+fn stall_time() -> f64 {
+    20.0
+}
+fn rate_window() -> [f64; 2] {
+    [0.1, 0.6]
+}
+fn rate_blocks() -> usize {
+    8
+}
+fn circle() -> OrificeShape {
+    OrificeShape::Circle
+}
+fn bev_c() -> f64 {
+    0.58
+}
+fn bev_k() -> f64 {
+    1.5
+}
+fn bev_bulk() -> f64 {
+    0.6
+}
+fn glass_density() -> f64 {
+    2.9
+}
+fn gravity_si() -> f64 {
+    9.81
+}
+fn snapshot_fractions() -> Vec<f64> {
+    vec![1.0 / 40.0, 0.5, 0.75]
+}
+
+/// A resolved contact law, ready to instantiate a solver.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ContactLaw {
+    Linear(LinearSpringDashpot),
+    Hertz(HertzianSpringDashpot),
+    HertzMindlin(HertzMindlin),
+}
+
+/// Pair and wall contact laws with the collision time that sets dt.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ResolvedContact {
+    pub pair: ContactLaw,
+    pub wall: ContactLaw,
+    /// Binary collision time of two reference particles, sqrt(d/g).
+    pub collision_time: f64,
+}
+
+/// A validated case.
+#[derive(Clone, Debug)]
+pub struct Case {
+    pub name: String,
+    /// Where it came from (a path, or `builtin:<name>`).
+    pub source: String,
+    /// SHA-256 of the merged case text (every key that defines the physics).
+    pub hash: String,
+    pub file: CaseFile,
+    pub contact: ResolvedContact,
+    pub dt: f64,
+    pub warnings: Vec<String>,
+    /// Directory that relative paths in the case refer to.
+    pub dir: PathBuf,
+}
+
+/// A resolved source text: where it lives and its contents.
+struct Source {
+    label: String,
+    dir: PathBuf,
+    text: String,
+    stem: String,
+}
+
+fn builtin(name: &str, table: &[(&str, &'static str)]) -> Option<&'static str> {
+    table.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}
+
+fn find_case_source(name: &str, relative_to: Option<&Path>) -> Result<Source, CaseError> {
+    let as_path = match relative_to {
+        Some(d) if Path::new(name).is_relative() => d.join(name),
+        _ => PathBuf::from(name),
+    };
+    let stem_of = |p: &Path| {
+        p.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    if as_path.is_file() {
+        let text = std::fs::read_to_string(&as_path).map_err(|e| CaseError::Io {
+            file: as_path.display().to_string(),
+            source: e,
+        })?;
+        return Ok(Source {
+            label: as_path.display().to_string(),
+            dir: as_path.parent().map(Path::to_path_buf).unwrap_or_default(),
+            stem: stem_of(&as_path),
+            text,
+        });
+    }
+    let bare = name.trim_end_matches(".toml");
+    let local = Path::new("cases").join(format!("{bare}.toml"));
+    if local.is_file() {
+        return find_case_source(local.to_str().unwrap_or(bare), None);
+    }
+    if let Some(t) = builtin(bare, BUILTIN_CASES) {
+        return Ok(Source {
+            label: format!("builtin:cases/{bare}.toml"),
+            dir: PathBuf::from("cases"),
+            stem: bare.to_string(),
+            text: t.to_string(),
+        });
+    }
+    Err(CaseError::NotFound(name.to_string()))
+}
+
+/// Merges `over` into `base` table by table (over wins).
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+fn load_table(src: &Source, depth: usize) -> Result<toml::Table, CaseError> {
+    let mut table: toml::Table = src.text.parse().map_err(|e: toml::de::Error| CaseError::Parse {
+        file: src.label.clone(),
+        message: e.to_string(),
+    })?;
+    if let Some(base) = table.get("base").cloned() {
+        let base = base.as_str().ok_or_else(|| {
+            invalid(&src.label, "base", "must be a string", "name a case file, e.g. base = \"silo-paper.toml\"")
+        })?;
+        if depth > 8 {
+            return Err(invalid(&src.label, "base", "inheritance deeper than 8 levels", "remove the cycle"));
+        }
+        let bsrc = find_case_source(base, Some(&src.dir)).map_err(|e| match e {
+            CaseError::NotFound(n) => invalid(&src.label, "base", format!("no case `{n}`"), "name an existing case file"),
+            e => e,
+        })?;
+        let mut merged = load_table(&bsrc, depth + 1)?;
+        merged.remove("name");
+        merged.remove("description");
+        table.remove("base");
+        merge(&mut merged, table);
+        return Ok(merged);
+    }
+    Ok(table)
+}
+
+/// Loads and validates a case by path, `./cases` name or built-in name.
+pub fn load_case(name: &str) -> Result<Case, CaseError> {
+    let src = find_case_source(name, None)?;
+    let table = load_table(&src, 0)?;
+    let text = toml::to_string(&table).unwrap_or_default();
+    let file: CaseFile = toml::Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| CaseError::Parse {
+            file: src.label.clone(),
+            message: e.to_string(),
+        })?;
+    use sha2::Digest;
+    let hash = sha2::Sha256::digest(text.as_bytes());
+    let hash = hash.iter().map(|b| format!("{b:02x}")).collect::<String>();
+    validate(file, &src, hash)
+}
+
+fn positive(file: &str, key: &str, v: f64, what: &str) -> Result<(), CaseError> {
+    if !(v > 0.0 && v.is_finite()) {
+        return Err(invalid(file, key, format!("{v} is not positive ({what})"), format!("set `{key}` to a positive number")));
+    }
+    Ok(())
+}
+
+fn in_range(file: &str, key: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<(), CaseError> {
+    if !(v >= lo && v <= hi) {
+        return Err(invalid(file, key, format!("{v} is outside [{lo}, {hi}] ({what})"), format!("set `{key}` between {lo} and {hi}")));
+    }
+    Ok(())
+}
+
+impl CaseFile {
+    pub fn particle(&self) -> ParticleSection {
+        self.particle.clone().unwrap_or(ParticleSection {
+            diameter: 1.0,
+            diameter_spread: 0.0,
+            density: unit_mass_density(),
+        })
+    }
+}
+
+fn resolve_contact(f: &CaseFile, file: &str) -> Result<ResolvedContact, CaseError> {
+    let c = &f.contact;
+    let p = f.particle();
+    let m_ref = p.density * std::f64::consts::PI / 6.0 * p.diameter.powi(3);
+    let meff_pair = 0.5 * m_ref;
+    in_range(file, "contact.restitution", c.restitution, 1e-6, 1.0, "normal restitution of a pair")?;
+    in_range(file, "contact.friction", c.friction, 0.0, 10.0, "Coulomb friction coefficient")?;
+    in_range(file, "contact.gamma_t_over_gamma_n", c.gamma_t_over_gamma_n, 0.0, 10.0, "tangential/normal damping")?;
+    let e_w = f.wall.restitution.unwrap_or(c.restitution);
+    in_range(file, "wall.restitution", e_w, 1e-6, 1.0, "normal restitution of a wall impact")?;
+    in_range(file, "wall.friction", f.wall.friction, 0.0, 10.0, "wall friction coefficient")?;
+    let kn_of = || -> Result<f64, CaseError> {
+        let kn = c.kn.ok_or_else(|| invalid(file, "contact.kn", "missing (normal stiffness, m g/d)", "add `kn = 2.0e5` under [contact]"))?;
+        positive(file, "contact.kn", kn, "normal stiffness, m g/d")?;
+        Ok(kn)
+    };
+    let hertz_time = |k_hertz: f64| {
+        // Hertz: F = K δ^{3/2}; t_c = 2.9432 (m_eff² / (K² v))^{1/5} (elastic impact at v).
+        2.9432 * (meff_pair * meff_pair / (k_hertz * k_hertz * c.characteristic_velocity)).powf(0.2)
+    };
+    match c.model {
+        ContactKind::Linear | ContactKind::Hertz => {
+            let kn = kn_of()?;
+            in_range(file, "contact.kt_over_kn", c.kt_over_kn, 0.0, 10.0, "tangential/normal stiffness")?;
+            let kt = c.kt_over_kn * kn;
+            let gn = gamma_n_for_restitution(kn, meff_pair, c.restitution);
+            let gn_w = gamma_n_for_restitution(kn, m_ref, e_w);
+            let lin = |gamma_n: f64| LinearSpringDashpot {
+                kn,
+                kt,
+                gamma_n,
+                gamma_t: c.gamma_t_over_gamma_n * gamma_n,
+            };
+            if c.model == ContactKind::Linear {
+                Ok(ResolvedContact {
+                    pair: ContactLaw::Linear(lin(gn)),
+                    wall: ContactLaw::Linear(lin(gn_w)),
+                    collision_time: linear_contact_time(kn, meff_pair, gn),
+                })
+            } else {
+                let h = |l: LinearSpringDashpot| HertzianSpringDashpot {
+                    kn: l.kn,
+                    kt: l.kt,
+                    gamma_n: l.gamma_n,
+                    gamma_t: l.gamma_t,
+                };
+                Ok(ResolvedContact {
+                    pair: ContactLaw::Hertz(h(lin(gn))),
+                    wall: ContactLaw::Hertz(h(lin(gn_w))),
+                    collision_time: hertz_time(kn / p.diameter.sqrt()),
+                })
+            }
+        }
+        ContactKind::HertzMindlin => {
+            let y = c.youngs_modulus.ok_or_else(|| {
+                invalid(file, "contact.youngs_modulus", "missing (hertz-mindlin needs Young's modulus, m g/d²)", "add `youngs_modulus = 1.0e6` under [contact]")
+            })?;
+            positive(file, "contact.youngs_modulus", y, "Young's modulus, m g/d²")?;
+            let nu = c.poisson_ratio.ok_or_else(|| {
+                invalid(file, "contact.poisson_ratio", "missing (hertz-mindlin needs a Poisson ratio)", "add `poisson_ratio = 0.3` under [contact]")
+            })?;
+            in_range(file, "contact.poisson_ratio", nu, -0.99, 0.5, "Poisson ratio")?;
+            let pair = HertzMindlin::from_material(y, nu, c.restitution);
+            let wall = HertzMindlin::from_material(y, nu, e_w);
+            let reff = 0.25 * p.diameter;
+            Ok(ResolvedContact {
+                pair: ContactLaw::HertzMindlin(pair),
+                wall: ContactLaw::HertzMindlin(wall),
+                collision_time: hertz_time(4.0 / 3.0 * pair.y_star * reff.sqrt()),
+            })
+        }
+    }
+}
+
+fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseError> {
+    let f = &src.label;
+    let p = file.particle();
+    positive(f, "particle.diameter", p.diameter, "mean diameter, d")?;
+    positive(f, "particle.density", p.density, "density, m/d³")?;
+    in_range(f, "particle.diameter_spread", p.diameter_spread, 0.0, 0.5, "relative half-width of the size distribution")?;
+    let contact = resolve_contact(&file, f)?;
+    let mut warnings = Vec::new();
+    let tc = contact.collision_time;
+    let dt = match file.time.dt {
+        Some(dt) => {
+            positive(f, "time.dt", dt, "time step, sqrt(d/g)")?;
+            if dt > tc / 10.0 {
+                warnings.push(format!(
+                    "{f}: time.dt = {dt:.3e} is above t_c/10 = {:.3e}; contacts are resolved by fewer than 10 steps (the paper uses t_c/50)",
+                    tc / 10.0
+                ));
+            }
+            dt
+        }
+        None => {
+            in_range(f, "time.dt_over_tc", file.time.dt_over_tc, 1e-4, 0.5, "time step as a fraction of t_c")?;
+            file.time.dt_over_tc * tc
+        }
+    };
+    positive(f, "beverloo.c", file.beverloo.c, "Beverloo discharge coefficient")?;
+    in_range(f, "beverloo.k", file.beverloo.k, 0.0, 10.0, "Beverloo empty-annulus constant")?;
+    in_range(f, "beverloo.bulk_fraction", file.beverloo.bulk_fraction, 0.01, 1.0, "bulk density / particle density")?;
+    positive(f, "physical.diameter_mm", file.physical.diameter_mm, "particle diameter, mm")?;
+    positive(f, "physical.density_g_cm3", file.physical.density_g_cm3, "particle density, g/cm³")?;
+    positive(f, "physical.g_m_s2", file.physical.g_m_s2, "gravity, m/s²")?;
+    positive(f, "output.bin", file.output.bin, "bin size, d")?;
+    positive(f, "output.profile_bin", file.output.profile_bin, "profile bin, d")?;
+    for (k, s) in file.output.snapshots.iter().enumerate() {
+        in_range(f, &format!("output.snapshots[{k}]"), *s, 0.0, 1.0, "fraction of the discharge time")?;
+    }
+    match file.scene {
+        Scene::Silo => validate_silo(&file, f, &p)?,
+        Scene::Particles => {
+            let e = file.particles.as_ref().ok_or_else(|| {
+                invalid(f, "particles", "scene = \"particles\" needs a [particles] table", "add [particles] with file, duration, domain_lo, domain_hi")
+            })?;
+            positive(f, "particles.duration", e.duration, "simulated time, sqrt(d/g)")?;
+            for ax in 0..3 {
+                if e.domain_hi[ax] <= e.domain_lo[ax] {
+                    return Err(invalid(f, "particles.domain_hi", "must exceed domain_lo on every axis", "make the box non-empty"));
+                }
+            }
+            for (k, pl) in e.planes.iter().enumerate() {
+                let n = pl.normal;
+                if (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() < 1e-12 {
+                    return Err(invalid(f, &format!("particles.planes[{k}].normal"), "is zero", "give a normal pointing into the domain"));
+                }
+            }
+        }
+    }
+    let name = file.name.clone().unwrap_or_else(|| src.stem.clone());
+    Ok(Case {
+        name,
+        source: src.label.clone(),
+        hash,
+        contact,
+        dt,
+        warnings,
+        dir: src.dir.clone(),
+        file,
+    })
+}
+
+fn validate_silo(file: &CaseFile, f: &str, p: &ParticleSection) -> Result<(), CaseError> {
+    let s = file.silo.as_ref().ok_or_else(|| {
+        invalid(f, "silo", "scene = \"silo\" needs a [silo] table", "add [silo] with width, height, orifice_size, particles")
+    })?;
+    positive(f, "silo.width[0]", s.width[0], "box width in x, d")?;
+    positive(f, "silo.width[1]", s.width[1], "box width in y, d")?;
+    positive(f, "silo.height", s.height, "box height, d")?;
+    positive(f, "silo.orifice_size", s.orifice_size, "orifice diameter or side, d")?;
+    if s.orifice_size >= s.width[0].min(s.width[1]) {
+        return Err(invalid(
+            f,
+            "silo.orifice_size",
+            format!("{} d does not fit in the {} x {} d bottom", s.orifice_size, s.width[0], s.width[1]),
+            "make the orifice smaller than the box width (the paper keeps W > 2.5 D)",
+        ));
+    }
+    if s.orifice_size <= p.diameter * (1.0 + p.diameter_spread) {
+        return Err(invalid(f, "silo.orifice_size", "is not larger than a particle", "use an orifice of several diameters (the paper: 6-9 d)"));
+    }
+    if s.particles == 0 {
+        return Err(invalid(f, "silo.particles", "is zero", "give the number of particles to fill (the paper: 11,136-13,340)"));
+    }
+    positive(f, "silo.removal_depth", s.removal_depth, "removal height below the plate, d")?;
+    let fill = s.fill.clone().unwrap_or_else(default_fill);
+    in_range(f, "silo.fill.friction", fill.friction, 0.0, 10.0, "friction while settling")?;
+    in_range(f, "silo.fill.wall_friction", fill.wall_friction, 0.0, 10.0, "wall friction while settling")?;
+    positive(f, "silo.fill.max_time", fill.max_time, "longest settling, sqrt(d/g)")?;
+    positive(f, "silo.fill.kinetic_energy_tol", fill.kinetic_energy_tol, "settled kinetic energy per particle, m g d")?;
+    in_range(f, "silo.fill.relax_time", fill.relax_time, 0.0, 1e6, "relaxation, sqrt(d/g)")?;
+    let d = s.discharge.clone().unwrap_or_else(default_discharge);
+    positive(f, "silo.discharge.max_time", d.max_time, "longest discharge, sqrt(d/g)")?;
+    in_range(f, "silo.discharge.stop_fraction", d.stop_fraction, 0.05, 1.0, "fraction discharged at which to stop")?;
+    positive(f, "silo.discharge.stall_time", d.stall_time, "time without outflow that ends the run")?;
+    positive(f, "silo.discharge.sample_interval", d.sample_interval, "analysis frame interval")?;
+    let [lo, hi] = d.rate_window;
+    if !(0.0 <= lo && lo < hi && hi <= 1.0) {
+        return Err(invalid(f, "silo.discharge.rate_window", format!("[{lo}, {hi}] is not an increasing pair in [0, 1]"), "use e.g. [0.1, 0.6]"));
+    }
+    if d.rate_blocks < 3 {
+        return Err(invalid(f, "silo.discharge.rate_blocks", "fewer than 3 blocks give no usable standard error", "use 8"));
+    }
+    Ok(())
+}
+
+pub fn default_fill() -> FillSection {
+    FillSection {
+        friction: 0.0,
+        wall_friction: 0.0,
+        min_time: fill_min_time(),
+        max_time: fill_max_time(),
+        kinetic_energy_tol: fill_ke_tol(),
+        relax_time: fill_relax_time(),
+    }
+}
+
+pub fn default_discharge() -> DischargeSection {
+    DischargeSection {
+        max_time: discharge_max_time(),
+        stop_fraction: 1.0,
+        stall_time: stall_time(),
+        rate_window: rate_window(),
+        rate_blocks: rate_blocks(),
+        sample_interval: half(),
+    }
+}
+
+/// A suite file: a list of cases run together, with an optional power-law study.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuiteFile {
+    #[serde(default)]
+    pub description: String,
+    pub cases: Vec<String>,
+}
+
+/// Loads a suite by path or built-in name (`None` if `name` is no suite).
+pub fn load_suite(name: &str) -> Result<Option<(String, SuiteFile)>, CaseError> {
+    let bare = name.trim_end_matches(".toml");
+    let path = Path::new(name);
+    let (label, text) = if path.is_file() && name.contains("suites") {
+        let t = std::fs::read_to_string(path).map_err(|e| CaseError::Io { file: name.into(), source: e })?;
+        (name.to_string(), t)
+    } else if let Some(t) = builtin(bare, BUILTIN_SUITES) {
+        let local = Path::new("cases/suites").join(format!("{bare}.toml"));
+        match std::fs::read_to_string(&local) {
+            Ok(t) => (local.display().to_string(), t),
+            Err(_) => (format!("builtin:cases/suites/{bare}.toml"), t.to_string()),
+        }
+    } else {
+        return Ok(None);
+    };
+    let suite: SuiteFile = toml::from_str(&text).map_err(|e| CaseError::Parse {
+        file: label.clone(),
+        message: e.to_string(),
+    })?;
+    Ok(Some((label, suite)))
+}
+
+/// Names of the built-in cases and suites, for `silo-verify list`.
+pub fn builtin_names() -> (Vec<&'static str>, Vec<&'static str>) {
+    (
+        BUILTIN_CASES.iter().map(|(n, _)| *n).collect(),
+        BUILTIN_SUITES.iter().map(|(n, _)| *n).collect(),
+    )
+}
+
+impl ContactLaw {
+    pub fn name(&self) -> &'static str {
+        match self {
+            ContactLaw::Linear(_) => "linear",
+            ContactLaw::Hertz(_) => "hertz",
+            ContactLaw::HertzMindlin(_) => "hertz-mindlin",
+        }
+    }
+}
+
+/// Calls `f` with the pair and wall models of one concrete type, so solver loops are
+/// monomorphised per contact law (a case pays nothing for laws it does not use).
+#[macro_export]
+macro_rules! with_contact_models {
+    ($contact:expr, |$pair:ident, $wall:ident| $body:expr) => {
+        match ($contact.pair, $contact.wall) {
+            ($crate::case::ContactLaw::Linear($pair), $crate::case::ContactLaw::Linear($wall)) => $body,
+            ($crate::case::ContactLaw::Hertz($pair), $crate::case::ContactLaw::Hertz($wall)) => $body,
+            ($crate::case::ContactLaw::HertzMindlin($pair), $crate::case::ContactLaw::HertzMindlin($wall)) => $body,
+            _ => unreachable!("pair and wall laws are resolved together"),
+        }
+    };
+}

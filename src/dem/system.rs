@@ -1,0 +1,673 @@
+//! The DEM system and its time step.
+//!
+//! Layout: structure of arrays, particles kept sorted by neighbour cell (re-sorted at every
+//! list rebuild), half neighbour list (pairs i < j) with a Verlet skin.
+//!
+//! Determinism: the pair kernel writes one force per pair (each pair is owned by exactly
+//! one task), and a second pass sums, for every particle, its pair forces and wall forces in
+//! a fixed order. No floating-point sum depends on how work is split among threads, so a
+//! run is bitwise identical for any thread count.
+//!
+//! Step (velocity Verlet, forces at whole steps):
+//! `v += F/m dt/2; x += v dt; [rebuild]; F = F(x, v); v += F/m dt/2` (same for ω with the
+//! torque and I = 2/5 m a²). Contact history (eq A.4) is advanced with the half-step
+//! velocities, as in LAMMPS/LIGGGHTS.
+
+use super::contact::{ContactKinematics, ContactModel, contact_force};
+use super::walls::{Wall, WallShape};
+use super::V3;
+use rayon::prelude::*;
+
+/// Particle state, structure of arrays. Index order changes at rebuilds; `id` is stable.
+#[derive(Clone, Debug, Default)]
+pub struct Particles {
+    pub id: Vec<u32>,
+    /// Centre, d.
+    pub pos: Vec<V3>,
+    /// Velocity, sqrt(g d).
+    pub vel: Vec<V3>,
+    /// Angular velocity, 1/sqrt(d/g).
+    pub omega: Vec<V3>,
+    /// Force of the last evaluation, m g.
+    pub force: Vec<V3>,
+    /// Torque of the last evaluation, m g d.
+    pub torque: Vec<V3>,
+    /// Radius, d.
+    pub radius: Vec<f64>,
+    /// Mass, m.
+    pub mass: Vec<f64>,
+}
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+    /// Appends a particle at rest in force balance (forces are computed later).
+    pub fn push(&mut self, id: u32, pos: V3, vel: V3, omega: V3, radius: f64, mass: f64) {
+        self.id.push(id);
+        self.pos.push(pos);
+        self.vel.push(vel);
+        self.omega.push(omega);
+        self.force.push(V3::zeros());
+        self.torque.push(V3::zeros());
+        self.radius.push(radius);
+        self.mass.push(mass);
+    }
+    /// Keeps only the particles at `order` (new index -> old index), in that order.
+    fn permute(&mut self, order: &[u32]) {
+        fn take<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
+            *v = order.iter().map(|&k| v[k as usize]).collect();
+        }
+        take(&mut self.id, order);
+        take(&mut self.pos, order);
+        take(&mut self.vel, order);
+        take(&mut self.omega, order);
+        take(&mut self.force, order);
+        take(&mut self.torque, order);
+        take(&mut self.radius, order);
+        take(&mut self.mass, order);
+    }
+}
+
+/// The box that the cell grid covers, with optional periodicity per axis. Particles outside
+/// a non-periodic extent are binned into the edge cells (correct, only slower).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Domain {
+    pub lo: V3,
+    pub hi: V3,
+    pub periodic: [bool; 3],
+}
+
+impl Domain {
+    fn length(&self) -> V3 {
+        self.hi - self.lo
+    }
+    /// Minimum-image displacement along periodic axes.
+    #[inline(always)]
+    fn min_image(&self, mut d: V3) -> V3 {
+        for ax in 0..3 {
+            if self.periodic[ax] {
+                let l = self.hi[ax] - self.lo[ax];
+                d[ax] -= l * (d[ax] / l).round();
+            }
+        }
+        d
+    }
+    fn wrap(&self, p: &mut V3) {
+        for ax in 0..3 {
+            if self.periodic[ax] {
+                let l = self.hi[ax] - self.lo[ax];
+                p[ax] = self.lo[ax] + (p[ax] - self.lo[ax]).rem_euclid(l);
+            }
+        }
+    }
+}
+
+/// A particle removed below the removal height (discharged through the orifice).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RemovalEvent {
+    pub id: u32,
+    /// Simulated time of removal, sqrt(d/g).
+    pub time: f64,
+    pub mass: f64,
+}
+
+/// Settings of a system that are not particles, walls or contact models.
+#[derive(Clone, Debug)]
+pub struct SystemConfig {
+    /// Time step, sqrt(d/g).
+    pub dt: f64,
+    /// Gravity, g (unit length by the reduced-unit convention, any direction).
+    pub gravity: V3,
+    /// Verlet skin, d. The list is rebuilt when a particle has moved skin/2.
+    pub skin: f64,
+    /// Integrate rotation (off: spheres translate only, torques ignored).
+    pub rotation: bool,
+    /// Particles whose centre falls below this height are removed and counted.
+    pub removal_z: Option<f64>,
+    pub domain: Domain,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct PairState {
+    /// Elastic tangential displacement u_t of eq A.4, oriented for (i, j), d.
+    hist: V3,
+    /// Force on i (minus force on j), m g.
+    force: V3,
+    /// n × F_t; torque on each partner is −a (n × F_t).
+    n_cross_ft: V3,
+}
+
+/// Half neighbour list in CSR form over the particle order at the last rebuild.
+#[derive(Clone, Debug, Default)]
+struct NeighborList {
+    pair_i: Vec<u32>,
+    pair_j: Vec<u32>,
+    state: Vec<PairState>,
+    /// Pairs of particle i as first partner: row_start[i]..row_start[i+1].
+    row_start: Vec<u32>,
+    /// Pairs of particle j as second partner: rev_pair[rev_start[j]..rev_start[j+1]].
+    rev_start: Vec<u32>,
+    rev_pair: Vec<u32>,
+    pos_at_build: Vec<V3>,
+}
+
+/// Cell grid of the neighbour search.
+#[derive(Clone, Debug)]
+struct CellGrid {
+    n: [usize; 3],
+    size: V3,
+    lo: V3,
+    periodic: [bool; 3],
+}
+
+impl CellGrid {
+    fn new(domain: &Domain, cutoff: f64) -> Self {
+        let len = domain.length();
+        let mut n = [1usize; 3];
+        for ax in 0..3 {
+            n[ax] = ((len[ax] / cutoff).floor() as usize).clamp(1, 1 << 10);
+        }
+        let size = V3::new(len.x / n[0] as f64, len.y / n[1] as f64, len.z / n[2] as f64);
+        CellGrid {
+            n,
+            size,
+            lo: domain.lo,
+            periodic: domain.periodic,
+        }
+    }
+    fn coords(&self, p: &V3) -> [usize; 3] {
+        let mut c = [0usize; 3];
+        for ax in 0..3 {
+            let k = ((p[ax] - self.lo[ax]) / self.size[ax]).floor();
+            c[ax] = (k.max(0.0) as usize).min(self.n[ax] - 1);
+        }
+        c
+    }
+    fn index(&self, c: [usize; 3]) -> usize {
+        (c[2] * self.n[1] + c[1]) * self.n[0] + c[0]
+    }
+    fn count(&self) -> usize {
+        self.n[0] * self.n[1] * self.n[2]
+    }
+    /// Distinct cells of the 27-cell stencil around `c`, ascending.
+    fn stencil(&self, c: [usize; 3], out: &mut Vec<usize>) {
+        out.clear();
+        for dz in -1i64..=1 {
+            for dy in -1i64..=1 {
+                for dx in -1i64..=1 {
+                    let d = [dx, dy, dz];
+                    let mut cc = [0usize; 3];
+                    let mut ok = true;
+                    for ax in 0..3 {
+                        let k = c[ax] as i64 + d[ax];
+                        let n = self.n[ax] as i64;
+                        if k < 0 || k >= n {
+                            if self.periodic[ax] {
+                                cc[ax] = k.rem_euclid(n) as usize;
+                            } else {
+                                ok = false;
+                            }
+                        } else {
+                            cc[ax] = k as usize;
+                        }
+                    }
+                    if ok {
+                        out.push(self.index(cc));
+                    }
+                }
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+    }
+}
+
+/// A DEM system with contact model `M` for particle pairs and one model per wall material.
+#[derive(Clone, Debug)]
+pub struct System<M: ContactModel> {
+    pub particles: Particles,
+    pub model: M,
+    /// Interparticle friction coefficient μ_p.
+    pub friction: f64,
+    pub walls: Vec<Wall>,
+    /// Contact models for particle-wall contacts (restitution honoured with m_eff = m).
+    pub wall_models: Vec<M>,
+    pub config: SystemConfig,
+    /// Simulated time, sqrt(d/g).
+    pub time: f64,
+    pub steps: u64,
+    pub rebuilds: u64,
+    pub removed: Vec<RemovalEvent>,
+    wall_hist: Vec<V3>,
+    nl: NeighborList,
+    grid: CellGrid,
+}
+
+/// Error for a system that cannot be built.
+#[derive(Debug, thiserror::Error)]
+pub enum SystemError {
+    #[error(
+        "periodic axis {axis} is {length:.3} d long, shorter than 3 neighbour cells of {cutoff:.3} d; make the box longer or the skin smaller"
+    )]
+    PeriodicTooShort { axis: usize, length: f64, cutoff: f64 },
+    #[error("time step must be positive and finite, got {0}")]
+    BadTimeStep(f64),
+}
+
+impl<M: ContactModel> System<M> {
+    /// Builds the system, the neighbour list and the initial forces.
+    pub fn new(
+        particles: Particles,
+        model: M,
+        friction: f64,
+        walls: Vec<Wall>,
+        wall_models: Vec<M>,
+        config: SystemConfig,
+    ) -> Result<Self, SystemError> {
+        if !(config.dt > 0.0 && config.dt.is_finite()) {
+            return Err(SystemError::BadTimeStep(config.dt));
+        }
+        let a_max = particles.radius.iter().cloned().fold(0.5, f64::max);
+        let cutoff = 2.0 * a_max + config.skin;
+        let len = config.domain.length();
+        for axis in 0..3 {
+            if config.domain.periodic[axis] && len[axis] < 3.0 * cutoff {
+                return Err(SystemError::PeriodicTooShort {
+                    axis,
+                    length: len[axis],
+                    cutoff,
+                });
+            }
+        }
+        let grid = CellGrid::new(&config.domain, cutoff);
+        let nw = walls.len();
+        let n = particles.len();
+        let mut sys = System {
+            particles,
+            model,
+            friction,
+            walls,
+            wall_models,
+            config,
+            time: 0.0,
+            steps: 0,
+            rebuilds: 0,
+            removed: Vec::new(),
+            wall_hist: vec![V3::zeros(); n * nw.max(1)],
+            nl: NeighborList::default(),
+            grid,
+        };
+        sys.rebuild();
+        sys.compute_forces();
+        Ok(sys)
+    }
+
+    /// Number of particles still in the system.
+    pub fn len(&self) -> usize {
+        self.particles.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.particles.is_empty()
+    }
+    /// Number of particle pairs in the neighbour list.
+    pub fn pair_count(&self) -> usize {
+        self.nl.pair_i.len()
+    }
+
+    /// Replaces the shape of wall `k` (e.g. opens the orifice); its contact history is kept.
+    pub fn set_wall_shape(&mut self, k: usize, shape: WallShape) {
+        self.walls[k].shape = shape;
+    }
+
+    /// Advances one time step.
+    pub fn step(&mut self) {
+        let dt = self.config.dt;
+        let rotation = self.config.rotation;
+        let domain = self.config.domain;
+        {
+            let p = &mut self.particles;
+            let (pos, vel, omega) = (&mut p.pos, &mut p.vel, &mut p.omega);
+            let (force, torque, radius, mass) = (&p.force, &p.torque, &p.radius, &p.mass);
+            pos.par_iter_mut()
+                .zip(vel.par_iter_mut())
+                .zip(omega.par_iter_mut())
+                .enumerate()
+                .with_min_len(512)
+                .for_each(|(i, ((x, v), w))| {
+                    *v += force[i] * (0.5 * dt / mass[i]);
+                    if rotation {
+                        let inertia = 0.4 * mass[i] * radius[i] * radius[i];
+                        *w += torque[i] * (0.5 * dt / inertia);
+                    }
+                    *x += *v * dt;
+                    domain.wrap(x);
+                });
+        }
+        if self.needs_rebuild() {
+            self.rebuild();
+        }
+        self.compute_forces();
+        {
+            let p = &mut self.particles;
+            let (vel, omega) = (&mut p.vel, &mut p.omega);
+            let (force, torque, radius, mass) = (&p.force, &p.torque, &p.radius, &p.mass);
+            vel.par_iter_mut()
+                .zip(omega.par_iter_mut())
+                .enumerate()
+                .with_min_len(512)
+                .for_each(|(i, (v, w))| {
+                    *v += force[i] * (0.5 * dt / mass[i]);
+                    if rotation {
+                        let inertia = 0.4 * mass[i] * radius[i] * radius[i];
+                        *w += torque[i] * (0.5 * dt / inertia);
+                    }
+                });
+        }
+        self.steps += 1;
+        self.time += dt;
+    }
+
+    fn needs_rebuild(&self) -> bool {
+        let half_skin2 = 0.25 * self.config.skin * self.config.skin;
+        let domain = &self.config.domain;
+        let zmin = self.config.removal_z.unwrap_or(f64::NEG_INFINITY);
+        self.particles
+            .pos
+            .iter()
+            .zip(&self.nl.pos_at_build)
+            .any(|(x, x0)| x.z < zmin || domain.min_image(x - x0).norm_squared() > half_skin2)
+    }
+
+    /// Removes discharged particles, re-sorts particles by cell, rebuilds the pair list and
+    /// carries the tangential history of surviving pairs over.
+    fn rebuild(&mut self) {
+        self.rebuilds += 1;
+        let n_old = self.particles.len();
+        let zmin = self.config.removal_z.unwrap_or(f64::NEG_INFINITY);
+        // 1. cell of each surviving particle; counting sort by cell (stable: by old index).
+        let ncell = self.grid.count();
+        let mut cell_of = vec![usize::MAX; n_old];
+        let mut counts = vec![0u32; ncell + 1];
+        for i in 0..n_old {
+            let x = &self.particles.pos[i];
+            if x.z < zmin {
+                self.removed.push(RemovalEvent {
+                    id: self.particles.id[i],
+                    time: self.time,
+                    mass: self.particles.mass[i],
+                });
+                continue;
+            }
+            let c = self.grid.index(self.grid.coords(x));
+            cell_of[i] = c;
+            counts[c + 1] += 1;
+        }
+        for c in 0..ncell {
+            counts[c + 1] += counts[c];
+        }
+        let cell_start = counts.clone();
+        let mut fill = counts;
+        let n = cell_start[ncell] as usize;
+        let mut order = vec![0u32; n];
+        for (i, &c) in cell_of.iter().enumerate() {
+            if c != usize::MAX {
+                order[fill[c] as usize] = i as u32;
+                fill[c] += 1;
+            }
+        }
+        // 2. permute particles and wall history.
+        self.particles.permute(&order);
+        let stride = self.walls.len().max(1);
+        let old = std::mem::take(&mut self.wall_hist);
+        self.wall_hist = order
+            .iter()
+            .flat_map(|&o| old[o as usize * stride..(o as usize + 1) * stride].iter().copied())
+            .collect();
+        // 3. pairs, with history looked up in the old list by old indices.
+        let old = std::mem::take(&mut self.nl);
+        let mut nl = NeighborList {
+            row_start: Vec::with_capacity(n + 1),
+            pair_i: Vec::with_capacity(old.pair_i.len()),
+            pair_j: Vec::with_capacity(old.pair_i.len()),
+            state: Vec::with_capacity(old.pair_i.len()),
+            ..Default::default()
+        };
+        let skin = self.config.skin;
+        let domain = self.config.domain;
+        let p = &self.particles;
+        let mut stencil = Vec::with_capacity(27);
+        let mut last_cell = usize::MAX;
+        for i in 0..n {
+            nl.row_start.push(nl.pair_i.len() as u32);
+            let ci = self.grid.coords(&p.pos[i]);
+            let cidx = self.grid.index(ci);
+            if cidx != last_cell {
+                self.grid.stencil(ci, &mut stencil);
+                last_cell = cidx;
+            }
+            for &c in &stencil {
+                let (s, e) = (cell_start[c] as usize, cell_start[c + 1] as usize);
+                for j in s.max(i + 1)..e {
+                    let cut = p.radius[i] + p.radius[j] + skin;
+                    let d = domain.min_image(p.pos[i] - p.pos[j]);
+                    if d.norm_squared() < cut * cut {
+                        let hist = old.lookup(order[i], order[j]);
+                        nl.pair_i.push(i as u32);
+                        nl.pair_j.push(j as u32);
+                        nl.state.push(PairState {
+                            hist,
+                            ..Default::default()
+                        });
+                    }
+                }
+            }
+        }
+        nl.row_start.push(nl.pair_i.len() as u32);
+        // 4. reverse index: pairs in which each particle is the second partner.
+        let mut rev_start = vec![0u32; n + 1];
+        for &j in &nl.pair_j {
+            rev_start[j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            rev_start[k + 1] += rev_start[k];
+        }
+        let mut cursor = rev_start.clone();
+        let mut rev_pair = vec![0u32; nl.pair_j.len()];
+        for (k, &j) in nl.pair_j.iter().enumerate() {
+            rev_pair[cursor[j as usize] as usize] = k as u32;
+            cursor[j as usize] += 1;
+        }
+        nl.rev_start = rev_start;
+        nl.rev_pair = rev_pair;
+        nl.pos_at_build = self.particles.pos.clone();
+        self.nl = nl;
+    }
+
+    /// Evaluates all forces and torques at the current positions and velocities.
+    fn compute_forces(&mut self) {
+        let dt = self.config.dt;
+        let model = self.model;
+        let mu = self.friction;
+        let domain = self.config.domain;
+        let rotation = self.config.rotation;
+        let p = &mut self.particles;
+        let (pos, vel, omega, radius, mass) = (&p.pos, &p.vel, &p.omega, &p.radius, &p.mass);
+        // Pass 1: one force per pair.
+        let nl = &mut self.nl;
+        nl.pair_i
+            .par_iter()
+            .zip(nl.pair_j.par_iter())
+            .zip(nl.state.par_iter_mut())
+            .with_min_len(1024)
+            .for_each(|((&i, &j), st)| {
+                let (i, j) = (i as usize, j as usize);
+                let d = domain.min_image(pos[i] - pos[j]);
+                let r2 = d.norm_squared();
+                let sum = radius[i] + radius[j];
+                if r2 >= sum * sum {
+                    *st = PairState::default();
+                    return;
+                }
+                let r = r2.sqrt();
+                let n = d / r;
+                let spin_sum = if rotation {
+                    omega[i] * radius[i] + omega[j] * radius[j]
+                } else {
+                    V3::zeros()
+                };
+                let k = ContactKinematics {
+                    delta: sum - r,
+                    d_ij: sum,
+                    meff: mass[i] * mass[j] / (mass[i] + mass[j]),
+                    reff: radius[i] * radius[j] / sum,
+                    n,
+                    r_ij: d,
+                    v_ij: vel[i] - vel[j],
+                    spin_sum,
+                };
+                let cf = contact_force(&model, mu, &k, &mut st.hist, dt);
+                st.force = cf.total;
+                st.n_cross_ft = n.cross(&cf.tangential);
+            });
+        // Pass 2: per particle, gravity + walls + its pairs, in a fixed order.
+        let stride = self.walls.len().max(1);
+        let walls = &self.walls;
+        let wall_models = &self.wall_models;
+        let gravity = self.config.gravity;
+        let nl = &self.nl;
+        let wall_hist = &mut self.wall_hist;
+        let (force, torque) = (&mut p.force, &mut p.torque);
+        force
+            .par_iter_mut()
+            .zip(torque.par_iter_mut())
+            .zip(wall_hist.par_chunks_mut(stride))
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, ((f, t), wh))| {
+                let a = radius[i];
+                let mut fi = gravity * mass[i];
+                let mut ti = V3::zeros();
+                for (w, u) in walls.iter().zip(wh.iter_mut()) {
+                    match w.shape.contact(&pos[i], a) {
+                        Some(c) => {
+                            let k = ContactKinematics {
+                                delta: c.delta,
+                                d_ij: 2.0 * a,
+                                meff: mass[i],
+                                reff: a,
+                                n: c.n,
+                                r_ij: c.r,
+                                v_ij: vel[i],
+                                spin_sum: if rotation { omega[i] * a } else { V3::zeros() },
+                            };
+                            let cf = contact_force(&wall_models[w.model], w.friction, &k, u, dt);
+                            fi += cf.total;
+                            ti -= c.n.cross(&cf.tangential) * a;
+                        }
+                        None => *u = V3::zeros(),
+                    }
+                }
+                for k in nl.row_start[i]..nl.row_start[i + 1] {
+                    let st = &nl.state[k as usize];
+                    fi += st.force;
+                    ti -= st.n_cross_ft * a;
+                }
+                for &k in &nl.rev_pair[nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize] {
+                    let st = &nl.state[k as usize];
+                    fi -= st.force;
+                    ti -= st.n_cross_ft * a;
+                }
+                *f = fi;
+                *t = ti;
+            });
+    }
+
+    /// Translational + rotational kinetic energy, m g d.
+    pub fn kinetic_energy(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len())
+            .map(|i| {
+                let inertia = 0.4 * p.mass[i] * p.radius[i] * p.radius[i];
+                0.5 * p.mass[i] * p.vel[i].norm_squared()
+                    + 0.5 * inertia * p.omega[i].norm_squared()
+            })
+            .sum()
+    }
+
+    /// Translational kinetic energy only, m g d (the settle criterion: with γ_t = 0 a
+    /// spinning sphere in a static contact oscillates on its undamped tangential spring
+    /// forever, so rotational energy never decays to zero).
+    pub fn translational_kinetic_energy(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len()).map(|i| 0.5 * p.mass[i] * p.vel[i].norm_squared()).sum()
+    }
+
+    /// Gravitational potential energy relative to the origin, m g d.
+    pub fn gravitational_energy(&self) -> f64 {
+        let g = self.config.gravity;
+        let p = &self.particles;
+        (0..p.len()).map(|i| -p.mass[i] * g.dot(&p.pos[i])).sum()
+    }
+
+    /// Elastic energy in the normal springs of all contacts (pairs and walls), m g d.
+    pub fn elastic_energy(&self) -> f64 {
+        let p = &self.particles;
+        let mut e = 0.0;
+        for k in 0..self.nl.pair_i.len() {
+            let (i, j) = (self.nl.pair_i[k] as usize, self.nl.pair_j[k] as usize);
+            let d = self.config.domain.min_image(p.pos[i] - p.pos[j]);
+            let sum = p.radius[i] + p.radius[j];
+            let delta = sum - d.norm();
+            if delta > 0.0 {
+                let reff = p.radius[i] * p.radius[j] / sum;
+                e += self.model.normal_potential(delta, sum, reff);
+            }
+        }
+        for i in 0..p.len() {
+            for w in &self.walls {
+                if let Some(c) = w.shape.contact(&p.pos[i], p.radius[i]) {
+                    e += self.wall_models[w.model].normal_potential(
+                        c.delta,
+                        2.0 * p.radius[i],
+                        p.radius[i],
+                    );
+                }
+            }
+        }
+        e
+    }
+
+    /// Number of touching pairs (contacts with positive overlap).
+    pub fn contact_count(&self) -> usize {
+        self.nl.state.iter().filter(|s| s.force != V3::zeros()).count()
+    }
+
+    /// Sets the interparticle friction (e.g. after a frictionless fill).
+    pub fn set_friction(&mut self, mu: f64) {
+        self.friction = mu;
+    }
+}
+
+impl NeighborList {
+    /// Tangential history of the pair (old indices `a`, `b`), oriented as (a, b).
+    fn lookup(&self, a: u32, b: u32) -> V3 {
+        if self.row_start.is_empty() {
+            return V3::zeros();
+        }
+        let (lo, hi, sign) = if a < b { (a, b, 1.0) } else { (b, a, -1.0) };
+        let (s, e) = (
+            self.row_start[lo as usize] as usize,
+            self.row_start[lo as usize + 1] as usize,
+        );
+        for k in s..e {
+            if self.pair_j[k] == hi {
+                return self.state[k].hist * sign;
+            }
+        }
+        V3::zeros()
+    }
+}

@@ -1,0 +1,133 @@
+//! The explicit-particles scene: particles from a CSV file (x,y,z,vx,vy,vz,wx,wy,wz,
+//! diameter,density), planes from the case, run for a fixed time, trajectories written at
+//! an interval. This is how contact tests run, and how a packing made elsewhere starts.
+
+use crate::analysis::ParticleFrame;
+use crate::case::Case;
+use crate::dem::{ContactModel, Domain, Particles, System, SystemConfig, V3, Wall, WallShape};
+use crate::output::{AtomicDir, vtk};
+use crate::run::RunOptions;
+use anyhow::{Context, Result, bail};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+pub const PARTICLE_COLUMNS: [&str; 11] = ["x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz", "diameter", "density"];
+
+/// Reads a particle CSV; errors name the file, the row and the column.
+pub fn read_particles_csv(path: &Path) -> Result<Particles> {
+    let mut rdr = csv::Reader::from_path(path).with_context(|| format!("{}: cannot open particle file", path.display()))?;
+    let headers = rdr.headers().with_context(|| format!("{}: no header row", path.display()))?.clone();
+    let mut col = [0usize; 11];
+    for (k, name) in PARTICLE_COLUMNS.iter().enumerate() {
+        col[k] = headers.iter().position(|h| h.trim() == *name).with_context(|| {
+            format!("{}: missing column `{name}` (need {})", path.display(), PARTICLE_COLUMNS.join(","))
+        })?;
+    }
+    let mut p = Particles::default();
+    for (row, rec) in rdr.records().enumerate() {
+        let rec = rec.with_context(|| format!("{}: row {}", path.display(), row + 2))?;
+        let mut v = [0.0; 11];
+        for k in 0..11 {
+            let s = rec.get(col[k]).unwrap_or("").trim();
+            v[k] = s.parse().with_context(|| {
+                format!("{}: row {}, column `{}`: `{s}` is not a number", path.display(), row + 2, PARTICLE_COLUMNS[k])
+            })?;
+        }
+        if !(v[9] > 0.0 && v[10] > 0.0) {
+            bail!("{}: row {}: diameter and density must be positive", path.display(), row + 2);
+        }
+        let mass = v[10] * std::f64::consts::PI / 6.0 * v[9].powi(3);
+        p.push(row as u32, V3::new(v[0], v[1], v[2]), V3::new(v[3], v[4], v[5]), V3::new(v[6], v[7], v[8]), 0.5 * v[9], mass);
+    }
+    if p.is_empty() {
+        bail!("{}: no particles", path.display());
+    }
+    Ok(p)
+}
+
+/// Builds the system of an explicit-particles case.
+pub fn build_system<M: ContactModel>(case: &Case, pair: M, wall: M) -> Result<System<M>> {
+    let e = case.file.particles.as_ref().context("case has no [particles] table")?;
+    let path: PathBuf = if Path::new(&e.file).is_absolute() { PathBuf::from(&e.file) } else { case.dir.join(&e.file) };
+    let particles = read_particles_csv(&path).with_context(|| format!("{}: key `particles.file`", case.source))?;
+    let walls = e
+        .planes
+        .iter()
+        .map(|pl| {
+            let n = V3::from(pl.normal).normalize();
+            Wall {
+                shape: WallShape::Plane { point: V3::from(pl.point), normal: n },
+                friction: pl.friction.unwrap_or(case.file.wall.friction),
+                model: 0,
+            }
+        })
+        .collect();
+    let config = SystemConfig {
+        dt: case.dt,
+        gravity: V3::from(e.gravity),
+        skin: 0.3 * case.file.particle().diameter,
+        rotation: e.rotation,
+        removal_z: None,
+        domain: Domain { lo: V3::from(e.domain_lo), hi: V3::from(e.domain_hi), periodic: e.periodic },
+    };
+    Ok(System::new(particles, pair, case.file.contact.friction, walls, vec![wall], config)?)
+}
+
+/// Runs an explicit-particles case: `trajectory.csv`, `final.vtp`, `summary.json`.
+pub fn run_particles<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -> Result<PathBuf> {
+    let t0 = std::time::Instant::now();
+    let e = case.file.particles.as_ref().context("case has no [particles] table")?;
+    let mut sys = build_system(case, pair, wall)?;
+    let dir = AtomicDir::create(&opts.out.join(&case.name).join("native-dem"))?;
+    let mut traj = std::io::BufWriter::new(std::fs::File::create(dir.path("trajectory.csv"))?);
+    writeln!(traj, "time,id,x,y,z,vx,vy,vz,wx,wy,wz")?;
+    let every = e.trajectory_interval.map(|t| ((t / case.dt).round() as u64).max(1));
+    let write_frame = |sys: &System<M>, w: &mut dyn Write| -> std::io::Result<()> {
+        let p = &sys.particles;
+        for i in 0..p.len() {
+            let (x, v, o) = (p.pos[i], p.vel[i], p.omega[i]);
+            writeln!(w, "{},{},{},{},{},{},{},{},{},{},{}", sys.time, p.id[i], x.x, x.y, x.z, v.x, v.y, v.z, o.x, o.y, o.z)?;
+        }
+        Ok(())
+    };
+    if every.is_some() {
+        write_frame(&sys, &mut traj)?;
+    }
+    let mut ui = crate::run::ProgressUi::new(opts.quiet, &case.name);
+    let steps = (e.duration / case.dt).round() as u64;
+    let mut particle_steps = 0u64;
+    for s in 1..=steps {
+        particle_steps += sys.len() as u64;
+        sys.step();
+        if every.is_some_and(|k| s % k == 0) {
+            write_frame(&sys, &mut traj)?;
+        }
+        if s % 1000 == 0 {
+            ui.update(crate::dem::silo::Progress { phase: "run", time: sys.time, end_time: e.duration, particles: sys.len(), steps: s });
+        }
+    }
+    ui.finish();
+    traj.flush()?;
+    drop(traj);
+    std::fs::write(dir.path("final.vtp"), vtk::particles_vtp(&ParticleFrame::from(&sys)))?;
+    let wall_seconds = t0.elapsed().as_secs_f64();
+    let summary = serde_json::json!({
+        "case": case.name,
+        "backend": "native-dem",
+        "scene": "particles",
+        "program_version": env!("CARGO_PKG_VERSION"),
+        "case_hash": case.hash,
+        "particles_initial": sys.len(),
+        "steps": sys.steps,
+        "dt": case.dt,
+        "collision_time": case.contact.collision_time,
+        "contact_model": case.contact.pair.name(),
+        "threads": rayon::current_num_threads(),
+        "wall_seconds": wall_seconds,
+        "particle_steps_per_second": particle_steps as f64 / wall_seconds.max(1e-9),
+        "kinetic_energy": sys.kinetic_energy(),
+        "warnings": case.warnings,
+    });
+    std::fs::write(dir.path("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    Ok(dir.commit()?)
+}

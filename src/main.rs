@@ -1,0 +1,229 @@
+//! The `silo-verify` command line.
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use silo_verify::analysis::discharge::power_law_exponent;
+use silo_verify::case::{self, Case, load_case, load_suite};
+use silo_verify::run::{RunOptions, run_case};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "silo-verify", version, about = "DEM and continuum silo discharge, compared")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a case (name, path to a .toml) or a suite (e.g. `all`, `friction`, `orifice`).
+    Run {
+        target: String,
+        /// Result directory; each run writes OUT/<case>/<backend>/.
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+        /// Threads (default: all cores). Results are bitwise identical for any count.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Backends to run (only `native-dem` exists so far).
+        #[arg(long, default_value = "native-dem")]
+        backend: String,
+        /// Directory of cached settled packings (default OUT/.packings).
+        #[arg(long)]
+        packing_cache: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// List built-in cases and suites.
+    List,
+    /// Validate a case or suite without running it.
+    Check { target: String },
+    /// Particle-steps per second during discharge, at several thread counts, side by side.
+    Bench {
+        #[arg(default_value = "silo-paper")]
+        case: String,
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        threads: Vec<usize>,
+        #[arg(long, default_value_t = 2000)]
+        steps: u64,
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Cases of a target: a suite's cases, or the one case.
+fn resolve_target(target: &str) -> Result<(Option<String>, Vec<Case>)> {
+    if let Some((label, suite)) = load_suite(target)? {
+        let cases = suite
+            .cases
+            .iter()
+            .map(|c| load_case(c).with_context(|| format!("{label}: case `{c}`")))
+            .collect::<Result<Vec<_>>>()?;
+        return Ok((Some(target.trim_end_matches(".toml").to_string()), cases));
+    }
+    Ok((None, vec![load_case(target)?]))
+}
+
+fn real_main() -> Result<()> {
+    let cli = Cli::parse();
+    let command_line = std::env::args().collect::<Vec<_>>().join(" ");
+    match cli.command {
+        Command::List => {
+            let (cases, suites) = case::builtin_names();
+            println!("cases:");
+            for c in cases {
+                let d = load_case(c).map(|k| k.file.description).unwrap_or_else(|e| format!("INVALID: {e}"));
+                println!("  {c:<16} {d}");
+            }
+            println!("suites:");
+            for s in suites {
+                let d = load_suite(s).ok().flatten().map(|(_, f)| f.description).unwrap_or_default();
+                println!("  {s:<16} {d}");
+            }
+        }
+        Command::Check { target } => {
+            let (_, cases) = resolve_target(&target)?;
+            for c in &cases {
+                for w in &c.warnings {
+                    eprintln!("warning: {w}");
+                }
+                println!(
+                    "ok  {:<16} {} contact, t_c = {:.4e}, dt = {:.4e} sqrt(d/g), hash {}",
+                    c.name,
+                    c.contact.pair.name(),
+                    c.contact.collision_time,
+                    c.dt,
+                    &c.hash[..12]
+                );
+            }
+        }
+        Command::Run { target, out, threads, backend, packing_cache, quiet } => {
+            for b in backend.split(',') {
+                if b.trim() != "native-dem" {
+                    bail!("backend `{b}` is not available yet (available: native-dem)");
+                }
+            }
+            let (suite, cases) = resolve_target(&target)?;
+            let opts = RunOptions {
+                threads: threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)),
+                quiet,
+                packing_cache: packing_cache.unwrap_or_else(|| out.join(".packings")),
+                out: out.clone(),
+                command: command_line,
+            };
+            let mut rows = Vec::new();
+            for c in &cases {
+                for w in &c.warnings {
+                    eprintln!("warning: {w}");
+                }
+                let dir = run_case(c, &opts).with_context(|| format!("case `{}` ({})", c.name, c.source))?;
+                let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+                print_result(&summary, &dir);
+                rows.push(summary);
+            }
+            if let Some(name) = suite {
+                write_suite_report(&out, &name, &rows)?;
+            }
+        }
+        Command::Bench { case, threads, steps, out, quiet } => {
+            let c = load_case(&case)?;
+            let opts = RunOptions {
+                threads: 1,
+                quiet,
+                packing_cache: out.join(".packings"),
+                out,
+                command: command_line,
+            };
+            let rows = silo_verify::bench::bench_discharge(&c, &opts, &threads, steps, steps / 10 + 10)?;
+            println!("native-dem discharge benchmark, case {} ({} particles at the opening)", c.name, rows.first().map(|r| r.particles).unwrap_or(0));
+            println!("{:>8} {:>8} {:>12} {:>22} {:>8}", "threads", "steps", "wall s", "particle-steps/s", "speedup");
+            let base = rows.first().map(|r| r.particle_steps_per_second).unwrap_or(1.0);
+            for r in &rows {
+                println!("{:>8} {:>8} {:>12.3} {:>22.4e} {:>8.2}", r.threads, r.steps, r.wall_seconds, r.particle_steps_per_second, r.particle_steps_per_second / base);
+            }
+            println!("{}", serde_json::to_string(&rows)?);
+        }
+    }
+    Ok(())
+}
+
+fn num(v: &serde_json::Value, path: &[&str]) -> f64 {
+    let mut x = v;
+    for p in path {
+        x = &x[*p];
+    }
+    x.as_f64().unwrap_or(f64::NAN)
+}
+
+fn print_result(s: &serde_json::Value, dir: &std::path::Path) {
+    if s.get("discharge_rate").is_none() {
+        println!("{}: done in {:.1} s -> {}", s["case"].as_str().unwrap_or("?"), num(s, &["wall_seconds"]), dir.display());
+        return;
+    }
+    println!(
+        "{}: discharge rate {:.3} ± {:.3} particles/sqrt(d/g) = {:.3} ± {:.3} g/s (Beverloo {:.3} g/s); nu0 = {:.3}; {:.0} s wall, {:.3e} particle-steps/s -> {}",
+        s["case"].as_str().unwrap_or("?"),
+        num(s, &["discharge_rate", "value"]),
+        num(s, &["discharge_rate", "stderr"]),
+        num(s, &["discharge_rate_si", "value"]),
+        num(s, &["discharge_rate_si", "stderr"]),
+        num(s, &["beverloo_si", "value"]),
+        num(s, &["solid_fraction_initial"]),
+        num(s, &["wall_seconds"]),
+        num(s, &["particle_steps_per_second"]),
+        dir.display()
+    );
+}
+
+/// `OUT/suite-<name>.md` and `.json`: a table of the suite's rates, plus the power-law
+/// exponent of rate against orifice size when the suite varies it.
+fn write_suite_report(out: &std::path::Path, name: &str, rows: &[serde_json::Value]) -> Result<()> {
+    let mut md = format!("# Suite `{name}`\n\n| case | rate (particles/sqrt(d/g)) | rate (g/s) | Beverloo (g/s) | nu0 |\n|---|---|---|---|---|\n");
+    let mut orifice = Vec::new();
+    let mut rates = Vec::new();
+    for s in rows {
+        let case = s["case"].as_str().unwrap_or("?");
+        md += &format!(
+            "| {case} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {:.3} |\n",
+            num(s, &["discharge_rate", "value"]),
+            num(s, &["discharge_rate", "stderr"]),
+            num(s, &["discharge_rate_si", "value"]),
+            num(s, &["discharge_rate_si", "stderr"]),
+            num(s, &["beverloo_si", "value"]),
+            num(s, &["solid_fraction_initial"]),
+        );
+        if let Ok(c) = load_case(case) {
+            if let Some(silo) = &c.file.silo {
+                orifice.push(silo.orifice_size);
+                rates.push(num(s, &["discharge_rate", "value"]));
+            }
+        }
+    }
+    let mut extra = serde_json::Map::new();
+    let distinct = orifice.windows(2).any(|w| w[0] != w[1]);
+    if distinct {
+        if let Some((b, se)) = power_law_exponent(&orifice, &rates) {
+            md += &format!("\nFitted exponent of rate against orifice size: {b:.2} ± {se:.2} (paper Figure 5a: 2.4; Beverloo: 2.5 in D - k d)\n");
+            extra.insert("orifice_exponent".into(), serde_json::json!({"value": b, "stderr": se}));
+        }
+    }
+    let json = serde_json::json!({"suite": name, "runs": rows, "derived": extra});
+    silo_verify::output::write_atomic(&out.join(format!("suite-{name}.json")), serde_json::to_string_pretty(&json)?.as_bytes())?;
+    silo_verify::output::write_atomic(&out.join(format!("suite-{name}.md")), md.as_bytes())?;
+    print!("{md}");
+    Ok(())
+}
