@@ -19,16 +19,38 @@ pub struct BenchRow {
 
 /// Discharges the case's settled packing for `steps` steps (after `warmup` steps) at each
 /// thread count. The packing comes from the cache (or is filled once, not timed).
-pub fn bench_discharge(case: &Case, opts: &RunOptions, threads: &[usize], steps: u64, warmup: u64) -> Result<Vec<BenchRow>> {
+pub fn bench_discharge(
+    case: &Case,
+    opts: &RunOptions,
+    threads: &[usize],
+    steps: u64,
+    warmup: u64,
+) -> Result<Vec<BenchRow>> {
     if case.file.scene != Scene::Silo {
         bail!("{}: bench needs a silo case", case.source);
     }
-    crate::with_contact_models!(case.contact, |pair, wall| bench_generic(case, opts, pair, wall, threads, steps, warmup))
+    crate::with_contact_models!(case.contact, |pair, wall| bench_generic(
+        case, opts, pair, wall, threads, steps, warmup
+    ))
 }
 
-fn bench_generic<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M, threads: &[usize], steps: u64, warmup: u64) -> Result<Vec<BenchRow>> {
+fn bench_generic<M: ContactModel>(
+    case: &Case,
+    opts: &RunOptions,
+    pair: M,
+    wall: M,
+    threads: &[usize],
+    steps: u64,
+    warmup: u64,
+) -> Result<Vec<BenchRow>> {
     let (spec, fill_spec, mut dspec, _) = silo_specs(case);
-    let mat = Materials { pair, wall, friction: case.file.contact.friction, wall_friction: case.file.wall.friction, dt: case.dt };
+    let mat = Materials {
+        pair,
+        wall,
+        friction: case.file.contact.friction,
+        wall_friction: case.file.wall.friction,
+        dt: case.dt,
+    };
     let mut ui = ProgressUi::new(opts.quiet, &case.name);
     let (packing, _) = settled_packing(case, opts, &spec, &fill_spec, &mat, &mut ui)?;
     ui.finish();
@@ -44,11 +66,17 @@ fn bench_generic<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall:
                 let mut d = dspec.clone();
                 d.max_time = nsteps as f64 * case.dt;
                 let t = std::time::Instant::now();
-                let r = silo::discharge(&spec, &d, &packing, &mat, DischargeHooks {
-                    on_sample: &mut |_| {},
-                    on_snapshot: &mut |_| {},
-                    on_progress: &mut |_| {},
-                })?;
+                let r = silo::discharge(
+                    &spec,
+                    &d,
+                    &packing,
+                    &mat,
+                    DischargeHooks {
+                        on_sample: &mut |_| {},
+                        on_snapshot: &mut |_| {},
+                        on_progress: &mut |_| {},
+                    },
+                )?;
                 Ok((r, t.elapsed().as_secs_f64()))
             };
             let (_, t_warm) = run(warmup)?;

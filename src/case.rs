@@ -20,20 +20,53 @@ use std::path::{Path, PathBuf};
 pub const BUILTIN_CASES: &[(&str, &str)] = &[
     ("silo-paper", include_str!("../cases/silo-paper.toml")),
     ("silo-quick", include_str!("../cases/silo-quick.toml")),
-    ("silo-domain-12", include_str!("../cases/silo-domain-12.toml")),
-    ("silo-domain-15", include_str!("../cases/silo-domain-15.toml")),
-    ("silo-domain-16", include_str!("../cases/silo-domain-16.toml")),
-    ("silo-domain-18", include_str!("../cases/silo-domain-18.toml")),
+    (
+        "silo-domain-12",
+        include_str!("../cases/silo-domain-12.toml"),
+    ),
+    (
+        "silo-domain-15",
+        include_str!("../cases/silo-domain-15.toml"),
+    ),
+    (
+        "silo-domain-16",
+        include_str!("../cases/silo-domain-16.toml"),
+    ),
+    (
+        "silo-domain-18",
+        include_str!("../cases/silo-domain-18.toml"),
+    ),
     ("silo-mu-0.10", include_str!("../cases/silo-mu-0.10.toml")),
     ("silo-mu-0.25", include_str!("../cases/silo-mu-0.25.toml")),
     ("silo-mu-0.50", include_str!("../cases/silo-mu-0.50.toml")),
-    ("silo-orifice-6", include_str!("../cases/silo-orifice-6.toml")),
-    ("silo-orifice-7", include_str!("../cases/silo-orifice-7.toml")),
-    ("silo-orifice-8", include_str!("../cases/silo-orifice-8.toml")),
-    ("silo-orifice-9", include_str!("../cases/silo-orifice-9.toml")),
-    ("silo-wall-0.10", include_str!("../cases/silo-wall-0.10.toml")),
-    ("silo-wall-0.40", include_str!("../cases/silo-wall-0.40.toml")),
-    ("silo-wall-0.75", include_str!("../cases/silo-wall-0.75.toml")),
+    (
+        "silo-orifice-6",
+        include_str!("../cases/silo-orifice-6.toml"),
+    ),
+    (
+        "silo-orifice-7",
+        include_str!("../cases/silo-orifice-7.toml"),
+    ),
+    (
+        "silo-orifice-8",
+        include_str!("../cases/silo-orifice-8.toml"),
+    ),
+    (
+        "silo-orifice-9",
+        include_str!("../cases/silo-orifice-9.toml"),
+    ),
+    (
+        "silo-wall-0.10",
+        include_str!("../cases/silo-wall-0.10.toml"),
+    ),
+    (
+        "silo-wall-0.40",
+        include_str!("../cases/silo-wall-0.40.toml"),
+    ),
+    (
+        "silo-wall-0.75",
+        include_str!("../cases/silo-wall-0.75.toml"),
+    ),
     ("silo-e-0.70", include_str!("../cases/silo-e-0.70.toml")),
     ("silo-e-0.95", include_str!("../cases/silo-e-0.95.toml")),
 ];
@@ -42,11 +75,20 @@ pub const BUILTIN_CASES: &[(&str, &str)] = &[
 pub const BUILTIN_SUITES: &[(&str, &str)] = &[
     ("all", include_str!("../cases/suites/all.toml")),
     ("ci", include_str!("../cases/suites/ci.toml")),
-    ("domain-size", include_str!("../cases/suites/domain-size.toml")),
+    (
+        "domain-size",
+        include_str!("../cases/suites/domain-size.toml"),
+    ),
     ("friction", include_str!("../cases/suites/friction.toml")),
     ("orifice", include_str!("../cases/suites/orifice.toml")),
-    ("wall-friction", include_str!("../cases/suites/wall-friction.toml")),
-    ("restitution", include_str!("../cases/suites/restitution.toml")),
+    (
+        "wall-friction",
+        include_str!("../cases/suites/wall-friction.toml"),
+    ),
+    (
+        "restitution",
+        include_str!("../cases/suites/restitution.toml"),
+    ),
 ];
 
 /// An error in a case or suite file: which file, which key, what is wrong, how to fix it.
@@ -521,19 +563,37 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
 }
 
 fn load_table(src: &Source, depth: usize) -> Result<toml::Table, CaseError> {
-    let mut table: toml::Table = src.text.parse().map_err(|e: toml::de::Error| CaseError::Parse {
-        file: src.label.clone(),
-        message: e.to_string(),
-    })?;
+    let mut table: toml::Table =
+        src.text
+            .parse()
+            .map_err(|e: toml::de::Error| CaseError::Parse {
+                file: src.label.clone(),
+                message: e.to_string(),
+            })?;
     if let Some(base) = table.get("base").cloned() {
         let base = base.as_str().ok_or_else(|| {
-            invalid(&src.label, "base", "must be a string", "name a case file, e.g. base = \"silo-paper.toml\"")
+            invalid(
+                &src.label,
+                "base",
+                "must be a string",
+                "name a case file, e.g. base = \"silo-paper.toml\"",
+            )
         })?;
         if depth > 8 {
-            return Err(invalid(&src.label, "base", "inheritance deeper than 8 levels", "remove the cycle"));
+            return Err(invalid(
+                &src.label,
+                "base",
+                "inheritance deeper than 8 levels",
+                "remove the cycle",
+            ));
         }
         let bsrc = find_case_source(base, Some(&src.dir)).map_err(|e| match e {
-            CaseError::NotFound(n) => invalid(&src.label, "base", format!("no case `{n}`"), "name an existing case file"),
+            CaseError::NotFound(n) => invalid(
+                &src.label,
+                "base",
+                format!("no case `{n}`"),
+                "name an existing case file",
+            ),
             e => e,
         })?;
         let mut merged = load_table(&bsrc, depth + 1)?;
@@ -565,14 +625,24 @@ pub fn load_case(name: &str) -> Result<Case, CaseError> {
 
 fn positive(file: &str, key: &str, v: f64, what: &str) -> Result<(), CaseError> {
     if !(v > 0.0 && v.is_finite()) {
-        return Err(invalid(file, key, format!("{v} is not positive ({what})"), format!("set `{key}` to a positive number")));
+        return Err(invalid(
+            file,
+            key,
+            format!("{v} is not positive ({what})"),
+            format!("set `{key}` to a positive number"),
+        ));
     }
     Ok(())
 }
 
 fn in_range(file: &str, key: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<(), CaseError> {
     if !(v >= lo && v <= hi) {
-        return Err(invalid(file, key, format!("{v} is outside [{lo}, {hi}] ({what})"), format!("set `{key}` between {lo} and {hi}")));
+        return Err(invalid(
+            file,
+            key,
+            format!("{v} is outside [{lo}, {hi}] ({what})"),
+            format!("set `{key}` between {lo} and {hi}"),
+        ));
     }
     Ok(())
 }
@@ -592,25 +662,77 @@ fn resolve_contact(f: &CaseFile, file: &str) -> Result<ResolvedContact, CaseErro
     let p = f.particle();
     let m_ref = p.density * std::f64::consts::PI / 6.0 * p.diameter.powi(3);
     let meff_pair = 0.5 * m_ref;
-    in_range(file, "contact.restitution", c.restitution, 1e-6, 1.0, "normal restitution of a pair")?;
-    in_range(file, "contact.friction", c.friction, 0.0, 10.0, "Coulomb friction coefficient")?;
-    in_range(file, "contact.gamma_t_over_gamma_n", c.gamma_t_over_gamma_n, 0.0, 10.0, "tangential/normal damping")?;
+    in_range(
+        file,
+        "contact.restitution",
+        c.restitution,
+        1e-6,
+        1.0,
+        "normal restitution of a pair",
+    )?;
+    in_range(
+        file,
+        "contact.friction",
+        c.friction,
+        0.0,
+        10.0,
+        "Coulomb friction coefficient",
+    )?;
+    in_range(
+        file,
+        "contact.gamma_t_over_gamma_n",
+        c.gamma_t_over_gamma_n,
+        0.0,
+        10.0,
+        "tangential/normal damping",
+    )?;
     let e_w = f.wall.restitution.unwrap_or(c.restitution);
-    in_range(file, "wall.restitution", e_w, 1e-6, 1.0, "normal restitution of a wall impact")?;
-    in_range(file, "wall.friction", f.wall.friction, 0.0, 10.0, "wall friction coefficient")?;
+    in_range(
+        file,
+        "wall.restitution",
+        e_w,
+        1e-6,
+        1.0,
+        "normal restitution of a wall impact",
+    )?;
+    in_range(
+        file,
+        "wall.friction",
+        f.wall.friction,
+        0.0,
+        10.0,
+        "wall friction coefficient",
+    )?;
     let kn_of = || -> Result<f64, CaseError> {
-        let kn = c.kn.ok_or_else(|| invalid(file, "contact.kn", "missing (normal stiffness, m g/d)", "add `kn = 2.0e5` under [contact]"))?;
+        let kn = c.kn.ok_or_else(|| {
+            invalid(
+                file,
+                "contact.kn",
+                "missing (normal stiffness, m g/d)",
+                "add `kn = 2.0e5` under [contact]",
+            )
+        })?;
         positive(file, "contact.kn", kn, "normal stiffness, m g/d")?;
         Ok(kn)
     };
     let hertz_time = |k_hertz: f64| {
-        // Hertz: F = K δ^{3/2}; t_c = 2.9432 (m_eff² / (K² v))^{1/5} (elastic impact at v).
-        2.9432 * (meff_pair * meff_pair / (k_hertz * k_hertz * c.characteristic_velocity)).powf(0.2)
+        // Elastic Hertz impact at speed v, F = K δ^{3/2}: δ_max = (5 m_eff v² / (4 K))^{2/5}
+        // and t_c = 2.9432 δ_max / v (Johnson, Contact Mechanics, §11.4).
+        let v = c.characteristic_velocity;
+        let delta_max = (1.25 * meff_pair * v * v / k_hertz).powf(0.4);
+        2.9432 * delta_max / v
     };
     match c.model {
         ContactKind::Linear | ContactKind::Hertz => {
             let kn = kn_of()?;
-            in_range(file, "contact.kt_over_kn", c.kt_over_kn, 0.0, 10.0, "tangential/normal stiffness")?;
+            in_range(
+                file,
+                "contact.kt_over_kn",
+                c.kt_over_kn,
+                0.0,
+                10.0,
+                "tangential/normal stiffness",
+            )?;
             let kt = c.kt_over_kn * kn;
             let gn = gamma_n_for_restitution(kn, meff_pair, c.restitution);
             let gn_w = gamma_n_for_restitution(kn, m_ref, e_w);
@@ -642,13 +764,30 @@ fn resolve_contact(f: &CaseFile, file: &str) -> Result<ResolvedContact, CaseErro
         }
         ContactKind::HertzMindlin => {
             let y = c.youngs_modulus.ok_or_else(|| {
-                invalid(file, "contact.youngs_modulus", "missing (hertz-mindlin needs Young's modulus, m g/d²)", "add `youngs_modulus = 1.0e6` under [contact]")
+                invalid(
+                    file,
+                    "contact.youngs_modulus",
+                    "missing (hertz-mindlin needs Young's modulus, m g/d²)",
+                    "add `youngs_modulus = 1.0e6` under [contact]",
+                )
             })?;
             positive(file, "contact.youngs_modulus", y, "Young's modulus, m g/d²")?;
             let nu = c.poisson_ratio.ok_or_else(|| {
-                invalid(file, "contact.poisson_ratio", "missing (hertz-mindlin needs a Poisson ratio)", "add `poisson_ratio = 0.3` under [contact]")
+                invalid(
+                    file,
+                    "contact.poisson_ratio",
+                    "missing (hertz-mindlin needs a Poisson ratio)",
+                    "add `poisson_ratio = 0.3` under [contact]",
+                )
             })?;
-            in_range(file, "contact.poisson_ratio", nu, -0.99, 0.5, "Poisson ratio")?;
+            in_range(
+                file,
+                "contact.poisson_ratio",
+                nu,
+                -0.99,
+                0.5,
+                "Poisson ratio",
+            )?;
             let pair = HertzMindlin::from_material(y, nu, c.restitution);
             let wall = HertzMindlin::from_material(y, nu, e_w);
             let reff = 0.25 * p.diameter;
@@ -666,7 +805,14 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
     let p = file.particle();
     positive(f, "particle.diameter", p.diameter, "mean diameter, d")?;
     positive(f, "particle.density", p.density, "density, m/d³")?;
-    in_range(f, "particle.diameter_spread", p.diameter_spread, 0.0, 0.5, "relative half-width of the size distribution")?;
+    in_range(
+        f,
+        "particle.diameter_spread",
+        p.diameter_spread,
+        0.0,
+        0.5,
+        "relative half-width of the size distribution",
+    )?;
     let contact = resolve_contact(&file, f)?;
     let mut warnings = Vec::new();
     let tc = contact.collision_time;
@@ -682,37 +828,105 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
             dt
         }
         None => {
-            in_range(f, "time.dt_over_tc", file.time.dt_over_tc, 1e-4, 0.5, "time step as a fraction of t_c")?;
+            in_range(
+                f,
+                "time.dt_over_tc",
+                file.time.dt_over_tc,
+                1e-4,
+                0.5,
+                "time step as a fraction of t_c",
+            )?;
             file.time.dt_over_tc * tc
         }
     };
-    positive(f, "beverloo.c", file.beverloo.c, "Beverloo discharge coefficient")?;
-    in_range(f, "beverloo.k", file.beverloo.k, 0.0, 10.0, "Beverloo empty-annulus constant")?;
-    in_range(f, "beverloo.bulk_fraction", file.beverloo.bulk_fraction, 0.01, 1.0, "bulk density / particle density")?;
-    positive(f, "physical.diameter_mm", file.physical.diameter_mm, "particle diameter, mm")?;
-    positive(f, "physical.density_g_cm3", file.physical.density_g_cm3, "particle density, g/cm³")?;
+    positive(
+        f,
+        "beverloo.c",
+        file.beverloo.c,
+        "Beverloo discharge coefficient",
+    )?;
+    in_range(
+        f,
+        "beverloo.k",
+        file.beverloo.k,
+        0.0,
+        10.0,
+        "Beverloo empty-annulus constant",
+    )?;
+    in_range(
+        f,
+        "beverloo.bulk_fraction",
+        file.beverloo.bulk_fraction,
+        0.01,
+        1.0,
+        "bulk density / particle density",
+    )?;
+    positive(
+        f,
+        "physical.diameter_mm",
+        file.physical.diameter_mm,
+        "particle diameter, mm",
+    )?;
+    positive(
+        f,
+        "physical.density_g_cm3",
+        file.physical.density_g_cm3,
+        "particle density, g/cm³",
+    )?;
     positive(f, "physical.g_m_s2", file.physical.g_m_s2, "gravity, m/s²")?;
     positive(f, "output.bin", file.output.bin, "bin size, d")?;
-    positive(f, "output.profile_bin", file.output.profile_bin, "profile bin, d")?;
+    positive(
+        f,
+        "output.profile_bin",
+        file.output.profile_bin,
+        "profile bin, d",
+    )?;
     for (k, s) in file.output.snapshots.iter().enumerate() {
-        in_range(f, &format!("output.snapshots[{k}]"), *s, 0.0, 1.0, "fraction of the discharge time")?;
+        in_range(
+            f,
+            &format!("output.snapshots[{k}]"),
+            *s,
+            0.0,
+            1.0,
+            "fraction of the discharge time",
+        )?;
     }
     match file.scene {
         Scene::Silo => validate_silo(&file, f, &p)?,
         Scene::Particles => {
             let e = file.particles.as_ref().ok_or_else(|| {
-                invalid(f, "particles", "scene = \"particles\" needs a [particles] table", "add [particles] with file, duration, domain_lo, domain_hi")
+                invalid(
+                    f,
+                    "particles",
+                    "scene = \"particles\" needs a [particles] table",
+                    "add [particles] with file, duration, domain_lo, domain_hi",
+                )
             })?;
-            positive(f, "particles.duration", e.duration, "simulated time, sqrt(d/g)")?;
+            positive(
+                f,
+                "particles.duration",
+                e.duration,
+                "simulated time, sqrt(d/g)",
+            )?;
             for ax in 0..3 {
                 if e.domain_hi[ax] <= e.domain_lo[ax] {
-                    return Err(invalid(f, "particles.domain_hi", "must exceed domain_lo on every axis", "make the box non-empty"));
+                    return Err(invalid(
+                        f,
+                        "particles.domain_hi",
+                        "must exceed domain_lo on every axis",
+                        "make the box non-empty",
+                    ));
                 }
             }
             for (k, pl) in e.planes.iter().enumerate() {
                 let n = pl.normal;
                 if (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() < 1e-12 {
-                    return Err(invalid(f, &format!("particles.planes[{k}].normal"), "is zero", "give a normal pointing into the domain"));
+                    return Err(invalid(
+                        f,
+                        &format!("particles.planes[{k}].normal"),
+                        "is zero",
+                        "give a normal pointing into the domain",
+                    ));
                 }
             }
         }
@@ -732,44 +946,135 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
 
 fn validate_silo(file: &CaseFile, f: &str, p: &ParticleSection) -> Result<(), CaseError> {
     let s = file.silo.as_ref().ok_or_else(|| {
-        invalid(f, "silo", "scene = \"silo\" needs a [silo] table", "add [silo] with width, height, orifice_size, particles")
+        invalid(
+            f,
+            "silo",
+            "scene = \"silo\" needs a [silo] table",
+            "add [silo] with width, height, orifice_size, particles",
+        )
     })?;
     positive(f, "silo.width[0]", s.width[0], "box width in x, d")?;
     positive(f, "silo.width[1]", s.width[1], "box width in y, d")?;
     positive(f, "silo.height", s.height, "box height, d")?;
-    positive(f, "silo.orifice_size", s.orifice_size, "orifice diameter or side, d")?;
+    positive(
+        f,
+        "silo.orifice_size",
+        s.orifice_size,
+        "orifice diameter or side, d",
+    )?;
     if s.orifice_size >= s.width[0].min(s.width[1]) {
         return Err(invalid(
             f,
             "silo.orifice_size",
-            format!("{} d does not fit in the {} x {} d bottom", s.orifice_size, s.width[0], s.width[1]),
+            format!(
+                "{} d does not fit in the {} x {} d bottom",
+                s.orifice_size, s.width[0], s.width[1]
+            ),
             "make the orifice smaller than the box width (the paper keeps W > 2.5 D)",
         ));
     }
     if s.orifice_size <= p.diameter * (1.0 + p.diameter_spread) {
-        return Err(invalid(f, "silo.orifice_size", "is not larger than a particle", "use an orifice of several diameters (the paper: 6-9 d)"));
+        return Err(invalid(
+            f,
+            "silo.orifice_size",
+            "is not larger than a particle",
+            "use an orifice of several diameters (the paper: 6-9 d)",
+        ));
     }
     if s.particles == 0 {
-        return Err(invalid(f, "silo.particles", "is zero", "give the number of particles to fill (the paper: 11,136-13,340)"));
+        return Err(invalid(
+            f,
+            "silo.particles",
+            "is zero",
+            "give the number of particles to fill (the paper: 11,136-13,340)",
+        ));
     }
-    positive(f, "silo.removal_depth", s.removal_depth, "removal height below the plate, d")?;
+    positive(
+        f,
+        "silo.removal_depth",
+        s.removal_depth,
+        "removal height below the plate, d",
+    )?;
     let fill = s.fill.clone().unwrap_or_else(default_fill);
-    in_range(f, "silo.fill.friction", fill.friction, 0.0, 10.0, "friction while settling")?;
-    in_range(f, "silo.fill.wall_friction", fill.wall_friction, 0.0, 10.0, "wall friction while settling")?;
-    positive(f, "silo.fill.max_time", fill.max_time, "longest settling, sqrt(d/g)")?;
-    positive(f, "silo.fill.kinetic_energy_tol", fill.kinetic_energy_tol, "settled kinetic energy per particle, m g d")?;
-    in_range(f, "silo.fill.relax_time", fill.relax_time, 0.0, 1e6, "relaxation, sqrt(d/g)")?;
+    in_range(
+        f,
+        "silo.fill.friction",
+        fill.friction,
+        0.0,
+        10.0,
+        "friction while settling",
+    )?;
+    in_range(
+        f,
+        "silo.fill.wall_friction",
+        fill.wall_friction,
+        0.0,
+        10.0,
+        "wall friction while settling",
+    )?;
+    positive(
+        f,
+        "silo.fill.max_time",
+        fill.max_time,
+        "longest settling, sqrt(d/g)",
+    )?;
+    positive(
+        f,
+        "silo.fill.kinetic_energy_tol",
+        fill.kinetic_energy_tol,
+        "settled kinetic energy per particle, m g d",
+    )?;
+    in_range(
+        f,
+        "silo.fill.relax_time",
+        fill.relax_time,
+        0.0,
+        1e6,
+        "relaxation, sqrt(d/g)",
+    )?;
     let d = s.discharge.clone().unwrap_or_else(default_discharge);
-    positive(f, "silo.discharge.max_time", d.max_time, "longest discharge, sqrt(d/g)")?;
-    in_range(f, "silo.discharge.stop_fraction", d.stop_fraction, 0.05, 1.0, "fraction discharged at which to stop")?;
-    positive(f, "silo.discharge.stall_time", d.stall_time, "time without outflow that ends the run")?;
-    positive(f, "silo.discharge.sample_interval", d.sample_interval, "analysis frame interval")?;
+    positive(
+        f,
+        "silo.discharge.max_time",
+        d.max_time,
+        "longest discharge, sqrt(d/g)",
+    )?;
+    in_range(
+        f,
+        "silo.discharge.stop_fraction",
+        d.stop_fraction,
+        0.05,
+        1.0,
+        "fraction discharged at which to stop",
+    )?;
+    positive(
+        f,
+        "silo.discharge.stall_time",
+        d.stall_time,
+        "time without outflow that ends the run",
+    )?;
+    positive(
+        f,
+        "silo.discharge.sample_interval",
+        d.sample_interval,
+        "analysis frame interval",
+    )?;
     let [lo, hi] = d.rate_window;
     if !(0.0 <= lo && lo < hi && hi <= 1.0) {
-        return Err(invalid(f, "silo.discharge.rate_window", format!("[{lo}, {hi}] is not an increasing pair in [0, 1]"), "use e.g. [0.1, 0.6]"));
+        return Err(invalid(
+            f,
+            "silo.discharge.rate_window",
+            format!("[{lo}, {hi}] is not an increasing pair in [0, 1]"),
+            "use e.g. [0.1, 0.6]",
+        ));
     }
     if d.rate_blocks < 3 {
-        return Err(invalid(f, "silo.discharge.rate_blocks", "fewer than 3 blocks give no usable standard error", "use 8"));
+        return Err(invalid(
+            f,
+            "silo.discharge.rate_blocks",
+            "fewer than 3 blocks give no usable standard error",
+            "use 8",
+        ));
     }
     Ok(())
 }
@@ -810,7 +1115,10 @@ pub fn load_suite(name: &str) -> Result<Option<(String, SuiteFile)>, CaseError> 
     let bare = name.trim_end_matches(".toml");
     let path = Path::new(name);
     let (label, text) = if path.is_file() && name.contains("suites") {
-        let t = std::fs::read_to_string(path).map_err(|e| CaseError::Io { file: name.into(), source: e })?;
+        let t = std::fs::read_to_string(path).map_err(|e| CaseError::Io {
+            file: name.into(),
+            source: e,
+        })?;
         (name.to_string(), t)
     } else if let Some(t) = builtin(bare, BUILTIN_SUITES) {
         let local = Path::new("cases/suites").join(format!("{bare}.toml"));
@@ -852,9 +1160,16 @@ impl ContactLaw {
 macro_rules! with_contact_models {
     ($contact:expr, |$pair:ident, $wall:ident| $body:expr) => {
         match ($contact.pair, $contact.wall) {
-            ($crate::case::ContactLaw::Linear($pair), $crate::case::ContactLaw::Linear($wall)) => $body,
-            ($crate::case::ContactLaw::Hertz($pair), $crate::case::ContactLaw::Hertz($wall)) => $body,
-            ($crate::case::ContactLaw::HertzMindlin($pair), $crate::case::ContactLaw::HertzMindlin($wall)) => $body,
+            ($crate::case::ContactLaw::Linear($pair), $crate::case::ContactLaw::Linear($wall)) => {
+                $body
+            }
+            ($crate::case::ContactLaw::Hertz($pair), $crate::case::ContactLaw::Hertz($wall)) => {
+                $body
+            }
+            (
+                $crate::case::ContactLaw::HertzMindlin($pair),
+                $crate::case::ContactLaw::HertzMindlin($wall),
+            ) => $body,
             _ => unreachable!("pair and wall laws are resolved together"),
         }
     };

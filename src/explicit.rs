@@ -11,17 +11,30 @@ use anyhow::{Context, Result, bail};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-pub const PARTICLE_COLUMNS: [&str; 11] = ["x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz", "diameter", "density"];
+pub const PARTICLE_COLUMNS: [&str; 11] = [
+    "x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz", "diameter", "density",
+];
 
 /// Reads a particle CSV; errors name the file, the row and the column.
 pub fn read_particles_csv(path: &Path) -> Result<Particles> {
-    let mut rdr = csv::Reader::from_path(path).with_context(|| format!("{}: cannot open particle file", path.display()))?;
-    let headers = rdr.headers().with_context(|| format!("{}: no header row", path.display()))?.clone();
+    let mut rdr = csv::Reader::from_path(path)
+        .with_context(|| format!("{}: cannot open particle file", path.display()))?;
+    let headers = rdr
+        .headers()
+        .with_context(|| format!("{}: no header row", path.display()))?
+        .clone();
     let mut col = [0usize; 11];
     for (k, name) in PARTICLE_COLUMNS.iter().enumerate() {
-        col[k] = headers.iter().position(|h| h.trim() == *name).with_context(|| {
-            format!("{}: missing column `{name}` (need {})", path.display(), PARTICLE_COLUMNS.join(","))
-        })?;
+        col[k] = headers
+            .iter()
+            .position(|h| h.trim() == *name)
+            .with_context(|| {
+                format!(
+                    "{}: missing column `{name}` (need {})",
+                    path.display(),
+                    PARTICLE_COLUMNS.join(",")
+                )
+            })?;
     }
     let mut p = Particles::default();
     for (row, rec) in rdr.records().enumerate() {
@@ -30,14 +43,30 @@ pub fn read_particles_csv(path: &Path) -> Result<Particles> {
         for k in 0..11 {
             let s = rec.get(col[k]).unwrap_or("").trim();
             v[k] = s.parse().with_context(|| {
-                format!("{}: row {}, column `{}`: `{s}` is not a number", path.display(), row + 2, PARTICLE_COLUMNS[k])
+                format!(
+                    "{}: row {}, column `{}`: `{s}` is not a number",
+                    path.display(),
+                    row + 2,
+                    PARTICLE_COLUMNS[k]
+                )
             })?;
         }
         if !(v[9] > 0.0 && v[10] > 0.0) {
-            bail!("{}: row {}: diameter and density must be positive", path.display(), row + 2);
+            bail!(
+                "{}: row {}: diameter and density must be positive",
+                path.display(),
+                row + 2
+            );
         }
         let mass = v[10] * std::f64::consts::PI / 6.0 * v[9].powi(3);
-        p.push(row as u32, V3::new(v[0], v[1], v[2]), V3::new(v[3], v[4], v[5]), V3::new(v[6], v[7], v[8]), 0.5 * v[9], mass);
+        p.push(
+            row as u32,
+            V3::new(v[0], v[1], v[2]),
+            V3::new(v[3], v[4], v[5]),
+            V3::new(v[6], v[7], v[8]),
+            0.5 * v[9],
+            mass,
+        );
     }
     if p.is_empty() {
         bail!("{}: no particles", path.display());
@@ -47,16 +76,28 @@ pub fn read_particles_csv(path: &Path) -> Result<Particles> {
 
 /// Builds the system of an explicit-particles case.
 pub fn build_system<M: ContactModel>(case: &Case, pair: M, wall: M) -> Result<System<M>> {
-    let e = case.file.particles.as_ref().context("case has no [particles] table")?;
-    let path: PathBuf = if Path::new(&e.file).is_absolute() { PathBuf::from(&e.file) } else { case.dir.join(&e.file) };
-    let particles = read_particles_csv(&path).with_context(|| format!("{}: key `particles.file`", case.source))?;
+    let e = case
+        .file
+        .particles
+        .as_ref()
+        .context("case has no [particles] table")?;
+    let path: PathBuf = if Path::new(&e.file).is_absolute() {
+        PathBuf::from(&e.file)
+    } else {
+        case.dir.join(&e.file)
+    };
+    let particles = read_particles_csv(&path)
+        .with_context(|| format!("{}: key `particles.file`", case.source))?;
     let walls = e
         .planes
         .iter()
         .map(|pl| {
             let n = V3::from(pl.normal).normalize();
             Wall {
-                shape: WallShape::Plane { point: V3::from(pl.point), normal: n },
+                shape: WallShape::Plane {
+                    point: V3::from(pl.point),
+                    normal: n,
+                },
                 friction: pl.friction.unwrap_or(case.file.wall.friction),
                 model: 0,
             }
@@ -68,25 +109,51 @@ pub fn build_system<M: ContactModel>(case: &Case, pair: M, wall: M) -> Result<Sy
         skin: 0.3 * case.file.particle().diameter,
         rotation: e.rotation,
         removal_z: None,
-        domain: Domain { lo: V3::from(e.domain_lo), hi: V3::from(e.domain_hi), periodic: e.periodic },
+        domain: Domain {
+            lo: V3::from(e.domain_lo),
+            hi: V3::from(e.domain_hi),
+            periodic: e.periodic,
+        },
     };
-    Ok(System::new(particles, pair, case.file.contact.friction, walls, vec![wall], config)?)
+    Ok(System::new(
+        particles,
+        pair,
+        case.file.contact.friction,
+        walls,
+        vec![wall],
+        config,
+    )?)
 }
 
 /// Runs an explicit-particles case: `trajectory.csv`, `final.vtp`, `summary.json`.
-pub fn run_particles<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -> Result<PathBuf> {
+pub fn run_particles<M: ContactModel>(
+    case: &Case,
+    opts: &RunOptions,
+    pair: M,
+    wall: M,
+) -> Result<PathBuf> {
     let t0 = std::time::Instant::now();
-    let e = case.file.particles.as_ref().context("case has no [particles] table")?;
+    let e = case
+        .file
+        .particles
+        .as_ref()
+        .context("case has no [particles] table")?;
     let mut sys = build_system(case, pair, wall)?;
     let dir = AtomicDir::create(&opts.out.join(&case.name).join("native-dem"))?;
     let mut traj = std::io::BufWriter::new(std::fs::File::create(dir.path("trajectory.csv"))?);
     writeln!(traj, "time,id,x,y,z,vx,vy,vz,wx,wy,wz")?;
-    let every = e.trajectory_interval.map(|t| ((t / case.dt).round() as u64).max(1));
+    let every = e
+        .trajectory_interval
+        .map(|t| ((t / case.dt).round() as u64).max(1));
     let write_frame = |sys: &System<M>, w: &mut dyn Write| -> std::io::Result<()> {
         let p = &sys.particles;
         for i in 0..p.len() {
             let (x, v, o) = (p.pos[i], p.vel[i], p.omega[i]);
-            writeln!(w, "{},{},{},{},{},{},{},{},{},{},{}", sys.time, p.id[i], x.x, x.y, x.z, v.x, v.y, v.z, o.x, o.y, o.z)?;
+            writeln!(
+                w,
+                "{},{},{},{},{},{},{},{},{},{},{}",
+                sys.time, p.id[i], x.x, x.y, x.z, v.x, v.y, v.z, o.x, o.y, o.z
+            )?;
         }
         Ok(())
     };
@@ -103,13 +170,22 @@ pub fn run_particles<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, w
             write_frame(&sys, &mut traj)?;
         }
         if s % 1000 == 0 {
-            ui.update(crate::dem::silo::Progress { phase: "run", time: sys.time, end_time: e.duration, particles: sys.len(), steps: s });
+            ui.update(crate::dem::silo::Progress {
+                phase: "run",
+                time: sys.time,
+                end_time: e.duration,
+                particles: sys.len(),
+                steps: s,
+            });
         }
     }
     ui.finish();
     traj.flush()?;
     drop(traj);
-    std::fs::write(dir.path("final.vtp"), vtk::particles_vtp(&ParticleFrame::from(&sys)))?;
+    std::fs::write(
+        dir.path("final.vtp"),
+        vtk::particles_vtp(&ParticleFrame::from(&sys)),
+    )?;
     let wall_seconds = t0.elapsed().as_secs_f64();
     let summary = serde_json::json!({
         "case": case.name,
@@ -128,6 +204,9 @@ pub fn run_particles<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, w
         "kinetic_energy": sys.kinetic_energy(),
         "warnings": case.warnings,
     });
-    std::fs::write(dir.path("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    std::fs::write(
+        dir.path("summary.json"),
+        serde_json::to_string_pretty(&summary)?,
+    )?;
     Ok(dir.commit()?)
 }

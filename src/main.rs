@@ -9,7 +9,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "silo-verify", version, about = "DEM and continuum silo discharge, compared")]
+#[command(
+    name = "silo-verify",
+    version,
+    about = "DEM and continuum silo discharge, compared"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -86,12 +90,18 @@ fn real_main() -> Result<()> {
             let (cases, suites) = case::builtin_names();
             println!("cases:");
             for c in cases {
-                let d = load_case(c).map(|k| k.file.description).unwrap_or_else(|e| format!("INVALID: {e}"));
+                let d = load_case(c)
+                    .map(|k| k.file.description)
+                    .unwrap_or_else(|e| format!("INVALID: {e}"));
                 println!("  {c:<16} {d}");
             }
             println!("suites:");
             for s in suites {
-                let d = load_suite(s).ok().flatten().map(|(_, f)| f.description).unwrap_or_default();
+                let d = load_suite(s)
+                    .ok()
+                    .flatten()
+                    .map(|(_, f)| f.description)
+                    .unwrap_or_default();
                 println!("  {s:<16} {d}");
             }
         }
@@ -111,7 +121,14 @@ fn real_main() -> Result<()> {
                 );
             }
         }
-        Command::Run { target, out, threads, backend, packing_cache, quiet } => {
+        Command::Run {
+            target,
+            out,
+            threads,
+            backend,
+            packing_cache,
+            quiet,
+        } => {
             for b in backend.split(',') {
                 if b.trim() != "native-dem" {
                     bail!("backend `{b}` is not available yet (available: native-dem)");
@@ -119,7 +136,11 @@ fn real_main() -> Result<()> {
             }
             let (suite, cases) = resolve_target(&target)?;
             let opts = RunOptions {
-                threads: threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)),
+                threads: threads.unwrap_or_else(|| {
+                    std::thread::available_parallelism()
+                        .map(|n| n.get())
+                        .unwrap_or(1)
+                }),
                 quiet,
                 packing_cache: packing_cache.unwrap_or_else(|| out.join(".packings")),
                 out: out.clone(),
@@ -130,8 +151,10 @@ fn real_main() -> Result<()> {
                 for w in &c.warnings {
                     eprintln!("warning: {w}");
                 }
-                let dir = run_case(c, &opts).with_context(|| format!("case `{}` ({})", c.name, c.source))?;
-                let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+                let dir = run_case(c, &opts)
+                    .with_context(|| format!("case `{}` ({})", c.name, c.source))?;
+                let summary: serde_json::Value =
+                    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
                 print_result(&summary, &dir);
                 rows.push(summary);
             }
@@ -139,7 +162,13 @@ fn real_main() -> Result<()> {
                 write_suite_report(&out, &name, &rows)?;
             }
         }
-        Command::Bench { case, threads, steps, out, quiet } => {
+        Command::Bench {
+            case,
+            threads,
+            steps,
+            out,
+            quiet,
+        } => {
             let c = load_case(&case)?;
             let opts = RunOptions {
                 threads: 1,
@@ -148,12 +177,30 @@ fn real_main() -> Result<()> {
                 out,
                 command: command_line,
             };
-            let rows = silo_verify::bench::bench_discharge(&c, &opts, &threads, steps, steps / 10 + 10)?;
-            println!("native-dem discharge benchmark, case {} ({} particles at the opening)", c.name, rows.first().map(|r| r.particles).unwrap_or(0));
-            println!("{:>8} {:>8} {:>12} {:>22} {:>8}", "threads", "steps", "wall s", "particle-steps/s", "speedup");
-            let base = rows.first().map(|r| r.particle_steps_per_second).unwrap_or(1.0);
+            let rows =
+                silo_verify::bench::bench_discharge(&c, &opts, &threads, steps, steps / 10 + 10)?;
+            println!(
+                "native-dem discharge benchmark, case {} ({} particles at the opening)",
+                c.name,
+                rows.first().map(|r| r.particles).unwrap_or(0)
+            );
+            println!(
+                "{:>8} {:>8} {:>12} {:>22} {:>8}",
+                "threads", "steps", "wall s", "particle-steps/s", "speedup"
+            );
+            let base = rows
+                .first()
+                .map(|r| r.particle_steps_per_second)
+                .unwrap_or(1.0);
             for r in &rows {
-                println!("{:>8} {:>8} {:>12.3} {:>22.4e} {:>8.2}", r.threads, r.steps, r.wall_seconds, r.particle_steps_per_second, r.particle_steps_per_second / base);
+                println!(
+                    "{:>8} {:>8} {:>12.3} {:>22.4e} {:>8.2}",
+                    r.threads,
+                    r.steps,
+                    r.wall_seconds,
+                    r.particle_steps_per_second,
+                    r.particle_steps_per_second / base
+                );
             }
             println!("{}", serde_json::to_string(&rows)?);
         }
@@ -171,7 +218,12 @@ fn num(v: &serde_json::Value, path: &[&str]) -> f64 {
 
 fn print_result(s: &serde_json::Value, dir: &std::path::Path) {
     if s.get("discharge_rate").is_none() {
-        println!("{}: done in {:.1} s -> {}", s["case"].as_str().unwrap_or("?"), num(s, &["wall_seconds"]), dir.display());
+        println!(
+            "{}: done in {:.1} s -> {}",
+            s["case"].as_str().unwrap_or("?"),
+            num(s, &["wall_seconds"]),
+            dir.display()
+        );
         return;
     }
     println!(
@@ -192,7 +244,9 @@ fn print_result(s: &serde_json::Value, dir: &std::path::Path) {
 /// `OUT/suite-<name>.md` and `.json`: a table of the suite's rates, plus the power-law
 /// exponent of rate against orifice size when the suite varies it.
 fn write_suite_report(out: &std::path::Path, name: &str, rows: &[serde_json::Value]) -> Result<()> {
-    let mut md = format!("# Suite `{name}`\n\n| case | rate (particles/sqrt(d/g)) | rate (g/s) | Beverloo (g/s) | nu0 |\n|---|---|---|---|---|\n");
+    let mut md = format!(
+        "# Suite `{name}`\n\n| case | rate (particles/sqrt(d/g)) | rate (g/s) | Beverloo (g/s) | nu0 |\n|---|---|---|---|---|\n"
+    );
     let mut orifice = Vec::new();
     let mut rates = Vec::new();
     for s in rows {
@@ -206,23 +260,39 @@ fn write_suite_report(out: &std::path::Path, name: &str, rows: &[serde_json::Val
             num(s, &["beverloo_si", "value"]),
             num(s, &["solid_fraction_initial"]),
         );
-        if let Ok(c) = load_case(case) {
-            if let Some(silo) = &c.file.silo {
-                orifice.push(silo.orifice_size);
-                rates.push(num(s, &["discharge_rate", "value"]));
-            }
+        if let Some(silo) = load_case(case).ok().and_then(|c| c.file.silo) {
+            orifice.push(silo.orifice_size);
+            rates.push(num(s, &["discharge_rate", "value"]));
         }
     }
     let mut extra = serde_json::Map::new();
+    if let (Some(first), Some(last)) = (rates.first(), rates.last()) {
+        let change = (last - first) / first;
+        md += &format!(
+            "
+Rate change from the first to the last case: {:+.1} %\n",
+            100.0 * change
+        );
+        extra.insert(
+            "relative_change_first_to_last".into(),
+            serde_json::json!(change),
+        );
+    }
     let distinct = orifice.windows(2).any(|w| w[0] != w[1]);
-    if distinct {
-        if let Some((b, se)) = power_law_exponent(&orifice, &rates) {
-            md += &format!("\nFitted exponent of rate against orifice size: {b:.2} ± {se:.2} (paper Figure 5a: 2.4; Beverloo: 2.5 in D - k d)\n");
-            extra.insert("orifice_exponent".into(), serde_json::json!({"value": b, "stderr": se}));
-        }
+    if distinct && let Some((b, se)) = power_law_exponent(&orifice, &rates) {
+        md += &format!(
+            "\nFitted exponent of rate against orifice size: {b:.2} ± {se:.2} (paper Figure 5a: 2.4; Beverloo: 2.5 in D - k d)\n"
+        );
+        extra.insert(
+            "orifice_exponent".into(),
+            serde_json::json!({"value": b, "stderr": se}),
+        );
     }
     let json = serde_json::json!({"suite": name, "runs": rows, "derived": extra});
-    silo_verify::output::write_atomic(&out.join(format!("suite-{name}.json")), serde_json::to_string_pretty(&json)?.as_bytes())?;
+    silo_verify::output::write_atomic(
+        &out.join(format!("suite-{name}.json")),
+        serde_json::to_string_pretty(&json)?.as_bytes(),
+    )?;
     silo_verify::output::write_atomic(&out.join(format!("suite-{name}.md")), md.as_bytes())?;
     print!("{md}");
     Ok(())

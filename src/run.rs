@@ -2,10 +2,14 @@
 //! `OUT/<case>/native-dem/` atomically (see `output::AtomicDir`).
 
 use crate::analysis::ParticleFrame;
-use crate::analysis::discharge::{DischargeCurve, RateFit, RateWindow, beverloo_rate, fit_discharge_rate};
+use crate::analysis::discharge::{
+    DischargeCurve, RateFit, RateWindow, beverloo_rate, fit_discharge_rate,
+};
 use crate::analysis::fields::{SlabField, SlabGrid, SlabSums, box_solid_fraction};
 use crate::case::{Case, Scene, default_discharge, default_fill};
-use crate::dem::silo::{self, DischargeHooks, DischargeSpec, FillSpec, Materials, Progress, SiloSpec};
+use crate::dem::silo::{
+    self, DischargeHooks, DischargeSpec, FillSpec, Materials, Progress, SiloSpec,
+};
 use crate::dem::{ContactModel, Particles, V3};
 use crate::output::{AtomicDir, h5, svg, vtk, write_atomic};
 use anyhow::{Context, Result, bail};
@@ -214,7 +218,8 @@ fn packing_csv(p: &Particles) -> String {
 }
 
 fn read_packing(path: &Path) -> Result<Particles> {
-    let mut rdr = csv::Reader::from_path(path).with_context(|| format!("reading packing {}", path.display()))?;
+    let mut rdr = csv::Reader::from_path(path)
+        .with_context(|| format!("reading packing {}", path.display()))?;
     let mut p = Particles::default();
     for (line, rec) in rdr.records().enumerate() {
         let rec = rec.with_context(|| format!("{}: row {}", path.display(), line + 2))?;
@@ -224,9 +229,20 @@ fn read_packing(path: &Path) -> Result<Particles> {
             .collect::<std::result::Result<_, _>>()
             .with_context(|| format!("{}: row {}: not a number", path.display(), line + 2))?;
         if v.len() != 12 {
-            bail!("{}: row {}: expected 12 columns ({PACKING_HEADER})", path.display(), line + 2);
+            bail!(
+                "{}: row {}: expected 12 columns ({PACKING_HEADER})",
+                path.display(),
+                line + 2
+            );
         }
-        p.push(v[0] as u32, V3::new(v[1], v[2], v[3]), V3::new(v[4], v[5], v[6]), V3::new(v[7], v[8], v[9]), v[10], v[11]);
+        p.push(
+            v[0] as u32,
+            V3::new(v[1], v[2], v[3]),
+            V3::new(v[4], v[5], v[6]),
+            V3::new(v[7], v[8], v[9]),
+            v[10],
+            v[11],
+        );
     }
     Ok(p)
 }
@@ -261,7 +277,10 @@ impl ProgressUi {
             self.bar.set_length((p.end_time * 100.0).max(1.0) as u64);
         }
         self.bar.set_position((p.time * 100.0) as u64);
-        self.bar.set_message(format!("{} t={:.1} particles={}", p.phase, p.time, p.particles));
+        self.bar.set_message(format!(
+            "{} t={:.1} particles={}",
+            p.phase, p.time, p.particles
+        ));
     }
     pub fn finish(&self) {
         self.bar.finish_and_clear();
@@ -275,7 +294,9 @@ pub fn run_case(case: &Case, opts: &RunOptions) -> Result<PathBuf> {
         .build()
         .context("starting the thread pool")?;
     pool.install(|| match case.file.scene {
-        Scene::Silo => crate::with_contact_models!(case.contact, |pair, wall| run_silo(case, opts, pair, wall)),
+        Scene::Silo => {
+            crate::with_contact_models!(case.contact, |pair, wall| run_silo(case, opts, pair, wall))
+        }
         Scene::Particles => crate::with_contact_models!(case.contact, |pair, wall| {
             crate::explicit::run_particles(case, opts, pair, wall)
         }),
@@ -305,7 +326,13 @@ pub fn settled_packing<M: ContactModel>(
     if cache_file.is_file() && info_file.is_file() {
         let info: FillInfo = serde_json::from_str(&std::fs::read_to_string(&info_file)?)
             .with_context(|| format!("reading {}", info_file.display()))?;
-        return Ok((read_packing(&cache_file)?, FillInfo { reused_from_cache: true, ..info }));
+        return Ok((
+            read_packing(&cache_file)?,
+            FillInfo {
+                reused_from_cache: true,
+                ..info
+            },
+        ));
     }
     let fr = silo::fill(spec, fill_spec, mat, &mut |p| ui.update(p))?;
     let info = FillInfo {
@@ -345,33 +372,63 @@ fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -
         ));
     }
     // Core solid fraction: 3 d from the side walls and plate, 3 d below the free surface.
-    let frame0 = {
-        let mut f = ParticleFrame::default();
-        f.pos = packing.pos.clone();
-        f.radius = packing.radius.clone();
-        f.mass = packing.mass.clone();
-        f.id = packing.id.clone();
-        f
+    let frame0 = ParticleFrame {
+        pos: packing.pos.clone(),
+        radius: packing.radius.clone(),
+        mass: packing.mass.clone(),
+        id: packing.id.clone(),
+        ..Default::default()
     };
     let mut zs: Vec<f64> = packing.pos.iter().map(|x| x.z).collect();
     zs.sort_by(f64::total_cmp);
-    let surface = zs.get(zs.len().saturating_sub(1 + zs.len() / 100)).copied().unwrap_or(0.0);
-    let region = [[3.0, 3.0, 3.0], [spec.width[0] - 3.0, spec.width[1] - 3.0, (surface - 3.0).max(4.0)]];
+    let surface = zs
+        .get(zs.len().saturating_sub(1 + zs.len() / 100))
+        .copied()
+        .unwrap_or(0.0);
+    let region = [
+        [3.0, 3.0, 3.0],
+        [
+            spec.width[0] - 3.0,
+            spec.width[1] - 3.0,
+            (surface - 3.0).max(4.0),
+        ],
+    ];
     let solid_fraction = box_solid_fraction(&frame0, region[0], region[1]);
     // 2. Beverloo, in reference-particle masses per sqrt(d/g) (rho_s in m/d^3, g = 1).
     let bev = &case.file.beverloo;
     let m_ref = spec.reference_mass();
-    let bev_rate = beverloo_rate(bev.c, bev.k, bev.bulk_fraction * spec.density, 1.0, spec.orifice_size, spec.diameter)
-        .map(|r| r / m_ref);
+    let bev_rate = beverloo_rate(
+        bev.c,
+        bev.k,
+        bev.bulk_fraction * spec.density,
+        1.0,
+        spec.orifice_size,
+        spec.diameter,
+    )
+    .map(|r| r / m_ref);
     let initial_mass: f64 = packing.mass.iter().sum();
     let t_est = bev_rate.map(|r| initial_mass / m_ref / r).unwrap_or(200.0);
     dspec.snapshot_interval = (t_est / 80.0).max(case.dt);
     // 3. Discharge with analysis sampling.
     let h = case.file.output.bin;
     let mid = 0.5 * spec.width[1];
-    let grid = SlabGrid::covering(0.0, spec.width[0], h, 0.0, spec.height, h, mid - 0.5 * h, mid + 0.5 * h);
+    let grid = SlabGrid::covering(
+        (0.0, spec.width[0]),
+        h,
+        (0.0, spec.height),
+        h,
+        (mid - 0.5 * h, mid + 0.5 * h),
+    );
     let pz = case.file.output.profile_height;
-    let pgrid = SlabGrid::covering(0.0, spec.width[0], case.file.output.profile_bin, pz - 1.0, pz + 1.0, 2.0, mid - 1.0, mid + 1.0);
+    // Figure 7b: a 2 d thick layer centred `profile_height` above the plate, in the
+    // 2 d thick midplane slab.
+    let pgrid = SlabGrid::covering(
+        (0.0, spec.width[0]),
+        case.file.output.profile_bin,
+        (pz - 1.0, pz + 1.0),
+        2.0,
+        (mid - 1.0, mid + 1.0),
+    );
     let mut samples: Vec<Sample> = Vec::new();
     let mut snaps: Vec<ParticleFrame> = Vec::new();
     let t_dis = Instant::now();
@@ -386,7 +443,11 @@ fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -
                 m.accumulate(f);
                 let mut p = SlabSums::new(pgrid);
                 p.accumulate(f);
-                samples.push(Sample { time: f.time, midplane: m, profile: p });
+                samples.push(Sample {
+                    time: f.time,
+                    midplane: m,
+                    profile: p,
+                });
             },
             on_snapshot: &mut |f| snaps.push(f.clone()),
             on_progress: &mut |p| ui.update(p),
@@ -396,10 +457,14 @@ fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -
     ui.finish();
     // 4. Observables.
     let curve = DischargeCurve::from_events(result.events.iter().map(|e| (e.time, e.mass)));
-    let fit = fit_discharge_rate(&curve, initial_mass, rule).map_err(|e| anyhow::anyhow!("{}: {e}", case.source))?;
+    let fit = fit_discharge_rate(&curve, initial_mass, rule)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", case.source))?;
     let mut mid_sum = SlabSums::new(grid);
     let mut prof_sum = SlabSums::new(pgrid);
-    for s in samples.iter().filter(|s| s.time >= fit.t_start && s.time <= fit.t_end) {
+    for s in samples
+        .iter()
+        .filter(|s| s.time >= fit.t_start && s.time <= fit.t_end)
+    {
         add_sums(&mut mid_sum, &s.midplane);
         add_sums(&mut prof_sum, &s.profile);
     }
@@ -409,7 +474,8 @@ fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -
         silo::EndReason::Stalled => curve.time.last().copied().unwrap_or(result.end_time),
         _ => result.end_time,
     };
-    if result.end_reason != silo::EndReason::Stalled && result.end_reason != silo::EndReason::Empty {
+    if result.end_reason != silo::EndReason::Stalled && result.end_reason != silo::EndReason::Empty
+    {
         warnings.push(format!(
             "discharge ended by {:?} at t = {:.1}, before the flow stopped: T_d (and the snapshot times) refer to this shortened run",
             result.end_reason, result.end_time
@@ -428,12 +494,29 @@ fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -
         initial_mass,
         &midplane,
         &profile,
-        &[("case", case.name.clone()), ("backend", "native-dem".into()), ("case_hash", case.hash.clone())],
+        &[
+            ("case", case.name.clone()),
+            ("backend", "native-dem".into()),
+            ("case_hash", case.hash.clone()),
+        ],
     )
     .map_err(|e| anyhow::anyhow!("writing fields.h5: {e}"))?;
     let snapshots = write_snapshots(&dir, &snaps, discharge_time, &case.file.output.snapshots)?;
-    write_plots(&dir, case, &curve, initial_mass, &fit, bev_rate, m_ref, &midplane, &profile)?;
-    std::fs::write(dir.path("case.toml"), toml::to_string(&case.file).unwrap_or_default())?;
+    write_plots(
+        &dir,
+        case,
+        &curve,
+        initial_mass,
+        &fit,
+        bev_rate,
+        m_ref,
+        &midplane,
+        &profile,
+    )?;
+    std::fs::write(
+        dir.path("case.toml"),
+        toml::to_string(&case.file).unwrap_or_default(),
+    )?;
     let wall_seconds = t_start.elapsed().as_secs_f64();
     let summary = SiloSummary {
         case: case.name.clone(),
@@ -484,11 +567,16 @@ fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -
         snapshots,
         si_particle: format!(
             "{} mm, {} g/cm3, g = {} m/s2",
-            case.file.physical.diameter_mm, case.file.physical.density_g_cm3, case.file.physical.g_m_s2
+            case.file.physical.diameter_mm,
+            case.file.physical.density_g_cm3,
+            case.file.physical.g_m_s2
         ),
         warnings,
     };
-    std::fs::write(dir.path("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    std::fs::write(
+        dir.path("summary.json"),
+        serde_json::to_string_pretty(&summary)?,
+    )?;
     Ok(dir.commit()?)
 }
 
@@ -505,7 +593,11 @@ fn add_sums(acc: &mut SlabSums, s: &SlabSums) {
 
 fn write_discharge_csv(path: &Path, curve: &DischargeCurve, m0: f64) -> Result<()> {
     let mut w = csv::Writer::from_path(path)?;
-    w.write_record(["time_sqrt_d_g", "discharged_mass_fraction", "discharged_particles"])?;
+    w.write_record([
+        "time_sqrt_d_g",
+        "discharged_mass_fraction",
+        "discharged_particles",
+    ])?;
     w.write_record(["0", "0", "0"])?;
     for (k, (t, m)) in curve.time.iter().zip(&curve.mass).enumerate() {
         w.write_record([t.to_string(), (m / m0).to_string(), (k + 1).to_string()])?;
@@ -522,23 +614,36 @@ fn write_field_csv(path: &Path, f: &SlabField) -> Result<()> {
         for (i, x) in xs.iter().enumerate() {
             let b = k * f.grid.nx + i;
             let v = f.vel[b];
-            w.write_record([x, z, &v[0], &v[1], &v[2], &sp[b], &f.solid_fraction[b]].map(|x| x.to_string()))?;
+            w.write_record(
+                [x, z, &v[0], &v[1], &v[2], &sp[b], &f.solid_fraction[b]].map(|x| x.to_string()),
+            )?;
         }
     }
     w.flush()?;
     Ok(())
 }
 
-fn write_snapshots(dir: &AtomicDir, snaps: &[ParticleFrame], t_d: f64, fractions: &[f64]) -> Result<Vec<SnapshotInfo>> {
+fn write_snapshots(
+    dir: &AtomicDir,
+    snaps: &[ParticleFrame],
+    t_d: f64,
+    fractions: &[f64],
+) -> Result<Vec<SnapshotInfo>> {
     std::fs::create_dir_all(dir.path("snapshots"))?;
     let mut out = Vec::new();
     let mut pvd = Vec::new();
     for &frac in fractions {
         let target = frac * t_d;
-        let Some(f) = snaps.iter().min_by(|a, b| (a.time - target).abs().total_cmp(&(b.time - target).abs())) else {
+        let Some(f) = snaps
+            .iter()
+            .min_by(|a, b| (a.time - target).abs().total_cmp(&(b.time - target).abs()))
+        else {
             continue;
         };
-        let file = format!("snapshots/particles_{:04}.vtp", (frac * 1000.0).round() as u32);
+        let file = format!(
+            "snapshots/particles_{:04}.vtp",
+            (frac * 1000.0).round() as u32
+        );
         std::fs::write(dir.path(&file), vtk::particles_vtp(f))?;
         pvd.push((f.time, file.clone()));
         out.push(SnapshotInfo {
@@ -565,25 +670,56 @@ fn write_plots(
 ) -> Result<()> {
     let frac: Vec<f64> = curve.mass.iter().map(|m| m / m0).collect();
     let fit_x = [fit.t_start, fit.t_end];
-    let fit_y = [fit.fraction_start, fit.fraction_start + fit.value * (fit.t_end - fit.t_start) / m0];
+    let fit_y = [
+        fit.fraction_start,
+        fit.fraction_start + fit.value * (fit.t_end - fit.t_start) / m0,
+    ];
     let bev_x = [fit.t_start, fit.t_end];
-    let bev_y = bev_rate.map(|r| [fit.fraction_start, fit.fraction_start + r * m_ref * (fit.t_end - fit.t_start) / m0]);
+    let bev_y = bev_rate.map(|r| {
+        [
+            fit.fraction_start,
+            fit.fraction_start + r * m_ref * (fit.t_end - fit.t_start) / m0,
+        ]
+    });
     let mut series = vec![
-        svg::Series { label: "native DEM", x: &curve.time, y: &frac, dashed: false },
-        svg::Series { label: "fitted rate (window)", x: &fit_x, y: &fit_y, dashed: true },
+        svg::Series {
+            label: "native DEM",
+            x: &curve.time,
+            y: &frac,
+            dashed: false,
+        },
+        svg::Series {
+            label: "fitted rate (window)",
+            x: &fit_x,
+            y: &fit_y,
+            dashed: true,
+        },
     ];
     if let Some(by) = bev_y.as_ref() {
-        series.push(svg::Series { label: "Beverloo slope", x: &bev_x, y: by, dashed: true });
+        series.push(svg::Series {
+            label: "Beverloo slope",
+            x: &bev_x,
+            y: by,
+            dashed: true,
+        });
     }
     std::fs::write(
         dir.path("discharge.svg"),
-        svg::line_chart(&format!("{}: discharged mass (paper Fig. 2/4/5)", case.name), "t / sqrt(d/g)", "m_d / m_0", &series),
+        svg::line_chart(
+            &format!("{}: discharged mass (paper Fig. 2/4/5)", case.name),
+            "t / sqrt(d/g)",
+            "m_d / m_0",
+            &series,
+        ),
     )?;
     let g = &midplane.grid;
     std::fs::write(
         dir.path("midplane_speed.svg"),
         svg::heat_map(
-            &format!("{}: midplane |v| during steady discharge (paper Fig. 3)", case.name),
+            &format!(
+                "{}: midplane |v| during steady discharge (paper Fig. 3)",
+                case.name
+            ),
             "|v| / sqrt(g d)",
             g.nx,
             g.nz,
@@ -597,10 +733,18 @@ fn write_plots(
     std::fs::write(
         dir.path("outlet_profile.svg"),
         svg::line_chart(
-            &format!("{}: v_z at {} d above the orifice (paper Fig. 7b)", case.name, case.file.output.profile_height),
+            &format!(
+                "{}: v_z at {} d above the orifice (paper Fig. 7b)",
+                case.name, case.file.output.profile_height
+            ),
             "x / d",
             "v_z / sqrt(g d)",
-            &[svg::Series { label: "native DEM", x: &px, y: &pv, dashed: false }],
+            &[svg::Series {
+                label: "native DEM",
+                x: &px,
+                y: &pv,
+                dashed: false,
+            }],
         ),
     )?;
     Ok(())

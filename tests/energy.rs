@@ -13,8 +13,16 @@ fn gas(n_side: usize, gravity: V3, seed: u64) -> System<LinearSpringDashpot> {
     for i in 0..n_side {
         for j in 0..n_side {
             for k in 0..n_side {
-                let x = V3::new(0.8 + 1.6 * i as f64, 0.8 + 1.6 * j as f64, 0.8 + 1.6 * k as f64);
-                let v = V3::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0));
+                let x = V3::new(
+                    0.8 + 1.6 * i as f64,
+                    0.8 + 1.6 * j as f64,
+                    0.8 + 1.6 * k as f64,
+                );
+                let v = V3::new(
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                    rng.gen_range(-1.0..1.0),
+                );
                 p.push(id, x, v, V3::zeros(), 0.5, 1.0);
                 id += 1;
             }
@@ -31,7 +39,15 @@ fn gas(n_side: usize, gravity: V3, seed: u64) -> System<LinearSpringDashpot> {
         plane(V3::new(0.0, 0.0, l), -V3::z(), 0.0),
     ];
     let tc = contact::linear_contact_time(2.0e5, 0.5, 0.0);
-    System::new(p, model, 0.0, walls, vec![wall], config(tc / 50.0, gravity, V3::zeros(), V3::new(l, l, l))).unwrap()
+    System::new(
+        p,
+        model,
+        0.0,
+        walls,
+        vec![wall],
+        config(tc / 50.0, gravity, V3::zeros(), V3::new(l, l, l)),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -47,7 +63,10 @@ fn elastic_frictionless_gas_conserves_energy() {
             worst = worst.max((total_energy(&s) - e0).abs() / e0);
         }
     }
-    assert!(collisions_seen > 200, "too few collisions to test anything: {collisions_seen}");
+    assert!(
+        collisions_seen > 200,
+        "too few collisions to test anything: {collisions_seen}"
+    );
     assert!(worst < 2e-3, "relative energy error {worst:.3e}");
 }
 

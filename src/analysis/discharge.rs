@@ -125,7 +125,11 @@ pub fn fit_discharge_rate(
         .map(|b| {
             let (a, c) = (t0 + b as f64 * dtb, t0 + (b + 1) as f64 * dtb);
             // the window's end point is included in its last block
-            let mc = if b + 1 == blocks { curve.mass_at(t1) } else { curve.mass_at(c) };
+            let mc = if b + 1 == blocks {
+                curve.mass_at(t1)
+            } else {
+                curve.mass_at(c)
+            };
             (mc - curve.mass_at(a)) / dtb
         })
         .collect();
@@ -148,7 +152,14 @@ pub fn fit_discharge_rate(
 
 /// Beverloo's correlation (paper eq 27): `ṁ = C ρ_b g^(1/2) (D − k d)^(5/2)`.
 /// Any consistent units; returns `None` when `D ≤ k d` (no flow predicted).
-pub fn beverloo_rate(c: f64, k: f64, bulk_density: f64, g: f64, orifice: f64, d: f64) -> Option<f64> {
+pub fn beverloo_rate(
+    c: f64,
+    k: f64,
+    bulk_density: f64,
+    g: f64,
+    orifice: f64,
+    d: f64,
+) -> Option<f64> {
     let eff = orifice - k * d;
     (eff > 0.0).then(|| c * bulk_density * g.sqrt() * eff.powf(2.5))
 }
@@ -168,7 +179,11 @@ pub fn power_law_exponent(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
     let b = sxy / sxx;
     let a = my - b * mx;
     let se = if n > 2 {
-        let rss: f64 = lx.iter().zip(&ly).map(|(u, v)| (v - a - b * u).powi(2)).sum();
+        let rss: f64 = lx
+            .iter()
+            .zip(&ly)
+            .map(|(u, v)| (v - a - b * u).powi(2))
+            .sum();
         (rss / (n - 2) as f64 / sxx).sqrt()
     } else {
         0.0
@@ -192,7 +207,10 @@ mod tests {
         // one particle of unit mass every 0.03 time units: rate 33.33
         let curve = DischargeCurve::from_events((1..=1000).map(|k| (k as f64 * 0.03, 1.0)));
         let fit = fit_discharge_rate(&curve, 1000.0, RateWindow::default()).unwrap();
-        assert!((fit.value - 1.0 / 0.03).abs() / (1.0 / 0.03) < 0.01, "{fit:?}");
+        assert!(
+            (fit.value - 1.0 / 0.03).abs() / (1.0 / 0.03) < 0.01,
+            "{fit:?}"
+        );
         assert!(fit.stderr < 0.5);
     }
 

@@ -22,8 +22,15 @@ pub struct SlabGrid {
 }
 
 impl SlabGrid {
-    /// Bins covering `[x0, x1] × [z0, z1]` at spacing about `dx`, `dz` (whole bins).
-    pub fn covering(x0: f64, x1: f64, dx: f64, z0: f64, z1: f64, dz: f64, y_lo: f64, y_hi: f64) -> Self {
+    /// Bins covering `x = [x0, x1]`, `z = [z0, z1]` at spacing about `dx`, `dz` (whole
+    /// bins), for particles with `y` in `[y_lo, y_hi)`.
+    pub fn covering(
+        (x0, x1): (f64, f64),
+        dx: f64,
+        (z0, z1): (f64, f64),
+        dz: f64,
+        (y_lo, y_hi): (f64, f64),
+    ) -> Self {
         let nx = ((x1 - x0) / dx).round().max(1.0) as usize;
         let nz = ((z1 - z0) / dz).round().max(1.0) as usize;
         SlabGrid {
@@ -38,10 +45,14 @@ impl SlabGrid {
         }
     }
     pub fn x_centres(&self) -> Vec<f64> {
-        (0..self.nx).map(|i| self.x0 + (i as f64 + 0.5) * self.dx).collect()
+        (0..self.nx)
+            .map(|i| self.x0 + (i as f64 + 0.5) * self.dx)
+            .collect()
     }
     pub fn z_centres(&self) -> Vec<f64> {
-        (0..self.nz).map(|k| self.z0 + (k as f64 + 0.5) * self.dz).collect()
+        (0..self.nz)
+            .map(|k| self.z0 + (k as f64 + 0.5) * self.dz)
+            .collect()
     }
     fn bin(&self, x: f64, y: f64, z: f64) -> Option<usize> {
         if y < self.y_lo || y >= self.y_hi {
@@ -103,9 +114,7 @@ impl SlabSums {
         let denom = self.grid.bin_volume() * self.frames.max(1) as f64;
         for b in 0..n {
             if self.mass[b] > 0.0 {
-                for ax in 0..3 {
-                    vel[b][ax] = self.momentum[b][ax] / self.mass[b];
-                }
+                vel[b] = self.momentum[b].map(|p| p / self.mass[b]);
             }
             solid_fraction[b] = self.volume[b] / denom;
         }
@@ -154,13 +163,21 @@ mod tests {
 
     #[test]
     fn mass_weighted_velocity_and_fraction() {
-        let grid = SlabGrid::covering(0.0, 4.0, 2.0, 0.0, 2.0, 2.0, 0.0, 2.0);
+        let grid = SlabGrid::covering((0.0, 4.0), 2.0, (0.0, 2.0), 2.0, (0.0, 2.0));
         let mut s = SlabSums::new(grid);
         let f = ParticleFrame {
             time: 0.0,
             id: vec![0, 1, 2],
-            pos: vec![V3::new(0.5, 1.0, 1.0), V3::new(1.5, 1.0, 1.0), V3::new(3.0, 5.0, 1.0)],
-            vel: vec![V3::new(0.0, 0.0, -1.0), V3::new(0.0, 0.0, -3.0), V3::zeros()],
+            pos: vec![
+                V3::new(0.5, 1.0, 1.0),
+                V3::new(1.5, 1.0, 1.0),
+                V3::new(3.0, 5.0, 1.0),
+            ],
+            vel: vec![
+                V3::new(0.0, 0.0, -1.0),
+                V3::new(0.0, 0.0, -3.0),
+                V3::zeros(),
+            ],
             omega: vec![V3::zeros(); 3],
             radius: vec![0.5; 3],
             mass: vec![1.0, 3.0, 1.0],

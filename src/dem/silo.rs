@@ -8,10 +8,10 @@
 //! Discharge: the orifice opens at t = 0 and particles whose centre falls
 //! `removal_depth` below the plate are removed and counted.
 
+use super::V3;
 use super::contact::ContactModel;
 use super::system::{Domain, Particles, RemovalEvent, System, SystemConfig, SystemError};
 use super::walls::{Orifice, OrificeShape, Wall, WallShape};
-use super::V3;
 use crate::analysis::ParticleFrame;
 use rand::{Rng, SeedableRng};
 
@@ -198,8 +198,8 @@ impl SiloSpec {
                     if id as usize >= self.particles {
                         break 'fill;
                     }
-                    let d = self.diameter
-                        * (1.0 + self.diameter_spread * rng.gen_range(-1.0..=1.0));
+                    let d =
+                        self.diameter * (1.0 + self.diameter_spread * rng.gen_range(-1.0..=1.0));
                     let mut x = V3::new(
                         margin + ix as f64 * s,
                         margin + iy as f64 * s,

@@ -13,9 +13,9 @@
 //! torque and I = 2/5 m a²). Contact history (eq A.4) is advanced with the half-step
 //! velocities, as in LAMMPS/LIGGGHTS.
 
+use super::V3;
 use super::contact::{ContactKinematics, ContactModel, contact_force};
 use super::walls::{Wall, WallShape};
-use super::V3;
 use rayon::prelude::*;
 
 /// Particle state, structure of arrays. Index order changes at rebuilds; `id` is stable.
@@ -171,7 +171,11 @@ impl CellGrid {
         for ax in 0..3 {
             n[ax] = ((len[ax] / cutoff).floor() as usize).clamp(1, 1 << 10);
         }
-        let size = V3::new(len.x / n[0] as f64, len.y / n[1] as f64, len.z / n[2] as f64);
+        let size = V3::new(
+            len.x / n[0] as f64,
+            len.y / n[1] as f64,
+            len.z / n[2] as f64,
+        );
         CellGrid {
             n,
             size,
@@ -253,7 +257,11 @@ pub enum SystemError {
     #[error(
         "periodic axis {axis} is {length:.3} d long, shorter than 3 neighbour cells of {cutoff:.3} d; make the box longer or the skin smaller"
     )]
-    PeriodicTooShort { axis: usize, length: f64, cutoff: f64 },
+    PeriodicTooShort {
+        axis: usize,
+        length: f64,
+        cutoff: f64,
+    },
     #[error("time step must be positive and finite, got {0}")]
     BadTimeStep(f64),
 }
@@ -392,7 +400,7 @@ impl<M: ContactModel> System<M> {
         let ncell = self.grid.count();
         let mut cell_of = vec![usize::MAX; n_old];
         let mut counts = vec![0u32; ncell + 1];
-        for i in 0..n_old {
+        for (i, cell) in cell_of.iter_mut().enumerate() {
             let x = &self.particles.pos[i];
             if x.z < zmin {
                 self.removed.push(RemovalEvent {
@@ -403,7 +411,7 @@ impl<M: ContactModel> System<M> {
                 continue;
             }
             let c = self.grid.index(self.grid.coords(x));
-            cell_of[i] = c;
+            *cell = c;
             counts[c + 1] += 1;
         }
         for c in 0..ncell {
@@ -425,7 +433,11 @@ impl<M: ContactModel> System<M> {
         let old = std::mem::take(&mut self.wall_hist);
         self.wall_hist = order
             .iter()
-            .flat_map(|&o| old[o as usize * stride..(o as usize + 1) * stride].iter().copied())
+            .flat_map(|&o| {
+                old[o as usize * stride..(o as usize + 1) * stride]
+                    .iter()
+                    .copied()
+            })
             .collect();
         // 3. pairs, with history looked up in the old list by old indices.
         let old = std::mem::take(&mut self.nl);
@@ -603,7 +615,9 @@ impl<M: ContactModel> System<M> {
     /// forever, so rotational energy never decays to zero).
     pub fn translational_kinetic_energy(&self) -> f64 {
         let p = &self.particles;
-        (0..p.len()).map(|i| 0.5 * p.mass[i] * p.vel[i].norm_squared()).sum()
+        (0..p.len())
+            .map(|i| 0.5 * p.mass[i] * p.vel[i].norm_squared())
+            .sum()
     }
 
     /// Gravitational potential energy relative to the origin, m g d.
@@ -643,7 +657,11 @@ impl<M: ContactModel> System<M> {
 
     /// Number of touching pairs (contacts with positive overlap).
     pub fn contact_count(&self) -> usize {
-        self.nl.state.iter().filter(|s| s.force != V3::zeros()).count()
+        self.nl
+            .state
+            .iter()
+            .filter(|s| s.force != V3::zeros())
+            .count()
     }
 
     /// Sets the interparticle friction (e.g. after a frictionless fill).

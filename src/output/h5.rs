@@ -7,11 +7,21 @@ use hdf5_metno as hdf5;
 use std::path::Path;
 
 fn attr_str(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
-    let v: hdf5::types::VarLenUnicode = value.parse().map_err(|_| hdf5::Error::from("bad attribute"))?;
-    loc.new_attr::<hdf5::types::VarLenUnicode>().create(name)?.write_scalar(&v)
+    let v: hdf5::types::VarLenUnicode = value
+        .parse()
+        .map_err(|_| hdf5::Error::from("bad attribute"))?;
+    loc.new_attr::<hdf5::types::VarLenUnicode>()
+        .create(name)?
+        .write_scalar(&v)
 }
 
-fn dataset(group: &hdf5::Group, name: &str, shape: &[usize], data: &[f64], unit: &str) -> hdf5::Result<()> {
+fn dataset(
+    group: &hdf5::Group,
+    name: &str,
+    shape: &[usize],
+    data: &[f64],
+    unit: &str,
+) -> hdf5::Result<()> {
     let ds = group.new_dataset::<f64>().shape(shape).create(name)?;
     ds.write_raw(data)?;
     attr_str(&ds, "unit", unit)
@@ -31,7 +41,11 @@ pub fn write_fields(
     for (k, v) in meta {
         attr_str(&f, k, v)?;
     }
-    attr_str(&f, "units", "reduced: length d, time sqrt(d/g), velocity sqrt(g d)")?;
+    attr_str(
+        &f,
+        "units",
+        "reduced: length d, time sqrt(d/g), velocity sqrt(g d)",
+    )?;
     let g = f.create_group("discharge")?;
     dataset(&g, "time", &[curve.time.len()], &curve.time, "sqrt(d/g)")?;
     let frac: Vec<f64> = curve.mass.iter().map(|m| m / initial_mass).collect();
@@ -48,7 +62,11 @@ pub fn write_fields(
         dataset(&g, "speed", &[nz, nx], &fld.speed(), "sqrt(g d)")?;
         dataset(&g, "solid_fraction", &[nz, nx], &fld.solid_fraction, "1")?;
         attr_str(&g, "frames", &fld.frames.to_string())?;
-        attr_str(&g, "y_slab", &format!("[{}, {})", fld.grid.y_lo, fld.grid.y_hi))?;
+        attr_str(
+            &g,
+            "y_slab",
+            &format!("[{}, {})", fld.grid.y_lo, fld.grid.y_hi),
+        )?;
     }
     Ok(())
 }

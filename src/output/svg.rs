@@ -9,7 +9,9 @@ const ML: f64 = 70.0;
 const MR: f64 = 20.0;
 const MT: f64 = 40.0;
 const MB: f64 = 55.0;
-const COLOURS: [&str; 6] = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf"];
+const COLOURS: [&str; 6] = [
+    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf",
+];
 
 /// One line of a chart; `dashed` lines are reference curves (e.g. Beverloo).
 pub struct Series<'a> {
@@ -23,7 +25,11 @@ fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
     let span = (hi - lo).abs().max(1e-12);
     let raw = span / 5.0;
     let mag = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * mag).find(|s| span / s <= 6.0).unwrap_or(mag * 10.0);
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| span / s <= 6.0)
+        .unwrap_or(mag * 10.0);
     let mut t = (lo / step).ceil() * step;
     let mut out = Vec::new();
     while t <= hi + 1e-9 * span {
@@ -35,29 +41,68 @@ fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
 
 fn header(title: &str) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif" font-size="12">"#);
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif" font-size="12">"#
+    );
     let _ = writeln!(s, r#"<rect width="{W}" height="{H}" fill="white"/>"#);
-    let _ = writeln!(s, r#"<text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#, W / 2.0, esc(title));
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#,
+        W / 2.0,
+        esc(title)
+    );
     s
 }
 
 fn esc(t: &str) -> String {
-    t.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    t.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 fn axes(s: &mut String, x: (f64, f64), y: (f64, f64), xlabel: &str, ylabel: &str) {
     let (pw, ph) = (W - ML - MR, H - MT - MB);
-    let _ = writeln!(s, r#"<rect x="{ML}" y="{MT}" width="{pw}" height="{ph}" fill="none" stroke="black"/>"#);
+    let _ = writeln!(
+        s,
+        r#"<rect x="{ML}" y="{MT}" width="{pw}" height="{ph}" fill="none" stroke="black"/>"#
+    );
     for t in nice_ticks(x.0, x.1) {
         let px = ML + (t - x.0) / (x.1 - x.0) * pw;
-        let _ = writeln!(s, r#"<line x1="{px}" y1="{}" x2="{px}" y2="{}" stroke="black"/><text x="{px}" y="{}" text-anchor="middle">{}</text>"#, MT + ph, MT + ph + 5.0, MT + ph + 18.0, fmt_tick(t));
+        let _ = writeln!(
+            s,
+            r#"<line x1="{px}" y1="{}" x2="{px}" y2="{}" stroke="black"/><text x="{px}" y="{}" text-anchor="middle">{}</text>"#,
+            MT + ph,
+            MT + ph + 5.0,
+            MT + ph + 18.0,
+            fmt_tick(t)
+        );
     }
     for t in nice_ticks(y.0, y.1) {
         let py = MT + ph - (t - y.0) / (y.1 - y.0) * ph;
-        let _ = writeln!(s, r#"<line x1="{}" y1="{py}" x2="{ML}" y2="{py}" stroke="black"/><text x="{}" y="{}" text-anchor="end">{}</text>"#, ML - 5.0, ML - 8.0, py + 4.0, fmt_tick(t));
+        let _ = writeln!(
+            s,
+            r#"<line x1="{}" y1="{py}" x2="{ML}" y2="{py}" stroke="black"/><text x="{}" y="{}" text-anchor="end">{}</text>"#,
+            ML - 5.0,
+            ML - 8.0,
+            py + 4.0,
+            fmt_tick(t)
+        );
     }
-    let _ = writeln!(s, r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#, ML + pw / 2.0, H - 12.0, esc(xlabel));
-    let _ = writeln!(s, r#"<text x="16" y="{}" text-anchor="middle" transform="rotate(-90 16 {})">{}</text>"#, MT + ph / 2.0, MT + ph / 2.0, esc(ylabel));
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
+        ML + pw / 2.0,
+        H - 12.0,
+        esc(xlabel)
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="16" y="{}" text-anchor="middle" transform="rotate(-90 16 {})">{}</text>"#,
+        MT + ph / 2.0,
+        MT + ph / 2.0,
+        esc(ylabel)
+    );
 }
 
 fn fmt_tick(t: f64) -> String {
@@ -98,13 +143,33 @@ pub fn line_chart(title: &str, xlabel: &str, ylabel: &str, series: &[Series<'_>]
         let mut pts = String::new();
         for (x, y) in se.x.iter().zip(se.y) {
             if x.is_finite() && y.is_finite() {
-                let _ = write!(pts, "{:.2},{:.2} ", ML + (x - xr.0) / (xr.1 - xr.0) * pw, MT + ph - (y - yr.0) / (yr.1 - yr.0) * ph);
+                let _ = write!(
+                    pts,
+                    "{:.2},{:.2} ",
+                    ML + (x - xr.0) / (xr.1 - xr.0) * pw,
+                    MT + ph - (y - yr.0) / (yr.1 - yr.0) * ph
+                );
             }
         }
-        let dash = if se.dashed { r#" stroke-dasharray="6 4""# } else { "" };
-        let _ = writeln!(s, r#"<polyline points="{pts}" fill="none" stroke="{c}" stroke-width="1.8"{dash}/>"#);
+        let dash = if se.dashed {
+            r#" stroke-dasharray="6 4""#
+        } else {
+            ""
+        };
+        let _ = writeln!(
+            s,
+            r#"<polyline points="{pts}" fill="none" stroke="{c}" stroke-width="1.8"{dash}/>"#
+        );
         let ly = MT + 16.0 + 16.0 * k as f64;
-        let _ = writeln!(s, r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"{dash}/><text x="{}" y="{}">{}</text>"#, ML + 10.0, ML + 34.0, ML + 40.0, ly + 4.0, esc(se.label));
+        let _ = writeln!(
+            s,
+            r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"{dash}/><text x="{}" y="{}">{}</text>"#,
+            ML + 10.0,
+            ML + 34.0,
+            ML + 40.0,
+            ly + 4.0,
+            esc(se.label)
+        );
     }
     s.push_str("</svg>\n");
     s
@@ -113,12 +178,19 @@ pub fn line_chart(title: &str, xlabel: &str, ylabel: &str, series: &[Series<'_>]
 fn colour_map(t: f64) -> String {
     // blue -> cyan -> yellow -> red
     let t = t.clamp(0.0, 1.0);
-    let stops = [(0.0, [48.0, 18.0, 160.0]), (0.35, [30.0, 160.0, 220.0]), (0.7, [250.0, 220.0, 40.0]), (1.0, [200.0, 20.0, 20.0])];
+    let stops = [
+        (0.0, [48.0, 18.0, 160.0]),
+        (0.35, [30.0, 160.0, 220.0]),
+        (0.7, [250.0, 220.0, 40.0]),
+        (1.0, [200.0, 20.0, 20.0]),
+    ];
     for w in stops.windows(2) {
         let ((a, ca), (b, cb)) = (w[0], w[1]);
         if t <= b {
             let f = (t - a) / (b - a);
-            let c: Vec<u8> = (0..3).map(|i| (ca[i] + f * (cb[i] - ca[i])) as u8).collect();
+            let c: Vec<u8> = (0..3)
+                .map(|i| (ca[i] + f * (cb[i] - ca[i])) as u8)
+                .collect();
             return format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2]);
         }
     }
@@ -128,7 +200,15 @@ fn colour_map(t: f64) -> String {
 /// A heat map of `values` (row-major, `nz` rows of `nx`) over `[x0, x1] × [z0, z1]`;
 /// NaN bins are left white.
 #[allow(clippy::too_many_arguments)]
-pub fn heat_map(title: &str, label: &str, nx: usize, nz: usize, x: (f64, f64), z: (f64, f64), values: &[f64]) -> String {
+pub fn heat_map(
+    title: &str,
+    label: &str,
+    nx: usize,
+    nz: usize,
+    x: (f64, f64),
+    z: (f64, f64),
+    values: &[f64],
+) -> String {
     let vr = range(values.iter().copied());
     let mut s = header(title);
     // keep the aspect ratio of the domain
@@ -143,26 +223,71 @@ pub fn heat_map(title: &str, label: &str, nx: usize, nz: usize, x: (f64, f64), z
                 continue;
             }
             let c = colour_map((v - vr.0) / (vr.1 - vr.0));
-            let _ = writeln!(s, r#"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="{c}"/>"#, ML + i as f64 * bw, MT + ph - (k + 1) as f64 * bh, bw + 0.3, bh + 0.3);
+            let _ = writeln!(
+                s,
+                r#"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="{c}"/>"#,
+                ML + i as f64 * bw,
+                MT + ph - (k + 1) as f64 * bh,
+                bw + 0.3,
+                bh + 0.3
+            );
         }
     }
-    let _ = writeln!(s, r#"<rect x="{ML}" y="{MT}" width="{pw}" height="{ph}" fill="none" stroke="black"/>"#);
+    let _ = writeln!(
+        s,
+        r#"<rect x="{ML}" y="{MT}" width="{pw}" height="{ph}" fill="none" stroke="black"/>"#
+    );
     for t in nice_ticks(x.0, x.1) {
         let px = ML + (t - x.0) * scale;
-        let _ = writeln!(s, r#"<text x="{px}" y="{}" text-anchor="middle">{}</text>"#, MT + ph + 16.0, fmt_tick(t));
+        let _ = writeln!(
+            s,
+            r#"<text x="{px}" y="{}" text-anchor="middle">{}</text>"#,
+            MT + ph + 16.0,
+            fmt_tick(t)
+        );
     }
     for t in nice_ticks(z.0, z.1) {
         let py = MT + ph - (t - z.0) * scale;
-        let _ = writeln!(s, r#"<text x="{}" y="{}" text-anchor="end">{}</text>"#, ML - 6.0, py + 4.0, fmt_tick(t));
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" text-anchor="end">{}</text>"#,
+            ML - 6.0,
+            py + 4.0,
+            fmt_tick(t)
+        );
     }
-    let _ = writeln!(s, r#"<text x="{}" y="{}" text-anchor="middle">x / d</text><text x="20" y="{}" transform="rotate(-90 20 {})" text-anchor="middle">z / d</text>"#, ML + pw / 2.0, MT + ph + 34.0, MT + ph / 2.0, MT + ph / 2.0);
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">x / d</text><text x="20" y="{}" transform="rotate(-90 20 {})" text-anchor="middle">z / d</text>"#,
+        ML + pw / 2.0,
+        MT + ph + 34.0,
+        MT + ph / 2.0,
+        MT + ph / 2.0
+    );
     // colour bar
     let bx = ML + pw + 30.0;
     for j in 0..50 {
         let t = j as f64 / 49.0;
-        let _ = writeln!(s, r#"<rect x="{bx}" y="{:.2}" width="16" height="{:.2}" fill="{}"/>"#, MT + ph - (j + 1) as f64 * ph / 50.0, ph / 50.0 + 0.3, colour_map(t));
+        let _ = writeln!(
+            s,
+            r#"<rect x="{bx}" y="{:.2}" width="16" height="{:.2}" fill="{}"/>"#,
+            MT + ph - (j + 1) as f64 * ph / 50.0,
+            ph / 50.0 + 0.3,
+            colour_map(t)
+        );
     }
-    let _ = writeln!(s, r#"<text x="{}" y="{}">{}</text><text x="{}" y="{}">{}</text><text x="{bx}" y="{}">{}</text>"#, bx + 20.0, MT + ph, fmt_tick(vr.0), bx + 20.0, MT + 10.0, fmt_tick(vr.1), MT - 8.0, esc(label));
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="{}">{}</text><text x="{}" y="{}">{}</text><text x="{bx}" y="{}">{}</text>"#,
+        bx + 20.0,
+        MT + ph,
+        fmt_tick(vr.0),
+        bx + 20.0,
+        MT + 10.0,
+        fmt_tick(vr.1),
+        MT - 8.0,
+        esc(label)
+    );
     s.push_str("</svg>\n");
     s
 }

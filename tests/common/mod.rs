@@ -8,13 +8,26 @@ pub fn config(dt: f64, gravity: V3, lo: V3, hi: V3) -> SystemConfig {
         skin: 0.3,
         rotation: true,
         removal_z: None,
-        domain: Domain { lo, hi, periodic: [false; 3] },
+        domain: Domain {
+            lo,
+            hi,
+            periodic: [false; 3],
+        },
     }
 }
 
 pub fn linear(kn: f64, e: f64, meff: f64) -> LinearSpringDashpot {
-    let g = if e < 1.0 { contact::gamma_n_for_restitution(kn, meff, e) } else { 0.0 };
-    LinearSpringDashpot { kn, kt: 2.0 / 7.0 * kn, gamma_n: g, gamma_t: 0.0 }
+    let g = if e < 1.0 {
+        contact::gamma_n_for_restitution(kn, meff, e)
+    } else {
+        0.0
+    };
+    LinearSpringDashpot {
+        kn,
+        kt: 2.0 / 7.0 * kn,
+        gamma_n: g,
+        gamma_t: 0.0,
+    }
 }
 
 pub fn one_particle(pos: V3, vel: V3) -> Particles {
@@ -24,7 +37,11 @@ pub fn one_particle(pos: V3, vel: V3) -> Particles {
 }
 
 pub fn plane(point: V3, normal: V3, friction: f64) -> Wall {
-    Wall { shape: WallShape::Plane { point, normal }, friction, model: 0 }
+    Wall {
+        shape: WallShape::Plane { point, normal },
+        friction,
+        model: 0,
+    }
 }
 
 pub fn total_energy<M: ContactModel>(s: &System<M>) -> f64 {

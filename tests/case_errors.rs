@@ -1,0 +1,85 @@
+//! Bad input gives an error naming the file and the key, never a panic.
+use silo_verify::case::load_case;
+use std::io::Write;
+
+fn case_with(body: &str) -> (tempfile::TempDir, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    std::fs::File::create(&path)
+        .unwrap()
+        .write_all(body.as_bytes())
+        .unwrap();
+    let p = path.display().to_string();
+    (dir, p)
+}
+
+fn err_of(body: &str) -> (String, String) {
+    let (_d, p) = case_with(body);
+    let e = load_case(&p).expect_err("must be rejected").to_string();
+    (e, p)
+}
+
+const BASE: &str = "base = \"silo-quick\"\n";
+
+#[test]
+fn malformed_toml_names_the_file_and_line() {
+    let (e, p) = err_of("scene = \"silo\"\n[contact\nkn = 1\n");
+    assert!(e.contains(&p) && e.contains("line 2"), "{e}");
+}
+
+#[test]
+fn unknown_key_is_named() {
+    let (e, p) = err_of(&format!("{BASE}[contact]\nstiffness = 3.0\n"));
+    assert!(e.contains(&p) && e.contains("stiffness"), "{e}");
+}
+
+#[test]
+fn negative_stiffness_is_rejected_with_key_and_fix() {
+    let (e, p) = err_of(&format!("{BASE}[contact]\nkn = -2.0e5\n"));
+    assert!(
+        e.contains(&p) && e.contains("contact.kn") && e.contains("fix:"),
+        "{e}"
+    );
+}
+
+#[test]
+fn orifice_larger_than_box_is_rejected() {
+    let (e, p) = err_of(&format!("{BASE}[silo]\norifice_size = 12.0\n"));
+    assert!(e.contains(&p) && e.contains("silo.orifice_size"), "{e}");
+}
+
+#[test]
+fn restitution_above_one_and_missing_young_modulus() {
+    let (e, _) = err_of(&format!("{BASE}[contact]\nrestitution = 1.3\n"));
+    assert!(e.contains("contact.restitution"), "{e}");
+    let (e, _) = err_of(&format!(
+        "{BASE}[contact]\nmodel = \"hertz-mindlin\"\npoisson_ratio = 0.3\n"
+    ));
+    assert!(e.contains("contact.youngs_modulus"), "{e}");
+}
+
+#[test]
+fn unknown_case_and_missing_base() {
+    let e = load_case("no-such-case").expect_err("unknown").to_string();
+    assert!(e.contains("no-such-case"), "{e}");
+    let (e, p) = err_of("base = \"missing-base.toml\"\n");
+    assert!(e.contains(&p) && e.contains("base"), "{e}");
+}
+
+#[test]
+fn large_time_step_warns() {
+    let (_d, p) = case_with(&format!("{BASE}[time]\ndt = 0.01\n"));
+    let c = load_case(&p).unwrap();
+    assert!(
+        c.warnings.iter().any(|w| w.contains("t_c/10")),
+        "{:?}",
+        c.warnings
+    );
+}
+
+#[test]
+fn every_builtin_case_validates() {
+    for (name, _) in silo_verify::case::BUILTIN_CASES {
+        load_case(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+}

@@ -1,0 +1,100 @@
+//! Bitwise equality of a short silo run (fill, then discharge through the orifice) at 1 and
+//! 2 threads. No floating-point sum in the solver depends on the thread count.
+use silo_verify::dem::contact::{gamma_n_for_restitution, linear_contact_time};
+use silo_verify::dem::silo::*;
+use silo_verify::dem::*;
+
+fn short_silo_run() -> (Particles, Vec<RemovalEvent>) {
+    let spec = SiloSpec {
+        width: [8.0, 8.0],
+        height: 10.0,
+        orifice_shape: OrificeShape::Circle,
+        orifice_size: 4.0,
+        particles: 700,
+        diameter: 1.0,
+        diameter_spread: 0.1,
+        density: 6.0 / std::f64::consts::PI,
+        seed: 7,
+        removal_depth: 1.0,
+        skin: 0.3,
+    };
+    let kn = 2.0e4;
+    let gn = gamma_n_for_restitution(kn, 0.5, 0.9);
+    let pair = LinearSpringDashpot {
+        kn,
+        kt: 2.0 / 7.0 * kn,
+        gamma_n: gn,
+        gamma_t: 0.5 * gn,
+    };
+    let wall = LinearSpringDashpot {
+        gamma_n: gamma_n_for_restitution(kn, 1.0, 0.9),
+        ..pair
+    };
+    let mat = Materials {
+        pair,
+        wall,
+        friction: 0.5,
+        wall_friction: 0.3,
+        dt: linear_contact_time(kn, 0.5, gn) / 50.0,
+    };
+    let fill_spec = FillSpec {
+        friction: 0.5,
+        wall_friction: 0.3,
+        min_time: 4.0,
+        max_time: 4.0,
+        ke_tol: 0.0,
+        relax_time: 0.5,
+    };
+    let filled = fill(&spec, &fill_spec, &mat, &mut |_| {}).unwrap();
+    let dspec = DischargeSpec {
+        max_time: 8.0,
+        stop_fraction: 1.0,
+        stall_time: 100.0,
+        sample_interval: 1.0,
+        snapshot_interval: 100.0,
+    };
+    let mut last = Particles::default();
+    let mut grab = |f: &silo_verify::analysis::ParticleFrame| {
+        last.pos = f.pos.clone();
+        last.vel = f.vel.clone();
+        last.omega = f.omega.clone();
+        last.id = f.id.clone();
+    };
+    let r = discharge(
+        &spec,
+        &dspec,
+        &filled.particles,
+        &mat,
+        DischargeHooks {
+            on_sample: &mut grab,
+            on_snapshot: &mut |_| {},
+            on_progress: &mut |_| {},
+        },
+    )
+    .unwrap();
+    assert!(!r.events.is_empty(), "the test must discharge something");
+    (last, r.events)
+}
+
+#[test]
+fn silo_run_is_bitwise_identical_at_1_and_2_threads() {
+    let run_with = |n: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+            .install(short_silo_run)
+    };
+    let (a, ea) = run_with(1);
+    let (b, eb) = run_with(2);
+    assert_eq!(ea, eb, "removal events differ");
+    assert_eq!(a.id, b.id);
+    let bits = |v: &[V3]| {
+        v.iter()
+            .flat_map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
+            .collect::<Vec<u64>>()
+    };
+    assert!(bits(&a.pos) == bits(&b.pos), "positions differ");
+    assert!(bits(&a.vel) == bits(&b.vel), "velocities differ");
+    assert!(bits(&a.omega) == bits(&b.omega), "spins differ");
+}

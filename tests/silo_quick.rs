@@ -1,0 +1,87 @@
+//! The reduced silo end to end through the same entry point as `silo-verify run`.
+use silo_verify::case::load_case;
+use silo_verify::run::{RunOptions, run_case};
+
+#[test]
+fn silo_quick_runs_and_writes_every_output() {
+    let out = tempfile::tempdir().unwrap();
+    let case = load_case("silo-quick").unwrap();
+    let opts = RunOptions {
+        out: out.path().into(),
+        threads: 2,
+        quiet: true,
+        packing_cache: out.path().join("cache"),
+        command: "test".into(),
+    };
+    let dir = run_case(&case, &opts).unwrap();
+    for f in [
+        "summary.json",
+        "discharge.csv",
+        "midplane_velocity.csv",
+        "outlet_profile.csv",
+        "fields.h5",
+        "midplane.vti",
+        "snapshots.pvd",
+        "discharge.svg",
+        "midplane_speed.svg",
+        "snapshots/particles_0500.vtp",
+    ] {
+        assert!(dir.join(f).is_file(), "missing {f}");
+    }
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["backend"], "native-dem");
+    let rate = s["discharge_rate"]["value"].as_f64().unwrap();
+    let err = s["discharge_rate"]["stderr"].as_f64().unwrap();
+    let bev = s["beverloo"]["value"].as_f64().unwrap();
+    assert!(err > 0.0 && err < 0.1 * rate, "stderr {err} of rate {rate}");
+    // Beverloo (a published correlation) within 25 %: D = 4 d is at the edge of its range.
+    assert!(
+        (rate - bev).abs() / bev < 0.25,
+        "rate {rate} vs Beverloo {bev}"
+    );
+    let nu = s["solid_fraction_initial"].as_f64().unwrap();
+    assert!((0.55..0.66).contains(&nu), "solid fraction {nu}");
+    // discharged mass accounting: the CSV's last row is the summary's discharged fraction
+    let csv = std::fs::read_to_string(dir.join("discharge.csv")).unwrap();
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    assert!((last[1] - s["discharged_fraction"].as_f64().unwrap()).abs() < 1e-12);
+    assert!(last[1] >= 0.7, "stop_fraction 0.7 not reached: {}", last[1]);
+
+    // Second run reuses the cached packing and gives the identical rate.
+    let dir2 = run_case(&case, &opts).unwrap();
+    let s2: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir2.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s2["fill"]["reused_from_cache"], true);
+    assert_eq!(s2["discharge_rate"]["value"], s["discharge_rate"]["value"]);
+}
+
+#[test]
+fn a_run_that_fails_leaves_no_complete_looking_result() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().join("c");
+    std::fs::create_dir_all(&dir).unwrap();
+    // stops after 8 % of the mass: too little for the rate window, so the run must fail
+    std::fs::write(
+        dir.join("short.toml"),
+        "base = \"silo-quick\"\n[silo.discharge]\nstop_fraction = 0.08\n",
+    )
+    .unwrap();
+    let case = load_case(dir.join("short.toml").to_str().unwrap()).unwrap();
+    let opts = RunOptions {
+        out: out.path().into(),
+        threads: 2,
+        quiet: true,
+        packing_cache: out.path().join("cache"),
+        command: "test".into(),
+    };
+    let e = run_case(&case, &opts).expect_err("must fail").to_string();
+    assert!(e.contains("discharged"), "{e}");
+    assert!(!out.path().join("short/native-dem/summary.json").exists());
+}
