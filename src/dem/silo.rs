@@ -275,9 +275,7 @@ pub fn fill<M: ContactModel>(
     let settle_time = sys.time;
     // Switch the case's friction on and relax with the orifice closed.
     sys.set_friction(mat.friction);
-    for w in &mut sys.walls {
-        w.friction = mat.wall_friction;
-    }
+    sys.set_wall_friction(mat.wall_friction);
     let t_relax_end = sys.time + fill.relax_time;
     while sys.time < t_relax_end {
         sys.step();

@@ -237,7 +237,7 @@ pub struct System<M: ContactModel> {
     pub model: M,
     /// Interparticle friction coefficient μ_p.
     pub friction: f64,
-    pub walls: Vec<Wall>,
+    walls: Vec<Wall>,
     /// Contact models for particle-wall contacts (restitution honoured with m_eff = m).
     pub wall_models: Vec<M>,
     pub config: SystemConfig,
@@ -247,6 +247,9 @@ pub struct System<M: ContactModel> {
     pub rebuilds: u64,
     pub removed: Vec<RemovalEvent>,
     wall_hist: Vec<V3>,
+    /// Per particle, bit k set when wall k is within `radius + skin` at the last rebuild
+    /// (no other wall can be reached before the next rebuild).
+    wall_near: Vec<u32>,
     nl: NeighborList,
     grid: CellGrid,
 }
@@ -264,6 +267,8 @@ pub enum SystemError {
     },
     #[error("time step must be positive and finite, got {0}")]
     BadTimeStep(f64),
+    #[error("{0} walls given; at most 32 are supported")]
+    TooManyWalls(usize),
 }
 
 impl<M: ContactModel> System<M> {
@@ -291,6 +296,9 @@ impl<M: ContactModel> System<M> {
                 });
             }
         }
+        if walls.len() > 32 {
+            return Err(SystemError::TooManyWalls(walls.len()));
+        }
         let grid = CellGrid::new(&config.domain, cutoff);
         let nw = walls.len();
         let n = particles.len();
@@ -306,6 +314,7 @@ impl<M: ContactModel> System<M> {
             rebuilds: 0,
             removed: Vec::new(),
             wall_hist: vec![V3::zeros(); n * nw.max(1)],
+            wall_near: Vec::new(),
             nl: NeighborList::default(),
             grid,
         };
@@ -327,8 +336,23 @@ impl<M: ContactModel> System<M> {
     }
 
     /// Replaces the shape of wall `k` (e.g. opens the orifice); its contact history is kept.
+    /// The neighbour list is rebuilt so that the near-wall masks see the new shape.
     pub fn set_wall_shape(&mut self, k: usize, shape: WallShape) {
         self.walls[k].shape = shape;
+        self.rebuild();
+        self.compute_forces();
+    }
+
+    /// Walls of the system (change shapes with `set_wall_shape`).
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+
+    /// Sets the friction of every wall.
+    pub fn set_wall_friction(&mut self, mu: f64) {
+        for w in &mut self.walls {
+            w.friction = mu;
+        }
     }
 
     /// Advances one time step.
@@ -439,6 +463,22 @@ impl<M: ContactModel> System<M> {
                     .copied()
             })
             .collect();
+        // Near-wall masks; history of walls out of reach is cleared.
+        let skin = self.config.skin;
+        self.wall_near = (0..n)
+            .map(|i| {
+                let (x, a) = (&self.particles.pos[i], self.particles.radius[i]);
+                let mut mask = 0u32;
+                for (k, w) in self.walls.iter().enumerate() {
+                    if w.shape.contact(x, a + skin).is_some() {
+                        mask |= 1 << k;
+                    } else {
+                        self.wall_hist[i * stride + k] = V3::zeros();
+                    }
+                }
+                mask
+            })
+            .collect();
         // 3. pairs, with history looked up in the old list by old indices.
         let old = std::mem::take(&mut self.nl);
         let mut nl = NeighborList {
@@ -448,7 +488,6 @@ impl<M: ContactModel> System<M> {
             state: Vec::with_capacity(old.pair_i.len()),
             ..Default::default()
         };
-        let skin = self.config.skin;
         let domain = self.config.domain;
         let p = &self.particles;
         let mut stencil = Vec::with_capacity(27);
@@ -552,6 +591,7 @@ impl<M: ContactModel> System<M> {
         let gravity = self.config.gravity;
         let nl = &self.nl;
         let wall_hist = &mut self.wall_hist;
+        let wall_near = &self.wall_near;
         let (force, torque) = (&mut p.force, &mut p.torque);
         force
             .par_iter_mut()
@@ -563,7 +603,11 @@ impl<M: ContactModel> System<M> {
                 let a = radius[i];
                 let mut fi = gravity * mass[i];
                 let mut ti = V3::zeros();
-                for (w, u) in walls.iter().zip(wh.iter_mut()) {
+                let near = wall_near[i];
+                for (k, (w, u)) in walls.iter().zip(wh.iter_mut()).enumerate() {
+                    if near & (1 << k) == 0 {
+                        continue;
+                    }
                     match w.shape.contact(&pos[i], a) {
                         Some(c) => {
                             let k = ContactKinematics {

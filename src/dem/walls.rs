@@ -99,7 +99,7 @@ pub struct WallContact {
 
 impl WallShape {
     /// Contact of a sphere of radius `a` at `p` with this wall, if any.
-    #[inline]
+    #[inline(always)]
     pub fn contact(&self, p: &V3, a: f64) -> Option<WallContact> {
         match *self {
             WallShape::Plane { point, normal } => {

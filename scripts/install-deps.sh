@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# System packages silo-verify needs on Debian (run as root, once per machine):
+#   libhdf5-dev + pkg-config  -- HDF5 output (fields.h5) through the hdf5-metno crate.
+# Later reference drivers add liggghts, openfoam and openmpi-bin here.
+set -euo pipefail
+need=()
+dpkg -s libhdf5-dev >/dev/null 2>&1 || need+=(libhdf5-dev)
+command -v pkg-config >/dev/null 2>&1 || need+=(pkg-config)
+if [ ${#need[@]} -gt 0 ]; then
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y "${need[@]}"
+fi
+echo "system dependencies present: libhdf5-dev pkg-config"
