@@ -69,6 +69,30 @@ pub const BUILTIN_CASES: &[(&str, &str)] = &[
     ),
     ("silo-e-0.70", include_str!("../cases/silo-e-0.70.toml")),
     ("silo-e-0.95", include_str!("../cases/silo-e-0.95.toml")),
+    (
+        "silo-reduced-mu-0.10",
+        include_str!("../cases/silo-reduced-mu-0.10.toml"),
+    ),
+    (
+        "silo-reduced-mu-0.25",
+        include_str!("../cases/silo-reduced-mu-0.25.toml"),
+    ),
+    (
+        "silo-reduced-mu-0.50",
+        include_str!("../cases/silo-reduced-mu-0.50.toml"),
+    ),
+    (
+        "silo-reduced-orifice-7",
+        include_str!("../cases/silo-reduced-orifice-7.toml"),
+    ),
+    (
+        "silo-reduced-orifice-8",
+        include_str!("../cases/silo-reduced-orifice-8.toml"),
+    ),
+    (
+        "silo-reduced-orifice-9",
+        include_str!("../cases/silo-reduced-orifice-9.toml"),
+    ),
 ];
 
 /// Suite files shipped in `cases/suites/`.
@@ -88,6 +112,14 @@ pub const BUILTIN_SUITES: &[(&str, &str)] = &[
     (
         "restitution",
         include_str!("../cases/suites/restitution.toml"),
+    ),
+    (
+        "friction-reduced",
+        include_str!("../cases/suites/friction-reduced.toml"),
+    ),
+    (
+        "orifice-reduced",
+        include_str!("../cases/suites/orifice-reduced.toml"),
     ),
 ];
 

@@ -39,6 +39,10 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Rerun even when OUT/<case>/native-dem holds a result of the same case hash and
+        /// program version.
+        #[arg(long)]
+        force: bool,
     },
     /// List built-in cases and suites.
     List,
@@ -128,6 +132,7 @@ fn real_main() -> Result<()> {
             backend,
             packing_cache,
             quiet,
+            force,
         } => {
             for b in backend.split(',') {
                 if b.trim() != "native-dem" {
@@ -151,8 +156,18 @@ fn real_main() -> Result<()> {
                 for w in &c.warnings {
                     eprintln!("warning: {w}");
                 }
-                let dir = run_case(c, &opts)
-                    .with_context(|| format!("case `{}` ({})", c.name, c.source))?;
+                let dir = match up_to_date(&out, c) {
+                    Some(dir) if !force => {
+                        eprintln!(
+                            "{}: up to date (same case hash and version) in {}; --force reruns",
+                            c.name,
+                            dir.display()
+                        );
+                        dir
+                    }
+                    _ => run_case(c, &opts)
+                        .with_context(|| format!("case `{}` ({})", c.name, c.source))?,
+                };
                 let summary: serde_json::Value =
                     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
                 print_result(&summary, &dir);
@@ -206,6 +221,15 @@ fn real_main() -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// An existing complete result of the same case text and program version, if any.
+fn up_to_date(out: &std::path::Path, c: &Case) -> Option<PathBuf> {
+    let dir = out.join(&c.name).join("native-dem");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).ok()?).ok()?;
+    (s["case_hash"] == c.hash.as_str() && s["program_version"] == env!("CARGO_PKG_VERSION"))
+        .then_some(dir)
 }
 
 fn num(v: &serde_json::Value, path: &[&str]) -> f64 {
