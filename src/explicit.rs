@@ -115,14 +115,25 @@ pub fn build_system<M: ContactModel>(case: &Case, pair: M, wall: M) -> Result<Sy
             periodic: e.periodic,
         },
     };
-    Ok(System::new(
+    let sys = System::new(
         particles,
         pair,
         case.file.contact.friction,
         walls,
         vec![wall],
         config,
-    )?)
+    )?;
+    if let Some((i, j, rel)) = sys.max_relative_overlap().filter(|w| w.2 > 0.05) {
+        bail!(
+            "{}: key `particles.file` ({}): particles in rows {} and {} overlap by {:.1} % of their contact diameter (more than 5 %); fix the packing (or its domain/periodicity)",
+            case.source,
+            path.display(),
+            i + 2,
+            j + 2,
+            100.0 * rel
+        );
+    }
+    Ok(sys)
 }
 
 /// Runs an explicit-particles case: `trajectory.csv`, `final.vtp`, `summary.json`.

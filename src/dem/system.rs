@@ -699,6 +699,22 @@ impl<M: ContactModel> System<M> {
         e
     }
 
+    /// The deepest pair overlap relative to the pair's contact diameter, with the stable
+    /// ids of the two particles.
+    pub fn max_relative_overlap(&self) -> Option<(u32, u32, f64)> {
+        let p = &self.particles;
+        let mut worst: Option<(u32, u32, f64)> = None;
+        for k in 0..self.nl.pair_i.len() {
+            let (i, j) = (self.nl.pair_i[k] as usize, self.nl.pair_j[k] as usize);
+            let sum = p.radius[i] + p.radius[j];
+            let rel = (sum - self.config.domain.min_image(p.pos[i] - p.pos[j]).norm()) / sum;
+            if worst.is_none_or(|w| rel > w.2) {
+                worst = Some((p.id[i], p.id[j], rel));
+            }
+        }
+        worst
+    }
+
     /// Number of touching pairs (contacts with positive overlap).
     pub fn contact_count(&self) -> usize {
         self.nl
