@@ -10,4 +10,5 @@ pub mod case;
 pub mod dem;
 pub mod explicit;
 pub mod output;
+pub mod reference;
 pub mod run;

@@ -88,6 +88,9 @@ impl Domain {
     /// Minimum-image displacement along periodic axes.
     #[inline(always)]
     fn min_image(&self, mut d: V3) -> V3 {
+        if self.periodic == [false; 3] {
+            return d;
+        }
         for ax in 0..3 {
             if self.periodic[ax] {
                 let l = self.hi[ax] - self.lo[ax];

@@ -1,0 +1,404 @@
+//! LIGGGHTS 3.8 driver: writes an equivalent input deck for a case, runs `liggghts` as a
+//! child process, and parses its dumps into the same [`ParticleFrame`] the native solver
+//! produces, so both go through one analysis path.
+//!
+//! Contact-law mapping (checked against the LIGGGHTS 3.8 documentation in `liggghts-doc`,
+//! `gran_model_hooke_stiffness.html` and `gran_model_hertz.html`):
+//!
+//! | silo-verify | LIGGGHTS |
+//! |---|---|
+//! | `linear` (eqs A.5-A.6) | `pair_style gran model hooke/stiffness tangential history`; `kn`, `kt`, `gamman`, `gammat` as `fix property/global ... peratomtypepair 2`. With `absolute_damping off` (the default) the damping force is `gamman m_eff v_n`, eq A.5. |
+//! | `hertz-mindlin` | `model hertz tangential history`; `youngsModulus`, `poissonsRatio` per type, `coefficientRestitution`, `coefficientFriction` per type pair |
+//! | `hertz` (appendix, f = (δ/d)^½) | no LIGGGHTS equivalent: refused with an error |
+//!
+//! Atom type 1 is the particles, type 2 the walls. LIGGGHTS uses m_eff = m for a
+//! particle-wall contact (the wall is infinitely heavy), the same convention as the native
+//! solver, so the wall damping constant computed for the case's wall restitution gives that
+//! restitution in both codes.
+//!
+//! Tangential history differs in detail: LIGGGHTS integrates `v_t dt` and rotates the
+//! stored displacement into the current tangent plane; the native solver integrates eq A.4
+//! (rigid-rotation term). Both truncate at the Coulomb limit.
+
+use crate::analysis::ParticleFrame;
+use crate::case::{Case, ContactLaw, Scene};
+use crate::dem::V3;
+use anyhow::{Context, Result, bail};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// The `liggghts` executable: `$LIGGGHTS` if set, else `liggghts` on PATH.
+pub fn find_binary() -> Result<PathBuf> {
+    if let Ok(p) = std::env::var("LIGGGHTS") {
+        let p = PathBuf::from(p);
+        if p.is_file() {
+            return Ok(p);
+        }
+        bail!(
+            "LIGGGHTS={} is not a file; unset it or point it at the liggghts binary",
+            p.display()
+        );
+    }
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    for dir in std::env::split_paths(&path) {
+        let c = dir.join("liggghts");
+        if c.is_file() {
+            return Ok(c);
+        }
+    }
+    bail!(
+        "the LIGGGHTS binary `liggghts` is not on PATH; install it (Debian: apt-get install -y liggghts openmpi-bin, see scripts/install-deps.sh) or set LIGGGHTS=/path/to/liggghts"
+    )
+}
+
+/// Files of a written deck.
+#[derive(Clone, Debug)]
+pub struct Deck {
+    pub dir: PathBuf,
+    pub input: PathBuf,
+    pub dump: PathBuf,
+}
+
+fn not_supported(case: &Case, key: &str, what: &str) -> anyhow::Error {
+    anyhow::anyhow!(
+        "{}: key `{key}`: {what} has no LIGGGHTS equivalent in this driver; fix: run this case with --backend native-dem only",
+        case.source
+    )
+}
+
+/// `fix property/global` lines and the pair style for the case's contact law.
+fn contact_lines(case: &Case, out: &mut String) -> Result<&'static str> {
+    let mu = case.file.contact.friction;
+    let mu_w = case.file.wall.friction;
+    let pair2 = |name: &str, pp: f64, pw: f64| {
+        format!(
+            "fix m_{name} all property/global {name} peratomtypepair 2 {pp:e} {pw:e} {pw:e} {pw:e}\n"
+        )
+    };
+    match (case.contact.pair, case.contact.wall) {
+        (ContactLaw::Linear(p), ContactLaw::Linear(w)) => {
+            out.push_str(&pair2("kn", p.kn, w.kn));
+            out.push_str(&pair2("kt", p.kt, w.kt));
+            out.push_str(&pair2("gamman", p.gamma_n, w.gamma_n));
+            out.push_str(&pair2("gammat", p.gamma_t, w.gamma_t));
+            out.push_str(&pair2("coefficientFriction", mu, mu_w));
+            Ok("hooke/stiffness tangential history")
+        }
+        (ContactLaw::HertzMindlin(_), ContactLaw::HertzMindlin(_)) => {
+            let c = &case.file.contact;
+            let y = c.youngs_modulus.unwrap_or_default();
+            let nu = c.poisson_ratio.unwrap_or_default();
+            let e = c.restitution;
+            let e_w = case.file.wall.restitution.unwrap_or(e);
+            let _ = writeln!(
+                out,
+                "fix m_Y all property/global youngsModulus peratomtype {y:e} {y:e}"
+            );
+            let _ = writeln!(
+                out,
+                "fix m_nu all property/global poissonsRatio peratomtype {nu} {nu}"
+            );
+            out.push_str(&pair2("coefficientRestitution", e, e_w));
+            out.push_str(&pair2("coefficientFriction", mu, mu_w));
+            Ok("hertz tangential history")
+        }
+        _ => Err(not_supported(
+            case,
+            "contact.model",
+            "the appendix Hertzian variant (\"hertz\")",
+        )),
+    }
+}
+
+/// LAMMPS data file (atom_style granular): box, Atoms and Velocities sections.
+pub fn data_file(frame: &ParticleFrame, lo: V3, hi: V3) -> String {
+    let mut s = String::with_capacity(frame.len() * 120);
+    let _ = write!(
+        s,
+        "silo-verify particles\n\n{} atoms\n2 atom types\n{} {} xlo xhi\n{} {} ylo yhi\n{} {} zlo zhi\n\nAtoms\n\n",
+        frame.len(),
+        lo.x,
+        hi.x,
+        lo.y,
+        hi.y,
+        lo.z,
+        hi.z
+    );
+    for i in 0..frame.len() {
+        let d = 2.0 * frame.radius[i];
+        let rho = frame.mass[i] / (std::f64::consts::PI / 6.0 * d * d * d);
+        let x = frame.pos[i];
+        let _ = writeln!(s, "{} 1 {d} {rho} {} {} {}", frame.id[i] + 1, x.x, x.y, x.z);
+    }
+    s.push_str("\nVelocities\n\n");
+    for i in 0..frame.len() {
+        let (v, w) = (frame.vel[i], frame.omega[i]);
+        let _ = writeln!(
+            s,
+            "{} {} {} {} {} {} {}",
+            frame.id[i] + 1,
+            v.x,
+            v.y,
+            v.z,
+            w.x,
+            w.y,
+            w.z
+        );
+    }
+    s
+}
+
+/// An axis-aligned plane as a LIGGGHTS primitive wall (`xplane`, `yplane`, `zplane`).
+fn primitive_plane(point: [f64; 3], normal: [f64; 3]) -> Option<String> {
+    let n = V3::from(normal).normalize();
+    for (ax, name) in ["xplane", "yplane", "zplane"].iter().enumerate() {
+        if (n[ax].abs() - 1.0).abs() < 1e-12 {
+            return Some(format!("{name} {}", point[ax]));
+        }
+    }
+    None
+}
+
+/// Writes the deck of an explicit-particles case into `dir`: `in.deck`, `particles.data`;
+/// the run dumps every `dump_interval` (sqrt(d/g)) to `dump.txt`.
+pub fn write_particles_deck(
+    case: &Case,
+    frame: &ParticleFrame,
+    dir: &Path,
+    dump_interval: f64,
+) -> Result<Deck> {
+    if case.file.scene != Scene::Particles {
+        bail!(
+            "{}: write_particles_deck needs scene = \"particles\"",
+            case.source
+        );
+    }
+    let e = case
+        .file
+        .particles
+        .as_ref()
+        .context("no [particles] table")?;
+    if !e.rotation {
+        return Err(not_supported(
+            case,
+            "particles.rotation",
+            "a run without rotation",
+        ));
+    }
+    std::fs::create_dir_all(dir)?;
+    let lo = V3::from(e.domain_lo);
+    let hi = V3::from(e.domain_hi);
+    std::fs::write(dir.join("particles.data"), data_file(frame, lo, hi))?;
+    let mut s = format!(
+        "# LIGGGHTS deck written by silo-verify {} for case {} (hash {})\n",
+        env!("CARGO_PKG_VERSION"),
+        case.name,
+        &case.hash[..12]
+    );
+    s.push_str("# reduced units: d = 1, m = 1, g = 1, written with `units si` (LIGGGHTS needs a unit system; the numbers are the reduced ones)\n");
+    s.push_str("atom_style granular\natom_modify map array\n");
+    let b: Vec<&str> = e
+        .periodic
+        .iter()
+        .map(|p| if *p { "p" } else { "f" })
+        .collect();
+    let _ = writeln!(s, "boundary {} {} {}", b[0], b[1], b[2]);
+    s.push_str("newton off\ncommunicate single vel yes\nunits si\nread_data particles.data\n");
+    let _ = writeln!(
+        s,
+        "neighbor {} bin\nneigh_modify delay 0",
+        0.3 * case.file.particle().diameter
+    );
+    let model = contact_lines(case, &mut s)?;
+    let _ = writeln!(
+        s,
+        "pair_style gran model {model}\npair_coeff * *\ntimestep {:e}",
+        case.dt
+    );
+    let g = V3::from(e.gravity);
+    if g.norm() > 0.0 {
+        let _ = writeln!(
+            s,
+            "fix grav all gravity {} vector {} {} {}",
+            g.norm(),
+            g.x / g.norm(),
+            g.y / g.norm(),
+            g.z / g.norm()
+        );
+    }
+    for (k, pl) in e.planes.iter().enumerate() {
+        let prim = primitive_plane(pl.point, pl.normal).ok_or_else(|| {
+            not_supported(
+                case,
+                &format!("particles.planes[{k}]"),
+                "a plane that is not axis-aligned",
+            )
+        })?;
+        if pl.friction.is_some_and(|f| f != case.file.wall.friction) {
+            return Err(not_supported(
+                case,
+                &format!("particles.planes[{k}].friction"),
+                "a per-plane friction",
+            ));
+        }
+        let _ = writeln!(
+            s,
+            "fix wall{k} all wall/gran model {model} primitive type 2 {prim}"
+        );
+    }
+    let every = ((dump_interval / case.dt).round() as u64).max(1);
+    let steps = (e.duration / case.dt).round() as u64;
+    s.push_str("fix integr all nve/sphere\n");
+    let _ = writeln!(
+        s,
+        "thermo_style custom step atoms ke\nthermo {every}\nthermo_modify lost ignore norm no"
+    );
+    let _ = writeln!(
+        s,
+        "dump d all custom {every} dump.txt id type x y z vx vy vz omegax omegay omegaz radius mass"
+    );
+    s.push_str("dump_modify d sort id\n");
+    let _ = writeln!(s, "run {steps}");
+    let input = dir.join("in.deck");
+    std::fs::write(&input, s)?;
+    Ok(Deck {
+        dir: dir.to_path_buf(),
+        dump: dir.join("dump.txt"),
+        input,
+    })
+}
+
+/// Runs `liggghts -in in.deck` in the deck's directory with a timeout; the log is kept as
+/// `log.liggghts`. A missing binary, an `ERROR` line, a crash or the timeout is an error that
+/// names the deck and the failing line.
+pub fn run_deck(deck: &Deck, timeout: Duration) -> Result<PathBuf> {
+    let bin = find_binary()?;
+    let log = deck.dir.join("log.liggghts");
+    let log_file = std::fs::File::create(&log)?;
+    let mut child = std::process::Command::new(&bin)
+        .arg("-in")
+        .arg(deck.input.file_name().unwrap_or_default())
+        .arg("-log")
+        .arg("none")
+        .current_dir(&deck.dir)
+        .stdout(log_file.try_clone()?)
+        .stderr(log_file)
+        .stdin(std::process::Stdio::null())
+        .spawn()
+        .with_context(|| format!("starting {}", bin.display()))?;
+    let start = std::time::Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait()? {
+            break st;
+        }
+        if start.elapsed() > timeout {
+            let _ = child.kill();
+            let _ = child.wait();
+            bail!(
+                "LIGGGHTS ran past its timeout of {:.0} s on {}; log: {}",
+                timeout.as_secs_f64(),
+                deck.input.display(),
+                log.display()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let text = std::fs::read_to_string(&log).unwrap_or_default();
+    if let Some(line) = text.lines().find(|l| l.contains("ERROR")) {
+        bail!(
+            "LIGGGHTS failed on {}: {line} (log: {})",
+            deck.input.display(),
+            log.display()
+        );
+    }
+    if !status.success() {
+        bail!(
+            "LIGGGHTS exited with {status} on {} (log: {})",
+            deck.input.display(),
+            log.display()
+        );
+    }
+    Ok(log)
+}
+
+/// The LIGGGHTS version line of a log (`LIGGGHTS (Version ...)`).
+pub fn version_of_log(log: &str) -> Option<String> {
+    log.lines()
+        .find(|l| l.starts_with("LIGGGHTS"))
+        .map(|l| l.trim().to_string())
+}
+
+/// Parses a `dump custom` file with columns `id type x y z vx vy vz omegax omegay omegaz
+/// radius mass` into frames; `time` is `timestep × dt`. Ids become 0-based again.
+pub fn parse_dump(path: &Path, dt: f64) -> Result<Vec<ParticleFrame>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading LIGGGHTS dump {}", path.display()))?;
+    let mut frames = Vec::new();
+    let mut lines = text.lines().enumerate().peekable();
+    let bad = |n: usize, what: &str| anyhow::anyhow!("{}: line {}: {what}", path.display(), n + 1);
+    while let Some((n, line)) = lines.next() {
+        if !line.starts_with("ITEM: TIMESTEP") {
+            continue;
+        }
+        let (n1, step) = lines
+            .next()
+            .ok_or_else(|| bad(n, "truncated after TIMESTEP"))?;
+        let step: f64 = step
+            .trim()
+            .parse()
+            .map_err(|_| bad(n1, "timestep is not a number"))?;
+        let mut count = 0usize;
+        let mut cols: Vec<String> = Vec::new();
+        while let Some((k, l)) = lines.next() {
+            if l.starts_with("ITEM: NUMBER OF ATOMS") {
+                let (k2, c) = lines.next().ok_or_else(|| bad(k, "truncated"))?;
+                count = c
+                    .trim()
+                    .parse()
+                    .map_err(|_| bad(k2, "atom count is not a number"))?;
+            } else if let Some(rest) = l.strip_prefix("ITEM: ATOMS") {
+                cols = rest.split_whitespace().map(str::to_string).collect();
+                break;
+            }
+        }
+        let col = |name: &str| {
+            cols.iter()
+                .position(|c| c == name)
+                .ok_or_else(|| anyhow::anyhow!("{}: dump has no column `{name}`", path.display()))
+        };
+        let idx = [
+            "id", "x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz", "radius", "mass",
+        ]
+        .map(col);
+        let idx: Vec<usize> = idx.into_iter().collect::<Result<_>>()?;
+        let mut f = ParticleFrame {
+            time: step * dt,
+            ..Default::default()
+        };
+        for _ in 0..count {
+            let (k, l) = lines.next().ok_or_else(|| bad(n, "truncated atom list"))?;
+            let v: Vec<f64> = l
+                .split_whitespace()
+                .map(|x| x.parse::<f64>())
+                .collect::<std::result::Result<_, _>>()
+                .map_err(|_| bad(k, "not a number"))?;
+            let g = |c: usize| {
+                v.get(idx[c])
+                    .copied()
+                    .ok_or_else(|| bad(k, "too few columns"))
+            };
+            f.id.push(g(0)? as u32 - 1);
+            f.pos.push(V3::new(g(1)?, g(2)?, g(3)?));
+            f.vel.push(V3::new(g(4)?, g(5)?, g(6)?));
+            f.omega.push(V3::new(g(7)?, g(8)?, g(9)?));
+            f.radius.push(g(10)?);
+            f.mass.push(g(11)?);
+        }
+        frames.push(f);
+    }
+    if frames.is_empty() {
+        bail!("{}: no frames in the LIGGGHTS dump", path.display());
+    }
+    Ok(frames)
+}
