@@ -66,7 +66,7 @@ pub struct SiloSummary {
     pub collision_time: f64,
     pub dt: f64,
     pub steps: u64,
-    pub neighbor_rebuilds: u64,
+    pub neighbor_rebuilds: Option<u64>,
     pub threads: usize,
     pub wall_seconds: f64,
     pub wall_seconds_fill: f64,
@@ -75,6 +75,9 @@ pub struct SiloSummary {
     pub snapshots: Vec<SnapshotInfo>,
     pub si_particle: String,
     pub warnings: Vec<String>,
+    /// Backend-specific keys (e.g. `liggghts_version`, `deck`).
+    #[serde(flatten)]
+    pub extra: serde_json::Map<String, serde_json::Value>,
 }
 
 #[derive(Clone, Debug, Serialize, serde::Deserialize)]
@@ -351,9 +354,108 @@ pub fn settled_packing<M: ContactModel>(
     Ok((fr.particles, info))
 }
 
+/// Observables sampled during a discharge: the same code for every particle backend.
+pub struct SiloObservables {
+    grid: SlabGrid,
+    pgrid: SlabGrid,
+    samples: Vec<Sample>,
+    snapshots: Vec<ParticleFrame>,
+}
+
+impl SiloObservables {
+    pub fn new(case: &Case, spec: &SiloSpec) -> Self {
+        let h = case.file.output.bin;
+        let mid = 0.5 * spec.width[1];
+        let grid = SlabGrid::covering(
+            (0.0, spec.width[0]),
+            h,
+            (0.0, spec.height),
+            h,
+            (mid - 0.5 * h, mid + 0.5 * h),
+        );
+        // Figure 7b: a 2 d thick layer centred `profile_height` above the plate, in the
+        // 2 d thick midplane slab.
+        let pz = case.file.output.profile_height;
+        let pgrid = SlabGrid::covering(
+            (0.0, spec.width[0]),
+            case.file.output.profile_bin,
+            (pz - 1.0, pz + 1.0),
+            2.0,
+            (mid - 1.0, mid + 1.0),
+        );
+        SiloObservables {
+            grid,
+            pgrid,
+            samples: Vec::new(),
+            snapshots: Vec::new(),
+        }
+    }
+    /// The y range of particles the analysis reads (a backend may dump only these).
+    pub fn slab_y(&self) -> (f64, f64) {
+        (
+            self.grid.y_lo.min(self.pgrid.y_lo),
+            self.grid.y_hi.max(self.pgrid.y_hi),
+        )
+    }
+    /// An analysis frame (midplane field and outlet profile).
+    pub fn sample(&mut self, f: &ParticleFrame) {
+        let mut midplane = SlabSums::new(self.grid);
+        midplane.accumulate(f);
+        let mut profile = SlabSums::new(self.pgrid);
+        profile.accumulate(f);
+        self.samples.push(Sample {
+            time: f.time,
+            midplane,
+            profile,
+        });
+    }
+    /// A candidate snapshot for the T_d fractions of `output.snapshots`.
+    pub fn snapshot(&mut self, f: &ParticleFrame) {
+        self.snapshots.push(f.clone());
+    }
+}
+
+/// What a particle backend hands to the shared analysis and writer.
+pub struct SiloRun {
+    pub backend: &'static str,
+    /// The packing at the opening.
+    pub packing: Particles,
+    pub fill: FillInfo,
+    /// Removal events: (time since opening, mass).
+    pub events: Vec<(f64, f64)>,
+    pub end_reason: silo::EndReason,
+    pub end_time: f64,
+    pub steps: u64,
+    pub neighbor_rebuilds: Option<u64>,
+    pub threads: usize,
+    pub wall_seconds_fill: f64,
+    pub wall_seconds_discharge: f64,
+    pub particle_steps: u64,
+    pub observables: SiloObservables,
+    pub warnings: Vec<String>,
+    /// Backend-specific summary keys (e.g. the LIGGGHTS version).
+    pub extra: serde_json::Map<String, serde_json::Value>,
+    /// Files to keep beside the result (deck, log), copied under their names.
+    pub keep: Vec<PathBuf>,
+}
+
+/// Beverloo's rate for the case, in reference-particle masses per sqrt(d/g).
+pub fn beverloo_reduced(case: &Case, spec: &SiloSpec) -> Option<f64> {
+    let bev = &case.file.beverloo;
+    beverloo_rate(
+        bev.c,
+        bev.k,
+        bev.bulk_fraction * spec.density,
+        1.0,
+        spec.orifice_size,
+        spec.diameter,
+    )
+    .map(|r| r / spec.reference_mass())
+}
+
 fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -> Result<PathBuf> {
     let t_start = Instant::now();
-    let (spec, fill_spec, mut dspec, rule) = silo_specs(case);
+    let (spec, fill_spec, mut dspec, _) = silo_specs(case);
     let mat = Materials {
         pair,
         wall,
@@ -371,6 +473,60 @@ fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -
             fill_spec.ke_tol, fill_info.kinetic_energy_per_particle
         ));
     }
+    let initial_mass: f64 = packing.mass.iter().sum();
+    let t_est = beverloo_reduced(case, &spec)
+        .map(|r| initial_mass / spec.reference_mass() / r)
+        .unwrap_or(200.0);
+    dspec.snapshot_interval = (t_est / 80.0).max(case.dt);
+    let mut obs = SiloObservables::new(case, &spec);
+    let mut snaps = Vec::new();
+    let t_dis = Instant::now();
+    let result = silo::discharge(
+        &spec,
+        &dspec,
+        &packing,
+        &mat,
+        DischargeHooks {
+            on_sample: &mut |f| obs.sample(f),
+            on_snapshot: &mut |f| snaps.push(f.clone()),
+            on_progress: &mut |p| ui.update(p),
+        },
+    )?;
+    let wall_discharge = t_dis.elapsed().as_secs_f64();
+    ui.finish();
+    obs.snapshots = snaps;
+    let run = SiloRun {
+        backend: "native-dem",
+        packing,
+        fill: fill_info,
+        events: result.events.iter().map(|e| (e.time, e.mass)).collect(),
+        end_reason: result.end_reason,
+        end_time: result.end_time,
+        steps: result.steps,
+        neighbor_rebuilds: Some(result.rebuilds),
+        threads: rayon::current_num_threads(),
+        wall_seconds_fill: wall_fill,
+        wall_seconds_discharge: wall_discharge,
+        particle_steps: result.particle_steps,
+        observables: obs,
+        warnings,
+        extra: Default::default(),
+        keep: Vec::new(),
+    };
+    write_silo_result(case, opts, &spec, run)
+}
+
+/// The shared analysis and writer of every particle backend: fits the rate, averages the
+/// fields over the rate window, and writes `OUT/<case>/<backend>/` atomically.
+pub fn write_silo_result(
+    case: &Case,
+    opts: &RunOptions,
+    spec: &SiloSpec,
+    run: SiloRun,
+) -> Result<PathBuf> {
+    let (_, _, _, rule) = silo_specs(case);
+    let mut warnings = run.warnings;
+    let packing = &run.packing;
     // Core solid fraction: 3 d from the side walls and plate, 3 d below the free surface.
     let frame0 = ParticleFrame {
         pos: packing.pos.clone(),
@@ -394,74 +550,17 @@ fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -
         ],
     ];
     let solid_fraction = box_solid_fraction(&frame0, region[0], region[1]);
-    // 2. Beverloo, in reference-particle masses per sqrt(d/g) (rho_s in m/d^3, g = 1).
-    let bev = &case.file.beverloo;
     let m_ref = spec.reference_mass();
-    let bev_rate = beverloo_rate(
-        bev.c,
-        bev.k,
-        bev.bulk_fraction * spec.density,
-        1.0,
-        spec.orifice_size,
-        spec.diameter,
-    )
-    .map(|r| r / m_ref);
+    let bev_rate = beverloo_reduced(case, spec);
     let initial_mass: f64 = packing.mass.iter().sum();
-    let t_est = bev_rate.map(|r| initial_mass / m_ref / r).unwrap_or(200.0);
-    dspec.snapshot_interval = (t_est / 80.0).max(case.dt);
-    // 3. Discharge with analysis sampling.
-    let h = case.file.output.bin;
-    let mid = 0.5 * spec.width[1];
-    let grid = SlabGrid::covering(
-        (0.0, spec.width[0]),
-        h,
-        (0.0, spec.height),
-        h,
-        (mid - 0.5 * h, mid + 0.5 * h),
-    );
-    let pz = case.file.output.profile_height;
-    // Figure 7b: a 2 d thick layer centred `profile_height` above the plate, in the
-    // 2 d thick midplane slab.
-    let pgrid = SlabGrid::covering(
-        (0.0, spec.width[0]),
-        case.file.output.profile_bin,
-        (pz - 1.0, pz + 1.0),
-        2.0,
-        (mid - 1.0, mid + 1.0),
-    );
-    let mut samples: Vec<Sample> = Vec::new();
-    let mut snaps: Vec<ParticleFrame> = Vec::new();
-    let t_dis = Instant::now();
-    let result = silo::discharge(
-        &spec,
-        &dspec,
-        &packing,
-        &mat,
-        DischargeHooks {
-            on_sample: &mut |f| {
-                let mut m = SlabSums::new(grid);
-                m.accumulate(f);
-                let mut p = SlabSums::new(pgrid);
-                p.accumulate(f);
-                samples.push(Sample {
-                    time: f.time,
-                    midplane: m,
-                    profile: p,
-                });
-            },
-            on_snapshot: &mut |f| snaps.push(f.clone()),
-            on_progress: &mut |p| ui.update(p),
-        },
-    )?;
-    let wall_discharge = t_dis.elapsed().as_secs_f64();
-    ui.finish();
-    // 4. Observables.
-    let curve = DischargeCurve::from_events(result.events.iter().map(|e| (e.time, e.mass)));
+    let curve = DischargeCurve::from_events(run.events.iter().copied());
     let fit = fit_discharge_rate(&curve, initial_mass, rule)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", case.source))?;
-    let mut mid_sum = SlabSums::new(grid);
-    let mut prof_sum = SlabSums::new(pgrid);
-    for s in samples
+        .map_err(|e| anyhow::anyhow!("{} ({}): {e}", case.source, run.backend))?;
+    let obs = &run.observables;
+    let mut mid_sum = SlabSums::new(obs.grid);
+    let mut prof_sum = SlabSums::new(obs.pgrid);
+    for s in obs
+        .samples
         .iter()
         .filter(|s| s.time >= fit.t_start && s.time <= fit.t_end)
     {
@@ -470,20 +569,19 @@ fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -
     }
     let midplane = mid_sum.field();
     let profile = prof_sum.field();
-    let discharge_time = match result.end_reason {
-        silo::EndReason::Stalled => curve.time.last().copied().unwrap_or(result.end_time),
-        _ => result.end_time,
+    let discharge_time = match run.end_reason {
+        silo::EndReason::Stalled => curve.time.last().copied().unwrap_or(run.end_time),
+        _ => run.end_time,
     };
-    if result.end_reason != silo::EndReason::Stalled && result.end_reason != silo::EndReason::Empty
-    {
+    if run.end_reason != silo::EndReason::Stalled && run.end_reason != silo::EndReason::Empty {
         warnings.push(format!(
             "discharge ended by {:?} at t = {:.1}, before the flow stopped: T_d (and the snapshot times) refer to this shortened run",
-            result.end_reason, result.end_time
+            run.end_reason, run.end_time
         ));
     }
     let si = Si::of(case);
-    // 5. Write everything into OUT/<case>/native-dem.partial, then rename.
-    let dir = AtomicDir::create(&opts.out.join(&case.name).join("native-dem"))?;
+    // Write everything into OUT/<case>/<backend>.partial, then rename.
+    let dir = AtomicDir::create(&opts.out.join(&case.name).join(run.backend))?;
     write_discharge_csv(&dir.path("discharge.csv"), &curve, initial_mass)?;
     write_field_csv(&dir.path("midplane_velocity.csv"), &midplane)?;
     write_field_csv(&dir.path("outlet_profile.csv"), &profile)?;
@@ -496,15 +594,21 @@ fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -
         &profile,
         &[
             ("case", case.name.clone()),
-            ("backend", "native-dem".into()),
+            ("backend", run.backend.into()),
             ("case_hash", case.hash.clone()),
         ],
     )
     .map_err(|e| anyhow::anyhow!("writing fields.h5: {e}"))?;
-    let snapshots = write_snapshots(&dir, &snaps, discharge_time, &case.file.output.snapshots)?;
+    let snapshots = write_snapshots(
+        &dir,
+        &obs.snapshots,
+        discharge_time,
+        &case.file.output.snapshots,
+    )?;
     write_plots(
         &dir,
         case,
+        run.backend,
         &curve,
         initial_mass,
         &fit,
@@ -517,11 +621,16 @@ fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -
         dir.path("case.toml"),
         toml::to_string(&case.file).unwrap_or_default(),
     )?;
-    let wall_seconds = t_start.elapsed().as_secs_f64();
+    for f in &run.keep {
+        if let Some(name) = f.file_name() {
+            std::fs::copy(f, dir.path(&name.to_string_lossy()))
+                .with_context(|| format!("keeping {}", f.display()))?;
+        }
+    }
     let summary = SiloSummary {
         case: case.name.clone(),
         description: case.file.description.clone(),
-        backend: "native-dem".into(),
+        backend: run.backend.into(),
         program_version: env!("CARGO_PKG_VERSION").into(),
         case_hash: case.hash.clone(),
         case_source: case.source.clone(),
@@ -547,23 +656,23 @@ fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -
             unit: "g/s".into(),
         },
         rate_fit: fit,
-        particles_initial: result.initial_particles,
+        particles_initial: packing.len(),
         solid_fraction_initial: solid_fraction,
         solid_fraction_region: region,
-        fill: fill_info,
+        fill: run.fill,
         discharge_time,
         discharged_fraction: curve.total() / initial_mass,
-        end_reason: result.end_reason,
+        end_reason: run.end_reason,
         contact_model: case.contact.pair.name().into(),
         collision_time: case.contact.collision_time,
         dt: case.dt,
-        steps: result.steps,
-        neighbor_rebuilds: result.rebuilds,
-        threads: rayon::current_num_threads(),
-        wall_seconds,
-        wall_seconds_fill: wall_fill,
-        wall_seconds_discharge: wall_discharge,
-        particle_steps_per_second: result.particle_steps as f64 / wall_discharge.max(1e-9),
+        steps: run.steps,
+        neighbor_rebuilds: run.neighbor_rebuilds,
+        threads: run.threads,
+        wall_seconds: run.wall_seconds_fill + run.wall_seconds_discharge,
+        wall_seconds_fill: run.wall_seconds_fill,
+        wall_seconds_discharge: run.wall_seconds_discharge,
+        particle_steps_per_second: run.particle_steps as f64 / run.wall_seconds_discharge.max(1e-9),
         snapshots,
         si_particle: format!(
             "{} mm, {} g/cm3, g = {} m/s2",
@@ -572,6 +681,7 @@ fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -
             case.file.physical.g_m_s2
         ),
         warnings,
+        extra: run.extra,
     };
     std::fs::write(
         dir.path("summary.json"),
@@ -660,6 +770,7 @@ fn write_snapshots(
 fn write_plots(
     dir: &AtomicDir,
     case: &Case,
+    backend: &str,
     curve: &DischargeCurve,
     m0: f64,
     fit: &RateFit,
@@ -683,7 +794,7 @@ fn write_plots(
     });
     let mut series = vec![
         svg::Series {
-            label: "native DEM",
+            label: backend,
             x: &curve.time,
             y: &frac,
             dashed: false,
@@ -740,7 +851,7 @@ fn write_plots(
             "x / d",
             "v_z / sqrt(g d)",
             &[svg::Series {
-                label: "native DEM",
+                label: backend,
                 x: &px,
                 y: &pv,
                 dashed: false,
