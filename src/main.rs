@@ -30,9 +30,15 @@ enum Command {
         /// Threads (default: all cores). Results are bitwise identical for any count.
         #[arg(long)]
         threads: Option<usize>,
-        /// Backends to run (only `native-dem` exists so far).
+        /// Backends to run, comma-separated: `native-dem`, `liggghts`.
         #[arg(long, default_value = "native-dem")]
         backend: String,
+        /// MPI ranks for LIGGGHTS (`mpirun -np N liggghts`; 1 runs it directly).
+        #[arg(long, default_value_t = 1)]
+        ranks: usize,
+        /// Timeout of a reference-code run, seconds.
+        #[arg(long, default_value_t = 172800)]
+        timeout: u64,
         /// Directory of cached settled packings (default OUT/.packings).
         #[arg(long)]
         packing_cache: Option<PathBuf>,
@@ -133,10 +139,13 @@ fn real_main() -> Result<()> {
             packing_cache,
             quiet,
             force,
+            ranks,
+            timeout,
         } => {
-            for b in backend.split(',') {
-                if b.trim() != "native-dem" {
-                    bail!("backend `{b}` is not available yet (available: native-dem)");
+            let backends: Vec<&str> = backend.split(',').map(str::trim).collect();
+            for b in &backends {
+                if !["native-dem", "liggghts"].contains(b) {
+                    bail!("backend `{b}` is not available (available: native-dem, liggghts)");
                 }
             }
             let (suite, cases) = resolve_target(&target)?;
@@ -156,22 +165,35 @@ fn real_main() -> Result<()> {
                 for w in &c.warnings {
                     eprintln!("warning: {w}");
                 }
-                let dir = match up_to_date(&out, c) {
-                    Some(dir) if !force => {
-                        eprintln!(
-                            "{}: up to date (same case hash and version) in {}; --force reruns",
-                            c.name,
-                            dir.display()
-                        );
-                        dir
+                for b in &backends {
+                    let dir = match up_to_date(&out, c, b) {
+                        Some(dir) if !force => {
+                            eprintln!(
+                                "{} ({b}): up to date (same case hash and version) in {}; --force reruns",
+                                c.name,
+                                dir.display()
+                            );
+                            dir
+                        }
+                        _ if *b == "liggghts" => silo_verify::reference::liggghts::run_silo_case(
+                            c,
+                            &opts,
+                            ranks,
+                            std::time::Duration::from_secs(timeout),
+                        )
+                        .with_context(|| {
+                            format!("case `{}` ({}), backend liggghts", c.name, c.source)
+                        })?,
+                        _ => run_case(c, &opts)
+                            .with_context(|| format!("case `{}` ({})", c.name, c.source))?,
+                    };
+                    let summary: serde_json::Value =
+                        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
+                    print_result(&summary, &dir);
+                    if *b == "native-dem" {
+                        rows.push(summary);
                     }
-                    _ => run_case(c, &opts)
-                        .with_context(|| format!("case `{}` ({})", c.name, c.source))?,
-                };
-                let summary: serde_json::Value =
-                    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
-                print_result(&summary, &dir);
-                rows.push(summary);
+                }
             }
             if let Some(name) = suite {
                 write_suite_report(&out, &name, &rows)?;
@@ -224,8 +246,8 @@ fn real_main() -> Result<()> {
 }
 
 /// An existing complete result of the same case text and program version, if any.
-fn up_to_date(out: &std::path::Path, c: &Case) -> Option<PathBuf> {
-    let dir = out.join(&c.name).join("native-dem");
+fn up_to_date(out: &std::path::Path, c: &Case, backend: &str) -> Option<PathBuf> {
+    let dir = out.join(&c.name).join(backend);
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).ok()?).ok()?;
     (s["case_hash"] == c.hash.as_str() && s["program_version"] == env!("CARGO_PKG_VERSION"))

@@ -269,24 +269,40 @@ pub fn write_particles_deck(
     })
 }
 
-/// Runs `liggghts -in in.deck` in the deck's directory with a timeout; the log is kept as
-/// `log.liggghts`. A missing binary, an `ERROR` line, a crash or the timeout is an error that
-/// names the deck and the failing line.
-pub fn run_deck(deck: &Deck, timeout: Duration) -> Result<PathBuf> {
+/// Runs `liggghts -in in.deck` (or `mpirun -np N liggghts ...` for `ranks > 1`) in the
+/// deck's directory with a timeout; the log is kept as `log.liggghts`. `progress` sees the
+/// log's last line about twice a second. A missing binary, an `ERROR` line, a crash or the
+/// timeout is an error that names the deck and the failing line.
+pub fn run_deck_with(
+    deck: &Deck,
+    timeout: Duration,
+    ranks: usize,
+    progress: &mut dyn FnMut(&str),
+) -> Result<PathBuf> {
     let bin = find_binary()?;
     let log = deck.dir.join("log.liggghts");
     let log_file = std::fs::File::create(&log)?;
-    let mut child = std::process::Command::new(&bin)
-        .arg("-in")
+    let mut cmd = if ranks > 1 {
+        let mut c = std::process::Command::new("mpirun");
+        if is_root() {
+            c.arg("--allow-run-as-root");
+        }
+        c.arg("-np").arg(ranks.to_string()).arg(&bin);
+        c
+    } else {
+        std::process::Command::new(&bin)
+    };
+    cmd.arg("-in")
         .arg(deck.input.file_name().unwrap_or_default())
         .arg("-log")
         .arg("none")
         .current_dir(&deck.dir)
         .stdout(log_file.try_clone()?)
         .stderr(log_file)
-        .stdin(std::process::Stdio::null())
+        .stdin(std::process::Stdio::null());
+    let mut child = cmd
         .spawn()
-        .with_context(|| format!("starting {}", bin.display()))?;
+        .with_context(|| format!("starting {} (ranks {ranks})", bin.display()))?;
     let start = std::time::Instant::now();
     let status = loop {
         if let Some(st) = child.try_wait()? {
@@ -302,7 +318,12 @@ pub fn run_deck(deck: &Deck, timeout: Duration) -> Result<PathBuf> {
                 log.display()
             );
         }
-        std::thread::sleep(Duration::from_millis(50));
+        if let Ok(text) = std::fs::read_to_string(&log) {
+            if let Some(last) = text.lines().rev().find(|l| !l.trim().is_empty()) {
+                progress(last);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(500));
     };
     let text = std::fs::read_to_string(&log).unwrap_or_default();
     if let Some(line) = text.lines().find(|l| l.contains("ERROR")) {
@@ -320,6 +341,19 @@ pub fn run_deck(deck: &Deck, timeout: Duration) -> Result<PathBuf> {
         );
     }
     Ok(log)
+}
+
+/// [`run_deck_with`] on one rank without progress.
+pub fn run_deck(deck: &Deck, timeout: Duration) -> Result<PathBuf> {
+    run_deck_with(deck, timeout, 1, &mut |_| {})
+}
+
+fn is_root() -> bool {
+    std::process::Command::new("id")
+        .arg("-u")
+        .output()
+        .map(|o| o.stdout.starts_with(b"0"))
+        .unwrap_or(false)
 }
 
 /// The LIGGGHTS version line of a log (`LIGGGHTS (Version ...)`).
@@ -401,4 +435,302 @@ pub fn parse_dump(path: &Path, dt: f64) -> Result<Vec<ParticleFrame>> {
         bail!("{}: no frames in the LIGGGHTS dump", path.display());
     }
     Ok(frames)
+}
+
+/// Settings of a silo deck that come from the run, not the case.
+#[derive(Clone, Debug)]
+pub struct SiloDeckSettings {
+    /// Stop when the mass left in the box falls below this (m).
+    pub stop_mass: f64,
+    /// Longest discharge, sqrt(d/g).
+    pub max_time: f64,
+    /// Steps per run chunk (the stop test runs between chunks).
+    pub chunk_steps: u64,
+    /// Steps between thermo lines (the time resolution of the discharge curve).
+    pub thermo_every: u64,
+    /// Steps between analysis dumps.
+    pub dump_every: u64,
+    /// The y range the analysis reads; only these particles are dumped.
+    pub slab_y: (f64, f64),
+    /// MPI ranks (1: no processors line).
+    pub ranks: usize,
+}
+
+/// Writes the deck of a silo discharge that starts from `packing` (the native settled
+/// packing, exported as a data file): side walls as primitive planes, the bottom plate with
+/// its orifice as an STL mesh, removal by the box floor at `-removal_depth`
+/// (`thermo_modify lost ignore`), and the mass left in the box logged every `thermo_every`.
+pub fn write_silo_deck(
+    case: &Case,
+    spec: &crate::dem::silo::SiloSpec,
+    packing: &ParticleFrame,
+    dir: &Path,
+    set: &SiloDeckSettings,
+) -> Result<Deck> {
+    std::fs::create_dir_all(dir)?;
+    let [wx, wy] = spec.width;
+    let top = packing.pos.iter().map(|p| p.z).fold(spec.height, f64::max) + 2.0;
+    let lo = V3::new(0.0, 0.0, -spec.removal_depth);
+    std::fs::write(
+        dir.join("packing.data"),
+        data_file(packing, lo, V3::new(wx, wy, top)),
+    )?;
+    let o = spec.orifice();
+    std::fs::write(
+        dir.join("plate.stl"),
+        super::stl::plate_stl("plate", wx, wy, 0.0, Some(&o), 96),
+    )?;
+    let mut s = format!(
+        "# LIGGGHTS deck written by silo-verify {} for case {} (hash {})\n# same settled packing as the native run; reduced units written with `units si`\n",
+        env!("CARGO_PKG_VERSION"),
+        case.name,
+        &case.hash[..12]
+    );
+    s.push_str("atom_style granular\natom_modify map array\nboundary f f f\nnewton off\ncommunicate single vel yes\nunits si\n");
+    if set.ranks > 1 {
+        // the bed fills the lower part of the box: split along x, not z
+        s.push_str("processors * 1 1\n");
+    }
+    s.push_str("read_data packing.data\n");
+    let _ = writeln!(s, "neighbor {} bin\nneigh_modify delay 0", spec.skin);
+    let model = contact_lines(case, &mut s)?;
+    let _ = writeln!(
+        s,
+        "pair_style gran model {model}\npair_coeff * *\ntimestep {:e}",
+        case.dt
+    );
+    s.push_str("fix grav all gravity 1.0 vector 0 0 -1\n");
+    for (id, prim) in [
+        ("xlo", "xplane 0.0".to_string()),
+        ("xhi", format!("xplane {wx}")),
+        ("ylo", "yplane 0.0".into()),
+        ("yhi", format!("yplane {wy}")),
+    ] {
+        let _ = writeln!(
+            s,
+            "fix w{id} all wall/gran model {model} primitive type 2 {prim}"
+        );
+    }
+    let _ = writeln!(
+        s,
+        "fix plate all mesh/surface file plate.stl type 2\nfix wplate all wall/gran model {model} mesh n_meshes 1 meshes plate"
+    );
+    s.push_str("fix integr all nve/sphere\n");
+    s.push_str("compute pm all property/atom mass\ncompute mt all reduce sum c_pm\nvariable mleft equal c_mt\n");
+    let _ = writeln!(
+        s,
+        "thermo_style custom step atoms c_mt\nthermo {}\nthermo_modify lost ignore norm no",
+        set.thermo_every
+    );
+    let _ = writeln!(
+        s,
+        "region slab block 0 {wx} {} {} {} {top} units box",
+        set.slab_y.0, set.slab_y.1, lo.z
+    );
+    let _ = writeln!(
+        s,
+        "dump d all custom {} dump.txt id type x y z vx vy vz omegax omegay omegaz radius mass\ndump_modify d region slab sort id",
+        set.dump_every
+    );
+    let chunks = ((set.max_time / case.dt) / set.chunk_steps as f64)
+        .ceil()
+        .max(1.0) as u64;
+    let _ = writeln!(
+        s,
+        "variable chunk loop {chunks}\nlabel next_chunk\nrun {}\nif \"${{mleft}} < {:e}\" then \"jump SELF done\"\nnext chunk\njump SELF next_chunk\nlabel done\nprint \"silo-verify: discharge finished\"",
+        set.chunk_steps, set.stop_mass
+    );
+    let input = dir.join("in.deck");
+    std::fs::write(&input, s)?;
+    Ok(Deck {
+        dir: dir.to_path_buf(),
+        dump: dir.join("dump.txt"),
+        input,
+    })
+}
+
+/// Thermo rows `(step, atoms, mass left)` of a log, in order, duplicates of a chunk's first
+/// row removed.
+pub fn parse_thermo_mass(log: &str) -> Vec<(u64, u64, f64)> {
+    let mut rows: Vec<(u64, u64, f64)> = Vec::new();
+    let mut in_table = false;
+    for line in log.lines() {
+        let t = line.trim();
+        if t.starts_with("Step") && t.contains("Atoms") {
+            in_table = true;
+            continue;
+        }
+        if !in_table {
+            continue;
+        }
+        let f: Vec<&str> = t.split_whitespace().collect();
+        let parsed = (f.len() == 3).then(|| {
+            (
+                f[0].parse::<u64>(),
+                f[1].parse::<u64>(),
+                f[2].parse::<f64>(),
+            )
+        });
+        match parsed {
+            Some((Ok(step), Ok(atoms), Ok(m))) => {
+                if rows.last().is_none_or(|r| r.0 < step) {
+                    rows.push((step, atoms, m));
+                }
+            }
+            _ => in_table = false,
+        }
+    }
+    rows
+}
+
+/// Runs a silo case in LIGGGHTS from the native settled packing and writes
+/// `OUT/<case>/liggghts/` through the same analysis as the native backend.
+pub fn run_silo_case(
+    case: &Case,
+    opts: &crate::run::RunOptions,
+    ranks: usize,
+    timeout: Duration,
+) -> Result<PathBuf> {
+    use crate::dem::silo::{EndReason, Materials};
+    use crate::run::{
+        ProgressUi, SiloObservables, SiloRun, settled_packing, silo_specs, write_silo_result,
+    };
+    if case.file.scene != Scene::Silo {
+        bail!(
+            "{}: the LIGGGHTS silo driver needs scene = \"silo\"",
+            case.source
+        );
+    }
+    let bin_check = find_binary()?;
+    let (spec, fill_spec, dspec, _) = silo_specs(case);
+    let mut ui = ProgressUi::new(opts.quiet, &format!("{} (liggghts)", case.name));
+    let (packing, fill) = crate::with_contact_models!(case.contact, |pair, wall| {
+        let mat = Materials {
+            pair,
+            wall,
+            friction: case.file.contact.friction,
+            wall_friction: case.file.wall.friction,
+            dt: case.dt,
+        };
+        settled_packing(case, opts, &spec, &fill_spec, &mat, &mut ui)
+    })?;
+    let frame0 = ParticleFrame {
+        id: packing.id.clone(),
+        pos: packing.pos.clone(),
+        vel: packing.vel.clone(),
+        omega: packing.omega.clone(),
+        radius: packing.radius.clone(),
+        mass: packing.mass.clone(),
+        time: 0.0,
+    };
+    let m0: f64 = packing.mass.iter().sum();
+    let mut obs = SiloObservables::new(case, &spec);
+    let steps_of = |t: f64| ((t / case.dt).round() as u64).max(1);
+    let set = SiloDeckSettings {
+        stop_mass: (1.0 - dspec.stop_fraction.min(0.999)) * m0,
+        max_time: dspec.max_time,
+        chunk_steps: steps_of(dspec.stall_time),
+        thermo_every: steps_of(0.02),
+        dump_every: steps_of(dspec.sample_interval),
+        slab_y: obs.slab_y(),
+        ranks,
+    };
+    let work = opts.out.join(&case.name).join("liggghts.work");
+    if work.exists() {
+        std::fs::remove_dir_all(&work)?;
+    }
+    let deck = write_silo_deck(case, &spec, &frame0, &work, &set)?;
+    let t0 = std::time::Instant::now();
+    let end_steps = steps_of(dspec.max_time) as f64;
+    let log = run_deck_with(&deck, timeout, ranks, &mut |line| {
+        if let Some(step) = line
+            .split_whitespace()
+            .next()
+            .and_then(|w| w.parse::<f64>().ok())
+        {
+            let atoms = line
+                .split_whitespace()
+                .nth(1)
+                .and_then(|w| w.parse::<usize>().ok())
+                .unwrap_or(0);
+            ui.update(crate::dem::silo::Progress {
+                phase: "liggghts",
+                time: step * case.dt,
+                end_time: end_steps * case.dt,
+                particles: atoms,
+                steps: step as u64,
+            });
+        }
+    })?;
+    let wall_discharge = t0.elapsed().as_secs_f64();
+    ui.finish();
+    let text = std::fs::read_to_string(&log)?;
+    let rows = parse_thermo_mass(&text);
+    if rows.len() < 2 {
+        bail!(
+            "{}: no thermo rows with the mass left; the run did not start (log: {})",
+            deck.input.display(),
+            log.display()
+        );
+    }
+    // discharge events at thermo resolution: the mass that left between two rows
+    let mut events = Vec::new();
+    let mut particle_steps = 0u64;
+    for w in rows.windows(2) {
+        let dm = w[0].2 - w[1].2;
+        if dm > 0.0 {
+            events.push((w[1].0 as f64 * case.dt, dm));
+        }
+        particle_steps += w[0].1 * (w[1].0 - w[0].0);
+    }
+    for f in parse_dump(&deck.dump, case.dt)? {
+        obs.sample(&f);
+    }
+    let last = rows.last().unwrap();
+    let end_reason = if last.2 < set.stop_mass {
+        EndReason::StopFraction
+    } else if last.0 as f64 >= end_steps {
+        EndReason::MaxTime
+    } else {
+        EndReason::Stalled
+    };
+    let mut extra = serde_json::Map::new();
+    extra.insert(
+        "liggghts_version".into(),
+        version_of_log(&text).unwrap_or_default().into(),
+    );
+    extra.insert(
+        "liggghts_binary".into(),
+        bin_check.display().to_string().into(),
+    );
+    extra.insert("liggghts_ranks".into(), ranks.into());
+    extra.insert("deck".into(), "in.deck".into());
+    extra.insert(
+        "discharge_time_resolution".into(),
+        (set.thermo_every as f64 * case.dt).into(),
+    );
+    let run = SiloRun {
+        backend: "liggghts",
+        packing,
+        fill,
+        events,
+        end_reason,
+        end_time: last.0 as f64 * case.dt,
+        steps: last.0,
+        neighbor_rebuilds: None,
+        threads: ranks,
+        wall_seconds_fill: 0.0,
+        wall_seconds_discharge: wall_discharge,
+        particle_steps,
+        observables: obs,
+        warnings: vec![
+            "the fill is the native one (same settled packing); LIGGGHTS runs the discharge only"
+                .into(),
+        ],
+        extra,
+        keep: vec![deck.input.clone(), log.clone(), work.join("plate.stl")],
+    };
+    let dir = write_silo_result(case, opts, &spec, run)?;
+    std::fs::remove_dir_all(&work)?;
+    Ok(dir)
 }

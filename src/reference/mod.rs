@@ -2,3 +2,4 @@
 //! process, and parse its output into the types the native backends produce.
 
 pub mod liggghts;
+pub mod stl;
