@@ -318,10 +318,10 @@ pub fn run_deck_with(
                 log.display()
             );
         }
-        if let Ok(text) = std::fs::read_to_string(&log) {
-            if let Some(last) = text.lines().rev().find(|l| !l.trim().is_empty()) {
-                progress(last);
-            }
+        if let Ok(text) = std::fs::read_to_string(&log)
+            && let Some(last) = text.lines().rev().find(|l| !l.trim().is_empty())
+        {
+            progress(last);
         }
         std::thread::sleep(Duration::from_millis(500));
     };
