@@ -14,6 +14,7 @@ use crate::dem::contact::{
 };
 use crate::dem::walls::OrificeShape;
 use serde::{Deserialize, Serialize};
+
 use std::path::{Path, PathBuf};
 
 /// Case files shipped in `cases/`, embedded at build time.
@@ -401,6 +402,30 @@ impl Default for OutputSection {
     }
 }
 
+/// Tolerances of a gate (the case's `[gate]` table).
+#[derive(Clone, Debug, Serialize, serde::Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GateSection {
+    /// Reference result directory (summary.json, outlet_profile.csv, ...), relative to the
+    /// directory silo-verify runs in (the repository root).
+    pub reference: String,
+    /// Allowed rate difference in combined standard errors.
+    #[serde(default = "three")]
+    pub rate_sigma: f64,
+    /// Relative floor of the allowed rate difference (applies when it is larger).
+    #[serde(default = "five_percent")]
+    pub rate_rel_floor: f64,
+    /// Allowed relative L2 difference of the outlet profiles.
+    pub profile_l2: Option<f64>,
+}
+
+fn three() -> f64 {
+    3.0
+}
+fn five_percent() -> f64 {
+    0.05
+}
+
 /// The raw case file (after `base` merging).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -424,6 +449,8 @@ pub struct CaseFile {
     pub physical: PhysicalSection,
     #[serde(default)]
     pub output: OutputSection,
+    /// CI gate against a stored reference result.
+    pub gate: Option<GateSection>,
 }
 
 fn one() -> f64 {

@@ -11,4 +11,5 @@ pub mod dem;
 pub mod explicit;
 pub mod output;
 pub mod reference;
+pub mod report;
 pub mod run;

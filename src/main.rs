@@ -50,6 +50,29 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Compare two backends' results of a case (default native-dem against liggghts).
+    Compare {
+        case: String,
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+        #[arg(long, default_value = "native-dem")]
+        a: String,
+        #[arg(long, default_value = "liggghts")]
+        b: String,
+    },
+    /// Run a suite's cases natively and gate them against their stored references (each
+    /// case's [gate] table); exit status 1 when any gated quantity is out of tolerance.
+    Gate {
+        target: String,
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+        #[arg(long)]
+        threads: Option<usize>,
+        #[arg(long)]
+        quiet: bool,
+        #[arg(long)]
+        force: bool,
+    },
     /// List built-in cases and suites.
     List,
     /// Validate a case or suite without running it.
@@ -71,7 +94,8 @@ enum Command {
 
 fn main() -> ExitCode {
     match real_main() {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::from(2)
@@ -92,7 +116,8 @@ fn resolve_target(target: &str) -> Result<(Option<String>, Vec<Case>)> {
     Ok((None, vec![load_case(target)?]))
 }
 
-fn real_main() -> Result<()> {
+/// Ok(false): ran, but a gate failed.
+fn real_main() -> Result<bool> {
     let cli = Cli::parse();
     let command_line = std::env::args().collect::<Vec<_>>().join(" ");
     match cli.command {
@@ -199,6 +224,74 @@ fn real_main() -> Result<()> {
                 write_suite_report(&out, &name, &rows)?;
             }
         }
+        Command::Compare { case, out, a, b } => {
+            let c = load_case(&case)?;
+            let ra = silo_verify::report::load_result(&out.join(&c.name).join(&a))?;
+            let rb = silo_verify::report::load_result(&out.join(&c.name).join(&b))?;
+            let cmp = silo_verify::report::compare(&ra, &rb);
+            let path = silo_verify::report::write_comparison(&out.join(&c.name), &cmp, &ra, &rb)?;
+            println!("-> {}", path.display());
+        }
+        Command::Gate {
+            target,
+            out,
+            threads,
+            quiet,
+            force,
+        } => {
+            let (_, cases) = resolve_target(&target)?;
+            let opts = RunOptions {
+                threads: threads.unwrap_or_else(|| {
+                    std::thread::available_parallelism()
+                        .map(|n| n.get())
+                        .unwrap_or(1)
+                }),
+                quiet,
+                packing_cache: out.join(".packings"),
+                out: out.clone(),
+                command: command_line,
+            };
+            let mut all_pass = true;
+            let mut report = Vec::new();
+            for c in &cases {
+                let g = c.file.gate.clone().with_context(|| {
+                    format!("{}: no [gate] table; add one with `reference = \"reference/<case>/<backend>\"`", c.source)
+                })?;
+                let reference = silo_verify::report::load_reference(&g, &c.source)?;
+                let dir = match up_to_date(&out, c, "native-dem") {
+                    Some(d) if !force => d,
+                    _ => run_case(c, &opts)
+                        .with_context(|| format!("case `{}` ({})", c.name, c.source))?,
+                };
+                let ra = silo_verify::report::load_result(&dir)?;
+                let cmp = silo_verify::report::compare(&ra, &reference);
+                let checks = silo_verify::report::gate_checks(&cmp, &g);
+                for k in &checks {
+                    println!(
+                        "{} {:<8} {}: {:.4} (allowed {:.4})",
+                        if k.pass { "PASS" } else { "FAIL" },
+                        c.name,
+                        k.quantity,
+                        k.value,
+                        k.allowed
+                    );
+                    all_pass &= k.pass;
+                }
+                report.push(serde_json::json!({"case": c.name, "reference": g.reference, "comparison": cmp, "checks": checks}));
+            }
+            silo_verify::output::write_atomic(
+                &out.join(format!(
+                    "gate-{}.json",
+                    target.trim_end_matches(".toml").replace('/', "_")
+                )),
+                serde_json::to_string_pretty(&report)?.as_bytes(),
+            )?;
+            println!(
+                "gate {target}: {}",
+                if all_pass { "passed" } else { "FAILED" }
+            );
+            return Ok(all_pass);
+        }
         Command::Bench {
             case,
             threads,
@@ -242,7 +335,7 @@ fn real_main() -> Result<()> {
             println!("{}", serde_json::to_string(&rows)?);
         }
     }
-    Ok(())
+    Ok(true)
 }
 
 /// An existing complete result of the same case text and program version, if any.

@@ -54,6 +54,30 @@ fn silo_quick_runs_and_writes_every_output() {
     assert!((last[1] - s["discharged_fraction"].as_f64().unwrap()).abs() < 1e-12);
     assert!(last[1] >= 0.7, "stop_fraction 0.7 not reached: {}", last[1]);
 
+    // The CI gate: native against the stored LIGGGHTS result passes ...
+    let g = case.file.gate.clone().expect("silo-quick has a [gate]");
+    let reference = silo_verify::report::load_reference(&g, &case.source).unwrap();
+    let native = silo_verify::report::load_result(&dir).unwrap();
+    let checks =
+        silo_verify::report::gate_checks(&silo_verify::report::compare(&native, &reference), &g);
+    assert!(
+        checks.iter().all(|c| c.pass),
+        "gate should pass: {checks:?}"
+    );
+    // ... and a deliberately perturbed result (rate +30 %, outlet profile x1.5) fails it.
+    let mut perturbed = native.clone();
+    let r = perturbed.summary["discharge_rate"]["value"]
+        .as_f64()
+        .unwrap();
+    perturbed.summary["discharge_rate"]["value"] = serde_json::json!(1.3 * r);
+    perturbed.profile.1.iter_mut().for_each(|v| *v *= 1.5);
+    let checks =
+        silo_verify::report::gate_checks(&silo_verify::report::compare(&perturbed, &reference), &g);
+    assert!(
+        checks.iter().all(|c| !c.pass),
+        "perturbed result must fail every check: {checks:?}"
+    );
+
     // Second run reuses the cached packing and gives the identical rate.
     let dir2 = run_case(&case, &opts).unwrap();
     let s2: serde_json::Value =

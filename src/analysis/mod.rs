@@ -3,6 +3,7 @@
 //!
 //! Numerics only: no file I/O here.
 
+pub mod compare;
 pub mod discharge;
 pub mod fields;
 

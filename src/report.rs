@@ -1,0 +1,287 @@
+//! Comparison reports and CI gates between two result directories of the same case
+//! (e.g. `native-dem` against `liggghts`, or against a stored reference in `reference/`).
+
+use crate::analysis::compare::{
+    difference_in_stderr, max_abs_difference, rate_within, relative_l2,
+};
+use crate::case::GateSection;
+use crate::output::{svg, write_atomic};
+use anyhow::{Context, Result, bail};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// One backend's result, as read back from its directory.
+#[derive(Clone, Debug)]
+pub struct BackendResult {
+    pub dir: PathBuf,
+    pub summary: serde_json::Value,
+    /// Outlet profile: x (d), v_z (sqrt(g d)).
+    pub profile: (Vec<f64>, Vec<f64>),
+    /// Midplane speed per bin (row-major), NaN where empty.
+    pub midplane_speed: Vec<f64>,
+    /// Discharge curve: time, mass fraction.
+    pub discharge: (Vec<f64>, Vec<f64>),
+}
+
+fn read_csv_columns(path: &Path, cols: &[&str]) -> Result<Vec<Vec<f64>>> {
+    let mut rdr =
+        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    let headers = rdr.headers()?.clone();
+    let idx: Vec<usize> = cols
+        .iter()
+        .map(|c| {
+            headers
+                .iter()
+                .position(|h| h == *c)
+                .with_context(|| format!("{}: no column `{c}`", path.display()))
+        })
+        .collect::<Result<_>>()?;
+    let mut out = vec![Vec::new(); cols.len()];
+    for (row, rec) in rdr.records().enumerate() {
+        let rec = rec.with_context(|| format!("{}: row {}", path.display(), row + 2))?;
+        for (k, &i) in idx.iter().enumerate() {
+            let v = rec.get(i).unwrap_or("NaN").trim();
+            out[k].push(v.parse::<f64>().unwrap_or(f64::NAN));
+        }
+    }
+    Ok(out)
+}
+
+/// Reads `summary.json`, `outlet_profile.csv`, `midplane_velocity.csv` and `discharge.csv`.
+pub fn load_result(dir: &Path) -> Result<BackendResult> {
+    let sp = dir.join("summary.json");
+    let text = std::fs::read_to_string(&sp).with_context(|| {
+        format!("{}: no complete result here (run the case first: silo-verify run <case> --backend ...)", sp.display())
+    })?;
+    let summary: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not valid JSON", sp.display()))?;
+    let p = read_csv_columns(&dir.join("outlet_profile.csv"), &["x_d", "vz"])?;
+    let m = read_csv_columns(&dir.join("midplane_velocity.csv"), &["speed"])?;
+    let d = read_csv_columns(
+        &dir.join("discharge.csv"),
+        &["time_sqrt_d_g", "discharged_mass_fraction"],
+    )?;
+    let mut p = p.into_iter();
+    let mut d = d.into_iter();
+    Ok(BackendResult {
+        dir: dir.to_path_buf(),
+        summary,
+        profile: (p.next().unwrap_or_default(), p.next().unwrap_or_default()),
+        midplane_speed: m.into_iter().next().unwrap_or_default(),
+        discharge: (d.next().unwrap_or_default(), d.next().unwrap_or_default()),
+    })
+}
+
+fn num(v: &serde_json::Value, path: &[&str]) -> f64 {
+    let mut x = v;
+    for p in path {
+        x = &x[*p];
+    }
+    x.as_f64().unwrap_or(f64::NAN)
+}
+
+/// The comparison of backend `a` against reference `b`.
+#[derive(Clone, Debug, Serialize)]
+pub struct Comparison {
+    pub case: String,
+    pub a: String,
+    pub b: String,
+    /// Rates, particles/sqrt(d/g), with standard errors.
+    pub rate_a: [f64; 2],
+    pub rate_b: [f64; 2],
+    pub rate_a_si: [f64; 2],
+    pub rate_b_si: [f64; 2],
+    pub rate_difference: f64,
+    pub rate_relative_difference: f64,
+    /// (a − b) / combined standard error.
+    pub rate_difference_in_stderr: f64,
+    /// ‖v_z,a − v_z,b‖₂ / ‖v_z,b‖₂ of the outlet profiles.
+    pub profile_relative_l2: Option<f64>,
+    /// max |‖v‖_a − ‖v‖_b| over midplane bins, sqrt(g d).
+    pub midplane_speed_max_abs_difference: Option<f64>,
+    /// Particle-steps per second, a / b (same case; see each summary for cores).
+    pub speed_ratio: f64,
+    pub threads_a: f64,
+    pub threads_b: f64,
+}
+
+pub fn compare(a: &BackendResult, b: &BackendResult) -> Comparison {
+    let (ra, sa) = (
+        num(&a.summary, &["discharge_rate", "value"]),
+        num(&a.summary, &["discharge_rate", "stderr"]),
+    );
+    let (rb, sb) = (
+        num(&b.summary, &["discharge_rate", "value"]),
+        num(&b.summary, &["discharge_rate", "stderr"]),
+    );
+    Comparison {
+        case: a.summary["case"].as_str().unwrap_or("?").into(),
+        a: a.summary["backend"].as_str().unwrap_or("?").into(),
+        b: b.summary["backend"].as_str().unwrap_or("?").into(),
+        rate_a: [ra, sa],
+        rate_b: [rb, sb],
+        rate_a_si: [
+            num(&a.summary, &["discharge_rate_si", "value"]),
+            num(&a.summary, &["discharge_rate_si", "stderr"]),
+        ],
+        rate_b_si: [
+            num(&b.summary, &["discharge_rate_si", "value"]),
+            num(&b.summary, &["discharge_rate_si", "stderr"]),
+        ],
+        rate_difference: ra - rb,
+        rate_relative_difference: (ra - rb) / rb,
+        rate_difference_in_stderr: difference_in_stderr(ra, sa, rb, sb),
+        profile_relative_l2: relative_l2(&a.profile.1, &b.profile.1),
+        midplane_speed_max_abs_difference: max_abs_difference(&a.midplane_speed, &b.midplane_speed),
+        speed_ratio: num(&a.summary, &["particle_steps_per_second"])
+            / num(&b.summary, &["particle_steps_per_second"]),
+        threads_a: num(&a.summary, &["threads"]),
+        threads_b: num(&b.summary, &["threads"]),
+    }
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or("n/a".into(), |x| format!("{x:.4}"))
+}
+
+/// Writes `comparison-<a>-vs-<b>.{md,json,svg}` into `dir`.
+pub fn write_comparison(
+    dir: &Path,
+    c: &Comparison,
+    a: &BackendResult,
+    b: &BackendResult,
+) -> Result<PathBuf> {
+    let stem = format!("comparison-{}-vs-{}", c.a, c.b);
+    let md = format!(
+        "# {case}: {a} vs {b}\n\n| quantity | {a} | {b} | difference |\n|---|---|---|---|\n\
+| discharge rate (particles/sqrt(d/g)) | {:.3} ± {:.3} | {:.3} ± {:.3} | {:+.3} ({:+.1} %, {:+.2} combined standard errors) |\n\
+| discharge rate (g/s) | {:.3} ± {:.3} | {:.3} ± {:.3} | |\n\
+| outlet profile v_z, relative L2 | | | {} |\n\
+| midplane speed, max abs difference (sqrt(g d)) | | | {} |\n\
+| particle-steps/s | {:.3e} ({} threads) | {:.3e} ({} threads) | ratio {:.2} |\n\n\
+Results: `{}` and `{}`. Both went through the same analysis code (silo-verify's observables).\n",
+        c.rate_a[0],
+        c.rate_a[1],
+        c.rate_b[0],
+        c.rate_b[1],
+        c.rate_difference,
+        100.0 * c.rate_relative_difference,
+        c.rate_difference_in_stderr,
+        c.rate_a_si[0],
+        c.rate_a_si[1],
+        c.rate_b_si[0],
+        c.rate_b_si[1],
+        opt(c.profile_relative_l2),
+        opt(c.midplane_speed_max_abs_difference),
+        num(&a.summary, &["particle_steps_per_second"]),
+        c.threads_a,
+        num(&b.summary, &["particle_steps_per_second"]),
+        c.threads_b,
+        c.speed_ratio,
+        a.dir.display(),
+        b.dir.display(),
+        case = c.case,
+        a = c.a,
+        b = c.b,
+    );
+    write_atomic(&dir.join(format!("{stem}.md")), md.as_bytes())?;
+    write_atomic(
+        &dir.join(format!("{stem}.json")),
+        serde_json::to_string_pretty(c)?.as_bytes(),
+    )?;
+    let curves = svg::line_chart(
+        &format!("{}: discharged mass, {} vs {}", c.case, c.a, c.b),
+        "t / sqrt(d/g)",
+        "m_d / m_0",
+        &[
+            svg::Series {
+                label: &c.a,
+                x: &a.discharge.0,
+                y: &a.discharge.1,
+                dashed: false,
+            },
+            svg::Series {
+                label: &c.b,
+                x: &b.discharge.0,
+                y: &b.discharge.1,
+                dashed: true,
+            },
+        ],
+    );
+    write_atomic(
+        &dir.join(format!("{stem}-discharge.svg")),
+        curves.as_bytes(),
+    )?;
+    let prof = svg::line_chart(
+        &format!("{}: outlet v_z, {} vs {}", c.case, c.a, c.b),
+        "x / d",
+        "v_z / sqrt(g d)",
+        &[
+            svg::Series {
+                label: &c.a,
+                x: &a.profile.0,
+                y: &a.profile.1,
+                dashed: false,
+            },
+            svg::Series {
+                label: &c.b,
+                x: &b.profile.0,
+                y: &b.profile.1,
+                dashed: true,
+            },
+        ],
+    );
+    write_atomic(&dir.join(format!("{stem}-profile.svg")), prof.as_bytes())?;
+    print!("{md}");
+    Ok(dir.join(format!("{stem}.md")))
+}
+
+/// One gated quantity.
+#[derive(Clone, Debug, Serialize)]
+pub struct GateCheck {
+    pub quantity: String,
+    pub value: f64,
+    pub allowed: f64,
+    pub pass: bool,
+}
+
+/// Checks `a` against the reference `b` with the gate's tolerances.
+pub fn gate_checks(c: &Comparison, g: &GateSection) -> Vec<GateCheck> {
+    let sigma = (c.rate_a[1].powi(2) + c.rate_b[1].powi(2)).sqrt();
+    let allowed = (g.rate_sigma * sigma).max(g.rate_rel_floor * c.rate_b[0].abs());
+    let mut v = vec![GateCheck {
+        quantity: format!("discharge rate |{} - {}| (particles/sqrt(d/g))", c.a, c.b),
+        value: c.rate_difference.abs(),
+        allowed,
+        pass: rate_within(
+            c.rate_a[0],
+            c.rate_a[1],
+            c.rate_b[0],
+            c.rate_b[1],
+            g.rate_sigma,
+            g.rate_rel_floor,
+        ),
+    }];
+    if let Some(tol) = g.profile_l2 {
+        let l2 = c.profile_relative_l2.unwrap_or(f64::INFINITY);
+        v.push(GateCheck {
+            quantity: "outlet profile relative L2".into(),
+            value: l2,
+            allowed: tol,
+            pass: l2 <= tol,
+        });
+    }
+    v
+}
+
+/// Loads a gate's reference directory, with an error that says how to regenerate it.
+pub fn load_reference(g: &GateSection, case_source: &str) -> Result<BackendResult> {
+    let dir = PathBuf::from(&g.reference);
+    if !dir.join("summary.json").is_file() {
+        bail!(
+            "{case_source}: key `gate.reference`: {} holds no summary.json; regenerate it with the command in its README.md",
+            dir.display()
+        );
+    }
+    load_result(&dir)
+}
