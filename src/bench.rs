@@ -3,7 +3,7 @@
 
 use crate::case::{Case, Scene};
 use crate::dem::ContactModel;
-use crate::dem::silo::{self, DischargeHooks, Materials};
+use crate::dem::silo::{self, DischargeHooks};
 use crate::run::{ProgressUi, RunOptions, settled_packing, silo_specs};
 use anyhow::{Result, bail};
 use serde::Serialize;
@@ -44,13 +44,7 @@ fn bench_generic<M: ContactModel>(
     warmup: u64,
 ) -> Result<Vec<BenchRow>> {
     let (spec, fill_spec, mut dspec, _) = silo_specs(case);
-    let mat = Materials {
-        pair,
-        wall,
-        friction: case.file.contact.friction,
-        wall_friction: case.file.wall.friction,
-        dt: case.dt,
-    };
+    let mat = crate::run::materials(case, pair, wall);
     let mut ui = ProgressUi::new(opts.quiet, &case.name);
     let (packing, _) = settled_packing(case, opts, &spec, &fill_spec, &mat, &mut ui)?;
     ui.finish();

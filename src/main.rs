@@ -103,6 +103,25 @@ fn main() -> ExitCode {
     }
 }
 
+fn run_options(
+    out: &std::path::Path,
+    threads: Option<usize>,
+    quiet: bool,
+    command: String,
+) -> RunOptions {
+    RunOptions {
+        threads: threads.unwrap_or_else(|| {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        }),
+        quiet,
+        packing_cache: out.join(".packings"),
+        out: out.to_path_buf(),
+        command,
+    }
+}
+
 /// Cases of a target: a suite's cases, or the one case.
 fn resolve_target(target: &str) -> Result<(Option<String>, Vec<Case>)> {
     if let Some((label, suite)) = load_suite(target)? {
@@ -174,17 +193,10 @@ fn real_main() -> Result<bool> {
                 }
             }
             let (suite, cases) = resolve_target(&target)?;
-            let opts = RunOptions {
-                threads: threads.unwrap_or_else(|| {
-                    std::thread::available_parallelism()
-                        .map(|n| n.get())
-                        .unwrap_or(1)
-                }),
-                quiet,
-                packing_cache: packing_cache.unwrap_or_else(|| out.join(".packings")),
-                out: out.clone(),
-                command: command_line,
-            };
+            let mut opts = run_options(&out, threads, quiet, command_line);
+            if let Some(dir) = packing_cache {
+                opts.packing_cache = dir;
+            }
             let mut rows = Vec::new();
             for c in &cases {
                 for w in &c.warnings {
@@ -240,17 +252,7 @@ fn real_main() -> Result<bool> {
             force,
         } => {
             let (_, cases) = resolve_target(&target)?;
-            let opts = RunOptions {
-                threads: threads.unwrap_or_else(|| {
-                    std::thread::available_parallelism()
-                        .map(|n| n.get())
-                        .unwrap_or(1)
-                }),
-                quiet,
-                packing_cache: out.join(".packings"),
-                out: out.clone(),
-                command: command_line,
-            };
+            let opts = run_options(&out, threads, quiet, command_line);
             let mut all_pass = true;
             let mut report = Vec::new();
             for c in &cases {
@@ -300,13 +302,7 @@ fn real_main() -> Result<bool> {
             quiet,
         } => {
             let c = load_case(&case)?;
-            let opts = RunOptions {
-                threads: 1,
-                quiet,
-                packing_cache: out.join(".packings"),
-                out,
-                command: command_line,
-            };
+            let opts = run_options(&out, Some(1), quiet, command_line);
             let rows =
                 silo_verify::bench::bench_discharge(&c, &opts, &threads, steps, steps / 10 + 10)?;
             println!(

@@ -166,6 +166,17 @@ pub fn silo_specs(case: &Case) -> (SiloSpec, FillSpec, DischargeSpec, RateWindow
     (spec, fill, dis, rule)
 }
 
+/// Contact models, frictions and time step of a case, for the silo scene.
+pub fn materials<M: ContactModel>(case: &Case, pair: M, wall: M) -> Materials<M> {
+    Materials {
+        pair,
+        wall,
+        friction: case.file.contact.friction,
+        wall_friction: case.file.wall.friction,
+        dt: case.dt,
+    }
+}
+
 /// Key of the packing cache: everything that determines the settled packing.
 fn packing_key(case: &Case, spec: &SiloSpec, fill: &FillSpec) -> String {
     #[derive(Serialize)]
@@ -456,13 +467,7 @@ pub fn beverloo_reduced(case: &Case, spec: &SiloSpec) -> Option<f64> {
 fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -> Result<PathBuf> {
     let t_start = Instant::now();
     let (spec, fill_spec, mut dspec, _) = silo_specs(case);
-    let mat = Materials {
-        pair,
-        wall,
-        friction: case.file.contact.friction,
-        wall_friction: case.file.wall.friction,
-        dt: case.dt,
-    };
+    let mat = materials(case, pair, wall);
     let mut ui = ProgressUi::new(opts.quiet, &case.name);
     let (packing, fill_info) = settled_packing(case, opts, &spec, &fill_spec, &mat, &mut ui)?;
     let wall_fill = t_start.elapsed().as_secs_f64();
@@ -528,13 +533,7 @@ pub fn write_silo_result(
     let mut warnings = run.warnings;
     let packing = &run.packing;
     // Core solid fraction: 3 d from the side walls and plate, 3 d below the free surface.
-    let frame0 = ParticleFrame {
-        pos: packing.pos.clone(),
-        radius: packing.radius.clone(),
-        mass: packing.mass.clone(),
-        id: packing.id.clone(),
-        ..Default::default()
-    };
+    let frame0 = ParticleFrame::from(packing);
     let mut zs: Vec<f64> = packing.pos.iter().map(|x| x.z).collect();
     zs.sort_by(f64::total_cmp);
     let surface = zs

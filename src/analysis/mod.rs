@@ -31,6 +31,21 @@ impl ParticleFrame {
     }
 }
 
+/// A frame at t = 0 of a particle set (e.g. a settled packing).
+impl From<&crate::dem::Particles> for ParticleFrame {
+    fn from(p: &crate::dem::Particles) -> Self {
+        ParticleFrame {
+            time: 0.0,
+            id: p.id.clone(),
+            pos: p.pos.clone(),
+            vel: p.vel.clone(),
+            omega: p.omega.clone(),
+            radius: p.radius.clone(),
+            mass: p.mass.clone(),
+        }
+    }
+}
+
 impl<M: crate::dem::ContactModel> From<&crate::dem::System<M>> for ParticleFrame {
     fn from(sys: &crate::dem::System<M>) -> Self {
         let p = &sys.particles;

@@ -111,6 +111,44 @@ fn contact_lines(case: &Case, out: &mut String) -> Result<&'static str> {
     }
 }
 
+/// Deck lines shared by every scene: provenance, atom style, boundaries, units, the data
+/// file, neighbour settings, the contact law and the time step. Returns the text and the
+/// `gran model ...` words that walls must use too.
+fn deck_preamble(
+    case: &Case,
+    periodic: [bool; 3],
+    ranks: usize,
+    data: &str,
+    skin: f64,
+) -> Result<(String, &'static str)> {
+    let mut s = format!(
+        "# LIGGGHTS deck written by silo-verify {} for case {} (hash {})\n",
+        env!("CARGO_PKG_VERSION"),
+        case.name,
+        &case.hash[..12]
+    );
+    s.push_str("# reduced units: d = 1, m = 1, g = 1, written with `units si` (LIGGGHTS needs a unit system; the numbers are the reduced ones)\n");
+    s.push_str("atom_style granular\natom_modify map array\n");
+    let b = periodic.map(|p| if p { "p" } else { "f" });
+    let _ = writeln!(s, "boundary {} {} {}", b[0], b[1], b[2]);
+    s.push_str("newton off\ncommunicate single vel yes\nunits si\n");
+    if ranks > 1 {
+        // a silo bed fills the lower part of the box: split along x, not z
+        s.push_str("processors * 1 1\n");
+    }
+    let _ = writeln!(
+        s,
+        "read_data {data}\nneighbor {skin} bin\nneigh_modify delay 0"
+    );
+    let model = contact_lines(case, &mut s)?;
+    let _ = writeln!(
+        s,
+        "pair_style gran model {model}\npair_coeff * *\ntimestep {:e}",
+        case.dt
+    );
+    Ok((s, model))
+}
+
 /// LAMMPS data file (atom_style granular): box, Atoms and Velocities sections.
 pub fn data_file(frame: &ParticleFrame, lo: V3, hi: V3) -> String {
     let mut s = String::with_capacity(frame.len() * 120);
@@ -190,32 +228,13 @@ pub fn write_particles_deck(
     let lo = V3::from(e.domain_lo);
     let hi = V3::from(e.domain_hi);
     std::fs::write(dir.join("particles.data"), data_file(frame, lo, hi))?;
-    let mut s = format!(
-        "# LIGGGHTS deck written by silo-verify {} for case {} (hash {})\n",
-        env!("CARGO_PKG_VERSION"),
-        case.name,
-        &case.hash[..12]
-    );
-    s.push_str("# reduced units: d = 1, m = 1, g = 1, written with `units si` (LIGGGHTS needs a unit system; the numbers are the reduced ones)\n");
-    s.push_str("atom_style granular\natom_modify map array\n");
-    let b: Vec<&str> = e
-        .periodic
-        .iter()
-        .map(|p| if *p { "p" } else { "f" })
-        .collect();
-    let _ = writeln!(s, "boundary {} {} {}", b[0], b[1], b[2]);
-    s.push_str("newton off\ncommunicate single vel yes\nunits si\nread_data particles.data\n");
-    let _ = writeln!(
-        s,
-        "neighbor {} bin\nneigh_modify delay 0",
-        0.3 * case.file.particle().diameter
-    );
-    let model = contact_lines(case, &mut s)?;
-    let _ = writeln!(
-        s,
-        "pair_style gran model {model}\npair_coeff * *\ntimestep {:e}",
-        case.dt
-    );
+    let (mut s, model) = deck_preamble(
+        case,
+        e.periodic,
+        1,
+        "particles.data",
+        0.3 * case.file.particle().diameter,
+    )?;
     let g = V3::from(e.gravity);
     if g.norm() > 0.0 {
         let _ = writeln!(
@@ -480,25 +499,7 @@ pub fn write_silo_deck(
         dir.join("plate.stl"),
         super::stl::plate_stl("plate", wx, wy, 0.0, Some(&o), 96),
     )?;
-    let mut s = format!(
-        "# LIGGGHTS deck written by silo-verify {} for case {} (hash {})\n# same settled packing as the native run; reduced units written with `units si`\n",
-        env!("CARGO_PKG_VERSION"),
-        case.name,
-        &case.hash[..12]
-    );
-    s.push_str("atom_style granular\natom_modify map array\nboundary f f f\nnewton off\ncommunicate single vel yes\nunits si\n");
-    if set.ranks > 1 {
-        // the bed fills the lower part of the box: split along x, not z
-        s.push_str("processors * 1 1\n");
-    }
-    s.push_str("read_data packing.data\n");
-    let _ = writeln!(s, "neighbor {} bin\nneigh_modify delay 0", spec.skin);
-    let model = contact_lines(case, &mut s)?;
-    let _ = writeln!(
-        s,
-        "pair_style gran model {model}\npair_coeff * *\ntimestep {:e}",
-        case.dt
-    );
+    let (mut s, model) = deck_preamble(case, [false; 3], set.ranks, "packing.data", spec.skin)?;
     s.push_str("fix grav all gravity 1.0 vector 0 0 -1\n");
     for (id, prim) in [
         ("xlo", "xplane 0.0".to_string()),
@@ -591,9 +592,10 @@ pub fn run_silo_case(
     ranks: usize,
     timeout: Duration,
 ) -> Result<PathBuf> {
-    use crate::dem::silo::{EndReason, Materials};
+    use crate::dem::silo::EndReason;
     use crate::run::{
-        ProgressUi, SiloObservables, SiloRun, settled_packing, silo_specs, write_silo_result,
+        ProgressUi, SiloObservables, SiloRun, materials, settled_packing, silo_specs,
+        write_silo_result,
     };
     if case.file.scene != Scene::Silo {
         bail!(
@@ -605,24 +607,16 @@ pub fn run_silo_case(
     let (spec, fill_spec, dspec, _) = silo_specs(case);
     let mut ui = ProgressUi::new(opts.quiet, &format!("{} (liggghts)", case.name));
     let (packing, fill) = crate::with_contact_models!(case.contact, |pair, wall| {
-        let mat = Materials {
-            pair,
-            wall,
-            friction: case.file.contact.friction,
-            wall_friction: case.file.wall.friction,
-            dt: case.dt,
-        };
-        settled_packing(case, opts, &spec, &fill_spec, &mat, &mut ui)
+        settled_packing(
+            case,
+            opts,
+            &spec,
+            &fill_spec,
+            &materials(case, pair, wall),
+            &mut ui,
+        )
     })?;
-    let frame0 = ParticleFrame {
-        id: packing.id.clone(),
-        pos: packing.pos.clone(),
-        vel: packing.vel.clone(),
-        omega: packing.omega.clone(),
-        radius: packing.radius.clone(),
-        mass: packing.mass.clone(),
-        time: 0.0,
-    };
+    let frame0 = ParticleFrame::from(&packing);
     let m0: f64 = packing.mass.iter().sum();
     let mut obs = SiloObservables::new(case, &spec);
     let steps_of = |t: f64| ((t / case.dt).round() as u64).max(1);
