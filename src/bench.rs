@@ -5,11 +5,13 @@ use crate::case::{Case, Scene};
 use crate::dem::ContactModel;
 use crate::dem::silo::{self, DischargeHooks};
 use crate::run::{ProgressUi, RunOptions, settled_packing, silo_specs};
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchRow {
+    pub backend: &'static str,
+    /// Threads (native) or MPI ranks (LIGGGHTS): cores used.
     pub threads: usize,
     pub particles: usize,
     pub steps: u64,
@@ -79,6 +81,7 @@ fn bench_generic<M: ContactModel>(
             let secs = (t_all - t_warm).max(1e-9);
             let ps_warm = packing.len() as u64 * warmup;
             Ok(BenchRow {
+                backend: "native-dem",
                 threads: n,
                 particles: packing.len(),
                 steps,
@@ -87,6 +90,68 @@ fn bench_generic<M: ContactModel>(
             })
         })?;
         rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// LIGGGHTS on the same settled packing and case for `steps` steps at each rank count;
+/// particle-steps per second from LIGGGHTS' own "Loop time of X on N procs for M steps with
+/// K atoms" line (set-up excluded, as in the native measurement).
+pub fn bench_liggghts(
+    case: &Case,
+    opts: &RunOptions,
+    ranks: &[usize],
+    steps: u64,
+) -> Result<Vec<BenchRow>> {
+    use crate::reference::liggghts;
+    if case.file.scene != Scene::Silo {
+        bail!("{}: bench needs a silo case", case.source);
+    }
+    let (spec, fill_spec, _, _) = silo_specs(case);
+    let mut ui = ProgressUi::new(opts.quiet, &case.name);
+    let (packing, _) = crate::with_contact_models!(case.contact, |pair, wall| {
+        settled_packing(
+            case,
+            opts,
+            &spec,
+            &fill_spec,
+            &crate::run::materials(case, pair, wall),
+            &mut ui,
+        )
+    })?;
+    ui.finish();
+    let frame = crate::analysis::ParticleFrame::from(&packing);
+    let obs = crate::run::SiloObservables::new(case, &spec);
+    let mut rows = Vec::new();
+    for &n in ranks {
+        let dir = opts
+            .out
+            .join(&case.name)
+            .join(format!("bench-liggghts-{n}"));
+        let set = liggghts::SiloDeckSettings {
+            stop_mass: -1.0,
+            max_time: steps as f64 * case.dt,
+            chunk_steps: steps,
+            thermo_every: steps,
+            dump_every: steps + 1,
+            slab_y: obs.slab_y(),
+            ranks: n,
+        };
+        let deck = liggghts::write_silo_deck(case, &spec, &frame, &dir, &set)?;
+        let log =
+            liggghts::run_deck_with(&deck, std::time::Duration::from_secs(3600), n, &mut |_| {})?;
+        let text = std::fs::read_to_string(&log)?;
+        let (secs, m, k) = liggghts::loop_time(&text)
+            .with_context(|| format!("{}: no `Loop time` line", log.display()))?;
+        rows.push(BenchRow {
+            backend: "liggghts",
+            threads: n,
+            particles: k as usize,
+            steps: m,
+            wall_seconds: secs,
+            particle_steps_per_second: (m * k) as f64 / secs,
+        });
+        std::fs::remove_dir_all(&dir)?;
     }
     Ok(rows)
 }

@@ -89,6 +89,9 @@ enum Command {
         out: PathBuf,
         #[arg(long)]
         quiet: bool,
+        /// Backends to measure side by side: native-dem, liggghts (threads = MPI ranks).
+        #[arg(long, value_delimiter = ',', default_value = "native-dem")]
+        backends: Vec<String>,
     },
 }
 
@@ -232,6 +235,16 @@ fn real_main() -> Result<bool> {
                     }
                 }
             }
+            if backends.len() == 2 {
+                for c in &cases {
+                    let ra =
+                        silo_verify::report::load_result(&out.join(&c.name).join(backends[0]))?;
+                    let rb =
+                        silo_verify::report::load_result(&out.join(&c.name).join(backends[1]))?;
+                    let cmp = silo_verify::report::compare(&ra, &rb);
+                    silo_verify::report::write_comparison(&out.join(&c.name), &cmp, &ra, &rb)?;
+                }
+            }
             if let Some(name) = suite {
                 write_suite_report(&out, &name, &rows)?;
             }
@@ -300,19 +313,34 @@ fn real_main() -> Result<bool> {
             steps,
             out,
             quiet,
+            backends,
         } => {
             let c = load_case(&case)?;
             let opts = run_options(&out, Some(1), quiet, command_line);
-            let rows =
-                silo_verify::bench::bench_discharge(&c, &opts, &threads, steps, steps / 10 + 10)?;
+            let mut rows = Vec::new();
+            for b in &backends {
+                match b.as_str() {
+                    "native-dem" => rows.extend(silo_verify::bench::bench_discharge(
+                        &c,
+                        &opts,
+                        &threads,
+                        steps,
+                        steps / 10 + 10,
+                    )?),
+                    "liggghts" => rows.extend(silo_verify::bench::bench_liggghts(
+                        &c, &opts, &threads, steps,
+                    )?),
+                    other => bail!("unknown backend `{other}` (native-dem, liggghts)"),
+                }
+            }
             println!(
-                "native-dem discharge benchmark, case {} ({} particles at the opening)",
+                "discharge benchmark, case {} ({} particles at the opening), {steps} steps",
                 c.name,
                 rows.first().map(|r| r.particles).unwrap_or(0)
             );
             println!(
-                "{:>8} {:>8} {:>12} {:>22} {:>8}",
-                "threads", "steps", "wall s", "particle-steps/s", "speedup"
+                "{:>11} {:>8} {:>12} {:>22} {:>14}",
+                "backend", "cores", "wall s", "particle-steps/s", "vs 1st row"
             );
             let base = rows
                 .first()
@@ -320,9 +348,9 @@ fn real_main() -> Result<bool> {
                 .unwrap_or(1.0);
             for r in &rows {
                 println!(
-                    "{:>8} {:>8} {:>12.3} {:>22.4e} {:>8.2}",
+                    "{:>11} {:>8} {:>12.3} {:>22.4e} {:>14.2}",
+                    r.backend,
                     r.threads,
-                    r.steps,
                     r.wall_seconds,
                     r.particle_steps_per_second,
                     r.particle_steps_per_second / base

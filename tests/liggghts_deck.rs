@@ -8,22 +8,34 @@ use silo_verify::reference::liggghts;
 
 fn check_snapshot(name: &str, text: &str) {
     // the provenance line carries the version and case hash; keep the snapshot stable
-    let body: String = text.lines().filter(|l| !l.starts_with("# LIGGGHTS deck written by")).map(|l| format!("{l}\n")).collect();
+    let body: String = text
+        .lines()
+        .filter(|l| !l.starts_with("# LIGGGHTS deck written by"))
+        .map(|l| format!("{l}\n"))
+        .collect();
     let path = std::path::Path::new("tests/snapshots").join(name);
     if std::env::var("UPDATE_SNAPSHOTS").is_ok() {
         std::fs::write(&path, &body).unwrap();
     }
-    let want = std::fs::read_to_string(&path).unwrap_or_else(|_| panic!("missing {}; run with UPDATE_SNAPSHOTS=1", path.display()));
+    let want = std::fs::read_to_string(&path)
+        .unwrap_or_else(|_| panic!("missing {}; run with UPDATE_SNAPSHOTS=1", path.display()));
     assert_eq!(body, want, "deck differs from {}", path.display());
 }
 
 #[test]
 fn explicit_particles_deck_snapshot() {
     let case = load_case("tests/data/periodic-collision.toml").unwrap();
-    let p = silo_verify::explicit::read_particles_csv(std::path::Path::new("tests/data/two-spheres.csv")).unwrap();
+    let p = silo_verify::explicit::read_particles_csv(std::path::Path::new(
+        "tests/data/two-spheres.csv",
+    ))
+    .unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let deck = liggghts::write_particles_deck(&case, &ParticleFrame::from(&p), dir.path(), 0.1).unwrap();
-    check_snapshot("periodic-collision.deck", &std::fs::read_to_string(deck.input).unwrap());
+    let deck =
+        liggghts::write_particles_deck(&case, &ParticleFrame::from(&p), dir.path(), 0.1).unwrap();
+    check_snapshot(
+        "periodic-collision.deck",
+        &std::fs::read_to_string(deck.input).unwrap(),
+    );
 }
 
 #[test]
@@ -39,10 +51,21 @@ fn silo_deck_snapshot() {
         mass: vec![1.0; 2],
         time: 0.0,
     };
-    let set = liggghts::SiloDeckSettings { stop_mass: 360.0, max_time: 300.0, chunk_steps: 63610, thermo_every: 64, dump_every: 1590, slab_y: (4.0, 6.0), ranks: 2 };
+    let set = liggghts::SiloDeckSettings {
+        stop_mass: 360.0,
+        max_time: 300.0,
+        chunk_steps: 63610,
+        thermo_every: 64,
+        dump_every: 1590,
+        slab_y: (4.0, 6.0),
+        ranks: 2,
+    };
     let dir = tempfile::tempdir().unwrap();
     let deck = liggghts::write_silo_deck(&case, &spec, &frame, dir.path(), &set).unwrap();
-    check_snapshot("silo-quick.deck", &std::fs::read_to_string(deck.input).unwrap());
+    check_snapshot(
+        "silo-quick.deck",
+        &std::fs::read_to_string(deck.input).unwrap(),
+    );
     let stl = std::fs::read_to_string(dir.path().join("plate.stl")).unwrap();
     assert!(stl.starts_with("solid plate") && stl.matches("facet normal").count() > 96);
 }

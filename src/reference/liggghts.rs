@@ -30,7 +30,15 @@ use std::time::Duration;
 
 /// The `liggghts` executable: `$LIGGGHTS` if set, else `liggghts` on PATH.
 pub fn find_binary() -> Result<PathBuf> {
-    if let Ok(p) = std::env::var("LIGGGHTS") {
+    find_binary_from(
+        std::env::var_os("LIGGGHTS"),
+        std::env::var_os("PATH").unwrap_or_default(),
+    )
+}
+
+/// [`find_binary`] for a given `$LIGGGHTS` and `$PATH`.
+fn find_binary_from(var: Option<std::ffi::OsString>, path: std::ffi::OsString) -> Result<PathBuf> {
+    if let Some(p) = var {
         let p = PathBuf::from(p);
         if p.is_file() {
             return Ok(p);
@@ -40,7 +48,6 @@ pub fn find_binary() -> Result<PathBuf> {
             p.display()
         );
     }
-    let path = std::env::var_os("PATH").unwrap_or_default();
     for dir in std::env::split_paths(&path) {
         let c = dir.join("liggghts");
         if c.is_file() {
@@ -373,6 +380,27 @@ fn is_root() -> bool {
         .output()
         .map(|o| o.stdout.starts_with(b"0"))
         .unwrap_or(false)
+}
+
+/// `(seconds, steps, atoms)` of the first `Loop time of X on N procs for M steps with K
+/// atoms` line of a log.
+pub fn loop_time(log: &str) -> Option<(f64, u64, u64)> {
+    let line = log.lines().find(|l| l.starts_with("Loop time of"))?;
+    let w: Vec<&str> = line.split_whitespace().collect();
+    let secs = w.get(3)?.parse().ok()?;
+    let steps = w
+        .iter()
+        .position(|x| *x == "for")
+        .and_then(|i| w.get(i + 1))?
+        .parse()
+        .ok()?;
+    let atoms = w
+        .iter()
+        .position(|x| *x == "with")
+        .and_then(|i| w.get(i + 1))?
+        .parse()
+        .ok()?;
+    Some((secs, steps, atoms))
 }
 
 /// The LIGGGHTS version line of a log (`LIGGGHTS (Version ...)`).
@@ -727,4 +755,59 @@ pub fn run_silo_case(
     let dir = write_silo_result(case, opts, &spec, run)?;
     std::fs::remove_dir_all(&work)?;
     Ok(dir)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const LOG: &str = "LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0, compiled 2022)\n\
+Step Atoms c_mt \n       0     1200         1200 \n      64     1200         1200 \n     128     1199         1199 \n\
+Loop time of 0.29 on 1 procs for 128 steps with 1199 atoms\n\
+Step Atoms c_mt \n     128     1199         1199 \n     192     1197         1197 \n\
+Loop time of 0.1 on 1 procs for 64 steps with 1197 atoms\n";
+
+    #[test]
+    fn thermo_rows_skip_the_repeated_first_row_of_each_chunk() {
+        let rows = parse_thermo_mass(LOG);
+        assert_eq!(
+            rows,
+            vec![
+                (0, 1200, 1200.0),
+                (64, 1200, 1200.0),
+                (128, 1199, 1199.0),
+                (192, 1197, 1197.0)
+            ]
+        );
+        assert_eq!(loop_time(LOG), Some((0.29, 128, 1199)));
+        assert!(version_of_log(LOG).unwrap().contains("3.8.0"));
+    }
+
+    #[test]
+    fn dump_parser_reads_frames_and_rejects_garbage() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("dump.txt");
+        std::fs::write(&p, "ITEM: TIMESTEP\n100\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS ff ff ff\n0 1\n0 1\n0 1\nITEM: ATOMS id type x y z vx vy vz omegax omegay omegaz radius mass\n3 1 0.5 0.5 0.5 1 0 -2 0 0 0 0.5 1\n").unwrap();
+        let f = parse_dump(&p, 0.01).unwrap();
+        assert_eq!(f.len(), 1);
+        assert!((f[0].time - 1.0).abs() < 1e-12 && f[0].id == vec![2] && f[0].vel[0].z == -2.0);
+        std::fs::write(&p, "ITEM: TIMESTEP\n100\nITEM: NUMBER OF ATOMS\n1\nITEM: ATOMS id type x y z vx vy vz omegax omegay omegaz radius mass\n3 1 x 0.5 0.5 1 0 -2 0 0 0 0.5 1\n").unwrap();
+        let e = parse_dump(&p, 0.01).unwrap_err().to_string();
+        assert!(e.contains("dump.txt") && e.contains("line 6"), "{e}");
+    }
+
+    #[test]
+    fn missing_binary_error_says_how_to_install() {
+        let e = find_binary_from(Some("/nonexistent/liggghts".into()), "".into())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("LIGGGHTS=/nonexistent/liggghts") && e.contains("unset it"),
+            "{e}"
+        );
+        let e = find_binary_from(None, "/nonexistent-dir".into())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("apt-get install -y liggghts"), "{e}");
+    }
 }
