@@ -291,3 +291,75 @@ fn rotating_sphere_rolls_without_slip_below_tan_3_5_mu_and_slips_above() {
         a_slip * t
     );
 }
+
+#[test]
+fn contact_history_survives_neighbour_rebuilds() {
+    // An oblique frictional collision (sticking, then sliding) and a sphere sliding on a
+    // wall: forcing a rebuild every step must not change a single bit of the result.
+    let run = |rebuild_every_step: bool| {
+        let kn = 2.0e5;
+        let model = LinearSpringDashpot {
+            gamma_t: 20.0,
+            ..linear(kn, 0.9, 0.5)
+        };
+        let wall = LinearSpringDashpot {
+            gamma_t: 20.0,
+            ..linear(kn, 0.9, 1.0)
+        };
+        let mut p = Particles::default();
+        p.push(
+            0,
+            V3::new(-0.51, 0.0, 0.5),
+            V3::new(0.5, 0.4, 0.0),
+            V3::new(0.0, 0.0, 3.0),
+            0.5,
+            1.0,
+        );
+        p.push(
+            1,
+            V3::new(0.51, 0.2, 0.5),
+            V3::new(-0.5, -0.4, 0.0),
+            V3::zeros(),
+            0.5,
+            1.0,
+        );
+        let floor = plane(V3::zeros(), V3::z(), 0.4);
+        let tc = linear_contact_time(kn, 0.5, model.gamma_n);
+        let lo = V3::new(-5.0, -5.0, -1.0);
+        let mut s = System::new(
+            p,
+            model,
+            0.5,
+            vec![floor],
+            vec![wall],
+            config(
+                tc / 50.0,
+                V3::new(0.0, 0.0, -1.0),
+                lo,
+                V3::new(5.0, 5.0, 5.0),
+            ),
+        )
+        .unwrap();
+        for _ in 0..400 {
+            s.step();
+            if rebuild_every_step {
+                s.rebuild_neighbors();
+            }
+        }
+        let mut state: Vec<(u32, [u64; 9])> = (0..2)
+            .map(|i| {
+                let (x, v, w) = (s.particles.pos[i], s.particles.vel[i], s.particles.omega[i]);
+                (
+                    s.particles.id[i],
+                    [x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z].map(f64::to_bits),
+                )
+            })
+            .collect();
+        state.sort();
+        (state, s.rebuilds)
+    };
+    let (a, rebuilds_a) = run(false);
+    let (b, rebuilds_b) = run(true);
+    assert!(rebuilds_b > rebuilds_a + 300, "rebuilds were not forced");
+    assert_eq!(a, b, "history lost or altered at a rebuild");
+}

@@ -346,6 +346,12 @@ impl<M: ContactModel> System<M> {
         self.compute_forces();
     }
 
+    /// Rebuilds the neighbour list now (re-sorting particles and carrying contact history
+    /// over), as happens automatically when a particle has moved half the skin.
+    pub fn rebuild_neighbors(&mut self) {
+        self.rebuild();
+    }
+
     /// Walls of the system (change shapes with `set_wall_shape`).
     pub fn walls(&self) -> &[Wall] {
         &self.walls
