@@ -702,14 +702,15 @@ fn add_sums(acc: &mut SlabSums, s: &SlabSums) {
 
 fn write_discharge_csv(path: &Path, curve: &DischargeCurve, m0: f64) -> Result<()> {
     let mut w = csv::Writer::from_path(path)?;
+    // one row per removal event (native: one particle; LIGGGHTS: one thermo interval)
     w.write_record([
         "time_sqrt_d_g",
         "discharged_mass_fraction",
-        "discharged_particles",
+        "discharged_mass_m",
     ])?;
     w.write_record(["0", "0", "0"])?;
-    for (k, (t, m)) in curve.time.iter().zip(&curve.mass).enumerate() {
-        w.write_record([t.to_string(), (m / m0).to_string(), (k + 1).to_string()])?;
+    for (t, m) in curve.time.iter().zip(&curve.mass) {
+        w.write_record([t.to_string(), (m / m0).to_string(), m.to_string()])?;
     }
     w.flush()?;
     Ok(())
