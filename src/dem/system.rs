@@ -388,6 +388,9 @@ impl<M: ContactModel> System<M> {
                     domain.wrap(x);
                 });
         }
+        // positions are now those of t + dt: removals found by the rebuild carry that time
+        self.steps += 1;
+        self.time += dt;
         if self.needs_rebuild() {
             self.rebuild();
         }
@@ -408,8 +411,6 @@ impl<M: ContactModel> System<M> {
                     }
                 });
         }
-        self.steps += 1;
-        self.time += dt;
     }
 
     fn needs_rebuild(&self) -> bool {
