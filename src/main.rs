@@ -411,6 +411,7 @@ fn write_suite_report(out: &std::path::Path, name: &str, rows: &[serde_json::Val
         "# Suite `{name}`\n\n| case | rate (particles/sqrt(d/g)) | rate (g/s) | Beverloo (g/s) | nu0 |\n|---|---|---|---|---|\n"
     );
     let mut orifice = Vec::new();
+    let mut effective = Vec::new();
     let mut rates = Vec::new();
     for s in rows {
         let case = s["case"].as_str().unwrap_or("?");
@@ -423,8 +424,11 @@ fn write_suite_report(out: &std::path::Path, name: &str, rows: &[serde_json::Val
             num(s, &["beverloo_si", "value"]),
             num(s, &["solid_fraction_initial"]),
         );
-        if let Some(silo) = load_case(case).ok().and_then(|c| c.file.silo) {
+        if let Ok(c) = load_case(case)
+            && let Some(silo) = &c.file.silo
+        {
             orifice.push(silo.orifice_size);
+            effective.push(silo.orifice_size - c.file.beverloo.k * c.file.particle().diameter);
             rates.push(num(s, &["discharge_rate", "value"]));
         }
     }
@@ -444,12 +448,21 @@ Rate change from the first to the last case: {:+.1} %\n",
     let distinct = orifice.windows(2).any(|w| w[0] != w[1]);
     if distinct && let Some((b, se)) = power_law_exponent(&orifice, &rates) {
         md += &format!(
-            "\nFitted exponent of rate against orifice size: {b:.2} ± {se:.2} (paper Figure 5a: 2.4; Beverloo: 2.5 in D - k d)\n"
+            "\nFitted exponent of rate against D: {b:.2} ± {se:.2} (paper Figure 5a: 2.4)\n"
         );
         extra.insert(
             "orifice_exponent".into(),
             serde_json::json!({"value": b, "stderr": se}),
         );
+        if let Some((b, se)) = power_law_exponent(&effective, &rates) {
+            md += &format!(
+                "Fitted exponent of rate against D - k d (Beverloo's form, k from the case): {b:.2} ± {se:.2} (Beverloo: 2.5)\n"
+            );
+            extra.insert(
+                "orifice_exponent_beverloo_form".into(),
+                serde_json::json!({"value": b, "stderr": se}),
+            );
+        }
     }
     let json = serde_json::json!({"suite": name, "runs": rows, "derived": extra});
     silo_verify::output::write_atomic(
