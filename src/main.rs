@@ -133,7 +133,8 @@ fn resolve_target(target: &str) -> Result<(Option<String>, Vec<Case>)> {
             .iter()
             .map(|c| load_case(c).with_context(|| format!("{label}: case `{c}`")))
             .collect::<Result<Vec<_>>>()?;
-        return Ok((Some(target.trim_end_matches(".toml").to_string()), cases));
+        let stem = std::path::Path::new(target).file_stem().map(|s| s.to_string_lossy().into_owned());
+        return Ok((stem, cases));
     }
     Ok((None, vec![load_case(target)?]))
 }
