@@ -133,7 +133,9 @@ fn resolve_target(target: &str) -> Result<(Option<String>, Vec<Case>)> {
             .iter()
             .map(|c| load_case(c).with_context(|| format!("{label}: case `{c}`")))
             .collect::<Result<Vec<_>>>()?;
-        let stem = std::path::Path::new(target).file_stem().map(|s| s.to_string_lossy().into_owned());
+        let stem = std::path::Path::new(target)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned());
         return Ok((stem, cases));
     }
     Ok((None, vec![load_case(target)?]))
