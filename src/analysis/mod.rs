@@ -48,15 +48,9 @@ impl From<&crate::dem::Particles> for ParticleFrame {
 
 impl<M: crate::dem::ContactModel> From<&crate::dem::System<M>> for ParticleFrame {
     fn from(sys: &crate::dem::System<M>) -> Self {
-        let p = &sys.particles;
         ParticleFrame {
             time: sys.time,
-            id: p.id.clone(),
-            pos: p.pos.clone(),
-            vel: p.vel.clone(),
-            omega: p.omega.clone(),
-            radius: p.radius.clone(),
-            mass: p.mass.clone(),
+            ..ParticleFrame::from(&sys.particles)
         }
     }
 }

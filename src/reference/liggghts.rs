@@ -67,6 +67,19 @@ pub struct Deck {
     pub dump: PathBuf,
 }
 
+impl Deck {
+    /// Writes `in.deck` into `dir`; the deck dumps to `dump.txt` there.
+    fn write(dir: &Path, text: &str) -> Result<Deck> {
+        let input = dir.join("in.deck");
+        std::fs::write(&input, text)?;
+        Ok(Deck {
+            dir: dir.to_path_buf(),
+            dump: dir.join("dump.txt"),
+            input,
+        })
+    }
+}
+
 fn not_supported(case: &Case, key: &str, what: &str) -> anyhow::Error {
     anyhow::anyhow!(
         "{}: key `{key}`: {what} has no LIGGGHTS equivalent in this driver; fix: run this case with --backend native-dem only",
@@ -286,13 +299,7 @@ pub fn write_particles_deck(
     );
     s.push_str("dump_modify d sort id\n");
     let _ = writeln!(s, "run {steps}");
-    let input = dir.join("in.deck");
-    std::fs::write(&input, s)?;
-    Ok(Deck {
-        dir: dir.to_path_buf(),
-        dump: dir.join("dump.txt"),
-        input,
-    })
+    Deck::write(dir, &s)
 }
 
 /// Runs `liggghts -in in.deck` (or `mpirun -np N liggghts ...` for `ranks > 1`) in the
@@ -569,13 +576,7 @@ pub fn write_silo_deck(
         "variable chunk loop {chunks}\nlabel next_chunk\nrun {}\nif \"${{mleft}} < {:e}\" then \"jump SELF done\"\nnext chunk\njump SELF next_chunk\nlabel done\nprint \"silo-verify: discharge finished\"",
         set.chunk_steps, set.stop_mass
     );
-    let input = dir.join("in.deck");
-    std::fs::write(&input, s)?;
-    Ok(Deck {
-        dir: dir.to_path_buf(),
-        dump: dir.join("dump.txt"),
-        input,
-    })
+    Deck::write(dir, &s)
 }
 
 /// Thermo rows `(step, atoms, mass left)` of a log, in order, duplicates of a chunk's first
