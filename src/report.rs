@@ -189,49 +189,50 @@ Results: `{}` and `{}`. Both went through the same analysis code (silo-verify's 
         &dir.join(format!("{stem}.json")),
         serde_json::to_string_pretty(c)?.as_bytes(),
     )?;
-    let curves = svg::line_chart(
-        &format!("{}: discharged mass, {} vs {}", c.case, c.a, c.b),
+    // both backends on one chart: a solid, b dashed
+    let chart = |name: &str,
+                 what: &str,
+                 xlabel: &str,
+                 ylabel: &str,
+                 pa: &(Vec<f64>, Vec<f64>),
+                 pb: &(Vec<f64>, Vec<f64>)| {
+        let svg = svg::line_chart(
+            &format!("{}: {what}, {} vs {}", c.case, c.a, c.b),
+            xlabel,
+            ylabel,
+            &[
+                svg::Series {
+                    label: &c.a,
+                    x: &pa.0,
+                    y: &pa.1,
+                    dashed: false,
+                },
+                svg::Series {
+                    label: &c.b,
+                    x: &pb.0,
+                    y: &pb.1,
+                    dashed: true,
+                },
+            ],
+        );
+        write_atomic(&dir.join(format!("{stem}-{name}.svg")), svg.as_bytes())
+    };
+    chart(
+        "discharge",
+        "discharged mass",
         "t / sqrt(d/g)",
         "m_d / m_0",
-        &[
-            svg::Series {
-                label: &c.a,
-                x: &a.discharge.0,
-                y: &a.discharge.1,
-                dashed: false,
-            },
-            svg::Series {
-                label: &c.b,
-                x: &b.discharge.0,
-                y: &b.discharge.1,
-                dashed: true,
-            },
-        ],
-    );
-    write_atomic(
-        &dir.join(format!("{stem}-discharge.svg")),
-        curves.as_bytes(),
+        &a.discharge,
+        &b.discharge,
     )?;
-    let prof = svg::line_chart(
-        &format!("{}: outlet v_z, {} vs {}", c.case, c.a, c.b),
+    chart(
+        "profile",
+        "outlet v_z",
         "x / d",
         "v_z / sqrt(g d)",
-        &[
-            svg::Series {
-                label: &c.a,
-                x: &a.profile.0,
-                y: &a.profile.1,
-                dashed: false,
-            },
-            svg::Series {
-                label: &c.b,
-                x: &b.profile.0,
-                y: &b.profile.1,
-                dashed: true,
-            },
-        ],
-    );
-    write_atomic(&dir.join(format!("{stem}-profile.svg")), prof.as_bytes())?;
+        &a.profile,
+        &b.profile,
+    )?;
     print!("{md}");
     Ok(dir.join(format!("{stem}.md")))
 }

@@ -1,18 +1,13 @@
 //! The explicit-particles scene through the CLI entry point, with periodic boundaries.
+mod common;
 use silo_verify::case::load_case;
-use silo_verify::run::{RunOptions, run_case};
+use silo_verify::run::run_case;
 
 #[test]
 fn periodic_collision_through_minimum_image_has_case_restitution() {
     let case = load_case("tests/data/periodic-collision.toml").unwrap();
     let out = tempfile::tempdir().unwrap();
-    let opts = RunOptions {
-        out: out.path().into(),
-        threads: 2,
-        quiet: true,
-        packing_cache: out.path().join("c"),
-        command: "test".into(),
-    };
+    let opts = common::test_options(out.path(), 2);
     let dir = run_case(&case, &opts).unwrap();
     let traj = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
     let rows: Vec<Vec<f64>> = traj
@@ -36,27 +31,24 @@ fn periodic_collision_through_minimum_image_has_case_restitution() {
     assert!(dir.join("summary.json").is_file() && dir.join("final.vtp").is_file());
 }
 
-#[test]
-fn bad_particle_file_names_row_and_column() {
+/// Runs the periodic-collision case on the particle CSV `csv` and returns its error.
+fn error_with_particles(csv: &str) -> String {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(
-        dir.path().join("p.csv"),
-        "x,y,z,vx,vy,vz,wx,wy,wz,diameter,density\n1,1,1,0,0,0,0,0,0,oops,1\n",
-    )
-    .unwrap();
+    std::fs::write(dir.path().join("p.csv"), csv).unwrap();
     let case = std::fs::read_to_string("tests/data/periodic-collision.toml")
         .unwrap()
         .replace("two-spheres.csv", "p.csv");
     std::fs::write(dir.path().join("c.toml"), case).unwrap();
     let c = load_case(dir.path().join("c.toml").to_str().unwrap()).unwrap();
-    let opts = RunOptions {
-        out: dir.path().join("out"),
-        threads: 1,
-        quiet: true,
-        packing_cache: dir.path().join("c"),
-        command: "test".into(),
-    };
-    let e = format!("{:#}", run_case(&c, &opts).expect_err("bad file"));
+    let opts = common::test_options(&dir.path().join("out"), 1);
+    format!("{:#}", run_case(&c, &opts).expect_err("must be rejected"))
+}
+
+#[test]
+fn bad_particle_file_names_row_and_column() {
+    let e = error_with_particles(
+        "x,y,z,vx,vy,vz,wx,wy,wz,diameter,density\n1,1,1,0,0,0,0,0,0,oops,1\n",
+    );
     assert!(
         e.contains("p.csv") && e.contains("row 2") && e.contains("diameter"),
         "{e}"
@@ -65,20 +57,8 @@ fn bad_particle_file_names_row_and_column() {
 
 #[test]
 fn overlapping_start_is_an_error() {
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("p.csv"), "x,y,z,vx,vy,vz,wx,wy,wz,diameter,density\n0.2,2,2,0,0,0,0,0,0,1,1\n3.8,2,2,0,0,0,0,0,0,1,1\n").unwrap();
-    let case = std::fs::read_to_string("tests/data/periodic-collision.toml")
-        .unwrap()
-        .replace("two-spheres.csv", "p.csv");
-    std::fs::write(dir.path().join("c.toml"), case).unwrap();
-    let c = load_case(dir.path().join("c.toml").to_str().unwrap()).unwrap();
-    let opts = RunOptions {
-        out: dir.path().join("out"),
-        threads: 1,
-        quiet: true,
-        packing_cache: dir.path().join("c"),
-        command: "test".into(),
-    };
-    let e = format!("{:#}", run_case(&c, &opts).expect_err("overlap"));
+    let e = error_with_particles(
+        "x,y,z,vx,vy,vz,wx,wy,wz,diameter,density\n0.2,2,2,0,0,0,0,0,0,1,1\n3.8,2,2,0,0,0,0,0,0,1,1\n",
+    );
     assert!(e.contains("overlap") && e.contains("rows 2 and 3"), "{e}");
 }

@@ -1,8 +1,9 @@
 //! Contact-level cross-checks in three columns: analytic, native, LIGGGHTS 3.8.
 //! Without `liggghts` on PATH the tests are skipped locally and fail under CI (CI=true).
+mod common;
 use silo_verify::case::load_case;
 use silo_verify::reference::liggghts;
-use silo_verify::run::{RunOptions, run_case};
+use silo_verify::run::run_case;
 use std::time::Duration;
 
 fn have_liggghts() -> bool {
@@ -24,13 +25,7 @@ fn both(dir: &std::path::Path, toml: &str, csv: &str, which: u32) -> ([f64; 3], 
     std::fs::write(dir.join("p.csv"), csv).unwrap();
     std::fs::write(dir.join("case.toml"), toml).unwrap();
     let case = load_case(dir.join("case.toml").to_str().unwrap()).unwrap();
-    let opts = RunOptions {
-        out: dir.join("out"),
-        threads: 1,
-        quiet: true,
-        packing_cache: dir.join("c"),
-        command: "test".into(),
-    };
+    let opts = common::test_options(&dir.join("out"), 1);
     let res = run_case(&case, &opts).unwrap();
     let traj = std::fs::read_to_string(res.join("trajectory.csv")).unwrap();
     let last: Vec<f64> = traj

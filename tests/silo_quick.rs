@@ -1,18 +1,13 @@
 //! The reduced silo end to end through the same entry point as `silo-verify run`.
+mod common;
 use silo_verify::case::load_case;
-use silo_verify::run::{RunOptions, run_case};
+use silo_verify::run::run_case;
 
 #[test]
 fn silo_quick_runs_and_writes_every_output() {
     let out = tempfile::tempdir().unwrap();
     let case = load_case("silo-quick").unwrap();
-    let opts = RunOptions {
-        out: out.path().into(),
-        threads: 2,
-        quiet: true,
-        packing_cache: out.path().join("cache"),
-        command: "test".into(),
-    };
+    let opts = common::test_options(out.path(), 2);
     let dir = run_case(&case, &opts).unwrap();
     for f in [
         "summary.json",
@@ -98,13 +93,7 @@ fn a_run_that_fails_leaves_no_complete_looking_result() {
     )
     .unwrap();
     let case = load_case(dir.join("short.toml").to_str().unwrap()).unwrap();
-    let opts = RunOptions {
-        out: out.path().into(),
-        threads: 2,
-        quiet: true,
-        packing_cache: out.path().join("cache"),
-        command: "test".into(),
-    };
+    let opts = common::test_options(out.path(), 2);
     let e = run_case(&case, &opts).expect_err("must fail").to_string();
     assert!(e.contains("discharged"), "{e}");
     assert!(!out.path().join("short/native-dem/summary.json").exists());

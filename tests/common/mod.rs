@@ -47,3 +47,14 @@ pub fn plane(point: V3, normal: V3, friction: f64) -> Wall {
 pub fn total_energy<M: ContactModel>(s: &System<M>) -> f64 {
     s.kinetic_energy() + s.gravitational_energy() + s.elastic_energy()
 }
+
+/// Run options for a test writing into `dir` (packing cache inside it, no progress bar).
+pub fn test_options(dir: &std::path::Path, threads: usize) -> silo_verify::run::RunOptions {
+    silo_verify::run::RunOptions {
+        out: dir.to_path_buf(),
+        threads,
+        quiet: true,
+        packing_cache: dir.join("cache"),
+        command: "test".into(),
+    }
+}
