@@ -22,6 +22,16 @@ pub const BUILTIN_CASES: &[(&str, &str)] = &[
     ("silo-paper", include_str!("../cases/silo-paper.toml")),
     ("silo-quick", include_str!("../cases/silo-quick.toml")),
     (
+        "tfm-silo-schaeffer",
+        include_str!("../cases/tfm-silo-schaeffer.toml"),
+    ),
+    ("tfm-silo-ss", include_str!("../cases/tfm-silo-ss.toml")),
+    ("tfm-silo-css", include_str!("../cases/tfm-silo-css.toml")),
+    (
+        "tfm-silo-quick",
+        include_str!("../cases/tfm-silo-quick.toml"),
+    ),
+    (
         "silo-domain-12",
         include_str!("../cases/silo-domain-12.toml"),
     ),
@@ -100,6 +110,7 @@ pub const BUILTIN_CASES: &[(&str, &str)] = &[
 pub const BUILTIN_SUITES: &[(&str, &str)] = &[
     ("all", include_str!("../cases/suites/all.toml")),
     ("ci", include_str!("../cases/suites/ci.toml")),
+    ("tfm-paper", include_str!("../cases/suites/tfm-paper.toml")),
     (
         "domain-size",
         include_str!("../cases/suites/domain-size.toml"),
@@ -147,7 +158,12 @@ pub enum CaseError {
     },
 }
 
-fn invalid(file: &str, key: &str, message: impl Into<String>, fix: impl Into<String>) -> CaseError {
+pub(crate) fn invalid(
+    file: &str,
+    key: &str,
+    message: impl Into<String>,
+    fix: impl Into<String>,
+) -> CaseError {
     CaseError::Invalid {
         file: file.to_string(),
         key: key.to_string(),
@@ -665,24 +681,91 @@ fn load_table(src: &Source, depth: usize) -> Result<toml::Table, CaseError> {
     Ok(table)
 }
 
-/// Loads and validates a case by path, `./cases` name or built-in name.
-pub fn load_case(name: &str) -> Result<Case, CaseError> {
+/// A case file located and merged with its bases: where it came from, its directory, the
+/// merged table and the SHA-256 of the merged text.
+pub(crate) struct MergedCase {
+    pub label: String,
+    pub dir: PathBuf,
+    pub stem: String,
+    pub table: toml::Table,
+    pub hash: String,
+}
+
+pub(crate) fn load_merged(name: &str) -> Result<MergedCase, CaseError> {
     let src = find_case_source(name, None)?;
     let table = load_table(&src, 0)?;
     let text = toml::to_string(&table).unwrap_or_default();
-    let file: CaseFile = toml::Value::Table(table)
-        .try_into()
-        .map_err(|e: toml::de::Error| CaseError::Parse {
-            file: src.label.clone(),
-            message: e.to_string(),
-        })?;
     use sha2::Digest;
     let hash = sha2::Sha256::digest(text.as_bytes());
     let hash = hash.iter().map(|b| format!("{b:02x}")).collect::<String>();
-    validate(file, &src, hash)
+    Ok(MergedCase {
+        label: src.label,
+        dir: src.dir,
+        stem: src.stem,
+        table,
+        hash,
+    })
 }
 
-fn positive(file: &str, key: &str, v: f64, what: &str) -> Result<(), CaseError> {
+/// A DEM case or a two-fluid case, by its `scene`.
+#[derive(Clone, Debug)]
+pub enum AnyCase {
+    Dem(Box<Case>),
+    Tfm(Box<crate::tfm::case::TfmCase>),
+}
+
+impl AnyCase {
+    pub fn name(&self) -> &str {
+        match self {
+            AnyCase::Dem(c) => &c.name,
+            AnyCase::Tfm(c) => &c.name,
+        }
+    }
+    pub fn description(&self) -> &str {
+        match self {
+            AnyCase::Dem(c) => &c.file.description,
+            AnyCase::Tfm(c) => &c.file.description,
+        }
+    }
+}
+
+/// Loads any case: `scene = "tfm-silo"` is a two-fluid case, anything else a DEM case.
+pub fn load_any_case(name: &str) -> Result<AnyCase, CaseError> {
+    let merged = load_merged(name)?;
+    if merged.table.get("scene").and_then(|v| v.as_str()) == Some("tfm-silo") {
+        return crate::tfm::case::validate_tfm(merged).map(|c| AnyCase::Tfm(Box::new(c)));
+    }
+    load_case(name).map(|c| AnyCase::Dem(Box::new(c)))
+}
+
+/// Loads and validates a DEM case by path, `./cases` name or built-in name.
+pub fn load_case(name: &str) -> Result<Case, CaseError> {
+    let merged = load_merged(name)?;
+    if merged.table.get("scene").and_then(|v| v.as_str()) == Some("tfm-silo") {
+        return Err(invalid(
+            &merged.label,
+            "scene",
+            "this is a two-fluid case; this command needs a DEM case",
+            "use `silo-verify run` (which dispatches on the scene) or name a DEM case",
+        ));
+    }
+    let file: CaseFile =
+        toml::Value::Table(merged.table)
+            .try_into()
+            .map_err(|e: toml::de::Error| CaseError::Parse {
+                file: merged.label.clone(),
+                message: e.to_string(),
+            })?;
+    let src = Source {
+        label: merged.label,
+        dir: merged.dir,
+        text: String::new(),
+        stem: merged.stem,
+    };
+    validate(file, &src, merged.hash)
+}
+
+pub(crate) fn positive(file: &str, key: &str, v: f64, what: &str) -> Result<(), CaseError> {
     if !(v > 0.0 && v.is_finite()) {
         return Err(invalid(
             file,
@@ -694,7 +777,14 @@ fn positive(file: &str, key: &str, v: f64, what: &str) -> Result<(), CaseError> 
     Ok(())
 }
 
-fn in_range(file: &str, key: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<(), CaseError> {
+pub(crate) fn in_range(
+    file: &str,
+    key: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    what: &str,
+) -> Result<(), CaseError> {
     if !(v >= lo && v <= hi) {
         return Err(invalid(
             file,

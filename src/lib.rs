@@ -13,3 +13,4 @@ pub mod output;
 pub mod reference;
 pub mod report;
 pub mod run;
+pub mod tfm;

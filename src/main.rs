@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use silo_verify::analysis::discharge::power_law_exponent;
-use silo_verify::case::{self, Case, load_case, load_suite};
+use silo_verify::case::{self, AnyCase, Case, load_any_case, load_case, load_suite};
 use silo_verify::run::{RunOptions, run_case};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -30,8 +30,9 @@ enum Command {
         /// Threads (default: all cores). Results are bitwise identical for any count.
         #[arg(long)]
         threads: Option<usize>,
-        /// Backends to run, comma-separated: `native-dem`, `liggghts`.
-        #[arg(long, default_value = "native-dem")]
+        /// Backends to run, comma-separated: `native` (native-dem for DEM cases, native-tfm
+        /// for two-fluid cases), `native-dem`, `native-tfm`, `liggghts`.
+        #[arg(long, default_value = "native")]
         backend: String,
         /// MPI ranks for LIGGGHTS (`mpirun -np N liggghts`; 1 runs it directly).
         #[arg(long, default_value_t = 1)]
@@ -141,6 +142,44 @@ fn resolve_target(target: &str) -> Result<(Option<String>, Vec<Case>)> {
     Ok((None, vec![load_case(target)?]))
 }
 
+/// Cases of a target, DEM or two-fluid.
+fn resolve_any(target: &str) -> Result<(Option<String>, Vec<AnyCase>)> {
+    if let Some((label, suite)) = load_suite(target)? {
+        let cases = suite
+            .cases
+            .iter()
+            .map(|c| load_any_case(c).with_context(|| format!("{label}: case `{c}`")))
+            .collect::<Result<Vec<_>>>()?;
+        let stem = std::path::Path::new(target)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned());
+        return Ok((stem, cases));
+    }
+    Ok((None, vec![load_any_case(target)?]))
+}
+
+/// The concrete backend a requested one means for a case.
+fn backend_for(requested: &str, case: &AnyCase) -> Result<&'static str> {
+    let tfm = matches!(case, AnyCase::Tfm(_));
+    Ok(match (requested, tfm) {
+        ("native", false) | ("native-dem", false) => "native-dem",
+        ("native", true) | ("native-tfm", true) => "native-tfm",
+        ("liggghts", false) => "liggghts",
+        ("openfoam", true) => bail!(
+            "{}: backend `openfoam` is not implemented yet (the OpenFOAM driver is a later issue)",
+            case.name()
+        ),
+        (b, true) => bail!(
+            "{}: backend `{b}` does not run two-fluid cases (use native-tfm)",
+            case.name()
+        ),
+        (b, false) => bail!(
+            "{}: backend `{b}` does not run DEM cases (use native-dem or liggghts)",
+            case.name()
+        ),
+    })
+}
+
 /// Ok(false): ran, but a gate failed.
 fn real_main() -> Result<bool> {
     let cli = Cli::parse();
@@ -150,8 +189,8 @@ fn real_main() -> Result<bool> {
             let (cases, suites) = case::builtin_names();
             println!("cases:");
             for c in cases {
-                let d = load_case(c)
-                    .map(|k| k.file.description)
+                let d = load_any_case(c)
+                    .map(|k| k.description().to_string())
                     .unwrap_or_else(|e| format!("INVALID: {e}"));
                 println!("  {c:<16} {d}");
             }
@@ -166,7 +205,29 @@ fn real_main() -> Result<bool> {
             }
         }
         Command::Check { target } => {
-            let (_, cases) = resolve_target(&target)?;
+            let (_, any) = resolve_any(&target)?;
+            for a in &any {
+                if let AnyCase::Tfm(t) = a {
+                    let g = t.geometry().grid();
+                    println!(
+                        "ok  {:<16} two-fluid, {}, {} cells ({} x {} x {}), hash {}",
+                        t.name,
+                        t.model_label(),
+                        g.cells(),
+                        g.n[0],
+                        g.n[1],
+                        g.n[2],
+                        &t.hash[..12]
+                    );
+                }
+            }
+            let cases: Vec<Case> = any
+                .into_iter()
+                .filter_map(|a| match a {
+                    AnyCase::Dem(c) => Some(*c),
+                    AnyCase::Tfm(_) => None,
+                })
+                .collect();
             for c in &cases {
                 for w in &c.warnings {
                     eprintln!("warning: {w}");
@@ -192,60 +253,76 @@ fn real_main() -> Result<bool> {
             ranks,
             timeout,
         } => {
-            let backends: Vec<&str> = backend.split(',').map(str::trim).collect();
-            for b in &backends {
-                if !["native-dem", "liggghts"].contains(b) {
-                    bail!("backend `{b}` is not available (available: native-dem, liggghts)");
-                }
-            }
-            let (suite, cases) = resolve_target(&target)?;
+            let requested: Vec<&str> = backend.split(',').map(str::trim).collect();
+            let (suite, cases) = resolve_any(&target)?;
             let mut opts = run_options(&out, threads, quiet, command_line);
             if let Some(dir) = packing_cache {
                 opts.packing_cache = dir;
             }
             let mut rows = Vec::new();
-            for c in &cases {
-                for w in &c.warnings {
-                    eprintln!("warning: {w}");
-                }
+            for any in &cases {
+                let backends = requested
+                    .iter()
+                    .map(|b| backend_for(b, any))
+                    .collect::<Result<Vec<_>>>()?;
                 for b in &backends {
-                    let dir = match up_to_date(&out, c, b) {
-                        Some(dir) if !force => {
+                    let dir = match (any, up_to_date_any(&out, any, b)) {
+                        (_, Some(dir)) if !force => {
                             eprintln!(
                                 "{} ({b}): up to date (same case hash and version) in {}; --force reruns",
-                                c.name,
+                                any.name(),
                                 dir.display()
                             );
                             dir
                         }
-                        _ if *b == "liggghts" => silo_verify::reference::liggghts::run_silo_case(
-                            c,
-                            &opts,
-                            ranks,
-                            std::time::Duration::from_secs(timeout),
-                        )
-                        .with_context(|| {
-                            format!("case `{}` ({}), backend liggghts", c.name, c.source)
-                        })?,
-                        _ => run_case(c, &opts)
-                            .with_context(|| format!("case `{}` ({})", c.name, c.source))?,
+                        (AnyCase::Tfm(t), _) => silo_verify::tfm::run::run_tfm_case(t, &opts)
+                            .with_context(|| {
+                                format!("case `{}` ({}), backend native-tfm", t.name, t.source)
+                            })?,
+                        (AnyCase::Dem(c), _) if *b == "liggghts" => {
+                            for w in &c.warnings {
+                                eprintln!("warning: {w}");
+                            }
+                            silo_verify::reference::liggghts::run_silo_case(
+                                c,
+                                &opts,
+                                ranks,
+                                std::time::Duration::from_secs(timeout),
+                            )
+                            .with_context(|| {
+                                format!("case `{}` ({}), backend liggghts", c.name, c.source)
+                            })?
+                        }
+                        (AnyCase::Dem(c), _) => {
+                            for w in &c.warnings {
+                                eprintln!("warning: {w}");
+                            }
+                            run_case(c, &opts)
+                                .with_context(|| format!("case `{}` ({})", c.name, c.source))?
+                        }
                     };
                     let summary: serde_json::Value =
                         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json"))?)?;
                     print_result(&summary, &dir);
-                    if *b == "native-dem" {
+                    if b.starts_with("native") {
                         rows.push(summary);
                     }
                 }
             }
+            let backends: Vec<&str> = match cases.first() {
+                Some(c) if cases.len() == 1 => requested
+                    .iter()
+                    .map(|b| backend_for(b, c))
+                    .collect::<Result<Vec<_>>>()?,
+                _ => Vec::new(),
+            };
+            let cases: Vec<&str> = cases.iter().map(|c| c.name()).collect();
             if backends.len() == 2 {
                 for c in &cases {
-                    let ra =
-                        silo_verify::report::load_result(&out.join(&c.name).join(backends[0]))?;
-                    let rb =
-                        silo_verify::report::load_result(&out.join(&c.name).join(backends[1]))?;
+                    let ra = silo_verify::report::load_result(&out.join(c).join(backends[0]))?;
+                    let rb = silo_verify::report::load_result(&out.join(c).join(backends[1]))?;
                     let cmp = silo_verify::report::compare(&ra, &rb);
-                    silo_verify::report::write_comparison(&out.join(&c.name), &cmp, &ra, &rb)?;
+                    silo_verify::report::write_comparison(&out.join(c), &cmp, &ra, &rb)?;
                 }
             }
             if let Some(name) = suite {
@@ -365,6 +442,18 @@ fn real_main() -> Result<bool> {
     Ok(true)
 }
 
+fn up_to_date_any(out: &std::path::Path, c: &AnyCase, backend: &str) -> Option<PathBuf> {
+    let hash = match c {
+        AnyCase::Dem(c) => &c.hash,
+        AnyCase::Tfm(t) => &t.hash,
+    };
+    let dir = out.join(c.name()).join(backend);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).ok()?).ok()?;
+    (s["case_hash"] == hash.as_str() && s["program_version"] == env!("CARGO_PKG_VERSION"))
+        .then_some(dir)
+}
+
 /// An existing complete result of the same case text and program version, if any.
 fn up_to_date(out: &std::path::Path, c: &Case, backend: &str) -> Option<PathBuf> {
     let dir = out.join(&c.name).join(backend);
@@ -388,6 +477,22 @@ fn print_result(s: &serde_json::Value, dir: &std::path::Path) {
             "{}: done in {:.1} s -> {}",
             s["case"].as_str().unwrap_or("?"),
             num(s, &["wall_seconds"]),
+            dir.display()
+        );
+        return;
+    }
+    if s.get("wall_seconds_per_simulated_second").is_some() {
+        println!(
+            "{} ({}): discharge rate {:.3} ± {:.3} particles/sqrt(d/g) = {:.3} ± {:.3} g/s (paper {} g/s, Beverloo {:.3} g/s); {:.0} wall s per simulated s -> {}",
+            s["case"].as_str().unwrap_or("?"),
+            s["model"].as_str().unwrap_or("?"),
+            num(s, &["discharge_rate", "value"]),
+            num(s, &["discharge_rate", "stderr"]),
+            num(s, &["discharge_rate_si", "value"]),
+            num(s, &["discharge_rate_si", "stderr"]),
+            s["paper_rate_si"],
+            num(s, &["beverloo_si", "value"]),
+            num(s, &["wall_seconds_per_simulated_second"]),
             dir.display()
         );
         return;

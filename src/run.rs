@@ -689,7 +689,7 @@ pub fn write_silo_result(
     Ok(dir.commit()?)
 }
 
-fn add_sums(acc: &mut SlabSums, s: &SlabSums) {
+pub(crate) fn add_sums(acc: &mut SlabSums, s: &SlabSums) {
     for b in 0..acc.mass.len() {
         acc.mass[b] += s.mass[b];
         acc.volume[b] += s.volume[b];
@@ -700,7 +700,7 @@ fn add_sums(acc: &mut SlabSums, s: &SlabSums) {
     acc.frames += s.frames;
 }
 
-fn write_discharge_csv(path: &Path, curve: &DischargeCurve, m0: f64) -> Result<()> {
+pub(crate) fn write_discharge_csv(path: &Path, curve: &DischargeCurve, m0: f64) -> Result<()> {
     let mut w = csv::Writer::from_path(path)?;
     // one row per removal event (native: one particle; LIGGGHTS: one thermo interval)
     w.write_record([
@@ -716,7 +716,7 @@ fn write_discharge_csv(path: &Path, curve: &DischargeCurve, m0: f64) -> Result<(
     Ok(())
 }
 
-fn write_field_csv(path: &Path, f: &SlabField) -> Result<()> {
+pub(crate) fn write_field_csv(path: &Path, f: &SlabField) -> Result<()> {
     let mut w = csv::Writer::from_path(path)?;
     w.write_record(["x_d", "z_d", "vx", "vy", "vz", "speed", "solid_fraction"])?;
     let (xs, zs, sp) = (f.grid.x_centres(), f.grid.z_centres(), f.speed());

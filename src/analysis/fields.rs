@@ -145,6 +145,80 @@ impl SlabField {
     }
 }
 
+/// One finite-volume cell of a continuum field, in reduced units (lengths d, velocity
+/// sqrt(g d)): its box, solid fraction and velocity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellSample {
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+    pub solid_fraction: f64,
+    pub vel: [f64; 3],
+}
+
+fn overlap(a0: f64, a1: f64, b0: f64, b1: f64) -> f64 {
+    (a1.min(b1) - a0.max(b0)).max(0.0)
+}
+
+impl SlabGrid {
+    /// Overlap volumes (bin, volume) of a box with the bins.
+    fn overlaps(&self, lo: [f64; 3], hi: [f64; 3]) -> Vec<(usize, f64)> {
+        let oy = overlap(lo[1], hi[1], self.y_lo, self.y_hi);
+        let mut out = Vec::new();
+        if oy <= 0.0 {
+            return out;
+        }
+        for k in 0..self.nz {
+            let z0 = self.z0 + k as f64 * self.dz;
+            let oz = overlap(lo[2], hi[2], z0, z0 + self.dz);
+            if oz <= 0.0 {
+                continue;
+            }
+            for i in 0..self.nx {
+                let x0 = self.x0 + i as f64 * self.dx;
+                let ox = overlap(lo[0], hi[0], x0, x0 + self.dx);
+                if ox > 0.0 {
+                    out.push((k * self.nx + i, ox * oy * oz));
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Continuum cells onto the slab grid by volume overlap (the one sampler every continuum
+/// backend uses): solid fraction = Σ ν V_overlap / V_bin, velocity mass-weighted.
+pub fn sample_cells(grid: SlabGrid, cells: &[CellSample]) -> SlabSums {
+    let mut s = SlabSums::new(grid);
+    for c in cells {
+        for (b, v) in grid.overlaps(c.lo, c.hi) {
+            let m = c.solid_fraction * v;
+            s.mass[b] += m;
+            s.volume[b] += m;
+            for ax in 0..3 {
+                s.momentum[b][ax] += m * c.vel[ax];
+            }
+        }
+    }
+    s.frames = 1;
+    s
+}
+
+/// Volume-overlap average of a cell scalar over the occupied volume (ν V) of each bin.
+pub fn sample_cell_scalar(grid: SlabGrid, cells: &[CellSample], values: &[f64]) -> Vec<f64> {
+    let n = grid.nx * grid.nz;
+    let (mut sum, mut w) = (vec![0.0; n], vec![0.0; n]);
+    for (c, &val) in cells.iter().zip(values) {
+        for (b, v) in grid.overlaps(c.lo, c.hi) {
+            let m = c.solid_fraction * v;
+            sum[b] += m * val;
+            w[b] += m;
+        }
+    }
+    (0..n)
+        .map(|b| if w[b] > 0.0 { sum[b] / w[b] } else { f64::NAN })
+        .collect()
+}
+
 /// Solid fraction of particles whose centres lie in an axis-aligned box (a "core" region
 /// away from walls and the free surface), `Σ V_p / V_box`.
 pub fn box_solid_fraction(frame: &ParticleFrame, lo: [f64; 3], hi: [f64; 3]) -> f64 {

@@ -70,3 +70,19 @@ pub fn write_fields(
     }
     Ok(())
 }
+
+/// Appends a group of (nz, nx) datasets to an existing file (e.g. the TFM stress fields).
+pub fn append_group(
+    path: &Path,
+    group: &str,
+    shape: [usize; 2],
+    data: &[(&str, &[f64])],
+    unit: &str,
+) -> hdf5::Result<()> {
+    let f = hdf5::File::append(path)?;
+    let g = f.create_group(group)?;
+    for (name, v) in data {
+        dataset(&g, name, &shape, v, unit)?;
+    }
+    Ok(())
+}

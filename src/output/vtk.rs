@@ -83,6 +83,11 @@ pub fn particles_vtp(frame: &ParticleFrame) -> String {
 
 /// A binned x-z field as a one-cell-thick ImageData with cell data.
 pub fn slab_field_vti(field: &SlabField) -> String {
+    slab_field_vti_with(field, &[])
+}
+
+/// As `slab_field_vti`, with extra named cell scalars (e.g. stress components).
+pub fn slab_field_vti_with(field: &SlabField, extra: &[(&str, &[f64])]) -> String {
     let g = &field.grid;
     let mut s = String::new();
     let extent = format!("0 {} 0 1 0 {}", g.nx, g.nz);
@@ -120,6 +125,14 @@ pub fn slab_field_vti(field: &SlabField) -> String {
             .iter()
             .map(|v| [nan0(v[0]), nan0(v[1]), nan0(v[2])]),
     );
+    for (name, data) in extra {
+        scalar_array(
+            &mut s,
+            name,
+            "Float64",
+            data.iter().map(|v| nan0(*v).to_string()),
+        );
+    }
     s.push_str("</CellData>\n</Piece>\n</ImageData>\n</VTKFile>\n");
     s
 }

@@ -1,0 +1,668 @@
+//! The two-fluid case format (`scene = "tfm-silo"`): geometry in particle diameters like
+//! the DEM cases, material properties in SI units (the paper's Table 1), the frictional
+//! model and every numerical cap. Errors name the file, the key and the fix.
+
+use super::closures::{Css, Friction, JohnsonJackson, Material, Schaeffer, SrivastavaSundaresan};
+use super::grid::SiloGeometry;
+use super::solver::{Numerics, Physics, ThetaModel};
+use crate::analysis::discharge::RateWindow;
+use crate::case::{CaseError, MergedCase, in_range, invalid, positive};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TfmCaseFile {
+    pub base: Option<String>,
+    pub name: Option<String>,
+    #[serde(default)]
+    pub description: String,
+    pub scene: String,
+    pub material: MaterialSection,
+    pub walls: WallsSection,
+    pub geometry: GeometrySection,
+    pub initial: InitialSection,
+    pub model: ModelSection,
+    pub schaeffer: Option<SchaefferSection>,
+    pub srivastava_sundaresan: Option<SsSection>,
+    pub css: Option<CssSection>,
+    #[serde(default)]
+    pub numerics: NumericsSection,
+    pub run: RunSection,
+    #[serde(default)]
+    pub output: TfmOutputSection,
+}
+
+/// Table 1 of the paper.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSection {
+    /// ρ_s, kg/m³.
+    pub density: f64,
+    /// d, mm.
+    pub diameter_mm: f64,
+    /// Particle-particle restitution e.
+    pub restitution: f64,
+    /// ν_max.
+    pub nu_max: f64,
+    /// Angle of internal friction φ, degrees.
+    pub internal_friction_deg: f64,
+    /// Gravity, m/s².
+    #[serde(default = "g_si")]
+    pub gravity: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallsSection {
+    /// Specularity φ'.
+    pub specularity: f64,
+    /// e_w.
+    pub restitution: f64,
+    /// Wall friction angle δ, degrees.
+    pub friction_deg: f64,
+}
+
+/// Lengths in particle diameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeometrySection {
+    pub width: [f64; 2],
+    pub height: f64,
+    /// Side of the square orifice (= its hydraulic diameter).
+    pub orifice: f64,
+    /// Height of the free-fall region below the plate.
+    pub below: f64,
+    /// Empty cells above the fill, so the bed may dilate.
+    #[serde(default = "four")]
+    pub headspace: f64,
+    /// Cell size across (x and y).
+    pub dx: f64,
+    /// Cell height above the plate.
+    pub dz: f64,
+    /// Cell height below the plate.
+    pub dz_below: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialSection {
+    pub solid_fraction: f64,
+    /// Fill height above the plate, d.
+    pub fill_height: f64,
+    /// Initial Θ in units of d g.
+    pub theta: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FrictionKind {
+    KineticOnly,
+    Schaeffer,
+    SrivastavaSundaresan,
+    Css,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSection {
+    pub friction: FrictionKind,
+    /// `pde`, `algebraic` or `none` (CSS only).
+    pub granular_energy: ThetaModel,
+}
+
+/// MFIX defaults (documented in `closures`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SchaefferSection {
+    #[serde(default = "stiff_prefactor")]
+    pub prefactor_pa: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SsSection {
+    #[serde(default = "fr_pa")]
+    pub fr_pa: f64,
+    #[serde(default = "two")]
+    pub r: f64,
+    #[serde(default = "five")]
+    pub s: f64,
+    #[serde(default = "half")]
+    pub nu_min: f64,
+    #[serde(default = "n_comp")]
+    pub n_compaction: f64,
+    #[serde(default = "stiff_prefactor")]
+    pub prefactor_pa: f64,
+}
+
+/// No defaults: ν_c depends on the friction coefficient, k_n on the particles modelled.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CssSection {
+    pub nu_c: Option<f64>,
+    /// k_n in the DEM's reduced units m g / d.
+    pub kn: Option<f64>,
+    /// Where ν_c comes from (recorded in the summary).
+    #[serde(default)]
+    pub nu_c_source: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NumericsSection {
+    #[serde(default = "dt_max")]
+    pub dt_max: f64,
+    #[serde(default = "cfl")]
+    pub cfl: f64,
+    /// Frictional viscosity cap, Pa·s (MFIX: 1000 poise).
+    #[serde(default = "mu_max")]
+    pub mu_max: f64,
+    /// Θ floor, m²/s².
+    #[serde(default = "theta_min")]
+    pub theta_min: f64,
+    /// g0 evaluated at most at this fraction of ν_max.
+    #[serde(default = "g0_cap")]
+    pub g0_cap_fraction: f64,
+    #[serde(default = "outer_tol")]
+    pub outer_tol: f64,
+    #[serde(default = "outer_accept")]
+    pub outer_accept: f64,
+    #[serde(default = "max_outer")]
+    pub max_outer: usize,
+}
+
+impl Default for NumericsSection {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    /// Simulated time at most, s.
+    pub max_time: f64,
+    /// Stop once this fraction of the initial mass has crossed the orifice.
+    #[serde(default = "stop_fraction")]
+    pub stop_fraction: f64,
+    /// Field sampling interval, s.
+    #[serde(default = "sample_interval")]
+    pub sample_interval: f64,
+    /// Rate window as fractions of the initial mass, and batches.
+    #[serde(default = "rate_window")]
+    pub rate_window: [f64; 2],
+    #[serde(default = "blocks")]
+    pub rate_blocks: usize,
+}
+
+/// Comparison-grid settings, the same keys and meaning as the DEM cases' `[output]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TfmOutputSection {
+    #[serde(default = "two")]
+    pub bin: f64,
+    #[serde(default = "two")]
+    pub profile_height: f64,
+    #[serde(default = "one")]
+    pub profile_bin: f64,
+}
+
+impl Default for TfmOutputSection {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
+    }
+}
+
+fn g_si() -> f64 {
+    9.81
+}
+fn four() -> f64 {
+    4.0
+}
+fn one() -> f64 {
+    1.0
+}
+fn two() -> f64 {
+    2.0
+}
+fn five() -> f64 {
+    5.0
+}
+fn half() -> f64 {
+    0.5
+}
+fn n_comp() -> f64 {
+    1.03
+}
+fn stiff_prefactor() -> f64 {
+    1e24
+}
+fn fr_pa() -> f64 {
+    0.05
+}
+fn dt_max() -> f64 {
+    5e-4
+}
+fn cfl() -> f64 {
+    0.3
+}
+fn mu_max() -> f64 {
+    100.0
+}
+fn theta_min() -> f64 {
+    1e-12
+}
+fn g0_cap() -> f64 {
+    0.999
+}
+fn outer_tol() -> f64 {
+    1e-5
+}
+fn outer_accept() -> f64 {
+    1e-3
+}
+fn max_outer() -> usize {
+    4
+}
+fn stop_fraction() -> f64 {
+    0.65
+}
+fn sample_interval() -> f64 {
+    0.01
+}
+fn rate_window() -> [f64; 2] {
+    [0.1, 0.6]
+}
+fn blocks() -> usize {
+    8
+}
+
+/// A validated two-fluid case, resolved into solver inputs.
+#[derive(Clone, Debug)]
+pub struct TfmCase {
+    pub name: String,
+    pub source: String,
+    pub hash: String,
+    pub file: TfmCaseFile,
+    pub physics: Physics,
+    pub numerics: Numerics,
+    /// Diameter, m.
+    pub d: f64,
+    pub warnings: Vec<String>,
+}
+
+impl TfmCase {
+    pub fn geometry(&self) -> SiloGeometry {
+        let g = &self.file.geometry;
+        SiloGeometry {
+            width: g.width.map(|w| w * self.d),
+            height: g.height * self.d,
+            headspace: g.headspace * self.d,
+            orifice: g.orifice * self.d,
+            below: g.below * self.d,
+            dx: g.dx * self.d,
+            dz_silo: g.dz * self.d,
+            dz_below: g.dz_below * self.d,
+        }
+    }
+    pub fn rate_window(&self) -> RateWindow {
+        RateWindow {
+            lo: self.file.run.rate_window[0],
+            hi: self.file.run.rate_window[1],
+            blocks: self.file.run.rate_blocks,
+        }
+    }
+    /// Mass of one particle, kg.
+    pub fn particle_mass(&self) -> f64 {
+        self.file.material.density * std::f64::consts::PI / 6.0 * self.d.powi(3)
+    }
+    /// sqrt(d/g), s.
+    pub fn time_unit(&self) -> f64 {
+        (self.d / self.file.material.gravity).sqrt()
+    }
+    /// Which model label a result carries.
+    pub fn model_label(&self) -> String {
+        let f = match self.file.model.friction {
+            FrictionKind::KineticOnly => "kinetic theory only",
+            FrictionKind::Schaeffer => "Schaeffer",
+            FrictionKind::SrivastavaSundaresan => "Srivastava-Sundaresan",
+            FrictionKind::Css => "CSS",
+        };
+        format!(
+            "{f} (granular energy: {:?})",
+            self.file.model.granular_energy
+        )
+    }
+}
+
+fn whole_cells(file: &str, key: &str, len: f64, cell: f64, what: &str) -> Result<(), CaseError> {
+    let n = len / cell;
+    if (n - n.round()).abs() > 1e-9 || n.round() < 1.0 {
+        return Err(invalid(
+            file,
+            key,
+            format!("{len} d is not a whole number of {cell} d cells ({what})"),
+            format!("make `{key}` a multiple of the cell size {cell}, or change the cell size"),
+        ));
+    }
+    Ok(())
+}
+
+/// Validates a merged `tfm-silo` table.
+pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
+    let label = m.label.clone();
+    let f: TfmCaseFile = toml::Value::Table(m.table)
+        .try_into()
+        .map_err(|e: toml::de::Error| CaseError::Parse {
+            file: label.clone(),
+            message: e.to_string(),
+        })?;
+    let fl = label.as_str();
+    let mat = &f.material;
+    positive(fl, "material.density", mat.density, "kg/m³")?;
+    positive(fl, "material.diameter_mm", mat.diameter_mm, "mm")?;
+    positive(fl, "material.gravity", mat.gravity, "m/s²")?;
+    in_range(
+        fl,
+        "material.restitution",
+        mat.restitution,
+        0.0,
+        1.0,
+        "coefficient of restitution",
+    )?;
+    in_range(
+        fl,
+        "material.nu_max",
+        mat.nu_max,
+        0.3,
+        0.74,
+        "maximum packing",
+    )?;
+    in_range(
+        fl,
+        "material.internal_friction_deg",
+        mat.internal_friction_deg,
+        0.0,
+        89.0,
+        "degrees",
+    )?;
+    in_range(
+        fl,
+        "walls.specularity",
+        f.walls.specularity,
+        0.0,
+        1.0,
+        "specularity",
+    )?;
+    in_range(
+        fl,
+        "walls.restitution",
+        f.walls.restitution,
+        0.0,
+        1.0,
+        "wall restitution",
+    )?;
+    in_range(
+        fl,
+        "walls.friction_deg",
+        f.walls.friction_deg,
+        0.0,
+        89.0,
+        "degrees",
+    )?;
+    let ini = &f.initial;
+    in_range(
+        fl,
+        "initial.solid_fraction",
+        ini.solid_fraction,
+        0.0,
+        1.0,
+        "volume fraction",
+    )?;
+    if ini.solid_fraction >= mat.nu_max {
+        return Err(invalid(
+            fl,
+            "initial.solid_fraction",
+            format!(
+                "{} is not below material.nu_max = {} (the frictional pressure would start at or past maximum packing)",
+                ini.solid_fraction, mat.nu_max
+            ),
+            "set initial.solid_fraction below material.nu_max (the paper: 0.60 and 0.65)",
+        ));
+    }
+    positive(fl, "initial.theta", ini.theta, "units of d g")?;
+    let g = &f.geometry;
+    for (k, v) in [
+        ("geometry.width[0]", g.width[0]),
+        ("geometry.width[1]", g.width[1]),
+        ("geometry.height", g.height),
+        ("geometry.orifice", g.orifice),
+        ("geometry.dx", g.dx),
+        ("geometry.dz", g.dz),
+        ("geometry.dz_below", g.dz_below),
+    ] {
+        positive(fl, k, v, "particle diameters")?;
+    }
+    if g.below < 0.0 || g.headspace < 0.0 {
+        return Err(invalid(
+            fl,
+            "geometry.below",
+            "negative length",
+            "use lengths ≥ 0",
+        ));
+    }
+    whole_cells(fl, "geometry.width", g.width[0], g.dx, "cells across")?;
+    whole_cells(fl, "geometry.width", g.width[1], g.dx, "cells across")?;
+    whole_cells(fl, "geometry.height", g.height, g.dz, "silo layers")?;
+    whole_cells(
+        fl,
+        "initial.fill_height",
+        ini.fill_height,
+        g.dz,
+        "filled layers",
+    )?;
+    if g.below > 0.0 {
+        whole_cells(
+            fl,
+            "geometry.below",
+            g.below,
+            g.dz_below,
+            "layers below the plate",
+        )?;
+    }
+    if g.headspace > 0.0 {
+        whole_cells(fl, "geometry.headspace", g.headspace, g.dz, "empty layers")?;
+    }
+    if g.orifice / g.dx < 2.0 - 1e-9 {
+        return Err(invalid(
+            fl,
+            "geometry.orifice",
+            format!(
+                "the orifice ({} d) spans fewer than 2 cells of {} d: the grid does not resolve it",
+                g.orifice, g.dx
+            ),
+            "refine geometry.dx (the paper: orifice 6 d on 1 d cells)",
+        ));
+    }
+    whole_cells(
+        fl,
+        "geometry.orifice",
+        g.orifice,
+        g.dx,
+        "cells across the orifice",
+    )?;
+    for w in g.width {
+        whole_cells(
+            fl,
+            "geometry.orifice",
+            0.5 * (w - g.orifice),
+            g.dx,
+            "cells between wall and centred orifice",
+        )?;
+    }
+    if ini.fill_height > g.height + 1e-9 {
+        return Err(invalid(
+            fl,
+            "initial.fill_height",
+            "above geometry.height",
+            "fill at most to the silo height",
+        ));
+    }
+    let d = mat.diameter_mm * 1e-3;
+    let material = Material {
+        rho_s: mat.density,
+        d,
+        e: mat.restitution,
+        nu_max: mat.nu_max,
+        g0_cap_fraction: f.numerics.g0_cap_fraction,
+    };
+    let phi = mat.internal_friction_deg.to_radians();
+    let missing = |table: &str, key: &str, fix: &str| {
+        invalid(
+            fl,
+            &format!("{table}.{key}"),
+            format!("model.friction needs `{table}.{key}`, which is missing"),
+            fix.to_string(),
+        )
+    };
+    let friction = match f.model.friction {
+        FrictionKind::KineticOnly => Friction::None,
+        FrictionKind::Schaeffer => {
+            let s = f
+                .schaeffer
+                .clone()
+                .unwrap_or(SchaefferSection { prefactor_pa: 1e24 });
+            positive(fl, "schaeffer.prefactor_pa", s.prefactor_pa, "Pa")?;
+            Friction::Schaeffer(Schaeffer {
+                phi,
+                prefactor: s.prefactor_pa,
+                nu_max: mat.nu_max,
+            })
+        }
+        FrictionKind::SrivastavaSundaresan => {
+            let s = f.srivastava_sundaresan.clone().ok_or_else(|| {
+                missing("srivastava_sundaresan", "fr_pa", "add a [srivastava_sundaresan] table (MFIX defaults: fr_pa = 0.05, r = 2, s = 5, nu_min = 0.5)")
+            })?;
+            if s.nu_min >= mat.nu_max {
+                return Err(invalid(
+                    fl,
+                    "srivastava_sundaresan.nu_min",
+                    "not below material.nu_max",
+                    "set nu_min below nu_max (MFIX: 0.5)",
+                ));
+            }
+            Friction::SrivastavaSundaresan(SrivastavaSundaresan {
+                phi,
+                fr: s.fr_pa,
+                r: s.r,
+                s: s.s,
+                nu_min: s.nu_min,
+                nu_max: mat.nu_max,
+                prefactor: s.prefactor_pa,
+                n_compaction: s.n_compaction,
+                d,
+            })
+        }
+        FrictionKind::Css => {
+            let s = f
+                .css
+                .clone()
+                .ok_or_else(|| missing("css", "nu_c", "add a [css] table with nu_c and kn"))?;
+            let nu_c = s.nu_c.ok_or_else(|| missing("css", "nu_c", "set css.nu_c, the critical volume fraction for the particles' friction (Chialvo, Sun & Sundaresan 2012)"))?;
+            let kn = s.kn.ok_or_else(|| {
+                missing(
+                    "css",
+                    "kn",
+                    "set css.kn, the DEM normal stiffness in m g/d (the paper: 2e5)",
+                )
+            })?;
+            in_range(
+                fl,
+                "css.nu_c",
+                nu_c,
+                0.3,
+                mat.nu_max,
+                "critical volume fraction",
+            )?;
+            positive(fl, "css.kn", kn, "m g/d")?;
+            let m_p = mat.density * std::f64::consts::PI / 6.0 * d.powi(3);
+            Friction::Css(Css {
+                nu_c,
+                kn: kn * m_p * mat.gravity / d,
+                rho_s: mat.density,
+                d,
+            })
+        }
+    };
+    let css = matches!(friction, Friction::Css(_));
+    if css != (f.model.granular_energy == ThetaModel::None) {
+        return Err(invalid(
+            fl,
+            "model.granular_energy",
+            if css {
+                "CSS carries the whole stress and uses no granular temperature"
+            } else {
+                "kinetic theory needs a granular temperature"
+            },
+            if css {
+                "set granular_energy = \"none\" with CSS"
+            } else {
+                "set granular_energy = \"pde\" or \"algebraic\""
+            },
+        ));
+    }
+    let nm = &f.numerics;
+    positive(fl, "numerics.dt_max", nm.dt_max, "s")?;
+    in_range(fl, "numerics.cfl", nm.cfl, 1e-3, 1.0, "Courant number")?;
+    positive(fl, "numerics.mu_max", nm.mu_max, "Pa s")?;
+    in_range(
+        fl,
+        "numerics.g0_cap_fraction",
+        nm.g0_cap_fraction,
+        0.5,
+        0.999999,
+        "fraction of nu_max",
+    )?;
+    let numerics = Numerics {
+        dt_max: nm.dt_max,
+        cfl: nm.cfl,
+        mu_max: nm.mu_max,
+        theta_min: nm.theta_min,
+        outer_tol: nm.outer_tol,
+        outer_accept: nm.outer_accept,
+        max_outer: nm.max_outer,
+        ..Numerics::default()
+    };
+    positive(fl, "run.max_time", f.run.max_time, "s")?;
+    in_range(
+        fl,
+        "run.stop_fraction",
+        f.run.stop_fraction,
+        0.05,
+        1.0,
+        "fraction of the initial mass",
+    )?;
+    positive(fl, "run.sample_interval", f.run.sample_interval, "s")?;
+    let physics = Physics {
+        material,
+        friction,
+        theta_model: f.model.granular_energy,
+        walls: JohnsonJackson {
+            specularity: f.walls.specularity,
+            e_w: f.walls.restitution,
+            delta: f.walls.friction_deg.to_radians(),
+            nu_max: mat.nu_max,
+        },
+        gravity: [0.0, 0.0, -mat.gravity],
+    };
+    Ok(TfmCase {
+        name: f.name.clone().unwrap_or(m.stem),
+        source: label,
+        hash: m.hash,
+        file: f,
+        physics,
+        numerics,
+        d,
+        warnings: Vec::new(),
+    })
+}

@@ -1,0 +1,393 @@
+//! Constitutive closures of the two-fluid model as pure functions (SI units: Pa, Pa·s,
+//! m²/s², 1/s), so that the solver and any later rheology comparison evaluate the same
+//! formulas.
+//!
+//! Sources of the exact forms (read, not copied):
+//! * Kinetic theory: Lun, Savage, Jeffrey & Chepurniy (1984) as MFIX implements it
+//!   (`KT_TYPE = LUN_1984`, `calc_mu_s.f`): η = (1+e)/2, α = 1.6,
+//!   P_s = ρ ν Θ (1 + 4 η ν g0), μ = (5/96) ρ d √(πΘ), μ_b = 256 μ ν² g0 / (5π),
+//!   μ_s = (2+α)/3 [μ/(η(2−η)g0) (1 + 8/5 η ν g0)(1 + 8/5 η(3η−2) ν g0) + 3/5 η μ_b],
+//!   λ_s = η μ_b − 2/3 μ_s (second coefficient; paper eq 7 writes η μ_b with the deviatoric
+//!   S), κ = 75 ρ d √(πΘ) / (48 η (41−33η)),
+//!   κ_s = κ/g0 [(1 + 12/5 η ν g0)(1 + 12/5 η²(4η−3) ν g0) + 64/(25π)(41−33η) η² ν² g0²],
+//!   dissipation γ = 48/√π η(1−η) ρ ν² g0 Θ^{3/2} / d (= ρ_s J_s of paper eq 6).
+//! * Radial distribution: g0 = 1 / (1 − (ν/ν_max)^{1/3}) (Lun & Savage, MFIX's choice for
+//!   LUN_1984), consistent with ν_max = 0.65. It diverges at ν_max; the solver evaluates it
+//!   at min(ν, `g0_cap_fraction` ν_max), a listed cap.
+//! * Schaeffer (paper eqs 12-13; MFIX `SCHAEFFER`): P_f = A (ν − ν_max)^10 for ν > ν_max,
+//!   A = 10^25 dyn/cm² = 10^24 Pa; μ_f = P_f sin φ / (2 √I2D) with I2D = S:S/2 (MFIX's
+//!   second invariant of the deviatoric strain rate; the paper's "I2D^{1/2} = (S:S)^{1/2}/2"
+//!   is read as this, which makes the shear stress P_f sin φ in simple shear).
+//! * Srivastava & Sundaresan (paper eqs 14-17; MFIX `FRICTION` with `SAVAGE = 2`): ζ =
+//!   √(S:S + Θ/d²), n = √3/(2 sin φ) in dilation (∇·v ≥ 0; MFIX `calc_mu_s.f` — the paper's
+//!   eq 17 prints √3/2 sin φ, which would make n − 1 negative) and 1.03 in compaction,
+//!   P_f/P_c = (1 − ∇·v / (n √2 sin φ ζ))^{n−1} (0 past the yield surface), μ_f = √2 P_f
+//!   sin φ (n − (n−1)(P_f/P_c)^{1/(n−1)}) / (2ζ), Fr = 0.5 dyn/cm² = 0.05 Pa, r = 2, s = 5,
+//!   ν_min = 0.5 (MFIX `EPS_F_MIN` default).
+//! * CSS (paper eqs 18-26, Table 2), written in Chialvo, Sun & Sundaresan's (2012)
+//!   dimensionless form p* = p d / k_n, τ* = τ d / k_n, γ* = γ̇ √(ρ d³ / k_n) (eq 26): the
+//!   Table 2 constants are then 0.676, 0.260 (QS), 0.15, 0.0854 (intermediate), 0.0185,
+//!   0.0217 (inertial). Multiplying back by k_n/d reproduces every dimensional entry of
+//!   Table 2 when γ̂ in eqs 21-25 is read as the dimensional γ̇ (eq 26's γ̂ is
+//!   dimensionless; the table's units need γ̇). γ̇ = √(2 S:S), μ = τ/γ̇.
+
+use std::f64::consts::PI;
+
+/// Material and model constants of a TFM case, SI.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Material {
+    /// Particle density ρ_s, kg/m³.
+    pub rho_s: f64,
+    /// Particle diameter d, m.
+    pub d: f64,
+    /// Particle-particle restitution e.
+    pub e: f64,
+    /// Maximum packing ν_max.
+    pub nu_max: f64,
+    /// g0 is evaluated at min(ν, g0_cap_fraction ν_max) (listed cap).
+    pub g0_cap_fraction: f64,
+}
+
+impl Material {
+    pub fn eta(&self) -> f64 {
+        0.5 * (1.0 + self.e)
+    }
+}
+
+/// Radial distribution at contact, g0(ν) of Lun & Savage, with the listed cap.
+pub fn radial_distribution(m: &Material, nu: f64) -> f64 {
+    let nu = nu.clamp(0.0, m.g0_cap_fraction * m.nu_max);
+    1.0 / (1.0 - (nu / m.nu_max).cbrt())
+}
+
+/// Kinetic-collisional transport coefficients at (ν, Θ).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Kinetic {
+    /// Solids pressure P_s, Pa.
+    pub pressure: f64,
+    /// Shear viscosity μ_s, Pa·s.
+    pub shear_viscosity: f64,
+    /// Bulk viscosity μ_b, Pa·s.
+    pub bulk_viscosity: f64,
+    /// Second coefficient λ_s = η μ_b − 2/3 μ_s, Pa·s (τ = (−P + λ ∇·v) I + 2 μ D).
+    pub lambda: f64,
+    /// Conductivity κ_s, kg/(m·s).
+    pub conductivity: f64,
+    /// Dissipation coefficient: γ = `dissipation_coeff` Θ^{3/2}, kg/(m³·(m/s)·s)...
+    /// i.e. W/m³ per (m²/s²)^{3/2}.
+    pub dissipation_coeff: f64,
+    /// g0 used.
+    pub g0: f64,
+}
+
+/// Lun et al. (1984) closures as in MFIX (see module docs).
+pub fn kinetic(m: &Material, nu: f64, theta: f64) -> Kinetic {
+    let nu = nu.max(0.0);
+    let theta = theta.max(0.0);
+    let g0 = radial_distribution(m, nu);
+    let eta = m.eta();
+    let alpha = 1.6;
+    let sqrt_pi_theta = (PI * theta).sqrt();
+    let mu = 5.0 / 96.0 * m.rho_s * m.d * sqrt_pi_theta;
+    let mu_b = 256.0 * mu * nu * nu * g0 / (5.0 * PI);
+    let ng = nu * g0;
+    let mu_s = (2.0 + alpha) / 3.0
+        * (mu / (eta * (2.0 - eta) * g0)
+            * (1.0 + 1.6 * eta * ng)
+            * (1.0 + 1.6 * eta * (3.0 * eta - 2.0) * ng)
+            + 0.6 * mu_b * eta);
+    let kappa0 = 75.0 * m.rho_s * m.d * sqrt_pi_theta / (48.0 * eta * (41.0 - 33.0 * eta));
+    let kappa = kappa0 / g0
+        * ((1.0 + 2.4 * eta * ng) * (1.0 + 2.4 * eta * eta * (4.0 * eta - 3.0) * ng)
+            + 64.0 / (25.0 * PI) * (41.0 - 33.0 * eta) * eta * eta * ng * ng);
+    Kinetic {
+        pressure: m.rho_s * nu * theta * (1.0 + 4.0 * eta * ng),
+        shear_viscosity: mu_s,
+        bulk_viscosity: mu_b,
+        lambda: eta * mu_b - 2.0 / 3.0 * mu_s,
+        conductivity: kappa,
+        dissipation_coeff: 48.0 / PI.sqrt() * eta * (1.0 - eta) * m.rho_s * nu * nu * g0 / m.d,
+        g0,
+    }
+}
+
+/// Haff's law for a homogeneous, resting granular gas cooling by J_s:
+/// Θ(t) = Θ0 / (1 + t/τ)², 1/τ = γ_coeff √Θ0 / (3 ρ ν) (from 3/2 ρ ν dΘ/dt = −γ).
+pub fn haff_temperature(m: &Material, nu: f64, theta0: f64, t: f64) -> f64 {
+    let k = kinetic(m, nu, theta0).dissipation_coeff;
+    let inv_tau = k * theta0.sqrt() / (3.0 * m.rho_s * nu);
+    theta0 / (1.0 + t * inv_tau).powi(2)
+}
+
+/// Local-equilibrium granular temperature (production = dissipation, no convection or
+/// conduction): with P_s = a Θ, μ_s = b √Θ, λ = c √Θ, γ = k Θ^{3/2},
+/// −a Θ tr D + √Θ (c tr² D + 2 b D:D) = k Θ^{3/2}, a quadratic in √Θ.
+/// `tr_d` = ∇·v (1/s), `dd` = D:D (1/s²).
+pub fn algebraic_temperature(m: &Material, nu: f64, tr_d: f64, dd: f64) -> f64 {
+    let unit = kinetic(m, nu, 1.0);
+    let (a, b, c, k) = (
+        unit.pressure,
+        unit.shear_viscosity,
+        unit.lambda,
+        unit.dissipation_coeff,
+    );
+    if k <= 0.0 {
+        return 0.0;
+    }
+    let prod = (c * tr_d * tr_d + 2.0 * b * dd).max(0.0);
+    let x = (-a * tr_d + ((a * tr_d).powi(2) + 4.0 * k * prod).sqrt()) / (2.0 * k);
+    x.max(0.0).powi(2)
+}
+
+/// Which frictional (or total-stress) model a case uses.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub enum Friction {
+    /// Kinetic theory only.
+    None,
+    Schaeffer(Schaeffer),
+    SrivastavaSundaresan(SrivastavaSundaresan),
+    /// CSS gives the whole granular stress (no kinetic-theory stress, no Θ).
+    Css(Css),
+}
+
+/// Schaeffer's model (paper eqs 12-13).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Schaeffer {
+    /// Angle of internal friction φ, rad.
+    pub phi: f64,
+    /// Prefactor A of A (ν − ν_max)^10, Pa (10^24 Pa = 10^25 dyn/cm²).
+    pub prefactor: f64,
+    pub nu_max: f64,
+}
+
+/// Srivastava & Sundaresan's model (paper eqs 14-17).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct SrivastavaSundaresan {
+    pub phi: f64,
+    /// Fr, Pa (0.5 dyn/cm² = 0.05 Pa).
+    pub fr: f64,
+    pub r: f64,
+    pub s: f64,
+    pub nu_min: f64,
+    pub nu_max: f64,
+    /// Prefactor of the branch above ν_max, Pa.
+    pub prefactor: f64,
+    /// n in compaction (1.03).
+    pub n_compaction: f64,
+    /// Particle diameter for Θ/d², m.
+    pub d: f64,
+}
+
+/// Chialvo-Sun-Sundaresan model (paper eqs 18-26, Table 2).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Css {
+    /// Critical volume fraction ν_c for the case's interparticle friction.
+    pub nu_c: f64,
+    /// Normal spring constant k_n of the DEM particles it stands for, N/m.
+    pub kn: f64,
+    pub rho_s: f64,
+    pub d: f64,
+}
+
+/// A frictional (or CSS total) stress contribution: τ_f = −P I + 2 μ S.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct FrictionalStress {
+    pub pressure: f64,
+    pub viscosity: f64,
+}
+
+/// The strain-rate invariants a frictional model reads.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StrainRate {
+    /// ∇·v, 1/s.
+    pub divergence: f64,
+    /// S:S of the deviatoric strain rate (paper eq 9), 1/s².
+    pub ss: f64,
+}
+
+/// Critical-state pressure of the stiff branch above ν_max, `A (ν − ν_max)^10`.
+pub fn stiff_pressure(prefactor: f64, nu: f64, nu_max: f64) -> f64 {
+    if nu > nu_max {
+        prefactor * (nu - nu_max).powi(10)
+    } else {
+        0.0
+    }
+}
+
+impl Schaeffer {
+    /// Paper eqs 12-13; `mu_floor_rate` is the smallest √I2D used, 1/s (0: none).
+    pub fn stress(&self, nu: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
+        let p = stiff_pressure(self.prefactor, nu, self.nu_max);
+        if p == 0.0 {
+            return FrictionalStress::default();
+        }
+        let sqrt_i2d = (0.5 * rate.ss).sqrt();
+        let mu = if sqrt_i2d > 0.0 {
+            (p * self.phi.sin() / (2.0 * sqrt_i2d)).min(mu_max)
+        } else {
+            mu_max
+        };
+        FrictionalStress {
+            pressure: p,
+            viscosity: mu,
+        }
+    }
+}
+
+impl SrivastavaSundaresan {
+    /// Critical-state pressure, paper eq 14.
+    pub fn critical_pressure(&self, nu: f64) -> f64 {
+        if nu > self.nu_max {
+            stiff_pressure(self.prefactor, nu, self.nu_max)
+        } else if nu > self.nu_min {
+            // ν → ν_max from below diverges; evaluated as written (MFIX adds 1e-15).
+            self.fr * (nu - self.nu_min).powf(self.r) / (self.nu_max - nu + 1e-15).powf(self.s)
+        } else {
+            0.0
+        }
+    }
+
+    /// Paper eqs 15-17 with n from MFIX (see module docs).
+    pub fn stress(&self, nu: f64, theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
+        let pc = self.critical_pressure(nu);
+        if pc == 0.0 {
+            return FrictionalStress::default();
+        }
+        let sin_phi = self.phi.sin();
+        let zeta = (rate.ss + theta.max(0.0) / (self.d * self.d)).sqrt();
+        let n = if rate.divergence >= 0.0 {
+            3f64.sqrt() / (2.0 * sin_phi)
+        } else {
+            self.n_compaction
+        };
+        let x = if zeta > 0.0 {
+            rate.divergence / (n * 2f64.sqrt() * sin_phi * zeta)
+        } else {
+            0.0
+        };
+        let ratio = if x > 1.0 {
+            0.0
+        } else {
+            (1.0 - x).powf(n - 1.0)
+        };
+        let pf = pc * ratio;
+        let chi = 2f64.sqrt() * pf * sin_phi * (n - (n - 1.0) * ratio.powf(1.0 / (n - 1.0)));
+        let mu = if zeta > 0.0 {
+            (chi.max(0.0) / (2.0 * zeta)).min(mu_max)
+        } else {
+            mu_max
+        };
+        FrictionalStress {
+            pressure: pf,
+            viscosity: mu,
+        }
+    }
+}
+
+/// The three regime asymptotes of CSS, in Pa at (ν, γ̇).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CssRegimes {
+    pub p_qs: f64,
+    pub p_int: f64,
+    pub p_inert: f64,
+    pub tau_qs: f64,
+    pub tau_int: f64,
+    pub tau_inert: f64,
+}
+
+impl Css {
+    /// Dimensionless shear rate γ* = γ̇ √(ρ d³ / k_n) (paper eq 26).
+    pub fn gamma_star(&self, gamma_dot: f64) -> f64 {
+        gamma_dot * (self.rho_s * self.d.powi(3) / self.kn).sqrt()
+    }
+
+    /// Eqs 20-25 with Table 2.
+    pub fn regimes(&self, nu: f64, gamma_dot: f64) -> CssRegimes {
+        let s = self.kn / self.d;
+        let g = self.gamma_star(gamma_dot.abs());
+        let dnu = (nu - self.nu_c).abs();
+        CssRegimes {
+            p_qs: s * 0.676 * dnu,
+            p_int: s * 0.15 * g.powf(2.0 / 3.0),
+            p_inert: s * 0.0185 * g * g / (dnu * dnu),
+            tau_qs: s * 0.260 * dnu,
+            tau_int: s * 0.0854 * g.powf(5.0 / 7.0),
+            tau_inert: s * 0.0217 * g * g / dnu.powf(9.0 / 5.0),
+        }
+    }
+
+    /// Pressure and shear stress (Pa), eqs 18-19.
+    pub fn pressure_and_shear(&self, nu: f64, gamma_dot: f64) -> (f64, f64) {
+        let r = self.regimes(nu, gamma_dot);
+        let harmonic = |a: f64, b: f64| {
+            if a > 0.0 && b > 0.0 {
+                a * b / (a + b)
+            } else {
+                0.0
+            }
+        };
+        if nu >= self.nu_c {
+            (r.p_qs + r.p_int, r.tau_qs + r.tau_int)
+        } else {
+            (
+                harmonic(r.p_inert, r.p_int),
+                harmonic(r.tau_inert, r.tau_int),
+            )
+        }
+    }
+
+    /// CSS as a stress τ = −p I + 2 μ S with μ = τ/γ̇, γ̇ = √(2 S:S), capped at `mu_max`.
+    pub fn stress(&self, nu: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
+        let gamma_dot = (2.0 * rate.ss).sqrt();
+        let (p, tau) = self.pressure_and_shear(nu.max(0.0), gamma_dot);
+        let mu = if gamma_dot > 0.0 {
+            (tau / gamma_dot).min(mu_max)
+        } else if tau > 0.0 {
+            mu_max
+        } else {
+            0.0
+        };
+        FrictionalStress {
+            pressure: p,
+            viscosity: mu,
+        }
+    }
+}
+
+/// Johnson & Jackson wall coefficients (paper eqs 10-11) at the wall cell.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct JohnsonJackson {
+    /// Specularity φ'.
+    pub specularity: f64,
+    /// Particle-wall restitution e_w.
+    pub e_w: f64,
+    /// Wall friction angle δ, rad.
+    pub delta: f64,
+    pub nu_max: f64,
+}
+
+impl JohnsonJackson {
+    /// Collisional slip coefficient C = π√3/(6 ν_max) φ' ρ ν g0 √Θ, Pa·s/m: the wall shear
+    /// stress is C v_sl plus the Coulomb part P_f tan δ.
+    pub fn slip_coefficient(&self, rho_s: f64, nu: f64, g0: f64, theta: f64) -> f64 {
+        PI * 3f64.sqrt() / (6.0 * self.nu_max)
+            * self.specularity
+            * rho_s
+            * nu
+            * g0
+            * theta.max(0.0).sqrt()
+    }
+
+    /// Granular-energy flux into the bed through the wall, eq 11, W/m²:
+    /// C |v_sl|² − π√3/(4 ν_max) (1 − e_w²) ρ ν g0 Θ^{3/2}.
+    pub fn energy_flux(&self, rho_s: f64, nu: f64, g0: f64, theta: f64, slip: f64) -> f64 {
+        let theta = theta.max(0.0);
+        self.slip_coefficient(rho_s, nu, g0, theta) * slip * slip
+            - self.wall_dissipation_coeff(rho_s, nu, g0) * theta.powf(1.5)
+    }
+
+    /// D_w in the dissipation D_w Θ^{3/2} of eq 11.
+    pub fn wall_dissipation_coeff(&self, rho_s: f64, nu: f64, g0: f64) -> f64 {
+        PI * 3f64.sqrt() / (4.0 * self.nu_max) * (1.0 - self.e_w * self.e_w) * rho_s * nu * g0
+    }
+}

@@ -1,0 +1,1135 @@
+//! Finite-volume two-fluid (solids-only, "dry") solver on the staggered grid.
+//!
+//! Per time step (backward Euler for the implicit parts):
+//! 1. Closures at cell centres from the old velocity (strain rate), Θ and ν: kinetic
+//!    theory and the frictional model give P, μ, λ; the pressure is then *frozen as a
+//!    function of ν alone* (strain rate and Θ held) for the implicit coupling.
+//! 2. Outer iterations: (a) momentum predictor for u, v, w with implicit viscous terms
+//!    (the 2μ ∂u_a/∂a and μ ∂u_a/∂b parts; cross terms, bulk term, convection explicit,
+//!    first-order upwind), pressure at the current iterate ν_k; (b) a solids volume
+//!    fraction / pressure correction in the spirit of MFIX's solids-pressure correction:
+//!    with u' = (A/a_P)(P'_L − P'_R) and P' = K (ν − ν_k), K = dP/dν, the continuity
+//!    equation gives a symmetric positive-definite equation for P'; (c) velocities are
+//!    corrected and ν is advanced by the flux form of eq 4 with upwind ν^n, so mass is
+//!    conserved to round-off; repeat with P(ν_new) until ν stops changing. This is Newton's
+//!    method on the stiff P(ν): the step is limited by convection, not by the frictional
+//!    sound speed.
+//! 3. Granular energy (eq 6) implicit in diffusion, dissipation and the expansion part of
+//!    −P_s ∇·v, or the algebraic local-equilibrium Θ, or none (CSS).
+//!
+//! Adaptive step: dt = min(dt_max, cfl · min cell crossing time, 1.25 dt_prev); a step whose
+//! outer iterations do not converge, or that makes ν negative or above `nu_reject`, is
+//! rejected and retried at dt/2; below dt_min the run stops with the time, cell and
+//! quantity.
+
+use super::closures::{
+    self, Friction, JohnsonJackson, Material, StrainRate, algebraic_temperature, kinetic,
+};
+use super::grid::{EdgeKind, FaceKind, Grid};
+use super::linsolve::{Stencil, pcg};
+
+/// How the granular temperature is obtained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ThetaModel {
+    /// Transport equation (paper eq 6).
+    Pde,
+    /// Local equilibrium: production = dissipation in each cell.
+    Algebraic,
+    /// No granular temperature (CSS carries the whole stress).
+    None,
+}
+
+/// Numerical parameters and caps; every one is listed in the run's summary.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Numerics {
+    pub dt_max: f64,
+    pub dt_min: f64,
+    pub dt_initial: f64,
+    /// Courant number of the convective step limit.
+    pub cfl: f64,
+    /// Outer iterations (momentum solves) per step at most, and their tolerance on ν.
+    pub max_outer: usize,
+    pub outer_tol: f64,
+    /// A step whose last outer change in ν is below this (but above outer_tol) is accepted
+    /// and counted in `outer_unconverged_steps`.
+    pub outer_accept: f64,
+    /// Velocity-correction coefficient: SIMPLEC (a_P − Σ a_nb) when true, SIMPLE (a_P).
+    pub simplec: bool,
+    /// Newton iterations on the solids pressure per outer iteration, and their tolerance.
+    pub max_inner: usize,
+    pub inner_tol: f64,
+    /// Cap on the frictional (or CSS) viscosity, Pa·s (MFIX's 1000 poise).
+    pub mu_max: f64,
+    /// Floor of Θ, m²/s².
+    pub theta_min: f64,
+    /// Faces and cells with ν below this are empty: no momentum equation, no stress.
+    pub nu_void: f64,
+    /// A step that makes ν exceed this is rejected.
+    pub nu_reject: f64,
+    /// Floor of the slip speed in the linearised Coulomb wall friction, m/s.
+    pub slip_floor: f64,
+    /// Optional accuracy limit: dt ≤ this × the local Haff cooling time (None: off).
+    pub cooling_fraction: Option<f64>,
+}
+
+impl Default for Numerics {
+    fn default() -> Self {
+        Numerics {
+            dt_max: 5e-4,
+            dt_min: 1e-8,
+            dt_initial: 1e-5,
+            cfl: 0.3,
+            max_outer: 4,
+            outer_tol: 1e-5,
+            outer_accept: 1e-3,
+            simplec: false,
+            max_inner: 30,
+            inner_tol: 1e-9,
+            mu_max: 100.0,
+            theta_min: 1e-12,
+            nu_void: 1e-6,
+            nu_reject: 0.75,
+            slip_floor: 1e-5,
+            cooling_fraction: None,
+        }
+    }
+}
+
+/// The physics of a run.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Physics {
+    pub material: Material,
+    pub friction: Friction,
+    pub theta_model: ThetaModel,
+    /// Johnson-Jackson walls (side walls, both faces of the plate; a closed bottom).
+    pub walls: JohnsonJackson,
+    /// Gravity vector, m/s².
+    pub gravity: [f64; 3],
+}
+
+/// Solver state.
+#[derive(Clone, Debug)]
+pub struct State {
+    pub time: f64,
+    pub nu: Vec<f64>,
+    pub theta: Vec<f64>,
+    /// Face velocities per axis, m/s.
+    pub vel: [Vec<f64>; 3],
+    /// Total mass that crossed the plate's orifice downward, kg.
+    pub mass_through_orifice: f64,
+    /// Total mass that left through the bottom, kg.
+    pub mass_out: f64,
+}
+
+/// Cell fields derived from the state (closures and strain rates).
+#[derive(Clone, Debug, Default)]
+pub struct CellFields {
+    pub pressure: Vec<f64>,
+    pub frictional_pressure: Vec<f64>,
+    pub viscosity: Vec<f64>,
+    pub lambda: Vec<f64>,
+    /// Strain rate tensor D (symmetric part of ∇v), row-major 3×3 per cell, 1/s.
+    pub strain: Vec<[f64; 9]>,
+    /// Cell-centre velocity, m/s.
+    pub velocity: Vec<[f64; 3]>,
+    /// Frozen per-cell data for P(ν): Θ and strain-rate invariants.
+    theta: Vec<f64>,
+    rate: Vec<StrainRate>,
+    /// Kinetic-theory coefficients.
+    kin_viscosity: Vec<f64>,
+    kin_bulk: Vec<f64>,
+    conductivity: Vec<f64>,
+    dissipation: Vec<f64>,
+    g0: Vec<f64>,
+}
+
+/// Why a run stopped early: time, cell and quantity named.
+#[derive(Debug, thiserror::Error)]
+pub enum SolverError {
+    #[error(
+        "TFM step failed at t = {time:.6} s: {quantity} in cell (i, j, k) = {cell:?} (z = {z:.4} m); dt fell to {dt:.3e} s (numerics.dt_min). Check the case's frictional parameters and caps"
+    )]
+    Failed {
+        time: f64,
+        cell: [usize; 3],
+        z: f64,
+        quantity: String,
+        dt: f64,
+    },
+}
+
+/// Counters of a run.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct StepStats {
+    pub steps: u64,
+    pub rejected_steps: u64,
+    pub outer_iterations: u64,
+    pub linear_iterations: u64,
+    pub dt_min_used: f64,
+    pub dt_max_used: f64,
+    pub max_nu: f64,
+    /// Cells where the frictional viscosity hit mu_max (last step).
+    pub mu_capped_cells: usize,
+    /// Cells where Θ sat at its floor (last step).
+    pub theta_floored_cells: usize,
+    /// Accepted steps whose outer iterations ended between outer_tol and outer_accept.
+    pub outer_unconverged_steps: u64,
+    /// Why the last rejected step was rejected.
+    pub last_rejection: String,
+}
+
+pub struct Solver {
+    pub grid: Grid,
+    pub physics: Physics,
+    pub numerics: Numerics,
+    pub state: State,
+    pub fields: CellFields,
+    pub stats: StepStats,
+    pub dt: f64,
+}
+
+fn add(ijk: [usize; 3], axis: usize) -> [usize; 3] {
+    let mut r = ijk;
+    r[axis] += 1;
+    r
+}
+fn sub(ijk: [usize; 3], axis: usize) -> [usize; 3] {
+    let mut r = ijk;
+    r[axis] -= 1;
+    r
+}
+fn others(a: usize) -> [usize; 2] {
+    match a {
+        0 => [1, 2],
+        1 => [0, 2],
+        _ => [0, 1],
+    }
+}
+
+/// Adds the cell-centred diffusion operator −∇·(κ∇φ) (two-point flux, arithmetic face
+/// coefficient, no flux through walls, the plate or the outflow) between active cells:
+/// the conduction term of the granular-energy equation. Multiply by nothing: the rows are
+/// integrated over cell volumes (units κ × m).
+pub fn add_cell_diffusion(g: &Grid, kappa: &[f64], active: &[bool], sys: &mut Stencil) {
+    for c in 0..g.cells() {
+        let ijk = g.cell_ijk(c);
+        for b in 0..3 {
+            if ijk[b] + 1 >= g.n[b] {
+                continue;
+            }
+            let q = add(ijk, b);
+            if g.face_kind(b, q) != FaceKind::Interior {
+                continue;
+            }
+            let cq = g.cell(q);
+            if !active[c] || !active[cq] {
+                continue;
+            }
+            let kf = 0.5 * (kappa[c] + kappa[cq]);
+            let area = g.face_area(b, ijk[2]);
+            let dist = g.centre(b, q[b]) - g.centre(b, ijk[b]);
+            sys.couple(c, cq, kf * area / dist);
+        }
+    }
+}
+
+impl Solver {
+    pub fn new(
+        grid: Grid,
+        physics: Physics,
+        numerics: Numerics,
+        nu: Vec<f64>,
+        theta0: f64,
+    ) -> Self {
+        let n = grid.cells();
+        assert_eq!(nu.len(), n);
+        let theta = vec![
+            if physics.theta_model == ThetaModel::None {
+                0.0
+            } else {
+                theta0
+            };
+            n
+        ];
+        let vel = [0, 1, 2].map(|a| vec![0.0; grid.faces(a)]);
+        let mut s = Solver {
+            state: State {
+                time: 0.0,
+                nu,
+                theta,
+                vel,
+                mass_through_orifice: 0.0,
+                mass_out: 0.0,
+            },
+            dt: numerics.dt_initial,
+            grid,
+            physics,
+            numerics,
+            fields: CellFields::default(),
+            stats: StepStats {
+                dt_min_used: f64::INFINITY,
+                ..Default::default()
+            },
+        };
+        s.update_fields();
+        s
+    }
+
+    /// Solids mass in the domain, kg.
+    pub fn mass_inside(&self) -> f64 {
+        let g = &self.grid;
+        (0..g.cells())
+            .map(|c| self.state.nu[c] * g.volume(g.cell_ijk(c)))
+            .sum::<f64>()
+            * self.physics.material.rho_s
+    }
+
+    /// Solids mass above the plate, kg.
+    pub fn mass_above_plate(&self) -> f64 {
+        let g = &self.grid;
+        let k0 = g.plate.unwrap_or(0);
+        (0..g.cells())
+            .filter(|&c| g.cell_ijk(c)[2] >= k0)
+            .map(|c| self.state.nu[c] * g.volume(g.cell_ijk(c)))
+            .sum::<f64>()
+            * self.physics.material.rho_s
+    }
+
+    fn cell_pressure(&self, nu: f64, theta: f64, rate: StrainRate) -> (f64, f64) {
+        let m = &self.physics.material;
+        let pk = if matches!(self.physics.friction, Friction::Css(_)) {
+            0.0
+        } else {
+            kinetic(m, nu, theta).pressure
+        };
+        let mu_max = self.numerics.mu_max;
+        let pf = match &self.physics.friction {
+            Friction::None => 0.0,
+            Friction::Schaeffer(f) => f.stress(nu, rate, mu_max).pressure,
+            Friction::SrivastavaSundaresan(f) => f.stress(nu, theta, rate, mu_max).pressure,
+            Friction::Css(f) => f.stress(nu, rate, mu_max).pressure,
+        };
+        (pk + pf, pf)
+    }
+
+    /// Pressure at ν with the cell's strain rate and Θ frozen, and dP/dν.
+    fn pressure_and_slope(&self, c: usize, nu: f64) -> (f64, f64) {
+        let (th, rate) = (self.fields.theta[c], self.fields.rate[c]);
+        let p = self.cell_pressure(nu, th, rate).0;
+        let h = 1e-7;
+        let lo = (nu - h).max(0.0);
+        let hi = nu + h;
+        let k =
+            (self.cell_pressure(hi, th, rate).0 - self.cell_pressure(lo, th, rate).0) / (hi - lo);
+        (p, k.max(0.0))
+    }
+
+    /// Recomputes strain rates and closures from the state.
+    pub fn update_fields(&mut self) {
+        let g = &self.grid;
+        let n = g.cells();
+        let st = &self.state;
+        let mut velocity = vec![[0.0; 3]; n];
+        for c in 0..n {
+            let ijk = g.cell_ijk(c);
+            for a in 0..3 {
+                velocity[c][a] =
+                    0.5 * (st.vel[a][g.face(a, ijk)] + st.vel[a][g.face(a, add(ijk, a))]);
+            }
+        }
+        let mut strain = vec![[0.0; 9]; n];
+        for c in 0..n {
+            let ijk = g.cell_ijk(c);
+            let mut grad = [[0.0; 3]; 3]; // grad[a][b] = ∂v_a/∂x_b
+            for a in 0..3 {
+                grad[a][a] = (st.vel[a][g.face(a, add(ijk, a))] - st.vel[a][g.face(a, ijk)])
+                    / g.size(a, ijk[a]);
+                for b in others(a) {
+                    let has_lo = ijk[b] > 0;
+                    let has_hi = ijk[b] + 1 < g.n[b];
+                    let val = |q: [usize; 3]| velocity[g.cell(q)][a];
+                    grad[a][b] = match (has_lo, has_hi) {
+                        (true, true) => {
+                            (val(add(ijk, b)) - val(sub(ijk, b)))
+                                / (g.centre(b, ijk[b] + 1) - g.centre(b, ijk[b] - 1))
+                        }
+                        (false, true) => {
+                            (val(add(ijk, b)) - val(ijk))
+                                / (g.centre(b, ijk[b] + 1) - g.centre(b, ijk[b]))
+                        }
+                        (true, false) => {
+                            (val(ijk) - val(sub(ijk, b)))
+                                / (g.centre(b, ijk[b]) - g.centre(b, ijk[b] - 1))
+                        }
+                        _ => 0.0,
+                    };
+                }
+            }
+            for a in 0..3 {
+                for b in 0..3 {
+                    strain[c][3 * a + b] = 0.5 * (grad[a][b] + grad[b][a]);
+                }
+            }
+        }
+        let m = self.physics.material;
+        let mu_max = self.numerics.mu_max;
+        let mut f = CellFields {
+            pressure: vec![0.0; n],
+            frictional_pressure: vec![0.0; n],
+            viscosity: vec![0.0; n],
+            lambda: vec![0.0; n],
+            theta: st.theta.clone(),
+            rate: Vec::with_capacity(n),
+            kin_viscosity: vec![0.0; n],
+            kin_bulk: vec![0.0; n],
+            conductivity: vec![0.0; n],
+            dissipation: vec![0.0; n],
+            g0: vec![0.0; n],
+            strain,
+            velocity,
+        };
+        let mut capped = 0;
+        for c in 0..n {
+            let d = &f.strain[c];
+            let tr = d[0] + d[4] + d[8];
+            let dd: f64 = d.iter().map(|x| x * x).sum();
+            let ss = dd - tr * tr / 3.0;
+            let rate = StrainRate {
+                divergence: tr,
+                ss: ss.max(0.0),
+            };
+            f.rate.push(rate);
+            let nu = st.nu[c];
+            let th = st.theta[c];
+            f.g0[c] = closures::radial_distribution(&m, nu);
+            if nu < self.numerics.nu_void {
+                continue;
+            }
+            let (mut p, mut mu, mut lam) = (0.0, 0.0, 0.0);
+            if !matches!(self.physics.friction, Friction::Css(_)) {
+                let k = kinetic(&m, nu, th);
+                p += k.pressure;
+                mu += k.shear_viscosity;
+                lam += k.lambda;
+                f.kin_viscosity[c] = k.shear_viscosity;
+                f.kin_bulk[c] = k.bulk_viscosity;
+                f.conductivity[c] = k.conductivity;
+                f.dissipation[c] = k.dissipation_coeff;
+            }
+            let fs = match &self.physics.friction {
+                Friction::None => Default::default(),
+                Friction::Schaeffer(s) => s.stress(nu, rate, mu_max),
+                Friction::SrivastavaSundaresan(s) => s.stress(nu, th, rate, mu_max),
+                Friction::Css(s) => s.stress(nu, rate, mu_max),
+            };
+            if fs.viscosity >= mu_max {
+                capped += 1;
+            }
+            p += fs.pressure;
+            mu += fs.viscosity;
+            lam -= 2.0 / 3.0 * fs.viscosity;
+            f.pressure[c] = p;
+            f.frictional_pressure[c] = fs.pressure;
+            f.viscosity[c] = mu;
+            f.lambda[c] = lam;
+        }
+        self.stats.mu_capped_cells = capped;
+        self.fields = f;
+    }
+
+    /// Convective step limit, s: faces whose donor cell is empty carry no mass and do not
+    /// limit the step.
+    fn convective_dt(&self) -> f64 {
+        let g = &self.grid;
+        let mut dt = f64::INFINITY;
+        for a in 0..3 {
+            for (f, &u) in self.state.vel[a].iter().enumerate() {
+                if u == 0.0 {
+                    continue;
+                }
+                let ijk = g.face_ijk(a, f);
+                let donor = if u > 0.0 {
+                    (ijk[a] > 0).then(|| g.cell(sub(ijk, a)))
+                } else {
+                    (ijk[a] < g.n[a]).then(|| g.cell(ijk))
+                };
+                let Some(donor) = donor else { continue };
+                if self.state.nu[donor] < self.numerics.nu_void {
+                    continue;
+                }
+                let k = ijk[2].min(g.n[2] - 1);
+                let h = if a == 2 { g.dz[k] } else { g.size(a, 0) };
+                dt = dt.min(h / u.abs());
+            }
+        }
+        self.numerics.cfl * dt
+    }
+
+    /// Advances one accepted step (retrying smaller steps as needed); returns dt taken.
+    pub fn step(&mut self) -> Result<f64, SolverError> {
+        let mut dt = self
+            .numerics
+            .dt_max
+            .min(self.convective_dt())
+            .min(1.25 * self.dt);
+        if let Some(frac) = self.numerics.cooling_fraction {
+            dt = dt.min(frac * self.cooling_time());
+        }
+        loop {
+            match self.try_step(dt) {
+                Ok(new_state) => {
+                    self.state = new_state;
+                    self.dt = dt;
+                    self.stats.steps += 1;
+                    self.stats.dt_min_used = self.stats.dt_min_used.min(dt);
+                    self.stats.dt_max_used = self.stats.dt_max_used.max(dt);
+                    self.update_fields();
+                    return Ok(dt);
+                }
+                Err((cell, quantity)) => {
+                    self.stats.rejected_steps += 1;
+                    self.stats.last_rejection = format!(
+                        "{quantity} in cell {:?} at dt {dt:.2e}",
+                        self.grid.cell_ijk(cell)
+                    );
+                    dt *= 0.5;
+                    if dt < self.numerics.dt_min || quantity.starts_with("NaN") {
+                        let ijk = self.grid.cell_ijk(cell);
+                        return Err(SolverError::Failed {
+                            time: self.state.time,
+                            cell: ijk,
+                            z: self.grid.centre(2, ijk[2]),
+                            quantity,
+                            dt,
+                        });
+                    }
+                }
+            }
+        }
+    }
+
+    /// Shortest local Haff cooling time 3ρν/(γ_coeff √Θ), s.
+    fn cooling_time(&self) -> f64 {
+        let rho = self.physics.material.rho_s;
+        (0..self.grid.cells())
+            .filter(|&c| self.state.nu[c] > self.numerics.nu_void)
+            .map(|c| {
+                3.0 * rho * self.state.nu[c]
+                    / (self.fields.dissipation[c] * self.state.theta[c].sqrt()).max(1e-300)
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// One step of size dt from the current state; Err((cell, quantity)) rejects it.
+    fn try_step(&mut self, dt: f64) -> Result<State, (usize, String)> {
+        let g = self.grid.clone();
+        let n = g.cells();
+        let nu_n = self.state.nu.clone();
+        // the pressure the current velocities correspond to
+        let mut p_used: Vec<f64> = (0..n)
+            .map(|c| self.pressure_and_slope(c, nu_n[c]).0)
+            .collect();
+        let mut vel = self.state.vel.clone();
+        let mut nu_new = nu_n.clone();
+        let mut nu_prev_outer: Option<Vec<f64>> = None;
+        let mut converged = false;
+        let mut last_change = f64::INFINITY;
+        let mut inner_ok = false;
+        for _ in 0..self.numerics.max_outer {
+            self.stats.outer_iterations += 1;
+            let pk: Vec<(f64, f64)> = p_used.iter().map(|&p| (p, 0.0)).collect();
+            let mut ap = [Vec::new(), Vec::new(), Vec::new()];
+            for a in 0..3 {
+                let (u, diag) = self.momentum(a, dt, &nu_n, &pk, &vel);
+                vel[a] = u;
+                ap[a] = diag;
+            }
+            self.extrapolate_surface(&nu_n, &mut vel);
+            self.apply_outflow(&mut vel);
+            // Newton iterations on the stiff P(ν) with the momentum coefficients fixed
+            inner_ok = false;
+            for _ in 0..self.numerics.max_inner {
+                let nu_cur = self.advect_nu(&nu_n, &vel, dt);
+                let mut sys = Stencil::new(n);
+                let mut rhs = vec![0.0; n];
+                for c in 0..n {
+                    let v = g.volume(g.cell_ijk(c));
+                    let (p, k) = self.pressure_and_slope(c, nu_cur[c]);
+                    let d = v / (dt * k.max(1e-6));
+                    sys.diag[c] = d;
+                    rhs[c] = d * (p - p_used[c]);
+                }
+                for a in 0..3 {
+                    for f in 0..g.faces(a) {
+                        let ijk = g.face_ijk(a, f);
+                        if g.face_kind(a, ijk) != FaceKind::Interior || ap[a][f] <= 0.0 {
+                            continue;
+                        }
+                        let (l, r) = (g.cell(sub(ijk, a)), g.cell(ijk));
+                        let up = if vel[a][f] >= 0.0 { nu_n[l] } else { nu_n[r] };
+                        let area = g.face_area(a, ijk[2].min(g.n[2] - 1));
+                        let cf = up * area * area / ap[a][f];
+                        if cf > 0.0 {
+                            sys.couple(l, r, cf);
+                        }
+                    }
+                }
+                let mut pc = vec![0.0; n];
+                let s = pcg(&sys, &rhs, &mut pc, 1e-10, 1e-300, 2000);
+                self.stats.linear_iterations += s.iterations as u64;
+                for a in 0..3 {
+                    for f in 0..g.faces(a) {
+                        let ijk = g.face_ijk(a, f);
+                        if g.face_kind(a, ijk) != FaceKind::Interior || ap[a][f] <= 0.0 {
+                            continue;
+                        }
+                        let (l, r) = (g.cell(sub(ijk, a)), g.cell(ijk));
+                        let area = g.face_area(a, ijk[2].min(g.n[2] - 1));
+                        vel[a][f] += area / ap[a][f] * (pc[l] - pc[r]);
+                    }
+                }
+                for c in 0..n {
+                    p_used[c] += pc[c];
+                }
+                self.extrapolate_surface(&nu_n, &mut vel);
+                self.apply_outflow(&mut vel);
+                nu_new = self.advect_nu(&nu_n, &vel, dt);
+                let change = (0..n)
+                    .map(|c| (nu_new[c] - nu_cur[c]).abs())
+                    .fold(0.0, f64::max);
+                if change < self.numerics.inner_tol {
+                    inner_ok = true;
+                    break;
+                }
+            }
+            if inner_ok && let Some(prev) = &nu_prev_outer {
+                let change = (0..n)
+                    .map(|c| (nu_new[c] - prev[c]).abs())
+                    .fold(0.0, f64::max);
+                last_change = change;
+                if change < self.numerics.outer_tol {
+                    converged = true;
+                    break;
+                }
+            }
+            nu_prev_outer = Some(nu_new.clone());
+        }
+        // validity
+        for c in 0..n {
+            let v = nu_new[c];
+            if !v.is_finite() {
+                return Err((c, "NaN volume fraction".into()));
+            }
+            if v < -1e-12 {
+                return Err((c, format!("negative volume fraction {v:.3e}")));
+            }
+            if v > self.numerics.nu_reject {
+                return Err((
+                    c,
+                    format!("volume fraction {v:.4} above numerics.nu_reject"),
+                ));
+            }
+        }
+        if !converged && inner_ok && last_change < self.numerics.outer_accept {
+            // mass and pressure are consistent (inner Newton converged); the momentum
+            // coupling is within outer_accept: accepted and counted
+            self.stats.outer_unconverged_steps += 1;
+            converged = true;
+        }
+        if !converged {
+            let c = (0..n)
+                .max_by(|&a, &b| nu_new[a].total_cmp(&nu_new[b]))
+                .unwrap_or(0);
+            return Err((c, "outer iterations did not converge".into()));
+        }
+        if self.convective_dt() < 0.0 {
+            unreachable!();
+        }
+        // outflow CFL check on the accepted velocities (upwind positivity)
+        for c in 0..n {
+            let ijk = g.cell_ijk(c);
+            let vol = g.volume(ijk);
+            let mut out = 0.0;
+            for a in 0..3 {
+                let area = g.face_area(a, ijk[2]);
+                out += (-vel[a][g.face(a, ijk)]).max(0.0) * area;
+                out += vel[a][g.face(a, add(ijk, a))].max(0.0) * area;
+            }
+            if out * dt / vol > 1.0 {
+                return Err((c, "outflow Courant number above 1".into()));
+            }
+        }
+        let rho = self.physics.material.rho_s;
+        let mut st = State {
+            time: self.state.time + dt,
+            nu: nu_new,
+            theta: self.state.theta.clone(),
+            vel,
+            mass_through_orifice: self.state.mass_through_orifice,
+            mass_out: self.state.mass_out,
+        };
+        // mass fluxes of this step (same upwind ν^n as the continuity update)
+        for j in 0..g.n[1] {
+            for i in 0..g.n[0] {
+                let area = g.dx * g.dy;
+                let w0 = st.vel[2][g.face(2, [i, j, 0])];
+                if w0 < 0.0 {
+                    st.mass_out += rho * dt * nu_n[g.cell([i, j, 0])] * (-w0) * area;
+                }
+                if let Some(p) = g.plate {
+                    let w = st.vel[2][g.face(2, [i, j, p])];
+                    let up = if w < 0.0 {
+                        nu_n[g.cell([i, j, p])]
+                    } else {
+                        nu_n[g.cell([i, j, p - 1])]
+                    };
+                    st.mass_through_orifice -= rho * dt * up * w * area;
+                }
+            }
+        }
+        self.granular_temperature(&mut st, dt)
+            .map_err(|c| (c, "NaN granular temperature".to_string()))?;
+        Ok(st)
+    }
+
+    /// A face with an empty cell on one side (the free surface, the front of the jet) takes
+    /// the velocity of the next face inside the occupied cell (zero gradient): material can
+    /// move into empty cells, and no spurious shear appears at the surface. Both sides
+    /// empty: 0. Otherwise None (an unknown of the momentum equation).
+    fn surface_value(
+        &self,
+        a: usize,
+        ijk: [usize; 3],
+        nu: &[f64],
+        vel: &[Vec<f64>; 3],
+    ) -> Option<f64> {
+        let g = &self.grid;
+        let void = self.numerics.nu_void;
+        let (l, r) = (sub(ijk, a), ijk);
+        let (el, er) = (nu[g.cell(l)] < void, nu[g.cell(r)] < void);
+        match (el, er) {
+            (false, false) => None,
+            (true, true) => Some(0.0),
+            (true, false) => {
+                let q = add(ijk, a);
+                let inner = g.face(a, q);
+                (g.face_kind(a, q) == FaceKind::Interior)
+                    .then_some(vel[a][inner])
+                    .or(Some(0.0))
+            }
+            (false, true) => {
+                let q = sub(ijk, a);
+                let inner = g.face(a, q);
+                (g.face_kind(a, q) == FaceKind::Interior)
+                    .then_some(vel[a][inner])
+                    .or(Some(0.0))
+            }
+        }
+    }
+
+    /// Re-applies `surface_value` on every interior face after a correction.
+    fn extrapolate_surface(&self, nu: &[f64], vel: &mut [Vec<f64>; 3]) {
+        let g = &self.grid;
+        for a in 0..3 {
+            for f in 0..g.faces(a) {
+                let ijk = g.face_ijk(a, f);
+                if g.face_kind(a, ijk) != FaceKind::Interior {
+                    continue;
+                }
+                if let Some(v) = self.surface_value(a, ijk, nu, vel) {
+                    vel[a][f] = v;
+                }
+            }
+        }
+    }
+
+    /// w on the outflow faces: zero gradient, outflow only.
+    fn apply_outflow(&self, vel: &mut [Vec<f64>; 3]) {
+        let g = &self.grid;
+        if g.bottom != FaceKind::Outflow {
+            return;
+        }
+        for j in 0..g.n[1] {
+            for i in 0..g.n[0] {
+                let w1 = vel[2][g.face(2, [i, j, 1])];
+                vel[2][g.face(2, [i, j, 0])] = w1.min(0.0);
+            }
+        }
+    }
+
+    /// ν^{n+1} = ν^n − dt/V Σ ν_up u·n A (eq 4, upwind ν^n): conservative by construction.
+    fn advect_nu(&self, nu_n: &[f64], vel: &[Vec<f64>; 3], dt: f64) -> Vec<f64> {
+        let g = &self.grid;
+        let mut nu = nu_n.to_vec();
+        for a in 0..3 {
+            for f in 0..g.faces(a) {
+                let u = vel[a][f];
+                if u == 0.0 {
+                    continue;
+                }
+                let ijk = g.face_ijk(a, f);
+                let lo = (ijk[a] > 0).then(|| g.cell(sub(ijk, a)));
+                let hi = (ijk[a] < g.n[a]).then(|| g.cell(ijk));
+                let up = if u > 0.0 { lo } else { hi };
+                let Some(up) = up else { continue };
+                let area = g.face_area(a, ijk[2].min(g.n[2] - 1));
+                let flux = nu_n[up] * u * area * dt; // m³ of solid crossing toward +a
+                if let Some(l) = lo {
+                    nu[l] -= flux / g.volume(g.cell_ijk(l));
+                }
+                if let Some(h) = hi {
+                    nu[h] += flux / g.volume(g.cell_ijk(h));
+                }
+            }
+        }
+        nu
+    }
+
+    /// Wall shear coefficient c such that the wall force is −c A u_P (Johnson-Jackson
+    /// collisional slip plus linearised Coulomb friction, through the half cell `h2`).
+    fn wall_coefficient(&self, cells: &[usize], u_p: f64, h2: f64) -> f64 {
+        let m = &self.physics.material;
+        let jj = &self.physics.walls;
+        let k = cells.len() as f64;
+        let avg = |v: &Vec<f64>| cells.iter().map(|&c| v[c]).sum::<f64>() / k;
+        let nu = cells.iter().map(|&c| self.state.nu[c]).sum::<f64>() / k;
+        let th = avg(&self.state.theta);
+        let g0 = avg(&self.fields.g0);
+        let pf = avg(&self.fields.frictional_pressure);
+        let mu = avg(&self.fields.viscosity);
+        let c_slip = jj.slip_coefficient(m.rho_s, nu, g0, th)
+            + pf * jj.delta.tan() / u_p.abs().max(self.numerics.slip_floor);
+        if mu <= 0.0 {
+            return 0.0;
+        }
+        c_slip * mu / (mu + c_slip * h2)
+    }
+
+    /// Momentum predictor for component `a`; returns the new velocities and a_P per face.
+    fn momentum(
+        &mut self,
+        a: usize,
+        dt: f64,
+        nu_n: &[f64],
+        pk: &[(f64, f64)],
+        vel: &[Vec<f64>; 3],
+    ) -> (Vec<f64>, Vec<f64>) {
+        let g = &self.grid;
+        let nf = g.faces(a);
+        let rho = self.physics.material.rho_s;
+        let fl = &self.fields;
+        let u_old = &self.state.vel[a];
+        // explicit terms (convection, cross terms, wall slip speed) use the old velocity
+        let old = &self.state.vel;
+        let mut sys = Stencil::new(nf);
+        let mut rhs = vec![0.0; nf];
+        let mut fixed = vec![None::<f64>; nf];
+        // SIMPLEC: the correction uses a_P − Σ a_nb = inertia + wall friction
+        let mut ap_c = vec![0.0; nf];
+        for f in 0..nf {
+            let ijk = g.face_ijk(a, f);
+            let kind = g.face_kind(a, ijk);
+            if kind != FaceKind::Interior {
+                fixed[f] = Some(if kind == FaceKind::Outflow {
+                    vel[a][f]
+                } else {
+                    0.0
+                });
+                continue;
+            }
+            if let Some(v) = self.surface_value(a, ijk, nu_n, vel) {
+                fixed[f] = Some(v);
+            }
+        }
+        let [b1, b2] = others(a);
+        for f in 0..nf {
+            if let Some(v) = fixed[f] {
+                sys.diag[f] = 1.0;
+                rhs[f] = v;
+                continue;
+            }
+            let ijk = g.face_ijk(a, f);
+            let (l, r) = (g.cell(sub(ijk, a)), g.cell(ijk));
+            let lz = ijk[2].min(g.n[2] - 1);
+            let ha = if a == 2 {
+                g.centre_distance(2, ijk[2])
+            } else {
+                g.size(a, 0)
+            };
+            let ext = |b: usize| if b == 2 { g.dz[lz] } else { g.size(b, 0) };
+            let area = ext(b1) * ext(b2);
+            let vol = ha * area;
+            let nu_f = 0.5 * (nu_n[l] + nu_n[r]);
+            let inertia = rho * nu_f.max(self.numerics.nu_void) * vol / dt;
+            sys.diag[f] += inertia;
+            ap_c[f] += inertia;
+            rhs[f] += inertia * u_old[f];
+            rhs[f] += rho * nu_f * vol * self.physics.gravity[a];
+            // −∂P/∂x_a + ∂(λ ∇·v)/∂x_a, explicit at the iterate's pressure
+            let trd = |c: usize| {
+                let d = &fl.strain[c];
+                d[0] + d[4] + d[8]
+            };
+            let s_l = pk[l].0 - fl.lambda[l] * trd(l);
+            let s_r = pk[r].0 - fl.lambda[r] * trd(r);
+            rhs[f] += (s_l - s_r) * area;
+            // convection, explicit first-order upwind: −ρ ν_f V (U·∇) u
+            let mut conv = 0.0;
+            for b in 0..3 {
+                let ub = if b == a {
+                    old[a][f]
+                } else {
+                    let lo_l = g.face(b, sub(ijk, a));
+                    let hi_l = g.face(b, add(sub(ijk, a), b));
+                    let lo_r = g.face(b, ijk);
+                    let hi_r = g.face(b, add(ijk, b));
+                    0.25 * (old[b][lo_l] + old[b][hi_l] + old[b][lo_r] + old[b][hi_r])
+                };
+                if ub == 0.0 {
+                    continue;
+                }
+                let dims = g.face_dims(a);
+                let up_idx = if ub > 0.0 {
+                    (ijk[b] > 0).then(|| sub(ijk, b))
+                } else {
+                    (ijk[b] + 1 < dims[b]).then(|| add(ijk, b))
+                };
+                if let Some(q) = up_idx {
+                    let dist = if b == 2 {
+                        let (k0, k1) = (ijk[2].min(q[2]), ijk[2].max(q[2]));
+                        if a == 2 {
+                            g.dz[k0.min(g.n[2] - 1)]
+                        } else {
+                            g.centre_distance(2, k1)
+                        }
+                    } else {
+                        g.size(b, 0)
+                    };
+                    let grad = (old[a][f] - old[a][g.face(a, q)]) / dist * ub.signum();
+                    conv += ub.abs() * grad;
+                }
+            }
+            rhs[f] -= rho * nu_f * vol * conv;
+            // wall edges
+            for b in [b1, b2] {
+                let c3 = if b == b1 { b2 } else { b1 };
+                let edge_area = ha * ext(c3);
+                for side in [-1, 1] {
+                    if g.edge(a, ijk, b, side) == EdgeKind::Wall {
+                        let h2 = 0.5 * ext(b);
+                        let cw = self.wall_coefficient(&[l, r], old[a][f], h2);
+                        sys.diag[f] += cw * edge_area;
+                        ap_c[f] += cw * edge_area;
+                    }
+                }
+            }
+        }
+        // normal viscous couplings through cell centres: 2 μ_c A / Δ_c
+        for c in 0..g.cells() {
+            let ijk = g.cell_ijk(c);
+            let (f0, f1) = (g.face(a, ijk), g.face(a, add(ijk, a)));
+            let area = g.face_area(a, ijk[2]);
+            let coef = 2.0 * fl.viscosity[c] * area / g.size(a, ijk[a]);
+            self.couple(&mut sys, &mut rhs, &fixed, f0, f1, coef);
+        }
+        // tangential couplings through interior edges: μ_e A_e / dist, plus cross terms
+        for f in 0..nf {
+            let ijk = g.face_ijk(a, f);
+            if g.face_kind(a, ijk) != FaceKind::Interior && fixed[f].is_some() && ijk[a] == 0 {
+                // boundary faces still couple to nothing along b
+            }
+            if ijk[a] == 0 || ijk[a] == g.n[a] {
+                continue;
+            }
+            for b in [b1, b2] {
+                let EdgeKind::Interior(gf) = g.edge(a, ijk, b, 1) else {
+                    continue;
+                };
+                let c3 = if b == b1 { b2 } else { b1 };
+                let lz = ijk[2].min(g.n[2] - 1);
+                let ha = if a == 2 {
+                    g.centre_distance(2, ijk[2])
+                } else {
+                    g.size(a, 0)
+                };
+                let ext3 = if c3 == 2 { g.dz[lz] } else { g.size(c3, 0) };
+                let edge_area = ha * ext3;
+                let dist = if b == 2 {
+                    g.centre_distance(2, ijk[2] + 1)
+                } else {
+                    g.size(b, 0)
+                };
+                let (l, r) = (sub(ijk, a), ijk);
+                let cells = [l, r, add(l, b), add(r, b)].map(|q| g.cell(q));
+                let mu_e = cells.iter().map(|&c| fl.viscosity[c]).sum::<f64>() / 4.0;
+                self.couple(&mut sys, &mut rhs, &fixed, f, gf, mu_e * edge_area / dist);
+                // cross term μ_e ∂u_b/∂x_a at the edge
+                let ub_r = old[b][g.face(b, add(r, b))];
+                let ub_l = old[b][g.face(b, add(l, b))];
+                let tau = mu_e * (ub_r - ub_l) / ha * edge_area;
+                if fixed[f].is_none() {
+                    rhs[f] += tau;
+                }
+                if fixed[gf].is_none() {
+                    rhs[gf] -= tau;
+                }
+            }
+        }
+        let mut u = vel[a].clone();
+        for f in 0..nf {
+            if let Some(v) = fixed[f] {
+                u[f] = v;
+            }
+        }
+        let s = pcg(&sys, &rhs, &mut u, 1e-10, 1e-300, 4000);
+        self.stats.linear_iterations += s.iterations as u64;
+        let diag = (0..nf)
+            .map(|f| {
+                if fixed[f].is_some() {
+                    0.0
+                } else if self.numerics.simplec {
+                    ap_c[f]
+                } else {
+                    sys.diag[f]
+                }
+            })
+            .collect();
+        (u, diag)
+    }
+
+    /// Adds a coupling between unknowns f0 and f1, or folds a fixed neighbour into the rhs.
+    fn couple(
+        &self,
+        sys: &mut Stencil,
+        rhs: &mut [f64],
+        fixed: &[Option<f64>],
+        f0: usize,
+        f1: usize,
+        c: f64,
+    ) {
+        if c <= 0.0 {
+            return;
+        }
+        match (fixed[f0], fixed[f1]) {
+            (None, None) => sys.couple(f0, f1, c),
+            (None, Some(v)) => {
+                sys.diag[f0] += c;
+                rhs[f0] += c * v;
+            }
+            (Some(v), None) => {
+                sys.diag[f1] += c;
+                rhs[f1] += c * v;
+            }
+            _ => {}
+        }
+    }
+
+    /// Granular temperature of the new state; Err(cell) on a NaN.
+    fn granular_temperature(&mut self, st: &mut State, dt: f64) -> Result<(), usize> {
+        let g = &self.grid;
+        let n = g.cells();
+        let m = self.physics.material;
+        let th_min = self.numerics.theta_min;
+        let fl = &self.fields;
+        match self.physics.theta_model {
+            ThetaModel::None => return Ok(()),
+            ThetaModel::Algebraic => {
+                for c in 0..n {
+                    let d = &fl.strain[c];
+                    let tr = d[0] + d[4] + d[8];
+                    let dd: f64 = d.iter().map(|x| x * x).sum();
+                    st.theta[c] = algebraic_temperature(&m, st.nu[c], tr, dd).max(th_min);
+                }
+            }
+            ThetaModel::Pde => {
+                let rho = m.rho_s;
+                let eta = m.eta();
+                let mut sys = Stencil::new(n);
+                let mut rhs = vec![0.0; n];
+                let th_n = &self.state.theta;
+                for c in 0..n {
+                    let ijk = g.cell_ijk(c);
+                    let vol = g.volume(ijk);
+                    let nu = st.nu[c];
+                    if nu < self.numerics.nu_void {
+                        sys.diag[c] = 1.0;
+                        rhs[c] = th_n[c];
+                        continue;
+                    }
+                    let cap = 1.5 * rho * nu * vol / dt;
+                    sys.diag[c] += cap;
+                    rhs[c] += cap * th_n[c];
+                    // convection, explicit upwind (non-conservative form)
+                    let v = fl.velocity[c];
+                    let mut adv = 0.0;
+                    for b in 0..3 {
+                        if v[b] == 0.0 {
+                            continue;
+                        }
+                        let q = if v[b] > 0.0 {
+                            (ijk[b] > 0).then(|| sub(ijk, b))
+                        } else {
+                            (ijk[b] + 1 < g.n[b]).then(|| add(ijk, b))
+                        };
+                        if let Some(q) = q {
+                            let dist = (g.centre(b, ijk[b]) - g.centre(b, q[b])).abs();
+                            adv += v[b].abs() * (th_n[c] - th_n[g.cell(q)]) / dist;
+                        }
+                    }
+                    rhs[c] -= 1.5 * rho * nu * vol * adv;
+                    // production τ_k:∇v = −P_s ∇·v + η μ_b (∇·v)² + 2 μ_s S:S
+                    let d = &fl.strain[c];
+                    let tr = d[0] + d[4] + d[8];
+                    let dd: f64 = d.iter().map(|x| x * x).sum();
+                    let ss = (dd - tr * tr / 3.0).max(0.0);
+                    let ps_over_theta = rho * nu * (1.0 + 4.0 * eta * nu * fl.g0[c]);
+                    if tr < 0.0 {
+                        rhs[c] += vol * (-ps_over_theta * th_n[c] * tr);
+                    } else {
+                        sys.diag[c] += vol * ps_over_theta * tr;
+                    }
+                    rhs[c] +=
+                        vol * (eta * fl.kin_bulk[c] * tr * tr + 2.0 * fl.kin_viscosity[c] * ss);
+                    // dissipation, linearised implicitly
+                    sys.diag[c] += vol * fl.dissipation[c] * th_n[c].max(0.0).sqrt();
+                    // Johnson-Jackson wall flux (eq 11) on wall faces of this cell
+                    for b in 0..3 {
+                        for side in [0usize, 1] {
+                            let fijk = if side == 0 { ijk } else { add(ijk, b) };
+                            if g.face_kind(b, fijk) != FaceKind::Wall {
+                                continue;
+                            }
+                            let area = g.face_area(b, ijk[2]);
+                            let slip2: f64 = (0..3).filter(|&t| t != b).map(|t| v[t] * v[t]).sum();
+                            let jj = &self.physics.walls;
+                            let cs = jj.slip_coefficient(rho, nu, fl.g0[c], th_n[c]);
+                            rhs[c] += area * cs * slip2;
+                            let dw = jj.wall_dissipation_coeff(rho, nu, fl.g0[c]);
+                            sys.diag[c] += area * dw * th_n[c].max(0.0).sqrt();
+                        }
+                    }
+                }
+                // conduction between neighbouring occupied cells
+                let active: Vec<bool> = st.nu.iter().map(|&v| v >= self.numerics.nu_void).collect();
+                add_cell_diffusion(g, &fl.conductivity, &active, &mut sys);
+                let mut th = th_n.clone();
+                let s = pcg(&sys, &rhs, &mut th, 1e-10, 1e-300, 4000);
+                self.stats.linear_iterations += s.iterations as u64;
+                let mut floored = 0;
+                for c in 0..n {
+                    if !th[c].is_finite() {
+                        return Err(c);
+                    }
+                    if th[c] < th_min {
+                        th[c] = th_min;
+                        floored += 1;
+                    }
+                }
+                self.stats.theta_floored_cells = floored;
+                st.theta = th;
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,466 @@
+#![allow(clippy::needless_range_loop)]
+//! Two-fluid solver: operators under refinement, Haff cooling, a column at rest, mass
+//! conservation over a discharge, the constitutive functions against hand-computed values
+//! of the paper's equations, and bad input.
+
+use silo_verify::case::{AnyCase, load_any_case};
+use silo_verify::tfm::closures::*;
+use silo_verify::tfm::grid::{FaceKind, Grid};
+use silo_verify::tfm::linsolve::{Stencil, pcg};
+use silo_verify::tfm::solver::*;
+use std::f64::consts::PI;
+
+fn box_grid(n: [usize; 3], h: [f64; 3], stretched: bool) -> Grid {
+    let mut dz: Vec<f64> = vec![h[2]; n[2]];
+    if stretched {
+        // alternate layer heights (the silo's 1 d / 2 d layers are a milder case)
+        for (k, d) in dz.iter_mut().enumerate() {
+            if k < n[2] / 3 {
+                *d *= 0.5;
+            }
+        }
+    }
+    let mut zf = vec![0.0];
+    for d in &dz {
+        zf.push(zf.last().unwrap() + d);
+    }
+    Grid {
+        n,
+        dx: h[0],
+        dy: h[1],
+        dz,
+        zf,
+        plate: None,
+        orifice: vec![false; n[0] * n[1]],
+        bottom: FaceKind::Wall,
+    }
+}
+
+fn material() -> Material {
+    Material {
+        rho_s: 2900.0,
+        d: 1e-3,
+        e: 0.91,
+        nu_max: 0.65,
+        g0_cap_fraction: 0.999,
+    }
+}
+
+fn walls(specularity: f64, e_w: f64, delta_deg: f64) -> JohnsonJackson {
+    JohnsonJackson {
+        specularity,
+        e_w,
+        delta: delta_deg.to_radians(),
+        nu_max: 0.65,
+    }
+}
+
+/// Solves φ − ∇·(κ∇φ) = f on the unit cube with no-flux walls for the manufactured
+/// φ = cos πx cos πy cos πz, κ = 1 + x/2; returns the max error at cell centres.
+fn diffusion_error(n: usize, stretched: bool) -> f64 {
+    let mut nz = n;
+    let mut h = 1.0 / n as f64;
+    if stretched {
+        // n/3 layers of h/2 and the rest of h', all summing to 1
+        nz = n;
+        h = 1.0 / (n as f64 - (n / 3) as f64 * 0.5);
+    }
+    let g = box_grid([n, n, nz], [1.0 / n as f64, 1.0 / n as f64, h], stretched);
+    let kappa_at = |x: f64| 1.0 + 0.5 * x;
+    let phi = |x: f64, y: f64, z: f64| (PI * x).cos() * (PI * y).cos() * (PI * z).cos();
+    let cells = g.cells();
+    let mut kappa = vec![0.0; cells];
+    let mut sys = Stencil::new(cells);
+    let mut rhs = vec![0.0; cells];
+    for c in 0..cells {
+        let ijk = g.cell_ijk(c);
+        let (x, y, z) = (
+            g.centre(0, ijk[0]),
+            g.centre(1, ijk[1]),
+            g.centre(2, ijk[2]),
+        );
+        kappa[c] = kappa_at(x);
+        let v = g.volume(ijk);
+        // f = φ − ∇·(κ∇φ) = φ (1 + 3π² κ) + (1/2) π sin πx cos πy cos πz
+        let f = phi(x, y, z) * (1.0 + 3.0 * PI * PI * kappa_at(x))
+            + 0.5 * PI * (PI * x).sin() * (PI * y).cos() * (PI * z).cos();
+        sys.diag[c] += v;
+        rhs[c] = v * f;
+    }
+    add_cell_diffusion(&g, &kappa, &vec![true; cells], &mut sys);
+    let mut sol = vec![0.0; cells];
+    let s = pcg(&sys, &rhs, &mut sol, 1e-13, 0.0, 10000);
+    assert!(s.converged);
+    (0..cells)
+        .map(|c| {
+            let ijk = g.cell_ijk(c);
+            (sol[c]
+                - phi(
+                    g.centre(0, ijk[0]),
+                    g.centre(1, ijk[1]),
+                    g.centre(2, ijk[2]),
+                ))
+            .abs()
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn diffusion_operator_is_second_order_under_refinement() {
+    for stretched in [false, true] {
+        let e: Vec<f64> = [6, 12, 24]
+            .iter()
+            .map(|&n| diffusion_error(n, stretched))
+            .collect();
+        let orders: Vec<f64> = e.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+        eprintln!("stretched={stretched}: errors {e:?}, observed orders {orders:?}");
+        // uniform: 2; the abrupt 2:1 jump in layer height costs accuracy locally but the
+        // max error must still fall at better than first order
+        let need = if stretched { 1.5 } else { 1.9 };
+        assert!(
+            orders[1] > need,
+            "observed order {} below {need}",
+            orders[1]
+        );
+    }
+}
+
+#[test]
+fn strain_rate_of_a_linear_velocity_field_is_exact() {
+    let g = box_grid([4, 4, 4], [1e-3, 1e-3, 2e-3], false);
+    let physics = Physics {
+        material: material(),
+        friction: Friction::None,
+        theta_model: ThetaModel::Pde,
+        walls: walls(0.0, 1.0, 0.0),
+        gravity: [0.0; 3],
+    };
+    let mut s = Solver::new(
+        g.clone(),
+        physics,
+        Numerics::default(),
+        vec![0.5; g.cells()],
+        1e-4,
+    );
+    // u = 3 x + 2 z, v = −y, w = x (per second)
+    for a in 0..3 {
+        for f in 0..g.faces(a) {
+            let ijk = g.face_ijk(a, f);
+            let pos = [0, 1, 2].map(|b| {
+                if b == a {
+                    g.face_pos(b, ijk[b])
+                } else {
+                    g.centre(b, ijk[b])
+                }
+            });
+            s.state.vel[a][f] = match a {
+                0 => 3.0 * pos[0] + 2.0 * pos[2],
+                1 => -pos[1],
+                _ => pos[0],
+            };
+        }
+    }
+    s.update_fields();
+    let c = g.cell([1, 2, 1]);
+    let d = s.fields.strain[c];
+    let expect = [3.0, 0.0, 1.5, 0.0, -1.0, 0.0, 1.5, 0.0, 0.0];
+    for k in 0..9 {
+        assert!(
+            (d[k] - expect[k]).abs() < 1e-9,
+            "D[{k}] = {} != {}",
+            d[k],
+            expect[k]
+        );
+    }
+}
+
+#[test]
+fn homogeneous_cooling_follows_haffs_law_within_one_percent() {
+    let g = box_grid([3, 3, 3], [1e-3, 1e-3, 1e-3], false);
+    let m = material();
+    let physics = Physics {
+        material: m,
+        friction: Friction::None,
+        theta_model: ThetaModel::Pde,
+        // adiabatic walls: no specular slip production, elastic wall collisions
+        walls: walls(0.0, 1.0, 0.0),
+        gravity: [0.0; 3],
+    };
+    let numerics = Numerics {
+        cooling_fraction: Some(0.002),
+        dt_max: 1.0,
+        ..Numerics::default()
+    };
+    let (nu, th0) = (0.3, 1e-3);
+    let mut s = Solver::new(g.clone(), physics, numerics, vec![nu; g.cells()], th0);
+    let k = kinetic(&m, nu, th0).dissipation_coeff;
+    let tau = 3.0 * m.rho_s * nu / (k * th0.sqrt());
+    let mut checked = 0;
+    for target in [0.5, 1.0, 2.0, 4.0] {
+        while s.state.time < target * tau {
+            s.step().unwrap();
+        }
+        let exact = haff_temperature(&m, nu, th0, s.state.time);
+        for c in 0..g.cells() {
+            let rel = (s.state.theta[c] - exact) / exact;
+            assert!(
+                rel.abs() < 0.01,
+                "t/τ = {target}: Θ = {} vs Haff {exact} ({rel:+.4})",
+                s.state.theta[c]
+            );
+        }
+        checked += 1;
+        eprintln!(
+            "t/τ = {:.2}: Θ/Θ0 = {:.5}, Haff {:.5}",
+            s.state.time / tau,
+            s.state.theta[0] / th0,
+            exact / th0
+        );
+    }
+    assert_eq!(checked, 4);
+    // nothing moved
+    assert!(s.state.vel.iter().flatten().all(|v| v.abs() < 1e-12));
+}
+
+#[test]
+fn column_at_rest_carries_its_weight() {
+    // 4 x 4 d column, 20 d of material at ν = 0.655 (just above ν_max, where Schaeffer's
+    // pressure holds it; from 0.60 the model keeps compacting as Θ decays), frictionless
+    // walls
+    let d = 1e-3;
+    let g = box_grid([4, 4, 12], [d, d, 2.0 * d], false);
+    let m = material();
+    let phi = 26.56f64.to_radians();
+    let physics = Physics {
+        material: m,
+        friction: Friction::Schaeffer(Schaeffer {
+            phi,
+            prefactor: 1e24,
+            nu_max: 0.65,
+        }),
+        theta_model: ThetaModel::Pde,
+        walls: walls(0.0, 0.91, 0.0),
+        gravity: [0.0, 0.0, -9.81],
+    };
+    let mut nu = vec![0.0; g.cells()];
+    for c in 0..g.cells() {
+        if g.cell_ijk(c)[2] < 10 {
+            nu[c] = 0.655;
+        }
+    }
+    let mut s = Solver::new(g.clone(), physics, Numerics::default(), nu, 0.01 * d * 9.81);
+    let m0 = s.mass_inside();
+    while s.state.time < 0.3 {
+        s.step().unwrap();
+    }
+    // the bulk is at rest (faces between two cells of ν > 0.3; a face on the free surface
+    // whose donor cell is empty carries no mass)
+    let mut wmax = 0.0f64;
+    for f in 0..g.faces(2) {
+        let ijk = g.face_ijk(2, f);
+        if ijk[2] == 0 || ijk[2] == g.n[2] {
+            continue;
+        }
+        let (lo, hi) = (g.cell([ijk[0], ijk[1], ijk[2] - 1]), g.cell(ijk));
+        if s.state.nu[lo] > 0.3 && s.state.nu[hi] > 0.3 {
+            wmax = wmax.max(s.state.vel[2][f].abs());
+        }
+    }
+    assert!(wmax < 1e-4, "still moving: max |w| = {wmax:.3e} m/s");
+    // hydrostatic balance between neighbouring layers: (P_k − P_k+1) = ρ g ν_face Δz
+    let column = |k: usize| g.cell([1, 2, k]);
+    let mut checked = 0;
+    for k in 0..9 {
+        let (c0, c1) = (column(k), column(k + 1));
+        let dp = s.fields.pressure[c0] - s.fields.pressure[c1];
+        let weight =
+            m.rho_s * 9.81 * 0.5 * (s.state.nu[c0] + s.state.nu[c1]) * g.centre_distance(2, k + 1);
+        // layers carried by the frictional pressure (ν > ν_max); the top layer below ν_max
+        // is held by the kinetic pressure, which lags Θ's decay by a step
+        if s.state.nu[c0] > 0.65 && s.state.nu[c1] > 0.65 {
+            let rel = (dp - weight) / weight;
+            assert!(
+                rel.abs() < 0.01,
+                "layer {k}: ΔP = {dp:.3} Pa, weight {weight:.3} Pa ({rel:+.4})"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 8, "only {checked} layers were checked");
+    // total: the pressure of the bottom layer carries the material above its centre
+    let bottom = s.fields.pressure[column(0)];
+    let above: f64 = (0..g.n[2])
+        .map(|k| s.state.nu[column(k)] * g.dz[k])
+        .sum::<f64>()
+        - 0.5 * s.state.nu[column(0)] * g.dz[0];
+    let rel = (bottom - m.rho_s * 9.81 * above) / (m.rho_s * 9.81 * above);
+    assert!(
+        rel.abs() < 0.01,
+        "bottom pressure {bottom:.2} Pa vs weight {:.2} Pa",
+        m.rho_s * 9.81 * above
+    );
+    assert!(((s.mass_inside() - m0) / m0).abs() < 1e-12);
+    eprintln!(
+        "column: max |w| {wmax:.2e} m/s, bottom P {bottom:.2} Pa, max ν {:.5}",
+        s.state.nu.iter().fold(0.0f64, |a, &b| a.max(b))
+    );
+}
+
+#[test]
+fn mass_is_conserved_to_round_off_over_a_discharge() {
+    let AnyCase::Tfm(case) = load_any_case("tfm-silo-quick").unwrap() else {
+        panic!("tfm-silo-quick is a TFM case");
+    };
+    let mut s = silo_verify::tfm::run::solver_for(&case);
+    let m0 = s.mass_inside();
+    while s.state.time < 0.15 {
+        s.step().unwrap();
+        assert!(s.state.nu.iter().all(|&v| v >= 0.0));
+    }
+    let err = (s.mass_inside() + s.state.mass_out - m0) / m0;
+    eprintln!(
+        "after {} steps: {:.3} of the mass crossed the orifice, {:.3} left the domain, balance {err:.2e}",
+        s.stats.steps,
+        s.state.mass_through_orifice / m0,
+        s.state.mass_out / m0
+    );
+    assert!(
+        s.state.mass_out / m0 > 0.05,
+        "the silo should be discharging"
+    );
+    assert!(err.abs() < 1e-12, "mass balance error {err:e}");
+}
+
+#[test]
+fn constitutive_models_match_hand_computed_values() {
+    let m = material();
+    let phi = 26.56f64.to_radians();
+    // radial distribution and pressure, Lun et al. (paper: P_s = ρ ν Θ (1 + 2(1+e) ν g0))
+    let (nu, th) = (0.5, 2e-3);
+    let g0 = 1.0 / (1.0 - (0.5f64 / 0.65).powf(1.0 / 3.0));
+    let k = kinetic(&m, nu, th);
+    assert!((k.g0 - g0).abs() < 1e-12 * g0);
+    let ps = 2900.0 * 0.5 * 2e-3 * (1.0 + 2.0 * 1.91 * 0.5 * g0);
+    assert!((k.pressure - ps).abs() < 1e-9 * ps);
+    // J_s = 12 (1 − e²) ρ ν² g0 Θ^{3/2} / (d √π)
+    let j = 12.0 * (1.0 - 0.91f64 * 0.91) * 2900.0 * 0.25 * g0 * th.powf(1.5) / (1e-3 * PI.sqrt());
+    assert!((k.dissipation_coeff * th.powf(1.5) - j).abs() < 1e-9 * j);
+    // Schaeffer, eqs 12-13: ν = 0.66 → P = 1e24 × 0.01^10 = 1e4 Pa; S:S = 8 → √I2D = 2
+    let rate = StrainRate {
+        divergence: 0.0,
+        ss: 8.0,
+    };
+    let s = Schaeffer {
+        phi,
+        prefactor: 1e24,
+        nu_max: 0.65,
+    }
+    .stress(0.66, rate, 1e9);
+    assert!((s.pressure - 1e4).abs() < 1e-6);
+    assert!((s.viscosity - 1e4 * phi.sin() / 4.0).abs() < 1e-9);
+    assert_eq!(
+        Schaeffer {
+            phi,
+            prefactor: 1e24,
+            nu_max: 0.65
+        }
+        .stress(0.64, rate, 1e9)
+        .pressure,
+        0.0
+    );
+    // S&S, eq 14: ν = 0.6 → P_c = 0.05 × 0.1² / 0.05⁵ = 1600 Pa; at ∇·v = 0, P_f = P_c and
+    // eq 16 gives μ_f = sin φ P_f / (√2 ζ), ζ = √(S:S + Θ/d²)
+    let ss = SrivastavaSundaresan {
+        phi,
+        fr: 0.05,
+        r: 2.0,
+        s: 5.0,
+        nu_min: 0.5,
+        nu_max: 0.65,
+        prefactor: 1e24,
+        n_compaction: 1.03,
+        d: 1e-3,
+    };
+    assert!((ss.critical_pressure(0.6) - 1600.0).abs() < 1e-6);
+    let st = ss.stress(0.6, 1e-6, rate, 1e9);
+    let zeta = (8.0f64 + 1e-6 / 1e-6).sqrt();
+    assert!((st.pressure - 1600.0).abs() < 1e-6);
+    assert!((st.viscosity - phi.sin() * 1600.0 / (2f64.sqrt() * zeta)).abs() < 1e-9);
+    // compaction (∇·v < 0, n = 1.03) raises P_f above P_c: (1 + 1/(1.03 √2 sin φ ζ))^0.03
+    let comp = ss.stress(
+        0.6,
+        1e-6,
+        StrainRate {
+            divergence: -1.0,
+            ss: 8.0,
+        },
+        1e9,
+    );
+    let expect = 1600.0 * (1.0 + 1.0 / (1.03 * 2f64.sqrt() * phi.sin() * zeta)).powf(0.03);
+    assert!((comp.pressure - expect).abs() < 1e-9 * expect);
+    // CSS, eqs 18-25 with Table 2 (k_n = 2978 N/m, ρ = 2900, d = 1 mm)
+    let css = Css {
+        nu_c: 0.587,
+        kn: 2978.0,
+        rho_s: 2900.0,
+        d: 1e-3,
+    };
+    let (p, tau) = css.pressure_and_shear(0.597, 0.0);
+    assert!((p - 0.676 * 2978.0 / 1e-3 * 0.01).abs() < 1e-6);
+    assert!((tau - 0.260 * 2978.0 / 1e-3 * 0.01).abs() < 1e-6);
+    let gd = 50.0;
+    let (p, tau) = css.pressure_and_shear(0.55, gd);
+    let p_int = 0.15 * 2978.0 * (2900.0f64 / 2978.0).powf(1.0 / 3.0) * gd.powf(2.0 / 3.0);
+    let p_inert = 0.0185 * 1e-6 * 2900.0 * gd * gd / (0.037f64 * 0.037);
+    assert!((p - 1.0 / (1.0 / p_int + 1.0 / p_inert)).abs() < 1e-9 * p);
+    let t_int =
+        0.0854 * 2978.0 / 1e-3 * (2900.0 * 1e-9 / 2978.0f64).powf(5.0 / 14.0) * gd.powf(5.0 / 7.0);
+    let t_inert = 0.0217 * 1e-6 * 2900.0 * gd * gd / 0.037f64.powf(1.8);
+    assert!((tau - 1.0 / (1.0 / t_int + 1.0 / t_inert)).abs() < 1e-9 * tau);
+    // Johnson-Jackson eq 10 slip coefficient
+    let jj = walls(0.25, 0.91, 12.3);
+    let c = jj.slip_coefficient(2900.0, 0.5, g0, th);
+    assert!(
+        (c - PI * 3f64.sqrt() / (6.0 * 0.65) * 0.25 * 2900.0 * 0.5 * g0 * th.sqrt()).abs()
+            < 1e-9 * c
+    );
+}
+
+fn case_error(text: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("bad.toml");
+    std::fs::write(&p, text).unwrap();
+    match load_any_case(p.to_str().unwrap()) {
+        Ok(_) => panic!("accepted a bad case:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_tfm_input_names_the_key_and_the_fix() {
+    let e = case_error(
+        "base = \"tfm-silo-schaeffer\"\n[initial]\nsolid_fraction = 0.66\nfill_height = 36.0\ntheta = 0.01\n",
+    );
+    assert!(
+        e.contains("initial.solid_fraction") && e.contains("nu_max") && e.contains("fix"),
+        "{e}"
+    );
+    let e = case_error(
+        "base = \"tfm-silo-schaeffer\"\n[model]\nfriction = \"css\"\ngranular_energy = \"none\"\n[css]\nkn = 2e5\n",
+    );
+    assert!(e.contains("css.nu_c") && e.contains("missing"), "{e}");
+    let e = case_error(
+        "base = \"tfm-silo-schaeffer\"\n[geometry]\nwidth = [18.0, 18.0]\nheight = 36.0\norifice = 1.0\nbelow = 5.0\ndx = 1.0\ndz = 2.0\ndz_below = 1.0\n",
+    );
+    assert!(
+        e.contains("geometry.orifice") && e.contains("resolve"),
+        "{e}"
+    );
+    let e = case_error(
+        "base = \"tfm-silo-schaeffer\"\n[geometry]\nwidth = [18.0, 18.0]\nheight = 35.0\norifice = 6.0\nbelow = 5.0\ndx = 1.0\ndz = 2.0\ndz_below = 1.0\n",
+    );
+    assert!(
+        e.contains("geometry.height") && e.contains("whole number"),
+        "{e}"
+    );
+}
