@@ -80,6 +80,6 @@ fn large_time_step_warns() {
 #[test]
 fn every_builtin_case_validates() {
     for (name, _) in silo_verify::case::BUILTIN_CASES {
-        load_case(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+        silo_verify::case::load_any_case(name).unwrap_or_else(|e| panic!("{name}: {e}"));
     }
 }
