@@ -60,6 +60,13 @@ pub fn radial_distribution(m: &Material, nu: f64) -> f64 {
     1.0 / (1.0 - (nu / m.nu_max).cbrt())
 }
 
+/// The kinetic-collisional pressure alone, P_s = ρ ν Θ (1 + 4 η ν g0), Pa (what the
+/// solids-pressure correction evaluates many times per step).
+pub fn kinetic_pressure(m: &Material, nu: f64, theta: f64) -> f64 {
+    let nu = nu.max(0.0);
+    m.rho_s * nu * theta.max(0.0) * (1.0 + 4.0 * m.eta() * nu * radial_distribution(m, nu))
+}
+
 /// Kinetic-collisional transport coefficients at (ν, Θ).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Kinetic {

@@ -187,6 +187,49 @@ pub struct Solver {
     pub fields: CellFields,
     pub stats: StepStats,
     pub dt: f64,
+    /// Every face that can carry mass (interior and outflow), precomputed.
+    flux_faces: Vec<FluxFace>,
+}
+
+/// A face that can carry mass: its axis and index, the cells below and above it along the
+/// axis (None outside the domain), its area and whether it is an interior unknown.
+#[derive(Clone, Copy, Debug)]
+struct FluxFace {
+    axis: usize,
+    face: usize,
+    lo: Option<usize>,
+    hi: Option<usize>,
+    area: f64,
+    inv_vol_lo: f64,
+    inv_vol_hi: f64,
+    interior: bool,
+}
+
+fn flux_faces(g: &Grid) -> Vec<FluxFace> {
+    let mut out = Vec::new();
+    for a in 0..3 {
+        for f in 0..g.faces(a) {
+            let ijk = g.face_ijk(a, f);
+            let kind = g.face_kind(a, ijk);
+            if kind != FaceKind::Interior && kind != FaceKind::Outflow {
+                continue;
+            }
+            let lo = (ijk[a] > 0).then(|| g.cell(sub(ijk, a)));
+            let hi = (ijk[a] < g.n[a]).then(|| g.cell(ijk));
+            let inv = |c: Option<usize>| c.map(|c| 1.0 / g.volume(g.cell_ijk(c))).unwrap_or(0.0);
+            out.push(FluxFace {
+                axis: a,
+                face: f,
+                lo,
+                hi,
+                area: g.face_area(a, ijk[2].min(g.n[2] - 1)),
+                inv_vol_lo: inv(lo),
+                inv_vol_hi: inv(hi),
+                interior: kind == FaceKind::Interior,
+            });
+        }
+    }
+    out
 }
 
 fn add(ijk: [usize; 3], axis: usize) -> [usize; 3] {
@@ -267,11 +310,13 @@ impl Solver {
             physics,
             numerics,
             fields: CellFields::default(),
+            flux_faces: Vec::new(),
             stats: StepStats {
                 dt_min_used: f64::INFINITY,
                 ..Default::default()
             },
         };
+        s.flux_faces = flux_faces(&s.grid);
         s.update_fields();
         s
     }
@@ -301,7 +346,7 @@ impl Solver {
         let pk = if matches!(self.physics.friction, Friction::Css(_)) {
             0.0
         } else {
-            kinetic(m, nu, theta).pressure
+            closures::kinetic_pressure(m, nu, theta)
         };
         let mu_max = self.numerics.mu_max;
         let pf = match &self.physics.friction {
@@ -560,34 +605,32 @@ impl Solver {
                     sys.diag[c] = d;
                     rhs[c] = d * (p - p_used[c]);
                 }
-                for a in 0..3 {
-                    for f in 0..g.faces(a) {
-                        let ijk = g.face_ijk(a, f);
-                        if g.face_kind(a, ijk) != FaceKind::Interior || ap[a][f] <= 0.0 {
-                            continue;
-                        }
-                        let (l, r) = (g.cell(sub(ijk, a)), g.cell(ijk));
-                        let up = if vel[a][f] >= 0.0 { nu_n[l] } else { nu_n[r] };
-                        let area = g.face_area(a, ijk[2].min(g.n[2] - 1));
-                        let cf = up * area * area / ap[a][f];
-                        if cf > 0.0 {
-                            sys.couple(l, r, cf);
-                        }
+                for ff in self.flux_faces.iter().filter(|ff| ff.interior) {
+                    let (a, f) = (ff.axis, ff.face);
+                    if ap[a][f] <= 0.0 {
+                        continue;
+                    }
+                    let (Some(l), Some(r)) = (ff.lo, ff.hi) else {
+                        continue;
+                    };
+                    let up = if vel[a][f] >= 0.0 { nu_n[l] } else { nu_n[r] };
+                    let cf = up * ff.area * ff.area / ap[a][f];
+                    if cf > 0.0 {
+                        sys.couple(l, r, cf);
                     }
                 }
                 let mut pc = vec![0.0; n];
                 let s = pcg(&sys, &rhs, &mut pc, 1e-10, 1e-300, 2000);
                 self.stats.linear_iterations += s.iterations as u64;
-                for a in 0..3 {
-                    for f in 0..g.faces(a) {
-                        let ijk = g.face_ijk(a, f);
-                        if g.face_kind(a, ijk) != FaceKind::Interior || ap[a][f] <= 0.0 {
-                            continue;
-                        }
-                        let (l, r) = (g.cell(sub(ijk, a)), g.cell(ijk));
-                        let area = g.face_area(a, ijk[2].min(g.n[2] - 1));
-                        vel[a][f] += area / ap[a][f] * (pc[l] - pc[r]);
+                for ff in self.flux_faces.iter().filter(|ff| ff.interior) {
+                    let (a, f) = (ff.axis, ff.face);
+                    if ap[a][f] <= 0.0 {
+                        continue;
                     }
+                    let (Some(l), Some(r)) = (ff.lo, ff.hi) else {
+                        continue;
+                    };
+                    vel[a][f] += ff.area / ap[a][f] * (pc[l] - pc[r]);
                 }
                 for c in 0..n {
                     p_used[c] += pc[c];
@@ -731,15 +774,17 @@ impl Solver {
     /// Re-applies `surface_value` on every interior face after a correction.
     fn extrapolate_surface(&self, nu: &[f64], vel: &mut [Vec<f64>; 3]) {
         let g = &self.grid;
-        for a in 0..3 {
-            for f in 0..g.faces(a) {
-                let ijk = g.face_ijk(a, f);
-                if g.face_kind(a, ijk) != FaceKind::Interior {
-                    continue;
-                }
-                if let Some(v) = self.surface_value(a, ijk, nu, vel) {
-                    vel[a][f] = v;
-                }
+        let void = self.numerics.nu_void;
+        for ff in self.flux_faces.iter().filter(|ff| ff.interior) {
+            let (Some(l), Some(r)) = (ff.lo, ff.hi) else {
+                continue;
+            };
+            if (nu[l] < void) == (nu[r] < void) && nu[l] >= void {
+                continue; // both occupied: an unknown
+            }
+            let ijk = g.face_ijk(ff.axis, ff.face);
+            if let Some(v) = self.surface_value(ff.axis, ijk, nu, vel) {
+                vel[ff.axis][ff.face] = v;
             }
         }
     }
@@ -760,27 +805,21 @@ impl Solver {
 
     /// ν^{n+1} = ν^n − dt/V Σ ν_up u·n A (eq 4, upwind ν^n): conservative by construction.
     fn advect_nu(&self, nu_n: &[f64], vel: &[Vec<f64>; 3], dt: f64) -> Vec<f64> {
-        let g = &self.grid;
         let mut nu = nu_n.to_vec();
-        for a in 0..3 {
-            for f in 0..g.faces(a) {
-                let u = vel[a][f];
-                if u == 0.0 {
-                    continue;
-                }
-                let ijk = g.face_ijk(a, f);
-                let lo = (ijk[a] > 0).then(|| g.cell(sub(ijk, a)));
-                let hi = (ijk[a] < g.n[a]).then(|| g.cell(ijk));
-                let up = if u > 0.0 { lo } else { hi };
-                let Some(up) = up else { continue };
-                let area = g.face_area(a, ijk[2].min(g.n[2] - 1));
-                let flux = nu_n[up] * u * area * dt; // m³ of solid crossing toward +a
-                if let Some(l) = lo {
-                    nu[l] -= flux / g.volume(g.cell_ijk(l));
-                }
-                if let Some(h) = hi {
-                    nu[h] += flux / g.volume(g.cell_ijk(h));
-                }
+        for ff in &self.flux_faces {
+            let u = vel[ff.axis][ff.face];
+            if u == 0.0 {
+                continue;
+            }
+            let Some(up) = (if u > 0.0 { ff.lo } else { ff.hi }) else {
+                continue;
+            };
+            let flux = nu_n[up] * u * ff.area * dt; // m³ of solid crossing toward +axis
+            if let Some(l) = ff.lo {
+                nu[l] -= flux * ff.inv_vol_lo;
+            }
+            if let Some(h) = ff.hi {
+                nu[h] += flux * ff.inv_vol_hi;
             }
         }
         nu
