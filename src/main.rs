@@ -483,14 +483,17 @@ fn print_result(s: &serde_json::Value, dir: &std::path::Path) {
     }
     if s.get("wall_seconds_per_simulated_second").is_some() {
         println!(
-            "{} ({}): discharge rate {:.3} ± {:.3} particles/sqrt(d/g) = {:.3} ± {:.3} g/s (paper {} g/s, Beverloo {:.3} g/s); {:.0} wall s per simulated s -> {}",
+            "{} ({}): discharge rate {:.3} ± {:.3} particles/sqrt(d/g) = {:.3} ± {:.3} g/s (paper {}, Beverloo {:.3} g/s); {:.0} wall s per simulated s -> {}",
             s["case"].as_str().unwrap_or("?"),
             s["model"].as_str().unwrap_or("?"),
             num(s, &["discharge_rate", "value"]),
             num(s, &["discharge_rate", "stderr"]),
             num(s, &["discharge_rate_si", "value"]),
             num(s, &["discharge_rate_si", "stderr"]),
-            s["paper_rate_si"],
+            s["paper_rate_si"]
+                .as_f64()
+                .map(|p| format!("{p} g/s"))
+                .unwrap_or_else(|| "-".into()),
             num(s, &["beverloo_si", "value"]),
             num(s, &["wall_seconds_per_simulated_second"]),
             dir.display()

@@ -58,6 +58,7 @@ fn silo_deck_snapshot() {
         thermo_every: 64,
         dump_every: 1590,
         slab_y: (4.0, 6.0),
+        snapshot_every: 5000,
         ranks: 2,
     };
     let dir = tempfile::tempdir().unwrap();

@@ -506,6 +506,8 @@ pub struct SiloDeckSettings {
     pub dump_every: u64,
     /// The y range the analysis reads; only these particles are dumped.
     pub slab_y: (f64, f64),
+    /// Steps between dumps of every particle (the VTK snapshots); 0: none.
+    pub snapshot_every: u64,
     /// MPI ranks (1: no processors line).
     pub ranks: usize,
 }
@@ -568,6 +570,13 @@ pub fn write_silo_deck(
         "dump d all custom {} dump.txt id type x y z vx vy vz omegax omegay omegaz radius mass\ndump_modify d region slab sort id",
         set.dump_every
     );
+    if set.snapshot_every > 0 {
+        let _ = writeln!(
+            s,
+            "dump snap all custom {} snap.txt id type x y z vx vy vz omegax omegay omegaz radius mass\ndump_modify snap sort id",
+            set.snapshot_every
+        );
+    }
     let chunks = ((set.max_time / case.dt) / set.chunk_steps as f64)
         .ceil()
         .max(1.0) as u64;
@@ -656,6 +665,12 @@ pub fn run_silo_case(
         thermo_every: steps_of(0.02),
         dump_every: steps_of(dspec.sample_interval),
         slab_y: obs.slab_y(),
+        // the native run's snapshot interval: T_d / 80 estimated from Beverloo
+        snapshot_every: steps_of(
+            crate::run::beverloo_reduced(case, &spec)
+                .map(|r| m0 / spec.reference_mass() / r / 80.0)
+                .unwrap_or(200.0 / 80.0),
+        ),
         ranks,
     };
     let work = opts.out.join(&case.name).join("liggghts.work");
@@ -708,6 +723,12 @@ pub fn run_silo_case(
     }
     for f in parse_dump(&deck.dump, case.dt)? {
         obs.sample(&f);
+    }
+    let snap = work.join("snap.txt");
+    if snap.exists() {
+        for f in parse_dump(&snap, case.dt)? {
+            obs.snapshot(&f);
+        }
     }
     let last = rows.last().unwrap();
     let end_reason = if last.2 < set.stop_mass {

@@ -168,6 +168,7 @@ pub struct StepStats {
     pub linear_iterations: u64,
     pub dt_min_used: f64,
     pub dt_max_used: f64,
+    /// Largest volume fraction reached in any cell.
     pub max_nu: f64,
     /// Cells where the frictional viscosity hit mu_max (last step).
     pub mu_capped_cells: usize,
@@ -529,6 +530,7 @@ impl Solver {
                     self.stats.steps += 1;
                     self.stats.dt_min_used = self.stats.dt_min_used.min(dt);
                     self.stats.dt_max_used = self.stats.dt_max_used.max(dt);
+                    self.stats.max_nu = self.state.nu.iter().fold(self.stats.max_nu, |a, &b| a.max(b));
                     self.update_fields();
                     return Ok(dt);
                 }
