@@ -126,20 +126,20 @@ fn run_options(
     }
 }
 
-/// Cases of a target: a suite's cases, or the one case.
+/// DEM cases of a target: a suite's cases, or the one case (a two-fluid case is an error).
 fn resolve_target(target: &str) -> Result<(Option<String>, Vec<Case>)> {
-    if let Some((label, suite)) = load_suite(target)? {
-        let cases = suite
-            .cases
-            .iter()
-            .map(|c| load_case(c).with_context(|| format!("{label}: case `{c}`")))
-            .collect::<Result<Vec<_>>>()?;
-        let stem = std::path::Path::new(target)
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned());
-        return Ok((stem, cases));
-    }
-    Ok((None, vec![load_case(target)?]))
+    let (stem, any) = resolve_any(target)?;
+    let cases = any
+        .into_iter()
+        .map(|a| match a {
+            AnyCase::Dem(c) => Ok(*c),
+            AnyCase::Tfm(t) => Err(anyhow::anyhow!(
+                "{}: a two-fluid case; this command runs DEM cases only",
+                t.source
+            )),
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok((stem, cases))
 }
 
 /// Cases of a target, DEM or two-fluid.

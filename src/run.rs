@@ -262,6 +262,24 @@ fn read_packing(path: &Path) -> Result<Particles> {
 }
 
 /// A progress bar over simulated time, hidden with `--quiet`.
+/// The progress bar every long run shows (hidden with `--quiet`), prefixed by the case.
+pub fn progress_bar(quiet: bool, case: &str) -> indicatif::ProgressBar {
+    let bar = if quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(1000);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{prefix:>18} {wide_bar} {msg} [{elapsed_precise}, eta {eta}]",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    };
+    bar.set_prefix(case.to_string());
+    bar
+}
+
 pub struct ProgressUi {
     bar: indicatif::ProgressBar,
     phase: &'static str,
@@ -269,20 +287,10 @@ pub struct ProgressUi {
 
 impl ProgressUi {
     pub fn new(quiet: bool, case: &str) -> Self {
-        let bar = if quiet {
-            indicatif::ProgressBar::hidden()
-        } else {
-            let b = indicatif::ProgressBar::new(1000);
-            b.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{prefix:>18} {wide_bar} {msg} [{elapsed_precise}, eta {eta}]",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            b
-        };
-        bar.set_prefix(case.to_string());
-        ProgressUi { bar, phase: "" }
+        ProgressUi {
+            bar: progress_bar(quiet, case),
+            phase: "",
+        }
     }
     pub fn update(&mut self, p: Progress) {
         if p.phase != self.phase {

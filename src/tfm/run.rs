@@ -191,19 +191,7 @@ pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
         2.0,
         (mid - 1.0, mid + 1.0),
     );
-    let bar = if opts.quiet {
-        indicatif::ProgressBar::hidden()
-    } else {
-        let b = indicatif::ProgressBar::new(1000);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{prefix:>18} {wide_bar} {msg} [{elapsed_precise}, eta {eta}]",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    };
-    bar.set_prefix(case.name.clone());
+    let bar = crate::run::progress_bar(opts.quiet, &case.name);
     let run = &case.file.run;
     let mut events = Vec::new();
     let mut frames = Vec::new();

@@ -530,7 +530,11 @@ impl Solver {
                     self.stats.steps += 1;
                     self.stats.dt_min_used = self.stats.dt_min_used.min(dt);
                     self.stats.dt_max_used = self.stats.dt_max_used.max(dt);
-                    self.stats.max_nu = self.state.nu.iter().fold(self.stats.max_nu, |a, &b| a.max(b));
+                    self.stats.max_nu = self
+                        .state
+                        .nu
+                        .iter()
+                        .fold(self.stats.max_nu, |a, &b| a.max(b));
                     self.update_fields();
                     return Ok(dt);
                 }
@@ -607,14 +611,8 @@ impl Solver {
                     sys.diag[c] = d;
                     rhs[c] = d * (p - p_used[c]);
                 }
-                for ff in self.flux_faces.iter().filter(|ff| ff.interior) {
+                for (ff, l, r) in self.correction_faces(&ap) {
                     let (a, f) = (ff.axis, ff.face);
-                    if ap[a][f] <= 0.0 {
-                        continue;
-                    }
-                    let (Some(l), Some(r)) = (ff.lo, ff.hi) else {
-                        continue;
-                    };
                     let up = if vel[a][f] >= 0.0 { nu_n[l] } else { nu_n[r] };
                     let cf = up * ff.area * ff.area / ap[a][f];
                     if cf > 0.0 {
@@ -624,14 +622,8 @@ impl Solver {
                 let mut pc = vec![0.0; n];
                 let s = pcg(&sys, &rhs, &mut pc, 1e-10, 1e-300, 2000);
                 self.stats.linear_iterations += s.iterations as u64;
-                for ff in self.flux_faces.iter().filter(|ff| ff.interior) {
+                for (ff, l, r) in self.correction_faces(&ap) {
                     let (a, f) = (ff.axis, ff.face);
-                    if ap[a][f] <= 0.0 {
-                        continue;
-                    }
-                    let (Some(l), Some(r)) = (ff.lo, ff.hi) else {
-                        continue;
-                    };
                     vel[a][f] += ff.area / ap[a][f] * (pc[l] - pc[r]);
                 }
                 for c in 0..n {
@@ -736,6 +728,20 @@ impl Solver {
         self.granular_temperature(&mut st, dt)
             .map_err(|c| (c, "NaN granular temperature".to_string()))?;
         Ok(st)
+    }
+
+    /// Interior faces whose velocity the pressure correction moves (a_P > 0), with the
+    /// cells on either side.
+    fn correction_faces<'a>(
+        &'a self,
+        ap: &'a [Vec<f64>; 3],
+    ) -> impl Iterator<Item = (&'a FluxFace, usize, usize)> + 'a {
+        self.flux_faces
+            .iter()
+            .filter_map(move |ff| match (ff.lo, ff.hi) {
+                (Some(l), Some(r)) if ff.interior && ap[ff.axis][ff.face] > 0.0 => Some((ff, l, r)),
+                _ => None,
+            })
     }
 
     /// A face with an empty cell on one side (the free surface, the front of the jet) takes
