@@ -3,6 +3,8 @@
 //! conservation over a discharge, the constitutive functions against hand-computed values
 //! of the paper's equations, and bad input.
 
+mod common;
+
 use silo_verify::case::{AnyCase, load_any_case};
 use silo_verify::tfm::closures::*;
 use silo_verify::tfm::grid::{FaceKind, Grid};
@@ -463,4 +465,50 @@ fn bad_tfm_input_names_the_key_and_the_fix() {
         e.contains("geometry.height") && e.contains("whole number"),
         "{e}"
     );
+}
+
+#[test]
+fn reduced_tfm_silo_writes_every_output_and_a_failed_fit_writes_none() {
+    let AnyCase::Tfm(case) = load_any_case("tfm-silo-quick").unwrap() else {
+        panic!("tfm-silo-quick is a TFM case");
+    };
+    let out = tempfile::tempdir().unwrap();
+    let opts = common::test_options(out.path(), 1);
+    let dir = silo_verify::tfm::run::run_tfm_case(&case, &opts).unwrap();
+    for f in [
+        "summary.json",
+        "discharge.csv",
+        "discharge_rate.csv",
+        "discharge_rate.svg",
+        "outlet_profile.csv",
+        "outlet_profile.svg",
+        "midplane_velocity.csv",
+        "midplane_stress.csv",
+        "midplane.vti",
+        "fields.h5",
+        "case.toml",
+    ] {
+        assert!(dir.join(f).is_file(), "missing {f}");
+    }
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["backend"], "native-tfm");
+    let rate = s["discharge_rate_si"]["value"].as_f64().unwrap();
+    let err = s["discharge_rate_si"]["stderr"].as_f64().unwrap();
+    assert!(
+        rate > 0.0 && err > 0.0 && err < 0.2 * rate,
+        "{rate} ± {err}"
+    );
+    assert!(s["mass_balance"]["relative_error"].as_f64().unwrap().abs() < 1e-12);
+    assert!(s["caps"].as_array().unwrap().len() >= 4);
+    // the shared comparison reader accepts it like a particle backend's result
+    let r = silo_verify::report::load_result(&dir).unwrap();
+    assert!(!r.profile.0.is_empty() && r.discharge.0.len() > 10);
+    // too short to fit a rate: an error naming the case, and no result directory
+    let mut short = (*case).clone();
+    short.file.run.max_time = 0.02;
+    short.name = "tfm-short".into();
+    let e = silo_verify::tfm::run::run_tfm_case(&short, &opts).unwrap_err();
+    assert!(format!("{e:#}").contains("discharged"), "{e:#}");
+    assert!(!out.path().join("tfm-short").join("native-tfm").exists());
 }
