@@ -60,6 +60,10 @@ enum Command {
         a: String,
         #[arg(long, default_value = "liggghts")]
         b: String,
+        /// Read b from another case (e.g. `--b native-dem --b-case silo-paper` beside a
+        /// two-fluid case: DEM against continuum on the same comparison grid).
+        #[arg(long)]
+        b_case: Option<String>,
     },
     /// Run a suite's cases natively and gate them against their stored references (each
     /// case's [gate] table); exit status 1 when any gated quantity is out of tolerance.
@@ -329,12 +333,25 @@ fn real_main() -> Result<bool> {
                 write_suite_report(&out, &name, &rows)?;
             }
         }
-        Command::Compare { case, out, a, b } => {
-            let c = load_case(&case)?;
-            let ra = silo_verify::report::load_result(&out.join(&c.name).join(&a))?;
-            let rb = silo_verify::report::load_result(&out.join(&c.name).join(&b))?;
-            let cmp = silo_verify::report::compare(&ra, &rb);
-            let path = silo_verify::report::write_comparison(&out.join(&c.name), &cmp, &ra, &rb)?;
+        Command::Compare {
+            case,
+            out,
+            a,
+            b,
+            b_case,
+        } => {
+            let c = load_any_case(&case)?;
+            let name_b = match &b_case {
+                Some(n) => load_any_case(n)?.name().to_string(),
+                None => c.name().to_string(),
+            };
+            let ra = silo_verify::report::load_result(&out.join(c.name()).join(&a))?;
+            let rb = silo_verify::report::load_result(&out.join(&name_b).join(&b))?;
+            let mut cmp = silo_verify::report::compare(&ra, &rb);
+            if name_b != c.name() {
+                cmp.b = format!("{name_b}-{b}");
+            }
+            let path = silo_verify::report::write_comparison(&out.join(c.name()), &cmp, &ra, &rb)?;
             println!("-> {}", path.display());
         }
         Command::Gate {
