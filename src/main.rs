@@ -31,7 +31,8 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
         /// Backends to run, comma-separated: `native` (native-dem for DEM cases, native-tfm
-        /// for two-fluid cases), `native-dem`, `native-tfm`, `liggghts`.
+        /// for two-fluid cases), `native-dem`, `native-tfm`, `liggghts` (discharge from the
+        /// native packing), `liggghts-fill` (fill and discharge in LIGGGHTS).
         #[arg(long, default_value = "native")]
         backend: String,
         /// MPI ranks for LIGGGHTS (`mpirun -np N liggghts`; 1 runs it directly).
@@ -169,6 +170,7 @@ fn backend_for(requested: &str, case: &AnyCase) -> Result<&'static str> {
         ("native", false) | ("native-dem", false) => "native-dem",
         ("native", true) | ("native-tfm", true) => "native-tfm",
         ("liggghts", false) => "liggghts",
+        ("liggghts-fill", false) => "liggghts-fill",
         ("openfoam", true) => bail!(
             "{}: backend `openfoam` is not implemented yet (the OpenFOAM driver is a later issue)",
             case.name()
@@ -283,19 +285,19 @@ fn real_main() -> Result<bool> {
                             .with_context(|| {
                                 format!("case `{}` ({}), backend native-tfm", t.name, t.source)
                             })?,
-                        (AnyCase::Dem(c), _) if *b == "liggghts" => {
+                        (AnyCase::Dem(c), _) if b.starts_with("liggghts") => {
                             for w in &c.warnings {
                                 eprintln!("warning: {w}");
                             }
-                            silo_verify::reference::liggghts::run_silo_case(
-                                c,
-                                &opts,
-                                ranks,
-                                std::time::Duration::from_secs(timeout),
-                            )
-                            .with_context(|| {
-                                format!("case `{}` ({}), backend liggghts", c.name, c.source)
-                            })?
+                            let run = if *b == "liggghts-fill" {
+                                silo_verify::reference::liggghts::run_silo_case_with_fill
+                            } else {
+                                silo_verify::reference::liggghts::run_silo_case
+                            };
+                            run(c, &opts, ranks, std::time::Duration::from_secs(timeout))
+                                .with_context(|| {
+                                    format!("case `{}` ({}), backend liggghts", c.name, c.source)
+                                })?
                         }
                         (AnyCase::Dem(c), _) => {
                             for w in &c.warnings {

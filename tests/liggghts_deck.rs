@@ -70,3 +70,47 @@ fn silo_deck_snapshot() {
     let stl = std::fs::read_to_string(dir.path().join("plate.stl")).unwrap();
     assert!(stl.starts_with("solid plate") && stl.matches("facet normal").count() > 96);
 }
+
+#[test]
+fn fill_deck_snapshot() {
+    let case = load_case("silo-quick").unwrap();
+    let (spec, fill, _, _) = silo_verify::run::silo_specs(&case);
+    let frame = ParticleFrame {
+        id: vec![0, 1],
+        pos: vec![V3::new(2.0, 2.0, 3.5), V3::new(5.0, 5.0, 6.0)],
+        vel: vec![V3::zeros(); 2],
+        omega: vec![V3::zeros(); 2],
+        radius: vec![0.5; 2],
+        mass: vec![1.0; 2],
+        time: 0.0,
+    };
+    let set = liggghts::SiloDeckSettings {
+        stop_mass: 360.0,
+        max_time: 300.0,
+        chunk_steps: 63610,
+        thermo_every: 64,
+        dump_every: 1590,
+        slab_y: (4.0, 6.0),
+        snapshot_every: 5000,
+        ranks: 1,
+    };
+    let fset = liggghts::FillDeckSettings {
+        fill_friction: (fill.friction, fill.wall_friction),
+        min_time: fill.min_time,
+        max_time: fill.max_time,
+        ke_tol: fill.ke_tol,
+        check_steps: 500,
+        relax_time: fill.relax_time,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let deck = liggghts::write_fill_deck(&case, &spec, &frame, dir.path(), &fset, &set).unwrap();
+    let text = std::fs::read_to_string(deck.input).unwrap();
+    // the plugged plate settles the bed, then is swapped for the open one
+    let plugged = text.find("fix plugged all mesh/surface").unwrap();
+    let unfix = text.find("unfix plugged").unwrap();
+    let open = text.find("fix plate all mesh/surface").unwrap();
+    assert!(plugged < unfix && unfix < open);
+    check_snapshot("silo-quick-fill.deck", &text);
+    let stl = std::fs::read_to_string(dir.path().join("plugged.stl")).unwrap();
+    assert!(stl.starts_with("solid plugged"));
+}

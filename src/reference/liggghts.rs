@@ -87,10 +87,18 @@ fn not_supported(case: &Case, key: &str, what: &str) -> anyhow::Error {
     )
 }
 
-/// `fix property/global` lines and the pair style for the case's contact law.
-fn contact_lines(case: &Case, out: &mut String) -> Result<&'static str> {
-    let mu = case.file.contact.friction;
-    let mu_w = case.file.wall.friction;
+/// The `fix property/global` line of the friction coefficients (particle-particle, and
+/// particle-wall for the wall type); re-issuing it with the same ID replaces it.
+fn friction_line(mu: f64, mu_w: f64) -> String {
+    format!(
+        "fix m_coefficientFriction all property/global coefficientFriction peratomtypepair 2 {mu:e} {mu_w:e} {mu_w:e} {mu_w:e}\n"
+    )
+}
+
+/// `fix property/global` lines and the pair style for the case's contact law, with the
+/// friction coefficients `friction` (particle, wall).
+fn contact_lines(case: &Case, friction: (f64, f64), out: &mut String) -> Result<&'static str> {
+    let (mu, mu_w) = friction;
     let pair2 = |name: &str, pp: f64, pw: f64| {
         format!(
             "fix m_{name} all property/global {name} peratomtypepair 2 {pp:e} {pw:e} {pw:e} {pw:e}\n"
@@ -102,7 +110,7 @@ fn contact_lines(case: &Case, out: &mut String) -> Result<&'static str> {
             out.push_str(&pair2("kt", p.kt, w.kt));
             out.push_str(&pair2("gamman", p.gamma_n, w.gamma_n));
             out.push_str(&pair2("gammat", p.gamma_t, w.gamma_t));
-            out.push_str(&pair2("coefficientFriction", mu, mu_w));
+            out.push_str(&friction_line(mu, mu_w));
             Ok("hooke/stiffness tangential history")
         }
         (ContactLaw::HertzMindlin(_), ContactLaw::HertzMindlin(_)) => {
@@ -120,7 +128,7 @@ fn contact_lines(case: &Case, out: &mut String) -> Result<&'static str> {
                 "fix m_nu all property/global poissonsRatio peratomtype {nu} {nu}"
             );
             out.push_str(&pair2("coefficientRestitution", e, e_w));
-            out.push_str(&pair2("coefficientFriction", mu, mu_w));
+            out.push_str(&friction_line(mu, mu_w));
             Ok("hertz tangential history")
         }
         _ => Err(not_supported(
@@ -140,6 +148,7 @@ fn deck_preamble(
     ranks: usize,
     data: &str,
     skin: f64,
+    friction: (f64, f64),
 ) -> Result<(String, &'static str)> {
     let mut s = format!(
         "# LIGGGHTS deck written by silo-verify {} for case {} (hash {})\n",
@@ -160,7 +169,7 @@ fn deck_preamble(
         s,
         "read_data {data}\nneighbor {skin} bin\nneigh_modify delay 0"
     );
-    let model = contact_lines(case, &mut s)?;
+    let model = contact_lines(case, friction, &mut s)?;
     let _ = writeln!(
         s,
         "pair_style gran model {model}\npair_coeff * *\ntimestep {:e}",
@@ -254,6 +263,7 @@ pub fn write_particles_deck(
         1,
         "particles.data",
         0.3 * case.file.particle().diameter,
+        (case.file.contact.friction, case.file.wall.friction),
     )?;
     let g = V3::from(e.gravity);
     if g.norm() > 0.0 {
@@ -524,19 +534,111 @@ pub fn write_silo_deck(
     set: &SiloDeckSettings,
 ) -> Result<Deck> {
     std::fs::create_dir_all(dir)?;
-    let [wx, wy] = spec.width;
     let top = packing.pos.iter().map(|p| p.z).fold(spec.height, f64::max) + 2.0;
     let lo = V3::new(0.0, 0.0, -spec.removal_depth);
     std::fs::write(
         dir.join("packing.data"),
-        data_file(packing, lo, V3::new(wx, wy, top)),
+        data_file(packing, lo, V3::new(spec.width[0], spec.width[1], top)),
     )?;
-    let o = spec.orifice();
+    let friction = (case.file.contact.friction, case.file.wall.friction);
+    let (mut s, model) = deck_preamble(
+        case,
+        [false; 3],
+        set.ranks,
+        "packing.data",
+        spec.skin,
+        friction,
+    )?;
+    silo_walls_lines(&mut s, spec, model);
+    write_plate(dir, spec, "plate", true)?;
+    plate_lines(&mut s, model, "plate");
+    s.push_str("fix integr all nve/sphere\n");
+    discharge_lines(&mut s, case, spec, top, set);
+    Deck::write(dir, &s)
+}
+
+/// Settings of the LIGGGHTS-only fill (`--backend liggghts-fill`).
+#[derive(Clone, Debug)]
+pub struct FillDeckSettings {
+    /// Friction (particle, wall) while settling, then the case's.
+    pub fill_friction: (f64, f64),
+    /// Settled once past `min_time` with translational kinetic energy per particle below
+    /// `ke_tol` (m g d), tested every `check_steps`; at most `max_time`.
+    pub min_time: f64,
+    pub max_time: f64,
+    pub ke_tol: f64,
+    pub check_steps: u64,
+    /// Relaxation with the case's friction, orifice closed, sqrt(d/g).
+    pub relax_time: f64,
+}
+
+/// The LIGGGHTS-only fill and discharge: the native fill's jittered lattice (the same
+/// start as the native fill) settles in LIGGGHTS under the fill friction with the orifice
+/// plugged, the case's friction is switched on and the bed relaxes, the packing is written
+/// (`packing.txt`), the plugged plate is swapped for the open one and the discharge runs as
+/// in [`write_silo_deck`], with the time step counter reset at the opening.
+pub fn write_fill_deck(
+    case: &Case,
+    spec: &crate::dem::silo::SiloSpec,
+    lattice: &ParticleFrame,
+    dir: &Path,
+    fill: &FillDeckSettings,
+    set: &SiloDeckSettings,
+) -> Result<Deck> {
+    std::fs::create_dir_all(dir)?;
+    let top = lattice.pos.iter().map(|p| p.z).fold(spec.height, f64::max) + 2.0;
+    let lo = V3::new(0.0, 0.0, -spec.removal_depth);
     std::fs::write(
-        dir.join("plate.stl"),
-        super::stl::plate_stl("plate", wx, wy, 0.0, Some(&o), 96),
+        dir.join("lattice.data"),
+        data_file(lattice, lo, V3::new(spec.width[0], spec.width[1], top)),
     )?;
-    let (mut s, model) = deck_preamble(case, [false; 3], set.ranks, "packing.data", spec.skin)?;
+    let (mut s, model) = deck_preamble(
+        case,
+        [false; 3],
+        set.ranks,
+        "lattice.data",
+        spec.skin,
+        fill.fill_friction,
+    )?;
+    silo_walls_lines(&mut s, spec, model);
+    write_plate(dir, spec, "plugged", false)?;
+    plate_lines(&mut s, model, "plugged");
+    s.push_str("fix integr all nve/sphere\n");
+    let steps = |t: f64| ((t / case.dt).round() as u64).max(1);
+    let n = lattice.len().max(1);
+    let _ = writeln!(
+        s,
+        "compute ke all ke\nvariable keper equal c_ke/{n}\nthermo_style custom step v_keper\nthermo {}\nthermo_modify norm no",
+        fill.check_steps
+    );
+    let _ = writeln!(
+        s,
+        "print \"silo-verify: fill starts\"\nvariable st equal step\nrun {}\nvariable fchunk loop {}\nlabel fill_chunk\nrun {}\nif \"${{keper}} < {:e}\" then \"jump SELF settled\"\nnext fchunk\njump SELF fill_chunk\nlabel settled\nprint \"silo-verify: settled at step ${{st}} with kinetic energy per particle ${{keper}}\"",
+        steps(fill.min_time),
+        ((fill.max_time - fill.min_time).max(0.0) / case.dt / fill.check_steps as f64)
+            .ceil()
+            .max(1.0) as u64,
+        fill.check_steps,
+        fill.ke_tol,
+    );
+    s.push_str(&friction_line(
+        case.file.contact.friction,
+        case.file.wall.friction,
+    ));
+    let _ = writeln!(
+        s,
+        "run {}\nwrite_dump all custom packing.txt id type x y z vx vy vz omegax omegay omegaz radius mass\nunfix wplugged\nunfix plugged\nreset_timestep 0\nprint \"silo-verify: discharge starts\"",
+        steps(fill.relax_time)
+    );
+    write_plate(dir, spec, "plate", true)?;
+    plate_lines(&mut s, model, "plate");
+    discharge_lines(&mut s, case, spec, top, set);
+    Deck::write(dir, &s)
+}
+
+/// Gravity and the four side walls as primitive planes.
+fn silo_walls_lines(s: &mut String, spec: &crate::dem::silo::SiloSpec, model: &str) {
+    let [wx, wy] = spec.width;
     s.push_str("fix grav all gravity 1.0 vector 0 0 -1\n");
     for (id, prim) in [
         ("xlo", "xplane 0.0".to_string()),
@@ -549,11 +651,46 @@ pub fn write_silo_deck(
             "fix w{id} all wall/gran model {model} primitive type 2 {prim}"
         );
     }
+}
+
+/// `<name>.stl`: the bottom plate, with the case's orifice when `open`.
+fn write_plate(
+    dir: &Path,
+    spec: &crate::dem::silo::SiloSpec,
+    name: &str,
+    open: bool,
+) -> Result<()> {
+    let o = spec.orifice();
+    std::fs::write(
+        dir.join(format!("{name}.stl")),
+        super::stl::plate_stl(
+            name,
+            spec.width[0],
+            spec.width[1],
+            0.0,
+            open.then_some(&o),
+            96,
+        ),
+    )?;
+    Ok(())
+}
+
+fn plate_lines(s: &mut String, model: &str, name: &str) {
     let _ = writeln!(
         s,
-        "fix plate all mesh/surface file plate.stl type 2\nfix wplate all wall/gran model {model} mesh n_meshes 1 meshes plate"
+        "fix {name} all mesh/surface file {name}.stl type 2\nfix w{name} all wall/gran model {model} mesh n_meshes 1 meshes {name}"
     );
-    s.push_str("fix integr all nve/sphere\n");
+}
+
+/// Thermo of the mass left, the analysis and snapshot dumps, and the chunked stop loop.
+fn discharge_lines(
+    s: &mut String,
+    case: &Case,
+    spec: &crate::dem::silo::SiloSpec,
+    top: f64,
+    set: &SiloDeckSettings,
+) {
+    let [wx, _] = spec.width;
     s.push_str("compute pm all property/atom mass\ncompute mt all reduce sum c_pm\nvariable mleft equal c_mt\n");
     let _ = writeln!(
         s,
@@ -563,7 +700,7 @@ pub fn write_silo_deck(
     let _ = writeln!(
         s,
         "region slab block 0 {wx} {} {} {} {top} units box",
-        set.slab_y.0, set.slab_y.1, lo.z
+        set.slab_y.0, set.slab_y.1, -spec.removal_depth
     );
     let _ = writeln!(
         s,
@@ -585,7 +722,6 @@ pub fn write_silo_deck(
         "variable chunk loop {chunks}\nlabel next_chunk\nrun {}\nif \"${{mleft}} < {:e}\" then \"jump SELF done\"\nnext chunk\njump SELF next_chunk\nlabel done\nprint \"silo-verify: discharge finished\"",
         set.chunk_steps, set.stop_mass
     );
-    Deck::write(dir, &s)
 }
 
 /// Thermo rows `(step, atoms, mass left)` of a log, in order, duplicates of a chunk's first
@@ -630,6 +766,32 @@ pub fn run_silo_case(
     ranks: usize,
     timeout: Duration,
 ) -> Result<PathBuf> {
+    run_silo(case, opts, ranks, timeout, false)
+}
+
+/// The silo case with the fill run in LIGGGHTS too (`--backend liggghts-fill`), into
+/// `OUT/<case>/liggghts-fill/`.
+pub fn run_silo_case_with_fill(
+    case: &Case,
+    opts: &crate::run::RunOptions,
+    ranks: usize,
+    timeout: Duration,
+) -> Result<PathBuf> {
+    run_silo(case, opts, ranks, timeout, true)
+}
+
+fn run_silo(
+    case: &Case,
+    opts: &crate::run::RunOptions,
+    ranks: usize,
+    timeout: Duration,
+    own_fill: bool,
+) -> Result<PathBuf> {
+    let backend = if own_fill {
+        "liggghts-fill"
+    } else {
+        "liggghts"
+    };
     use crate::dem::silo::EndReason;
     use crate::run::{
         ProgressUi, SiloObservables, SiloRun, materials, settled_packing, silo_specs,
@@ -643,17 +805,33 @@ pub fn run_silo_case(
     }
     let bin_check = find_binary()?;
     let (spec, fill_spec, dspec, _) = silo_specs(case);
-    let mut ui = ProgressUi::new(opts.quiet, &format!("{} (liggghts)", case.name));
-    let (packing, fill) = crate::with_contact_models!(case.contact, |pair, wall| {
-        settled_packing(
-            case,
-            opts,
-            &spec,
-            &fill_spec,
-            &materials(case, pair, wall),
-            &mut ui,
-        )
-    })?;
+    let mut ui = ProgressUi::new(opts.quiet, &format!("{} ({backend})", case.name));
+    let (mut packing, mut fill) = if own_fill {
+        let lattice = spec.lattice();
+        let info = crate::run::FillInfo {
+            friction: fill_spec.friction,
+            wall_friction: fill_spec.wall_friction,
+            settled: false,
+            settle_time: f64::NAN,
+            relax_time: fill_spec.relax_time,
+            kinetic_energy_per_particle: f64::NAN,
+            steps: 0,
+            cache_file: String::new(),
+            reused_from_cache: false,
+        };
+        (lattice, info)
+    } else {
+        crate::with_contact_models!(case.contact, |pair, wall| {
+            settled_packing(
+                case,
+                opts,
+                &spec,
+                &fill_spec,
+                &materials(case, pair, wall),
+                &mut ui,
+            )
+        })?
+    };
     let frame0 = ParticleFrame::from(&packing);
     let m0: f64 = packing.mass.iter().sum();
     let mut obs = SiloObservables::new(case, &spec);
@@ -673,11 +851,23 @@ pub fn run_silo_case(
         ),
         ranks,
     };
-    let work = opts.out.join(&case.name).join("liggghts.work");
+    let work = opts.out.join(&case.name).join(format!("{backend}.work"));
     if work.exists() {
         std::fs::remove_dir_all(&work)?;
     }
-    let deck = write_silo_deck(case, &spec, &frame0, &work, &set)?;
+    let deck = if own_fill {
+        let fset = FillDeckSettings {
+            fill_friction: (fill_spec.friction, fill_spec.wall_friction),
+            min_time: fill_spec.min_time,
+            max_time: fill_spec.max_time,
+            ke_tol: fill_spec.ke_tol,
+            check_steps: 500,
+            relax_time: fill_spec.relax_time,
+        };
+        write_fill_deck(case, &spec, &frame0, &work, &fset, &set)?
+    } else {
+        write_silo_deck(case, &spec, &frame0, &work, &set)?
+    };
     let t0 = std::time::Instant::now();
     let end_steps = steps_of(dspec.max_time) as f64;
     let log = run_deck_with(&deck, timeout, ranks, &mut |line| {
@@ -703,6 +893,36 @@ pub fn run_silo_case(
     let wall_discharge = t0.elapsed().as_secs_f64();
     ui.finish();
     let text = std::fs::read_to_string(&log)?;
+    if own_fill {
+        let frames = parse_dump(&work.join("packing.txt"), case.dt)?;
+        let f = frames.last().context("packing.txt holds no frame")?;
+        packing = crate::dem::Particles::default();
+        for p in 0..f.len() {
+            packing.push(
+                f.id[p],
+                f.pos[p],
+                f.vel[p],
+                f.omega[p],
+                f.radius[p],
+                f.mass[p],
+            );
+        }
+        if let Some(line) = text
+            .lines()
+            .find(|l| l.starts_with("silo-verify: settled at step"))
+        {
+            let w: Vec<&str> = line.split_whitespace().collect();
+            fill.settle_time = w
+                .get(4)
+                .and_then(|x| x.parse::<f64>().ok())
+                .unwrap_or(f64::NAN)
+                * case.dt;
+            fill.kinetic_energy_per_particle =
+                w.last().and_then(|x| x.parse().ok()).unwrap_or(f64::NAN);
+            // the loop also falls through to this line when max_time ran out
+            fill.settled = fill.kinetic_energy_per_particle < fill_spec.ke_tol;
+        }
+    }
     let rows = parse_thermo_mass(&text);
     if rows.len() < 2 {
         bail!(
@@ -754,7 +974,11 @@ pub fn run_silo_case(
         (set.thermo_every as f64 * case.dt).into(),
     );
     let run = SiloRun {
-        backend: "liggghts",
+        backend: if own_fill {
+            "liggghts-fill"
+        } else {
+            "liggghts"
+        },
         packing,
         fill,
         events,
@@ -767,10 +991,12 @@ pub fn run_silo_case(
         wall_seconds_discharge: wall_discharge,
         particle_steps,
         observables: obs,
-        warnings: vec![
+        warnings: vec![if own_fill {
+            "the fill ran in LIGGGHTS from the native fill's lattice (same start, same fill procedure)".into()
+        } else {
             "the fill is the native one (same settled packing); LIGGGHTS runs the discharge only"
-                .into(),
-        ],
+                .into()
+        }],
         extra,
         keep: vec![deck.input.clone(), log.clone(), work.join("plate.stl")],
     };
