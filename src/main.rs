@@ -296,7 +296,7 @@ fn real_main() -> Result<bool> {
                             };
                             run(c, &opts, ranks, std::time::Duration::from_secs(timeout))
                                 .with_context(|| {
-                                    format!("case `{}` ({}), backend liggghts", c.name, c.source)
+                                    format!("case `{}` ({}), backend {b}", c.name, c.source)
                                 })?
                         }
                         (AnyCase::Dem(c), _) => {

@@ -561,8 +561,17 @@ pub fn write_silo_result(
     let bev_rate = beverloo_reduced(case, spec);
     let initial_mass: f64 = packing.mass.iter().sum();
     let curve = DischargeCurve::from_events(run.events.iter().copied());
-    let fit = fit_discharge_rate(&curve, initial_mass, rule)
-        .map_err(|e| anyhow::anyhow!("{} ({}): {e}", case.source, run.backend))?;
+    let fit = fit_discharge_rate(&curve, initial_mass, rule).map_err(|e| {
+        let arrested = if run.end_reason == silo::EndReason::Stalled {
+            format!(
+                "; the flow arrested at t = {:.1} (nothing left for a whole stall_time: an arch over the orifice?)",
+                curve.time.last().copied().unwrap_or(0.0)
+            )
+        } else {
+            String::new()
+        };
+        anyhow::anyhow!("{} ({}): {e}{arrested}", case.source, run.backend)
+    })?;
     let obs = &run.observables;
     let mut mid_sum = SlabSums::new(obs.grid);
     let mut prof_sum = SlabSums::new(obs.pgrid);

@@ -682,7 +682,9 @@ fn plate_lines(s: &mut String, model: &str, name: &str) {
     );
 }
 
-/// Thermo of the mass left, the analysis and snapshot dumps, and the chunked stop loop.
+/// Thermo of the mass left, the analysis and snapshot dumps, and the chunked stop loop:
+/// chunks of `stall_time`; stop once the mass left is below `stop_mass`, or when a whole
+/// chunk discharged nothing (the flow arrested, the native solver's stall rule).
 fn discharge_lines(
     s: &mut String,
     case: &Case,
@@ -719,7 +721,7 @@ fn discharge_lines(
         .max(1.0) as u64;
     let _ = writeln!(
         s,
-        "variable chunk loop {chunks}\nlabel next_chunk\nrun {}\nif \"${{mleft}} < {:e}\" then \"jump SELF done\"\nnext chunk\njump SELF next_chunk\nlabel done\nprint \"silo-verify: discharge finished\"",
+        "variable chunk loop {chunks}\nvariable mprev equal 1e300\nlabel next_chunk\nrun {}\nif \"${{mleft}} < {:e}\" then \"jump SELF done\"\nif \"${{mleft}} >= ${{mprev}}\" then \"jump SELF done\"\nvariable mprev equal ${{mleft}}\nnext chunk\njump SELF next_chunk\nlabel done\nprint \"silo-verify: discharge finished\"",
         set.chunk_steps, set.stop_mass
     );
 }
