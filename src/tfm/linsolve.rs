@@ -10,18 +10,26 @@
 #[derive(Clone, Debug, Default)]
 pub struct Stencil {
     pub diag: Vec<f64>,
-    /// Neighbour index per slot, `usize::MAX` where unused.
-    pub nbr: Vec<[usize; 6]>,
+    /// Neighbour index per slot; an unused slot points at its own row with value 0, so the
+    /// product needs no branch.
+    pub nbr: Vec<[u32; 6]>,
     /// Off-diagonal value A[row][nbr] per slot (negative for diffusion operators).
     pub off: Vec<[f64; 6]>,
+    /// Used slots per row.
+    used: Vec<u8>,
 }
 
 impl Stencil {
     pub fn new(n: usize) -> Self {
+        assert!(
+            n < u32::MAX as usize,
+            "stencil too large for 32-bit indices"
+        );
         Stencil {
             diag: vec![0.0; n],
-            nbr: vec![[usize::MAX; 6]; n],
+            nbr: (0..n).map(|r| [r as u32; 6]).collect(),
             off: vec![[0.0; 6]; n],
+            used: vec![0; n],
         }
     }
     pub fn len(&self) -> usize {
@@ -38,30 +46,26 @@ impl Stencil {
         self.add_off(b, a, -c);
     }
     fn add_off(&mut self, row: usize, col: usize, v: f64) {
-        for s in 0..6 {
-            if self.nbr[row][s] == col {
+        let used = self.used[row] as usize;
+        for s in 0..used {
+            if self.nbr[row][s] as usize == col {
                 self.off[row][s] += v;
                 return;
             }
-            if self.nbr[row][s] == usize::MAX {
-                self.nbr[row][s] = col;
-                self.off[row][s] = v;
-                return;
-            }
         }
-        panic!("stencil row {row} has more than six neighbours");
+        assert!(used < 6, "stencil row {row} has more than six neighbours");
+        self.nbr[row][used] = col as u32;
+        self.off[row][used] = v;
+        self.used[row] += 1;
     }
     pub fn apply(&self, x: &[f64], y: &mut [f64]) {
-        for r in 0..self.len() {
+        for (r, yr) in y.iter_mut().enumerate() {
+            let (nb, off) = (&self.nbr[r], &self.off[r]);
             let mut s = self.diag[r] * x[r];
             for k in 0..6 {
-                let c = self.nbr[r][k];
-                if c == usize::MAX {
-                    break;
-                }
-                s += self.off[r][k] * x[c];
+                s += off[k] * x[nb[k] as usize];
             }
-            y[r] = s;
+            *yr = s;
         }
     }
 }
@@ -109,15 +113,15 @@ pub fn pcg(
             break;
         }
         let alpha = rz / pq;
+        let (mut rr, mut rz_new) = (0.0, 0.0);
         for i in 0..n {
             x[i] += alpha * p[i];
             r[i] -= alpha * q[i];
-        }
-        rnorm = r.iter().map(|v| v * v).sum::<f64>().sqrt();
-        for i in 0..n {
             z[i] = r[i] * inv_d[i];
+            rr += r[i] * r[i];
+            rz_new += r[i] * z[i];
         }
-        let rz_new: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
+        rnorm = rr.sqrt();
         let beta = rz_new / rz;
         rz = rz_new;
         for i in 0..n {

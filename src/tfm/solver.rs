@@ -85,7 +85,7 @@ impl Default for Numerics {
             outer_accept: 1e-3,
             simplec: false,
             max_inner: 30,
-            inner_tol: 1e-9,
+            inner_tol: 1e-7,
             mu_max: 100.0,
             theta_min: 1e-12,
             nu_void: 1e-6,
@@ -248,6 +248,48 @@ fn others(a: usize) -> [usize; 2] {
         0 => [1, 2],
         1 => [0, 2],
         _ => [0, 1],
+    }
+}
+
+/// The momentum system of one velocity component for one step (see `assemble_momentum`).
+struct MomentumSystem {
+    sys: Stencil,
+    /// Right-hand side without the pressure and without the fixed faces' values.
+    rhs: Vec<f64>,
+    /// Faces whose value is set, not solved (walls, outflow, free surface, empty).
+    fixed: Vec<bool>,
+    /// (row, fixed face, c): row's rhs gains c × the fixed face's value.
+    links: Vec<(usize, usize, f64)>,
+    /// Cells on either side, and the area the pressure difference acts on.
+    lr: Vec<(usize, usize)>,
+    p_area: Vec<f64>,
+    /// Velocity-correction coefficient a_P per face (0 where fixed).
+    ap: Vec<f64>,
+}
+
+/// Adds a coupling between unknowns f0 and f1, or records a link to a fixed neighbour.
+fn couple_or_link(
+    sys: &mut Stencil,
+    links: &mut Vec<(usize, usize, f64)>,
+    fixed: &[bool],
+    f0: usize,
+    f1: usize,
+    c: f64,
+) {
+    if c <= 0.0 {
+        return;
+    }
+    match (fixed[f0], fixed[f1]) {
+        (false, false) => sys.couple(f0, f1, c),
+        (false, true) => {
+            sys.diag[f0] += c;
+            links.push((f0, f1, c));
+        }
+        (true, false) => {
+            sys.diag[f1] += c;
+            links.push((f1, f0, c));
+        }
+        _ => {}
     }
 }
 
@@ -584,17 +626,17 @@ impl Solver {
         let mut vel = self.state.vel.clone();
         let mut nu_new = nu_n.clone();
         let mut nu_prev_outer: Option<Vec<f64>> = None;
+        let msys = [0, 1, 2].map(|a| self.assemble_momentum(a, dt, &nu_n));
+        let ap = [0, 1, 2].map(|a| msys[a].ap.clone());
         let mut converged = false;
         let mut last_change = f64::INFINITY;
         let mut inner_ok = false;
         for _ in 0..self.numerics.max_outer {
             self.stats.outer_iterations += 1;
-            let pk: Vec<(f64, f64)> = p_used.iter().map(|&p| (p, 0.0)).collect();
-            let mut ap = [Vec::new(), Vec::new(), Vec::new()];
             for a in 0..3 {
-                let (u, diag) = self.momentum(a, dt, &nu_n, &pk, &vel);
+                let (u, iterations) = self.solve_momentum(&msys[a], a, &nu_n, &p_used, &vel);
                 vel[a] = u;
-                ap[a] = diag;
+                self.stats.linear_iterations += iterations as u64;
             }
             self.extrapolate_surface(&nu_n, &mut vel);
             self.apply_outflow(&mut vel);
@@ -853,15 +895,10 @@ impl Solver {
         c_slip * mu / (mu + c_slip * h2)
     }
 
-    /// Momentum predictor for component `a`; returns the new velocities and a_P per face.
-    fn momentum(
-        &mut self,
-        a: usize,
-        dt: f64,
-        nu_n: &[f64],
-        pk: &[(f64, f64)],
-        vel: &[Vec<f64>; 3],
-    ) -> (Vec<f64>, Vec<f64>) {
+    /// The momentum system of component `a` for this step: everything but the pressure
+    /// and the values of fixed faces, which change between outer iterations (the matrix,
+    /// the explicit terms and the wall coefficients use the old velocity and are fixed).
+    fn assemble_momentum(&self, a: usize, dt: f64, nu_n: &[f64]) -> MomentumSystem {
         let g = &self.grid;
         let nf = g.faces(a);
         let rho = self.physics.material.rho_s;
@@ -871,33 +908,28 @@ impl Solver {
         let old = &self.state.vel;
         let mut sys = Stencil::new(nf);
         let mut rhs = vec![0.0; nf];
-        let mut fixed = vec![None::<f64>; nf];
+        let mut fixed = vec![false; nf];
+        let mut links = Vec::new();
+        let mut lr = vec![(0, 0); nf];
+        let mut p_area = vec![0.0; nf];
         // SIMPLEC: the correction uses a_P − Σ a_nb = inertia + wall friction
         let mut ap_c = vec![0.0; nf];
+        let void = self.numerics.nu_void;
         for f in 0..nf {
             let ijk = g.face_ijk(a, f);
-            let kind = g.face_kind(a, ijk);
-            if kind != FaceKind::Interior {
-                fixed[f] = Some(if kind == FaceKind::Outflow {
-                    vel[a][f]
-                } else {
-                    0.0
-                });
-                continue;
-            }
-            if let Some(v) = self.surface_value(a, ijk, nu_n, vel) {
-                fixed[f] = Some(v);
-            }
+            fixed[f] = g.face_kind(a, ijk) != FaceKind::Interior
+                || nu_n[g.cell(sub(ijk, a))] < void
+                || nu_n[g.cell(ijk)] < void;
         }
         let [b1, b2] = others(a);
         for f in 0..nf {
-            if let Some(v) = fixed[f] {
+            if fixed[f] {
                 sys.diag[f] = 1.0;
-                rhs[f] = v;
                 continue;
             }
             let ijk = g.face_ijk(a, f);
             let (l, r) = (g.cell(sub(ijk, a)), g.cell(ijk));
+            lr[f] = (l, r);
             let lz = ijk[2].min(g.n[2] - 1);
             let ha = if a == 2 {
                 g.centre_distance(2, ijk[2])
@@ -906,6 +938,7 @@ impl Solver {
             };
             let ext = |b: usize| if b == 2 { g.dz[lz] } else { g.size(b, 0) };
             let area = ext(b1) * ext(b2);
+            p_area[f] = area;
             let vol = ha * area;
             let nu_f = 0.5 * (nu_n[l] + nu_n[r]);
             let inertia = rho * nu_f.max(self.numerics.nu_void) * vol / dt;
@@ -913,14 +946,12 @@ impl Solver {
             ap_c[f] += inertia;
             rhs[f] += inertia * u_old[f];
             rhs[f] += rho * nu_f * vol * self.physics.gravity[a];
-            // −∂P/∂x_a + ∂(λ ∇·v)/∂x_a, explicit at the iterate's pressure
+            // ∂(λ ∇·v)/∂x_a, explicit (−∂P/∂x_a is added per outer iteration)
             let trd = |c: usize| {
                 let d = &fl.strain[c];
                 d[0] + d[4] + d[8]
             };
-            let s_l = pk[l].0 - fl.lambda[l] * trd(l);
-            let s_r = pk[r].0 - fl.lambda[r] * trd(r);
-            rhs[f] += (s_l - s_r) * area;
+            rhs[f] += (fl.lambda[r] * trd(r) - fl.lambda[l] * trd(l)) * area;
             // convection, explicit first-order upwind: −ρ ν_f V (U·∇) u
             let mut conv = 0.0;
             for b in 0..3 {
@@ -978,14 +1009,11 @@ impl Solver {
             let (f0, f1) = (g.face(a, ijk), g.face(a, add(ijk, a)));
             let area = g.face_area(a, ijk[2]);
             let coef = 2.0 * fl.viscosity[c] * area / g.size(a, ijk[a]);
-            self.couple(&mut sys, &mut rhs, &fixed, f0, f1, coef);
+            couple_or_link(&mut sys, &mut links, &fixed, f0, f1, coef);
         }
         // tangential couplings through interior edges: μ_e A_e / dist, plus cross terms
         for f in 0..nf {
             let ijk = g.face_ijk(a, f);
-            if g.face_kind(a, ijk) != FaceKind::Interior && fixed[f].is_some() && ijk[a] == 0 {
-                // boundary faces still couple to nothing along b
-            }
             if ijk[a] == 0 || ijk[a] == g.n[a] {
                 continue;
             }
@@ -1010,30 +1038,22 @@ impl Solver {
                 let (l, r) = (sub(ijk, a), ijk);
                 let cells = [l, r, add(l, b), add(r, b)].map(|q| g.cell(q));
                 let mu_e = cells.iter().map(|&c| fl.viscosity[c]).sum::<f64>() / 4.0;
-                self.couple(&mut sys, &mut rhs, &fixed, f, gf, mu_e * edge_area / dist);
+                couple_or_link(&mut sys, &mut links, &fixed, f, gf, mu_e * edge_area / dist);
                 // cross term μ_e ∂u_b/∂x_a at the edge
                 let ub_r = old[b][g.face(b, add(r, b))];
                 let ub_l = old[b][g.face(b, add(l, b))];
                 let tau = mu_e * (ub_r - ub_l) / ha * edge_area;
-                if fixed[f].is_none() {
+                if !fixed[f] {
                     rhs[f] += tau;
                 }
-                if fixed[gf].is_none() {
+                if !fixed[gf] {
                     rhs[gf] -= tau;
                 }
             }
         }
-        let mut u = vel[a].clone();
-        for f in 0..nf {
-            if let Some(v) = fixed[f] {
-                u[f] = v;
-            }
-        }
-        let s = pcg(&sys, &rhs, &mut u, 1e-10, 1e-300, 4000);
-        self.stats.linear_iterations += s.iterations as u64;
-        let diag = (0..nf)
+        let ap = (0..nf)
             .map(|f| {
-                if fixed[f].is_some() {
+                if fixed[f] {
                     0.0
                 } else if self.numerics.simplec {
                     ap_c[f]
@@ -1042,34 +1062,51 @@ impl Solver {
                 }
             })
             .collect();
-        (u, diag)
+        MomentumSystem {
+            sys,
+            rhs,
+            fixed,
+            links,
+            lr,
+            p_area,
+            ap,
+        }
     }
 
-    /// Adds a coupling between unknowns f0 and f1, or folds a fixed neighbour into the rhs.
-    fn couple(
+    /// Solves the momentum system of component `a` with the pressure `p_used` and the
+    /// fixed faces' current values; returns the velocities and the CG iterations.
+    fn solve_momentum(
         &self,
-        sys: &mut Stencil,
-        rhs: &mut [f64],
-        fixed: &[Option<f64>],
-        f0: usize,
-        f1: usize,
-        c: f64,
-    ) {
-        if c <= 0.0 {
-            return;
-        }
-        match (fixed[f0], fixed[f1]) {
-            (None, None) => sys.couple(f0, f1, c),
-            (None, Some(v)) => {
-                sys.diag[f0] += c;
-                rhs[f0] += c * v;
+        m: &MomentumSystem,
+        a: usize,
+        nu_n: &[f64],
+        p_used: &[f64],
+        vel: &[Vec<f64>; 3],
+    ) -> (Vec<f64>, usize) {
+        let g = &self.grid;
+        let nf = m.fixed.len();
+        let mut u = vel[a].clone();
+        let mut rhs = m.rhs.clone();
+        for f in 0..nf {
+            if m.fixed[f] {
+                let ijk = g.face_ijk(a, f);
+                let v = match g.face_kind(a, ijk) {
+                    FaceKind::Outflow => vel[a][f],
+                    FaceKind::Interior => self.surface_value(a, ijk, nu_n, vel).unwrap_or(0.0),
+                    _ => 0.0,
+                };
+                u[f] = v;
+                rhs[f] = v;
+            } else {
+                let (l, r) = m.lr[f];
+                rhs[f] += (p_used[l] - p_used[r]) * m.p_area[f];
             }
-            (Some(v), None) => {
-                sys.diag[f1] += c;
-                rhs[f1] += c * v;
-            }
-            _ => {}
         }
+        for &(row, ff, c) in &m.links {
+            rhs[row] += c * u[ff];
+        }
+        let s = pcg(&m.sys, &rhs, &mut u, 1e-10, 1e-300, 4000);
+        (u, s.iterations)
     }
 
     /// Granular temperature of the new state; Err(cell) on a NaN.
