@@ -512,3 +512,41 @@ fn reduced_tfm_silo_writes_every_output_and_a_failed_fit_writes_none() {
     assert!(format!("{e:#}").contains("discharged"), "{e:#}");
     assert!(!out.path().join("tfm-short").join("native-tfm").exists());
 }
+
+#[test]
+fn a_failing_step_names_time_cell_and_quantity() {
+    // a column whose volume fraction may not exceed 0.61 and whose step may not shrink:
+    // the first compaction is rejected and the run stops with the reason
+    let d = 1e-3;
+    let g = box_grid([3, 3, 6], [d, d, 2.0 * d], false);
+    let physics = Physics {
+        material: material(),
+        friction: Friction::Schaeffer(Schaeffer {
+            phi: 0.46,
+            prefactor: 1e24,
+            nu_max: 0.65,
+        }),
+        theta_model: ThetaModel::Pde,
+        walls: walls(0.0, 0.91, 0.0),
+        gravity: [0.0, 0.0, -9.81],
+    };
+    let numerics = Numerics {
+        nu_reject: 0.61,
+        dt_min: 1e-4,
+        dt_initial: 5e-4,
+        ..Numerics::default()
+    };
+    let mut s = Solver::new(g.clone(), physics, numerics, vec![0.6; g.cells()], 1e-5);
+    let mut err = None;
+    for _ in 0..2000 {
+        if let Err(e) = s.step() {
+            err = Some(e.to_string());
+            break;
+        }
+    }
+    let e = err.expect("the step limit should stop the run");
+    assert!(
+        e.contains("t = ") && e.contains("cell (i, j, k)") && e.contains("volume fraction"),
+        "{e}"
+    );
+}

@@ -169,6 +169,12 @@ pub struct NumericsSection {
     pub outer_accept: f64,
     #[serde(default = "max_outer")]
     pub max_outer: usize,
+    /// Cells and faces with ν below this are empty.
+    #[serde(default = "nu_void")]
+    pub nu_void: f64,
+    /// Floor of the slip speed in the linearised Coulomb wall friction, m/s.
+    #[serde(default = "slip_floor")]
+    pub slip_floor: f64,
 }
 
 impl Default for NumericsSection {
@@ -263,6 +269,12 @@ fn outer_accept() -> f64 {
 }
 fn max_outer() -> usize {
     4
+}
+fn nu_void() -> f64 {
+    1e-6
+}
+fn slip_floor() -> f64 {
+    1e-5
 }
 fn stop_fraction() -> f64 {
     0.65
@@ -623,6 +635,15 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         0.999999,
         "fraction of nu_max",
     )?;
+    in_range(
+        fl,
+        "numerics.nu_void",
+        nm.nu_void,
+        1e-12,
+        1e-2,
+        "empty-cell threshold",
+    )?;
+    positive(fl, "numerics.slip_floor", nm.slip_floor, "m/s")?;
     let numerics = Numerics {
         dt_max: nm.dt_max,
         cfl: nm.cfl,
@@ -631,6 +652,8 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         outer_tol: nm.outer_tol,
         outer_accept: nm.outer_accept,
         max_outer: nm.max_outer,
+        nu_void: nm.nu_void,
+        slip_floor: nm.slip_floor,
         ..Numerics::default()
     };
     positive(fl, "run.max_time", f.run.max_time, "s")?;

@@ -413,7 +413,7 @@ pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
                 active_cells_last_step: None,
             },
             Cap {
-                name: "slip_floor (Coulomb wall friction linearisation)",
+                name: "numerics.slip_floor (Coulomb wall friction linearisation)",
                 value: n.slip_floor,
                 unit: "m/s",
                 source: "this solver",
