@@ -642,8 +642,8 @@ impl Solver {
             self.apply_outflow(&mut vel);
             // Newton iterations on the stiff P(ν) with the momentum coefficients fixed
             inner_ok = false;
+            let mut nu_cur = self.advect_nu(&nu_n, &vel, dt);
             for _ in 0..self.numerics.max_inner {
-                let nu_cur = self.advect_nu(&nu_n, &vel, dt);
                 let mut sys = Stencil::new(n);
                 let mut rhs = vec![0.0; n];
                 for c in 0..n {
@@ -681,6 +681,7 @@ impl Solver {
                     inner_ok = true;
                     break;
                 }
+                nu_cur.clone_from(&nu_new);
             }
             if inner_ok && let Some(prev) = &nu_prev_outer {
                 let change = (0..n)
