@@ -433,6 +433,11 @@ pub struct GateSection {
     pub rate_rel_floor: f64,
     /// Allowed relative L2 difference of the outlet profiles.
     pub profile_l2: Option<f64>,
+    /// Extra fill seeds: the gate pools the case and its variants with these
+    /// `silo.seed`s (named `<case>-seed<s>`), against the references `<reference>` and
+    /// `<reference>-seed<s>`, when one run's error is too wide to gate on.
+    #[serde(default)]
+    pub seeds: Vec<u64>,
 }
 
 fn three() -> f64 {
@@ -573,6 +578,22 @@ pub struct Case {
     pub warnings: Vec<String>,
     /// Directory that relative paths in the case refer to.
     pub dir: PathBuf,
+}
+
+impl Case {
+    /// The same case with another fill seed (`silo.seed`), named `<case>-seed<s>`, with a
+    /// hash of its own.
+    pub fn with_seed(&self, seed: u64) -> Case {
+        let mut c = self.clone();
+        if let Some(silo) = c.file.silo.as_mut() {
+            silo.seed = seed;
+        }
+        c.name = format!("{}-seed{seed}", self.name);
+        use sha2::Digest;
+        let h = sha2::Sha256::digest(format!("{} seed {seed}", self.hash).as_bytes());
+        c.hash = h.iter().map(|b| format!("{b:02x}")).collect();
+        c
+    }
 }
 
 /// A resolved source text: where it lives and its contents.

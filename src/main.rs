@@ -51,6 +51,9 @@ enum Command {
         /// program version.
         #[arg(long)]
         force: bool,
+        /// Run silo cases with this fill seed (`silo.seed`), as `<case>-seed<s>`.
+        #[arg(long)]
+        seed: Option<u64>,
     },
     /// Compare two backends' results of a case (default native-dem against liggghts).
     Compare {
@@ -258,9 +261,17 @@ fn real_main() -> Result<bool> {
             force,
             ranks,
             timeout,
+            seed,
         } => {
             let requested: Vec<&str> = backend.split(',').map(str::trim).collect();
-            let (suite, cases) = resolve_any(&target)?;
+            let (suite, mut cases) = resolve_any(&target)?;
+            if let Some(s) = seed {
+                for c in &mut cases {
+                    if let AnyCase::Dem(d) = c {
+                        **d = d.with_seed(s);
+                    }
+                }
+            }
             let mut opts = run_options(&out, threads, quiet, command_line);
             if let Some(dir) = packing_cache {
                 opts.packing_cache = dir;
@@ -372,12 +383,19 @@ fn real_main() -> Result<bool> {
                     format!("{}: no [gate] table; add one with `reference = \"reference/<case>/<backend>\"`", c.source)
                 })?;
                 let reference = silo_verify::report::load_reference(&g, &c.source)?;
-                let dir = match up_to_date(&out, c, "native-dem") {
-                    Some(d) if !force => d,
-                    _ => run_case(c, &opts)
-                        .with_context(|| format!("case `{}` ({})", c.name, c.source))?,
-                };
-                let ra = silo_verify::report::load_result(&dir)?;
+                let variants: Vec<Case> = std::iter::once(c.clone())
+                    .chain(g.seeds.iter().map(|&s| c.with_seed(s)))
+                    .collect();
+                let mut runs = Vec::new();
+                for v in &variants {
+                    let dir = match up_to_date(&out, v, "native-dem") {
+                        Some(d) if !force => d,
+                        _ => run_case(v, &opts)
+                            .with_context(|| format!("case `{}` ({})", v.name, v.source))?,
+                    };
+                    runs.push(silo_verify::report::load_result(&dir)?);
+                }
+                let ra = silo_verify::report::pool(&runs)?;
                 let cmp = silo_verify::report::compare(&ra, &reference);
                 let checks = silo_verify::report::gate_checks(&cmp, &g);
                 for k in &checks {

@@ -275,14 +275,119 @@ pub fn gate_checks(c: &Comparison, g: &GateSection) -> Vec<GateCheck> {
     v
 }
 
+/// Several runs of one case (different fill seeds) pooled into one result: the mean rate,
+/// with the larger of two standard errors — the runs' own errors combined,
+/// √(Σ se_i²)/n, and the scatter between runs, sd/√n (packing-to-packing variation that a
+/// single run's batch-means error cannot see); the mean outlet profile and midplane speed;
+/// the first run's discharge curve and other keys.
+pub fn pool(results: &[BackendResult]) -> Result<BackendResult> {
+    let first = results.first().context("no results to pool")?;
+    if results.len() == 1 {
+        return Ok(first.clone());
+    }
+    let n = results.len() as f64;
+    let rate = |r: &BackendResult, key: &str, part: &str| num(&r.summary, &[key, part]);
+    let pooled_quantity = |key: &str| {
+        let v: Vec<f64> = results.iter().map(|r| rate(r, key, "value")).collect();
+        let se: Vec<f64> = results.iter().map(|r| rate(r, key, "stderr")).collect();
+        let mean = v.iter().sum::<f64>() / n;
+        let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let combined = se.iter().map(|s| s * s).sum::<f64>().sqrt() / n;
+        (mean, combined.max(sd / n.sqrt()))
+    };
+    let mean_of = |get: &dyn Fn(&BackendResult) -> &Vec<f64>| -> Vec<f64> {
+        let len = get(first).len();
+        (0..len)
+            .map(|i| {
+                results
+                    .iter()
+                    .map(|r| get(r).get(i).copied().unwrap_or(f64::NAN))
+                    .sum::<f64>()
+                    / n
+            })
+            .collect()
+    };
+    let mut pooled = first.clone();
+    for key in ["discharge_rate", "discharge_rate_si"] {
+        let (m, se) = pooled_quantity(key);
+        pooled.summary[key]["value"] = serde_json::json!(m);
+        pooled.summary[key]["stderr"] = serde_json::json!(se);
+    }
+    pooled.summary["pooled_runs"] = serde_json::json!(
+        results
+            .iter()
+            .map(|r| r.dir.display().to_string())
+            .collect::<Vec<_>>()
+    );
+    pooled.profile.1 = mean_of(&|r| &r.profile.1);
+    pooled.midplane_speed = mean_of(&|r| &r.midplane_speed);
+    Ok(pooled)
+}
+
+/// The reference directories of a gate: `reference`, then `<reference>-seed<s>` per extra
+/// seed.
+pub fn reference_dirs(g: &GateSection) -> Vec<PathBuf> {
+    std::iter::once(PathBuf::from(&g.reference))
+        .chain(
+            g.seeds
+                .iter()
+                .map(|s| PathBuf::from(format!("{}-seed{s}", g.reference))),
+        )
+        .collect()
+}
+
 /// Loads a gate's reference directory, with an error that says how to regenerate it.
 pub fn load_reference(g: &GateSection, case_source: &str) -> Result<BackendResult> {
-    let dir = PathBuf::from(&g.reference);
-    if !dir.join("summary.json").is_file() {
-        bail!(
-            "{case_source}: key `gate.reference`: {} holds no summary.json; regenerate it with the command in its README.md",
-            dir.display()
-        );
+    let mut all = Vec::new();
+    for dir in reference_dirs(g) {
+        if !dir.join("summary.json").is_file() {
+            bail!(
+                "{case_source}: key `gate.reference`/`gate.seeds`: {} holds no summary.json; regenerate it with the command in {}",
+                dir.display(),
+                PathBuf::from(&g.reference).join("README.md").display()
+            );
+        }
+        all.push(load_result(&dir)?);
     }
-    load_result(&dir)
+    pool(&all)
+}
+
+#[cfg(test)]
+mod pool_tests {
+    use super::*;
+
+    fn result(rate: f64, se: f64, profile: Vec<f64>) -> BackendResult {
+        BackendResult {
+            dir: PathBuf::from(format!("r{rate}")),
+            summary: serde_json::json!({
+                "case": "c", "backend": "b",
+                "discharge_rate": {"value": rate, "stderr": se},
+                "discharge_rate_si": {"value": rate, "stderr": se},
+            }),
+            profile: (vec![0.5, 1.5], profile),
+            midplane_speed: vec![1.0],
+            discharge: (vec![], vec![]),
+        }
+    }
+
+    #[test]
+    fn pooling_averages_and_takes_the_larger_standard_error() {
+        // runs that agree: the combined per-run error, √(Σ se²)/n
+        let p = pool(&[
+            result(6.0, 0.3, vec![1.0, 3.0]),
+            result(6.0, 0.4, vec![3.0, 5.0]),
+        ])
+        .unwrap();
+        assert!((num(&p.summary, &["discharge_rate", "value"]) - 6.0).abs() < 1e-12);
+        assert!((num(&p.summary, &["discharge_rate", "stderr"]) - 0.25).abs() < 1e-12);
+        assert_eq!(p.profile.1, vec![2.0, 4.0]);
+        // runs that scatter more than their errors say: the scatter, sd/√n
+        let p = pool(&[
+            result(5.0, 0.1, vec![0.0; 2]),
+            result(7.0, 0.1, vec![0.0; 2]),
+        ])
+        .unwrap();
+        let sd = 2f64.sqrt();
+        assert!((num(&p.summary, &["discharge_rate", "stderr"]) - sd / 2f64.sqrt()).abs() < 1e-12);
+    }
 }
