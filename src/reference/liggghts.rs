@@ -533,13 +533,7 @@ pub fn write_silo_deck(
     dir: &Path,
     set: &SiloDeckSettings,
 ) -> Result<Deck> {
-    std::fs::create_dir_all(dir)?;
-    let top = packing.pos.iter().map(|p| p.z).fold(spec.height, f64::max) + 2.0;
-    let lo = V3::new(0.0, 0.0, -spec.removal_depth);
-    std::fs::write(
-        dir.join("packing.data"),
-        data_file(packing, lo, V3::new(spec.width[0], spec.width[1], top)),
-    )?;
+    let top = write_silo_data(dir, "packing.data", spec, packing)?;
     let friction = (case.file.contact.friction, case.file.wall.friction);
     let (mut s, model) = deck_preamble(
         case,
@@ -585,13 +579,7 @@ pub fn write_fill_deck(
     fill: &FillDeckSettings,
     set: &SiloDeckSettings,
 ) -> Result<Deck> {
-    std::fs::create_dir_all(dir)?;
-    let top = lattice.pos.iter().map(|p| p.z).fold(spec.height, f64::max) + 2.0;
-    let lo = V3::new(0.0, 0.0, -spec.removal_depth);
-    std::fs::write(
-        dir.join("lattice.data"),
-        data_file(lattice, lo, V3::new(spec.width[0], spec.width[1], top)),
-    )?;
+    let top = write_silo_data(dir, "lattice.data", spec, lattice)?;
     let (mut s, model) = deck_preamble(
         case,
         [false; 3],
@@ -634,6 +622,24 @@ pub fn write_fill_deck(
     plate_lines(&mut s, model, "plate");
     discharge_lines(&mut s, case, spec, top, set);
     Deck::write(dir, &s)
+}
+
+/// Writes the particles of a silo deck as a data file in `dir`, in a box from the removal
+/// floor to 2 d above the highest particle (or the silo top); returns the box top.
+fn write_silo_data(
+    dir: &Path,
+    name: &str,
+    spec: &crate::dem::silo::SiloSpec,
+    frame: &ParticleFrame,
+) -> Result<f64> {
+    std::fs::create_dir_all(dir)?;
+    let top = frame.pos.iter().map(|p| p.z).fold(spec.height, f64::max) + 2.0;
+    let lo = V3::new(0.0, 0.0, -spec.removal_depth);
+    std::fs::write(
+        dir.join(name),
+        data_file(frame, lo, V3::new(spec.width[0], spec.width[1], top)),
+    )?;
+    Ok(top)
 }
 
 /// Gravity and the four side walls as primitive planes.
