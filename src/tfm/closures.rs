@@ -80,8 +80,7 @@ pub struct Kinetic {
     pub lambda: f64,
     /// Conductivity κ_s, kg/(m·s).
     pub conductivity: f64,
-    /// Dissipation coefficient: γ = `dissipation_coeff` Θ^{3/2}, kg/(m³·(m/s)·s)...
-    /// i.e. W/m³ per (m²/s²)^{3/2}.
+    /// Dissipation coefficient: γ = `dissipation_coeff` Θ^{3/2} (W/m³ for Θ in m²/s²).
     pub dissipation_coeff: f64,
     /// g0 used.
     pub g0: f64,

@@ -55,6 +55,8 @@ pub struct Numerics {
     /// and counted in `outer_unconverged_steps`.
     pub outer_accept: f64,
     /// Velocity-correction coefficient: SIMPLEC (a_P − Σ a_nb) when true, SIMPLE (a_P).
+    /// SIMPLE is the default: on the paper silo SIMPLEC made the correction equation stiff
+    /// and needed about 4x more linear iterations.
     pub simplec: bool,
     /// Newton iterations on the solids pressure per outer iteration, and their tolerance.
     pub max_inner: usize,
