@@ -465,6 +465,10 @@ fn bad_tfm_input_names_the_key_and_the_fix() {
         e.contains("geometry.height") && e.contains("whole number"),
         "{e}"
     );
+    let e = case_error(
+        "base = \"tfm-silo-schaeffer\"\n[geometry]\nwidth = [18.0, 18.0]\nheight = 36.0\norifice = 6.0\nbelow = 0.0\ndx = 1.0\ndz = 2.0\ndz_below = 1.0\n",
+    );
+    assert!(e.contains("geometry.below") && e.contains("plate"), "{e}");
 }
 
 #[test]

@@ -455,12 +455,18 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
     ] {
         positive(fl, k, v, "particle diameters")?;
     }
-    if g.below < 0.0 || g.headspace < 0.0 {
+    positive(
+        fl,
+        "geometry.below",
+        g.below,
+        "the free-fall region under the plate, d; without it the plate and its orifice would not exist",
+    )?;
+    if g.headspace < 0.0 {
         return Err(invalid(
             fl,
-            "geometry.below",
+            "geometry.headspace",
             "negative length",
-            "use lengths ≥ 0",
+            "use a length ≥ 0 (default 4 d)",
         ));
     }
     whole_cells(fl, "geometry.width", g.width[0], g.dx, "cells across")?;
@@ -473,15 +479,13 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         g.dz,
         "filled layers",
     )?;
-    if g.below > 0.0 {
-        whole_cells(
-            fl,
-            "geometry.below",
-            g.below,
-            g.dz_below,
-            "layers below the plate",
-        )?;
-    }
+    whole_cells(
+        fl,
+        "geometry.below",
+        g.below,
+        g.dz_below,
+        "layers below the plate",
+    )?;
     if g.headspace > 0.0 {
         whole_cells(fl, "geometry.headspace", g.headspace, g.dz, "empty layers")?;
     }
