@@ -484,20 +484,24 @@ fn up_to_date_any(out: &std::path::Path, c: &AnyCase, backend: &str) -> Option<P
         AnyCase::Dem(c) => &c.hash,
         AnyCase::Tfm(t) => &t.hash,
     };
-    let dir = out.join(c.name()).join(backend);
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).ok()?).ok()?;
-    (s["case_hash"] == hash.as_str() && s["program_version"] == env!("CARGO_PKG_VERSION"))
-        .then_some(dir)
+    up_to_date_result(out, c.name(), hash, backend)
+}
+
+fn up_to_date(out: &std::path::Path, c: &Case, backend: &str) -> Option<PathBuf> {
+    up_to_date_result(out, &c.name, &c.hash, backend)
 }
 
 /// An existing complete result of the same case text and program version, if any.
-fn up_to_date(out: &std::path::Path, c: &Case, backend: &str) -> Option<PathBuf> {
-    let dir = out.join(&c.name).join(backend);
+fn up_to_date_result(
+    out: &std::path::Path,
+    name: &str,
+    hash: &str,
+    backend: &str,
+) -> Option<PathBuf> {
+    let dir = out.join(name).join(backend);
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).ok()?).ok()?;
-    (s["case_hash"] == c.hash.as_str() && s["program_version"] == env!("CARGO_PKG_VERSION"))
-        .then_some(dir)
+    (s["case_hash"] == hash && s["program_version"] == env!("CARGO_PKG_VERSION")).then_some(dir)
 }
 
 fn num(v: &serde_json::Value, path: &[&str]) -> f64 {

@@ -725,9 +725,6 @@ impl Solver {
                 .unwrap_or(0);
             return Err((c, "outer iterations did not converge".into()));
         }
-        if self.convective_dt() < 0.0 {
-            unreachable!();
-        }
         // outflow CFL check on the accepted velocities (upwind positivity)
         for c in 0..n {
             let ijk = g.cell_ijk(c);
@@ -832,7 +829,7 @@ impl Solver {
             let (Some(l), Some(r)) = (ff.lo, ff.hi) else {
                 continue;
             };
-            if (nu[l] < void) == (nu[r] < void) && nu[l] >= void {
+            if nu[l] >= void && nu[r] >= void {
                 continue; // both occupied: an unknown
             }
             let ijk = g.face_ijk(ff.axis, ff.face);
