@@ -25,12 +25,80 @@ const STRESS_FIELDS: [&str; 8] = [
     "strain_rate",
 ];
 
-/// One sampled frame of the continuum fields.
-struct Frame {
-    time: f64,
+/// One sampled frame of the continuum fields on the comparison grids.
+pub struct Frame {
+    /// Time, sqrt(d/g).
+    pub time: f64,
     midplane: SlabSums,
     profile: SlabSums,
     stress: Vec<Vec<f64>>,
+}
+
+/// The comparison grids of a continuum case: the 2 d midplane slab and the outlet
+/// profile slab (the DEM backends' grids, from the same `[output]` keys).
+#[derive(Clone, Copy, Debug)]
+pub struct ComparisonGrids {
+    pub midplane: SlabGrid,
+    pub profile: SlabGrid,
+}
+
+impl ComparisonGrids {
+    pub fn for_case(case: &TfmCase) -> Self {
+        let w = case.file.geometry.width;
+        let mid = 0.5 * w[1];
+        let out = &case.file.output;
+        let midplane = SlabGrid::covering(
+            (0.0, w[0]),
+            out.bin,
+            (0.0, case.file.geometry.height),
+            out.bin,
+            (mid - 0.5 * out.bin, mid + 0.5 * out.bin),
+        );
+        let pz = out.profile_height;
+        let profile = SlabGrid::covering(
+            (0.0, w[0]),
+            out.profile_bin,
+            (pz - 1.0, pz + 1.0),
+            2.0,
+            (mid - 1.0, mid + 1.0),
+        );
+        ComparisonGrids { midplane, profile }
+    }
+
+    /// Samples one instant of any continuum backend's cells (reduced units) and their
+    /// stresses (`STRESS_FIELDS` order, one value per cell) onto the grids: the one
+    /// sampler every continuum backend goes through.
+    pub fn sample(&self, time: f64, cells: &[CellSample], stress: &[Vec<f64>]) -> Frame {
+        Frame {
+            time,
+            midplane: sample_cells(self.midplane, cells),
+            profile: sample_cells(self.profile, cells),
+            stress: stress
+                .iter()
+                .map(|v| sample_cell_scalar(self.midplane, cells, v))
+                .collect(),
+        }
+    }
+}
+
+/// σ = −P I + λ tr D I + 2 μ D (Pa) with its pressure and γ̇ = √(2 S:S), in
+/// `STRESS_FIELDS` order, from a pressure (Pa), the second coefficient λ and shear
+/// viscosity μ (Pa s) and the strain rate D (1/s, row-major).
+pub fn total_stress(p: f64, lambda: f64, mu: f64, d: &[f64; 9]) -> [f64; 8] {
+    let tr = d[0] + d[4] + d[8];
+    let iso = -p + lambda * tr;
+    let mu2 = 2.0 * mu;
+    let dd: f64 = d.iter().map(|x| x * x).sum();
+    [
+        iso + mu2 * d[0],
+        iso + mu2 * d[4],
+        iso + mu2 * d[8],
+        mu2 * d[1],
+        mu2 * d[2],
+        mu2 * d[5],
+        p,
+        (2.0 * (dd - tr * tr / 3.0).max(0.0)).sqrt(),
+    ]
 }
 
 /// The initial volume fraction: `solid_fraction` in silo cells whose centre lies below the
@@ -80,19 +148,10 @@ fn cell_stresses(s: &Solver) -> Vec<Vec<f64>> {
     let n = s.grid.cells();
     let mut out = vec![vec![0.0; n]; STRESS_FIELDS.len()];
     for c in 0..n {
-        let d = &f.strain[c];
-        let tr = d[0] + d[4] + d[8];
-        let iso = -f.pressure[c] + f.lambda[c] * tr;
-        let mu2 = 2.0 * f.viscosity[c];
-        out[0][c] = iso + mu2 * d[0];
-        out[1][c] = iso + mu2 * d[4];
-        out[2][c] = iso + mu2 * d[8];
-        out[3][c] = mu2 * d[1];
-        out[4][c] = mu2 * d[2];
-        out[5][c] = mu2 * d[5];
-        out[6][c] = f.pressure[c];
-        let dd: f64 = d.iter().map(|x| x * x).sum();
-        out[7][c] = (2.0 * (dd - tr * tr / 3.0).max(0.0)).sqrt();
+        let sig = total_stress(f.pressure[c], f.lambda[c], f.viscosity[c], &f.strain[c]);
+        for (o, v) in out.iter_mut().zip(sig) {
+            o[c] = v;
+        }
     }
     out
 }
@@ -107,20 +166,44 @@ struct Cap {
 }
 
 #[derive(Serialize)]
-struct MassBalance {
-    initial_kg: f64,
-    inside_kg: f64,
-    left_bottom_kg: f64,
-    relative_error: f64,
+pub struct MassBalance {
+    pub initial_kg: f64,
+    pub inside_kg: f64,
+    pub left_bottom_kg: f64,
+    pub relative_error: f64,
 }
 
-/// `summary.json` of a TFM run; the shared keys (case, backend, discharge_rate, ...) are
-/// those of the particle backends.
+/// What any continuum backend hands to [`write_continuum_result`]: the discharge events
+/// and the sampled frames, in reduced units, and the run's bookkeeping.
+pub struct ContinuumRun {
+    /// Backend name (`native-tfm`, `openfoam`): the result directory's name.
+    pub backend: String,
+    /// The model the backend actually ran (OpenFOAM's nearest model where it has no
+    /// equivalent; never the paper's name for a different model).
+    pub model: String,
+    /// (time in sqrt(d/g), particles crossing the orifice since the previous event).
+    pub events: Vec<(f64, f64)>,
+    pub frames: Vec<Frame>,
+    /// Solids mass in the silo at t = 0, kg.
+    pub initial_mass_kg: f64,
+    pub simulated_seconds: f64,
+    pub wall_seconds: f64,
+    pub cells: usize,
+    pub steps: u64,
+    pub threads: usize,
+    pub end_reason: String,
+    pub warnings: Vec<String>,
+    /// Backend-specific summary entries (caps, step statistics, mapping, logs).
+    pub details: serde_json::Map<String, serde_json::Value>,
+}
+
+/// `summary.json` of a continuum run; the shared keys (case, backend, discharge_rate, ...)
+/// are those of the particle backends, the backend's own entries are flattened in.
 #[derive(Serialize)]
-struct TfmSummary {
+struct ContinuumSummary {
     case: String,
     description: String,
-    backend: &'static str,
+    backend: String,
     program_version: &'static str,
     case_hash: String,
     case_source: String,
@@ -135,24 +218,22 @@ struct TfmSummary {
     solid_fraction_initial: f64,
     discharge_time: f64,
     discharged_fraction: f64,
-    end_reason: &'static str,
+    end_reason: String,
     simulated_seconds: f64,
     cells: usize,
     steps: u64,
-    stats: super::solver::StepStats,
     threads: usize,
     wall_seconds: f64,
     wall_seconds_per_simulated_second: f64,
-    caps: Vec<Cap>,
-    numerics: super::solver::Numerics,
-    physics: super::solver::Physics,
-    mass_balance: MassBalance,
     v_ref: Quantity,
     warnings: Vec<String>,
+    #[serde(flatten)]
+    details: serde_json::Map<String, serde_json::Value>,
 }
 
-/// The paper's steady rates (Figure 7a), g/s, for the summary and report.
-fn paper_rate(case: &TfmCase) -> Option<f64> {
+/// The paper's steady rates (Figure 7a), g/s, for the summary and report: only for the
+/// paper's geometry and a backend that runs the paper's model.
+pub fn paper_rate(case: &TfmCase) -> Option<f64> {
     use super::case::FrictionKind::*;
     let paper_geometry =
         case.file.geometry.width == [18.0, 18.0] && case.file.geometry.orifice == 6.0;
@@ -164,7 +245,7 @@ fn paper_rate(case: &TfmCase) -> Option<f64> {
     })
 }
 
-/// Runs a TFM case; a solver failure leaves no result directory.
+/// Runs a TFM case with the native solver; a solver failure leaves no result directory.
 pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
     let t_start = Instant::now();
     let mut s = solver_for(case);
@@ -173,24 +254,7 @@ pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
     let v_unit = (case.file.material.gravity * d).sqrt();
     let m_p = case.particle_mass();
     let m0 = s.mass_inside();
-    let w = case.file.geometry.width;
-    let mid = 0.5 * w[1];
-    let out = &case.file.output;
-    let grid = SlabGrid::covering(
-        (0.0, w[0]),
-        out.bin,
-        (0.0, case.file.geometry.height),
-        out.bin,
-        (mid - 0.5 * out.bin, mid + 0.5 * out.bin),
-    );
-    let pz = out.profile_height;
-    let pgrid = SlabGrid::covering(
-        (0.0, w[0]),
-        out.profile_bin,
-        (pz - 1.0, pz + 1.0),
-        2.0,
-        (mid - 1.0, mid + 1.0),
-    );
+    let grids = ComparisonGrids::for_case(case);
     let bar = crate::run::progress_bar(opts.quiet, &case.name);
     let run = &case.file.run;
     let mut events = Vec::new();
@@ -215,16 +279,7 @@ pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
         if s.state.time >= next_sample {
             next_sample += run.sample_interval;
             let cells = cell_samples(&s, d, v_unit);
-            let stress = cell_stresses(&s);
-            frames.push(Frame {
-                time: s.state.time / t_unit,
-                midplane: sample_cells(grid, &cells),
-                profile: sample_cells(pgrid, &cells),
-                stress: stress
-                    .iter()
-                    .map(|v| sample_cell_scalar(grid, &cells, v))
-                    .collect(),
-            });
+            frames.push(grids.sample(s.state.time / t_unit, &cells, &cell_stresses(&s)));
             let frac = s.state.mass_through_orifice / m0;
             bar.set_position(
                 (1000.0
@@ -240,36 +295,149 @@ pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
     }
     bar.finish_and_clear();
     let wall = t_start.elapsed().as_secs_f64();
-    let m0_p = m0 / m_p;
-    let curve = DischargeCurve::from_events(events);
+    let mut warnings = Vec::new();
+    if s.stats.outer_unconverged_steps > 0 {
+        warnings.push(format!(
+            "{} of {} steps accepted with outer iterations between numerics.outer_tol and outer_accept",
+            s.stats.outer_unconverged_steps, s.stats.steps
+        ));
+    }
+    let inside = s.mass_inside();
+    let n = &case.numerics;
+    let caps = vec![
+        Cap {
+            name: "numerics.mu_max (frictional viscosity)",
+            value: n.mu_max,
+            unit: "Pa s",
+            source: "MFIX: 1000 poise",
+            active_cells_last_step: Some(s.stats.mu_capped_cells),
+        },
+        Cap {
+            name: "numerics.theta_min (granular temperature floor)",
+            value: n.theta_min,
+            unit: "m2/s2",
+            source: "this solver",
+            active_cells_last_step: Some(s.stats.theta_floored_cells),
+        },
+        Cap {
+            name: "numerics.g0_cap_fraction (g0 evaluated at most at this fraction of nu_max)",
+            value: case.physics.material.g0_cap_fraction,
+            unit: "1",
+            source: "this solver (g0 diverges at nu_max)",
+            active_cells_last_step: None,
+        },
+        Cap {
+            name: "numerics.nu_void (empty-cell threshold)",
+            value: n.nu_void,
+            unit: "1",
+            source: "this solver",
+            active_cells_last_step: None,
+        },
+        Cap {
+            name: "numerics.slip_floor (Coulomb wall friction linearisation)",
+            value: n.slip_floor,
+            unit: "m/s",
+            source: "this solver",
+            active_cells_last_step: None,
+        },
+    ];
+    let details = serde_json::json!({
+        "stats": s.stats.clone(),
+        "caps": caps,
+        "numerics": case.numerics,
+        "physics": case.physics,
+        "mass_balance": MassBalance {
+            initial_kg: m0,
+            inside_kg: inside,
+            left_bottom_kg: s.state.mass_out,
+            relative_error: (inside + s.state.mass_out - m0) / m0,
+        },
+    });
+    let serde_json::Value::Object(details) = details else {
+        unreachable!("json! of an object literal")
+    };
+    write_continuum_result(
+        case,
+        opts,
+        ContinuumRun {
+            backend: "native-tfm".into(),
+            model: case.model_label(),
+            events,
+            frames,
+            initial_mass_kg: m0,
+            simulated_seconds: s.state.time,
+            wall_seconds: wall,
+            cells: s.grid.cells(),
+            steps: s.stats.steps,
+            threads: 1,
+            end_reason: end_reason.into(),
+            warnings,
+            details,
+        },
+    )
+}
+
+/// Writes `OUT/<case>/<backend>/` atomically from any continuum backend's run: the rate
+/// fit, the field averages over the rate window and every file, by one code path.
+pub fn write_continuum_result(
+    case: &TfmCase,
+    opts: &RunOptions,
+    run: ContinuumRun,
+) -> Result<PathBuf> {
+    let d = case.d;
+    let t_unit = case.time_unit();
+    let v_unit = (case.file.material.gravity * d).sqrt();
+    let m_p = case.particle_mass();
+    let m0_p = run.initial_mass_kg / m_p;
+    let grids = ComparisonGrids::for_case(case);
+    let (grid, pgrid) = (grids.midplane, grids.profile);
+    let curve = DischargeCurve::from_events(run.events);
     let fit = fit_discharge_rate(&curve, m0_p, case.rate_window())
-        .map_err(|e| anyhow::anyhow!("{} (native-tfm): {e}", case.source))?;
+        .map_err(|e| anyhow::anyhow!("{} ({}): {e}", case.source, run.backend))?;
     let mut mid_sum = SlabSums::new(grid);
     let mut prof_sum = SlabSums::new(pgrid);
     let nb = grid.nx * grid.nz;
-    let mut stress_avg = vec![vec![0.0; nb]; STRESS_FIELDS.len()];
-    let mut n_in = 0usize;
-    for f in frames
+    let mut stress_sum = vec![vec![0.0; nb]; STRESS_FIELDS.len()];
+    let mut stress_n = vec![vec![0usize; nb]; STRESS_FIELDS.len()];
+    let mut frames_in = 0usize;
+    for f in run
+        .frames
         .iter()
         .filter(|f| f.time >= fit.t_start && f.time <= fit.t_end)
     {
         add_sums(&mut mid_sum, &f.midplane);
         add_sums(&mut prof_sum, &f.profile);
-        for (acc, v) in stress_avg.iter_mut().zip(&f.stress) {
+        for ((acc, n), v) in stress_sum.iter_mut().zip(&mut stress_n).zip(&f.stress) {
             for b in 0..nb {
-                acc[b] += v[b];
+                if v[b].is_finite() {
+                    acc[b] += v[b];
+                    n[b] += 1;
+                }
             }
         }
-        n_in += 1;
+        frames_in += 1;
     }
-    for acc in &mut stress_avg {
-        for v in acc.iter_mut() {
-            *v /= n_in.max(1) as f64;
-        }
+    if frames_in == 0 {
+        anyhow::bail!(
+            "{} ({}): no field sample falls in the rate window ({:.3}-{:.3} s); lower run.sample_interval",
+            case.source,
+            run.backend,
+            fit.t_start * t_unit,
+            fit.t_end * t_unit
+        );
     }
+    let stress_avg: Vec<Vec<f64>> = stress_sum
+        .iter()
+        .zip(&stress_n)
+        .map(|(acc, n)| {
+            acc.iter()
+                .zip(n)
+                .map(|(a, &k)| if k > 0 { a / k as f64 } else { f64::NAN })
+                .collect()
+        })
+        .collect();
     let midplane = mid_sum.field();
     let profile = prof_sum.field();
-    // SI conversions
     let rate_si = |r: f64| r * m_p * 1e3 / t_unit; // g/s
     let mat = &case.file.material;
     let nu0 = case.file.initial.solid_fraction;
@@ -284,21 +452,15 @@ pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
     let orifice_area = (case.file.geometry.orifice * d).powi(2);
     let v_ref = fit.value * m_p / t_unit / (mat.density * nu0 * orifice_area);
     let mut warnings = case.warnings.clone();
-    if end_reason == "max_time" {
+    warnings.extend(run.warnings);
+    if run.end_reason == "max_time" {
         warnings.push(format!(
             "run ended at run.max_time = {} s with {:.3} of the mass discharged",
-            run.max_time,
+            case.file.run.max_time,
             curve.total() / m0_p
         ));
     }
-    if s.stats.outer_unconverged_steps > 0 {
-        warnings.push(format!(
-            "{} of {} steps accepted with outer iterations between numerics.outer_tol and outer_accept",
-            s.stats.outer_unconverged_steps, s.stats.steps
-        ));
-    }
-    let inside = s.mass_inside();
-    let dir = AtomicDir::create(&opts.out.join(&case.name).join("native-tfm"))?;
+    let dir = AtomicDir::create(&opts.out.join(&case.name).join(&run.backend))?;
     write_discharge_csv(&dir.path("discharge.csv"), &curve, m0_p)?;
     write_field_csv(&dir.path("midplane_velocity.csv"), &midplane)?;
     write_field_csv(&dir.path("outlet_profile.csv"), &profile)?;
@@ -321,7 +483,7 @@ pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
         &profile,
         &[
             ("case", case.name.clone()),
-            ("backend", "native-tfm".into()),
+            ("backend", run.backend.clone()),
             ("case_hash", case.hash.clone()),
         ],
     )
@@ -335,21 +497,34 @@ pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
         )
     })
     .map_err(|e| anyhow::anyhow!("writing fields.h5: {e}"))?;
-    write_plots(&dir, case, &curve, m_p, t_unit, &profile, v_ref / v_unit)?;
+    let paper = (run.backend == "native-tfm")
+        .then(|| paper_rate(case))
+        .flatten();
+    write_plots(
+        &dir,
+        case,
+        &run.backend,
+        &run.model,
+        paper,
+        &curve,
+        m_p,
+        t_unit,
+        &profile,
+        v_ref / v_unit,
+    )?;
     std::fs::write(
         dir.path("case.toml"),
         toml::to_string(&case.file).unwrap_or_default(),
     )?;
-    let n = &case.numerics;
-    let summary = TfmSummary {
+    let summary = ContinuumSummary {
         case: case.name.clone(),
         description: case.file.description.clone(),
-        backend: "native-tfm",
+        backend: run.backend.clone(),
         program_version: env!("CARGO_PKG_VERSION"),
         case_hash: case.hash.clone(),
         case_source: case.source.clone(),
         command: opts.command.clone(),
-        model: case.model_label(),
+        model: run.model.clone(),
         discharge_rate: Quantity {
             value: fit.value,
             stderr: Some(fit.stderr),
@@ -370,70 +545,25 @@ pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
             stderr: None,
             unit: "g/s".into(),
         },
-        paper_rate_si: paper_rate(case),
+        paper_rate_si: paper,
         rate_fit: fit,
         solid_fraction_initial: nu0,
-        discharge_time: s.state.time / t_unit,
+        discharge_time: run.simulated_seconds / t_unit,
         discharged_fraction: curve.total() / m0_p,
-        end_reason,
-        simulated_seconds: s.state.time,
-        cells: s.grid.cells(),
-        steps: s.stats.steps,
-        stats: s.stats.clone(),
-        threads: 1,
-        wall_seconds: wall,
-        wall_seconds_per_simulated_second: wall / s.state.time.max(1e-12),
-        caps: vec![
-            Cap {
-                name: "numerics.mu_max (frictional viscosity)",
-                value: n.mu_max,
-                unit: "Pa s",
-                source: "MFIX: 1000 poise",
-                active_cells_last_step: Some(s.stats.mu_capped_cells),
-            },
-            Cap {
-                name: "numerics.theta_min (granular temperature floor)",
-                value: n.theta_min,
-                unit: "m2/s2",
-                source: "this solver",
-                active_cells_last_step: Some(s.stats.theta_floored_cells),
-            },
-            Cap {
-                name: "numerics.g0_cap_fraction (g0 evaluated at most at this fraction of nu_max)",
-                value: case.physics.material.g0_cap_fraction,
-                unit: "1",
-                source: "this solver (g0 diverges at nu_max)",
-                active_cells_last_step: None,
-            },
-            Cap {
-                name: "numerics.nu_void (empty-cell threshold)",
-                value: n.nu_void,
-                unit: "1",
-                source: "this solver",
-                active_cells_last_step: None,
-            },
-            Cap {
-                name: "numerics.slip_floor (Coulomb wall friction linearisation)",
-                value: n.slip_floor,
-                unit: "m/s",
-                source: "this solver",
-                active_cells_last_step: None,
-            },
-        ],
-        numerics: case.numerics,
-        physics: case.physics,
-        mass_balance: MassBalance {
-            initial_kg: m0,
-            inside_kg: inside,
-            left_bottom_kg: s.state.mass_out,
-            relative_error: (inside + s.state.mass_out - m0) / m0,
-        },
+        end_reason: run.end_reason,
+        simulated_seconds: run.simulated_seconds,
+        cells: run.cells,
+        steps: run.steps,
+        threads: run.threads,
+        wall_seconds: run.wall_seconds,
+        wall_seconds_per_simulated_second: run.wall_seconds / run.simulated_seconds.max(1e-12),
         v_ref: Quantity {
             value: v_ref,
             stderr: None,
             unit: "m/s".into(),
         },
         warnings,
+        details: run.details,
     };
     std::fs::write(
         dir.path("summary.json"),
@@ -488,9 +618,13 @@ fn write_stress_csv(
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
 fn write_plots(
     dir: &AtomicDir,
     case: &TfmCase,
+    backend: &str,
+    model: &str,
+    paper: Option<f64>,
     curve: &DischargeCurve,
     m_p: f64,
     t_unit: f64,
@@ -500,12 +634,12 @@ fn write_plots(
     let series = rate_series(curve, m_p, t_unit);
     let (t, r): (Vec<f64>, Vec<f64>) = series.into_iter().unzip();
     let mut lines = vec![svg::Series {
-        label: "native-tfm",
+        label: backend,
         x: &t,
         y: &r,
         dashed: false,
     }];
-    let paper = paper_rate(case).map(|p| [p, p]);
+    let paper = paper.map(|p| [p, p]);
     let px = [0.0, t.last().copied().unwrap_or(1.0)];
     if let Some(p) = &paper {
         lines.push(svg::Series {
@@ -518,7 +652,7 @@ fn write_plots(
     std::fs::write(
         dir.path("discharge_rate.svg"),
         svg::line_chart(
-            &format!("{}: discharge rate ({})", case.name, case.model_label()),
+            &format!("{}: discharge rate ({backend}: {model})", case.name),
             "t (s)",
             "rate (g/s)",
             &lines,
