@@ -438,6 +438,25 @@ pub struct GateSection {
     /// `<reference>-seed<s>`, when one run's error is too wide to gate on.
     #[serde(default)]
     pub seeds: Vec<u64>,
+    /// A disagreement measured and recorded, not tolerated away: the gate then checks that
+    /// the gap between the backend and its reference stays where it was measured (within
+    /// the same rate tolerance, and `profile_l2_tolerance`). Closing the gap fails the gate
+    /// too, on purpose: whoever closes it records the new state here with a note.
+    pub known_gap: Option<KnownGap>,
+}
+
+/// A recorded gap between a backend and its reference (see `GateSection::known_gap`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KnownGap {
+    /// (a − b) / b of the discharge rates when it was measured.
+    pub rate_relative_difference: f64,
+    /// Relative L2 difference of the outlet profiles when it was measured.
+    pub profile_l2: f64,
+    /// Allowed change of the profile L2 difference.
+    pub profile_l2_tolerance: f64,
+    /// Where the gap is explained (README section, reference README).
+    pub note: String,
 }
 
 fn three() -> f64 {

@@ -32,10 +32,12 @@ enum Command {
         threads: Option<usize>,
         /// Backends to run, comma-separated: `native` (native-dem for DEM cases, native-tfm
         /// for two-fluid cases), `native-dem`, `native-tfm`, `liggghts` (discharge from the
-        /// native packing), `liggghts-fill` (fill and discharge in LIGGGHTS).
+        /// native packing), `liggghts-fill` (fill and discharge in LIGGGHTS); for two-fluid
+        /// cases `openfoam` (twoPhaseEulerFoam with the case's gas, air by default) and
+        /// `openfoam-inert` (the nearly inert gas). Two backends also write their comparison.
         #[arg(long, default_value = "native")]
         backend: String,
-        /// MPI ranks for LIGGGHTS (`mpirun -np N liggghts`; 1 runs it directly).
+        /// MPI ranks for LIGGGHTS and OpenFOAM (`mpirun -np N ...`; 1 runs it directly).
         #[arg(long, default_value_t = 1)]
         ranks: usize,
         /// Timeout of a reference-code run, seconds.
@@ -134,22 +136,6 @@ fn run_options(
     }
 }
 
-/// DEM cases of a target: a suite's cases, or the one case (a two-fluid case is an error).
-fn resolve_target(target: &str) -> Result<(Option<String>, Vec<Case>)> {
-    let (stem, any) = resolve_any(target)?;
-    let cases = any
-        .into_iter()
-        .map(|a| match a {
-            AnyCase::Dem(c) => Ok(*c),
-            AnyCase::Tfm(t) => Err(anyhow::anyhow!(
-                "{}: a two-fluid case; this command runs DEM cases only",
-                t.source
-            )),
-        })
-        .collect::<Result<Vec<_>>>()?;
-    Ok((stem, cases))
-}
-
 /// Cases of a target, DEM or two-fluid.
 fn resolve_any(target: &str) -> Result<(Option<String>, Vec<AnyCase>)> {
     if let Some((label, suite)) = load_suite(target)? {
@@ -174,12 +160,10 @@ fn backend_for(requested: &str, case: &AnyCase) -> Result<&'static str> {
         ("native", true) | ("native-tfm", true) => "native-tfm",
         ("liggghts", false) => "liggghts",
         ("liggghts-fill", false) => "liggghts-fill",
-        ("openfoam", true) => bail!(
-            "{}: backend `openfoam` is not implemented yet (the OpenFOAM driver is a later issue)",
-            case.name()
-        ),
+        ("openfoam", true) => "openfoam",
+        ("openfoam-inert", true) => "openfoam-inert",
         (b, true) => bail!(
-            "{}: backend `{b}` does not run two-fluid cases (use native-tfm)",
+            "{}: backend `{b}` does not run two-fluid cases (use native-tfm or openfoam)",
             case.name()
         ),
         (b, false) => bail!(
@@ -292,6 +276,18 @@ fn real_main() -> Result<bool> {
                             );
                             dir
                         }
+                        (AnyCase::Tfm(t), _) if b.starts_with("openfoam") => {
+                            silo_verify::reference::openfoam::run_openfoam_case(
+                                t,
+                                &opts,
+                                b,
+                                ranks,
+                                std::time::Duration::from_secs(timeout),
+                            )
+                            .with_context(|| {
+                                format!("case `{}` ({}), backend {b}", t.name, t.source)
+                            })?
+                        }
                         (AnyCase::Tfm(t), _) => silo_verify::tfm::run::run_tfm_case(t, &opts)
                             .with_context(|| {
                                 format!("case `{}` ({}), backend native-tfm", t.name, t.source)
@@ -374,27 +370,44 @@ fn real_main() -> Result<bool> {
             quiet,
             force,
         } => {
-            let (_, cases) = resolve_target(&target)?;
+            let (_, cases) = resolve_any(&target)?;
             let opts = run_options(&out, threads, quiet, command_line);
             let mut all_pass = true;
             let mut report = Vec::new();
-            for c in &cases {
-                let g = c.file.gate.clone().with_context(|| {
-                    format!("{}: no [gate] table; add one with `reference = \"reference/<case>/<backend>\"`", c.source)
+            for any in &cases {
+                let (g, source) = match any {
+                    AnyCase::Dem(c) => (c.file.gate.clone(), &c.source),
+                    AnyCase::Tfm(t) => (t.file.gate.clone(), &t.source),
+                };
+                let g = g.with_context(|| {
+                    format!("{source}: no [gate] table; add one with `reference = \"reference/<case>/<backend>\"`")
                 })?;
-                let reference = silo_verify::report::load_reference(&g, &c.source)?;
-                let variants: Vec<Case> = std::iter::once(c.clone())
-                    .chain(g.seeds.iter().map(|&s| c.with_seed(s)))
-                    .collect();
+                let reference = silo_verify::report::load_reference(&g, source)?;
                 let mut runs = Vec::new();
-                for v in &variants {
-                    let dir = match up_to_date(&out, v, "native-dem") {
-                        Some(d) if !force => d,
-                        _ => run_case(v, &opts)
-                            .with_context(|| format!("case `{}` ({})", v.name, v.source))?,
-                    };
-                    runs.push(silo_verify::report::load_result(&dir)?);
+                match any {
+                    AnyCase::Dem(c) => {
+                        let variants: Vec<Case> = std::iter::once(c.as_ref().clone())
+                            .chain(g.seeds.iter().map(|&s| c.with_seed(s)))
+                            .collect();
+                        for v in &variants {
+                            let dir = match up_to_date(&out, v, "native-dem") {
+                                Some(d) if !force => d,
+                                _ => run_case(v, &opts)
+                                    .with_context(|| format!("case `{}` ({})", v.name, v.source))?,
+                            };
+                            runs.push(silo_verify::report::load_result(&dir)?);
+                        }
+                    }
+                    AnyCase::Tfm(t) => {
+                        let dir = match up_to_date_any(&out, any, "native-tfm") {
+                            Some(d) if !force => d,
+                            _ => silo_verify::tfm::run::run_tfm_case(t, &opts)
+                                .with_context(|| format!("case `{}` ({})", t.name, t.source))?,
+                        };
+                        runs.push(silo_verify::report::load_result(&dir)?);
+                    }
                 }
+                let c_name = any.name();
                 let ra = silo_verify::report::pool(&runs)?;
                 let cmp = silo_verify::report::compare(&ra, &reference);
                 let checks = silo_verify::report::gate_checks(&cmp, &g);
@@ -402,14 +415,14 @@ fn real_main() -> Result<bool> {
                     println!(
                         "{} {:<8} {}: {:.4} (allowed {:.4})",
                         if k.pass { "PASS" } else { "FAIL" },
-                        c.name,
+                        c_name,
                         k.quantity,
                         k.value,
                         k.allowed
                     );
                     all_pass &= k.pass;
                 }
-                report.push(serde_json::json!({"case": c.name, "reference": g.reference, "comparison": cmp, "checks": checks}));
+                report.push(serde_json::json!({"case": c_name, "reference": g.reference, "comparison": cmp, "checks": checks}));
             }
             silo_verify::output::write_atomic(
                 &out.join(format!(

@@ -21,6 +21,60 @@ pub struct BackendResult {
     pub midplane_speed: Vec<f64>,
     /// Discharge curve: time, mass fraction.
     pub discharge: (Vec<f64>, Vec<f64>),
+    /// Midplane stress of continuum results (`midplane_stress.csv`): bin centres x, z (d)
+    /// and σ_xx, σ_yy, σ_zz, σ_xy, σ_xz, σ_yz (Pa) per bin.
+    pub stress: Option<MidplaneStress>,
+}
+
+/// The midplane stress tensor on the comparison grid.
+#[derive(Clone, Debug)]
+pub struct MidplaneStress {
+    pub x: Vec<f64>,
+    pub z: Vec<f64>,
+    pub sigma: Vec<[f64; 6]>,
+}
+
+const STRESS_COLUMNS: [&str; 8] = [
+    "x_d", "z_d", "sigma_xx", "sigma_yy", "sigma_zz", "sigma_xy", "sigma_xz", "sigma_yz",
+];
+
+fn read_stress(dir: &Path) -> Result<Option<MidplaneStress>> {
+    let p = dir.join("midplane_stress.csv");
+    if !p.is_file() {
+        return Ok(None);
+    }
+    let c = read_csv_columns(&p, &STRESS_COLUMNS)?;
+    let sigma = (0..c[0].len())
+        .map(|i| [c[2][i], c[3][i], c[4][i], c[5][i], c[6][i], c[7][i]])
+        .collect();
+    Ok(Some(MidplaneStress {
+        x: c[0].clone(),
+        z: c[1].clone(),
+        sigma,
+    }))
+}
+
+/// The paper's eq 28 per bin: ‖σ_a − σ_b‖₂ / ‖σ_b‖₂ with the Frobenius norm of the
+/// symmetric tensor (off-diagonal components counted twice); NaN where either side has no
+/// solids or σ_b vanishes.
+pub fn stress_error_map(a: &MidplaneStress, b: &MidplaneStress) -> Vec<f64> {
+    let norm2 = |s: &[f64; 6]| {
+        s[0] * s[0] + s[1] * s[1] + s[2] * s[2] + 2.0 * (s[3] * s[3] + s[4] * s[4] + s[5] * s[5])
+    };
+    a.sigma
+        .iter()
+        .zip(&b.sigma)
+        .map(|(sa, sb)| {
+            let diff: [f64; 6] = std::array::from_fn(|k| sa[k] - sb[k]);
+            let nb = norm2(sb);
+            let e = (norm2(&diff) / nb).sqrt();
+            if nb > 0.0 && e.is_finite() {
+                e
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
 }
 
 fn read_csv_columns(path: &Path, cols: &[&str]) -> Result<Vec<Vec<f64>>> {
@@ -63,7 +117,9 @@ pub fn load_result(dir: &Path) -> Result<BackendResult> {
     )?;
     let mut p = p.into_iter();
     let mut d = d.into_iter();
+    let stress = read_stress(dir)?;
     Ok(BackendResult {
+        stress,
         dir: dir.to_path_buf(),
         summary,
         profile: (p.next().unwrap_or_default(), p.next().unwrap_or_default()),
@@ -101,6 +157,13 @@ pub struct Comparison {
     pub midplane_speed_max_abs_difference: Option<f64>,
     /// Particle-steps per second, a / b (same case; see each summary for cores).
     pub speed_ratio: f64,
+    /// Wall seconds per simulated second, b / a (> 1: a is faster; continuum backends).
+    pub wall_per_simulated_ratio: Option<f64>,
+    /// Eq 28 stress error over the midplane bins where both have solids: max and mean.
+    pub stress_error_max: Option<f64>,
+    pub stress_error_mean: Option<f64>,
+    /// Bin (x, z in d) of the largest stress error.
+    pub stress_error_max_at: Option<[f64; 2]>,
     pub threads_a: f64,
     pub threads_b: f64,
 }
@@ -114,7 +177,40 @@ pub fn compare(a: &BackendResult, b: &BackendResult) -> Comparison {
         num(&b.summary, &["discharge_rate", "value"]),
         num(&b.summary, &["discharge_rate", "stderr"]),
     );
+    let wa = num(&a.summary, &["wall_seconds_per_simulated_second"]);
+    let wb = num(&b.summary, &["wall_seconds_per_simulated_second"]);
+    let err = match (&a.stress, &b.stress) {
+        (Some(sa), Some(sb)) if sa.sigma.len() == sb.sigma.len() => {
+            Some((stress_error_map(sa, sb), sb))
+        }
+        _ => None,
+    };
+    let finite = |e: &Vec<f64>| {
+        e.iter()
+            .copied()
+            .filter(|v| v.is_finite())
+            .collect::<Vec<_>>()
+    };
+    let (emax, emean, eat) = match &err {
+        Some((e, sb)) if !finite(e).is_empty() => {
+            let f = finite(e);
+            let (imax, vmax) = e.iter().enumerate().filter(|(_, v)| v.is_finite()).fold(
+                (0, f64::NEG_INFINITY),
+                |acc, (i, &v)| if v > acc.1 { (i, v) } else { acc },
+            );
+            (
+                Some(vmax),
+                Some(f.iter().sum::<f64>() / f.len() as f64),
+                Some([sb.x[imax], sb.z[imax]]),
+            )
+        }
+        _ => (None, None, None),
+    };
     Comparison {
+        wall_per_simulated_ratio: (wa.is_finite() && wb.is_finite()).then_some(wb / wa),
+        stress_error_max: emax,
+        stress_error_mean: emean,
+        stress_error_max_at: eat,
         case: a.summary["case"].as_str().unwrap_or("?").into(),
         a: a.summary["backend"].as_str().unwrap_or("?").into(),
         b: b.summary["backend"].as_str().unwrap_or("?").into(),
@@ -158,7 +254,10 @@ pub fn write_comparison(
 | discharge rate (g/s) | {:.3} ± {:.3} | {:.3} ± {:.3} | |\n\
 | outlet profile v_z, relative L2 | | | {} |\n\
 | midplane speed, max abs difference (sqrt(g d)) | | | {} |\n\
-| particle-steps/s | {:.3e} ({} threads) | {:.3e} ({} threads) | ratio {:.2} |\n\n\
+| particle-steps/s | {:.3e} ({} threads) | {:.3e} ({} threads) | ratio {:.2} |\n\
+| wall s per simulated s | {:.1} | {:.1} | {} is {} x faster |\n\
+| midplane stress error, eq 28 (max, mean over occupied bins) | | | {} at {}, mean {} |\n\n\
+Models: {} = {}; {} = {}.\n\n\
 Results: `{}` and `{}`. Both went through the same analysis code (silo-verify's observables).\n",
         c.rate_a[0],
         c.rate_a[1],
@@ -178,6 +277,18 @@ Results: `{}` and `{}`. Both went through the same analysis code (silo-verify's 
         num(&b.summary, &["particle_steps_per_second"]),
         c.threads_b,
         c.speed_ratio,
+        num(&a.summary, &["wall_seconds_per_simulated_second"]),
+        num(&b.summary, &["wall_seconds_per_simulated_second"]),
+        c.a,
+        opt(c.wall_per_simulated_ratio),
+        opt(c.stress_error_max),
+        c.stress_error_max_at
+            .map_or("n/a".into(), |p| format!("x = {} d, z = {} d", p[0], p[1])),
+        opt(c.stress_error_mean),
+        c.a,
+        a.summary["model"].as_str().unwrap_or("-"),
+        c.b,
+        b.summary["model"].as_str().unwrap_or("-"),
         a.dir.display(),
         b.dir.display(),
         case = c.case,
@@ -233,8 +344,55 @@ Results: `{}` and `{}`. Both went through the same analysis code (silo-verify's 
         &a.profile,
         &b.profile,
     )?;
+    if let (Some(sa), Some(sb)) = (&a.stress, &b.stress)
+        && sa.sigma.len() == sb.sigma.len()
+    {
+        write_stress_error(dir, &stem, c, sa, sb)?;
+    }
     print!("{md}");
     Ok(dir.join(format!("{stem}.md")))
+}
+
+/// The eq 28 error map as CSV and SVG heat map (`<stem>-stress-error.*`).
+fn write_stress_error(
+    dir: &Path,
+    stem: &str,
+    c: &Comparison,
+    sa: &MidplaneStress,
+    sb: &MidplaneStress,
+) -> Result<()> {
+    let e = stress_error_map(sa, sb);
+    let mut csv = String::from("x_d,z_d,stress_error\n");
+    for ((x, z), v) in sb.x.iter().zip(&sb.z).zip(&e) {
+        csv.push_str(&format!("{x},{z},{v}\n"));
+    }
+    write_atomic(
+        &dir.join(format!("{stem}-stress-error.csv")),
+        csv.as_bytes(),
+    )?;
+    let mut xs: Vec<f64> = sb.x.clone();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    let mut zs: Vec<f64> = sb.z.clone();
+    zs.sort_by(f64::total_cmp);
+    zs.dedup();
+    if xs.len() > 1 && zs.len() > 1 {
+        let (hx, hz) = (0.5 * (xs[1] - xs[0]), 0.5 * (zs[1] - zs[0]));
+        let svg = svg::heat_map(
+            &format!("{}: stress error (eq 28), {} vs {}", c.case, c.a, c.b),
+            "relative error",
+            xs.len(),
+            zs.len(),
+            (xs[0] - hx, xs[xs.len() - 1] + hx),
+            (zs[0] - hz, zs[zs.len() - 1] + hz),
+            &e,
+        );
+        write_atomic(
+            &dir.join(format!("{stem}-stress-error.svg")),
+            svg.as_bytes(),
+        )?;
+    }
+    Ok(())
 }
 
 /// One gated quantity.
@@ -246,8 +404,12 @@ pub struct GateCheck {
     pub pass: bool,
 }
 
-/// Checks `a` against the reference `b` with the gate's tolerances.
+/// Checks `a` against the reference `b` with the gate's tolerances; with a recorded
+/// `known_gap`, checks that the gap has not moved.
 pub fn gate_checks(c: &Comparison, g: &GateSection) -> Vec<GateCheck> {
+    if let Some(k) = &g.known_gap {
+        return known_gap_checks(c, g, k);
+    }
     let sigma = (c.rate_a[1].powi(2) + c.rate_b[1].powi(2)).sqrt();
     let allowed = (g.rate_sigma * sigma).max(g.rate_rel_floor * c.rate_b[0].abs());
     let mut v = vec![GateCheck {
@@ -273,6 +435,36 @@ pub fn gate_checks(c: &Comparison, g: &GateSection) -> Vec<GateCheck> {
         });
     }
     v
+}
+
+fn known_gap_checks(c: &Comparison, g: &GateSection, k: &crate::case::KnownGap) -> Vec<GateCheck> {
+    // the relative difference's standard error from both rates' errors
+    let (a, sa, b, sb) = (c.rate_a[0], c.rate_a[1], c.rate_b[0], c.rate_b[1]);
+    let sigma_rel = (a / b) * ((sa / a).powi(2) + (sb / b).powi(2)).sqrt();
+    let allowed = (g.rate_sigma * sigma_rel).max(g.rate_rel_floor);
+    let moved = (c.rate_relative_difference - k.rate_relative_difference).abs();
+    let l2 = c.profile_relative_l2.unwrap_or(f64::INFINITY);
+    let l2_moved = (l2 - k.profile_l2).abs();
+    vec![
+        GateCheck {
+            quantity: format!(
+                "change of the recorded rate gap ({} - {}) / {} = {:+.3} (now {:+.3})",
+                c.a, c.b, c.b, k.rate_relative_difference, c.rate_relative_difference
+            ),
+            value: moved,
+            allowed,
+            pass: moved <= allowed,
+        },
+        GateCheck {
+            quantity: format!(
+                "change of the recorded outlet profile L2 difference {:.3} (now {:.3})",
+                k.profile_l2, l2
+            ),
+            value: l2_moved,
+            allowed: k.profile_l2_tolerance,
+            pass: l2_moved <= k.profile_l2_tolerance,
+        },
+    ]
 }
 
 /// Several runs of one case (different fill seeds) pooled into one result: the mean rate,
@@ -367,6 +559,7 @@ mod pool_tests {
             profile: (vec![0.5, 1.5], profile),
             midplane_speed: vec![1.0],
             discharge: (vec![], vec![]),
+            stress: None,
         }
     }
 

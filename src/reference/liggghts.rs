@@ -391,7 +391,7 @@ pub fn run_deck(deck: &Deck, timeout: Duration) -> Result<PathBuf> {
     run_deck_with(deck, timeout, 1, &mut |_| {})
 }
 
-fn is_root() -> bool {
+pub(crate) fn is_root() -> bool {
     std::process::Command::new("id")
         .arg("-u")
         .output()

@@ -2,4 +2,5 @@
 //! process, and parse its output into the types the native backends produce.
 
 pub mod liggghts;
+pub mod openfoam;
 pub mod stl;

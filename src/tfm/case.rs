@@ -30,6 +30,10 @@ pub struct TfmCaseFile {
     pub run: RunSection,
     #[serde(default)]
     pub output: TfmOutputSection,
+    /// What only the OpenFOAM driver reads (gas, alphaMinFriction, time step).
+    pub openfoam: Option<crate::reference::openfoam::OpenFoamSection>,
+    /// CI gate of the native solver against a stored reference (`silo-verify gate`).
+    pub gate: Option<crate::case::GateSection>,
 }
 
 /// Table 1 of the paper.

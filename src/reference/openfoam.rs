@@ -1,0 +1,1678 @@
+//! OpenFOAM v1912 `twoPhaseEulerFoam` reference driver: writes the continuum silo of any
+//! `tfm-silo` case as an OpenFOAM case, runs it as child processes with a timeout and logs,
+//! parses the function-object output and the ASCII time directories, and hands the cells
+//! to the same result writer and comparison-grid sampler as the native two-fluid solver
+//! (`tfm::run::write_continuum_result`).
+//!
+//! Sources read for the keywords and model forms (OpenFOAM-v1912 / openfoam.com sources,
+//! `src/phaseSystemModels/twoPhaseEuler/phaseCompressibleTurbulenceModels/kineticTheoryModels`,
+//! and the `twoPhaseEulerFoam/laminar/fluidisedBed` tutorial): the granular pressure
+//! `Lun` is ρ α Θ (1 + 2(1+e) α g0); the radial model `SinclairJackson` is
+//! g0 = 1 / (1 − (min(α, alphaMinFriction)/alphaMax)^{1/3}) (capped at alphaMinFriction);
+//! `Schaeffer` is P_f = 10^24 Pa (α − alphaMinFriction)^10 with ν_f = P_f sin φ / (2 ρ √I2D);
+//! `JohnsonJackson` is P_f = Fr (α − αmin)^η / (αmax − α)^p; the stress is
+//! ρ [2 ν_t D + (λ − 2/3 ν_t) tr D I] with λ = 4/3 α² d g0 (1+e) √(Θ/π), and ν_t (kinetic
+//! plus frictional) clamped at `maxNut`.
+
+use crate::analysis::fields::CellSample;
+use crate::tfm::case::{FrictionKind, TfmCase};
+use crate::tfm::run::{ComparisonGrids, ContinuumRun, total_stress, write_continuum_result};
+use crate::tfm::solver::ThetaModel;
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// The OpenFOAM installation the Debian package provides.
+pub const WM_PROJECT_DIR: &str = "/usr/share/openfoam";
+
+/// The gas OpenFOAM needs as the continuous phase.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Gas {
+    /// Air at 300 K and 1 bar: ρ = 1.177 kg/m³, μ = 1.846e-5 Pa s.
+    Air,
+    /// ρ and μ 1/100 of air's, to approach the paper's dry model.
+    NearlyInert,
+}
+
+impl Gas {
+    /// (density kg/m³, dynamic viscosity Pa s).
+    pub fn properties(self) -> (f64, f64) {
+        match self {
+            Gas::Air => (1.177, 1.846e-5),
+            Gas::NearlyInert => (1.177e-2, 1.846e-7),
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Gas::Air => "air",
+            Gas::NearlyInert => "nearly-inert",
+        }
+    }
+}
+
+/// `[openfoam]` of a `tfm-silo` case: what only the OpenFOAM driver reads.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpenFoamSection {
+    #[serde(default = "air")]
+    pub gas: Gas,
+    /// `alphaMinFriction`; default per model (see [`settings_for`]).
+    pub alpha_min_friction: Option<f64>,
+    /// First time step, s.
+    #[serde(default = "dt0")]
+    pub dt_initial: f64,
+    /// `maxCo` of the adaptive time step.
+    #[serde(default = "max_co")]
+    pub max_courant: f64,
+    /// `maxIter` of the gas/solids energy solves (uncapped they dominate the run time).
+    #[serde(default = "energy_iters")]
+    pub energy_max_iter: usize,
+}
+
+impl Default for OpenFoamSection {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
+    }
+}
+
+fn air() -> Gas {
+    Gas::Air
+}
+fn dt0() -> f64 {
+    1e-4
+}
+fn max_co() -> f64 {
+    0.2
+}
+fn energy_iters() -> usize {
+    2
+}
+
+/// Every native TFM parameter and the OpenFOAM keyword it becomes (the README shows the
+/// same table): (native key, OpenFOAM file and keyword, note).
+pub const MAPPING: &[(&str, &str, &str)] = &[
+    (
+        "material.density",
+        "thermophysicalProperties.particles: equationOfState/rho",
+        "rhoConst",
+    ),
+    (
+        "material.diameter_mm",
+        "phaseProperties: particles/constantCoeffs/d",
+        "in m",
+    ),
+    (
+        "material.restitution",
+        "turbulenceProperties.particles: kineticTheoryCoeffs/e",
+        "",
+    ),
+    (
+        "material.nu_max",
+        "kineticTheoryCoeffs/alphaMax; phaseProperties: particles/alphaMax",
+        "g0 of SinclairJackson diverges there (native: Lun-Savage g0, the same form)",
+    ),
+    (
+        "material.internal_friction_deg",
+        "<frictionalStressModel>Coeffs/phi",
+        "degrees",
+    ),
+    ("material.gravity", "constant/g", "(0 0 -g)"),
+    (
+        "walls.specularity",
+        "0/U.particles JohnsonJacksonParticleSlip/specularityCoefficient; 0/Theta.particles JohnsonJacksonParticleTheta/specularityCoefficient",
+        "side walls and both faces of the plate",
+    ),
+    (
+        "walls.restitution",
+        "0/Theta.particles JohnsonJacksonParticleTheta/restitutionCoefficient",
+        "",
+    ),
+    (
+        "walls.friction_deg",
+        "none",
+        "OpenFOAM's Johnson-Jackson slip has no Coulomb (frictional) wall term: not mapped",
+    ),
+    (
+        "model.granular_energy = pde | algebraic",
+        "kineticTheoryCoeffs/equilibrium off | on",
+        "none (CSS) has no OpenFOAM equivalent",
+    ),
+    (
+        "kinetic theory (Lun et al. as MFIX)",
+        "granularPressureModel Lun; radialModel SinclairJackson; viscosityModel Gidaspow; conductivityModel Gidaspow",
+        "pressure and g0 forms equal the native ones; no OpenFOAM viscosity or conductivity model is MFIX's Lun form: Gidaspow is the nearest",
+    ),
+    (
+        "model.friction = schaeffer",
+        "frictionalStressModel Schaeffer",
+        "10^24 Pa (α − alphaMinFriction)^10; native: (ν − ν_max)^10",
+    ),
+    (
+        "schaeffer.prefactor_pa",
+        "none (hard-coded 1e24 Pa)",
+        "only 1e24 is accepted",
+    ),
+    (
+        "model.friction = srivastava-sundaresan",
+        "frictionalStressModel JohnsonJackson",
+        "nearest model, labelled JohnsonJackson: no strain-rate-fluctuation ζ, no dilation n",
+    ),
+    (
+        "srivastava_sundaresan.fr_pa, r, s, nu_min",
+        "JohnsonJacksonCoeffs/Fr, eta, p; alphaMinFriction",
+        "",
+    ),
+    (
+        "model.friction = css",
+        "frictionalStressModel JohnsonJacksonSchaeffer (on kinetic theory)",
+        "nearest model, labelled JohnsonJacksonSchaeffer (Fr 0.05, eta 2, p 5); CSS itself has no OpenFOAM equivalent",
+    ),
+    (
+        "numerics.mu_max",
+        "kineticTheoryCoeffs/maxNut = mu_max / rho_s",
+        "OpenFOAM caps the kinetic plus frictional kinematic viscosity; native caps the frictional one",
+    ),
+    (
+        "numerics.dt_max",
+        "controlDict/maxDeltaT",
+        "adjustTimeStep yes, maxCo from openfoam.max_courant",
+    ),
+    (
+        "numerics.theta_min, g0_cap_fraction, nu_void, slip_floor, cfl, outer_*",
+        "none",
+        "native solver numerics; OpenFOAM caps g0 at alphaMinFriction instead",
+    ),
+    (
+        "initial.solid_fraction, fill_height",
+        "setFields boxToCell alpha.particles",
+        "",
+    ),
+    (
+        "initial.theta",
+        "0/Theta.particles internalField",
+        "times d g, m²/s²",
+    ),
+    (
+        "geometry.*",
+        "blockMeshDict (two blocks: the silo and the region below), topoSet + createBaffles (the plate as wall baffles, the orifice open)",
+        "the same cells as the native grid",
+    ),
+    (
+        "run.max_time",
+        "controlDict/endTime",
+        "the driver stops the run at run.stop_fraction",
+    ),
+    (
+        "run.sample_interval",
+        "controlDict/writeInterval",
+        "ASCII time directories",
+    ),
+    (
+        "(none: dry model)",
+        "the gas phase `air`",
+        "openfoam.gas = air (1.177 kg/m³, 1.846e-5 Pa s) or nearly-inert (1/100 of both); GidaspowErgunWenYu drag",
+    ),
+];
+
+/// The resolved OpenFOAM settings of a case.
+#[derive(Clone, Debug, Serialize)]
+pub struct FoamSettings {
+    pub gas: Gas,
+    pub alpha_min_friction: f64,
+    /// OpenFOAM's frictional model name.
+    pub friction_model: &'static str,
+    /// `(Fr Pa, eta, p)` of the Johnson-Jackson forms.
+    pub jj: (f64, f64, f64),
+    /// What the result is labelled: the model OpenFOAM ran.
+    pub label: String,
+    pub equilibrium: bool,
+    pub max_nut: f64,
+    pub section: OpenFoamSection,
+}
+
+fn bad(case: &TfmCase, key: &str, what: &str, fix: &str) -> anyhow::Error {
+    anyhow::anyhow!(
+        "{}: `{key}`: {what} for the OpenFOAM driver; fix: {fix}",
+        case.source
+    )
+}
+
+/// The mapping of a case onto OpenFOAM, with an error naming the key where none exists;
+/// `gas` overrides `openfoam.gas`.
+pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
+    let mut sec = case.file.openfoam.clone().unwrap_or_default();
+    if let Some(g) = gas {
+        sec.gas = g;
+    }
+    let nu_max = case.file.material.nu_max;
+    let (friction_model, default_min, jj, label) = match case.file.model.friction {
+        FrictionKind::Schaeffer => {
+            let a = case
+                .file
+                .schaeffer
+                .as_ref()
+                .map_or(1e24, |s| s.prefactor_pa);
+            if (a - 1e24).abs() > 1e12 {
+                return Err(bad(
+                    case,
+                    "schaeffer.prefactor_pa",
+                    "OpenFOAM's Schaeffer model hard-codes 1e24 Pa",
+                    "use 1e24 or run native-tfm only",
+                ));
+            }
+            // Frictional stress from the initial fill fraction on: friction exactly at
+            // nu_max would leave OpenFOAM's bed to g0 alone, which it caps at
+            // alphaMinFriction (see the module docs and the README).
+            (
+                "Schaeffer",
+                case.file.initial.solid_fraction,
+                (0.05, 2.0, 5.0),
+                "Schaeffer",
+            )
+        }
+        FrictionKind::SrivastavaSundaresan => {
+            let s = case
+                .file
+                .srivastava_sundaresan
+                .as_ref()
+                .context("srivastava_sundaresan table")?;
+            (
+                "JohnsonJackson",
+                s.nu_min,
+                (s.fr_pa, s.r, s.s),
+                "JohnsonJackson (OpenFOAM's nearest to Srivastava-Sundaresan)",
+            )
+        }
+        FrictionKind::Css => (
+            "JohnsonJacksonSchaeffer",
+            0.5,
+            (0.05, 2.0, 5.0),
+            "JohnsonJacksonSchaeffer on kinetic theory (OpenFOAM has no CSS model)",
+        ),
+        FrictionKind::KineticOnly => ("none", nu_max - 0.01, (0.05, 2.0, 5.0), "kinetic theory"),
+    };
+    let amin = sec.alpha_min_friction.unwrap_or(default_min);
+    if !(0.3..nu_max).contains(&amin) {
+        return Err(bad(
+            case,
+            "openfoam.alpha_min_friction",
+            &format!("{amin} is not in [0.3, material.nu_max = {nu_max})"),
+            "choose a value below nu_max (OpenFOAM caps g0 there)",
+        ));
+    }
+    if sec.dt_initial <= 0.0 || !(1e-3..=1.0).contains(&sec.max_courant) {
+        return Err(bad(
+            case,
+            "openfoam.dt_initial / openfoam.max_courant",
+            "non-positive time step or Courant number outside [0.001, 1]",
+            "use e.g. dt_initial = 1e-4, max_courant = 0.2",
+        ));
+    }
+    let equilibrium = match case.file.model.granular_energy {
+        ThetaModel::Pde => false,
+        ThetaModel::Algebraic => true,
+        ThetaModel::None => true, // CSS runs on kinetic theory in OpenFOAM (label says so)
+    };
+    Ok(FoamSettings {
+        gas: sec.gas,
+        alpha_min_friction: amin,
+        friction_model,
+        jj,
+        label: format!(
+            "{label} (OpenFOAM kineticTheory, alphaMinFriction {amin}, Theta {}; gas {})",
+            if equilibrium {
+                "algebraic"
+            } else {
+                "transport"
+            },
+            sec.gas.name()
+        ),
+        equilibrium,
+        max_nut: case.numerics.mu_max / case.file.material.density,
+        section: sec,
+    })
+}
+
+fn header(class: &str, location: &str, object: &str) -> String {
+    format!(
+        "FoamFile\n{{\n    version 2.0;\n    format ascii;\n    class {class};\n    location \"{location}\";\n    object {object};\n}}\n// written by silo-verify {}\n\n",
+        env!("CARGO_PKG_VERSION")
+    )
+}
+
+/// Mesh extents in particle diameters.
+struct Extents {
+    w: [f64; 2],
+    below: f64,
+    top: f64,
+    n: [usize; 2],
+    n_below: usize,
+    n_above: usize,
+    /// Orifice box in x and y, d.
+    orifice: [[f64; 2]; 2],
+}
+
+fn extents(case: &TfmCase) -> Extents {
+    let g = &case.file.geometry;
+    let top = g.height + g.headspace;
+    let half = 0.5 * g.orifice;
+    let c = [0.5 * g.width[0], 0.5 * g.width[1]];
+    Extents {
+        w: g.width,
+        below: g.below,
+        top,
+        n: [
+            (g.width[0] / g.dx).round() as usize,
+            (g.width[1] / g.dx).round() as usize,
+        ],
+        n_below: (g.below / g.dz_below).round() as usize,
+        n_above: (top / g.dz).round() as usize,
+        orifice: [[c[0] - half, c[0] + half], [c[1] - half, c[1] + half]],
+    }
+}
+
+fn block_mesh_dict(case: &TfmCase, e: &Extents) -> String {
+    let mut s = header("dictionary", "system", "blockMeshDict");
+    let _ = writeln!(s, "scale {};\n\nvertices\n(", case.d);
+    for z in [-e.below, 0.0, e.top] {
+        for (x, y) in [(0.0, 0.0), (e.w[0], 0.0), (e.w[0], e.w[1]), (0.0, e.w[1])] {
+            let _ = writeln!(s, "    ({x} {y} {z})");
+        }
+    }
+    let _ = writeln!(
+        s,
+        ");\n\nblocks\n(\n    hex (0 1 2 3 4 5 6 7) ({} {} {}) simpleGrading (1 1 1)\n    hex (4 5 6 7 8 9 10 11) ({} {} {}) simpleGrading (1 1 1)\n);\n",
+        e.n[0], e.n[1], e.n_below, e.n[0], e.n[1], e.n_above
+    );
+    let side_x = "        (0 4 7 3)\n        (1 2 6 5)\n        (4 8 11 7)\n        (5 6 10 9)\n";
+    let side_y = "        (0 1 5 4)\n        (3 7 6 2)\n        (4 5 9 8)\n        (7 11 10 6)\n";
+    s.push_str("boundary\n(\n    walls\n    {\n        type wall;\n        faces\n        (\n");
+    s.push_str(side_x);
+    s.push_str(side_y);
+    s.push_str("        );\n    }\n");
+    s.push_str("    outlet\n    {\n        type patch;\n        faces ((0 3 2 1));\n    }\n");
+    s.push_str(
+        "    atmosphere\n    {\n        type patch;\n        faces ((8 9 10 11));\n    }\n);\n",
+    );
+    s
+}
+
+fn topo_set_dict(case: &TfmCase, e: &Extents) -> String {
+    let d = case.d;
+    let eps = 0.01 * d;
+    let m = |v: f64| v * d;
+    let (ox, oy) = (e.orifice[0], e.orifice[1]);
+    let mut s = header("dictionary", "system", "topoSetDict");
+    let _ = write!(
+        s,
+        "actions\n(\n\
+    {{ name plateFaces; type faceSet; action new; source boxToFace; box ({} {} {}) ({} {} {}); }}\n\
+    {{ name plateFaces; type faceSet; action subtract; source boxToFace; box ({} {} {}) ({} {} {}); }}\n\
+    {{ name plate; type faceZoneSet; action new; source setToFaceZone; faceSet plateFaces; }}\n\
+    {{ name orificeFaces; type faceSet; action new; source boxToFace; box ({} {} {}) ({} {} {}); }}\n\
+    {{ name orifice; type faceZoneSet; action new; source setToFaceZone; faceSet orificeFaces; }}\n\
+    {{ name siloCells; type cellSet; action new; source boxToCell; box ({} {} {}) ({} {} {}); }}\n\
+    {{ name silo; type cellZoneSet; action new; source setToCellZone; set siloCells; }}\n\
+);\n",
+        -d,
+        -d,
+        -eps,
+        m(e.w[0] + 1.0),
+        m(e.w[1] + 1.0),
+        eps,
+        m(ox[0]),
+        m(oy[0]),
+        -eps,
+        m(ox[1]),
+        m(oy[1]),
+        eps,
+        m(ox[0]),
+        m(oy[0]),
+        -eps,
+        m(ox[1]),
+        m(oy[1]),
+        eps,
+        -d,
+        -d,
+        0.0,
+        m(e.w[0] + 1.0),
+        m(e.w[1] + 1.0),
+        m(e.top + 1.0),
+    );
+    s
+}
+
+fn create_baffles_dict() -> String {
+    let mut s = header("dictionary", "system", "createBafflesDict");
+    s.push_str(
+        "internalFacesOnly true;\n\nbaffles\n{\n    plate\n    {\n        type faceZone;\n        zoneName plate;\n        patches\n        {\n            master { name plateTop; type wall; }\n            slave { name plateBottom; type wall; }\n        }\n    }\n}\n",
+    );
+    s
+}
+
+fn set_fields_dict(case: &TfmCase) -> String {
+    let d = case.d;
+    let nu = case.file.initial.solid_fraction;
+    let h = case.file.initial.fill_height * d;
+    let mut s = header("dictionary", "system", "setFieldsDict");
+    let _ = write!(
+        s,
+        "defaultFieldValues\n(\n    volScalarFieldValue alpha.air 1\n    volScalarFieldValue alpha.particles 0\n);\n\nregions\n(\n    boxToCell\n    {{\n        box ({} {} 0) ({} {} {h});\n        fieldValues\n        (\n            volScalarFieldValue alpha.air {}\n            volScalarFieldValue alpha.particles {nu}\n        );\n    }}\n);\n",
+        -d,
+        -d,
+        (case.file.geometry.width[0] + 1.0) * d,
+        (case.file.geometry.width[1] + 1.0) * d,
+        1.0 - nu,
+    );
+    s
+}
+
+/// A `0/` field: internal value and one entry per patch group.
+fn field(
+    class: &str,
+    name: &str,
+    dims: &str,
+    internal: &str,
+    patches: &[(&str, String)],
+) -> String {
+    let mut s = header(class, "0", name);
+    let _ = writeln!(
+        s,
+        "dimensions {dims};\n\ninternalField {internal};\n\nboundaryField\n{{"
+    );
+    for (p, body) in patches {
+        let _ = writeln!(s, "    {p}\n    {{\n{body}    }}");
+    }
+    s.push_str("}\n");
+    s
+}
+
+const WALLS: &str = "\"(walls|plateTop|plateBottom)\"";
+
+fn zero_fields(
+    case: &TfmCase,
+    set: &FoamSettings,
+    p_top: f64,
+    p_out: f64,
+) -> Vec<(String, String)> {
+    let w = &case.file.walls;
+    let theta0 = case.file.initial.theta * case.d * case.file.material.gravity;
+    let zg = "        type zeroGradient;\n".to_string();
+    let calc = |v: &str| format!("        type calculated;\n        value uniform {v};\n");
+    let inlet_outlet = |phi: &str, v: &str| {
+        format!(
+            "        type inletOutlet;\n        phi {phi};\n        inletValue uniform {v};\n        value uniform {v};\n"
+        )
+    };
+    let vol_s = "volScalarField";
+    let mut out = Vec::new();
+    let alpha_patches = |phase: &str, open: &str| {
+        vec![
+            (WALLS, zg.clone()),
+            ("outlet", inlet_outlet(&format!("phi.{phase}"), open)),
+            ("atmosphere", inlet_outlet(&format!("phi.{phase}"), open)),
+        ]
+    };
+    out.push((
+        "alpha.particles".into(),
+        field(
+            vol_s,
+            "alpha.particles",
+            "[0 0 0 0 0 0 0]",
+            "uniform 0",
+            &alpha_patches("particles", "0"),
+        ),
+    ));
+    out.push((
+        "alpha.air".into(),
+        field(
+            vol_s,
+            "alpha.air",
+            "[0 0 0 0 0 0 0]",
+            "uniform 1",
+            &alpha_patches("air", "1"),
+        ),
+    ));
+    out.push((
+        "U.particles".into(),
+        field(
+            "volVectorField",
+            "U.particles",
+            "[0 1 -1 0 0 0 0]",
+            "uniform (0 0 0)",
+            &[
+                (
+                    WALLS,
+                    format!(
+                        "        type JohnsonJacksonParticleSlip;\n        specularityCoefficient {};\n        value uniform (0 0 0);\n",
+                        w.specularity
+                    ),
+                ),
+                ("outlet", inlet_outlet("phi.particles", "(0 0 0)")),
+                ("atmosphere", "        type slip;\n".into()),
+            ],
+        ),
+    ));
+    let piov = "        type pressureInletOutletVelocity;\n        phi phi.air;\n        value uniform (0 0 0);\n".to_string();
+    out.push((
+        "U.air".into(),
+        field(
+            "volVectorField",
+            "U.air",
+            "[0 1 -1 0 0 0 0]",
+            "uniform (0 0 0)",
+            &[
+                (WALLS, "        type noSlip;\n".into()),
+                ("outlet", piov.clone()),
+                ("atmosphere", piov),
+            ],
+        ),
+    ));
+    out.push((
+        "Theta.particles".into(),
+        field(
+            vol_s,
+            "Theta.particles",
+            "[0 2 -2 0 0 0 0]",
+            &format!("uniform {theta0}"),
+            &[
+                (
+                    WALLS,
+                    format!(
+                        "        type JohnsonJacksonParticleTheta;\n        restitutionCoefficient {};\n        specularityCoefficient {};\n        value uniform {theta0};\n",
+                        w.restitution, w.specularity
+                    ),
+                ),
+                ("outlet", zg.clone()),
+                ("atmosphere", zg.clone()),
+            ],
+        ),
+    ));
+    for phase in ["air", "particles"] {
+        let t = format!("T.{phase}");
+        out.push((
+            t.clone(),
+            field(
+                vol_s,
+                &t,
+                "[0 0 0 1 0 0 0]",
+                "uniform 300",
+                &[
+                    (WALLS, zg.clone()),
+                    ("outlet", inlet_outlet(&format!("phi.{phase}"), "300")),
+                    ("atmosphere", inlet_outlet(&format!("phi.{phase}"), "300")),
+                ],
+            ),
+        ));
+    }
+    for (name, dims) in [
+        ("nut.particles", "[0 2 -1 0 0 0 0]"),
+        ("nut.air", "[0 2 -1 0 0 0 0]"),
+        ("alphat.particles", "[1 -1 -1 0 0 0 0]"),
+        ("alphat.air", "[1 -1 -1 0 0 0 0]"),
+    ] {
+        out.push((
+            name.into(),
+            field(
+                vol_s,
+                name,
+                dims,
+                "uniform 0",
+                &[(WALLS, calc("0")), ("\"(outlet|atmosphere)\"", calc("0"))],
+            ),
+        ));
+    }
+    out.push((
+        "p".into(),
+        field(
+            vol_s,
+            "p",
+            "[1 -1 -2 0 0 0 0]",
+            &format!("uniform {p_top}"),
+            &[
+                (WALLS, calc(&p_top.to_string())),
+                ("\"(outlet|atmosphere)\"", calc(&p_top.to_string())),
+            ],
+        ),
+    ));
+    let prgh = |p: f64| {
+        format!("        type prghPressure;\n        p uniform {p};\n        value uniform {p};\n")
+    };
+    out.push((
+        "p_rgh".into(),
+        field(
+            vol_s,
+            "p_rgh",
+            "[1 -1 -2 0 0 0 0]",
+            &format!("uniform {p_top}"),
+            &[
+                (
+                    WALLS,
+                    format!("        type fixedFluxPressure;\n        value uniform {p_top};\n"),
+                ),
+                ("outlet", prgh(p_out)),
+                ("atmosphere", prgh(p_top)),
+            ],
+        ),
+    ));
+    let _ = set;
+    out
+}
+
+fn phase_properties(case: &TfmCase, set: &FoamSettings) -> String {
+    let mut s = header("dictionary", "constant", "phaseProperties");
+    let _ = write!(
+        s,
+        "phases (particles air);\n\nparticles\n{{\n    diameterModel constant;\n    constantCoeffs {{ d {}; }}\n    alphaMax {};\n    residualAlpha 1e-6;\n}}\n\nair\n{{\n    diameterModel constant;\n    constantCoeffs {{ d 1; }}\n    residualAlpha 0;\n}}\n\n\
+blending {{ default {{ type none; continuousPhase air; }} }}\n\nsigma ((particles and air) 0);\n\naspectRatio ();\n\n\
+drag\n(\n    (particles in air)\n    {{\n        type GidaspowErgunWenYu;\n        residualRe 1e-3;\n        swarmCorrection {{ type none; }}\n    }}\n);\n\n\
+virtualMass\n(\n    (particles in air)\n    {{\n        type constantCoefficient;\n        Cvm 0.5;\n    }}\n);\n\n\
+heatTransfer\n(\n    (particles in air)\n    {{\n        type RanzMarshall;\n        residualAlpha 1e-3;\n    }}\n);\n\n\
+lift ();\n\nwallLubrication ();\n\nturbulentDispersion ();\n\npMin 10000;\n",
+        case.d, case.file.material.nu_max
+    );
+    let _ = set;
+    s
+}
+
+fn thermo(object: &str, rho: f64, mu: f64, cp: f64, mol_weight: f64) -> String {
+    let mut s = header("dictionary", "constant", object);
+    let _ = write!(
+        s,
+        "thermoType\n{{\n    type heRhoThermo;\n    mixture pureMixture;\n    transport const;\n    thermo hConst;\n    equationOfState rhoConst;\n    specie specie;\n    energy sensibleInternalEnergy;\n}}\n\n\
+mixture\n{{\n    specie {{ molWeight {mol_weight}; }}\n    equationOfState {{ rho {rho}; }}\n    thermodynamics {{ Cp {cp}; Hf 0; }}\n    transport {{ mu {mu}; Pr 0.7; }}\n}}\n"
+    );
+    s
+}
+
+fn turbulence_particles(case: &TfmCase, set: &FoamSettings) -> String {
+    let m = &case.file.material;
+    let (fr, eta, p) = set.jj;
+    let mut s = header("dictionary", "constant", "turbulenceProperties.particles");
+    let _ = write!(
+        s,
+        "simulationType RAS;\n\nRAS\n{{\n    RASModel kineticTheory;\n    turbulence on;\n    printCoeffs on;\n\n    kineticTheoryCoeffs\n    {{\n\
+        equilibrium {};\n        e {};\n        alphaMax {};\n        alphaMinFriction {};\n        residualAlpha 1e-6;\n        maxNut {};\n\
+        viscosityModel Gidaspow;\n        conductivityModel Gidaspow;\n        granularPressureModel Lun;\n        frictionalStressModel {};\n        radialModel SinclairJackson;\n\
+        SchaefferCoeffs {{ phi {}; }}\n\
+        JohnsonJacksonCoeffs {{ Fr {fr}; eta {eta}; p {p}; phi {}; alphaDeltaMin 0.05; }}\n\
+        JohnsonJacksonSchaefferCoeffs {{ Fr {fr}; eta {eta}; p {p}; phi {}; alphaDeltaMin 0.05; }}\n    }}\n}}\n",
+        if set.equilibrium { "on" } else { "off" },
+        m.restitution,
+        m.nu_max,
+        set.alpha_min_friction,
+        set.max_nut,
+        set.friction_model,
+        m.internal_friction_deg,
+        m.internal_friction_deg,
+        m.internal_friction_deg,
+    );
+    s
+}
+
+fn control_dict(case: &TfmCase, set: &FoamSettings) -> String {
+    let r = &case.file.run;
+    let mut s = header("dictionary", "system", "controlDict");
+    let _ = write!(
+        s,
+        "application twoPhaseEulerFoam;\nstartFrom startTime;\nstartTime 0;\nstopAt endTime;\nendTime {};\n\
+deltaT {};\nwriteControl adjustableRunTime;\nwriteInterval {};\npurgeWrite 0;\nwriteFormat ascii;\nwritePrecision 8;\n\
+writeCompression off;\ntimeFormat general;\ntimePrecision 8;\nrunTimeModifiable on;\nadjustTimeStep yes;\nmaxCo {};\nmaxDeltaT {};\n\n\
+functions\n{{\n\
+    siloMass\n    {{\n        type volFieldValue;\n        libs (fieldFunctionObjects);\n        writeControl timeStep;\n        writeInterval 1;\n        log false;\n        writeFields false;\n        regionType cellZone;\n        name silo;\n        operation volIntegrate;\n        fields (alpha.particles);\n    }}\n\
+    orificeFlow\n    {{\n        type surfaceFieldValue;\n        libs (fieldFunctionObjects);\n        writeControl timeStep;\n        writeInterval 1;\n        log false;\n        writeFields false;\n        regionType faceZone;\n        name orifice;\n        operation sum;\n        fields (alphaRhoPhi.particles);\n    }}\n\
+    gradU\n    {{\n        type grad;\n        libs (fieldFunctionObjects);\n        field U.particles;\n        executeControl writeTime;\n        writeControl writeTime;\n        log false;\n    }}\n}}\n",
+        r.max_time,
+        set.section.dt_initial,
+        r.sample_interval,
+        set.section.max_courant,
+        case.numerics.dt_max,
+    );
+    s
+}
+
+fn fv_schemes() -> String {
+    let mut s = header("dictionary", "system", "fvSchemes");
+    s.push_str(
+        "ddtSchemes { default Euler; }\n\ngradSchemes { default Gauss linear; }\n\n\
+divSchemes\n{\n    default Gauss linear;\n    \"div\\(phi,alpha.*\\)\" Gauss vanLeer;\n    \"div\\(phir,alpha.*\\)\" Gauss vanLeer;\n\
+    \"div\\(alphaRhoPhi.*,U.*\\)\" Gauss limitedLinearV 1;\n    \"div\\(phi.*,U.*\\)\" Gauss limitedLinearV 1;\n\
+    \"div\\(alphaRhoPhi.*,(h|e).*\\)\" Gauss limitedLinear 1;\n    \"div\\(alphaRhoPhi.*,K.*\\)\" Gauss limitedLinear 1;\n\
+    \"div\\(alphaPhi.*,p\\)\" Gauss limitedLinear 1;\n    \"div\\(alphaRhoPhi.*,Theta.*\\)\" Gauss limitedLinear 1;\n}\n\n\
+laplacianSchemes { default Gauss linear uncorrected; bounded Gauss linear uncorrected; }\n\n\
+interpolationSchemes { default linear; }\n\nsnGradSchemes { default uncorrected; bounded uncorrected; }\n",
+    );
+    s
+}
+
+fn fv_solution(set: &FoamSettings) -> String {
+    let mut s = header("dictionary", "system", "fvSolution");
+    let _ = write!(
+        s,
+        "solvers\n{{\n\
+    \"alpha.*\"\n    {{\n        nAlphaCorr 1;\n        nAlphaSubCycles 2;\n        smoothLimiter 0.1;\n        implicitPhasePressure yes;\n        solver smoothSolver;\n        smoother symGaussSeidel;\n        tolerance 1e-9;\n        relTol 0;\n        minIter 1;\n    }}\n\
+    p_rgh\n    {{\n        solver GAMG;\n        smoother DIC;\n        tolerance 1e-8;\n        relTol 0;\n    }}\n\
+    p_rghFinal\n    {{\n        $p_rgh;\n        relTol 0;\n    }}\n\
+    \"U.*\"\n    {{\n        solver smoothSolver;\n        smoother symGaussSeidel;\n        tolerance 1e-5;\n        relTol 0;\n        minIter 1;\n    }}\n\
+    \"(h|e).*\"\n    {{\n        solver smoothSolver;\n        smoother symGaussSeidel;\n        tolerance 1e-6;\n        relTol 0;\n        minIter 1;\n        maxIter {};\n    }}\n\
+    \"Theta.*\"\n    {{\n        solver smoothSolver;\n        smoother symGaussSeidel;\n        tolerance 1e-6;\n        relTol 0;\n        minIter 1;\n    }}\n}}\n\n\
+PIMPLE\n{{\n    nOuterCorrectors 3;\n    nCorrectors 1;\n    nNonOrthogonalCorrectors 0;\n    nEnergyCorrectors 1;\n}}\n\n\
+relaxationFactors {{ equations {{ \".*\" 1; }} }}\n",
+        set.section.energy_max_iter
+    );
+    s
+}
+
+fn decompose_par_dict(ranks: usize) -> String {
+    let mut s = header("dictionary", "system", "decomposeParDict");
+    let _ = write!(
+        s,
+        "numberOfSubdomains {ranks};\nmethod simple;\nsimpleCoeffs\n{{\n    n (1 1 {ranks});\n    delta 0.001;\n}}\n"
+    );
+    s
+}
+
+/// Writes the OpenFOAM case of `case` into `dir` (replaced if present). `0/` is written
+/// as `0.orig` and copied to `0` by the runner after createBaffles.
+pub fn write_case(case: &TfmCase, set: &FoamSettings, dir: &Path, ranks: usize) -> Result<()> {
+    if dir.exists() {
+        std::fs::remove_dir_all(dir)?;
+    }
+    for sub in ["0.orig", "constant", "system"] {
+        std::fs::create_dir_all(dir.join(sub))?;
+    }
+    let e = extents(case);
+    let g = case.file.material.gravity;
+    let (rho_g, mu_g) = set.gas.properties();
+    let p_top = 1e5;
+    let p_out = p_top + rho_g * g * (e.top + e.below) * case.d;
+    let files: Vec<(String, String)> = vec![
+        ("system/blockMeshDict".into(), block_mesh_dict(case, &e)),
+        ("system/topoSetDict".into(), topo_set_dict(case, &e)),
+        ("system/createBafflesDict".into(), create_baffles_dict()),
+        ("system/setFieldsDict".into(), set_fields_dict(case)),
+        ("system/controlDict".into(), control_dict(case, set)),
+        ("system/fvSchemes".into(), fv_schemes()),
+        ("system/fvSolution".into(), fv_solution(set)),
+        (
+            "system/decomposeParDict".into(),
+            decompose_par_dict(ranks.max(1)),
+        ),
+        (
+            "constant/phaseProperties".into(),
+            phase_properties(case, set),
+        ),
+        (
+            "constant/thermophysicalProperties.particles".into(),
+            thermo(
+                "thermophysicalProperties.particles",
+                case.file.material.density,
+                0.0,
+                6000.0,
+                100.0,
+            ),
+        ),
+        (
+            "constant/thermophysicalProperties.air".into(),
+            // ρ c_p kept at air's so the (irrelevant) energy equation stays well posed
+            thermo(
+                "thermophysicalProperties.air",
+                rho_g,
+                mu_g,
+                1007.0 * 1.177 / rho_g,
+                28.9,
+            ),
+        ),
+        (
+            "constant/turbulenceProperties.particles".into(),
+            turbulence_particles(case, set),
+        ),
+        (
+            "constant/turbulenceProperties.air".into(),
+            header("dictionary", "constant", "turbulenceProperties.air")
+                + "simulationType laminar;\n",
+        ),
+        (
+            "constant/g".into(),
+            header("uniformDimensionedVectorField", "constant", "g")
+                + &format!("dimensions [0 1 -2 0 0 0 0];\nvalue (0 0 {});\n", -g),
+        ),
+        ("case.foam".into(), String::new()),
+    ];
+    for (name, text) in files {
+        std::fs::write(dir.join(&name), text).with_context(|| format!("writing {name}"))?;
+    }
+    for (name, text) in zero_fields(case, set, p_top, p_out) {
+        std::fs::write(dir.join("0.orig").join(&name), text)?;
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------------
+// Running
+// ---------------------------------------------------------------------------------------
+
+/// The OpenFOAM tools the driver runs, checked before anything is written.
+const TOOLS: [&str; 5] = [
+    "blockMesh",
+    "topoSet",
+    "createBaffles",
+    "setFields",
+    "twoPhaseEulerFoam",
+];
+
+fn on_path(path: &std::ffi::OsStr, tool: &str) -> Option<PathBuf> {
+    std::env::split_paths(path)
+        .map(|d| d.join(tool))
+        .find(|p| p.is_file())
+}
+
+/// Errors with the install command when an OpenFOAM tool is missing from PATH.
+pub fn check_installation(ranks: usize) -> Result<()> {
+    check_installation_in(std::env::var_os("PATH").unwrap_or_default(), ranks)
+}
+
+/// [`check_installation`] against a given PATH.
+pub fn check_installation_in(path: std::ffi::OsString, ranks: usize) -> Result<()> {
+    let mut need: Vec<&str> = TOOLS.to_vec();
+    if ranks > 1 {
+        need.extend(["decomposePar", "reconstructPar", "mpirun"]);
+    }
+    let missing: Vec<&str> = need
+        .into_iter()
+        .filter(|t| on_path(&path, t).is_none())
+        .collect();
+    if !missing.is_empty() {
+        bail!(
+            "OpenFOAM is not installed or not on PATH (missing: {}); install OpenFOAM v1912 with \
+             `sudo apt-get install -y openfoam openmpi-bin` (or scripts/install-deps.sh)",
+            missing.join(", ")
+        );
+    }
+    Ok(())
+}
+
+/// A failure of an OpenFOAM run: the tool, the simulated time reached and the log line.
+fn failure(tool: &str, log: &Path, text: &str, what: &str) -> anyhow::Error {
+    let time = last_time(text).map_or("before the first step".into(), |t| format!("at t = {t} s"));
+    let line = text
+        .lines()
+        .find(|l| {
+            l.contains("FOAM FATAL") || l.contains("sigFpe::sigHandler") || l.contains("= nan")
+        })
+        .or_else(|| text.lines().rev().find(|l| !l.trim().is_empty()))
+        .unwrap_or("")
+        .trim()
+        .to_string();
+    anyhow::anyhow!(
+        "OpenFOAM {tool} {what} {time}: `{line}` (log: {})",
+        log.display()
+    )
+}
+
+/// The last `Time = t` of a solver log.
+pub fn last_time(log: &str) -> Option<f64> {
+    log.lines().rev().find_map(|l| {
+        l.strip_prefix("Time = ")
+            .and_then(|t| t.trim().parse().ok())
+    })
+}
+
+/// Scans a solver log for the failures a finished-looking run can hide: a NaN residual,
+/// negative or overfull solids fraction, a Courant blow-up. Returns the offending line.
+pub fn log_failure(log: &str, nu_max: f64) -> Option<String> {
+    for l in log.lines() {
+        let t = l.trim();
+        if t.contains("FOAM FATAL") || t.contains("sigFpe::sigHandler") {
+            return Some(t.into());
+        }
+        if t.contains("= nan") || t.contains("= -nan") || t.contains(" nan,") {
+            return Some(format!("NaN: {t}"));
+        }
+        // alpha.particles volume fraction = 0.4  Min(alpha.particles) = 0  Max(alpha.particles) = 0.6
+        if t.starts_with("alpha.particles volume fraction") {
+            let v: Vec<f64> = t
+                .split('=')
+                .skip(1)
+                .filter_map(|w| w.split_whitespace().next()?.parse().ok())
+                .collect();
+            if v.len() == 3 && (v[1] < -1e-3 || v[2] > nu_max + 0.05) {
+                return Some(format!("solids fraction out of bounds: {t}"));
+            }
+        }
+        if let Some(rest) = t.strip_prefix("Courant Number mean: ")
+            && let Some(max) = rest
+                .split_whitespace()
+                .nth(2)
+                .and_then(|w| w.parse::<f64>().ok())
+            && max > 5.0
+        {
+            return Some(format!("Courant blow-up: {t}"));
+        }
+    }
+    None
+}
+
+/// Runs one OpenFOAM tool in the case directory with a log `log.<tool>`.
+fn run_tool(dir: &Path, tool: &str, args: &[&str], timeout: Duration) -> Result<()> {
+    let log = dir.join(format!("log.{tool}"));
+    let mut child = command(dir, tool, args, &log)?;
+    let start = Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait()? {
+            break st;
+        }
+        if start.elapsed() > timeout {
+            let _ = child.kill();
+            let _ = child.wait();
+            bail!(
+                "OpenFOAM {tool} ran past {:.0} s in {} (log: {})",
+                timeout.as_secs_f64(),
+                dir.display(),
+                log.display()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let text = std::fs::read_to_string(&log).unwrap_or_default();
+    if !status.success() || text.contains("FOAM FATAL") {
+        return Err(failure(tool, &log, &text, "failed"));
+    }
+    Ok(())
+}
+
+fn command(dir: &Path, tool: &str, args: &[&str], log: &Path) -> Result<std::process::Child> {
+    let f = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
+    let mut cmd = std::process::Command::new(tool);
+    cmd.args(args)
+        .current_dir(dir)
+        .stdout(f.try_clone()?)
+        .stderr(f)
+        .stdin(std::process::Stdio::null());
+    if std::env::var_os("WM_PROJECT_DIR").is_none() {
+        cmd.env("WM_PROJECT_DIR", WM_PROJECT_DIR);
+    }
+    cmd.spawn()
+        .with_context(|| format!("starting OpenFOAM {tool} in {}", dir.display()))
+}
+
+fn copy_dir(from: &Path, to: &Path) -> Result<()> {
+    std::fs::create_dir_all(to)?;
+    for e in std::fs::read_dir(from)? {
+        let e = e?;
+        std::fs::copy(e.path(), to.join(e.file_name()))?;
+    }
+    Ok(())
+}
+
+/// Reads the `volIntegrate(alpha.particles)` rows of the silo cell zone: (t s, ∫α dV m³).
+pub fn read_silo_volume(dir: &Path) -> Vec<(f64, f64)> {
+    read_dat(&dir.join("postProcessing/siloMass/0/volFieldValue.dat"))
+}
+
+/// Reads the orifice `sum(alphaRhoPhi.particles)` rows: (t s, kg/s through the faceZone).
+pub fn read_orifice_flow(dir: &Path) -> Vec<(f64, f64)> {
+    read_dat(&dir.join("postProcessing/orificeFlow/0/surfaceFieldValue.dat"))
+}
+
+/// Two-column function-object output (comments `#`), tolerant of a last partial line.
+fn read_dat(path: &Path) -> Vec<(f64, f64)> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    text.lines()
+        .filter(|l| !l.starts_with('#'))
+        .filter_map(|l| {
+            let mut w = l.split_whitespace();
+            Some((w.next()?.parse().ok()?, w.next()?.parse().ok()?))
+        })
+        .collect()
+}
+
+/// The backends this driver provides: `openfoam` (the case's gas, air by default) and
+/// `openfoam-inert` (the nearly inert gas), so both results sit side by side.
+pub fn backend_gas(backend: &str) -> Option<Option<Gas>> {
+    match backend {
+        "openfoam" => Some(None),
+        "openfoam-inert" => Some(Some(Gas::NearlyInert)),
+        _ => None,
+    }
+}
+
+/// Runs the OpenFOAM case of a TFM case and writes `OUT/<case>/<backend>/` through the
+/// continuum result writer. The case directory `OUT/<case>/<backend>.work/` keeps every
+/// log and time directory (open `case.foam` in ParaView).
+pub fn run_openfoam_case(
+    case: &TfmCase,
+    opts: &crate::run::RunOptions,
+    backend: &str,
+    ranks: usize,
+    timeout: Duration,
+) -> Result<PathBuf> {
+    let gas = backend_gas(backend).with_context(|| {
+        format!("`{backend}` is not an OpenFOAM backend (openfoam, openfoam-inert)")
+    })?;
+    let set = settings_for(case, gas)?;
+    check_installation(ranks)?;
+    let work = opts.out.join(&case.name).join(format!("{backend}.work"));
+    write_case(case, &set, &work, ranks)?;
+    let t_start = Instant::now();
+    let mesh_timeout = timeout.min(Duration::from_secs(600));
+    run_tool(&work, "blockMesh", &[], mesh_timeout)?;
+    run_tool(&work, "topoSet", &[], mesh_timeout)?;
+    run_tool(&work, "createBaffles", &["-overwrite"], mesh_timeout)?;
+    copy_dir(&work.join("0.orig"), &work.join("0"))?;
+    run_tool(&work, "setFields", &[], mesh_timeout)?;
+    if ranks > 1 {
+        run_tool(&work, "decomposePar", &[], mesh_timeout)?;
+    }
+    let mesh = read_mesh(&work)?;
+    let m0 = read_internal_scalars(&work.join("0/alpha.particles"), mesh.boxes.len())?
+        .iter()
+        .zip(&mesh.boxes)
+        .filter(|(_, b)| 0.5 * (b.0[2] + b.1[2]) > 0.0)
+        .map(|(a, b)| a * volume(b))
+        .sum::<f64>()
+        * case.file.material.density;
+    let (end_reason, wall) = run_solver(case, opts, &work, ranks, timeout, m0, t_start)?;
+    if ranks > 1 {
+        run_tool(&work, "reconstructPar", &[], mesh_timeout)?;
+    }
+    collect_result(
+        case, opts, backend, &set, &work, &mesh, m0, end_reason, wall, ranks,
+    )
+}
+
+/// Runs twoPhaseEulerFoam, watching the silo mass: stops the run at `run.stop_fraction`,
+/// on a failure in the log, or at the timeout.
+fn run_solver(
+    case: &TfmCase,
+    opts: &crate::run::RunOptions,
+    work: &Path,
+    ranks: usize,
+    timeout: Duration,
+    m0: f64,
+    t_start: Instant,
+) -> Result<(&'static str, f64)> {
+    let log = work.join("log.twoPhaseEulerFoam");
+    let mut child = if ranks > 1 {
+        let mut args = vec![];
+        if crate::reference::liggghts::is_root() {
+            args.push("--allow-run-as-root");
+        }
+        let n = ranks.to_string();
+        args.extend(["-np", n.as_str(), "twoPhaseEulerFoam", "-parallel"]);
+        command(work, "mpirun", &args, &log)?
+    } else {
+        command(work, "twoPhaseEulerFoam", &[], &log)?
+    };
+    let run = &case.file.run;
+    let rho = case.file.material.density;
+    let bar = crate::run::progress_bar(opts.quiet, &format!("{} (OpenFOAM)", case.name));
+    let mut end_reason = "max_time";
+    let mut last_check = Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait()? {
+            break Some(st);
+        }
+        std::thread::sleep(Duration::from_millis(200));
+        if last_check.elapsed() < Duration::from_secs(1) {
+            continue;
+        }
+        last_check = Instant::now();
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        if let Some(line) = log_failure(&text, case.file.material.nu_max) {
+            let _ = child.kill();
+            let _ = child.wait();
+            let t = last_time(&text).unwrap_or(0.0);
+            bail!(
+                "OpenFOAM twoPhaseEulerFoam diverged at t = {t} s: `{line}` (log: {}); no result written",
+                log.display()
+            );
+        }
+        let rows = read_silo_volume(work);
+        let frac = rows.last().map_or(0.0, |r| 1.0 - rho * r.1 / m0);
+        let t = rows.last().map_or(0.0, |r| r.0);
+        bar.set_position(
+            (1000.0 * (frac / run.stop_fraction).max(t / run.max_time).min(1.0)) as u64,
+        );
+        bar.set_message(format!("t={t:.3} s discharged={frac:.3}"));
+        if frac >= run.stop_fraction {
+            end_reason = "stop_fraction";
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        if t_start.elapsed() > timeout {
+            let _ = child.kill();
+            let _ = child.wait();
+            bail!(
+                "OpenFOAM twoPhaseEulerFoam ran past its timeout of {:.0} s at t = {t} s with {frac:.3} discharged (log: {}); no result written; raise --timeout",
+                timeout.as_secs_f64(),
+                log.display()
+            );
+        }
+    };
+    bar.finish_and_clear();
+    let wall = t_start.elapsed().as_secs_f64();
+    let text = std::fs::read_to_string(&log).unwrap_or_default();
+    if let Some(st) = status {
+        if let Some(line) = log_failure(&text, case.file.material.nu_max) {
+            let t = last_time(&text).unwrap_or(0.0);
+            bail!(
+                "OpenFOAM twoPhaseEulerFoam diverged at t = {t} s: `{line}` (log: {}); no result written",
+                log.display()
+            );
+        }
+        if !st.success() {
+            return Err(failure("twoPhaseEulerFoam", &log, &text, "crashed"));
+        }
+    }
+    Ok((end_reason, wall))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn collect_result(
+    case: &TfmCase,
+    opts: &crate::run::RunOptions,
+    backend: &str,
+    set: &FoamSettings,
+    work: &Path,
+    mesh: &Mesh,
+    m0: f64,
+    end_reason: &'static str,
+    wall: f64,
+    ranks: usize,
+) -> Result<PathBuf> {
+    let d = case.d;
+    let t_unit = case.time_unit();
+    let m_p = case.particle_mass();
+    let rho = case.file.material.density;
+    let rows = read_silo_volume(work);
+    if rows.len() < 2 {
+        bail!(
+            "{}: OpenFOAM wrote no silo-mass rows ({}); the run did not start (log: {})",
+            case.source,
+            work.join("postProcessing/siloMass").display(),
+            work.join("log.twoPhaseEulerFoam").display()
+        );
+    }
+    // discharge events: the solids mass that left the silo cells in each time step
+    let mut events = Vec::with_capacity(rows.len());
+    let mut prev = m0;
+    for &(t, v) in &rows {
+        let m = rho * v;
+        events.push((t / t_unit, (prev - m) / m_p));
+        prev = m;
+    }
+    let flow = read_orifice_flow(work);
+    let through_orifice: f64 = flow
+        .windows(2)
+        .map(|w| -w[1].1 * (w[1].0 - w[0].0))
+        .sum::<f64>();
+    let simulated = rows.last().map_or(0.0, |r| r.0);
+    let grids = ComparisonGrids::for_case(case);
+    let mut frames = Vec::new();
+    for (t, tdir) in time_dirs(work)? {
+        if t > simulated + 1e-9 {
+            continue; // written after the last complete function-object row
+        }
+        let Some((cells, stress)) = read_time(case, set, &tdir, mesh)? else {
+            continue;
+        };
+        frames.push(grids.sample(t / t_unit, &cells, &stress));
+    }
+    let log = std::fs::read_to_string(work.join("log.twoPhaseEulerFoam")).unwrap_or_default();
+    let steps = log.lines().filter(|l| l.starts_with("Time = ")).count() as u64;
+    let version = log
+        .lines()
+        .find_map(|l| {
+            l.trim()
+                .strip_prefix("Build  :")
+                .or(l.trim().strip_prefix("Build :"))
+        })
+        .map(|v| v.trim().to_string())
+        .unwrap_or_else(|| "v1912 (Build line not found)".into());
+    let discharged = m0 - rho * rows.last().map_or(0.0, |r| r.1);
+    let details = serde_json::json!({
+        "openfoam": {
+            "version": version,
+            "solver": "twoPhaseEulerFoam",
+            "case_directory": work.display().to_string(),
+            "ranks": ranks,
+            "settings": set,
+            "mapping": MAPPING.iter().map(|(a, b, c)| serde_json::json!({"native": a, "openfoam": b, "note": c})).collect::<Vec<_>>(),
+        },
+        "mass_balance": {
+            "initial_kg": m0,
+            "left_silo_kg": discharged,
+            "through_orifice_kg": through_orifice,
+            "relative_difference": (through_orifice - discharged) / m0,
+        },
+    });
+    let serde_json::Value::Object(details) = details else {
+        unreachable!("json! of an object literal")
+    };
+    let _ = d;
+    write_continuum_result(
+        case,
+        opts,
+        ContinuumRun {
+            backend: backend.into(),
+            model: set.label.clone(),
+            events,
+            frames,
+            initial_mass_kg: m0,
+            simulated_seconds: simulated,
+            wall_seconds: wall,
+            cells: mesh.boxes.len(),
+            steps,
+            threads: ranks,
+            end_reason: end_reason.into(),
+            warnings: vec![format!(
+                "OpenFOAM runs {}, not the native model; the gas phase is {}",
+                set.label,
+                set.gas.name()
+            )],
+            details,
+        },
+    )
+}
+
+/// Time directories (t > 0) of a case, sorted.
+fn time_dirs(work: &Path) -> Result<Vec<(f64, PathBuf)>> {
+    let mut out: Vec<(f64, PathBuf)> = std::fs::read_dir(work)?
+        .filter_map(|e| e.ok())
+        .filter_map(|e| {
+            let t: f64 = e.file_name().to_str()?.parse().ok()?;
+            (t > 0.0 && e.path().join("alpha.particles").exists()).then(|| (t, e.path()))
+        })
+        .collect();
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok(out)
+}
+
+/// Cells (reduced units) and per-cell stress fields (`STRESS_FIELDS` order) of one time.
+type TimeFields = (Vec<CellSample>, Vec<Vec<f64>>);
+
+/// One written time of OpenFOAM fields as comparison cells and the stress fields, or
+/// `None` when a field of it is incomplete (the run was stopped while writing).
+fn read_time(
+    case: &TfmCase,
+    set: &FoamSettings,
+    tdir: &Path,
+    mesh: &Mesh,
+) -> Result<Option<TimeFields>> {
+    let n = mesh.boxes.len();
+    let (Ok(alpha), Ok(u), Ok(theta), Ok(nut), Ok(grad)) = (
+        read_internal_scalars(&tdir.join("alpha.particles"), n),
+        read_internal_vectors(&tdir.join("U.particles"), n, 3),
+        read_internal_scalars(&tdir.join("Theta.particles"), n),
+        read_internal_scalars(&tdir.join("nut.particles"), n),
+        read_internal_vectors(&tdir.join("grad(U.particles)"), n, 9),
+    ) else {
+        return Ok(None);
+    };
+    let d = case.d;
+    let v_unit = (case.file.material.gravity * d).sqrt();
+    let m = &case.file.material;
+    let rho = m.density;
+    let e = m.restitution;
+    let cells: Vec<CellSample> = (0..n)
+        .map(|c| {
+            let (lo, hi) = mesh.boxes[c];
+            CellSample {
+                lo: lo.map(|x| x / d),
+                hi: hi.map(|x| x / d),
+                solid_fraction: alpha[c].max(0.0),
+                vel: [u[c][0] / v_unit, u[c][1] / v_unit, u[c][2] / v_unit],
+            }
+        })
+        .collect();
+    let mut stress = vec![vec![0.0; n]; 8];
+    for c in 0..n {
+        let a = alpha[c].max(0.0);
+        let g0 = 1.0 / (1.0 - (a.min(set.alpha_min_friction) / m.nu_max).cbrt());
+        let p_kin = rho * a * theta[c].max(0.0) * (1.0 + 2.0 * (1.0 + e) * a * g0);
+        let p_f = frictional_pressure(set, a, m.nu_max);
+        let lambda_kin = 4.0 / 3.0
+            * a
+            * a
+            * d
+            * g0
+            * (1.0 + e)
+            * (theta[c].max(0.0) / std::f64::consts::PI).sqrt();
+        // grad(U)_ij = ∂U_j/∂x_i; D = sym
+        let gr = &grad[c];
+        let mut dten = [0.0; 9];
+        for i in 0..3 {
+            for j in 0..3 {
+                dten[3 * i + j] = 0.5 * (gr[3 * i + j] + gr[3 * j + i]);
+            }
+        }
+        let mu = rho * nut[c];
+        let sig = total_stress(p_kin + p_f, rho * lambda_kin - 2.0 / 3.0 * mu, mu, &dten);
+        for (o, v) in stress.iter_mut().zip(sig) {
+            o[c] = v;
+        }
+    }
+    Ok(Some((cells, stress)))
+}
+
+/// OpenFOAM's frictional pressure of the model it runs, Pa.
+pub fn frictional_pressure(set: &FoamSettings, alpha: f64, alpha_max: f64) -> f64 {
+    let x = (alpha - set.alpha_min_friction).max(0.0);
+    match set.friction_model {
+        "Schaeffer" => 1e24 * x.powi(10),
+        "JohnsonJackson" | "JohnsonJacksonSchaeffer" => {
+            let (fr, eta, p) = set.jj;
+            fr * x.powf(eta) / (alpha_max - alpha).max(0.05).powf(p)
+        }
+        _ => 0.0,
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Parsing ASCII OpenFOAM files
+// ---------------------------------------------------------------------------------------
+
+/// Cell boxes of a hexahedral mesh, m: (lo, hi) per cell.
+pub struct Mesh {
+    pub boxes: Vec<([f64; 3], [f64; 3])>,
+}
+
+fn volume(b: &([f64; 3], [f64; 3])) -> f64 {
+    (b.1[0] - b.0[0]) * (b.1[1] - b.0[1]) * (b.1[2] - b.0[2])
+}
+
+/// The text after the FoamFile header (comments stripped).
+fn body(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = rest.find("/*") {
+        out.push_str(&rest[..i]);
+        rest = rest[i..].find("*/").map_or("", |j| &rest[i + j + 2..]);
+    }
+    out.push_str(rest);
+    let no_line_comments: String = out
+        .lines()
+        .map(|l| l.split("//").next().unwrap_or(""))
+        .collect::<Vec<_>>()
+        .join("\n");
+    match no_line_comments.find("FoamFile") {
+        Some(i) => {
+            let after = &no_line_comments[i..];
+            after
+                .find('}')
+                .map_or(String::new(), |j| after[j + 1..].to_string())
+        }
+        None => no_line_comments,
+    }
+}
+
+/// Numbers of an OpenFOAM list `N ( ... )` starting at its count, with parentheses of
+/// sub-lists ignored: a flat sequence of tokens.
+fn list_tokens(s: &str) -> Result<(usize, Vec<&str>)> {
+    let s = s.trim_start();
+    let open = s.find('(').context("no list")?;
+    let n: usize = s[..open].trim().parse().context("list without a count")?;
+    let mut depth = 0usize;
+    let mut end = None;
+    for (i, ch) in s[open..].char_indices() {
+        match ch {
+            '(' => depth += 1,
+            ')' => {
+                depth -= 1;
+                if depth == 0 {
+                    end = Some(open + i);
+                    break;
+                }
+            }
+            _ => {}
+        }
+    }
+    let end = end.context("unterminated list")?;
+    let toks = s[open + 1..end]
+        .split(|c: char| c.is_whitespace() || c == '(' || c == ')')
+        .filter(|t| !t.is_empty())
+        .collect();
+    Ok((n, toks))
+}
+
+fn parse_f64s(toks: &[&str]) -> Result<Vec<f64>> {
+    toks.iter()
+        .map(|t| {
+            t.parse::<f64>()
+                .with_context(|| format!("not a number: `{t}`"))
+        })
+        .collect()
+}
+
+fn read_polymesh(dir: &Path, name: &str) -> Result<String> {
+    let p = dir.join("constant/polyMesh").join(name);
+    let text = std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?;
+    Ok(body(&text))
+}
+
+/// Reads points, faces, owner and neighbour (ASCII) into axis-aligned cell boxes.
+pub fn read_mesh(dir: &Path) -> Result<Mesh> {
+    let points_text = read_polymesh(dir, "points")?;
+    let (np, pt) = list_tokens(&points_text)?;
+    let pv = parse_f64s(&pt)?;
+    if pv.len() != 3 * np {
+        bail!(
+            "{}: points: {} values for {np} points",
+            dir.display(),
+            pv.len()
+        );
+    }
+    let faces_text = read_polymesh(dir, "faces")?;
+    let faces = parse_faces(&faces_text)?;
+    let owner = read_labels(&read_polymesh(dir, "owner")?)?;
+    let neighbour = read_labels(&read_polymesh(dir, "neighbour")?)?;
+    let n_cells = owner.iter().copied().max().map_or(0, |m| m + 1);
+    let mut boxes = vec![([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]); n_cells];
+    let mut grow = |c: usize, f: &[usize]| {
+        for &p in f {
+            for ax in 0..3 {
+                let x = pv[3 * p + ax];
+                boxes[c].0[ax] = boxes[c].0[ax].min(x);
+                boxes[c].1[ax] = boxes[c].1[ax].max(x);
+            }
+        }
+    };
+    for (f, &o) in owner.iter().enumerate() {
+        grow(o, &faces[f]);
+        if let Some(&nb) = neighbour.get(f) {
+            grow(nb, &faces[f]);
+        }
+    }
+    Ok(Mesh { boxes })
+}
+
+fn read_labels(text: &str) -> Result<Vec<usize>> {
+    let (n, toks) = list_tokens(text)?;
+    let v: Vec<usize> = toks
+        .iter()
+        .map(|t| {
+            t.parse::<usize>()
+                .with_context(|| format!("not a label: `{t}`"))
+        })
+        .collect::<Result<_>>()?;
+    if v.len() != n {
+        bail!("label list: {} entries for {n}", v.len());
+    }
+    Ok(v)
+}
+
+/// `N ( 4(a b c d) ... )` into point lists.
+fn parse_faces(text: &str) -> Result<Vec<Vec<usize>>> {
+    let s = text.trim_start();
+    let open = s.find('(').context("faces: no list")?;
+    let n: usize = s[..open].trim().parse().context("faces: no count")?;
+    let mut faces = Vec::with_capacity(n);
+    let mut rest = &s[open + 1..];
+    for _ in 0..n {
+        let o = rest.find('(').context("faces: truncated")?;
+        let c = rest[o..].find(')').context("faces: truncated")? + o;
+        faces.push(
+            rest[o + 1..c]
+                .split_whitespace()
+                .map(|t| t.parse::<usize>().context("faces: bad label"))
+                .collect::<Result<Vec<_>>>()?,
+        );
+        rest = &rest[c + 1..];
+    }
+    Ok(faces)
+}
+
+/// The `internalField` of a vol field: `uniform v` or `nonuniform List<T> N (...)`.
+fn internal_field(path: &Path, n: usize, width: usize) -> Result<Vec<f64>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let b = body(&text);
+    let i = b
+        .find("internalField")
+        .with_context(|| format!("{}: no internalField", path.display()))?;
+    let rest = b[i + "internalField".len()..].trim_start();
+    if let Some(u) = rest.strip_prefix("uniform") {
+        let end = u.find(';').context("uniform without ;")?;
+        let toks: Vec<&str> = u[..end]
+            .split(|c: char| c.is_whitespace() || c == '(' || c == ')')
+            .filter(|t| !t.is_empty())
+            .collect();
+        let v = parse_f64s(&toks)?;
+        if v.len() != width {
+            bail!(
+                "{}: uniform value has {} components, expected {width}",
+                path.display(),
+                v.len()
+            );
+        }
+        return Ok((0..n).flat_map(|_| v.clone()).collect());
+    }
+    let rest = rest
+        .strip_prefix("nonuniform")
+        .with_context(|| {
+            format!(
+                "{}: internalField neither uniform nor nonuniform",
+                path.display()
+            )
+        })?
+        .trim_start();
+    let rest = rest[rest.find('>').map_or(0, |k| k + 1)..].trim_start();
+    let (count, toks) =
+        list_tokens(rest).with_context(|| format!("{}: internalField", path.display()))?;
+    let v = parse_f64s(&toks).with_context(|| path.display().to_string())?;
+    if count != n || v.len() != n * width {
+        bail!(
+            "{}: internalField holds {count} entries ({} numbers); the mesh has {n} cells of {width}",
+            path.display(),
+            v.len()
+        );
+    }
+    Ok(v)
+}
+
+pub fn read_internal_scalars(path: &Path, n: usize) -> Result<Vec<f64>> {
+    internal_field(path, n, 1)
+}
+
+pub fn read_internal_vectors(path: &Path, n: usize, width: usize) -> Result<Vec<Vec<f64>>> {
+    Ok(internal_field(path, n, width)?
+        .chunks(width)
+        .map(|c| c.to_vec())
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_uniform_and_nonuniform_internal_fields() {
+        let dir = std::env::temp_dir().join(format!("sv-foam-parse-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let hdr =
+            "/* banner */\nFoamFile\n{\n    version 2.0;\n    class volScalarField;\n}\n// c\n";
+        std::fs::write(
+            dir.join("a"),
+            format!("{hdr}dimensions [0 0 0 0 0 0 0];\ninternalField nonuniform List<scalar> \n3\n(\n0.5\n1e-3\n0\n)\n;\nboundaryField {{ }}\n"),
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("u"),
+            format!("{hdr}internalField uniform (1 -2 3);\nboundaryField {{ }}\n"),
+        )
+        .unwrap();
+        assert_eq!(
+            read_internal_scalars(&dir.join("a"), 3).unwrap(),
+            vec![0.5, 1e-3, 0.0]
+        );
+        let u = read_internal_vectors(&dir.join("u"), 2, 3).unwrap();
+        assert_eq!(u, vec![vec![1.0, -2.0, 3.0]; 2]);
+        // a field of the wrong length (a run stopped while writing) is an error
+        assert!(read_internal_scalars(&dir.join("a"), 4).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn faces_and_labels() {
+        let f = parse_faces("2\n(\n4(0 1 2 3)\n3(4 5 6)\n)\n").unwrap();
+        assert_eq!(f, vec![vec![0, 1, 2, 3], vec![4, 5, 6]]);
+        assert_eq!(read_labels("3 ( 0 0 1 )").unwrap(), vec![0, 0, 1]);
+        assert!(read_labels("4 ( 0 0 1 )").is_err());
+    }
+
+    #[test]
+    fn log_failures_are_found() {
+        assert!(
+            log_failure(
+                "trapFpe: Floating point exception trapping enabled (FOAM_SIGFPE).\nTime = 0.1\n",
+                0.65
+            )
+            .is_none()
+        );
+        let neg = "alpha.particles volume fraction = -17  Min(alpha.particles) = -20  Max(alpha.particles) = 0";
+        assert!(log_failure(neg, 0.65).unwrap().contains("out of bounds"));
+        let ok = "alpha.particles volume fraction = 0.4  Min(alpha.particles) = 0  Max(alpha.particles) = 0.6";
+        assert!(log_failure(ok, 0.65).is_none());
+        let co = "Courant Number mean: 10986.056 max: 130358.37";
+        assert!(log_failure(co, 0.65).unwrap().contains("Courant"));
+        assert!(log_failure("#1  Foam::sigFpe::sigHandler(int) at ??:?", 0.65).is_some());
+        assert_eq!(last_time("Time = 0.1\nx\nTime = 0.25\ny\n"), Some(0.25));
+    }
+
+    #[test]
+    fn missing_tools_name_the_install_command() {
+        let e = check_installation_in(std::ffi::OsString::from("/nonexistent"), 2)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("twoPhaseEulerFoam") && e.contains("apt-get install -y openfoam"),
+            "{e}"
+        );
+        assert!(e.contains("mpirun"), "{e}");
+    }
+
+    #[test]
+    fn frictional_pressures_are_openfoams_forms() {
+        let mut set = FoamSettings {
+            gas: Gas::Air,
+            alpha_min_friction: 0.6,
+            friction_model: "Schaeffer",
+            jj: (0.05, 2.0, 5.0),
+            label: String::new(),
+            equilibrium: false,
+            max_nut: 1.0,
+            section: OpenFoamSection::default(),
+        };
+        assert!((frictional_pressure(&set, 0.61, 0.65) - 1e24 * 0.01f64.powi(10)).abs() < 1e-6);
+        assert_eq!(frictional_pressure(&set, 0.59, 0.65), 0.0);
+        set.friction_model = "JohnsonJackson";
+        set.alpha_min_friction = 0.5;
+        let want = 0.05 * 0.1f64.powi(2) / 0.05f64.powi(5);
+        assert!((frictional_pressure(&set, 0.6, 0.65) - want).abs() < 1e-9 * want);
+    }
+}
