@@ -248,17 +248,12 @@ pub fn write_comparison(
     b: &BackendResult,
 ) -> Result<PathBuf> {
     let stem = format!("comparison-{}-vs-{}", c.a, c.b);
-    let md = format!(
+    let mut md = format!(
         "# {case}: {a} vs {b}\n\n| quantity | {a} | {b} | difference |\n|---|---|---|---|\n\
 | discharge rate (particles/sqrt(d/g)) | {:.3} ± {:.3} | {:.3} ± {:.3} | {:+.3} ({:+.1} %, {:+.2} combined standard errors) |\n\
 | discharge rate (g/s) | {:.3} ± {:.3} | {:.3} ± {:.3} | |\n\
 | outlet profile v_z, relative L2 | | | {} |\n\
-| midplane speed, max abs difference (sqrt(g d)) | | | {} |\n\
-| particle-steps/s | {:.3e} ({} threads) | {:.3e} ({} threads) | ratio {:.2} |\n\
-| wall s per simulated s | {:.1} | {:.1} | {} is {} x faster |\n\
-| midplane stress error, eq 28 (max, mean over occupied bins) | | | {} at {}, mean {} |\n\n\
-Models: {} = {}; {} = {}.\n\n\
-Results: `{}` and `{}`. Both went through the same analysis code (silo-verify's observables).\n",
+| midplane speed, max abs difference (sqrt(g d)) | | | {} |\n",
         c.rate_a[0],
         c.rate_a[1],
         c.rate_b[0],
@@ -272,29 +267,48 @@ Results: `{}` and `{}`. Both went through the same analysis code (silo-verify's 
         c.rate_b_si[1],
         opt(c.profile_relative_l2),
         opt(c.midplane_speed_max_abs_difference),
-        num(&a.summary, &["particle_steps_per_second"]),
-        c.threads_a,
-        num(&b.summary, &["particle_steps_per_second"]),
-        c.threads_b,
-        c.speed_ratio,
-        num(&a.summary, &["wall_seconds_per_simulated_second"]),
-        num(&b.summary, &["wall_seconds_per_simulated_second"]),
-        c.a,
-        opt(c.wall_per_simulated_ratio),
-        opt(c.stress_error_max),
-        c.stress_error_max_at
-            .map_or("n/a".into(), |p| format!("x = {} d, z = {} d", p[0], p[1])),
-        opt(c.stress_error_mean),
-        c.a,
-        a.summary["model"].as_str().unwrap_or("-"),
-        c.b,
-        b.summary["model"].as_str().unwrap_or("-"),
-        a.dir.display(),
-        b.dir.display(),
         case = c.case,
         a = c.a,
         b = c.b,
     );
+    let (psa, psb) = (
+        num(&a.summary, &["particle_steps_per_second"]),
+        num(&b.summary, &["particle_steps_per_second"]),
+    );
+    if psa.is_finite() || psb.is_finite() {
+        md.push_str(&format!(
+            "| particle-steps/s | {psa:.3e} ({} threads) | {psb:.3e} ({} threads) | ratio {:.2} |\n",
+            c.threads_a, c.threads_b, c.speed_ratio
+        ));
+    }
+    if let Some(r) = c.wall_per_simulated_ratio {
+        md.push_str(&format!(
+            "| wall s per simulated s | {:.1} ({} cores) | {:.1} ({} cores) | {} is {r:.2} x as fast |\n",
+            num(&a.summary, &["wall_seconds_per_simulated_second"]),
+            c.threads_a,
+            num(&b.summary, &["wall_seconds_per_simulated_second"]),
+            c.threads_b,
+            c.a,
+        ));
+    }
+    if let Some(e) = c.stress_error_max {
+        md.push_str(&format!(
+            "| midplane stress error, eq 28 | | | max {e:.3}{}, mean {} over bins with solids |\n",
+            c.stress_error_max_at
+                .map_or(String::new(), |p| format!(" at x = {} d, z = {} d", p[0], p[1])),
+            opt(c.stress_error_mean),
+        ));
+    }
+    for (name, r) in [(&c.a, a), (&c.b, b)] {
+        if let Some(m) = r.summary["model"].as_str() {
+            md.push_str(&format!("\n{name} ran: {m}."));
+        }
+    }
+    md.push_str(&format!(
+        "\n\nResults: `{}` and `{}`. Both went through the same analysis code (silo-verify's observables).\n",
+        a.dir.display(),
+        b.dir.display()
+    ));
     write_atomic(&dir.join(format!("{stem}.md")), md.as_bytes())?;
     write_atomic(
         &dir.join(format!("{stem}.json")),
@@ -561,6 +575,27 @@ mod pool_tests {
             discharge: (vec![], vec![]),
             stress: None,
         }
+    }
+
+    #[test]
+    fn a_known_gap_gate_fails_when_the_gap_moves_either_way() {
+        let gate: GateSection = toml::from_str(
+            "reference = \"r\"\n[known_gap]\nrate_relative_difference = -0.6068\nprofile_l2 = 0.5465\nprofile_l2_tolerance = 0.05\nnote = \"n\"\n",
+        )
+        .unwrap();
+        let b = result(49.281, 1.329, vec![1.0, 2.0]);
+        let check = |rate: f64, profile: Vec<f64>| {
+            gate_checks(&compare(&result(rate, 0.221, profile), &b), &gate)
+                .iter()
+                .map(|k| k.pass)
+                .collect::<Vec<_>>()
+        };
+        // the stored figures: passes; profile L2 of [1.5, 1.0] against [1, 2] is 0.5
+        assert_eq!(check(19.376, vec![1.5, 1.0]), vec![true, true]);
+        // native 30 % faster: the gap moved
+        assert_eq!(check(19.376 * 1.3, vec![1.5, 1.0]), vec![false, true]);
+        // the gap closed (a fix): fails too, until the gate is updated with a note
+        assert_eq!(check(49.281, vec![1.0, 2.0]), vec![false, false]);
     }
 
     #[test]

@@ -1,0 +1,180 @@
+//! The OpenFOAM driver: the mapping's refusals, a snapshot of the case it writes, and live
+//! runs of OpenFOAM v1912 (the reduced silo against its stored reference, and a run that
+//! diverges). Without OpenFOAM on PATH the live tests are skipped locally and fail under CI
+//! (CI=true). To accept a deliberate change of the written case:
+//! UPDATE_SNAPSHOTS=1 cargo test --release --test openfoam
+mod common;
+use silo_verify::case::{AnyCase, load_any_case};
+use silo_verify::reference::openfoam;
+use silo_verify::tfm::case::TfmCase;
+use std::time::Duration;
+
+fn have_openfoam() -> bool {
+    match openfoam::check_installation(1) {
+        Ok(()) => true,
+        Err(e) if std::env::var("CI").is_ok_and(|v| v == "true") => {
+            panic!("CI needs OpenFOAM: {e}")
+        }
+        Err(e) => {
+            eprintln!("skipped: {e}");
+            false
+        }
+    }
+}
+
+fn tfm(name: &str) -> TfmCase {
+    match load_any_case(name).unwrap() {
+        AnyCase::Tfm(t) => *t,
+        AnyCase::Dem(_) => panic!("{name} is not a two-fluid case"),
+    }
+}
+
+/// A case file `base = "tfm-silo-quick"` plus `extra`, loaded.
+fn variant(dir: &std::path::Path, name: &str, extra: &str) -> TfmCase {
+    std::fs::create_dir_all(dir).unwrap();
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, format!("base = \"tfm-silo-quick\"\n{extra}")).unwrap();
+    tfm(p.to_str().unwrap())
+}
+
+#[test]
+fn unmappable_parameters_are_refused_with_the_key() {
+    let dir = std::env::temp_dir().join(format!("sv-of-map-{}", std::process::id()));
+    let c = variant(&dir, "pref", "[schaeffer]\nprefactor_pa = 1e25\n");
+    let e = openfoam::settings_for(&c, None).unwrap_err().to_string();
+    assert!(e.contains("schaeffer.prefactor_pa") && e.contains("1e24"), "{e}");
+    let c = variant(&dir, "amin", "[openfoam]\nalpha_min_friction = 0.66\n");
+    let e = openfoam::settings_for(&c, None).unwrap_err().to_string();
+    assert!(e.contains("openfoam.alpha_min_friction"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn unknown_gas_is_a_case_error() {
+    let dir = std::env::temp_dir().join(format!("sv-of-gas-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("g.toml");
+    std::fs::write(&p, "base = \"tfm-silo-quick\"\n[openfoam]\ngas = \"helium\"\n").unwrap();
+    let e = load_any_case(p.to_str().unwrap()).err().unwrap().to_string();
+    assert!(e.contains("helium") && e.contains("g.toml"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn nearest_models_are_labelled_as_what_openfoam_runs() {
+    let ss = openfoam::settings_for(&tfm("tfm-silo-ss"), None).unwrap();
+    assert_eq!(ss.friction_model, "JohnsonJackson");
+    assert!(ss.label.starts_with("JohnsonJackson"), "{}", ss.label);
+    assert!(!ss.label.starts_with("Srivastava"));
+    assert_eq!(ss.alpha_min_friction, 0.5);
+    let css = openfoam::settings_for(&tfm("tfm-silo-css"), None).unwrap();
+    assert_eq!(css.friction_model, "JohnsonJacksonSchaeffer");
+    assert!(!css.label.starts_with("CSS"), "{}", css.label);
+    let inert =
+        openfoam::settings_for(&tfm("tfm-silo-schaeffer"), Some(openfoam::Gas::NearlyInert))
+            .unwrap();
+    assert!(inert.label.contains("nearly-inert"));
+}
+
+/// Every file the driver writes for tfm-silo-quick, concatenated, against
+/// tests/snapshots/tfm-silo-quick.openfoam.
+#[test]
+fn written_case_snapshot() {
+    let case = tfm("tfm-silo-quick");
+    let set = openfoam::settings_for(&case, None).unwrap();
+    let dir = std::env::temp_dir().join(format!("sv-of-snap-{}", std::process::id()));
+    openfoam::write_case(&case, &set, &dir, 1).unwrap();
+    let mut files = Vec::new();
+    for sub in ["system", "constant", "0.orig"] {
+        let mut names: Vec<_> = std::fs::read_dir(dir.join(sub))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        names.sort();
+        for n in names {
+            files.push(format!("{sub}/{n}"));
+        }
+    }
+    let mut text = String::new();
+    for f in &files {
+        text.push_str(&format!("==> {f} <==\n"));
+        for l in std::fs::read_to_string(dir.join(f)).unwrap().lines() {
+            if !l.starts_with("// written by silo-verify") {
+                text.push_str(l);
+                text.push('\n');
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    let path = std::path::Path::new("tests/snapshots/tfm-silo-quick.openfoam");
+    if std::env::var("UPDATE_SNAPSHOTS").is_ok() {
+        std::fs::write(path, &text).unwrap();
+    }
+    let want = std::fs::read_to_string(path)
+        .unwrap_or_else(|_| panic!("missing {}; run with UPDATE_SNAPSHOTS=1", path.display()));
+    assert_eq!(text, want, "written case differs from {}", path.display());
+}
+
+/// The live driver on the reduced silo (about 15 s): the same rate and profile as the stored
+/// reference (the run is deterministic), solids mass conserved, every result file there.
+#[test]
+fn live_reduced_silo_matches_its_stored_reference() {
+    if !have_openfoam() {
+        return;
+    }
+    let case = tfm("tfm-silo-quick");
+    let dir = std::env::temp_dir().join(format!("sv-of-live-{}", std::process::id()));
+    let opts = common::test_options(&dir, 1);
+    let res =
+        openfoam::run_openfoam_case(&case, &opts, "openfoam", 1, Duration::from_secs(900)).unwrap();
+    let live = silo_verify::report::load_result(&res).unwrap();
+    let stored =
+        silo_verify::report::load_result(std::path::Path::new("reference/tfm-silo-quick/openfoam"))
+            .unwrap();
+    let c = silo_verify::report::compare(&live, &stored);
+    assert!(
+        silo_verify::analysis::compare::rate_within(
+            c.rate_a[0],
+            c.rate_a[1],
+            c.rate_b[0],
+            c.rate_b[1],
+            3.0,
+            0.05
+        ),
+        "live {:?} vs stored {:?}",
+        c.rate_a,
+        c.rate_b
+    );
+    assert!(c.profile_relative_l2.unwrap() < 0.05, "{c:?}");
+    let mb = &live.summary["mass_balance"]["relative_difference"];
+    assert!(mb.as_f64().unwrap().abs() < 0.01, "orifice flux vs silo mass: {mb}");
+    assert!(
+        live.summary["openfoam"]["version"]
+            .as_str()
+            .unwrap()
+            .contains("1912")
+    );
+    for f in ["fields.h5", "midplane.vti", "midplane_stress.csv", "discharge_rate.svg"] {
+        assert!(res.join(f).is_file(), "{f}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Schaeffer with alphaMinFriction 0.5 from a bed at 0.6 blows up in OpenFOAM's first step
+/// (the finding): the error names the time and the log line; nothing looks complete.
+#[test]
+fn live_divergence_is_reported_and_leaves_no_result() {
+    if !have_openfoam() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("sv-of-div-{}", std::process::id()));
+    let case = variant(&dir, "diverge", "[openfoam]\nalpha_min_friction = 0.5\n");
+    let opts = common::test_options(&dir.join("out"), 1);
+    let e = openfoam::run_openfoam_case(&case, &opts, "openfoam", 1, Duration::from_secs(300))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("diverged at t =") && e.contains("log:"), "{e}");
+    assert!(!dir.join("out/diverge/openfoam/summary.json").exists());
+    assert!(!dir.join("out/diverge/openfoam").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
