@@ -294,8 +294,10 @@ pub fn write_comparison(
     if let Some(e) = c.stress_error_max {
         md.push_str(&format!(
             "| midplane stress error, eq 28 | | | max {e:.3}{}, mean {} over bins with solids |\n",
-            c.stress_error_max_at
-                .map_or(String::new(), |p| format!(" at x = {} d, z = {} d", p[0], p[1])),
+            c.stress_error_max_at.map_or(String::new(), |p| format!(
+                " at x = {} d, z = {} d",
+                p[0], p[1]
+            )),
             opt(c.stress_error_mean),
         ));
     }

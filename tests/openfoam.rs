@@ -42,7 +42,10 @@ fn unmappable_parameters_are_refused_with_the_key() {
     let dir = std::env::temp_dir().join(format!("sv-of-map-{}", std::process::id()));
     let c = variant(&dir, "pref", "[schaeffer]\nprefactor_pa = 1e25\n");
     let e = openfoam::settings_for(&c, None).unwrap_err().to_string();
-    assert!(e.contains("schaeffer.prefactor_pa") && e.contains("1e24"), "{e}");
+    assert!(
+        e.contains("schaeffer.prefactor_pa") && e.contains("1e24"),
+        "{e}"
+    );
     let c = variant(&dir, "amin", "[openfoam]\nalpha_min_friction = 0.66\n");
     let e = openfoam::settings_for(&c, None).unwrap_err().to_string();
     assert!(e.contains("openfoam.alpha_min_friction"), "{e}");
@@ -54,8 +57,15 @@ fn unknown_gas_is_a_case_error() {
     let dir = std::env::temp_dir().join(format!("sv-of-gas-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("g.toml");
-    std::fs::write(&p, "base = \"tfm-silo-quick\"\n[openfoam]\ngas = \"helium\"\n").unwrap();
-    let e = load_any_case(p.to_str().unwrap()).err().unwrap().to_string();
+    std::fs::write(
+        &p,
+        "base = \"tfm-silo-quick\"\n[openfoam]\ngas = \"helium\"\n",
+    )
+    .unwrap();
+    let e = load_any_case(p.to_str().unwrap())
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("helium") && e.contains("g.toml"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -147,14 +157,22 @@ fn live_reduced_silo_matches_its_stored_reference() {
     );
     assert!(c.profile_relative_l2.unwrap() < 0.05, "{c:?}");
     let mb = &live.summary["mass_balance"]["relative_difference"];
-    assert!(mb.as_f64().unwrap().abs() < 0.01, "orifice flux vs silo mass: {mb}");
+    assert!(
+        mb.as_f64().unwrap().abs() < 0.01,
+        "orifice flux vs silo mass: {mb}"
+    );
     assert!(
         live.summary["openfoam"]["version"]
             .as_str()
             .unwrap()
             .contains("1912")
     );
-    for f in ["fields.h5", "midplane.vti", "midplane_stress.csv", "discharge_rate.svg"] {
+    for f in [
+        "fields.h5",
+        "midplane.vti",
+        "midplane_stress.csv",
+        "discharge_rate.svg",
+    ] {
         assert!(res.join(f).is_file(), "{f}");
     }
     std::fs::remove_dir_all(&dir).unwrap();

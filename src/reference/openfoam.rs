@@ -1330,7 +1330,7 @@ fn read_time(
             }
         })
         .collect();
-    let mut stress = vec![vec![0.0; n]; 8];
+    let mut stress = vec![vec![0.0; n]; crate::tfm::run::STRESS_FIELDS.len()];
     for c in 0..n {
         let a = alpha[c].max(0.0);
         let g0 = 1.0 / (1.0 - (a.min(set.alpha_min_friction) / m.nu_max).cbrt());
@@ -1356,6 +1356,8 @@ fn read_time(
         for (o, v) in stress.iter_mut().zip(sig) {
             o[c] = v;
         }
+        stress[8][c] = theta[c];
+        stress[9][c] = mu;
     }
     Ok(Some((cells, stress)))
 }

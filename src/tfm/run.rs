@@ -13,8 +13,10 @@ use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// Names of the stress fields written on the midplane grid (Pa; 1/s for the strain rate).
-const STRESS_FIELDS: [&str; 8] = [
+/// Names of the stress fields written on the midplane grid: the stress tensor and solids
+/// pressure (Pa), the strain rate √(2 S:S) (1/s), the granular temperature Θ (m²/s²) and the
+/// total shear viscosity (Pa s): the last two say which closure differs when two codes do.
+pub const STRESS_FIELDS: [&str; 10] = [
     "sigma_xx",
     "sigma_yy",
     "sigma_zz",
@@ -23,6 +25,8 @@ const STRESS_FIELDS: [&str; 8] = [
     "sigma_yz",
     "pressure",
     "strain_rate",
+    "theta",
+    "shear_viscosity",
 ];
 
 /// One sampled frame of the continuum fields on the comparison grids.
@@ -152,6 +156,8 @@ fn cell_stresses(s: &Solver) -> Vec<Vec<f64>> {
         for (o, v) in out.iter_mut().zip(sig) {
             o[c] = v;
         }
+        out[8][c] = s.state.theta[c];
+        out[9][c] = f.viscosity[c];
     }
     out
 }
@@ -493,7 +499,7 @@ pub fn write_continuum_result(
             "midplane_stress",
             [grid.nz, grid.nx],
             &extra,
-            "Pa (strain_rate: 1/s)",
+            "Pa (strain_rate: 1/s, theta: m2/s2, shear_viscosity: Pa s)",
         )
     })
     .map_err(|e| anyhow::anyhow!("writing fields.h5: {e}"))?;
