@@ -492,12 +492,9 @@ fn field(
 
 const WALLS: &str = "\"(walls|plateTop|plateBottom)\"";
 
-fn zero_fields(
-    case: &TfmCase,
-    set: &FoamSettings,
-    p_top: f64,
-    p_out: f64,
-) -> Vec<(String, String)> {
+/// The `0/` fields (written to `0.orig`): walls Johnson-Jackson for the solids, no-slip
+/// for the gas; the bottom outlet and the open top at the hydrostatic air pressure.
+fn zero_fields(case: &TfmCase, p_top: f64, p_out: f64) -> Vec<(String, String)> {
     let w = &case.file.walls;
     let theta0 = case.file.initial.theta * case.d * case.file.material.gravity;
     let zg = "        type zeroGradient;\n".to_string();
@@ -658,11 +655,10 @@ fn zero_fields(
             ],
         ),
     ));
-    let _ = set;
     out
 }
 
-fn phase_properties(case: &TfmCase, set: &FoamSettings) -> String {
+fn phase_properties(case: &TfmCase) -> String {
     let mut s = header("dictionary", "constant", "phaseProperties");
     let _ = write!(
         s,
@@ -674,7 +670,6 @@ heatTransfer\n(\n    (particles in air)\n    {{\n        type RanzMarshall;\n   
 lift ();\n\nwallLubrication ();\n\nturbulentDispersion ();\n\npMin 10000;\n",
         case.d, case.file.material.nu_max
     );
-    let _ = set;
     s
 }
 
@@ -801,10 +796,7 @@ pub fn write_case(case: &TfmCase, set: &FoamSettings, dir: &Path, ranks: usize) 
             "system/decomposeParDict".into(),
             decompose_par_dict(ranks.max(1)),
         ),
-        (
-            "constant/phaseProperties".into(),
-            phase_properties(case, set),
-        ),
+        ("constant/phaseProperties".into(), phase_properties(case)),
         (
             "constant/thermophysicalProperties.particles".into(),
             thermo(
@@ -845,7 +837,7 @@ pub fn write_case(case: &TfmCase, set: &FoamSettings, dir: &Path, ranks: usize) 
     for (name, text) in files {
         std::fs::write(dir.join(&name), text).with_context(|| format!("writing {name}"))?;
     }
-    for (name, text) in zero_fields(case, set, p_top, p_out) {
+    for (name, text) in zero_fields(case, p_top, p_out) {
         std::fs::write(dir.join("0.orig").join(&name), text)?;
     }
     Ok(())
@@ -956,6 +948,21 @@ pub fn log_failure(log: &str, nu_max: f64) -> Option<String> {
     None
 }
 
+/// Stops a child process and reaps it.
+fn stop(child: &mut std::process::Child) {
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+/// The error of a solver log that [`log_failure`] flagged.
+fn diverged(text: &str, line: &str, log: &Path) -> anyhow::Error {
+    anyhow::anyhow!(
+        "OpenFOAM twoPhaseEulerFoam diverged at t = {} s: `{line}` (log: {}); no result written",
+        last_time(text).unwrap_or(0.0),
+        log.display()
+    )
+}
+
 /// Runs one OpenFOAM tool in the case directory with a log `log.<tool>`.
 fn run_tool(dir: &Path, tool: &str, args: &[&str], timeout: Duration) -> Result<()> {
     let log = dir.join(format!("log.{tool}"));
@@ -966,8 +973,7 @@ fn run_tool(dir: &Path, tool: &str, args: &[&str], timeout: Duration) -> Result<
             break st;
         }
         if start.elapsed() > timeout {
-            let _ = child.kill();
-            let _ = child.wait();
+            stop(&mut child);
             bail!(
                 "OpenFOAM {tool} ran past {:.0} s in {} (log: {})",
                 timeout.as_secs_f64(),
@@ -1123,13 +1129,8 @@ fn run_solver(
         last_check = Instant::now();
         let text = std::fs::read_to_string(&log).unwrap_or_default();
         if let Some(line) = log_failure(&text, case.file.material.nu_max) {
-            let _ = child.kill();
-            let _ = child.wait();
-            let t = last_time(&text).unwrap_or(0.0);
-            bail!(
-                "OpenFOAM twoPhaseEulerFoam diverged at t = {t} s: `{line}` (log: {}); no result written",
-                log.display()
-            );
+            stop(&mut child);
+            return Err(diverged(&text, &line, &log));
         }
         let rows = read_silo_volume(work);
         let frac = rows.last().map_or(0.0, |r| 1.0 - rho * r.1 / m0);
@@ -1140,13 +1141,11 @@ fn run_solver(
         bar.set_message(format!("t={t:.3} s discharged={frac:.3}"));
         if frac >= run.stop_fraction {
             end_reason = "stop_fraction";
-            let _ = child.kill();
-            let _ = child.wait();
+            stop(&mut child);
             break None;
         }
         if t_start.elapsed() > timeout {
-            let _ = child.kill();
-            let _ = child.wait();
+            stop(&mut child);
             bail!(
                 "OpenFOAM twoPhaseEulerFoam ran past its timeout of {:.0} s at t = {t} s with {frac:.3} discharged (log: {}); no result written; raise --timeout",
                 timeout.as_secs_f64(),
@@ -1159,11 +1158,7 @@ fn run_solver(
     let text = std::fs::read_to_string(&log).unwrap_or_default();
     if let Some(st) = status {
         if let Some(line) = log_failure(&text, case.file.material.nu_max) {
-            let t = last_time(&text).unwrap_or(0.0);
-            bail!(
-                "OpenFOAM twoPhaseEulerFoam diverged at t = {t} s: `{line}` (log: {}); no result written",
-                log.display()
-            );
+            return Err(diverged(&text, &line, &log));
         }
         if !st.success() {
             return Err(failure("twoPhaseEulerFoam", &log, &text, "crashed"));
@@ -1185,7 +1180,6 @@ fn collect_result(
     wall: f64,
     ranks: usize,
 ) -> Result<PathBuf> {
-    let d = case.d;
     let t_unit = case.time_unit();
     let m_p = case.particle_mass();
     let rho = case.file.material.density;
@@ -1254,7 +1248,6 @@ fn collect_result(
     let serde_json::Value::Object(details) = details else {
         unreachable!("json! of an object literal")
     };
-    let _ = d;
     write_continuum_result(
         case,
         opts,
