@@ -1351,6 +1351,7 @@ fn read_time(
         }
         stress[8][c] = theta[c];
         stress[9][c] = mu;
+        stress[10][c] = p_f;
     }
     Ok(Some((cells, stress)))
 }

@@ -13,10 +13,11 @@ use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// Names of the stress fields written on the midplane grid: the stress tensor and solids
-/// pressure (Pa), the strain rate √(2 S:S) (1/s), the granular temperature Θ (m²/s²) and the
-/// total shear viscosity (Pa s): the last two say which closure differs when two codes do.
-pub const STRESS_FIELDS: [&str; 10] = [
+/// Names of the stress fields written on the midplane grid: the stress tensor and the
+/// total solids pressure (Pa), the strain rate √(2 S:S) (1/s), the granular temperature Θ
+/// (m²/s²), the total shear viscosity (Pa s) and the frictional part of the pressure (Pa):
+/// the last three say which closure differs when two codes do.
+pub const STRESS_FIELDS: [&str; 11] = [
     "sigma_xx",
     "sigma_yy",
     "sigma_zz",
@@ -27,6 +28,7 @@ pub const STRESS_FIELDS: [&str; 10] = [
     "strain_rate",
     "theta",
     "shear_viscosity",
+    "frictional_pressure",
 ];
 
 /// One sampled frame of the continuum fields on the comparison grids.
@@ -158,6 +160,7 @@ fn cell_stresses(s: &Solver) -> Vec<Vec<f64>> {
         }
         out[8][c] = s.state.theta[c];
         out[9][c] = f.viscosity[c];
+        out[10][c] = f.frictional_pressure[c];
     }
     out
 }
