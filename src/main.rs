@@ -212,6 +212,10 @@ fn real_main() -> Result<bool> {
                         g.n[2],
                         &t.hash[..12]
                     );
+                    match silo_verify::reference::openfoam::settings_for(t, None) {
+                        Ok(set) => println!("    OpenFOAM would run: {}", set.label),
+                        Err(e) => println!("    OpenFOAM cannot run it: {e}"),
+                    }
                 }
             }
             let cases: Vec<Case> = any
