@@ -56,6 +56,10 @@ enum Command {
         /// Run silo cases with this fill seed (`silo.seed`), as `<case>-seed<s>`.
         #[arg(long)]
         seed: Option<u64>,
+        /// OpenFOAM backends: analyse the finished run kept in OUT/<case>/<backend>.work/
+        /// again (after an analysis change) instead of running OpenFOAM.
+        #[arg(long)]
+        reanalyse: bool,
     },
     /// Compare two backends' results of a case (default native-dem against liggghts).
     Compare {
@@ -250,6 +254,7 @@ fn real_main() -> Result<bool> {
             ranks,
             timeout,
             seed,
+            reanalyse,
         } => {
             let requested: Vec<&str> = backend.split(',').map(str::trim).collect();
             let (suite, mut cases) = resolve_any(&target)?;
@@ -272,13 +277,19 @@ fn real_main() -> Result<bool> {
                     .collect::<Result<Vec<_>>>()?;
                 for b in &backends {
                     let dir = match (any, up_to_date_any(&out, any, b)) {
-                        (_, Some(dir)) if !force => {
+                        (_, Some(dir)) if !force && !reanalyse => {
                             eprintln!(
                                 "{} ({b}): up to date (same case hash and version) in {}; --force reruns",
                                 any.name(),
                                 dir.display()
                             );
                             dir
+                        }
+                        (AnyCase::Tfm(t), _) if b.starts_with("openfoam") && reanalyse => {
+                            silo_verify::reference::openfoam::reanalyse_openfoam_case(t, &opts, b)
+                                .with_context(|| {
+                                format!("case `{}` ({}), re-analysing {b}", t.name, t.source)
+                            })?
                         }
                         (AnyCase::Tfm(t), _) if b.starts_with("openfoam") => {
                             silo_verify::reference::openfoam::run_openfoam_case(

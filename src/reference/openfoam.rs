@@ -1074,19 +1074,76 @@ pub fn run_openfoam_case(
         run_tool(&work, "decomposePar", &[], mesh_timeout)?;
     }
     let mesh = read_mesh(&work)?;
-    let m0 = read_internal_scalars(&work.join("0/alpha.particles"), mesh.boxes.len())?
-        .iter()
-        .zip(&mesh.boxes)
-        .filter(|(_, b)| 0.5 * (b.0[2] + b.1[2]) > 0.0)
-        .map(|(a, b)| a * volume(b))
-        .sum::<f64>()
-        * case.file.material.density;
+    let m0 = initial_mass(case, &work, &mesh)?;
     let (end_reason, wall) = run_solver(case, opts, &work, ranks, timeout, m0, t_start)?;
     if ranks > 1 {
         run_tool(&work, "reconstructPar", &[], mesh_timeout)?;
     }
     collect_result(
         case, opts, backend, &set, &work, &mesh, m0, end_reason, wall, ranks,
+    )
+}
+
+/// Solids mass in the silo cells (above the plate) at t = 0, kg.
+fn initial_mass(case: &TfmCase, work: &Path, mesh: &Mesh) -> Result<f64> {
+    Ok(
+        read_internal_scalars(&work.join("0/alpha.particles"), mesh.boxes.len())?
+            .iter()
+            .zip(&mesh.boxes)
+            .filter(|(_, b)| 0.5 * (b.0[2] + b.1[2]) > 0.0)
+            .map(|(a, b)| a * volume(b))
+            .sum::<f64>()
+            * case.file.material.density,
+    )
+}
+
+/// Re-analyses a finished run kept in `OUT/<case>/<backend>.work/` without running
+/// OpenFOAM again (after a change of the analysis): the wall time and ranks are those of
+/// the result it replaces (`summary.json`), else the log's last `ClockTime`.
+pub fn reanalyse_openfoam_case(
+    case: &TfmCase,
+    opts: &crate::run::RunOptions,
+    backend: &str,
+) -> Result<PathBuf> {
+    let gas =
+        backend_gas(backend).with_context(|| format!("`{backend}` is not an OpenFOAM backend"))?;
+    let set = settings_for(case, gas)?;
+    let work = opts.out.join(&case.name).join(format!("{backend}.work"));
+    let log = std::fs::read_to_string(work.join("log.twoPhaseEulerFoam"))
+        .with_context(|| format!("{}: no solver log to re-analyse", work.display()))?;
+    let old: Option<serde_json::Value> =
+        std::fs::read_to_string(opts.out.join(&case.name).join(backend).join("summary.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
+    let clock = log.lines().rev().find_map(|l| {
+        l.split("ClockTime = ")
+            .nth(1)?
+            .split_whitespace()
+            .next()?
+            .parse()
+            .ok()
+    });
+    let wall = old
+        .as_ref()
+        .and_then(|o| o["wall_seconds"].as_f64())
+        .or(clock)
+        .unwrap_or(f64::NAN);
+    let ranks = old
+        .as_ref()
+        .and_then(|o| o["threads"].as_u64())
+        .unwrap_or(1) as usize;
+    let mesh = read_mesh(&work)?;
+    let m0 = initial_mass(case, &work, &mesh)?;
+    let frac = read_silo_volume(&work)
+        .last()
+        .map_or(0.0, |r| 1.0 - case.file.material.density * r.1 / m0);
+    let end = if frac >= case.file.run.stop_fraction {
+        "stop_fraction"
+    } else {
+        "max_time"
+    };
+    collect_result(
+        case, opts, backend, &set, &work, &mesh, m0, end, wall, ranks,
     )
 }
 
@@ -1184,28 +1241,44 @@ fn collect_result(
     let m_p = case.particle_mass();
     let rho = case.file.material.density;
     let rows = read_silo_volume(work);
-    if rows.len() < 2 {
+    let flow = read_orifice_flow(work);
+    if rows.len() < 2 || flow.len() < 2 {
         bail!(
-            "{}: OpenFOAM wrote no silo-mass rows ({}); the run did not start (log: {})",
+            "{}: OpenFOAM wrote no silo-mass or orifice-flow rows ({}); the run did not start (log: {})",
             case.source,
-            work.join("postProcessing/siloMass").display(),
+            work.join("postProcessing").display(),
             work.join("log.twoPhaseEulerFoam").display()
         );
     }
-    // discharge events: the solids mass that left the silo cells in each time step
-    let mut events = Vec::with_capacity(rows.len());
-    let mut prev = m0;
-    for &(t, v) in &rows {
-        let m = rho * v;
-        events.push((t / t_unit, (prev - m) / m_p));
-        prev = m;
+    // discharge events: the solids mass through the orifice in each time step (the flux
+    // of the step times its length; the face zone's normal points up, into the silo), the
+    // same quantity the native solver counts
+    let mut events = Vec::with_capacity(flow.len());
+    let mut t_prev = 0.0;
+    let mut through_orifice = 0.0;
+    for &(t, phi) in &flow {
+        let dm = -phi * (t - t_prev);
+        through_orifice += dm;
+        events.push((t / t_unit, dm / m_p));
+        t_prev = t;
     }
-    let flow = read_orifice_flow(work);
-    let through_orifice: f64 = flow
-        .windows(2)
-        .map(|w| -w[1].1 * (w[1].0 - w[0].0))
-        .sum::<f64>();
-    let simulated = rows.last().map_or(0.0, |r| r.0);
+    let simulated = flow
+        .last()
+        .map_or(0.0, |r| r.0)
+        .min(rows.last().map_or(0.0, |r| r.0));
+    let left_silo = m0 - rho * rows.last().map_or(0.0, |r| r.1);
+    let balance = (through_orifice - left_silo) / m0;
+    let mut warnings = vec![format!(
+        "OpenFOAM runs {}, not the native model; the gas phase is {}",
+        set.label,
+        set.gas.name()
+    )];
+    if balance.abs() > 0.01 {
+        warnings.push(format!(
+            "solids mass balance: {:.2} % of the initial mass left the silo cells but not through the orifice face zone (through a wall patch); the rate counts the orifice only",
+            -100.0 * balance
+        ));
+    }
     let grids = ComparisonGrids::for_case(case);
     let mut frames = Vec::new();
     for (t, tdir) in time_dirs(work)? {
@@ -1228,7 +1301,6 @@ fn collect_result(
         })
         .map(|v| v.trim().to_string())
         .unwrap_or_else(|| "v1912 (Build line not found)".into());
-    let discharged = m0 - rho * rows.last().map_or(0.0, |r| r.1);
     let details = serde_json::json!({
         "openfoam": {
             "version": version,
@@ -1240,9 +1312,9 @@ fn collect_result(
         },
         "mass_balance": {
             "initial_kg": m0,
-            "left_silo_kg": discharged,
+            "left_silo_kg": left_silo,
             "through_orifice_kg": through_orifice,
-            "relative_difference": (through_orifice - discharged) / m0,
+            "relative_difference": balance,
         },
     });
     let serde_json::Value::Object(details) = details else {
@@ -1263,11 +1335,7 @@ fn collect_result(
             steps,
             threads: ranks,
             end_reason: end_reason.into(),
-            warnings: vec![format!(
-                "OpenFOAM runs {}, not the native model; the gas phase is {}",
-                set.label,
-                set.gas.name()
-            )],
+            warnings,
             details,
         },
     )
