@@ -948,6 +948,28 @@ pub fn log_failure(log: &str, nu_max: f64) -> Option<String> {
     None
 }
 
+/// The complete lines a growing log gained since the last call.
+struct LogTail {
+    path: PathBuf,
+    offset: u64,
+}
+
+impl LogTail {
+    fn read_new(&mut self) -> String {
+        use std::io::{Read, Seek, SeekFrom};
+        let Ok(mut f) = std::fs::File::open(&self.path) else {
+            return String::new();
+        };
+        let mut buf = Vec::new();
+        if f.seek(SeekFrom::Start(self.offset)).is_err() || f.read_to_end(&mut buf).is_err() {
+            return String::new();
+        }
+        let complete = buf.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        self.offset += complete as u64;
+        String::from_utf8_lossy(&buf[..complete]).into_owned()
+    }
+}
+
 /// Stops a child process and reaps it.
 fn stop(child: &mut std::process::Child) {
     let _ = child.kill();
@@ -1175,6 +1197,10 @@ fn run_solver(
     let bar = crate::run::progress_bar(opts.quiet, &format!("{} (OpenFOAM)", case.name));
     let mut end_reason = "max_time";
     let mut last_check = Instant::now();
+    let mut log_tail = LogTail {
+        path: log.clone(),
+        offset: 0,
+    };
     let status = loop {
         if let Some(st) = child.try_wait()? {
             break Some(st);
@@ -1184,9 +1210,11 @@ fn run_solver(
             continue;
         }
         last_check = Instant::now();
-        let text = std::fs::read_to_string(&log).unwrap_or_default();
-        if let Some(line) = log_failure(&text, case.file.material.nu_max) {
+        // scan only the complete lines appended since the last look
+        let new = log_tail.read_new();
+        if let Some(line) = log_failure(&new, case.file.material.nu_max) {
             stop(&mut child);
+            let text = std::fs::read_to_string(&log).unwrap_or_default();
             return Err(diverged(&text, &line, &log));
         }
         let rows = read_silo_volume(work);
