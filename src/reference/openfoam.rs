@@ -70,6 +70,29 @@ pub struct OpenFoamSection {
     /// `maxIter` of the gas/solids energy solves (uncapped they dominate the run time).
     #[serde(default = "energy_iters")]
     pub energy_max_iter: usize,
+    /// `viscosityModel` and `conductivityModel` of kineticTheory (none is MFIX's Lun form:
+    /// `Gidaspow`, the default, is the nearest; `Syamlal` and `HrenyaSinclair` are the
+    /// others), to test how much of a gap the closure carries.
+    #[serde(default = "gidaspow")]
+    pub kinetic_model: KineticModel,
+}
+
+/// OpenFOAM's kinetic-theory viscosity and conductivity models.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum KineticModel {
+    Gidaspow,
+    Syamlal,
+    HrenyaSinclair,
+}
+
+impl KineticModel {
+    pub fn name(self) -> &'static str {
+        match self {
+            KineticModel::Gidaspow => "Gidaspow",
+            KineticModel::Syamlal => "Syamlal",
+            KineticModel::HrenyaSinclair => "HrenyaSinclair",
+        }
+    }
 }
 
 impl Default for OpenFoamSection {
@@ -89,6 +112,9 @@ fn max_co() -> f64 {
 }
 fn energy_iters() -> usize {
     2
+}
+fn gidaspow() -> KineticModel {
+    KineticModel::Gidaspow
 }
 
 /// Every native TFM parameter and the OpenFOAM keyword it becomes (the README shows the
@@ -143,7 +169,7 @@ pub const MAPPING: &[(&str, &str, &str)] = &[
     (
         "kinetic theory (Lun et al. as MFIX)",
         "granularPressureModel Lun; radialModel SinclairJackson; viscosityModel Gidaspow; conductivityModel Gidaspow",
-        "pressure and g0 forms equal the native ones; no OpenFOAM viscosity or conductivity model is MFIX's Lun form: Gidaspow is the nearest",
+        "pressure and g0 forms equal the native ones; no OpenFOAM viscosity or conductivity model is MFIX's Lun form: Gidaspow is the nearest (openfoam.kinetic_model: Syamlal, HrenyaSinclair)",
     ),
     (
         "model.friction = schaeffer",
@@ -322,7 +348,11 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
         friction_model,
         jj,
         label: format!(
-            "{label} (OpenFOAM kineticTheory, alphaMinFriction {amin}, Theta {}; gas {})",
+            "{label} (OpenFOAM kineticTheory{}, alphaMinFriction {amin}, Theta {}; gas {})",
+            match sec.kinetic_model {
+                KineticModel::Gidaspow => String::new(),
+                k => format!(" with {} viscosity and conductivity", k.name()),
+            },
             if equilibrium {
                 "algebraic"
             } else {
@@ -691,10 +721,11 @@ fn turbulence_particles(case: &TfmCase, set: &FoamSettings) -> String {
         s,
         "simulationType RAS;\n\nRAS\n{{\n    RASModel kineticTheory;\n    turbulence on;\n    printCoeffs on;\n\n    kineticTheoryCoeffs\n    {{\n\
         equilibrium {};\n        e {};\n        alphaMax {};\n        alphaMinFriction {};\n        residualAlpha 1e-6;\n        maxNut {};\n\
-        viscosityModel Gidaspow;\n        conductivityModel Gidaspow;\n        granularPressureModel Lun;\n        frictionalStressModel {};\n        radialModel SinclairJackson;\n\
+        viscosityModel {km};\n        conductivityModel {km};\n        granularPressureModel Lun;\n        frictionalStressModel {};\n        radialModel SinclairJackson;\n\
         SchaefferCoeffs {{ phi {}; }}\n\
         JohnsonJacksonCoeffs {{ Fr {fr}; eta {eta}; p {p}; phi {}; alphaDeltaMin 0.05; }}\n\
-        JohnsonJacksonSchaefferCoeffs {{ Fr {fr}; eta {eta}; p {p}; phi {}; alphaDeltaMin 0.05; }}\n    }}\n}}\n",
+        JohnsonJacksonSchaefferCoeffs {{ Fr {fr}; eta {eta}; p {p}; phi {}; alphaDeltaMin 0.05; }}\n\
+        HrenyaSinclairCoeffs {{ L {l}; }}\n    }}\n}}\n",
         if set.equilibrium { "on" } else { "off" },
         m.restitution,
         m.nu_max,
@@ -704,6 +735,9 @@ fn turbulence_particles(case: &TfmCase, set: &FoamSettings) -> String {
         m.internal_friction_deg,
         m.internal_friction_deg,
         m.internal_friction_deg,
+        km = set.section.kinetic_model.name(),
+        // HrenyaSinclair's length scale: the silo width
+        l = case.file.geometry.width[0] * case.d,
     );
     s
 }
