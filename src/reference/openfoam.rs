@@ -436,41 +436,33 @@ fn topo_set_dict(case: &TfmCase, e: &Extents) -> String {
     let m = |v: f64| v * d;
     let (ox, oy) = (e.orifice[0], e.orifice[1]);
     let mut s = header("dictionary", "system", "topoSetDict");
+    // a box in m from corners in d
+    let bx = |lo: [f64; 3], hi: [f64; 3]| {
+        format!(
+            "({} {} {}) ({} {} {})",
+            m(lo[0]),
+            m(lo[1]),
+            m(lo[2]),
+            m(hi[0]),
+            m(hi[1]),
+            m(hi[2])
+        )
+    };
+    let e_d = eps / d;
+    let plate = bx([-1.0, -1.0, -e_d], [e.w[0] + 1.0, e.w[1] + 1.0, e_d]);
+    let orifice = bx([ox[0], oy[0], -e_d], [ox[1], oy[1], e_d]);
+    let silo = bx([-1.0, -1.0, 0.0], [e.w[0] + 1.0, e.w[1] + 1.0, e.top + 1.0]);
     let _ = write!(
         s,
         "actions\n(\n\
-    {{ name plateFaces; type faceSet; action new; source boxToFace; box ({} {} {}) ({} {} {}); }}\n\
-    {{ name plateFaces; type faceSet; action subtract; source boxToFace; box ({} {} {}) ({} {} {}); }}\n\
+    {{ name plateFaces; type faceSet; action new; source boxToFace; box {plate}; }}\n\
+    {{ name plateFaces; type faceSet; action subtract; source boxToFace; box {orifice}; }}\n\
     {{ name plate; type faceZoneSet; action new; source setToFaceZone; faceSet plateFaces; }}\n\
-    {{ name orificeFaces; type faceSet; action new; source boxToFace; box ({} {} {}) ({} {} {}); }}\n\
+    {{ name orificeFaces; type faceSet; action new; source boxToFace; box {orifice}; }}\n\
     {{ name orifice; type faceZoneSet; action new; source setToFaceZone; faceSet orificeFaces; }}\n\
-    {{ name siloCells; type cellSet; action new; source boxToCell; box ({} {} {}) ({} {} {}); }}\n\
+    {{ name siloCells; type cellSet; action new; source boxToCell; box {silo}; }}\n\
     {{ name silo; type cellZoneSet; action new; source setToCellZone; set siloCells; }}\n\
-);\n",
-        -d,
-        -d,
-        -eps,
-        m(e.w[0] + 1.0),
-        m(e.w[1] + 1.0),
-        eps,
-        m(ox[0]),
-        m(oy[0]),
-        -eps,
-        m(ox[1]),
-        m(oy[1]),
-        eps,
-        m(ox[0]),
-        m(oy[0]),
-        -eps,
-        m(ox[1]),
-        m(oy[1]),
-        eps,
-        -d,
-        -d,
-        0.0,
-        m(e.w[0] + 1.0),
-        m(e.w[1] + 1.0),
-        m(e.top + 1.0),
+);\n"
     );
     s
 }
@@ -1379,9 +1371,7 @@ fn collect_result(
             "relative_difference": balance,
         },
     });
-    let serde_json::Value::Object(details) = details else {
-        unreachable!("json! of an object literal")
-    };
+    let details = crate::tfm::run::json_object(details);
     write_continuum_result(
         case,
         opts,

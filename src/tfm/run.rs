@@ -362,9 +362,7 @@ pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
             relative_error: (inside + s.state.mass_out - m0) / m0,
         },
     });
-    let serde_json::Value::Object(details) = details else {
-        unreachable!("json! of an object literal")
-    };
+    let details = json_object(details);
     write_continuum_result(
         case,
         opts,
@@ -384,6 +382,14 @@ pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
             details,
         },
     )
+}
+
+/// The entries of a `json!({...})` object, for `ContinuumRun::details`.
+pub fn json_object(v: serde_json::Value) -> serde_json::Map<String, serde_json::Value> {
+    match v {
+        serde_json::Value::Object(m) => m,
+        other => serde_json::Map::from_iter([("details".to_string(), other)]),
+    }
 }
 
 /// Writes `OUT/<case>/<backend>/` atomically from any continuum backend's run: the rate
