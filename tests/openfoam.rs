@@ -46,6 +46,16 @@ fn unmappable_parameters_are_refused_with_the_key() {
         e.contains("schaeffer.prefactor_pa") && e.contains("1e24"),
         "{e}"
     );
+    let c = variant(
+        &dir,
+        "kin",
+        "[model]\nfriction = \"kinetic-only\"\ngranular_energy = \"pde\"\n",
+    );
+    let e = openfoam::settings_for(&c, None).unwrap_err().to_string();
+    assert!(
+        e.contains("model.friction") && e.contains("kinetic-only"),
+        "{e}"
+    );
     let c = variant(&dir, "amin", "[openfoam]\nalpha_min_friction = 0.66\n");
     let e = openfoam::settings_for(&c, None).unwrap_err().to_string();
     assert!(e.contains("openfoam.alpha_min_friction"), "{e}");

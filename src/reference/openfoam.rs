@@ -318,7 +318,14 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
             (0.05, 2.0, 5.0),
             "JohnsonJacksonSchaeffer on kinetic theory (OpenFOAM has no CSS model)",
         ),
-        FrictionKind::KineticOnly => ("none", nu_max - 0.01, (0.05, 2.0, 5.0), "kinetic theory"),
+        FrictionKind::KineticOnly => {
+            return Err(bad(
+                case,
+                "model.friction",
+                "`kinetic-only` has no OpenFOAM equivalent (kineticTheory always has a frictionalStressModel)",
+                "use schaeffer, srivastava-sundaresan or css, or run native-tfm only",
+            ));
+        }
     };
     let amin = sec.alpha_min_friction.unwrap_or(default_min);
     if !(0.3..nu_max).contains(&amin) {
