@@ -257,6 +257,11 @@ fn real_main() -> Result<bool> {
             reanalyse,
         } => {
             let requested: Vec<&str> = backend.split(',').map(str::trim).collect();
+            if reanalyse && let Some(b) = requested.iter().find(|b| !b.starts_with("openfoam")) {
+                bail!(
+                    "--reanalyse re-parses a kept OpenFOAM case directory; backend `{b}` keeps none (use --backend openfoam or openfoam-inert)"
+                );
+            }
             let (suite, mut cases) = resolve_any(&target)?;
             if let Some(s) = seed {
                 for c in &mut cases {

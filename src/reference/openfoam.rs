@@ -1166,6 +1166,9 @@ pub fn reanalyse_openfoam_case(
     let work = opts.out.join(&case.name).join(format!("{backend}.work"));
     let log = std::fs::read_to_string(work.join("log.twoPhaseEulerFoam"))
         .with_context(|| format!("{}: no solver log to re-analyse", work.display()))?;
+    if let Some(line) = log_failure(&log, case.file.material.nu_max) {
+        return Err(diverged(&log, &line, &work.join("log.twoPhaseEulerFoam")));
+    }
     let old: Option<serde_json::Value> =
         std::fs::read_to_string(opts.out.join(&case.name).join(backend).join("summary.json"))
             .ok()
@@ -1192,10 +1195,17 @@ pub fn reanalyse_openfoam_case(
     let frac = read_silo_volume(&work)
         .last()
         .map_or(0.0, |r| 1.0 - case.file.material.density * r.1 / m0);
+    let finished = log.lines().rev().take(5).any(|l| l.trim() == "End");
     let end = if frac >= case.file.run.stop_fraction {
         "stop_fraction"
-    } else {
+    } else if finished {
         "max_time"
+    } else {
+        bail!(
+            "{}: the kept run neither reached run.stop_fraction ({:.3} discharged) nor ended (a timeout or an interruption); rerun it without --reanalyse",
+            work.display(),
+            frac
+        );
     };
     collect_result(
         case, opts, backend, &set, &work, &mesh, m0, end, wall, ranks,
