@@ -185,6 +185,13 @@ fn live_reduced_silo_matches_its_stored_reference() {
     ] {
         assert!(res.join(f).is_file(), "{f}");
     }
+    // re-analysing the kept case directory gives the same result
+    let again = openfoam::reanalyse_openfoam_case(&case, &opts, "openfoam").unwrap();
+    let again = silo_verify::report::load_result(&again).unwrap();
+    assert_eq!(
+        again.summary["discharge_rate"]["value"],
+        live.summary["discharge_rate"]["value"]
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
