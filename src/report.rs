@@ -54,6 +54,20 @@ fn read_stress(dir: &Path) -> Result<Option<MidplaneStress>> {
     }))
 }
 
+/// The eq 28 map of `a` against `b` and `b`'s stress (for the bin positions), when both
+/// results carry a midplane stress on the same grid.
+fn stress_errors<'a>(
+    a: &BackendResult,
+    b: &'a BackendResult,
+) -> Option<(Vec<f64>, &'a MidplaneStress)> {
+    match (&a.stress, &b.stress) {
+        (Some(sa), Some(sb)) if sa.sigma.len() == sb.sigma.len() => {
+            Some((stress_error_map(sa, sb), sb))
+        }
+        _ => None,
+    }
+}
+
 /// The paper's eq 28 per bin: ‖σ_a − σ_b‖₂ / ‖σ_b‖₂ with the Frobenius norm of the
 /// symmetric tensor (off-diagonal components counted twice); NaN where either side has no
 /// solids or σ_b vanishes.
@@ -179,33 +193,25 @@ pub fn compare(a: &BackendResult, b: &BackendResult) -> Comparison {
     );
     let wa = num(&a.summary, &["wall_seconds_per_simulated_second"]);
     let wb = num(&b.summary, &["wall_seconds_per_simulated_second"]);
-    let err = match (&a.stress, &b.stress) {
-        (Some(sa), Some(sb)) if sa.sigma.len() == sb.sigma.len() => {
-            Some((stress_error_map(sa, sb), sb))
-        }
-        _ => None,
-    };
-    let finite = |e: &Vec<f64>| {
-        e.iter()
+    let (mut emax, mut emean, mut eat) = (None, None, None);
+    if let Some((e, sb)) = stress_errors(a, b) {
+        let finite: Vec<(usize, f64)> = e
+            .iter()
             .copied()
-            .filter(|v| v.is_finite())
-            .collect::<Vec<_>>()
-    };
-    let (emax, emean, eat) = match &err {
-        Some((e, sb)) if !finite(e).is_empty() => {
-            let f = finite(e);
-            let (imax, vmax) = e.iter().enumerate().filter(|(_, v)| v.is_finite()).fold(
-                (0, f64::NEG_INFINITY),
-                |acc, (i, &v)| if v > acc.1 { (i, v) } else { acc },
-            );
-            (
-                Some(vmax),
-                Some(f.iter().sum::<f64>() / f.len() as f64),
-                Some([sb.x[imax], sb.z[imax]]),
-            )
+            .enumerate()
+            .filter(|(_, v)| v.is_finite())
+            .collect();
+        // the first bin of the largest error
+        let largest = finite
+            .iter()
+            .copied()
+            .reduce(|best, p| if p.1 > best.1 { p } else { best });
+        if let Some((imax, vmax)) = largest {
+            emax = Some(vmax);
+            emean = Some(finite.iter().map(|p| p.1).sum::<f64>() / finite.len() as f64);
+            eat = Some([sb.x[imax], sb.z[imax]]);
         }
-        _ => (None, None, None),
-    };
+    }
     Comparison {
         wall_per_simulated_ratio: (wa.is_finite() && wb.is_finite()).then_some(wb / wa),
         stress_error_max: emax,
@@ -360,10 +366,8 @@ pub fn write_comparison(
         &a.profile,
         &b.profile,
     )?;
-    if let (Some(sa), Some(sb)) = (&a.stress, &b.stress)
-        && sa.sigma.len() == sb.sigma.len()
-    {
-        write_stress_error(dir, &stem, c, sa, sb)?;
+    if let Some((e, sb)) = stress_errors(a, b) {
+        write_stress_error(dir, &stem, c, &e, sb)?;
     }
     print!("{md}");
     Ok(dir.join(format!("{stem}.md")))
@@ -374,12 +378,11 @@ fn write_stress_error(
     dir: &Path,
     stem: &str,
     c: &Comparison,
-    sa: &MidplaneStress,
+    e: &[f64],
     sb: &MidplaneStress,
 ) -> Result<()> {
-    let e = stress_error_map(sa, sb);
     let mut csv = String::from("x_d,z_d,stress_error\n");
-    for ((x, z), v) in sb.x.iter().zip(&sb.z).zip(&e) {
+    for ((x, z), v) in sb.x.iter().zip(&sb.z).zip(e) {
         csv.push_str(&format!("{x},{z},{v}\n"));
     }
     write_atomic(
@@ -401,7 +404,7 @@ fn write_stress_error(
             zs.len(),
             (xs[0] - hx, xs[xs.len() - 1] + hx),
             (zs[0] - hz, zs[zs.len() - 1] + hz),
-            &e,
+            e,
         );
         write_atomic(
             &dir.join(format!("{stem}-stress-error.svg")),

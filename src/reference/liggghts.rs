@@ -48,11 +48,8 @@ fn find_binary_from(var: Option<std::ffi::OsString>, path: std::ffi::OsString) -
             p.display()
         );
     }
-    for dir in std::env::split_paths(&path) {
-        let c = dir.join("liggghts");
-        if c.is_file() {
-            return Ok(c);
-        }
+    if let Some(c) = crate::reference::on_path(&path, "liggghts") {
+        return Ok(c);
     }
     bail!(
         "the LIGGGHTS binary `liggghts` is not on PATH; install it (Debian: apt-get install -y liggghts openmpi-bin, see scripts/install-deps.sh) or set LIGGGHTS=/path/to/liggghts"
@@ -327,7 +324,7 @@ pub fn run_deck_with(
     let log_file = std::fs::File::create(&log)?;
     let mut cmd = if ranks > 1 {
         let mut c = std::process::Command::new("mpirun");
-        if is_root() {
+        if crate::reference::is_root() {
             c.arg("--allow-run-as-root");
         }
         c.arg("-np").arg(ranks.to_string()).arg(&bin);
@@ -389,14 +386,6 @@ pub fn run_deck_with(
 /// [`run_deck_with`] on one rank without progress.
 pub fn run_deck(deck: &Deck, timeout: Duration) -> Result<PathBuf> {
     run_deck_with(deck, timeout, 1, &mut |_| {})
-}
-
-pub(crate) fn is_root() -> bool {
-    std::process::Command::new("id")
-        .arg("-u")
-        .output()
-        .map(|o| o.stdout.starts_with(b"0"))
-        .unwrap_or(false)
 }
 
 /// `(seconds, steps, atoms)` of the first `Loop time of X on N procs for M steps with K

@@ -889,12 +889,6 @@ const TOOLS: [&str; 5] = [
     "twoPhaseEulerFoam",
 ];
 
-fn on_path(path: &std::ffi::OsStr, tool: &str) -> Option<PathBuf> {
-    std::env::split_paths(path)
-        .map(|d| d.join(tool))
-        .find(|p| p.is_file())
-}
-
 /// Errors with the install command when an OpenFOAM tool is missing from PATH.
 pub fn check_installation(ranks: usize) -> Result<()> {
     check_installation_in(std::env::var_os("PATH").unwrap_or_default(), ranks)
@@ -908,7 +902,7 @@ pub fn check_installation_in(path: std::ffi::OsString, ranks: usize) -> Result<(
     }
     let missing: Vec<&str> = need
         .into_iter()
-        .filter(|t| on_path(&path, t).is_none())
+        .filter(|t| crate::reference::on_path(&path, t).is_none())
         .collect();
     if !missing.is_empty() {
         bail!(
@@ -981,7 +975,8 @@ pub fn log_failure(log: &str, nu_max: f64) -> Option<String> {
     None
 }
 
-/// The complete lines a growing log gained since the last call.
+/// The complete lines a growing text file (a log, function-object output) gained since
+/// the last call.
 struct LogTail {
     path: PathBuf,
     offset: u64,
@@ -1069,9 +1064,12 @@ fn copy_dir(from: &Path, to: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The silo-mass function object's output, relative to the case directory.
+const SILO_DAT: &str = "postProcessing/siloMass/0/volFieldValue.dat";
+
 /// Reads the `volIntegrate(alpha.particles)` rows of the silo cell zone: (t s, ∫α dV m³).
 pub fn read_silo_volume(dir: &Path) -> Vec<(f64, f64)> {
-    read_dat(&dir.join("postProcessing/siloMass/0/volFieldValue.dat"))
+    read_dat(&dir.join(SILO_DAT))
 }
 
 /// Reads the orifice `sum(alphaRhoPhi.particles)` rows: (t s, kg/s through the faceZone).
@@ -1081,7 +1079,11 @@ pub fn read_orifice_flow(dir: &Path) -> Vec<(f64, f64)> {
 
 /// Two-column function-object output (comments `#`), tolerant of a last partial line.
 fn read_dat(path: &Path) -> Vec<(f64, f64)> {
-    let text = std::fs::read_to_string(path).unwrap_or_default();
+    parse_dat(&std::fs::read_to_string(path).unwrap_or_default())
+}
+
+/// The (first column, second column) rows of function-object text.
+fn parse_dat(text: &str) -> Vec<(f64, f64)> {
     text.lines()
         .filter(|l| !l.starts_with('#'))
         .filter_map(|l| {
@@ -1226,7 +1228,7 @@ fn run_solver(
     let log = work.join("log.twoPhaseEulerFoam");
     let mut child = if ranks > 1 {
         let mut args = vec![];
-        if crate::reference::liggghts::is_root() {
+        if crate::reference::is_root() {
             args.push("--allow-run-as-root");
         }
         let n = ranks.to_string();
@@ -1244,6 +1246,12 @@ fn run_solver(
         path: log.clone(),
         offset: 0,
     };
+    // the newest silo-mass row, read from what the function object appended
+    let mut silo_tail = LogTail {
+        path: work.join(SILO_DAT),
+        offset: 0,
+    };
+    let mut last_row: Option<(f64, f64)> = None;
     let status = loop {
         if let Some(st) = child.try_wait()? {
             break Some(st);
@@ -1260,9 +1268,11 @@ fn run_solver(
             let text = std::fs::read_to_string(&log).unwrap_or_default();
             return Err(diverged(&text, &line, &log));
         }
-        let rows = read_silo_volume(work);
-        let frac = rows.last().map_or(0.0, |r| 1.0 - rho * r.1 / m0);
-        let t = rows.last().map_or(0.0, |r| r.0);
+        if let Some(&row) = parse_dat(&silo_tail.read_new()).last() {
+            last_row = Some(row);
+        }
+        let frac = last_row.map_or(0.0, |r| 1.0 - rho * r.1 / m0);
+        let t = last_row.map_or(0.0, |r| r.0);
         bar.set_position(
             (1000.0 * (frac / run.stop_fraction).max(t / run.max_time).min(1.0)) as u64,
         );

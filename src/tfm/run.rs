@@ -175,11 +175,11 @@ struct Cap {
 }
 
 #[derive(Serialize)]
-pub struct MassBalance {
-    pub initial_kg: f64,
-    pub inside_kg: f64,
-    pub left_bottom_kg: f64,
-    pub relative_error: f64,
+struct MassBalance {
+    initial_kg: f64,
+    inside_kg: f64,
+    left_bottom_kg: f64,
+    relative_error: f64,
 }
 
 /// What any continuum backend hands to [`write_continuum_result`]: the discharge events
