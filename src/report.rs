@@ -583,6 +583,24 @@ mod pool_tests {
     }
 
     #[test]
+    fn stress_error_is_eq_28_with_the_symmetric_tensor_norm() {
+        let st = |sigma: Vec<[f64; 6]>| MidplaneStress {
+            x: vec![1.0; sigma.len()],
+            z: vec![1.0; sigma.len()],
+            sigma,
+        };
+        // b = -p I (|b|² = 3 p²); a adds a shear τ_xz (counted twice: 2 τ²)
+        let b = st(vec![[-2.0, -2.0, -2.0, 0.0, 0.0, 0.0], [0.0; 6]]);
+        let a = st(vec![[-2.0, -2.0, -2.0, 0.0, 1.0, 0.0], [1.0; 6]]);
+        let e = stress_error_map(&a, &b);
+        assert!((e[0] - (2.0f64 / 12.0).sqrt()).abs() < 1e-12, "{e:?}");
+        assert!(
+            e[1].is_nan(),
+            "a vanishing reference stress has no relative error"
+        );
+    }
+
+    #[test]
     fn a_known_gap_gate_fails_when_the_gap_moves_either_way() {
         let gate: GateSection = toml::from_str(
             "reference = \"r\"\n[known_gap]\nrate_relative_difference = -0.6068\nprofile_l2 = 0.5465\nprofile_l2_tolerance = 0.05\nnote = \"n\"\n",
