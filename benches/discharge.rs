@@ -2,7 +2,7 @@
 //! 1 and 2 threads (the same measurement as `silo-verify bench silo-paper`).
 //! SILO_BENCH_CASE picks another case; the settled packing is cached in target/bench-runs.
 use silo_verify::case::load_case;
-use silo_verify::run::RunOptions;
+use silo_verify::options::RunOptions;
 
 fn main() {
     let name = std::env::var("SILO_BENCH_CASE").unwrap_or_else(|_| "silo-paper".into());

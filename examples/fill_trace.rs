@@ -3,7 +3,7 @@ use silo_verify::dem::silo::*;
 use silo_verify::dem::*;
 fn main() {
     let case = load_case("silo-quick").unwrap();
-    let (spec, _fill, _d, _r) = silo_verify::run::silo_specs(&case);
+    let (spec, _fill, _d, _r) = silo_verify::case::silo_specs(&case);
     let ContactLaw::Linear(pair) = case.contact.pair else {
         panic!()
     };

@@ -1,10 +1,13 @@
 //! `silo-verify bench`: particle-steps per second of the native DEM during discharge of a
 //! settled silo, at several thread counts, measured side by side in one invocation.
 
+use crate::backend::native_dem::settled_packing;
+use crate::case::silo_specs;
 use crate::case::{Case, Scene};
 use crate::dem::ContactModel;
 use crate::dem::silo::{self, DischargeHooks};
-use crate::run::{ProgressUi, RunOptions, settled_packing, silo_specs};
+use crate::options::RunOptions;
+use crate::output::progress::ProgressUi;
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 
@@ -46,7 +49,7 @@ fn bench_generic<M: ContactModel>(
     warmup: u64,
 ) -> Result<Vec<BenchRow>> {
     let (spec, fill_spec, mut dspec, _) = silo_specs(case);
-    let mat = crate::run::materials(case, pair, wall);
+    let mat = crate::case::materials(case, pair, wall);
     let mut ui = ProgressUi::new(opts.quiet, &case.name);
     let (packing, _) = settled_packing(case, opts, &spec, &fill_spec, &mat, &mut ui)?;
     ui.finish();
@@ -103,7 +106,7 @@ pub fn bench_liggghts(
     ranks: &[usize],
     steps: u64,
 ) -> Result<Vec<BenchRow>> {
-    use crate::reference::liggghts;
+    use crate::backend::liggghts;
     if case.file.scene != Scene::Silo {
         bail!("{}: bench needs a silo case", case.source);
     }
@@ -115,13 +118,13 @@ pub fn bench_liggghts(
             opts,
             &spec,
             &fill_spec,
-            &crate::run::materials(case, pair, wall),
+            &crate::case::materials(case, pair, wall),
             &mut ui,
         )
     })?;
     ui.finish();
     let frame = crate::analysis::ParticleFrame::from(&packing);
-    let obs = crate::run::SiloObservables::new(case, &spec);
+    let obs = crate::result::particles::SiloObservables::new(case, &spec);
     let mut rows = Vec::new();
     for &n in ranks {
         let dir = opts

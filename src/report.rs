@@ -4,8 +4,10 @@
 use crate::analysis::compare::{
     difference_in_stderr, max_abs_difference, rate_within, relative_l2,
 };
+use crate::analysis::discharge::power_law_exponent;
 use crate::case::GateSection;
 use crate::output::{svg, write_atomic};
+use crate::result::{Quantity, Summary};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -14,7 +16,7 @@ use std::path::{Path, PathBuf};
 #[derive(Clone, Debug)]
 pub struct BackendResult {
     pub dir: PathBuf,
-    pub summary: serde_json::Value,
+    pub summary: Summary,
     /// Outlet profile: x (d), v_z (sqrt(g d)).
     pub profile: (Vec<f64>, Vec<f64>),
     /// Midplane speed per bin (row-major), NaN where empty.
@@ -117,12 +119,7 @@ fn read_csv_columns(path: &Path, cols: &[&str]) -> Result<Vec<Vec<f64>>> {
 
 /// Reads `summary.json`, `outlet_profile.csv`, `midplane_velocity.csv` and `discharge.csv`.
 pub fn load_result(dir: &Path) -> Result<BackendResult> {
-    let sp = dir.join("summary.json");
-    let text = std::fs::read_to_string(&sp).with_context(|| {
-        format!("{}: no complete result here (run the case first: silo-verify run <case> --backend ...)", sp.display())
-    })?;
-    let summary: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{}: not valid JSON", sp.display()))?;
+    let summary = Summary::read(dir)?;
     let p = read_csv_columns(&dir.join("outlet_profile.csv"), &["x_d", "vz"])?;
     let m = read_csv_columns(&dir.join("midplane_velocity.csv"), &["speed"])?;
     let d = read_csv_columns(
@@ -140,14 +137,6 @@ pub fn load_result(dir: &Path) -> Result<BackendResult> {
         midplane_speed: m.into_iter().next().unwrap_or_default(),
         discharge: (d.next().unwrap_or_default(), d.next().unwrap_or_default()),
     })
-}
-
-fn num(v: &serde_json::Value, path: &[&str]) -> f64 {
-    let mut x = v;
-    for p in path {
-        x = &x[*p];
-    }
-    x.as_f64().unwrap_or(f64::NAN)
 }
 
 /// The comparison of backend `a` against reference `b`.
@@ -184,15 +173,21 @@ pub struct Comparison {
 
 pub fn compare(a: &BackendResult, b: &BackendResult) -> Comparison {
     let (ra, sa) = (
-        num(&a.summary, &["discharge_rate", "value"]),
-        num(&a.summary, &["discharge_rate", "stderr"]),
+        a.summary.discharge_rate.value,
+        a.summary.discharge_rate.stderr.unwrap_or(f64::NAN),
     );
     let (rb, sb) = (
-        num(&b.summary, &["discharge_rate", "value"]),
-        num(&b.summary, &["discharge_rate", "stderr"]),
+        b.summary.discharge_rate.value,
+        b.summary.discharge_rate.stderr.unwrap_or(f64::NAN),
     );
-    let wa = num(&a.summary, &["wall_seconds_per_simulated_second"]);
-    let wb = num(&b.summary, &["wall_seconds_per_simulated_second"]);
+    let wa = a
+        .summary
+        .wall_seconds_per_simulated_second()
+        .unwrap_or(f64::NAN);
+    let wb = b
+        .summary
+        .wall_seconds_per_simulated_second()
+        .unwrap_or(f64::NAN);
     let (mut emax, mut emean, mut eat) = (None, None, None);
     if let Some((e, sb)) = stress_errors(a, b) {
         let finite: Vec<(usize, f64)> = e
@@ -217,28 +212,28 @@ pub fn compare(a: &BackendResult, b: &BackendResult) -> Comparison {
         stress_error_max: emax,
         stress_error_mean: emean,
         stress_error_max_at: eat,
-        case: a.summary["case"].as_str().unwrap_or("?").into(),
-        a: a.summary["backend"].as_str().unwrap_or("?").into(),
-        b: b.summary["backend"].as_str().unwrap_or("?").into(),
+        case: a.summary.case.clone(),
+        a: a.summary.backend.clone(),
+        b: b.summary.backend.clone(),
         rate_a: [ra, sa],
         rate_b: [rb, sb],
         rate_a_si: [
-            num(&a.summary, &["discharge_rate_si", "value"]),
-            num(&a.summary, &["discharge_rate_si", "stderr"]),
+            a.summary.discharge_rate_si.value,
+            a.summary.discharge_rate_si.stderr.unwrap_or(f64::NAN),
         ],
         rate_b_si: [
-            num(&b.summary, &["discharge_rate_si", "value"]),
-            num(&b.summary, &["discharge_rate_si", "stderr"]),
+            b.summary.discharge_rate_si.value,
+            b.summary.discharge_rate_si.stderr.unwrap_or(f64::NAN),
         ],
         rate_difference: ra - rb,
         rate_relative_difference: (ra - rb) / rb,
         rate_difference_in_stderr: difference_in_stderr(ra, sa, rb, sb),
         profile_relative_l2: relative_l2(&a.profile.1, &b.profile.1),
         midplane_speed_max_abs_difference: max_abs_difference(&a.midplane_speed, &b.midplane_speed),
-        speed_ratio: num(&a.summary, &["particle_steps_per_second"])
-            / num(&b.summary, &["particle_steps_per_second"]),
-        threads_a: num(&a.summary, &["threads"]),
-        threads_b: num(&b.summary, &["threads"]),
+        speed_ratio: a.summary.particle_steps_per_second().unwrap_or(f64::NAN)
+            / b.summary.particle_steps_per_second().unwrap_or(f64::NAN),
+        threads_a: a.summary.threads as f64,
+        threads_b: b.summary.threads as f64,
     }
 }
 
@@ -278,8 +273,8 @@ pub fn write_comparison(
         b = c.b,
     );
     let (psa, psb) = (
-        num(&a.summary, &["particle_steps_per_second"]),
-        num(&b.summary, &["particle_steps_per_second"]),
+        a.summary.particle_steps_per_second().unwrap_or(f64::NAN),
+        b.summary.particle_steps_per_second().unwrap_or(f64::NAN),
     );
     if psa.is_finite() || psb.is_finite() {
         md.push_str(&format!(
@@ -290,9 +285,9 @@ pub fn write_comparison(
     if let Some(r) = c.wall_per_simulated_ratio {
         md.push_str(&format!(
             "| wall s per simulated s | {:.1} ({} cores) | {:.1} ({} cores) | {} is {r:.2} x as fast |\n",
-            num(&a.summary, &["wall_seconds_per_simulated_second"]),
+            a.summary.wall_seconds_per_simulated_second().unwrap_or(f64::NAN),
             c.threads_a,
-            num(&b.summary, &["wall_seconds_per_simulated_second"]),
+            b.summary.wall_seconds_per_simulated_second().unwrap_or(f64::NAN),
             c.threads_b,
             c.a,
         ));
@@ -308,7 +303,7 @@ pub fn write_comparison(
         ));
     }
     for (name, r) in [(&c.a, a), (&c.b, b)] {
-        if let Some(m) = r.summary["model"].as_str() {
+        if let Some(m) = r.summary.model() {
             md.push_str(&format!("\n{name} ran: {m}."));
         }
     }
@@ -497,10 +492,12 @@ pub fn pool(results: &[BackendResult]) -> Result<BackendResult> {
         return Ok(first.clone());
     }
     let n = results.len() as f64;
-    let rate = |r: &BackendResult, key: &str, part: &str| num(&r.summary, &[key, part]);
-    let pooled_quantity = |key: &str| {
-        let v: Vec<f64> = results.iter().map(|r| rate(r, key, "value")).collect();
-        let se: Vec<f64> = results.iter().map(|r| rate(r, key, "stderr")).collect();
+    let pooled_quantity = |get: &dyn Fn(&Summary) -> &Quantity| {
+        let v: Vec<f64> = results.iter().map(|r| get(&r.summary).value).collect();
+        let se: Vec<f64> = results
+            .iter()
+            .map(|r| get(&r.summary).stderr.unwrap_or(f64::NAN))
+            .collect();
         let mean = v.iter().sum::<f64>() / n;
         let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
         let combined = se.iter().map(|s| s * s).sum::<f64>().sqrt() / n;
@@ -519,17 +516,16 @@ pub fn pool(results: &[BackendResult]) -> Result<BackendResult> {
             .collect()
     };
     let mut pooled = first.clone();
-    for key in ["discharge_rate", "discharge_rate_si"] {
-        let (m, se) = pooled_quantity(key);
-        pooled.summary[key]["value"] = serde_json::json!(m);
-        pooled.summary[key]["stderr"] = serde_json::json!(se);
-    }
-    pooled.summary["pooled_runs"] = serde_json::json!(
-        results
-            .iter()
-            .map(|r| r.dir.display().to_string())
-            .collect::<Vec<_>>()
-    );
+    let (m, se) = pooled_quantity(&|s| &s.discharge_rate);
+    pooled.summary.discharge_rate.value = m;
+    pooled.summary.discharge_rate.stderr = Some(se);
+    let (m, se) = pooled_quantity(&|s| &s.discharge_rate_si);
+    pooled.summary.discharge_rate_si.value = m;
+    pooled.summary.discharge_rate_si.stderr = Some(se);
+    pooled.summary.pooled_runs = results
+        .iter()
+        .map(|r| r.dir.display().to_string())
+        .collect();
     pooled.profile.1 = mean_of(&|r| &r.profile.1);
     pooled.midplane_speed = mean_of(&|r| &r.midplane_speed);
     Ok(pooled)
@@ -563,18 +559,116 @@ pub fn load_reference(g: &GateSection, case_source: &str) -> Result<BackendResul
     pool(&all)
 }
 
+/// `OUT/suite-<name>.md` and `.json`: a table of the suite's rates, plus the power-law
+/// exponent of rate against orifice size when the suite varies it (read from the cases).
+/// Returns the Markdown.
+pub fn write_suite_report(out: &Path, name: &str, rows: &[Summary]) -> Result<String> {
+    let mut md = format!(
+        "# Suite `{name}`\n\n| case | rate (particles/sqrt(d/g)) | rate (g/s) | Beverloo (g/s) | nu0 |\n|---|---|---|---|---|\n"
+    );
+    let mut orifice = Vec::new();
+    let mut effective = Vec::new();
+    let mut rates = Vec::new();
+    for s in rows {
+        let (r, r_si) = (&s.discharge_rate, &s.discharge_rate_si);
+        md += &format!(
+            "| {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {:.3} |\n",
+            s.case,
+            r.value,
+            r.stderr.unwrap_or(f64::NAN),
+            r_si.value,
+            r_si.stderr.unwrap_or(f64::NAN),
+            s.beverloo_si.value,
+            s.solid_fraction_initial,
+        );
+        if let Ok(c) = crate::case::load_case(&s.case)
+            && let Some(silo) = &c.file.silo
+        {
+            orifice.push(silo.orifice_size);
+            effective.push(silo.orifice_size - c.file.beverloo.k * c.file.particle().diameter);
+            rates.push(r.value);
+        }
+    }
+    let mut extra = serde_json::Map::new();
+    if let (Some(first), Some(last)) = (rates.first(), rates.last()) {
+        let change = (last - first) / first;
+        md += &format!(
+            "
+Rate change from the first to the last case: {:+.1} %\n",
+            100.0 * change
+        );
+        extra.insert(
+            "relative_change_first_to_last".into(),
+            serde_json::json!(change),
+        );
+    }
+    let distinct = orifice.windows(2).any(|w| w[0] != w[1]);
+    if distinct && let Some((b, se)) = power_law_exponent(&orifice, &rates) {
+        md += &format!(
+            "\nFitted exponent of rate against D: {b:.2} ± {se:.2} (paper Figure 5a: 2.4)\n"
+        );
+        extra.insert(
+            "orifice_exponent".into(),
+            serde_json::json!({"value": b, "stderr": se}),
+        );
+        if let Some((b, se)) = power_law_exponent(&effective, &rates) {
+            md += &format!(
+                "Fitted exponent of rate against D - k d (Beverloo's form, k from the case): {b:.2} ± {se:.2} (Beverloo: 2.5)\n"
+            );
+            extra.insert(
+                "orifice_exponent_beverloo_form".into(),
+                serde_json::json!({"value": b, "stderr": se}),
+            );
+        }
+    }
+    let json = serde_json::json!({"suite": name, "runs": rows, "derived": extra});
+    write_atomic(
+        &out.join(format!("suite-{name}.json")),
+        serde_json::to_string_pretty(&json)?.as_bytes(),
+    )?;
+    write_atomic(&out.join(format!("suite-{name}.md")), md.as_bytes())?;
+    Ok(md)
+}
+
 #[cfg(test)]
 mod pool_tests {
     use super::*;
 
+    fn test_summary(rate: f64, se: f64) -> Summary {
+        let q = Quantity {
+            value: rate,
+            stderr: Some(se),
+            unit: "particles/sqrt(d/g)".into(),
+        };
+        Summary {
+            case: "c".into(),
+            description: String::new(),
+            backend: "b".into(),
+            program_version: String::new(),
+            case_hash: String::new(),
+            case_source: String::new(),
+            command: String::new(),
+            discharge_rate: q.clone(),
+            discharge_rate_si: q.clone(),
+            beverloo: q.clone(),
+            beverloo_si: q,
+            rate_fit: Default::default(),
+            solid_fraction_initial: 0.6,
+            discharge_time: 1.0,
+            discharged_fraction: 1.0,
+            steps: 1,
+            threads: 1,
+            wall_seconds: 1.0,
+            warnings: Vec::new(),
+            pooled_runs: Vec::new(),
+            scene: crate::result::summary::SceneSummary::Continuum(Default::default()),
+        }
+    }
+
     fn result(rate: f64, se: f64, profile: Vec<f64>) -> BackendResult {
         BackendResult {
             dir: PathBuf::from(format!("r{rate}")),
-            summary: serde_json::json!({
-                "case": "c", "backend": "b",
-                "discharge_rate": {"value": rate, "stderr": se},
-                "discharge_rate_si": {"value": rate, "stderr": se},
-            }),
+            summary: test_summary(rate, se),
             profile: (vec![0.5, 1.5], profile),
             midplane_speed: vec![1.0],
             discharge: (vec![], vec![]),
@@ -629,8 +723,8 @@ mod pool_tests {
             result(6.0, 0.4, vec![3.0, 5.0]),
         ])
         .unwrap();
-        assert!((num(&p.summary, &["discharge_rate", "value"]) - 6.0).abs() < 1e-12);
-        assert!((num(&p.summary, &["discharge_rate", "stderr"]) - 0.25).abs() < 1e-12);
+        assert!((p.summary.discharge_rate.value - 6.0).abs() < 1e-12);
+        assert!((p.summary.discharge_rate.stderr.unwrap_or(f64::NAN) - 0.25).abs() < 1e-12);
         assert_eq!(p.profile.1, vec![2.0, 4.0]);
         // runs that scatter more than their errors say: the scatter, sd/√n
         let p = pool(&[
@@ -639,6 +733,8 @@ mod pool_tests {
         ])
         .unwrap();
         let sd = 2f64.sqrt();
-        assert!((num(&p.summary, &["discharge_rate", "stderr"]) - sd / 2f64.sqrt()).abs() < 1e-12);
+        assert!(
+            (p.summary.discharge_rate.stderr.unwrap_or(f64::NAN) - sd / 2f64.sqrt()).abs() < 1e-12
+        );
     }
 }

@@ -1,7 +1,7 @@
 //! The explicit-particles scene through the CLI entry point, with periodic boundaries.
 mod common;
+use silo_verify::backend::native_dem::run_case;
 use silo_verify::case::load_case;
-use silo_verify::run::run_case;
 
 #[test]
 fn periodic_collision_through_minimum_image_has_case_restitution() {

@@ -1,9 +1,9 @@
 //! Contact-level cross-checks in three columns: analytic, native, LIGGGHTS 3.8.
 //! Without `liggghts` on PATH the tests are skipped locally and fail under CI (CI=true).
 mod common;
+use silo_verify::backend::liggghts;
+use silo_verify::backend::native_dem::run_case;
 use silo_verify::case::load_case;
-use silo_verify::reference::liggghts;
-use silo_verify::run::run_case;
 use std::time::Duration;
 
 fn have_liggghts() -> bool {
@@ -38,7 +38,7 @@ fn both(dir: &std::path::Path, toml: &str, csv: &str, which: u32) -> ([f64; 3], 
         .collect();
     let native = [last[5], last[7], last[9]];
     let frame0 = {
-        let p = silo_verify::explicit::read_particles_csv(&dir.join("p.csv")).unwrap();
+        let p = silo_verify::backend::explicit::read_particles_csv(&dir.join("p.csv")).unwrap();
         silo_verify::analysis::ParticleFrame {
             id: p.id,
             pos: p.pos,

@@ -2,9 +2,9 @@
 //! reference code shows up as a reviewable diff of tests/snapshots/*.deck.
 //! To accept a deliberate change: UPDATE_SNAPSHOTS=1 cargo test --release --test liggghts_deck
 use silo_verify::analysis::ParticleFrame;
+use silo_verify::backend::liggghts;
 use silo_verify::case::load_case;
 use silo_verify::dem::V3;
-use silo_verify::reference::liggghts;
 
 fn check_snapshot(name: &str, text: &str) {
     // the provenance line carries the version and case hash; keep the snapshot stable
@@ -25,7 +25,7 @@ fn check_snapshot(name: &str, text: &str) {
 #[test]
 fn explicit_particles_deck_snapshot() {
     let case = load_case("tests/data/periodic-collision.toml").unwrap();
-    let p = silo_verify::explicit::read_particles_csv(std::path::Path::new(
+    let p = silo_verify::backend::explicit::read_particles_csv(std::path::Path::new(
         "tests/data/two-spheres.csv",
     ))
     .unwrap();
@@ -67,7 +67,7 @@ fn deck_settings(ranks: usize) -> liggghts::SiloDeckSettings {
 #[test]
 fn silo_deck_snapshot() {
     let case = load_case("silo-quick").unwrap();
-    let (spec, _, _, _) = silo_verify::run::silo_specs(&case);
+    let (spec, _, _, _) = silo_verify::case::silo_specs(&case);
     let frame = two_particles([0.5, 3.0]);
     let set = deck_settings(2);
     let dir = tempfile::tempdir().unwrap();
@@ -83,7 +83,7 @@ fn silo_deck_snapshot() {
 #[test]
 fn fill_deck_snapshot() {
     let case = load_case("silo-quick").unwrap();
-    let (spec, fill, _, _) = silo_verify::run::silo_specs(&case);
+    let (spec, fill, _, _) = silo_verify::case::silo_specs(&case);
     let frame = two_particles([3.5, 6.0]);
     let set = deck_settings(1);
     let fset = liggghts::FillDeckSettings {

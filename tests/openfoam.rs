@@ -4,9 +4,9 @@
 //! (CI=true). To accept a deliberate change of the written case:
 //! UPDATE_SNAPSHOTS=1 cargo test --release --test openfoam
 mod common;
+use silo_verify::backend::openfoam;
+use silo_verify::case::tfm::TfmCase;
 use silo_verify::case::{AnyCase, load_any_case};
-use silo_verify::reference::openfoam;
-use silo_verify::tfm::case::TfmCase;
 use std::time::Duration;
 
 fn have_openfoam() -> bool {
@@ -90,9 +90,11 @@ fn nearest_models_are_labelled_as_what_openfoam_runs() {
     let css = openfoam::settings_for(&tfm("tfm-silo-css"), None).unwrap();
     assert_eq!(css.friction_model, "JohnsonJacksonSchaeffer");
     assert!(!css.label.starts_with("CSS"), "{}", css.label);
-    let inert =
-        openfoam::settings_for(&tfm("tfm-silo-schaeffer"), Some(openfoam::Gas::NearlyInert))
-            .unwrap();
+    let inert = openfoam::settings_for(
+        &tfm("tfm-silo-schaeffer"),
+        Some(silo_verify::case::tfm::Gas::NearlyInert),
+    )
+    .unwrap();
     assert!(inert.label.contains("nearly-inert"));
 }
 
@@ -145,8 +147,14 @@ fn live_reduced_silo_matches_its_stored_reference() {
     let case = tfm("tfm-silo-quick");
     let dir = std::env::temp_dir().join(format!("sv-of-live-{}", std::process::id()));
     let opts = common::test_options(&dir, 1);
-    let res =
-        openfoam::run_openfoam_case(&case, &opts, "openfoam", 1, Duration::from_secs(900)).unwrap();
+    let res = openfoam::run_openfoam_case(
+        &case,
+        &opts,
+        silo_verify::backend::Backend::OpenFoam,
+        1,
+        Duration::from_secs(900),
+    )
+    .unwrap();
     let live = silo_verify::report::load_result(&res).unwrap();
     let stored =
         silo_verify::report::load_result(std::path::Path::new("reference/tfm-silo-quick/openfoam"))
@@ -166,13 +174,13 @@ fn live_reduced_silo_matches_its_stored_reference() {
         c.rate_b
     );
     assert!(c.profile_relative_l2.unwrap() < 0.05, "{c:?}");
-    let mb = &live.summary["mass_balance"]["relative_difference"];
+    let mb = &live.summary.detail("mass_balance").unwrap()["relative_difference"];
     assert!(
         mb.as_f64().unwrap().abs() < 0.01,
         "orifice flux vs silo mass: {mb}"
     );
     assert!(
-        live.summary["openfoam"]["version"]
+        live.summary.detail("openfoam").unwrap()["version"]
             .as_str()
             .unwrap()
             .contains("1912")
@@ -186,11 +194,13 @@ fn live_reduced_silo_matches_its_stored_reference() {
         assert!(res.join(f).is_file(), "{f}");
     }
     // re-analysing the kept case directory gives the same result
-    let again = openfoam::reanalyse_openfoam_case(&case, &opts, "openfoam").unwrap();
+    let again =
+        openfoam::reanalyse_openfoam_case(&case, &opts, silo_verify::backend::Backend::OpenFoam)
+            .unwrap();
     let again = silo_verify::report::load_result(&again).unwrap();
     assert_eq!(
-        again.summary["discharge_rate"]["value"],
-        live.summary["discharge_rate"]["value"]
+        again.summary.discharge_rate.value,
+        live.summary.discharge_rate.value
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -205,9 +215,15 @@ fn live_divergence_is_reported_and_leaves_no_result() {
     let dir = std::env::temp_dir().join(format!("sv-of-div-{}", std::process::id()));
     let case = variant(&dir, "diverge", "[openfoam]\nalpha_min_friction = 0.5\n");
     let opts = common::test_options(&dir.join("out"), 1);
-    let e = openfoam::run_openfoam_case(&case, &opts, "openfoam", 1, Duration::from_secs(300))
-        .unwrap_err()
-        .to_string();
+    let e = openfoam::run_openfoam_case(
+        &case,
+        &opts,
+        silo_verify::backend::Backend::OpenFoam,
+        1,
+        Duration::from_secs(300),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("diverged at t =") && e.contains("log:"), "{e}");
     assert!(!dir.join("out/diverge/openfoam/summary.json").exists());
     assert!(!dir.join("out/diverge/openfoam").exists());

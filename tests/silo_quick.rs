@@ -1,7 +1,7 @@
 //! The reduced silo end to end through the same entry point as `silo-verify run`.
 mod common;
+use silo_verify::backend::native_dem::run_case;
 use silo_verify::case::load_case;
-use silo_verify::run::run_case;
 
 #[test]
 fn silo_quick_runs_and_writes_every_output() {
@@ -61,10 +61,7 @@ fn silo_quick_runs_and_writes_every_output() {
     );
     // ... and a deliberately perturbed result (rate +30 %, outlet profile x1.5) fails it.
     let mut perturbed = native.clone();
-    let r = perturbed.summary["discharge_rate"]["value"]
-        .as_f64()
-        .unwrap();
-    perturbed.summary["discharge_rate"]["value"] = serde_json::json!(1.3 * r);
+    perturbed.summary.discharge_rate.value *= 1.3;
     perturbed.profile.1.iter_mut().for_each(|v| *v *= 1.5);
     let checks =
         silo_verify::report::gate_checks(&silo_verify::report::compare(&perturbed, &reference), &g);

@@ -313,7 +313,7 @@ fn mass_is_conserved_to_round_off_over_a_discharge() {
     let AnyCase::Tfm(case) = load_any_case("tfm-silo-quick").unwrap() else {
         panic!("tfm-silo-quick is a TFM case");
     };
-    let mut s = silo_verify::tfm::run::solver_for(&case);
+    let mut s = silo_verify::backend::native_tfm::solver_for(&case);
     let m0 = s.mass_inside();
     while s.state.time < 0.15 {
         s.step().unwrap();
@@ -478,7 +478,7 @@ fn reduced_tfm_silo_writes_every_output_and_a_failed_fit_writes_none() {
     };
     let out = tempfile::tempdir().unwrap();
     let opts = common::test_options(out.path(), 1);
-    let dir = silo_verify::tfm::run::run_tfm_case(&case, &opts).unwrap();
+    let dir = silo_verify::backend::native_tfm::run_tfm_case(&case, &opts).unwrap();
     for f in [
         "summary.json",
         "discharge.csv",
@@ -512,7 +512,7 @@ fn reduced_tfm_silo_writes_every_output_and_a_failed_fit_writes_none() {
     let mut short = (*case).clone();
     short.file.run.max_time = 0.02;
     short.name = "tfm-short".into();
-    let e = silo_verify::tfm::run::run_tfm_case(&short, &opts).unwrap_err();
+    let e = silo_verify::backend::native_tfm::run_tfm_case(&short, &opts).unwrap_err();
     assert!(format!("{e:#}").contains("discharged"), "{e:#}");
     assert!(!out.path().join("tfm-short").join("native-tfm").exists());
 }

@@ -75,7 +75,7 @@ impl Default for RateWindow {
 }
 
 /// A fitted discharge rate in mass per unit time (m / sqrt(d/g) in reduced units).
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct RateFit {
     pub value: f64,
     pub stderr: f64,

@@ -233,7 +233,7 @@ pub fn box_solid_fraction(frame: &ParticleFrame, lo: [f64; 3], hi: [f64; 3]) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dem::V3;
+    use crate::analysis::V3;
 
     #[test]
     fn mass_weighted_velocity_and_fraction() {

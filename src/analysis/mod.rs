@@ -6,8 +6,10 @@
 pub mod compare;
 pub mod discharge;
 pub mod fields;
+pub mod stress;
 
-use crate::dem::V3;
+/// 3-vector in reduced units (the same type as `dem::V3`).
+pub type V3 = nalgebra::Vector3<f64>;
 
 /// A snapshot of particles, independent of which code produced it.
 #[derive(Clone, Debug, Default)]
@@ -28,29 +30,5 @@ impl ParticleFrame {
     }
     pub fn is_empty(&self) -> bool {
         self.pos.is_empty()
-    }
-}
-
-/// A frame at t = 0 of a particle set (e.g. a settled packing).
-impl From<&crate::dem::Particles> for ParticleFrame {
-    fn from(p: &crate::dem::Particles) -> Self {
-        ParticleFrame {
-            time: 0.0,
-            id: p.id.clone(),
-            pos: p.pos.clone(),
-            vel: p.vel.clone(),
-            omega: p.omega.clone(),
-            radius: p.radius.clone(),
-            mass: p.mass.clone(),
-        }
-    }
-}
-
-impl<M: crate::dem::ContactModel> From<&crate::dem::System<M>> for ParticleFrame {
-    fn from(sys: &crate::dem::System<M>) -> Self {
-        ParticleFrame {
-            time: sys.time,
-            ..ParticleFrame::from(&sys.particles)
-        }
     }
 }

@@ -102,7 +102,7 @@ pub struct FillResult {
 }
 
 /// Why a discharge stopped.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EndReason {
     StopFraction,

@@ -759,3 +759,27 @@ impl NeighborList {
         V3::zeros()
     }
 }
+
+/// A frame at t = 0 of a particle set (e.g. a settled packing).
+impl From<&Particles> for crate::analysis::ParticleFrame {
+    fn from(p: &Particles) -> Self {
+        crate::analysis::ParticleFrame {
+            time: 0.0,
+            id: p.id.clone(),
+            pos: p.pos.clone(),
+            vel: p.vel.clone(),
+            omega: p.omega.clone(),
+            radius: p.radius.clone(),
+            mass: p.mass.clone(),
+        }
+    }
+}
+
+impl<M: ContactModel> From<&System<M>> for crate::analysis::ParticleFrame {
+    fn from(sys: &System<M>) -> Self {
+        crate::analysis::ParticleFrame {
+            time: sys.time,
+            ..crate::analysis::ParticleFrame::from(&sys.particles)
+        }
+    }
+}

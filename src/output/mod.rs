@@ -1,6 +1,7 @@
 //! Writers: VTK XML (ParaView), HDF5 (h5py), CSV, SVG plots, and atomic result directories.
 
 pub mod h5;
+pub mod progress;
 pub mod svg;
 pub mod vtk;
 

@@ -49,8 +49,8 @@ pub fn total_energy<M: ContactModel>(s: &System<M>) -> f64 {
 }
 
 /// Run options for a test writing into `dir` (packing cache inside it, no progress bar).
-pub fn test_options(dir: &std::path::Path, threads: usize) -> silo_verify::run::RunOptions {
-    silo_verify::run::RunOptions {
+pub fn test_options(dir: &std::path::Path, threads: usize) -> silo_verify::options::RunOptions {
+    silo_verify::options::RunOptions {
         out: dir.to_path_buf(),
         threads,
         quiet: true,

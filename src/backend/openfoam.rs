@@ -14,108 +14,21 @@
 //! ρ [2 ν_t D + (λ − 2/3 ν_t) tr D I] with λ = 4/3 α² d g0 (1+e) √(Θ/π), and ν_t (kinetic
 //! plus frictional) clamped at `maxNut`.
 
+use super::Backend;
 use crate::analysis::fields::CellSample;
-use crate::tfm::case::{FrictionKind, TfmCase};
-use crate::tfm::run::{ComparisonGrids, ContinuumRun, total_stress, write_continuum_result};
+use crate::analysis::stress::total_stress;
+use crate::case::TfmCase;
+use crate::case::tfm::{FrictionKind, Gas, KineticModel, OpenFoamSection};
+use crate::result::continuum::{ComparisonGrids, ContinuumRun, write_continuum_result};
 use crate::tfm::solver::ThetaModel;
 use anyhow::{Context, Result, bail};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// The OpenFOAM installation the Debian package provides.
 pub const WM_PROJECT_DIR: &str = "/usr/share/openfoam";
-
-/// The gas OpenFOAM needs as the continuous phase.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Gas {
-    /// Air at 300 K and 1 bar: ρ = 1.177 kg/m³, μ = 1.846e-5 Pa s.
-    Air,
-    /// ρ and μ 1/100 of air's, to approach the paper's dry model.
-    NearlyInert,
-}
-
-impl Gas {
-    /// (density kg/m³, dynamic viscosity Pa s).
-    pub fn properties(self) -> (f64, f64) {
-        match self {
-            Gas::Air => (1.177, 1.846e-5),
-            Gas::NearlyInert => (1.177e-2, 1.846e-7),
-        }
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            Gas::Air => "air",
-            Gas::NearlyInert => "nearly-inert",
-        }
-    }
-}
-
-/// `[openfoam]` of a `tfm-silo` case: what only the OpenFOAM driver reads.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct OpenFoamSection {
-    #[serde(default = "air")]
-    pub gas: Gas,
-    /// `alphaMinFriction`; default per model (see [`settings_for`]).
-    pub alpha_min_friction: Option<f64>,
-    /// First time step, s.
-    #[serde(default = "dt0")]
-    pub dt_initial: f64,
-    /// `maxCo` of the adaptive time step.
-    #[serde(default = "max_co")]
-    pub max_courant: f64,
-    /// `maxIter` of the gas/solids energy solves (uncapped they dominate the run time).
-    #[serde(default = "energy_iters")]
-    pub energy_max_iter: usize,
-    /// `viscosityModel` and `conductivityModel` of kineticTheory (none is MFIX's Lun form:
-    /// `Gidaspow`, the default, is the nearest; `Syamlal` and `HrenyaSinclair` are the
-    /// others), to test how much of a gap the closure carries.
-    #[serde(default = "gidaspow")]
-    pub kinetic_model: KineticModel,
-}
-
-/// OpenFOAM's kinetic-theory viscosity and conductivity models.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub enum KineticModel {
-    Gidaspow,
-    Syamlal,
-    HrenyaSinclair,
-}
-
-impl KineticModel {
-    pub fn name(self) -> &'static str {
-        match self {
-            KineticModel::Gidaspow => "Gidaspow",
-            KineticModel::Syamlal => "Syamlal",
-            KineticModel::HrenyaSinclair => "HrenyaSinclair",
-        }
-    }
-}
-
-impl Default for OpenFoamSection {
-    fn default() -> Self {
-        toml::from_str("").expect("defaults")
-    }
-}
-
-fn air() -> Gas {
-    Gas::Air
-}
-fn dt0() -> f64 {
-    1e-4
-}
-fn max_co() -> f64 {
-    0.2
-}
-fn energy_iters() -> usize {
-    2
-}
-fn gidaspow() -> KineticModel {
-    KineticModel::Gidaspow
-}
 
 /// Every native TFM parameter and the OpenFOAM keyword it becomes (the README shows the
 /// same table): (native key, OpenFOAM file and keyword, note).
@@ -902,7 +815,7 @@ pub fn check_installation_in(path: std::ffi::OsString, ranks: usize) -> Result<(
     }
     let missing: Vec<&str> = need
         .into_iter()
-        .filter(|t| crate::reference::on_path(&path, t).is_none())
+        .filter(|t| crate::backend::process::on_path(&path, t).is_none())
         .collect();
     if !missing.is_empty() {
         bail!(
@@ -1093,30 +1006,18 @@ fn parse_dat(text: &str) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// The backends this driver provides: `openfoam` (the case's gas, air by default) and
-/// `openfoam-inert` (the nearly inert gas), so both results sit side by side.
-pub fn backend_gas(backend: &str) -> Option<Option<Gas>> {
-    match backend {
-        "openfoam" => Some(None),
-        "openfoam-inert" => Some(Some(Gas::NearlyInert)),
-        _ => None,
-    }
-}
-
 /// Runs the OpenFOAM case of a TFM case and writes `OUT/<case>/<backend>/` through the
 /// continuum result writer. The case directory `OUT/<case>/<backend>.work/` keeps every
 /// log and time directory (open `case.foam` in ParaView).
 pub fn run_openfoam_case(
     case: &TfmCase,
-    opts: &crate::run::RunOptions,
-    backend: &str,
+    opts: &crate::options::RunOptions,
+    backend: Backend,
     ranks: usize,
     timeout: Duration,
 ) -> Result<PathBuf> {
-    let gas = backend_gas(backend).with_context(|| {
-        format!("`{backend}` is not an OpenFOAM backend (openfoam, openfoam-inert)")
-    })?;
-    let set = settings_for(case, gas)?;
+    let set = settings_for(case, backend.openfoam_gas())?;
+    let backend = backend.name();
     check_installation(ranks)?;
     let work = opts.out.join(&case.name).join(format!("{backend}.work"));
     write_case(case, &set, &work, ranks)?;
@@ -1159,12 +1060,11 @@ fn initial_mass(case: &TfmCase, work: &Path, mesh: &Mesh) -> Result<f64> {
 /// the result it replaces (`summary.json`), else the log's last `ClockTime`.
 pub fn reanalyse_openfoam_case(
     case: &TfmCase,
-    opts: &crate::run::RunOptions,
-    backend: &str,
+    opts: &crate::options::RunOptions,
+    backend: Backend,
 ) -> Result<PathBuf> {
-    let gas =
-        backend_gas(backend).with_context(|| format!("`{backend}` is not an OpenFOAM backend"))?;
-    let set = settings_for(case, gas)?;
+    let set = settings_for(case, backend.openfoam_gas())?;
+    let backend = backend.name();
     let work = opts.out.join(&case.name).join(format!("{backend}.work"));
     let log = std::fs::read_to_string(work.join("log.twoPhaseEulerFoam"))
         .with_context(|| format!("{}: no solver log to re-analyse", work.display()))?;
@@ -1218,7 +1118,7 @@ pub fn reanalyse_openfoam_case(
 /// on a failure in the log, or at the timeout.
 fn run_solver(
     case: &TfmCase,
-    opts: &crate::run::RunOptions,
+    opts: &crate::options::RunOptions,
     work: &Path,
     ranks: usize,
     timeout: Duration,
@@ -1228,7 +1128,7 @@ fn run_solver(
     let log = work.join("log.twoPhaseEulerFoam");
     let mut child = if ranks > 1 {
         let mut args = vec![];
-        if crate::reference::is_root() {
+        if crate::backend::process::is_root() {
             args.push("--allow-run-as-root");
         }
         let n = ranks.to_string();
@@ -1239,7 +1139,8 @@ fn run_solver(
     };
     let run = &case.file.run;
     let rho = case.file.material.density;
-    let bar = crate::run::progress_bar(opts.quiet, &format!("{} (OpenFOAM)", case.name));
+    let bar =
+        crate::output::progress::progress_bar(opts.quiet, &format!("{} (OpenFOAM)", case.name));
     let mut end_reason = "max_time";
     let mut last_check = Instant::now();
     let mut log_tail = LogTail {
@@ -1308,7 +1209,7 @@ fn run_solver(
 #[allow(clippy::too_many_arguments)]
 fn collect_result(
     case: &TfmCase,
-    opts: &crate::run::RunOptions,
+    opts: &crate::options::RunOptions,
     backend: &str,
     set: &FoamSettings,
     work: &Path,
@@ -1398,7 +1299,7 @@ fn collect_result(
             "relative_difference": balance,
         },
     });
-    let details = crate::tfm::run::json_object(details);
+    let details = crate::result::continuum::json_object(details);
     write_continuum_result(
         case,
         opts,
@@ -1470,7 +1371,7 @@ fn read_time(
             }
         })
         .collect();
-    let mut stress = vec![vec![0.0; n]; crate::tfm::run::STRESS_FIELDS.len()];
+    let mut stress = vec![vec![0.0; n]; crate::result::continuum::STRESS_FIELDS.len()];
     for c in 0..n {
         let a = alpha[c].max(0.0);
         let g0 = 1.0 / (1.0 - (a.min(set.alpha_min_friction) / m.nu_max).cbrt());

@@ -2,11 +2,13 @@
 //! the DEM cases, material properties in SI units (the paper's Table 1), the frictional
 //! model and every numerical cap. Errors name the file, the key and the fix.
 
-use super::closures::{Css, Friction, JohnsonJackson, Material, Schaeffer, SrivastavaSundaresan};
-use super::grid::SiloGeometry;
-use super::solver::{Numerics, Physics, ThetaModel};
+use super::{CaseError, MergedCase, in_range, invalid, positive};
 use crate::analysis::discharge::RateWindow;
-use crate::case::{CaseError, MergedCase, in_range, invalid, positive};
+use crate::tfm::closures::{
+    Css, Friction, JohnsonJackson, Material, Schaeffer, SrivastavaSundaresan,
+};
+use crate::tfm::grid::SiloGeometry;
+use crate::tfm::solver::{Numerics, Physics, ThetaModel};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -31,7 +33,13 @@ pub struct TfmCaseFile {
     #[serde(default)]
     pub output: TfmOutputSection,
     /// What only the OpenFOAM driver reads (gas, alphaMinFriction, time step).
-    pub openfoam: Option<crate::reference::openfoam::OpenFoamSection>,
+    pub openfoam: Option<OpenFoamSection>,
+    /// Beverloo's c and k for the summary's correlation rate (defaults 0.58, 1.5; the bulk
+    /// density is the initial fill's, `initial.solid_fraction`).
+    #[serde(default)]
+    pub beverloo: super::BeverlooSection,
+    /// The published figures this case reproduces.
+    pub paper: Option<super::PaperSection>,
     /// CI gate of the native solver against a stored reference (`silo-verify gate`).
     pub gate: Option<crate::case::GateSection>,
 }
@@ -696,4 +704,94 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         d,
         warnings: Vec::new(),
     })
+}
+
+/// The gas OpenFOAM needs as the continuous phase.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Gas {
+    /// Air at 300 K and 1 bar: ρ = 1.177 kg/m³, μ = 1.846e-5 Pa s.
+    Air,
+    /// ρ and μ 1/100 of air's, to approach the paper's dry model.
+    NearlyInert,
+}
+
+impl Gas {
+    /// (density kg/m³, dynamic viscosity Pa s).
+    pub fn properties(self) -> (f64, f64) {
+        match self {
+            Gas::Air => (1.177, 1.846e-5),
+            Gas::NearlyInert => (1.177e-2, 1.846e-7),
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Gas::Air => "air",
+            Gas::NearlyInert => "nearly-inert",
+        }
+    }
+}
+
+/// `[openfoam]` of a `tfm-silo` case: what only the OpenFOAM driver reads.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpenFoamSection {
+    #[serde(default = "air")]
+    pub gas: Gas,
+    /// `alphaMinFriction`; default per model (see `crate::backend::openfoam::settings_for`).
+    pub alpha_min_friction: Option<f64>,
+    /// First time step, s.
+    #[serde(default = "dt0")]
+    pub dt_initial: f64,
+    /// `maxCo` of the adaptive time step.
+    #[serde(default = "max_co")]
+    pub max_courant: f64,
+    /// `maxIter` of the gas/solids energy solves (uncapped they dominate the run time).
+    #[serde(default = "energy_iters")]
+    pub energy_max_iter: usize,
+    /// `viscosityModel` and `conductivityModel` of kineticTheory (none is MFIX's Lun form:
+    /// `Gidaspow`, the default, is the nearest; `Syamlal` and `HrenyaSinclair` are the
+    /// others), to test how much of a gap the closure carries.
+    #[serde(default = "gidaspow")]
+    pub kinetic_model: KineticModel,
+}
+
+/// OpenFOAM's kinetic-theory viscosity and conductivity models.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum KineticModel {
+    Gidaspow,
+    Syamlal,
+    HrenyaSinclair,
+}
+
+impl KineticModel {
+    pub fn name(self) -> &'static str {
+        match self {
+            KineticModel::Gidaspow => "Gidaspow",
+            KineticModel::Syamlal => "Syamlal",
+            KineticModel::HrenyaSinclair => "HrenyaSinclair",
+        }
+    }
+}
+
+impl Default for OpenFoamSection {
+    fn default() -> Self {
+        toml::from_str("").expect("defaults")
+    }
+}
+
+fn air() -> Gas {
+    Gas::Air
+}
+fn dt0() -> f64 {
+    1e-4
+}
+fn max_co() -> f64 {
+    0.2
+}
+fn energy_iters() -> usize {
+    2
+}
+fn gidaspow() -> KineticModel {
+    KineticModel::Gidaspow
 }

@@ -1,10 +1,5 @@
-//! Reference-code drivers: write the same case for an established code, run it as a child
-//! process, and parse its output into the types the native backends produce.
-
-pub mod liggghts;
-pub mod openfoam;
-pub mod stl;
-
+//! Child processes of the reference drivers: PATH lookup and the root check, shared by
+//! every driver.
 /// The first `tool` in the directories of a PATH-like list.
 pub(crate) fn on_path(path: &std::ffi::OsStr, tool: &str) -> Option<std::path::PathBuf> {
     std::env::split_paths(path)

@@ -1,176 +1,19 @@
-//! Case and suite files.
-//!
-//! A case is one TOML file stating the physics once, in reduced units (particle diameter d,
-//! particle mass m, gravity g; time in sqrt(d/g)). `base = "other.toml"` inherits another
-//! case and overrides keys table by table. Every key is documented in the README; unknown
-//! keys are errors. Validation errors name the file, the key and the fix.
-//!
-//! Built-in cases (the `cases/` folder) are embedded in the binary, so `silo-verify run
-//! silo-quick` works from any directory.
+//! The DEM case schema (`scene = "silo"` or `"particles"`) and its validation: contact
+//! laws resolved from restitution and stiffness, the time step from the collision time.
 
+use super::{
+    BeverlooSection, CaseError, GateSection, Source, in_range, invalid, load_merged, positive,
+};
+use crate::analysis::discharge::RateWindow;
+use crate::dem::ContactModel;
 use crate::dem::contact::{
     HertzMindlin, HertzianSpringDashpot, LinearSpringDashpot, gamma_n_for_restitution,
     linear_contact_time,
 };
+use crate::dem::silo::{DischargeSpec, FillSpec, Materials, SiloSpec};
 use crate::dem::walls::OrificeShape;
 use serde::{Deserialize, Serialize};
-
-use std::path::{Path, PathBuf};
-
-/// Case files shipped in `cases/`, embedded at build time.
-pub const BUILTIN_CASES: &[(&str, &str)] = &[
-    ("silo-paper", include_str!("../cases/silo-paper.toml")),
-    ("silo-quick", include_str!("../cases/silo-quick.toml")),
-    (
-        "tfm-silo-schaeffer",
-        include_str!("../cases/tfm-silo-schaeffer.toml"),
-    ),
-    ("tfm-silo-ss", include_str!("../cases/tfm-silo-ss.toml")),
-    ("tfm-silo-css", include_str!("../cases/tfm-silo-css.toml")),
-    (
-        "tfm-silo-quick",
-        include_str!("../cases/tfm-silo-quick.toml"),
-    ),
-    (
-        "silo-domain-12",
-        include_str!("../cases/silo-domain-12.toml"),
-    ),
-    (
-        "silo-domain-15",
-        include_str!("../cases/silo-domain-15.toml"),
-    ),
-    (
-        "silo-domain-16",
-        include_str!("../cases/silo-domain-16.toml"),
-    ),
-    (
-        "silo-domain-18",
-        include_str!("../cases/silo-domain-18.toml"),
-    ),
-    ("silo-mu-0.10", include_str!("../cases/silo-mu-0.10.toml")),
-    ("silo-mu-0.25", include_str!("../cases/silo-mu-0.25.toml")),
-    ("silo-mu-0.50", include_str!("../cases/silo-mu-0.50.toml")),
-    (
-        "silo-orifice-6",
-        include_str!("../cases/silo-orifice-6.toml"),
-    ),
-    (
-        "silo-orifice-7",
-        include_str!("../cases/silo-orifice-7.toml"),
-    ),
-    (
-        "silo-orifice-8",
-        include_str!("../cases/silo-orifice-8.toml"),
-    ),
-    (
-        "silo-orifice-9",
-        include_str!("../cases/silo-orifice-9.toml"),
-    ),
-    (
-        "silo-wall-0.10",
-        include_str!("../cases/silo-wall-0.10.toml"),
-    ),
-    (
-        "silo-wall-0.40",
-        include_str!("../cases/silo-wall-0.40.toml"),
-    ),
-    (
-        "silo-wall-0.75",
-        include_str!("../cases/silo-wall-0.75.toml"),
-    ),
-    ("silo-e-0.70", include_str!("../cases/silo-e-0.70.toml")),
-    ("silo-e-0.95", include_str!("../cases/silo-e-0.95.toml")),
-    (
-        "silo-reduced-mu-0.10",
-        include_str!("../cases/silo-reduced-mu-0.10.toml"),
-    ),
-    (
-        "silo-reduced-mu-0.25",
-        include_str!("../cases/silo-reduced-mu-0.25.toml"),
-    ),
-    (
-        "silo-reduced-mu-0.50",
-        include_str!("../cases/silo-reduced-mu-0.50.toml"),
-    ),
-    (
-        "silo-reduced-orifice-7",
-        include_str!("../cases/silo-reduced-orifice-7.toml"),
-    ),
-    (
-        "silo-reduced-orifice-8",
-        include_str!("../cases/silo-reduced-orifice-8.toml"),
-    ),
-    (
-        "silo-reduced-orifice-9",
-        include_str!("../cases/silo-reduced-orifice-9.toml"),
-    ),
-];
-
-/// Suite files shipped in `cases/suites/`.
-pub const BUILTIN_SUITES: &[(&str, &str)] = &[
-    ("all", include_str!("../cases/suites/all.toml")),
-    ("ci", include_str!("../cases/suites/ci.toml")),
-    ("tfm-paper", include_str!("../cases/suites/tfm-paper.toml")),
-    (
-        "domain-size",
-        include_str!("../cases/suites/domain-size.toml"),
-    ),
-    ("friction", include_str!("../cases/suites/friction.toml")),
-    ("orifice", include_str!("../cases/suites/orifice.toml")),
-    (
-        "wall-friction",
-        include_str!("../cases/suites/wall-friction.toml"),
-    ),
-    (
-        "restitution",
-        include_str!("../cases/suites/restitution.toml"),
-    ),
-    (
-        "friction-reduced",
-        include_str!("../cases/suites/friction-reduced.toml"),
-    ),
-    (
-        "orifice-reduced",
-        include_str!("../cases/suites/orifice-reduced.toml"),
-    ),
-];
-
-/// An error in a case or suite file: which file, which key, what is wrong, how to fix it.
-#[derive(Debug, thiserror::Error)]
-pub enum CaseError {
-    #[error("{file}: {message}")]
-    Parse { file: String, message: String },
-    #[error("{file}: key `{key}`: {message}; fix: {fix}")]
-    Invalid {
-        file: String,
-        key: String,
-        message: String,
-        fix: String,
-    },
-    #[error(
-        "no case or suite named `{0}` (not a file, not in ./cases, not built in); `silo-verify list` shows the known ones"
-    )]
-    NotFound(String),
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        file: String,
-        source: std::io::Error,
-    },
-}
-
-pub(crate) fn invalid(
-    file: &str,
-    key: &str,
-    message: impl Into<String>,
-    fix: impl Into<String>,
-) -> CaseError {
-    CaseError::Invalid {
-        file: file.to_string(),
-        key: key.to_string(),
-        message: message.into(),
-        fix: fix.into(),
-    }
-}
+use std::path::PathBuf;
 
 /// Which scene a case runs.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -346,28 +189,6 @@ pub struct ExplicitSection {
     pub planes: Vec<PlaneSection>,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BeverlooSection {
-    #[serde(default = "bev_c")]
-    pub c: f64,
-    #[serde(default = "bev_k")]
-    pub k: f64,
-    /// ρ_b / ρ_s (the paper uses the initial solid fraction, 0.6).
-    #[serde(default = "bev_bulk")]
-    pub bulk_fraction: f64,
-}
-
-impl Default for BeverlooSection {
-    fn default() -> Self {
-        BeverlooSection {
-            c: bev_c(),
-            k: bev_k(),
-            bulk_fraction: bev_bulk(),
-        }
-    }
-}
-
 /// The physical particle that SI figures are given for (the paper: 1 mm, 2.9 g/cm³).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -416,54 +237,6 @@ impl Default for OutputSection {
             snapshots: snapshot_fractions(),
         }
     }
-}
-
-/// Tolerances of a gate (the case's `[gate]` table).
-#[derive(Clone, Debug, Serialize, serde::Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct GateSection {
-    /// Reference result directory (summary.json, outlet_profile.csv, ...), relative to the
-    /// directory silo-verify runs in (the repository root).
-    pub reference: String,
-    /// Allowed rate difference in combined standard errors.
-    #[serde(default = "three")]
-    pub rate_sigma: f64,
-    /// Relative floor of the allowed rate difference (applies when it is larger).
-    #[serde(default = "five_percent")]
-    pub rate_rel_floor: f64,
-    /// Allowed relative L2 difference of the outlet profiles.
-    pub profile_l2: Option<f64>,
-    /// Extra fill seeds: the gate pools the case and its variants with these
-    /// `silo.seed`s (named `<case>-seed<s>`), against the references `<reference>` and
-    /// `<reference>-seed<s>`, when one run's error is too wide to gate on.
-    #[serde(default)]
-    pub seeds: Vec<u64>,
-    /// A disagreement measured and recorded, not tolerated away: the gate then checks that
-    /// the gap between the backend and its reference stays where it was measured (within
-    /// the same rate tolerance, and `profile_l2_tolerance`). Closing the gap fails the gate
-    /// too, on purpose: whoever closes it records the new state here with a note.
-    pub known_gap: Option<KnownGap>,
-}
-
-/// A recorded gap between a backend and its reference (see `GateSection::known_gap`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct KnownGap {
-    /// (a − b) / b of the discharge rates when it was measured.
-    pub rate_relative_difference: f64,
-    /// Relative L2 difference of the outlet profiles when it was measured.
-    pub profile_l2: f64,
-    /// Allowed change of the profile L2 difference.
-    pub profile_l2_tolerance: f64,
-    /// Where the gap is explained (README section, reference README).
-    pub note: String,
-}
-
-fn three() -> f64 {
-    3.0
-}
-fn five_percent() -> f64 {
-    0.05
 }
 
 /// The raw case file (after `base` merging).
@@ -547,15 +320,6 @@ fn rate_blocks() -> usize {
 fn circle() -> OrificeShape {
     OrificeShape::Circle
 }
-fn bev_c() -> f64 {
-    0.58
-}
-fn bev_k() -> f64 {
-    1.5
-}
-fn bev_bulk() -> f64 {
-    0.6
-}
 fn glass_density() -> f64 {
     2.9
 }
@@ -614,170 +378,6 @@ impl Case {
         c
     }
 }
-
-/// A resolved source text: where it lives and its contents.
-struct Source {
-    label: String,
-    dir: PathBuf,
-    text: String,
-    stem: String,
-}
-
-fn builtin(name: &str, table: &[(&str, &'static str)]) -> Option<&'static str> {
-    table.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
-}
-
-fn find_case_source(name: &str, relative_to: Option<&Path>) -> Result<Source, CaseError> {
-    let as_path = match relative_to {
-        Some(d) if Path::new(name).is_relative() => d.join(name),
-        _ => PathBuf::from(name),
-    };
-    let stem_of = |p: &Path| {
-        p.file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default()
-    };
-    if as_path.is_file() {
-        let text = std::fs::read_to_string(&as_path).map_err(|e| CaseError::Io {
-            file: as_path.display().to_string(),
-            source: e,
-        })?;
-        return Ok(Source {
-            label: as_path.display().to_string(),
-            dir: as_path.parent().map(Path::to_path_buf).unwrap_or_default(),
-            stem: stem_of(&as_path),
-            text,
-        });
-    }
-    let bare = name.trim_end_matches(".toml");
-    let local = Path::new("cases").join(format!("{bare}.toml"));
-    if local.is_file() {
-        return find_case_source(local.to_str().unwrap_or(bare), None);
-    }
-    if let Some(t) = builtin(bare, BUILTIN_CASES) {
-        return Ok(Source {
-            label: format!("builtin:cases/{bare}.toml"),
-            dir: PathBuf::from("cases"),
-            stem: bare.to_string(),
-            text: t.to_string(),
-        });
-    }
-    Err(CaseError::NotFound(name.to_string()))
-}
-
-/// Merges `over` into `base` table by table (over wins).
-fn merge(base: &mut toml::Table, over: toml::Table) {
-    for (k, v) in over {
-        match (base.get_mut(&k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
-            (_, v) => {
-                base.insert(k, v);
-            }
-        }
-    }
-}
-
-fn load_table(src: &Source, depth: usize) -> Result<toml::Table, CaseError> {
-    let mut table: toml::Table =
-        src.text
-            .parse()
-            .map_err(|e: toml::de::Error| CaseError::Parse {
-                file: src.label.clone(),
-                message: e.to_string(),
-            })?;
-    if let Some(base) = table.get("base").cloned() {
-        let base = base.as_str().ok_or_else(|| {
-            invalid(
-                &src.label,
-                "base",
-                "must be a string",
-                "name a case file, e.g. base = \"silo-paper.toml\"",
-            )
-        })?;
-        if depth > 8 {
-            return Err(invalid(
-                &src.label,
-                "base",
-                "inheritance deeper than 8 levels",
-                "remove the cycle",
-            ));
-        }
-        let bsrc = find_case_source(base, Some(&src.dir)).map_err(|e| match e {
-            CaseError::NotFound(n) => invalid(
-                &src.label,
-                "base",
-                format!("no case `{n}`"),
-                "name an existing case file",
-            ),
-            e => e,
-        })?;
-        let mut merged = load_table(&bsrc, depth + 1)?;
-        merged.remove("name");
-        merged.remove("description");
-        table.remove("base");
-        merge(&mut merged, table);
-        return Ok(merged);
-    }
-    Ok(table)
-}
-
-/// A case file located and merged with its bases: where it came from, its directory, the
-/// merged table and the SHA-256 of the merged text.
-pub(crate) struct MergedCase {
-    pub label: String,
-    pub dir: PathBuf,
-    pub stem: String,
-    pub table: toml::Table,
-    pub hash: String,
-}
-
-pub(crate) fn load_merged(name: &str) -> Result<MergedCase, CaseError> {
-    let src = find_case_source(name, None)?;
-    let table = load_table(&src, 0)?;
-    let text = toml::to_string(&table).unwrap_or_default();
-    use sha2::Digest;
-    let hash = sha2::Sha256::digest(text.as_bytes());
-    let hash = hash.iter().map(|b| format!("{b:02x}")).collect::<String>();
-    Ok(MergedCase {
-        label: src.label,
-        dir: src.dir,
-        stem: src.stem,
-        table,
-        hash,
-    })
-}
-
-/// A DEM case or a two-fluid case, by its `scene`.
-#[derive(Clone, Debug)]
-pub enum AnyCase {
-    Dem(Box<Case>),
-    Tfm(Box<crate::tfm::case::TfmCase>),
-}
-
-impl AnyCase {
-    pub fn name(&self) -> &str {
-        match self {
-            AnyCase::Dem(c) => &c.name,
-            AnyCase::Tfm(c) => &c.name,
-        }
-    }
-    pub fn description(&self) -> &str {
-        match self {
-            AnyCase::Dem(c) => &c.file.description,
-            AnyCase::Tfm(c) => &c.file.description,
-        }
-    }
-}
-
-/// Loads any case: `scene = "tfm-silo"` is a two-fluid case, anything else a DEM case.
-pub fn load_any_case(name: &str) -> Result<AnyCase, CaseError> {
-    let merged = load_merged(name)?;
-    if merged.table.get("scene").and_then(|v| v.as_str()) == Some("tfm-silo") {
-        return crate::tfm::case::validate_tfm(merged).map(|c| AnyCase::Tfm(Box::new(c)));
-    }
-    load_case(name).map(|c| AnyCase::Dem(Box::new(c)))
-}
-
 /// Loads and validates a DEM case by path, `./cases` name or built-in name.
 pub fn load_case(name: &str) -> Result<Case, CaseError> {
     let merged = load_merged(name)?;
@@ -804,38 +404,6 @@ pub fn load_case(name: &str) -> Result<Case, CaseError> {
     };
     validate(file, &src, merged.hash)
 }
-
-pub(crate) fn positive(file: &str, key: &str, v: f64, what: &str) -> Result<(), CaseError> {
-    if !(v > 0.0 && v.is_finite()) {
-        return Err(invalid(
-            file,
-            key,
-            format!("{v} is not positive ({what})"),
-            format!("set `{key}` to a positive number"),
-        ));
-    }
-    Ok(())
-}
-
-pub(crate) fn in_range(
-    file: &str,
-    key: &str,
-    v: f64,
-    lo: f64,
-    hi: f64,
-    what: &str,
-) -> Result<(), CaseError> {
-    if !(v >= lo && v <= hi) {
-        return Err(invalid(
-            file,
-            key,
-            format!("{v} is outside [{lo}, {hi}] ({what})"),
-            format!("set `{key}` between {lo} and {hi}"),
-        ));
-    }
-    Ok(())
-}
-
 impl CaseFile {
     pub fn particle(&self) -> ParticleSection {
         self.particle.clone().unwrap_or(ParticleSection {
@@ -1289,50 +857,6 @@ pub fn default_discharge() -> DischargeSection {
         sample_interval: half(),
     }
 }
-
-/// A suite file: a list of cases run together, with an optional power-law study.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SuiteFile {
-    #[serde(default)]
-    pub description: String,
-    pub cases: Vec<String>,
-}
-
-/// Loads a suite by path or built-in name (`None` if `name` is no suite).
-pub fn load_suite(name: &str) -> Result<Option<(String, SuiteFile)>, CaseError> {
-    let bare = name.trim_end_matches(".toml");
-    let path = Path::new(name);
-    let (label, text) = if path.is_file() && name.contains("suites") {
-        let t = std::fs::read_to_string(path).map_err(|e| CaseError::Io {
-            file: name.into(),
-            source: e,
-        })?;
-        (name.to_string(), t)
-    } else if let Some(t) = builtin(bare, BUILTIN_SUITES) {
-        let local = Path::new("cases/suites").join(format!("{bare}.toml"));
-        match std::fs::read_to_string(&local) {
-            Ok(t) => (local.display().to_string(), t),
-            Err(_) => (format!("builtin:cases/suites/{bare}.toml"), t.to_string()),
-        }
-    } else {
-        return Ok(None);
-    };
-    let suite: SuiteFile = toml::from_str(&text).map_err(|e| CaseError::Parse {
-        file: label.clone(),
-        message: e.to_string(),
-    })?;
-    Ok(Some((label, suite)))
-}
-
-/// Names of the built-in cases and suites, for `silo-verify list`.
-pub fn builtin_names() -> (Vec<&'static str>, Vec<&'static str>) {
-    (
-        BUILTIN_CASES.iter().map(|(n, _)| *n).collect(),
-        BUILTIN_SUITES.iter().map(|(n, _)| *n).collect(),
-    )
-}
-
 impl ContactLaw {
     pub fn name(&self) -> &'static str {
         match self {
@@ -1362,4 +886,57 @@ macro_rules! with_contact_models {
             _ => unreachable!("pair and wall laws are resolved together"),
         }
     };
+}
+
+/// Specs of a silo case.
+pub fn silo_specs(case: &Case) -> (SiloSpec, FillSpec, DischargeSpec, RateWindow) {
+    let s = case.file.silo.as_ref().expect("validated");
+    let p = case.file.particle();
+    let f = s.fill.clone().unwrap_or_else(default_fill);
+    let d = s.discharge.clone().unwrap_or_else(default_discharge);
+    let spec = SiloSpec {
+        width: s.width,
+        height: s.height,
+        orifice_shape: s.orifice_shape,
+        orifice_size: s.orifice_size,
+        particles: s.particles,
+        diameter: p.diameter,
+        diameter_spread: p.diameter_spread,
+        density: p.density,
+        seed: s.seed,
+        removal_depth: s.removal_depth,
+        skin: 0.3 * p.diameter,
+    };
+    let fill = FillSpec {
+        friction: f.friction,
+        wall_friction: f.wall_friction,
+        min_time: f.min_time,
+        max_time: f.max_time,
+        ke_tol: f.kinetic_energy_tol,
+        relax_time: f.relax_time,
+    };
+    let dis = DischargeSpec {
+        max_time: d.max_time,
+        stop_fraction: d.stop_fraction,
+        stall_time: d.stall_time,
+        sample_interval: d.sample_interval,
+        snapshot_interval: 1.0, // set from the Beverloo estimate in run_silo
+    };
+    let rule = RateWindow {
+        lo: d.rate_window[0],
+        hi: d.rate_window[1],
+        blocks: d.rate_blocks,
+    };
+    (spec, fill, dis, rule)
+}
+
+/// Contact models, frictions and time step of a case, for the silo scene.
+pub fn materials<M: ContactModel>(case: &Case, pair: M, wall: M) -> Materials<M> {
+    Materials {
+        pair,
+        wall,
+        friction: case.file.contact.friction,
+        wall_friction: case.file.wall.friction,
+        dt: case.dt,
+    }
 }

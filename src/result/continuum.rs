@@ -1,17 +1,17 @@
-//! Running a two-fluid case and writing `OUT/<case>/native-tfm/` atomically, with the same
-//! file names and `summary.json` keys as the particle backends, so `compare` reads both.
+//! The continuum pipeline: every continuum backend (native TFM, OpenFOAM) samples its
+//! cells onto the same comparison grids and writes `OUT/<case>/<backend>/` atomically
+//! through [`write_continuum_result`], with the same file names and `summary.json` keys as
+//! the particle backends, so `compare` reads both.
 
-use super::case::TfmCase;
-use super::grid::Grid;
-use super::solver::{Solver, SolverError};
+use super::summary::{ContinuumSummary, SceneSummary, Summary};
+use super::{Quantity, add_sums, write_discharge_csv, write_field_csv};
 use crate::analysis::discharge::{DischargeCurve, beverloo_rate, fit_discharge_rate};
 use crate::analysis::fields::{CellSample, SlabGrid, SlabSums, sample_cell_scalar, sample_cells};
+use crate::case::TfmCase;
+use crate::options::RunOptions;
 use crate::output::{AtomicDir, h5, svg, vtk};
-use crate::run::{Quantity, RunOptions, add_sums, write_discharge_csv, write_field_csv};
 use anyhow::{Context, Result};
-use serde::Serialize;
 use std::path::PathBuf;
-use std::time::Instant;
 
 /// Names of the stress fields written on the midplane grid: the stress tensor and the
 /// total solids pressure (Pa), the strain rate √(2 S:S) (1/s), the granular temperature Θ
@@ -87,101 +87,7 @@ impl ComparisonGrids {
     }
 }
 
-/// σ = −P I + λ tr D I + 2 μ D (Pa) with its pressure and γ̇ = √(2 S:S), in
-/// `STRESS_FIELDS` order, from a pressure (Pa), the second coefficient λ and shear
-/// viscosity μ (Pa s) and the strain rate D (1/s, row-major).
-pub fn total_stress(p: f64, lambda: f64, mu: f64, d: &[f64; 9]) -> [f64; 8] {
-    let tr = d[0] + d[4] + d[8];
-    let iso = -p + lambda * tr;
-    let mu2 = 2.0 * mu;
-    let dd: f64 = d.iter().map(|x| x * x).sum();
-    [
-        iso + mu2 * d[0],
-        iso + mu2 * d[4],
-        iso + mu2 * d[8],
-        mu2 * d[1],
-        mu2 * d[2],
-        mu2 * d[5],
-        p,
-        (2.0 * (dd - tr * tr / 3.0).max(0.0)).sqrt(),
-    ]
-}
-
 /// The initial volume fraction: `solid_fraction` in silo cells whose centre lies below the
-/// fill height, empty elsewhere.
-pub fn initial_fill(case: &TfmCase, grid: &Grid) -> Vec<f64> {
-    let h = case.file.initial.fill_height * case.d;
-    (0..grid.cells())
-        .map(|c| {
-            let z = grid.centre(2, grid.cell_ijk(c)[2]);
-            if z > 0.0 && z < h {
-                case.file.initial.solid_fraction
-            } else {
-                0.0
-            }
-        })
-        .collect()
-}
-
-/// The solver for a case, at its initial state.
-pub fn solver_for(case: &TfmCase) -> Solver {
-    let grid = case.geometry().grid();
-    let nu = initial_fill(case, &grid);
-    let theta0 = case.file.initial.theta * case.d * case.file.material.gravity;
-    Solver::new(grid, case.physics, case.numerics, nu, theta0)
-}
-
-fn cell_samples(s: &Solver, d: f64, v_unit: f64) -> Vec<CellSample> {
-    let g = &s.grid;
-    (0..g.cells())
-        .map(|c| {
-            let ijk = g.cell_ijk(c);
-            let lo = [0, 1, 2].map(|a| g.face_pos(a, ijk[a]) / d);
-            let hi = [0, 1, 2].map(|a| g.face_pos(a, ijk[a] + 1) / d);
-            CellSample {
-                lo,
-                hi,
-                solid_fraction: s.state.nu[c],
-                vel: s.fields.velocity[c].map(|v| v / v_unit),
-            }
-        })
-        .collect()
-}
-
-/// Total stress σ = −P I + λ tr D I + 2 μ D per cell (Pa), the pressure, and γ̇ = √(2 S:S).
-fn cell_stresses(s: &Solver) -> Vec<Vec<f64>> {
-    let f = &s.fields;
-    let n = s.grid.cells();
-    let mut out = vec![vec![0.0; n]; STRESS_FIELDS.len()];
-    for c in 0..n {
-        let sig = total_stress(f.pressure[c], f.lambda[c], f.viscosity[c], &f.strain[c]);
-        for (o, v) in out.iter_mut().zip(sig) {
-            o[c] = v;
-        }
-        out[8][c] = s.state.theta[c];
-        out[9][c] = f.viscosity[c];
-        out[10][c] = f.frictional_pressure[c];
-    }
-    out
-}
-
-#[derive(Serialize)]
-struct Cap {
-    name: &'static str,
-    value: f64,
-    unit: &'static str,
-    source: &'static str,
-    active_cells_last_step: Option<usize>,
-}
-
-#[derive(Serialize)]
-struct MassBalance {
-    initial_kg: f64,
-    inside_kg: f64,
-    left_bottom_kg: f64,
-    relative_error: f64,
-}
-
 /// What any continuum backend hands to [`write_continuum_result`]: the discharge events
 /// and the sampled frames, in reduced units, and the run's bookkeeping.
 pub struct ContinuumRun {
@@ -204,184 +110,6 @@ pub struct ContinuumRun {
     pub warnings: Vec<String>,
     /// Backend-specific summary entries (caps, step statistics, mapping, logs).
     pub details: serde_json::Map<String, serde_json::Value>,
-}
-
-/// `summary.json` of a continuum run; the shared keys (case, backend, discharge_rate, ...)
-/// are those of the particle backends, the backend's own entries are flattened in.
-#[derive(Serialize)]
-struct ContinuumSummary {
-    case: String,
-    description: String,
-    backend: String,
-    program_version: &'static str,
-    case_hash: String,
-    case_source: String,
-    command: String,
-    model: String,
-    discharge_rate: Quantity,
-    discharge_rate_si: Quantity,
-    beverloo: Quantity,
-    beverloo_si: Quantity,
-    paper_rate_si: Option<f64>,
-    rate_fit: crate::analysis::discharge::RateFit,
-    solid_fraction_initial: f64,
-    discharge_time: f64,
-    discharged_fraction: f64,
-    end_reason: String,
-    simulated_seconds: f64,
-    cells: usize,
-    steps: u64,
-    threads: usize,
-    wall_seconds: f64,
-    wall_seconds_per_simulated_second: f64,
-    v_ref: Quantity,
-    warnings: Vec<String>,
-    #[serde(flatten)]
-    details: serde_json::Map<String, serde_json::Value>,
-}
-
-/// The paper's steady rates (Figure 7a), g/s, for the summary and report: only for the
-/// paper's geometry and a backend that runs the paper's model.
-pub fn paper_rate(case: &TfmCase) -> Option<f64> {
-    use super::case::FrictionKind::*;
-    let paper_geometry =
-        case.file.geometry.width == [18.0, 18.0] && case.file.geometry.orifice == 6.0;
-    paper_geometry.then_some(match case.file.model.friction {
-        Schaeffer => 7.75,
-        SrivastavaSundaresan => 9.62,
-        Css => 6.67,
-        KineticOnly => return None,
-    })
-}
-
-/// Runs a TFM case with the native solver; a solver failure leaves no result directory.
-pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
-    let t_start = Instant::now();
-    let mut s = solver_for(case);
-    let d = case.d;
-    let t_unit = case.time_unit();
-    let v_unit = (case.file.material.gravity * d).sqrt();
-    let m_p = case.particle_mass();
-    let m0 = s.mass_inside();
-    let grids = ComparisonGrids::for_case(case);
-    let bar = crate::run::progress_bar(opts.quiet, &case.name);
-    let run = &case.file.run;
-    let mut events = Vec::new();
-    let mut frames = Vec::new();
-    let mut next_sample = 0.0;
-    let mut last_mass = 0.0;
-    let end_reason;
-    loop {
-        if s.state.time >= run.max_time {
-            end_reason = "max_time";
-            break;
-        }
-        if s.state.mass_through_orifice >= run.stop_fraction * m0 {
-            end_reason = "stop_fraction";
-            break;
-        }
-        s.step()
-            .map_err(|e: SolverError| anyhow::anyhow!("{}: {e}", case.source))?;
-        let dm = s.state.mass_through_orifice - last_mass;
-        last_mass = s.state.mass_through_orifice;
-        events.push((s.state.time / t_unit, dm / m_p));
-        if s.state.time >= next_sample {
-            next_sample += run.sample_interval;
-            let cells = cell_samples(&s, d, v_unit);
-            frames.push(grids.sample(s.state.time / t_unit, &cells, &cell_stresses(&s)));
-            let frac = s.state.mass_through_orifice / m0;
-            bar.set_position(
-                (1000.0
-                    * (frac / run.stop_fraction)
-                        .max(s.state.time / run.max_time)
-                        .min(1.0)) as u64,
-            );
-            bar.set_message(format!(
-                "t={:.3} s discharged={:.3} dt={:.1e}",
-                s.state.time, frac, s.dt
-            ));
-        }
-    }
-    bar.finish_and_clear();
-    let wall = t_start.elapsed().as_secs_f64();
-    let mut warnings = Vec::new();
-    if s.stats.outer_unconverged_steps > 0 {
-        warnings.push(format!(
-            "{} of {} steps accepted with outer iterations between numerics.outer_tol and outer_accept",
-            s.stats.outer_unconverged_steps, s.stats.steps
-        ));
-    }
-    let inside = s.mass_inside();
-    let n = &case.numerics;
-    let caps = vec![
-        Cap {
-            name: "numerics.mu_max (frictional viscosity)",
-            value: n.mu_max,
-            unit: "Pa s",
-            source: "MFIX: 1000 poise",
-            active_cells_last_step: Some(s.stats.mu_capped_cells),
-        },
-        Cap {
-            name: "numerics.theta_min (granular temperature floor)",
-            value: n.theta_min,
-            unit: "m2/s2",
-            source: "this solver",
-            active_cells_last_step: Some(s.stats.theta_floored_cells),
-        },
-        Cap {
-            name: "numerics.g0_cap_fraction (g0 evaluated at most at this fraction of nu_max)",
-            value: case.physics.material.g0_cap_fraction,
-            unit: "1",
-            source: "this solver (g0 diverges at nu_max)",
-            active_cells_last_step: None,
-        },
-        Cap {
-            name: "numerics.nu_void (empty-cell threshold)",
-            value: n.nu_void,
-            unit: "1",
-            source: "this solver",
-            active_cells_last_step: None,
-        },
-        Cap {
-            name: "numerics.slip_floor (Coulomb wall friction linearisation)",
-            value: n.slip_floor,
-            unit: "m/s",
-            source: "this solver",
-            active_cells_last_step: None,
-        },
-    ];
-    let details = serde_json::json!({
-        "stats": s.stats.clone(),
-        "caps": caps,
-        "numerics": case.numerics,
-        "physics": case.physics,
-        "mass_balance": MassBalance {
-            initial_kg: m0,
-            inside_kg: inside,
-            left_bottom_kg: s.state.mass_out,
-            relative_error: (inside + s.state.mass_out - m0) / m0,
-        },
-    });
-    let details = json_object(details);
-    write_continuum_result(
-        case,
-        opts,
-        ContinuumRun {
-            backend: "native-tfm".into(),
-            model: case.model_label(),
-            events,
-            frames,
-            initial_mass_kg: m0,
-            simulated_seconds: s.state.time,
-            wall_seconds: wall,
-            cells: s.grid.cells(),
-            steps: s.stats.steps,
-            threads: 1,
-            end_reason: end_reason.into(),
-            warnings,
-            details,
-        },
-    )
 }
 
 /// The entries of a `json!({...})` object, for `ContinuumRun::details`.
@@ -456,9 +184,10 @@ pub fn write_continuum_result(
     let rate_si = |r: f64| r * m_p * 1e3 / t_unit; // g/s
     let mat = &case.file.material;
     let nu0 = case.file.initial.solid_fraction;
+    // Beverloo's c and k from the case (as for DEM); the bulk density is the initial fill.
     let bev = beverloo_rate(
-        0.58,
-        1.5,
+        case.file.beverloo.c,
+        case.file.beverloo.k,
         mat.density * nu0,
         mat.gravity,
         case.file.geometry.orifice * d,
@@ -512,8 +241,9 @@ pub fn write_continuum_result(
         )
     })
     .map_err(|e| anyhow::anyhow!("writing fields.h5: {e}"))?;
+    // The published rate is shown only beside the backend that runs the paper's model.
     let paper = (run.backend == "native-tfm")
-        .then(|| paper_rate(case))
+        .then(|| case.file.paper.as_ref().and_then(|p| p.discharge_rate_g_s))
         .flatten();
     write_plots(
         &dir,
@@ -531,15 +261,14 @@ pub fn write_continuum_result(
         dir.path("case.toml"),
         toml::to_string(&case.file).unwrap_or_default(),
     )?;
-    let summary = ContinuumSummary {
+    let summary = Summary {
         case: case.name.clone(),
         description: case.file.description.clone(),
         backend: run.backend.clone(),
-        program_version: env!("CARGO_PKG_VERSION"),
+        program_version: env!("CARGO_PKG_VERSION").into(),
         case_hash: case.hash.clone(),
         case_source: case.source.clone(),
         command: opts.command.clone(),
-        model: run.model.clone(),
         discharge_rate: Quantity {
             value: fit.value,
             stderr: Some(fit.stderr),
@@ -560,25 +289,29 @@ pub fn write_continuum_result(
             stderr: None,
             unit: "g/s".into(),
         },
-        paper_rate_si: paper,
         rate_fit: fit,
         solid_fraction_initial: nu0,
         discharge_time: run.simulated_seconds / t_unit,
         discharged_fraction: curve.total() / m0_p,
-        end_reason: run.end_reason,
-        simulated_seconds: run.simulated_seconds,
-        cells: run.cells,
         steps: run.steps,
         threads: run.threads,
         wall_seconds: run.wall_seconds,
-        wall_seconds_per_simulated_second: run.wall_seconds / run.simulated_seconds.max(1e-12),
-        v_ref: Quantity {
-            value: v_ref,
-            stderr: None,
-            unit: "m/s".into(),
-        },
         warnings,
-        details: run.details,
+        pooled_runs: Vec::new(),
+        scene: SceneSummary::Continuum(ContinuumSummary {
+            model: run.model.clone(),
+            paper_rate_si: paper,
+            end_reason: run.end_reason,
+            simulated_seconds: run.simulated_seconds,
+            cells: run.cells,
+            wall_seconds_per_simulated_second: run.wall_seconds / run.simulated_seconds.max(1e-12),
+            v_ref: Quantity {
+                value: v_ref,
+                stderr: None,
+                unit: "m/s".into(),
+            },
+            details: run.details,
+        }),
     };
     std::fs::write(
         dir.path("summary.json"),

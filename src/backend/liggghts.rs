@@ -48,7 +48,7 @@ fn find_binary_from(var: Option<std::ffi::OsString>, path: std::ffi::OsString) -
             p.display()
         );
     }
-    if let Some(c) = crate::reference::on_path(&path, "liggghts") {
+    if let Some(c) = crate::backend::process::on_path(&path, "liggghts") {
         return Ok(c);
     }
     bail!(
@@ -324,7 +324,7 @@ pub fn run_deck_with(
     let log_file = std::fs::File::create(&log)?;
     let mut cmd = if ranks > 1 {
         let mut c = std::process::Command::new("mpirun");
-        if crate::reference::is_root() {
+        if crate::backend::process::is_root() {
             c.arg("--allow-run-as-root");
         }
         c.arg("-np").arg(ranks.to_string()).arg(&bin);
@@ -759,7 +759,7 @@ pub fn parse_thermo_mass(log: &str) -> Vec<(u64, u64, f64)> {
 /// `OUT/<case>/liggghts/` through the same analysis as the native backend.
 pub fn run_silo_case(
     case: &Case,
-    opts: &crate::run::RunOptions,
+    opts: &crate::options::RunOptions,
     ranks: usize,
     timeout: Duration,
 ) -> Result<PathBuf> {
@@ -770,7 +770,7 @@ pub fn run_silo_case(
 /// `OUT/<case>/liggghts-fill/`.
 pub fn run_silo_case_with_fill(
     case: &Case,
-    opts: &crate::run::RunOptions,
+    opts: &crate::options::RunOptions,
     ranks: usize,
     timeout: Duration,
 ) -> Result<PathBuf> {
@@ -779,7 +779,7 @@ pub fn run_silo_case_with_fill(
 
 fn run_silo(
     case: &Case,
-    opts: &crate::run::RunOptions,
+    opts: &crate::options::RunOptions,
     ranks: usize,
     timeout: Duration,
     own_fill: bool,
@@ -789,11 +789,11 @@ fn run_silo(
     } else {
         "liggghts"
     };
+    use crate::backend::native_dem::settled_packing;
+    use crate::case::{materials, silo_specs};
     use crate::dem::silo::EndReason;
-    use crate::run::{
-        ProgressUi, SiloObservables, SiloRun, materials, settled_packing, silo_specs,
-        write_silo_result,
-    };
+    use crate::output::progress::ProgressUi;
+    use crate::result::particles::{SiloObservables, SiloRun, write_silo_result};
     if case.file.scene != Scene::Silo {
         bail!(
             "{}: the LIGGGHTS silo driver needs scene = \"silo\"",
@@ -805,7 +805,7 @@ fn run_silo(
     let mut ui = ProgressUi::new(opts.quiet, &format!("{} ({backend})", case.name));
     let (mut packing, mut fill) = if own_fill {
         let lattice = spec.lattice();
-        let info = crate::run::FillInfo {
+        let info = crate::result::FillInfo {
             friction: fill_spec.friction,
             wall_friction: fill_spec.wall_friction,
             settled: false,
@@ -842,7 +842,7 @@ fn run_silo(
         slab_y: obs.slab_y(),
         // the native run's snapshot interval: T_d / 80 estimated from Beverloo
         snapshot_every: steps_of(
-            crate::run::beverloo_reduced(case, &spec)
+            crate::result::particles::beverloo_reduced(case, &spec)
                 .map(|r| m0 / spec.reference_mass() / r / 80.0)
                 .unwrap_or(200.0 / 80.0),
         ),

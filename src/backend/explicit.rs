@@ -5,8 +5,8 @@
 use crate::analysis::ParticleFrame;
 use crate::case::Case;
 use crate::dem::{ContactModel, Domain, Particles, System, SystemConfig, V3, Wall, WallShape};
+use crate::options::RunOptions;
 use crate::output::{AtomicDir, vtk};
-use crate::run::RunOptions;
 use anyhow::{Context, Result, bail};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -171,7 +171,7 @@ pub fn run_particles<M: ContactModel>(
     if every.is_some() {
         write_frame(&sys, &mut traj)?;
     }
-    let mut ui = crate::run::ProgressUi::new(opts.quiet, &case.name);
+    let mut ui = crate::output::progress::ProgressUi::new(opts.quiet, &case.name);
     let steps = (e.duration / case.dt).round() as u64;
     let mut particle_steps = 0u64;
     for s in 1..=steps {

@@ -1,0 +1,213 @@
+//! The native DEM backend: runs a case (fill, cached packing, discharge; or the explicit
+//! particles scene) and hands the observables to `result::particles`.
+
+use crate::case::{Case, Scene, materials, silo_specs};
+use crate::dem::silo::{self, DischargeHooks, FillSpec, Materials, SiloSpec};
+use crate::dem::{ContactModel, Particles, V3};
+use crate::options::RunOptions;
+use crate::output::progress::ProgressUi;
+use crate::output::write_atomic;
+use crate::result::FillInfo;
+use crate::result::particles::{SiloObservables, SiloRun, beverloo_reduced, write_silo_result};
+use anyhow::{Context, Result, bail};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Version of the fill procedure; bump when it changes so stale cached packings are not used.
+const PACKING_VERSION: u32 = 1;
+/// Key of the packing cache: everything that determines the settled packing.
+fn packing_key(case: &Case, spec: &SiloSpec, fill: &FillSpec) -> String {
+    #[derive(Serialize)]
+    struct Key<'a> {
+        version: u32,
+        width: [f64; 2],
+        particles: usize,
+        diameter: f64,
+        spread: f64,
+        density: f64,
+        seed: u64,
+        skin: f64,
+        fill: &'a FillSpec,
+        friction: f64,
+        wall_friction: f64,
+        contact: String,
+        dt: f64,
+    }
+    let key = Key {
+        version: PACKING_VERSION,
+        width: spec.width,
+        particles: spec.particles,
+        diameter: spec.diameter,
+        spread: spec.diameter_spread,
+        density: spec.density,
+        seed: spec.seed,
+        skin: spec.skin,
+        fill,
+        friction: case.file.contact.friction,
+        wall_friction: case.file.wall.friction,
+        contact: format!("{:?}", case.contact),
+        dt: case.dt,
+    };
+    use sha2::Digest;
+    let h = sha2::Sha256::digest(serde_json::to_vec(&key).unwrap_or_default());
+    h.iter().take(8).map(|b| format!("{b:02x}")).collect()
+}
+
+const PACKING_HEADER: &str = "id,x,y,z,vx,vy,vz,wx,wy,wz,radius,mass";
+
+fn packing_csv(p: &Particles) -> String {
+    let mut s = String::with_capacity(p.len() * 200);
+    s.push_str(PACKING_HEADER);
+    s.push('\n');
+    for i in 0..p.len() {
+        let (x, v, w) = (p.pos[i], p.vel[i], p.omega[i]);
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            p.id[i], x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z, p.radius[i], p.mass[i]
+        ));
+    }
+    s
+}
+
+fn read_packing(path: &Path) -> Result<Particles> {
+    let mut rdr = csv::Reader::from_path(path)
+        .with_context(|| format!("reading packing {}", path.display()))?;
+    let mut p = Particles::default();
+    for (line, rec) in rdr.records().enumerate() {
+        let rec = rec.with_context(|| format!("{}: row {}", path.display(), line + 2))?;
+        let v: Vec<f64> = rec
+            .iter()
+            .map(|s| s.trim().parse::<f64>())
+            .collect::<std::result::Result<_, _>>()
+            .with_context(|| format!("{}: row {}: not a number", path.display(), line + 2))?;
+        if v.len() != 12 {
+            bail!(
+                "{}: row {}: expected 12 columns ({PACKING_HEADER})",
+                path.display(),
+                line + 2
+            );
+        }
+        p.push(
+            v[0] as u32,
+            V3::new(v[1], v[2], v[3]),
+            V3::new(v[4], v[5], v[6]),
+            V3::new(v[7], v[8], v[9]),
+            v[10],
+            v[11],
+        );
+    }
+    Ok(p)
+}
+
+/// Runs any case natively and returns the result directory.
+pub fn run_case(case: &Case, opts: &RunOptions) -> Result<PathBuf> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .context("starting the thread pool")?;
+    pool.install(|| match case.file.scene {
+        Scene::Silo => {
+            crate::with_contact_models!(case.contact, |pair, wall| run_silo(case, opts, pair, wall))
+        }
+        Scene::Particles => crate::with_contact_models!(case.contact, |pair, wall| {
+            crate::backend::explicit::run_particles(case, opts, pair, wall)
+        }),
+    })
+}
+/// The settled packing of a silo case: from the cache when a packing with the same fill
+/// parameters exists, otherwise filled now and cached (written atomically).
+pub fn settled_packing<M: ContactModel>(
+    case: &Case,
+    opts: &RunOptions,
+    spec: &SiloSpec,
+    fill_spec: &FillSpec,
+    mat: &Materials<M>,
+    ui: &mut ProgressUi,
+) -> Result<(Particles, FillInfo)> {
+    let key = packing_key(case, spec, fill_spec);
+    let cache_file = opts.packing_cache.join(format!("packing-{key}.csv"));
+    let info_file = opts.packing_cache.join(format!("packing-{key}.json"));
+    if cache_file.is_file() && info_file.is_file() {
+        let info: FillInfo = serde_json::from_str(&std::fs::read_to_string(&info_file)?)
+            .with_context(|| format!("reading {}", info_file.display()))?;
+        return Ok((
+            read_packing(&cache_file)?,
+            FillInfo {
+                reused_from_cache: true,
+                ..info
+            },
+        ));
+    }
+    let fr = silo::fill(spec, fill_spec, mat, &mut |p| ui.update(p))?;
+    let info = FillInfo {
+        friction: fill_spec.friction,
+        wall_friction: fill_spec.wall_friction,
+        settled: fr.settled,
+        settle_time: fr.settle_time,
+        relax_time: fill_spec.relax_time,
+        kinetic_energy_per_particle: fr.kinetic_energy_per_particle,
+        steps: fr.steps,
+        cache_file: cache_file.display().to_string(),
+        reused_from_cache: false,
+    };
+    write_atomic(&cache_file, packing_csv(&fr.particles).as_bytes())?;
+    write_atomic(&info_file, serde_json::to_string_pretty(&info)?.as_bytes())?;
+    Ok((fr.particles, info))
+}
+fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -> Result<PathBuf> {
+    let t_start = Instant::now();
+    let (spec, fill_spec, mut dspec, _) = silo_specs(case);
+    let mat = materials(case, pair, wall);
+    let mut ui = ProgressUi::new(opts.quiet, &case.name);
+    let (packing, fill_info) = settled_packing(case, opts, &spec, &fill_spec, &mat, &mut ui)?;
+    let wall_fill = t_start.elapsed().as_secs_f64();
+    let mut warnings = case.warnings.clone();
+    if !fill_info.settled {
+        warnings.push(format!(
+            "fill did not reach kinetic energy {} per particle within silo.fill.max_time (ended at {:.2e}); raise silo.fill.max_time",
+            fill_spec.ke_tol, fill_info.kinetic_energy_per_particle
+        ));
+    }
+    let initial_mass: f64 = packing.mass.iter().sum();
+    let t_est = beverloo_reduced(case, &spec)
+        .map(|r| initial_mass / spec.reference_mass() / r)
+        .unwrap_or(200.0);
+    dspec.snapshot_interval = (t_est / 80.0).max(case.dt);
+    let mut obs = SiloObservables::new(case, &spec);
+    let mut snaps = Vec::new();
+    let t_dis = Instant::now();
+    let result = silo::discharge(
+        &spec,
+        &dspec,
+        &packing,
+        &mat,
+        DischargeHooks {
+            on_sample: &mut |f| obs.sample(f),
+            on_snapshot: &mut |f| snaps.push(f.clone()),
+            on_progress: &mut |p| ui.update(p),
+        },
+    )?;
+    let wall_discharge = t_dis.elapsed().as_secs_f64();
+    ui.finish();
+    obs.snapshots = snaps;
+    let run = SiloRun {
+        backend: "native-dem",
+        packing,
+        fill: fill_info,
+        events: result.events.iter().map(|e| (e.time, e.mass)).collect(),
+        end_reason: result.end_reason,
+        end_time: result.end_time,
+        steps: result.steps,
+        neighbor_rebuilds: Some(result.rebuilds),
+        threads: rayon::current_num_threads(),
+        wall_seconds_fill: wall_fill,
+        wall_seconds_discharge: wall_discharge,
+        particle_steps: result.particle_steps,
+        observables: obs,
+        warnings,
+        extra: Default::default(),
+        keep: Vec::new(),
+    };
+    write_silo_result(case, opts, &spec, run)
+}

@@ -1,0 +1,221 @@
+//! The native two-fluid backend: runs the solver on a case and hands its events and
+//! sampled frames to `result::continuum::write_continuum_result`.
+
+use crate::analysis::fields::CellSample;
+use crate::analysis::stress::total_stress;
+use crate::case::TfmCase;
+use crate::options::RunOptions;
+use crate::result::continuum::{
+    ComparisonGrids, ContinuumRun, STRESS_FIELDS, json_object, write_continuum_result,
+};
+use crate::tfm::grid::Grid;
+use crate::tfm::solver::{Solver, SolverError};
+use anyhow::Result;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// The initial volume fraction: `solid_fraction` in silo cells whose centre lies below the
+/// fill height, empty elsewhere.
+pub fn initial_fill(case: &TfmCase, grid: &Grid) -> Vec<f64> {
+    let h = case.file.initial.fill_height * case.d;
+    (0..grid.cells())
+        .map(|c| {
+            let z = grid.centre(2, grid.cell_ijk(c)[2]);
+            if z > 0.0 && z < h {
+                case.file.initial.solid_fraction
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// The solver for a case, at its initial state.
+pub fn solver_for(case: &TfmCase) -> Solver {
+    let grid = case.geometry().grid();
+    let nu = initial_fill(case, &grid);
+    let theta0 = case.file.initial.theta * case.d * case.file.material.gravity;
+    Solver::new(grid, case.physics, case.numerics, nu, theta0)
+}
+
+fn cell_samples(s: &Solver, d: f64, v_unit: f64) -> Vec<CellSample> {
+    let g = &s.grid;
+    (0..g.cells())
+        .map(|c| {
+            let ijk = g.cell_ijk(c);
+            let lo = [0, 1, 2].map(|a| g.face_pos(a, ijk[a]) / d);
+            let hi = [0, 1, 2].map(|a| g.face_pos(a, ijk[a] + 1) / d);
+            CellSample {
+                lo,
+                hi,
+                solid_fraction: s.state.nu[c],
+                vel: s.fields.velocity[c].map(|v| v / v_unit),
+            }
+        })
+        .collect()
+}
+
+/// Total stress σ = −P I + λ tr D I + 2 μ D per cell (Pa), the pressure, and γ̇ = √(2 S:S).
+fn cell_stresses(s: &Solver) -> Vec<Vec<f64>> {
+    let f = &s.fields;
+    let n = s.grid.cells();
+    let mut out = vec![vec![0.0; n]; STRESS_FIELDS.len()];
+    for c in 0..n {
+        let sig = total_stress(f.pressure[c], f.lambda[c], f.viscosity[c], &f.strain[c]);
+        for (o, v) in out.iter_mut().zip(sig) {
+            o[c] = v;
+        }
+        out[8][c] = s.state.theta[c];
+        out[9][c] = f.viscosity[c];
+        out[10][c] = f.frictional_pressure[c];
+    }
+    out
+}
+
+#[derive(Serialize)]
+struct Cap {
+    name: &'static str,
+    value: f64,
+    unit: &'static str,
+    source: &'static str,
+    active_cells_last_step: Option<usize>,
+}
+
+#[derive(Serialize)]
+struct MassBalance {
+    initial_kg: f64,
+    inside_kg: f64,
+    left_bottom_kg: f64,
+    relative_error: f64,
+}
+
+/// Runs a TFM case with the native solver; a solver failure leaves no result directory.
+pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
+    let t_start = Instant::now();
+    let mut s = solver_for(case);
+    let d = case.d;
+    let t_unit = case.time_unit();
+    let v_unit = (case.file.material.gravity * d).sqrt();
+    let m_p = case.particle_mass();
+    let m0 = s.mass_inside();
+    let grids = ComparisonGrids::for_case(case);
+    let bar = crate::output::progress::progress_bar(opts.quiet, &case.name);
+    let run = &case.file.run;
+    let mut events = Vec::new();
+    let mut frames = Vec::new();
+    let mut next_sample = 0.0;
+    let mut last_mass = 0.0;
+    let end_reason;
+    loop {
+        if s.state.time >= run.max_time {
+            end_reason = "max_time";
+            break;
+        }
+        if s.state.mass_through_orifice >= run.stop_fraction * m0 {
+            end_reason = "stop_fraction";
+            break;
+        }
+        s.step()
+            .map_err(|e: SolverError| anyhow::anyhow!("{}: {e}", case.source))?;
+        let dm = s.state.mass_through_orifice - last_mass;
+        last_mass = s.state.mass_through_orifice;
+        events.push((s.state.time / t_unit, dm / m_p));
+        if s.state.time >= next_sample {
+            next_sample += run.sample_interval;
+            let cells = cell_samples(&s, d, v_unit);
+            frames.push(grids.sample(s.state.time / t_unit, &cells, &cell_stresses(&s)));
+            let frac = s.state.mass_through_orifice / m0;
+            bar.set_position(
+                (1000.0
+                    * (frac / run.stop_fraction)
+                        .max(s.state.time / run.max_time)
+                        .min(1.0)) as u64,
+            );
+            bar.set_message(format!(
+                "t={:.3} s discharged={:.3} dt={:.1e}",
+                s.state.time, frac, s.dt
+            ));
+        }
+    }
+    bar.finish_and_clear();
+    let wall = t_start.elapsed().as_secs_f64();
+    let mut warnings = Vec::new();
+    if s.stats.outer_unconverged_steps > 0 {
+        warnings.push(format!(
+            "{} of {} steps accepted with outer iterations between numerics.outer_tol and outer_accept",
+            s.stats.outer_unconverged_steps, s.stats.steps
+        ));
+    }
+    let inside = s.mass_inside();
+    let n = &case.numerics;
+    let caps = vec![
+        Cap {
+            name: "numerics.mu_max (frictional viscosity)",
+            value: n.mu_max,
+            unit: "Pa s",
+            source: "MFIX: 1000 poise",
+            active_cells_last_step: Some(s.stats.mu_capped_cells),
+        },
+        Cap {
+            name: "numerics.theta_min (granular temperature floor)",
+            value: n.theta_min,
+            unit: "m2/s2",
+            source: "this solver",
+            active_cells_last_step: Some(s.stats.theta_floored_cells),
+        },
+        Cap {
+            name: "numerics.g0_cap_fraction (g0 evaluated at most at this fraction of nu_max)",
+            value: case.physics.material.g0_cap_fraction,
+            unit: "1",
+            source: "this solver (g0 diverges at nu_max)",
+            active_cells_last_step: None,
+        },
+        Cap {
+            name: "numerics.nu_void (empty-cell threshold)",
+            value: n.nu_void,
+            unit: "1",
+            source: "this solver",
+            active_cells_last_step: None,
+        },
+        Cap {
+            name: "numerics.slip_floor (Coulomb wall friction linearisation)",
+            value: n.slip_floor,
+            unit: "m/s",
+            source: "this solver",
+            active_cells_last_step: None,
+        },
+    ];
+    let details = serde_json::json!({
+        "stats": s.stats.clone(),
+        "caps": caps,
+        "numerics": case.numerics,
+        "physics": case.physics,
+        "mass_balance": MassBalance {
+            initial_kg: m0,
+            inside_kg: inside,
+            left_bottom_kg: s.state.mass_out,
+            relative_error: (inside + s.state.mass_out - m0) / m0,
+        },
+    });
+    let details = json_object(details);
+    write_continuum_result(
+        case,
+        opts,
+        ContinuumRun {
+            backend: "native-tfm".into(),
+            model: case.model_label(),
+            events,
+            frames,
+            initial_mass_kg: m0,
+            simulated_seconds: s.state.time,
+            wall_seconds: wall,
+            cells: s.grid.cells(),
+            steps: s.stats.steps,
+            threads: 1,
+            end_reason: end_reason.into(),
+            warnings,
+            details,
+        },
+    )
+}

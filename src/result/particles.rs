@@ -1,0 +1,452 @@
+//! The particle observable pipeline: native DEM frames and LIGGGHTS dumps go through
+//! exactly this code (midplane field, outlet profile, rate fit, snapshots, plots).
+
+use super::summary::{ParticleSummary, SceneSummary, Summary};
+use super::{FillInfo, Quantity, SnapshotInfo, add_sums, write_discharge_csv, write_field_csv};
+use crate::analysis::ParticleFrame;
+use crate::analysis::discharge::{DischargeCurve, RateFit, beverloo_rate, fit_discharge_rate};
+use crate::analysis::fields::{SlabField, SlabGrid, SlabSums, box_solid_fraction};
+use crate::case::{Case, silo_specs};
+use crate::dem::Particles;
+use crate::dem::silo::{self, SiloSpec};
+use crate::options::RunOptions;
+use crate::output::{AtomicDir, h5, svg, vtk};
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+
+/// SI conversions for the case's physical particle.
+struct Si {
+    /// Mass of the reference particle, g.
+    mass_g: f64,
+    /// sqrt(d/g), s.
+    time_s: f64,
+}
+
+impl Si {
+    fn of(case: &Case) -> Self {
+        let p = &case.file.physical;
+        let d_cm = p.diameter_mm * 0.1;
+        let d_m = p.diameter_mm * 1e-3;
+        Si {
+            mass_g: p.density_g_cm3 * std::f64::consts::PI / 6.0 * d_cm.powi(3),
+            time_s: (d_m / p.g_m_s2).sqrt(),
+        }
+    }
+    /// (reduced mass rate, in reference-particle masses per sqrt(d/g)) -> g/s.
+    fn rate(&self, r: f64) -> f64 {
+        r * self.mass_g / self.time_s
+    }
+}
+
+/// Samples of the observables at one analysis frame.
+struct Sample {
+    time: f64,
+    midplane: SlabSums,
+    profile: SlabSums,
+}
+/// Observables sampled during a discharge: the same code for every particle backend.
+pub struct SiloObservables {
+    grid: SlabGrid,
+    pgrid: SlabGrid,
+    samples: Vec<Sample>,
+    /// Candidate snapshots for the T_d fractions of `output.snapshots`.
+    pub snapshots: Vec<ParticleFrame>,
+}
+
+impl SiloObservables {
+    pub fn new(case: &Case, spec: &SiloSpec) -> Self {
+        let h = case.file.output.bin;
+        let mid = 0.5 * spec.width[1];
+        let grid = SlabGrid::covering(
+            (0.0, spec.width[0]),
+            h,
+            (0.0, spec.height),
+            h,
+            (mid - 0.5 * h, mid + 0.5 * h),
+        );
+        // Figure 7b: a 2 d thick layer centred `profile_height` above the plate, in the
+        // 2 d thick midplane slab.
+        let pz = case.file.output.profile_height;
+        let pgrid = SlabGrid::covering(
+            (0.0, spec.width[0]),
+            case.file.output.profile_bin,
+            (pz - 1.0, pz + 1.0),
+            2.0,
+            (mid - 1.0, mid + 1.0),
+        );
+        SiloObservables {
+            grid,
+            pgrid,
+            samples: Vec::new(),
+            snapshots: Vec::new(),
+        }
+    }
+    /// The y range of particles the analysis reads (a backend may dump only these).
+    pub fn slab_y(&self) -> (f64, f64) {
+        (
+            self.grid.y_lo.min(self.pgrid.y_lo),
+            self.grid.y_hi.max(self.pgrid.y_hi),
+        )
+    }
+    /// An analysis frame (midplane field and outlet profile).
+    pub fn sample(&mut self, f: &ParticleFrame) {
+        let mut midplane = SlabSums::new(self.grid);
+        midplane.accumulate(f);
+        let mut profile = SlabSums::new(self.pgrid);
+        profile.accumulate(f);
+        self.samples.push(Sample {
+            time: f.time,
+            midplane,
+            profile,
+        });
+    }
+    /// A candidate snapshot for the T_d fractions of `output.snapshots`.
+    pub fn snapshot(&mut self, f: &ParticleFrame) {
+        self.snapshots.push(f.clone());
+    }
+}
+
+/// What a particle backend hands to the shared analysis and writer.
+pub struct SiloRun {
+    pub backend: &'static str,
+    /// The packing at the opening.
+    pub packing: Particles,
+    pub fill: FillInfo,
+    /// Removal events: (time since opening, mass).
+    pub events: Vec<(f64, f64)>,
+    pub end_reason: silo::EndReason,
+    pub end_time: f64,
+    pub steps: u64,
+    pub neighbor_rebuilds: Option<u64>,
+    pub threads: usize,
+    pub wall_seconds_fill: f64,
+    pub wall_seconds_discharge: f64,
+    pub particle_steps: u64,
+    pub observables: SiloObservables,
+    pub warnings: Vec<String>,
+    /// Backend-specific summary keys (e.g. the LIGGGHTS version).
+    pub extra: serde_json::Map<String, serde_json::Value>,
+    /// Files to keep beside the result (deck, log), copied under their names.
+    pub keep: Vec<PathBuf>,
+}
+
+/// Beverloo's rate for the case, in reference-particle masses per sqrt(d/g).
+pub fn beverloo_reduced(case: &Case, spec: &SiloSpec) -> Option<f64> {
+    let bev = &case.file.beverloo;
+    beverloo_rate(
+        bev.c,
+        bev.k,
+        bev.bulk_fraction * spec.density,
+        1.0,
+        spec.orifice_size,
+        spec.diameter,
+    )
+    .map(|r| r / spec.reference_mass())
+}
+/// The shared analysis and writer of every particle backend: fits the rate, averages the
+/// fields over the rate window, and writes `OUT/<case>/<backend>/` atomically.
+pub fn write_silo_result(
+    case: &Case,
+    opts: &RunOptions,
+    spec: &SiloSpec,
+    run: SiloRun,
+) -> Result<PathBuf> {
+    let (_, _, _, rule) = silo_specs(case);
+    let mut warnings = run.warnings;
+    let packing = &run.packing;
+    // Core solid fraction: 3 d from the side walls and plate, 3 d below the free surface.
+    let frame0 = ParticleFrame::from(packing);
+    let mut zs: Vec<f64> = packing.pos.iter().map(|x| x.z).collect();
+    zs.sort_by(f64::total_cmp);
+    let surface = zs
+        .get(zs.len().saturating_sub(1 + zs.len() / 100))
+        .copied()
+        .unwrap_or(0.0);
+    let region = [
+        [3.0, 3.0, 3.0],
+        [
+            spec.width[0] - 3.0,
+            spec.width[1] - 3.0,
+            (surface - 3.0).max(4.0),
+        ],
+    ];
+    let solid_fraction = box_solid_fraction(&frame0, region[0], region[1]);
+    let m_ref = spec.reference_mass();
+    let bev_rate = beverloo_reduced(case, spec);
+    let initial_mass: f64 = packing.mass.iter().sum();
+    let curve = DischargeCurve::from_events(run.events.iter().copied());
+    let fit = fit_discharge_rate(&curve, initial_mass, rule).map_err(|e| {
+        let arrested = if run.end_reason == silo::EndReason::Stalled {
+            format!(
+                "; the flow arrested at t = {:.1} (nothing left for a whole stall_time: an arch over the orifice?)",
+                curve.time.last().copied().unwrap_or(0.0)
+            )
+        } else {
+            String::new()
+        };
+        anyhow::anyhow!("{} ({}): {e}{arrested}", case.source, run.backend)
+    })?;
+    let obs = &run.observables;
+    let mut mid_sum = SlabSums::new(obs.grid);
+    let mut prof_sum = SlabSums::new(obs.pgrid);
+    for s in obs
+        .samples
+        .iter()
+        .filter(|s| s.time >= fit.t_start && s.time <= fit.t_end)
+    {
+        add_sums(&mut mid_sum, &s.midplane);
+        add_sums(&mut prof_sum, &s.profile);
+    }
+    let midplane = mid_sum.field();
+    let profile = prof_sum.field();
+    let discharge_time = match run.end_reason {
+        silo::EndReason::Stalled => curve.time.last().copied().unwrap_or(run.end_time),
+        _ => run.end_time,
+    };
+    if run.end_reason != silo::EndReason::Stalled && run.end_reason != silo::EndReason::Empty {
+        warnings.push(format!(
+            "discharge ended by {:?} at t = {:.1}, before the flow stopped: T_d (and the snapshot times) refer to this shortened run",
+            run.end_reason, run.end_time
+        ));
+    }
+    let si = Si::of(case);
+    // Write everything into OUT/<case>/<backend>.partial, then rename.
+    let dir = AtomicDir::create(&opts.out.join(&case.name).join(run.backend))?;
+    write_discharge_csv(&dir.path("discharge.csv"), &curve, initial_mass)?;
+    write_field_csv(&dir.path("midplane_velocity.csv"), &midplane)?;
+    write_field_csv(&dir.path("outlet_profile.csv"), &profile)?;
+    std::fs::write(dir.path("midplane.vti"), vtk::slab_field_vti(&midplane))?;
+    h5::write_fields(
+        &dir.path("fields.h5"),
+        &curve,
+        initial_mass,
+        &midplane,
+        &profile,
+        &[
+            ("case", case.name.clone()),
+            ("backend", run.backend.into()),
+            ("case_hash", case.hash.clone()),
+        ],
+    )
+    .map_err(|e| anyhow::anyhow!("writing fields.h5: {e}"))?;
+    let snapshots = write_snapshots(
+        &dir,
+        &obs.snapshots,
+        discharge_time,
+        &case.file.output.snapshots,
+    )?;
+    write_plots(
+        &dir,
+        case,
+        run.backend,
+        &curve,
+        initial_mass,
+        &fit,
+        bev_rate,
+        m_ref,
+        &midplane,
+        &profile,
+    )?;
+    std::fs::write(
+        dir.path("case.toml"),
+        toml::to_string(&case.file).unwrap_or_default(),
+    )?;
+    for f in &run.keep {
+        if let Some(name) = f.file_name() {
+            std::fs::copy(f, dir.path(&name.to_string_lossy()))
+                .with_context(|| format!("keeping {}", f.display()))?;
+        }
+    }
+    let summary = Summary {
+        case: case.name.clone(),
+        description: case.file.description.clone(),
+        backend: run.backend.into(),
+        program_version: env!("CARGO_PKG_VERSION").into(),
+        case_hash: case.hash.clone(),
+        case_source: case.source.clone(),
+        command: opts.command.clone(),
+        discharge_rate: Quantity {
+            value: fit.value / m_ref,
+            stderr: Some(fit.stderr / m_ref),
+            unit: "particles/sqrt(d/g)".into(),
+        },
+        discharge_rate_si: Quantity {
+            value: si.rate(fit.value / m_ref),
+            stderr: Some(si.rate(fit.stderr / m_ref)),
+            unit: "g/s".into(),
+        },
+        beverloo: Quantity {
+            value: bev_rate.unwrap_or(0.0),
+            stderr: None,
+            unit: "particles/sqrt(d/g)".into(),
+        },
+        beverloo_si: Quantity {
+            value: si.rate(bev_rate.unwrap_or(0.0)),
+            stderr: None,
+            unit: "g/s".into(),
+        },
+        rate_fit: fit,
+        solid_fraction_initial: solid_fraction,
+        discharge_time,
+        discharged_fraction: curve.total() / initial_mass,
+        steps: run.steps,
+        threads: run.threads,
+        wall_seconds: run.wall_seconds_fill + run.wall_seconds_discharge,
+        warnings,
+        pooled_runs: Vec::new(),
+        scene: SceneSummary::Particles(ParticleSummary {
+            particles_initial: packing.len(),
+            solid_fraction_region: region,
+            fill: run.fill,
+            end_reason: run.end_reason,
+            contact_model: case.contact.pair.name().into(),
+            collision_time: case.contact.collision_time,
+            dt: case.dt,
+            neighbor_rebuilds: run.neighbor_rebuilds,
+            wall_seconds_fill: run.wall_seconds_fill,
+            wall_seconds_discharge: run.wall_seconds_discharge,
+            particle_steps_per_second: run.particle_steps as f64
+                / run.wall_seconds_discharge.max(1e-9),
+            snapshots,
+            si_particle: format!(
+                "{} mm, {} g/cm3, g = {} m/s2",
+                case.file.physical.diameter_mm,
+                case.file.physical.density_g_cm3,
+                case.file.physical.g_m_s2
+            ),
+            extra: run.extra,
+        }),
+    };
+    std::fs::write(
+        dir.path("summary.json"),
+        serde_json::to_string_pretty(&summary)?,
+    )?;
+    Ok(dir.commit()?)
+}
+fn write_snapshots(
+    dir: &AtomicDir,
+    snaps: &[ParticleFrame],
+    t_d: f64,
+    fractions: &[f64],
+) -> Result<Vec<SnapshotInfo>> {
+    std::fs::create_dir_all(dir.path("snapshots"))?;
+    let mut out = Vec::new();
+    let mut pvd = Vec::new();
+    for &frac in fractions {
+        let target = frac * t_d;
+        let Some(f) = snaps
+            .iter()
+            .min_by(|a, b| (a.time - target).abs().total_cmp(&(b.time - target).abs()))
+        else {
+            continue;
+        };
+        let file = format!(
+            "snapshots/particles_{:04}.vtp",
+            (frac * 1000.0).round() as u32
+        );
+        std::fs::write(dir.path(&file), vtk::particles_vtp(f))?;
+        pvd.push((f.time, file.clone()));
+        out.push(SnapshotInfo {
+            fraction_of_discharge_time: frac,
+            time: f.time,
+            file,
+        });
+    }
+    std::fs::write(dir.path("snapshots.pvd"), vtk::pvd(&pvd))?;
+    Ok(out)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn write_plots(
+    dir: &AtomicDir,
+    case: &Case,
+    backend: &str,
+    curve: &DischargeCurve,
+    m0: f64,
+    fit: &RateFit,
+    bev_rate: Option<f64>,
+    m_ref: f64,
+    midplane: &SlabField,
+    profile: &SlabField,
+) -> Result<()> {
+    let frac: Vec<f64> = curve.mass.iter().map(|m| m / m0).collect();
+    let fit_x = [fit.t_start, fit.t_end];
+    let fit_y = [
+        fit.fraction_start,
+        fit.fraction_start + fit.value * (fit.t_end - fit.t_start) / m0,
+    ];
+    let bev_x = [fit.t_start, fit.t_end];
+    let bev_y = bev_rate.map(|r| {
+        [
+            fit.fraction_start,
+            fit.fraction_start + r * m_ref * (fit.t_end - fit.t_start) / m0,
+        ]
+    });
+    let mut series = vec![
+        svg::Series {
+            label: backend,
+            x: &curve.time,
+            y: &frac,
+            dashed: false,
+        },
+        svg::Series {
+            label: "fitted rate (window)",
+            x: &fit_x,
+            y: &fit_y,
+            dashed: true,
+        },
+    ];
+    if let Some(by) = bev_y.as_ref() {
+        series.push(svg::Series {
+            label: "Beverloo slope",
+            x: &bev_x,
+            y: by,
+            dashed: true,
+        });
+    }
+    std::fs::write(
+        dir.path("discharge.svg"),
+        svg::line_chart(
+            &format!("{}: discharged mass (paper Fig. 2/4/5)", case.name),
+            "t / sqrt(d/g)",
+            "m_d / m_0",
+            &series,
+        ),
+    )?;
+    let g = &midplane.grid;
+    std::fs::write(
+        dir.path("midplane_speed.svg"),
+        svg::heat_map(
+            &format!(
+                "{}: midplane |v| during steady discharge (paper Fig. 3)",
+                case.name
+            ),
+            "|v| / sqrt(g d)",
+            g.nx,
+            g.nz,
+            (g.x0, g.x0 + g.nx as f64 * g.dx),
+            (g.z0, g.z0 + g.nz as f64 * g.dz),
+            &midplane.speed(),
+        ),
+    )?;
+    let px = profile.grid.x_centres();
+    let pv: Vec<f64> = profile.vel.iter().map(|v| v[2]).collect();
+    std::fs::write(
+        dir.path("outlet_profile.svg"),
+        svg::line_chart(
+            &format!(
+                "{}: v_z at {} d above the orifice (paper Fig. 7b)",
+                case.name, case.file.output.profile_height
+            ),
+            "x / d",
+            "v_z / sqrt(g d)",
+            &[svg::Series {
+                label: backend,
+                x: &px,
+                y: &pv,
+                dashed: false,
+            }],
+        ),
+    )?;
+    Ok(())
+}
