@@ -7,6 +7,7 @@ mod common;
 
 use silo_verify::case::{AnyCase, load_any_case};
 use silo_verify::tfm::closures::*;
+use silo_verify::tfm::friction::*;
 use silo_verify::tfm::grid::{FaceKind, Grid};
 use silo_verify::tfm::linsolve::{Stencil, pcg};
 use silo_verify::tfm::solver::*;
@@ -132,7 +133,7 @@ fn strain_rate_of_a_linear_velocity_field_is_exact() {
     let g = box_grid([4, 4, 4], [1e-3, 1e-3, 2e-3], false);
     let physics = Physics {
         material: material(),
-        friction: Friction::None,
+        friction: KineticOnly,
         theta_model: ThetaModel::Pde,
         walls: walls(0.0, 1.0, 0.0),
         gravity: [0.0; 3],
@@ -182,7 +183,7 @@ fn homogeneous_cooling_follows_haffs_law_within_one_percent() {
     let m = material();
     let physics = Physics {
         material: m,
-        friction: Friction::None,
+        friction: KineticOnly,
         theta_model: ThetaModel::Pde,
         // adiabatic walls: no specular slip production, elastic wall collisions
         walls: walls(0.0, 1.0, 0.0),
@@ -235,7 +236,7 @@ fn column_at_rest_carries_its_weight() {
     let phi = 26.56f64.to_radians();
     let physics = Physics {
         material: m,
-        friction: Friction::Schaeffer(Schaeffer {
+        friction: (Schaeffer {
             phi,
             prefactor: 1e24,
             nu_max: 0.65,
@@ -313,7 +314,10 @@ fn mass_is_conserved_to_round_off_over_a_discharge() {
     let AnyCase::Tfm(case) = load_any_case("tfm-silo-quick").unwrap() else {
         panic!("tfm-silo-quick is a TFM case");
     };
-    let mut s = silo_verify::backend::native_tfm::solver_for(&case);
+    let Friction::Schaeffer(model) = case.physics.friction else {
+        panic!("tfm-silo-quick runs Schaeffer");
+    };
+    let mut s = silo_verify::backend::native_tfm::solver_for(&case, model);
     let m0 = s.mass_inside();
     while s.state.time < 0.15 {
         s.step().unwrap();
@@ -525,7 +529,7 @@ fn a_failing_step_names_time_cell_and_quantity() {
     let g = box_grid([3, 3, 6], [d, d, 2.0 * d], false);
     let physics = Physics {
         material: material(),
-        friction: Friction::Schaeffer(Schaeffer {
+        friction: (Schaeffer {
             phi: 0.46,
             prefactor: 1e24,
             nu_max: 0.65,

@@ -9,6 +9,7 @@ pub mod liggghts;
 pub mod native_dem;
 pub mod native_tfm;
 pub mod openfoam;
+pub mod openfoam_closures;
 pub mod process;
 pub mod stl;
 

@@ -8,6 +8,7 @@ use crate::options::RunOptions;
 use crate::result::continuum::{
     ComparisonGrids, ContinuumRun, STRESS_FIELDS, json_object, write_continuum_result,
 };
+use crate::tfm::friction::FrictionalModel;
 use crate::tfm::grid::Grid;
 use crate::tfm::solver::{Solver, SolverError};
 use anyhow::Result;
@@ -31,15 +32,22 @@ pub fn initial_fill(case: &TfmCase, grid: &Grid) -> Vec<f64> {
         .collect()
 }
 
-/// The solver for a case, at its initial state.
-pub fn solver_for(case: &TfmCase) -> Solver {
+/// The solver for a case with its frictional model `model` (the case's, as its concrete
+/// type), at its initial state.
+pub fn solver_for<F: FrictionalModel>(case: &TfmCase, model: F) -> Solver<F> {
     let grid = case.geometry().grid();
     let nu = initial_fill(case, &grid);
     let theta0 = case.file.initial.theta * case.d * case.file.material.gravity;
-    Solver::new(grid, case.physics, case.numerics, nu, theta0)
+    Solver::new(
+        grid,
+        case.physics.with_model(model),
+        case.numerics,
+        nu,
+        theta0,
+    )
 }
 
-fn cell_samples(s: &Solver, d: f64, v_unit: f64) -> Vec<CellSample> {
+fn cell_samples<F: FrictionalModel>(s: &Solver<F>, d: f64, v_unit: f64) -> Vec<CellSample> {
     let g = &s.grid;
     (0..g.cells())
         .map(|c| {
@@ -57,7 +65,7 @@ fn cell_samples(s: &Solver, d: f64, v_unit: f64) -> Vec<CellSample> {
 }
 
 /// Total stress σ = −P I + λ tr D I + 2 μ D per cell (Pa), the pressure, and γ̇ = √(2 S:S).
-fn cell_stresses(s: &Solver) -> Vec<Vec<f64>> {
+fn cell_stresses<F: FrictionalModel>(s: &Solver<F>) -> Vec<Vec<f64>> {
     let f = &s.fields;
     let n = s.grid.cells();
     let mut out = vec![vec![0.0; n]; STRESS_FIELDS.len()];
@@ -92,8 +100,16 @@ struct MassBalance {
 
 /// Runs a TFM case with the native solver; a solver failure leaves no result directory.
 pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
+    crate::with_frictional_model!(case.physics.friction, |m| run_with_model(case, opts, m))
+}
+
+fn run_with_model<F: FrictionalModel>(
+    case: &TfmCase,
+    opts: &RunOptions,
+    model: F,
+) -> Result<PathBuf> {
     let t_start = Instant::now();
-    let mut s = solver_for(case);
+    let mut s = solver_for(case, model);
     let d = case.d;
     let t_unit = case.time_unit();
     let v_unit = (case.file.material.gravity * d).sqrt();

@@ -15,6 +15,7 @@
 //! plus frictional) clamped at `maxNut`.
 
 use super::Backend;
+use super::openfoam_closures as foam;
 use crate::analysis::fields::CellSample;
 use crate::analysis::stress::total_stress;
 use crate::case::TfmCase;
@@ -1374,16 +1375,10 @@ fn read_time(
     let mut stress = vec![vec![0.0; n]; crate::result::continuum::STRESS_FIELDS.len()];
     for c in 0..n {
         let a = alpha[c].max(0.0);
-        let g0 = 1.0 / (1.0 - (a.min(set.alpha_min_friction) / m.nu_max).cbrt());
-        let p_kin = rho * a * theta[c].max(0.0) * (1.0 + 2.0 * (1.0 + e) * a * g0);
+        let g0 = foam::radial_distribution(a, set.alpha_min_friction, m.nu_max);
+        let p_kin = foam::lun_pressure(rho, a, theta[c], e, g0);
         let p_f = frictional_pressure(set, a, m.nu_max);
-        let lambda_kin = 4.0 / 3.0
-            * a
-            * a
-            * d
-            * g0
-            * (1.0 + e)
-            * (theta[c].max(0.0) / std::f64::consts::PI).sqrt();
+        let lambda_kin = foam::bulk_viscosity_kinematic(a, d, g0, e, theta[c]);
         // grad(U)_ij = ∂U_j/∂x_i; D = sym
         let gr = &grad[c];
         let mut dten = [0.0; 9];
@@ -1406,15 +1401,13 @@ fn read_time(
 
 /// OpenFOAM's frictional pressure of the model it runs, Pa.
 pub fn frictional_pressure(set: &FoamSettings, alpha: f64, alpha_max: f64) -> f64 {
-    let x = (alpha - set.alpha_min_friction).max(0.0);
-    match set.friction_model {
-        "Schaeffer" => 1e24 * x.powi(10),
-        "JohnsonJackson" | "JohnsonJacksonSchaeffer" => {
-            let (fr, eta, p) = set.jj;
-            fr * x.powf(eta) / (alpha_max - alpha).max(0.05).powf(p)
-        }
-        _ => 0.0,
-    }
+    foam::frictional_pressure(
+        set.friction_model,
+        alpha,
+        set.alpha_min_friction,
+        alpha_max,
+        set.jj,
+    )
 }
 
 // ---------------------------------------------------------------------------------------

@@ -4,9 +4,8 @@
 
 use super::{CaseError, MergedCase, in_range, invalid, positive};
 use crate::analysis::discharge::RateWindow;
-use crate::tfm::closures::{
-    Css, Friction, JohnsonJackson, Material, Schaeffer, SrivastavaSundaresan,
-};
+use crate::tfm::closures::{JohnsonJackson, Material};
+use crate::tfm::friction::{Css, Friction, Schaeffer, SrivastavaSundaresan};
 use crate::tfm::grid::SiloGeometry;
 use crate::tfm::solver::{Numerics, Physics, ThetaModel};
 use serde::{Deserialize, Serialize};
@@ -622,7 +621,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
             })
         }
     };
-    let css = matches!(friction, Friction::Css(_));
+    let css = friction.is_whole_stress();
     if css != (f.model.granular_energy == ThetaModel::None) {
         return Err(invalid(
             fl,

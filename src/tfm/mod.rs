@@ -9,6 +9,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod closures;
+pub mod friction;
 pub mod grid;
 pub mod linsolve;
 pub mod solver;

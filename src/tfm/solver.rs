@@ -22,9 +22,8 @@
 //! rejected and retried at dt/2; below dt_min the run stops with the time, cell and
 //! quantity.
 
-use super::closures::{
-    self, Friction, JohnsonJackson, Material, StrainRate, algebraic_temperature, kinetic,
-};
+use super::closures::{self, JohnsonJackson, Material, algebraic_temperature, kinetic};
+use super::friction::{Friction, FrictionalModel, StrainRate};
 use super::grid::{EdgeKind, FaceKind, Grid};
 use super::linsolve::{Stencil, pcg};
 
@@ -98,11 +97,12 @@ impl Default for Numerics {
     }
 }
 
-/// The physics of a run.
+/// The physics of a run. `F` is the frictional model: [`Friction`] (the case's choice, as
+/// data) in the case layer, a concrete [`FrictionalModel`] in the solver.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
-pub struct Physics {
+pub struct Physics<F = Friction> {
     pub material: Material,
-    pub friction: Friction,
+    pub friction: F,
     pub theta_model: ThetaModel,
     /// Johnson-Jackson walls (side walls, both faces of the plate; a closed bottom).
     pub walls: JohnsonJackson,
@@ -182,9 +182,23 @@ pub struct StepStats {
     pub last_rejection: String,
 }
 
-pub struct Solver {
+impl Physics<Friction> {
+    /// The same physics with the frictional model given as its concrete type.
+    pub fn with_model<F: FrictionalModel>(&self, friction: F) -> Physics<F> {
+        Physics {
+            material: self.material,
+            friction,
+            theta_model: self.theta_model,
+            walls: self.walls,
+            gravity: self.gravity,
+        }
+    }
+}
+
+/// The two-fluid solver, generic over the frictional model (monomorphised per model).
+pub struct Solver<F: FrictionalModel> {
     pub grid: Grid,
-    pub physics: Physics,
+    pub physics: Physics<F>,
     pub numerics: Numerics,
     pub state: State,
     pub fields: CellFields,
@@ -322,10 +336,10 @@ pub fn add_cell_diffusion(g: &Grid, kappa: &[f64], active: &[bool], sys: &mut St
     }
 }
 
-impl Solver {
+impl<F: FrictionalModel> Solver<F> {
     pub fn new(
         grid: Grid,
-        physics: Physics,
+        physics: Physics<F>,
         numerics: Numerics,
         nu: Vec<f64>,
         theta0: f64,
@@ -388,18 +402,15 @@ impl Solver {
 
     fn cell_pressure(&self, nu: f64, theta: f64, rate: StrainRate) -> (f64, f64) {
         let m = &self.physics.material;
-        let pk = if matches!(self.physics.friction, Friction::Css(_)) {
+        let model = &self.physics.friction;
+        let pk = if model.is_whole_stress() {
             0.0
         } else {
             closures::kinetic_pressure(m, nu, theta)
         };
-        let mu_max = self.numerics.mu_max;
-        let pf = match &self.physics.friction {
-            Friction::None => 0.0,
-            Friction::Schaeffer(f) => f.stress(nu, rate, mu_max).pressure,
-            Friction::SrivastavaSundaresan(f) => f.stress(nu, theta, rate, mu_max).pressure,
-            Friction::Css(f) => f.stress(nu, rate, mu_max).pressure,
-        };
+        let pf = model
+            .stress_at(nu, theta, rate, self.numerics.mu_max)
+            .pressure;
         (pk + pf, pf)
     }
 
@@ -497,7 +508,7 @@ impl Solver {
                 continue;
             }
             let (mut p, mut mu, mut lam) = (0.0, 0.0, 0.0);
-            if !matches!(self.physics.friction, Friction::Css(_)) {
+            if !self.physics.friction.is_whole_stress() {
                 let k = kinetic(&m, nu, th);
                 p += k.pressure;
                 mu += k.shear_viscosity;
@@ -507,12 +518,7 @@ impl Solver {
                 f.conductivity[c] = k.conductivity;
                 f.dissipation[c] = k.dissipation_coeff;
             }
-            let fs = match &self.physics.friction {
-                Friction::None => Default::default(),
-                Friction::Schaeffer(s) => s.stress(nu, rate, mu_max),
-                Friction::SrivastavaSundaresan(s) => s.stress(nu, th, rate, mu_max),
-                Friction::Css(s) => s.stress(nu, rate, mu_max),
-            };
+            let fs = self.physics.friction.stress_at(nu, th, rate, mu_max);
             if fs.viscosity >= mu_max {
                 capped += 1;
             }

@@ -1,0 +1,97 @@
+//! The Chialvo-Sun-Sundaresan model (paper eqs 18-26, Table 2): the whole granular stress
+//! from the quasi-static, intermediate and inertial regimes (no kinetic-theory stress).
+
+use super::{FrictionalModel, FrictionalStress, StrainRate};
+
+/// Chialvo-Sun-Sundaresan model (paper eqs 18-26, Table 2).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Css {
+    /// Critical volume fraction ν_c for the case's interparticle friction.
+    pub nu_c: f64,
+    /// Normal spring constant k_n of the DEM particles it stands for, N/m.
+    pub kn: f64,
+    pub rho_s: f64,
+    pub d: f64,
+}
+
+/// The three regime asymptotes of CSS, in Pa at (ν, γ̇).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CssRegimes {
+    pub p_qs: f64,
+    pub p_int: f64,
+    pub p_inert: f64,
+    pub tau_qs: f64,
+    pub tau_int: f64,
+    pub tau_inert: f64,
+}
+
+impl Css {
+    /// Dimensionless shear rate γ* = γ̇ √(ρ d³ / k_n) (paper eq 26).
+    pub fn gamma_star(&self, gamma_dot: f64) -> f64 {
+        gamma_dot * (self.rho_s * self.d.powi(3) / self.kn).sqrt()
+    }
+
+    /// Eqs 20-25 with Table 2.
+    pub fn regimes(&self, nu: f64, gamma_dot: f64) -> CssRegimes {
+        let s = self.kn / self.d;
+        let g = self.gamma_star(gamma_dot.abs());
+        let dnu = (nu - self.nu_c).abs();
+        CssRegimes {
+            p_qs: s * 0.676 * dnu,
+            p_int: s * 0.15 * g.powf(2.0 / 3.0),
+            p_inert: s * 0.0185 * g * g / (dnu * dnu),
+            tau_qs: s * 0.260 * dnu,
+            tau_int: s * 0.0854 * g.powf(5.0 / 7.0),
+            tau_inert: s * 0.0217 * g * g / dnu.powf(9.0 / 5.0),
+        }
+    }
+
+    /// Pressure and shear stress (Pa), eqs 18-19.
+    pub fn pressure_and_shear(&self, nu: f64, gamma_dot: f64) -> (f64, f64) {
+        let r = self.regimes(nu, gamma_dot);
+        let harmonic = |a: f64, b: f64| {
+            if a > 0.0 && b > 0.0 {
+                a * b / (a + b)
+            } else {
+                0.0
+            }
+        };
+        if nu >= self.nu_c {
+            (r.p_qs + r.p_int, r.tau_qs + r.tau_int)
+        } else {
+            (
+                harmonic(r.p_inert, r.p_int),
+                harmonic(r.tau_inert, r.tau_int),
+            )
+        }
+    }
+
+    /// CSS as a stress τ = −p I + 2 μ S with μ = τ/γ̇, γ̇ = √(2 S:S), capped at `mu_max`.
+    pub fn stress(&self, nu: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
+        let gamma_dot = (2.0 * rate.ss).sqrt();
+        let (p, tau) = self.pressure_and_shear(nu.max(0.0), gamma_dot);
+        let mu = if gamma_dot > 0.0 {
+            (tau / gamma_dot).min(mu_max)
+        } else if tau > 0.0 {
+            mu_max
+        } else {
+            0.0
+        };
+        FrictionalStress {
+            pressure: p,
+            viscosity: mu,
+        }
+    }
+}
+
+impl FrictionalModel for Css {
+    fn label(&self) -> &'static str {
+        "CSS"
+    }
+    fn is_whole_stress(&self) -> bool {
+        true
+    }
+    fn stress_at(&self, nu: f64, _theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
+        self.stress(nu, rate, mu_max)
+    }
+}

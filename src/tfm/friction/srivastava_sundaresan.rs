@@ -1,0 +1,82 @@
+//! Srivastava & Sundaresan's frictional model (paper eqs 14-17; MFIX `FRICTION` with
+//! `SAVAGE = 2`): critical-state pressure, dilatancy through n, Θ in the strain-rate
+//! scale ζ. On top of kinetic theory.
+
+use super::{FrictionalModel, FrictionalStress, StrainRate, stiff_pressure};
+
+/// Srivastava & Sundaresan's model (paper eqs 14-17).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct SrivastavaSundaresan {
+    pub phi: f64,
+    /// Fr, Pa (0.5 dyn/cm² = 0.05 Pa).
+    pub fr: f64,
+    pub r: f64,
+    pub s: f64,
+    pub nu_min: f64,
+    pub nu_max: f64,
+    /// Prefactor of the branch above ν_max, Pa.
+    pub prefactor: f64,
+    /// n in compaction (1.03).
+    pub n_compaction: f64,
+    /// Particle diameter for Θ/d², m.
+    pub d: f64,
+}
+
+impl SrivastavaSundaresan {
+    /// Critical-state pressure, paper eq 14.
+    pub fn critical_pressure(&self, nu: f64) -> f64 {
+        if nu > self.nu_max {
+            stiff_pressure(self.prefactor, nu, self.nu_max)
+        } else if nu > self.nu_min {
+            // ν → ν_max from below diverges; evaluated as written (MFIX adds 1e-15).
+            self.fr * (nu - self.nu_min).powf(self.r) / (self.nu_max - nu + 1e-15).powf(self.s)
+        } else {
+            0.0
+        }
+    }
+
+    /// Paper eqs 15-17 with n from MFIX (see module docs).
+    pub fn stress(&self, nu: f64, theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
+        let pc = self.critical_pressure(nu);
+        if pc == 0.0 {
+            return FrictionalStress::default();
+        }
+        let sin_phi = self.phi.sin();
+        let zeta = (rate.ss + theta.max(0.0) / (self.d * self.d)).sqrt();
+        let n = if rate.divergence >= 0.0 {
+            3f64.sqrt() / (2.0 * sin_phi)
+        } else {
+            self.n_compaction
+        };
+        let x = if zeta > 0.0 {
+            rate.divergence / (n * 2f64.sqrt() * sin_phi * zeta)
+        } else {
+            0.0
+        };
+        let ratio = if x > 1.0 {
+            0.0
+        } else {
+            (1.0 - x).powf(n - 1.0)
+        };
+        let pf = pc * ratio;
+        let chi = 2f64.sqrt() * pf * sin_phi * (n - (n - 1.0) * ratio.powf(1.0 / (n - 1.0)));
+        let mu = if zeta > 0.0 {
+            (chi.max(0.0) / (2.0 * zeta)).min(mu_max)
+        } else {
+            mu_max
+        };
+        FrictionalStress {
+            pressure: pf,
+            viscosity: mu,
+        }
+    }
+}
+
+impl FrictionalModel for SrivastavaSundaresan {
+    fn label(&self) -> &'static str {
+        "Srivastava-Sundaresan"
+    }
+    fn stress_at(&self, nu: f64, theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
+        self.stress(nu, theta, rate, mu_max)
+    }
+}
