@@ -20,6 +20,7 @@
 //! stored displacement into the current tangent plane; the native solver integrates eq A.4
 //! (rigid-rotation term). Both truncate at the Coulomb limit.
 
+use super::process;
 use crate::analysis::ParticleFrame;
 use crate::case::{Case, ContactLaw, Scene};
 use crate::dem::V3;
@@ -321,7 +322,6 @@ pub fn run_deck_with(
 ) -> Result<PathBuf> {
     let bin = find_binary()?;
     let log = deck.dir.join("log.liggghts");
-    let log_file = std::fs::File::create(&log)?;
     let mut cmd = if ranks > 1 {
         let mut c = std::process::Command::new("mpirun");
         if crate::backend::process::is_root() {
@@ -336,34 +336,25 @@ pub fn run_deck_with(
         .arg(deck.input.file_name().unwrap_or_default())
         .arg("-log")
         .arg("none")
-        .current_dir(&deck.dir)
-        .stdout(log_file.try_clone()?)
-        .stderr(log_file)
-        .stdin(std::process::Stdio::null());
-    let mut child = cmd
-        .spawn()
-        .with_context(|| format!("starting {} (ranks {ranks})", bin.display()))?;
-    let start = std::time::Instant::now();
-    let status = loop {
-        if let Some(st) = child.try_wait()? {
-            break st;
-        }
-        if start.elapsed() > timeout {
-            let _ = child.kill();
-            let _ = child.wait();
-            bail!(
-                "LIGGGHTS ran past its timeout of {:.0} s on {}; log: {}",
-                timeout.as_secs_f64(),
-                deck.input.display(),
-                log.display()
-            );
-        }
-        if let Ok(text) = std::fs::read_to_string(&log)
-            && let Some(last) = text.lines().rev().find(|l| !l.trim().is_empty())
-        {
-            progress(last);
-        }
-        std::thread::sleep(Duration::from_millis(500));
+        .current_dir(&deck.dir);
+    let mut child = process::spawn(cmd, &format!("LIGGGHTS (ranks {ranks})"), &log)?;
+    let ended = child
+        .supervise(
+            std::time::Instant::now(),
+            timeout,
+            Duration::from_millis(500),
+            || {
+                if let Ok(text) = std::fs::read_to_string(&log)
+                    && let Some(last) = text.lines().rev().find(|l| !l.trim().is_empty())
+                {
+                    progress(last);
+                }
+                Ok(process::Tick::Continue)
+            },
+        )
+        .with_context(|| format!("running {}", deck.input.display()))?;
+    let process::Ended::Exited(status) = ended else {
+        bail!("LIGGGHTS was stopped before it finished");
     };
     let text = std::fs::read_to_string(&log).unwrap_or_default();
     if let Some(line) = text.lines().find(|l| l.contains("ERROR")) {

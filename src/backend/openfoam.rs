@@ -16,6 +16,7 @@
 
 use super::Backend;
 use super::openfoam_closures as foam;
+use super::process::{self, Ended, Running, Tick};
 use crate::analysis::fields::CellSample;
 use crate::analysis::stress::total_stress;
 use crate::case::TfmCase;
@@ -194,8 +195,8 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
                 .file
                 .schaeffer
                 .as_ref()
-                .map_or(1e24, |s| s.prefactor_pa);
-            if (a - 1e24).abs() > 1e12 {
+                .map_or(foam::SCHAEFFER_PREFACTOR_PA, |s| s.prefactor_pa);
+            if (a - foam::SCHAEFFER_PREFACTOR_PA).abs() > 1e-12 * foam::SCHAEFFER_PREFACTOR_PA {
                 return Err(bad(
                     case,
                     "schaeffer.prefactor_pa",
@@ -912,12 +913,6 @@ impl LogTail {
     }
 }
 
-/// Stops a child process and reaps it.
-fn stop(child: &mut std::process::Child) {
-    let _ = child.kill();
-    let _ = child.wait();
-}
-
 /// The error of a solver log that [`log_failure`] flagged.
 fn diverged(text: &str, line: &str, log: &Path) -> anyhow::Error {
     anyhow::anyhow!(
@@ -931,21 +926,11 @@ fn diverged(text: &str, line: &str, log: &Path) -> anyhow::Error {
 fn run_tool(dir: &Path, tool: &str, args: &[&str], timeout: Duration) -> Result<()> {
     let log = dir.join(format!("log.{tool}"));
     let mut child = command(dir, tool, args, &log)?;
-    let start = Instant::now();
-    let status = loop {
-        if let Some(st) = child.try_wait()? {
-            break st;
-        }
-        if start.elapsed() > timeout {
-            stop(&mut child);
-            bail!(
-                "OpenFOAM {tool} ran past {:.0} s in {} (log: {})",
-                timeout.as_secs_f64(),
-                dir.display(),
-                log.display()
-            );
-        }
-        std::thread::sleep(Duration::from_millis(50));
+    let ended = child.supervise(Instant::now(), timeout, Duration::from_millis(50), || {
+        Ok(Tick::Continue)
+    })?;
+    let Ended::Exited(status) = ended else {
+        bail!("OpenFOAM {tool} was stopped in {}", dir.display());
     };
     let text = std::fs::read_to_string(&log).unwrap_or_default();
     if !status.success() || text.contains("FOAM FATAL") {
@@ -954,19 +939,14 @@ fn run_tool(dir: &Path, tool: &str, args: &[&str], timeout: Duration) -> Result<
     Ok(())
 }
 
-fn command(dir: &Path, tool: &str, args: &[&str], log: &Path) -> Result<std::process::Child> {
-    let f = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
+fn command(dir: &Path, tool: &str, args: &[&str], log: &Path) -> Result<Running> {
     let mut cmd = std::process::Command::new(tool);
-    cmd.args(args)
-        .current_dir(dir)
-        .stdout(f.try_clone()?)
-        .stderr(f)
-        .stdin(std::process::Stdio::null());
+    cmd.args(args).current_dir(dir);
     if std::env::var_os("WM_PROJECT_DIR").is_none() {
         cmd.env("WM_PROJECT_DIR", WM_PROJECT_DIR);
     }
-    cmd.spawn()
-        .with_context(|| format!("starting OpenFOAM {tool} in {}", dir.display()))
+    process::spawn(cmd, &format!("OpenFOAM {tool}"), log)
+        .with_context(|| format!("in {}", dir.display()))
 }
 
 fn copy_dir(from: &Path, to: &Path) -> Result<()> {
@@ -1143,7 +1123,6 @@ fn run_solver(
     let bar =
         crate::output::progress::progress_bar(opts.quiet, &format!("{} (OpenFOAM)", case.name));
     let mut end_reason = "max_time";
-    let mut last_check = Instant::now();
     let mut log_tail = LogTail {
         path: log.clone(),
         offset: 0,
@@ -1154,19 +1133,11 @@ fn run_solver(
         offset: 0,
     };
     let mut last_row: Option<(f64, f64)> = None;
-    let status = loop {
-        if let Some(st) = child.try_wait()? {
-            break Some(st);
-        }
-        std::thread::sleep(Duration::from_millis(200));
-        if last_check.elapsed() < Duration::from_secs(1) {
-            continue;
-        }
-        last_check = Instant::now();
+    // the timeout is checked here, to say how far the run got
+    let ended = child.supervise(t_start, Duration::MAX, Duration::from_secs(1), || {
         // scan only the complete lines appended since the last look
         let new = log_tail.read_new();
         if let Some(line) = log_failure(&new, case.file.material.nu_max) {
-            stop(&mut child);
             let text = std::fs::read_to_string(&log).unwrap_or_default();
             return Err(diverged(&text, &line, &log));
         }
@@ -1181,17 +1152,20 @@ fn run_solver(
         bar.set_message(format!("t={t:.3} s discharged={frac:.3}"));
         if frac >= run.stop_fraction {
             end_reason = "stop_fraction";
-            stop(&mut child);
-            break None;
+            return Ok(Tick::Stop);
         }
         if t_start.elapsed() > timeout {
-            stop(&mut child);
             bail!(
                 "OpenFOAM twoPhaseEulerFoam ran past its timeout of {:.0} s at t = {t} s with {frac:.3} discharged (log: {}); no result written; raise --timeout",
                 timeout.as_secs_f64(),
                 log.display()
             );
         }
+        Ok(Tick::Continue)
+    })?;
+    let status = match ended {
+        Ended::Exited(st) => Some(st),
+        Ended::Stopped => None,
     };
     bar.finish_and_clear();
     let wall = t_start.elapsed().as_secs_f64();

@@ -7,6 +7,10 @@
 
 use std::f64::consts::PI;
 
+/// The prefactor OpenFOAM's `Schaeffer` frictionalStressModel hard-codes, Pa
+/// (`1e24*pow(max(alpha - alphaMinFriction, 0), 10)`): not a setting of OpenFOAM's.
+pub const SCHAEFFER_PREFACTOR_PA: f64 = 1e24;
+
 /// SinclairJackson radial distribution g0 = 1 / (1 − (min(α, α_minFriction)/α_max)^{1/3}),
 /// with the cap at `alphaMinFriction` that the driver writes.
 pub fn radial_distribution(alpha: f64, alpha_min_friction: f64, alpha_max: f64) -> f64 {
@@ -36,7 +40,7 @@ pub fn frictional_pressure(
 ) -> f64 {
     let x = (alpha - alpha_min_friction).max(0.0);
     match model {
-        "Schaeffer" => 1e24 * x.powi(10),
+        "Schaeffer" => SCHAEFFER_PREFACTOR_PA * x.powi(10),
         "JohnsonJackson" | "JohnsonJacksonSchaeffer" => {
             let (fr, eta, p) = jj;
             fr * x.powf(eta) / (alpha_max - alpha).max(0.05).powf(p)

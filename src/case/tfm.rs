@@ -5,6 +5,7 @@
 use super::{CaseError, MergedCase, in_range, invalid, positive};
 use crate::analysis::discharge::RateWindow;
 use crate::tfm::closures::{JohnsonJackson, Material};
+use crate::tfm::friction::schaeffer::SCHAEFFER_PREFACTOR_PA;
 use crate::tfm::friction::{Css, Friction, Schaeffer, SrivastavaSundaresan};
 use crate::tfm::grid::SiloGeometry;
 use crate::tfm::solver::{Numerics, Physics, ThetaModel};
@@ -158,6 +159,8 @@ pub struct CssSection {
     pub nu_c_source: String,
 }
 
+/// The `[numerics]` table: every key defaults to `tfm::solver::Numerics::default()` (the
+/// one place each default, its unit and its reason are stated), `g0_cap_fraction` to 0.999.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NumericsSection {
@@ -252,40 +255,40 @@ fn n_comp() -> f64 {
     1.03
 }
 fn stiff_prefactor() -> f64 {
-    1e24
+    SCHAEFFER_PREFACTOR_PA
 }
 fn fr_pa() -> f64 {
     0.05
 }
 fn dt_max() -> f64 {
-    5e-4
+    Numerics::default().dt_max
 }
 fn cfl() -> f64 {
-    0.3
+    Numerics::default().cfl
 }
 fn mu_max() -> f64 {
-    100.0
+    Numerics::default().mu_max
 }
 fn theta_min() -> f64 {
-    1e-12
+    Numerics::default().theta_min
 }
 fn g0_cap() -> f64 {
     0.999
 }
 fn outer_tol() -> f64 {
-    1e-5
+    Numerics::default().outer_tol
 }
 fn outer_accept() -> f64 {
-    1e-3
+    Numerics::default().outer_accept
 }
 fn max_outer() -> usize {
-    4
+    Numerics::default().max_outer
 }
 fn nu_void() -> f64 {
-    1e-6
+    Numerics::default().nu_void
 }
 fn slip_floor() -> f64 {
-    1e-5
+    Numerics::default().slip_floor
 }
 fn stop_fraction() -> f64 {
     0.65
@@ -555,10 +558,9 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
     let friction = match f.model.friction {
         FrictionKind::KineticOnly => Friction::None,
         FrictionKind::Schaeffer => {
-            let s = f
-                .schaeffer
-                .clone()
-                .unwrap_or(SchaefferSection { prefactor_pa: 1e24 });
+            let s = f.schaeffer.clone().unwrap_or(SchaefferSection {
+                prefactor_pa: SCHAEFFER_PREFACTOR_PA,
+            });
             positive(fl, "schaeffer.prefactor_pa", s.prefactor_pa, "Pa")?;
             Friction::Schaeffer(Schaeffer {
                 phi,

@@ -3,6 +3,10 @@
 
 use super::{FrictionalModel, FrictionalStress, StrainRate, stiff_pressure};
 
+/// Schaeffer's prefactor A of A (ν − ν_max)^10, Pa: 10^25 dyn/cm² (paper eq 12, MFIX's
+/// value), the default of `schaeffer.prefactor_pa`.
+pub const SCHAEFFER_PREFACTOR_PA: f64 = 1e24;
+
 /// Schaeffer's model (paper eqs 12-13).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Schaeffer {
