@@ -882,34 +882,7 @@ fn run_silo(
     ui.finish();
     let text = std::fs::read_to_string(&log)?;
     if own_fill {
-        let frames = parse_dump(&work.join("packing.txt"), case.dt)?;
-        let f = frames.last().context("packing.txt holds no frame")?;
-        packing = crate::dem::Particles::default();
-        for p in 0..f.len() {
-            packing.push(
-                f.id[p],
-                f.pos[p],
-                f.vel[p],
-                f.omega[p],
-                f.radius[p],
-                f.mass[p],
-            );
-        }
-        if let Some(line) = text
-            .lines()
-            .find(|l| l.starts_with("silo-verify: settled at step"))
-        {
-            let w: Vec<&str> = line.split_whitespace().collect();
-            fill.settle_time = w
-                .get(4)
-                .and_then(|x| x.parse::<f64>().ok())
-                .unwrap_or(f64::NAN)
-                * case.dt;
-            fill.kinetic_energy_per_particle =
-                w.last().and_then(|x| x.parse().ok()).unwrap_or(f64::NAN);
-            // the loop also falls through to this line when max_time ran out
-            fill.settled = fill.kinetic_energy_per_particle < fill_spec.ke_tol;
-        }
+        packing = read_liggghts_fill(case, &work, &text, &mut fill, fill_spec.ke_tol)?;
     }
     let rows = parse_thermo_mass(&text);
     if rows.len() < 2 {
@@ -919,16 +892,7 @@ fn run_silo(
             log.display()
         );
     }
-    // discharge events at thermo resolution: the mass that left between two rows
-    let mut events = Vec::new();
-    let mut particle_steps = 0u64;
-    for w in rows.windows(2) {
-        let dm = w[0].2 - w[1].2;
-        if dm > 0.0 {
-            events.push((w[1].0 as f64 * case.dt, dm));
-        }
-        particle_steps += w[0].1 * (w[1].0 - w[0].0);
-    }
+    let (events, particle_steps) = discharge_events(&rows, case.dt);
     for f in parse_dump(&deck.dump, case.dt)? {
         obs.sample(&f);
     }
@@ -946,21 +910,7 @@ fn run_silo(
     } else {
         EndReason::Stalled
     };
-    let mut extra = serde_json::Map::new();
-    extra.insert(
-        "liggghts_version".into(),
-        version_of_log(&text).unwrap_or_default().into(),
-    );
-    extra.insert(
-        "liggghts_binary".into(),
-        bin_check.display().to_string().into(),
-    );
-    extra.insert("liggghts_ranks".into(), ranks.into());
-    extra.insert("deck".into(), "in.deck".into());
-    extra.insert(
-        "discharge_time_resolution".into(),
-        (set.thermo_every as f64 * case.dt).into(),
-    );
+    let extra = liggghts_summary_keys(&text, &bin_check, ranks, set.thermo_every as f64 * case.dt);
     let run = SiloRun {
         backend: if own_fill {
             "liggghts-fill"
@@ -991,6 +941,80 @@ fn run_silo(
     let dir = write_silo_result(case, opts, &spec, run)?;
     std::fs::remove_dir_all(&work)?;
     Ok(dir)
+}
+
+/// The packing LIGGGHTS settled (`packing.txt`, last frame) and the fill's bookkeeping from
+/// the deck's `silo-verify: settled at step N ... ke` line.
+fn read_liggghts_fill(
+    case: &Case,
+    work: &Path,
+    log: &str,
+    fill: &mut crate::result::FillInfo,
+    ke_tol: f64,
+) -> Result<crate::dem::Particles> {
+    let frames = parse_dump(&work.join("packing.txt"), case.dt)?;
+    let f = frames.last().context("packing.txt holds no frame")?;
+    let mut packing = crate::dem::Particles::default();
+    for p in 0..f.len() {
+        packing.push(
+            f.id[p],
+            f.pos[p],
+            f.vel[p],
+            f.omega[p],
+            f.radius[p],
+            f.mass[p],
+        );
+    }
+    if let Some(line) = log
+        .lines()
+        .find(|l| l.starts_with("silo-verify: settled at step"))
+    {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        fill.settle_time = w
+            .get(4)
+            .and_then(|x| x.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+            * case.dt;
+        fill.kinetic_energy_per_particle =
+            w.last().and_then(|x| x.parse().ok()).unwrap_or(f64::NAN);
+        // the loop also falls through to this line when max_time ran out
+        fill.settled = fill.kinetic_energy_per_particle < ke_tol;
+    }
+    Ok(packing)
+}
+
+/// Discharge events at thermo resolution (time in sqrt(d/g), the mass that left between
+/// two rows) and the particle-steps, from `(step, atoms, mass)` rows.
+fn discharge_events(rows: &[(u64, u64, f64)], dt: f64) -> (Vec<(f64, f64)>, u64) {
+    let mut events = Vec::new();
+    let mut particle_steps = 0u64;
+    for w in rows.windows(2) {
+        let dm = w[0].2 - w[1].2;
+        if dm > 0.0 {
+            events.push((w[1].0 as f64 * dt, dm));
+        }
+        particle_steps += w[0].1 * (w[1].0 - w[0].0);
+    }
+    (events, particle_steps)
+}
+
+/// LIGGGHTS' own keys in the summary: version, binary, ranks, deck, time resolution.
+fn liggghts_summary_keys(
+    log: &str,
+    bin: &Path,
+    ranks: usize,
+    resolution: f64,
+) -> serde_json::Map<String, serde_json::Value> {
+    let mut extra = serde_json::Map::new();
+    extra.insert(
+        "liggghts_version".into(),
+        version_of_log(log).unwrap_or_default().into(),
+    );
+    extra.insert("liggghts_binary".into(), bin.display().to_string().into());
+    extra.insert("liggghts_ranks".into(), ranks.into());
+    extra.insert("deck".into(), "in.deck".into());
+    extra.insert("discharge_time_resolution".into(), resolution.into());
+    extra
 }
 
 #[cfg(test)]

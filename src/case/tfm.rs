@@ -384,6 +384,48 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
             message: e.to_string(),
         })?;
     let fl = label.as_str();
+    validate_material_and_walls(fl, &f)?;
+    validate_initial(fl, &f)?;
+    validate_geometry(fl, &f)?;
+    let mat = &f.material;
+    let d = mat.diameter_mm * 1e-3;
+    let material = Material {
+        rho_s: mat.density,
+        d,
+        e: mat.restitution,
+        nu_max: mat.nu_max,
+        g0_cap_fraction: f.numerics.g0_cap_fraction,
+    };
+    let friction = resolve_friction(fl, &f, d)?;
+    check_granular_energy(fl, &f, &friction)?;
+    let numerics = resolve_numerics(fl, &f)?;
+    validate_run(fl, &f)?;
+    let physics = Physics {
+        material,
+        friction,
+        theta_model: f.model.granular_energy,
+        walls: JohnsonJackson {
+            specularity: f.walls.specularity,
+            e_w: f.walls.restitution,
+            delta: f.walls.friction_deg.to_radians(),
+            nu_max: mat.nu_max,
+        },
+        gravity: [0.0, 0.0, -mat.gravity],
+    };
+    Ok(TfmCase {
+        name: f.name.clone().unwrap_or(m.stem),
+        source: label,
+        hash: m.hash,
+        file: f,
+        physics,
+        numerics,
+        d,
+        warnings: Vec::new(),
+    })
+}
+
+/// `[material]` and `[walls]`: positive SI properties, fractions and angles in range.
+fn validate_material_and_walls(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
     let mat = &f.material;
     positive(fl, "material.density", mat.density, "kg/m³")?;
     positive(fl, "material.diameter_mm", mat.diameter_mm, "mm")?;
@@ -436,6 +478,12 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         89.0,
         "degrees",
     )?;
+    Ok(())
+}
+
+/// `[initial]`: a fill below maximum packing, a positive Θ.
+fn validate_initial(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
+    let mat = &f.material;
     let ini = &f.initial;
     in_range(
         fl,
@@ -457,6 +505,13 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         ));
     }
     positive(fl, "initial.theta", ini.theta, "units of d g")?;
+    Ok(())
+}
+
+/// `[geometry]`: positive lengths that are whole numbers of cells, an orifice the grid
+/// resolves, a fill inside the silo.
+fn validate_geometry(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
+    let ini = &f.initial;
     let g = &f.geometry;
     for (k, v) in [
         ("geometry.width[0]", g.width[0]),
@@ -538,14 +593,12 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
             "fill at most to the silo height",
         ));
     }
-    let d = mat.diameter_mm * 1e-3;
-    let material = Material {
-        rho_s: mat.density,
-        d,
-        e: mat.restitution,
-        nu_max: mat.nu_max,
-        g0_cap_fraction: f.numerics.g0_cap_fraction,
-    };
+    Ok(())
+}
+
+/// The frictional model of `model.friction` with its table's parameters (SI).
+fn resolve_friction(fl: &str, f: &TfmCaseFile, d: f64) -> Result<Friction, CaseError> {
+    let mat = &f.material;
     let phi = mat.internal_friction_deg.to_radians();
     let missing = |table: &str, key: &str, fix: &str| {
         invalid(
@@ -555,7 +608,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
             fix.to_string(),
         )
     };
-    let friction = match f.model.friction {
+    Ok(match f.model.friction {
         FrictionKind::KineticOnly => Friction::None,
         FrictionKind::Schaeffer => {
             let s = f.schaeffer.clone().unwrap_or(SchaefferSection {
@@ -622,7 +675,11 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
                 d,
             })
         }
-    };
+    })
+}
+
+/// CSS carries the whole stress and no Θ; kinetic theory needs Θ.
+fn check_granular_energy(fl: &str, f: &TfmCaseFile, friction: &Friction) -> Result<(), CaseError> {
     let css = friction.is_whole_stress();
     if css != (f.model.granular_energy == ThetaModel::None) {
         return Err(invalid(
@@ -640,6 +697,11 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
             },
         ));
     }
+    Ok(())
+}
+
+/// `[numerics]` in range, into the solver's [`Numerics`].
+fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
     let nm = &f.numerics;
     positive(fl, "numerics.dt_max", nm.dt_max, "s")?;
     in_range(fl, "numerics.cfl", nm.cfl, 1e-3, 1.0, "Courant number")?;
@@ -661,7 +723,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         "empty-cell threshold",
     )?;
     positive(fl, "numerics.slip_floor", nm.slip_floor, "m/s")?;
-    let numerics = Numerics {
+    Ok(Numerics {
         dt_max: nm.dt_max,
         cfl: nm.cfl,
         mu_max: nm.mu_max,
@@ -672,7 +734,11 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         nu_void: nm.nu_void,
         slip_floor: nm.slip_floor,
         ..Numerics::default()
-    };
+    })
+}
+
+/// `[run]`: a positive duration and sampling interval, a stop fraction in range.
+fn validate_run(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
     positive(fl, "run.max_time", f.run.max_time, "s")?;
     in_range(
         fl,
@@ -683,28 +749,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         "fraction of the initial mass",
     )?;
     positive(fl, "run.sample_interval", f.run.sample_interval, "s")?;
-    let physics = Physics {
-        material,
-        friction,
-        theta_model: f.model.granular_energy,
-        walls: JohnsonJackson {
-            specularity: f.walls.specularity,
-            e_w: f.walls.restitution,
-            delta: f.walls.friction_deg.to_radians(),
-            nu_max: mat.nu_max,
-        },
-        gravity: [0.0, 0.0, -mat.gravity],
-    };
-    Ok(TfmCase {
-        name: f.name.clone().unwrap_or(m.stem),
-        source: label,
-        hash: m.hash,
-        file: f,
-        physics,
-        numerics,
-        d,
-        warnings: Vec::new(),
-    })
+    Ok(())
 }
 
 /// The gas OpenFOAM needs as the continuous phase.

@@ -4,13 +4,14 @@
 //! the particle backends, so `compare` reads both.
 
 use super::summary::{ContinuumSummary, SceneSummary, Summary};
-use super::{Quantity, add_sums, write_discharge_csv, write_field_csv};
-use crate::analysis::discharge::{DischargeCurve, beverloo_rate, fit_discharge_rate};
+use super::{DischargeFiles, Quantity, add_sums, commit_result, write_discharge_files};
+use crate::analysis::discharge::{DischargeCurve, RateFit, beverloo_rate, fit_discharge_rate};
+use crate::analysis::fields::SlabField;
 use crate::analysis::fields::{CellSample, SlabGrid, SlabSums, sample_cell_scalar, sample_cells};
 use crate::case::TfmCase;
 use crate::options::RunOptions;
-use crate::output::{AtomicDir, h5, svg, vtk};
-use anyhow::{Context, Result};
+use crate::output::{AtomicDir, svg};
+use anyhow::Result;
 use std::path::PathBuf;
 
 /// Names of the stress fields written on the midplane grid: the stress tensor and the
@@ -127,19 +128,90 @@ pub fn write_continuum_result(
     opts: &RunOptions,
     run: ContinuumRun,
 ) -> Result<PathBuf> {
-    let d = case.d;
     let t_unit = case.time_unit();
-    let v_unit = (case.file.material.gravity * d).sqrt();
+    let v_unit = (case.file.material.gravity * case.d).sqrt();
     let m_p = case.particle_mass();
     let m0_p = run.initial_mass_kg / m_p;
-    let grids = ComparisonGrids::for_case(case);
-    let (grid, pgrid) = (grids.midplane, grids.profile);
-    let curve = DischargeCurve::from_events(run.events);
+    let curve = DischargeCurve::from_events(run.events.iter().copied());
     let fit = fit_discharge_rate(&curve, m0_p, case.rate_window())
         .map_err(|e| anyhow::anyhow!("{} ({}): {e}", case.source, run.backend))?;
-    let mut mid_sum = SlabSums::new(grid);
-    let mut prof_sum = SlabSums::new(pgrid);
-    let nb = grid.nx * grid.nz;
+    let avg = average_over_window(case, &run, &fit)?;
+    let v_ref = orifice_velocity(case, fit.value);
+    let mut warnings = case.warnings.clone();
+    warnings.extend(run.warnings.iter().cloned());
+    if run.end_reason == "max_time" {
+        warnings.push(format!(
+            "run ended at run.max_time = {} s with {:.3} of the mass discharged",
+            case.file.run.max_time,
+            curve.total() / m0_p
+        ));
+    }
+    let dir = AtomicDir::create(&opts.out.join(&case.name).join(&run.backend))?;
+    let extra: Vec<(&str, &[f64])> = STRESS_FIELDS
+        .iter()
+        .zip(&avg.stress)
+        .map(|(n, v)| (*n, v.as_slice()))
+        .collect();
+    write_discharge_files(
+        &dir,
+        &DischargeFiles {
+            curve: &curve,
+            initial_mass: m0_p,
+            midplane: &avg.midplane,
+            profile: &avg.profile,
+            midplane_extra: &extra,
+            extra_unit: "Pa (strain_rate: 1/s, theta: m2/s2, shear_viscosity: Pa s)",
+            attrs: [
+                ("case", case.name.clone()),
+                ("backend", run.backend.clone()),
+                ("case_hash", case.hash.clone()),
+            ],
+        },
+    )?;
+    write_rate_series(&dir, &curve, m_p, t_unit)?;
+    write_stress_csv(&dir, &avg.midplane, &avg.stress)?;
+    // The published rate is shown only beside the backend that runs the paper's model.
+    let paper = (run.backend == "native-tfm")
+        .then(|| case.file.paper.as_ref().and_then(|p| p.discharge_rate_g_s))
+        .flatten();
+    write_plots(
+        &dir,
+        case,
+        &run.backend,
+        &run.model,
+        paper,
+        &curve,
+        m_p,
+        t_unit,
+        &avg.profile,
+        v_ref / v_unit,
+    )?;
+    let discharged = curve.total() / m0_p;
+    let summary = continuum_summary(case, opts, run, fit, discharged, v_ref, paper, warnings);
+    commit_result(
+        dir,
+        toml::to_string(&case.file).unwrap_or_default(),
+        &summary,
+    )
+}
+
+/// The fields averaged over the frames inside the rate window.
+struct WindowAverages {
+    midplane: SlabField,
+    profile: SlabField,
+    /// `STRESS_FIELDS` per midplane bin; NaN where no frame had a finite value.
+    stress: Vec<Vec<f64>>,
+}
+
+fn average_over_window(
+    case: &TfmCase,
+    run: &ContinuumRun,
+    fit: &RateFit,
+) -> Result<WindowAverages> {
+    let grids = ComparisonGrids::for_case(case);
+    let mut mid_sum = SlabSums::new(grids.midplane);
+    let mut prof_sum = SlabSums::new(grids.profile);
+    let nb = grids.midplane.nx * grids.midplane.nz;
     let mut stress_sum = vec![vec![0.0; nb]; STRESS_FIELDS.len()];
     let mut stress_n = vec![vec![0usize; nb]; STRESS_FIELDS.len()];
     let mut frames_in = 0usize;
@@ -161,6 +233,7 @@ pub fn write_continuum_result(
         frames_in += 1;
     }
     if frames_in == 0 {
+        let t_unit = case.time_unit();
         anyhow::bail!(
             "{} ({}): no field sample falls in the rate window ({:.3}-{:.3} s); lower run.sample_interval",
             case.source,
@@ -169,7 +242,7 @@ pub fn write_continuum_result(
             fit.t_end * t_unit
         );
     }
-    let stress_avg: Vec<Vec<f64>> = stress_sum
+    let stress = stress_sum
         .iter()
         .zip(&stress_n)
         .map(|(acc, n)| {
@@ -179,89 +252,52 @@ pub fn write_continuum_result(
                 .collect()
         })
         .collect();
-    let midplane = mid_sum.field();
-    let profile = prof_sum.field();
-    let rate_si = |r: f64| r * m_p * 1e3 / t_unit; // g/s
-    let mat = &case.file.material;
-    let nu0 = case.file.initial.solid_fraction;
-    // Beverloo's c and k from the case (as for DEM); the bulk density is the initial fill.
-    let bev = beverloo_rate(
+    Ok(WindowAverages {
+        midplane: mid_sum.field(),
+        profile: prof_sum.field(),
+        stress,
+    })
+}
+
+/// Figure 7c's v_ref: the mean outflow velocity through the orifice at the fitted rate
+/// (particles per sqrt(d/g)) with the initial fill's bulk density, m/s.
+fn orifice_velocity(case: &TfmCase, rate: f64) -> f64 {
+    let (d, mat) = (case.d, &case.file.material);
+    let orifice_area = (case.file.geometry.orifice * d).powi(2);
+    rate * case.particle_mass()
+        / case.time_unit()
+        / (mat.density * case.file.initial.solid_fraction * orifice_area)
+}
+
+/// Beverloo's rate for the case, kg/s: c and k from the case (as for DEM), the bulk density
+/// of the initial fill.
+fn beverloo_kg_s(case: &TfmCase) -> Option<f64> {
+    let (d, mat) = (case.d, &case.file.material);
+    beverloo_rate(
         case.file.beverloo.c,
         case.file.beverloo.k,
-        mat.density * nu0,
+        mat.density * case.file.initial.solid_fraction,
         mat.gravity,
         case.file.geometry.orifice * d,
         d,
-    );
-    let orifice_area = (case.file.geometry.orifice * d).powi(2);
-    let v_ref = fit.value * m_p / t_unit / (mat.density * nu0 * orifice_area);
-    let mut warnings = case.warnings.clone();
-    warnings.extend(run.warnings);
-    if run.end_reason == "max_time" {
-        warnings.push(format!(
-            "run ended at run.max_time = {} s with {:.3} of the mass discharged",
-            case.file.run.max_time,
-            curve.total() / m0_p
-        ));
-    }
-    let dir = AtomicDir::create(&opts.out.join(&case.name).join(&run.backend))?;
-    write_discharge_csv(&dir.path("discharge.csv"), &curve, m0_p)?;
-    write_field_csv(&dir.path("midplane_velocity.csv"), &midplane)?;
-    write_field_csv(&dir.path("outlet_profile.csv"), &profile)?;
-    write_rate_series(&dir, &curve, m_p, t_unit)?;
-    write_stress_csv(&dir, &midplane, &stress_avg)?;
-    let extra: Vec<(&str, &[f64])> = STRESS_FIELDS
-        .iter()
-        .zip(&stress_avg)
-        .map(|(n, v)| (*n, v.as_slice()))
-        .collect();
-    std::fs::write(
-        dir.path("midplane.vti"),
-        vtk::slab_field_vti_with(&midplane, &extra),
-    )?;
-    h5::write_fields(
-        &dir.path("fields.h5"),
-        &curve,
-        m0_p,
-        &midplane,
-        &profile,
-        &[
-            ("case", case.name.clone()),
-            ("backend", run.backend.clone()),
-            ("case_hash", case.hash.clone()),
-        ],
     )
-    .and_then(|_| {
-        h5::append_group(
-            &dir.path("fields.h5"),
-            "midplane_stress",
-            [grid.nz, grid.nx],
-            &extra,
-            "Pa (strain_rate: 1/s, theta: m2/s2, shear_viscosity: Pa s)",
-        )
-    })
-    .map_err(|e| anyhow::anyhow!("writing fields.h5: {e}"))?;
-    // The published rate is shown only beside the backend that runs the paper's model.
-    let paper = (run.backend == "native-tfm")
-        .then(|| case.file.paper.as_ref().and_then(|p| p.discharge_rate_g_s))
-        .flatten();
-    write_plots(
-        &dir,
-        case,
-        &run.backend,
-        &run.model,
-        paper,
-        &curve,
-        m_p,
-        t_unit,
-        &profile,
-        v_ref / v_unit,
-    )?;
-    std::fs::write(
-        dir.path("case.toml"),
-        toml::to_string(&case.file).unwrap_or_default(),
-    )?;
-    let summary = Summary {
+}
+
+#[allow(clippy::too_many_arguments)]
+fn continuum_summary(
+    case: &TfmCase,
+    opts: &RunOptions,
+    run: ContinuumRun,
+    fit: RateFit,
+    discharged_fraction: f64,
+    v_ref: f64,
+    paper: Option<f64>,
+    warnings: Vec<String>,
+) -> Summary {
+    let (m_p, t_unit) = (case.particle_mass(), case.time_unit());
+    let rate_si = |r: f64| r * m_p * 1e3 / t_unit; // g/s
+    let bev = beverloo_kg_s(case).unwrap_or(0.0);
+    Summary {
         case: case.name.clone(),
         description: case.file.description.clone(),
         backend: run.backend.clone(),
@@ -269,55 +305,30 @@ pub fn write_continuum_result(
         case_hash: case.hash.clone(),
         case_source: case.source.clone(),
         command: opts.command.clone(),
-        discharge_rate: Quantity {
-            value: fit.value,
-            stderr: Some(fit.stderr),
-            unit: "particles/sqrt(d/g)".into(),
-        },
-        discharge_rate_si: Quantity {
-            value: rate_si(fit.value),
-            stderr: Some(rate_si(fit.stderr)),
-            unit: "g/s".into(),
-        },
-        beverloo: Quantity {
-            value: bev.unwrap_or(0.0) / m_p * t_unit,
-            stderr: None,
-            unit: "particles/sqrt(d/g)".into(),
-        },
-        beverloo_si: Quantity {
-            value: bev.unwrap_or(0.0) * 1e3,
-            stderr: None,
-            unit: "g/s".into(),
-        },
+        discharge_rate: Quantity::with_stderr(fit.value, fit.stderr, "particles/sqrt(d/g)"),
+        discharge_rate_si: Quantity::with_stderr(rate_si(fit.value), rate_si(fit.stderr), "g/s"),
+        beverloo: Quantity::exact(bev / m_p * t_unit, "particles/sqrt(d/g)"),
+        beverloo_si: Quantity::exact(bev * 1e3, "g/s"),
         rate_fit: fit,
-        solid_fraction_initial: nu0,
+        solid_fraction_initial: case.file.initial.solid_fraction,
         discharge_time: run.simulated_seconds / t_unit,
-        discharged_fraction: curve.total() / m0_p,
+        discharged_fraction,
         steps: run.steps,
         threads: run.threads,
         wall_seconds: run.wall_seconds,
         warnings,
         pooled_runs: Vec::new(),
         scene: SceneSummary::Continuum(ContinuumSummary {
-            model: run.model.clone(),
+            model: run.model,
             paper_rate_si: paper,
             end_reason: run.end_reason,
             simulated_seconds: run.simulated_seconds,
             cells: run.cells,
             wall_seconds_per_simulated_second: run.wall_seconds / run.simulated_seconds.max(1e-12),
-            v_ref: Quantity {
-                value: v_ref,
-                stderr: None,
-                unit: "m/s".into(),
-            },
+            v_ref: Quantity::exact(v_ref, "m/s"),
             details: run.details,
         }),
-    };
-    std::fs::write(
-        dir.path("summary.json"),
-        serde_json::to_string_pretty(&summary)?,
-    )?;
-    dir.commit().context("committing the result directory")
+    }
 }
 
 /// Figure 7a: the discharge rate against time, from the cumulative curve over 0.02 s.

@@ -14,9 +14,10 @@ pub use summary::Summary;
 
 use crate::analysis::discharge::DischargeCurve;
 use crate::analysis::fields::{SlabField, SlabSums};
-use anyhow::Result;
+use crate::output::{AtomicDir, h5, vtk};
+use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Quantity {
@@ -88,4 +89,88 @@ pub(crate) fn write_field_csv(path: &Path, f: &SlabField) -> Result<()> {
     }
     w.flush()?;
     Ok(())
+}
+
+impl Quantity {
+    /// A value with its standard error.
+    pub fn with_stderr(value: f64, stderr: f64, unit: &str) -> Quantity {
+        Quantity {
+            value,
+            stderr: Some(stderr),
+            unit: unit.into(),
+        }
+    }
+    /// A value without an error (a correlation, a derived figure).
+    pub fn exact(value: f64, unit: &str) -> Quantity {
+        Quantity {
+            value,
+            stderr: None,
+            unit: unit.into(),
+        }
+    }
+}
+
+/// What every discharge result directory holds, whichever pipeline wrote it.
+pub(crate) struct DischargeFiles<'a> {
+    pub curve: &'a DischargeCurve,
+    /// Initial mass, reference-particle masses.
+    pub initial_mass: f64,
+    pub midplane: &'a SlabField,
+    pub profile: &'a SlabField,
+    /// Extra midplane cell scalars (continuum stresses), written into `midplane.vti` and,
+    /// with `extra_unit`, as the HDF5 group `midplane_stress`.
+    pub midplane_extra: &'a [(&'a str, &'a [f64])],
+    pub extra_unit: &'a str,
+    /// HDF5 root attributes (case, backend, case hash).
+    pub attrs: [(&'a str, String); 3],
+}
+
+/// The shared tail of both pipelines, part 1: `discharge.csv`, `midplane_velocity.csv`,
+/// `outlet_profile.csv`, `midplane.vti` and `fields.h5` into the result directory.
+pub(crate) fn write_discharge_files(dir: &AtomicDir, f: &DischargeFiles) -> Result<()> {
+    write_discharge_csv(&dir.path("discharge.csv"), f.curve, f.initial_mass)?;
+    write_field_csv(&dir.path("midplane_velocity.csv"), f.midplane)?;
+    write_field_csv(&dir.path("outlet_profile.csv"), f.profile)?;
+    std::fs::write(
+        dir.path("midplane.vti"),
+        vtk::slab_field_vti_with(f.midplane, f.midplane_extra),
+    )?;
+    let h5_path = dir.path("fields.h5");
+    h5::write_fields(
+        &h5_path,
+        f.curve,
+        f.initial_mass,
+        f.midplane,
+        f.profile,
+        &f.attrs,
+    )
+    .and_then(|_| {
+        if f.midplane_extra.is_empty() {
+            return Ok(());
+        }
+        let g = &f.midplane.grid;
+        h5::append_group(
+            &h5_path,
+            "midplane_stress",
+            [g.nz, g.nx],
+            f.midplane_extra,
+            f.extra_unit,
+        )
+    })
+    .map_err(|e| anyhow::anyhow!("writing {}: {e}", h5_path.display()))
+}
+
+/// The shared tail, part 2: the case as run (`case.toml`), `summary.json`, and the
+/// directory renamed into place.
+pub(crate) fn commit_result(
+    dir: AtomicDir,
+    case_toml: String,
+    summary: &Summary,
+) -> Result<PathBuf> {
+    std::fs::write(dir.path("case.toml"), case_toml)?;
+    std::fs::write(
+        dir.path("summary.json"),
+        serde_json::to_string_pretty(summary)?,
+    )?;
+    dir.commit().context("committing the result directory")
 }

@@ -2,7 +2,10 @@
 //! exactly this code (midplane field, outlet profile, rate fit, snapshots, plots).
 
 use super::summary::{ParticleSummary, SceneSummary, Summary};
-use super::{FillInfo, Quantity, SnapshotInfo, add_sums, write_discharge_csv, write_field_csv};
+use super::{
+    DischargeFiles, FillInfo, Quantity, SnapshotInfo, add_sums, commit_result,
+    write_discharge_files,
+};
 use crate::analysis::ParticleFrame;
 use crate::analysis::discharge::{DischargeCurve, RateFit, beverloo_rate, fit_discharge_rate};
 use crate::analysis::fields::{SlabField, SlabGrid, SlabSums, box_solid_fraction};
@@ -10,7 +13,7 @@ use crate::case::{Case, silo_specs};
 use crate::dem::Particles;
 use crate::dem::silo::{self, SiloSpec};
 use crate::options::RunOptions;
-use crate::output::{AtomicDir, h5, svg, vtk};
+use crate::output::{AtomicDir, svg, vtk};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 
@@ -100,6 +103,20 @@ impl SiloObservables {
             profile,
         });
     }
+    /// The midplane field and outlet profile averaged over the samples in the rate window.
+    pub fn average(&self, fit: &RateFit) -> (SlabField, SlabField) {
+        let mut mid_sum = SlabSums::new(self.grid);
+        let mut prof_sum = SlabSums::new(self.pgrid);
+        for s in self
+            .samples
+            .iter()
+            .filter(|s| s.time >= fit.t_start && s.time <= fit.t_end)
+        {
+            add_sums(&mut mid_sum, &s.midplane);
+            add_sums(&mut prof_sum, &s.profile);
+        }
+        (mid_sum.field(), prof_sum.field())
+    }
     /// A candidate snapshot for the T_d fractions of `output.snapshots`.
     pub fn snapshot(&mut self, f: &ParticleFrame) {
         self.snapshots.push(f.clone());
@@ -152,25 +169,8 @@ pub fn write_silo_result(
     run: SiloRun,
 ) -> Result<PathBuf> {
     let (_, _, _, rule) = silo_specs(case);
-    let mut warnings = run.warnings;
     let packing = &run.packing;
-    // Core solid fraction: 3 d from the side walls and plate, 3 d below the free surface.
-    let frame0 = ParticleFrame::from(packing);
-    let mut zs: Vec<f64> = packing.pos.iter().map(|x| x.z).collect();
-    zs.sort_by(f64::total_cmp);
-    let surface = zs
-        .get(zs.len().saturating_sub(1 + zs.len() / 100))
-        .copied()
-        .unwrap_or(0.0);
-    let region = [
-        [3.0, 3.0, 3.0],
-        [
-            spec.width[0] - 3.0,
-            spec.width[1] - 3.0,
-            (surface - 3.0).max(4.0),
-        ],
-    ];
-    let solid_fraction = box_solid_fraction(&frame0, region[0], region[1]);
+    let (solid_fraction, region) = core_solid_fraction(packing, spec);
     let m_ref = spec.reference_mass();
     let bev_rate = beverloo_reduced(case, spec);
     let initial_mass: f64 = packing.mass.iter().sum();
@@ -186,52 +186,39 @@ pub fn write_silo_result(
         };
         anyhow::anyhow!("{} ({}): {e}{arrested}", case.source, run.backend)
     })?;
-    let obs = &run.observables;
-    let mut mid_sum = SlabSums::new(obs.grid);
-    let mut prof_sum = SlabSums::new(obs.pgrid);
-    for s in obs
-        .samples
-        .iter()
-        .filter(|s| s.time >= fit.t_start && s.time <= fit.t_end)
-    {
-        add_sums(&mut mid_sum, &s.midplane);
-        add_sums(&mut prof_sum, &s.profile);
-    }
-    let midplane = mid_sum.field();
-    let profile = prof_sum.field();
+    let (midplane, profile) = run.observables.average(&fit);
     let discharge_time = match run.end_reason {
         silo::EndReason::Stalled => curve.time.last().copied().unwrap_or(run.end_time),
         _ => run.end_time,
     };
+    let mut warnings = run.warnings.clone();
     if run.end_reason != silo::EndReason::Stalled && run.end_reason != silo::EndReason::Empty {
         warnings.push(format!(
             "discharge ended by {:?} at t = {:.1}, before the flow stopped: T_d (and the snapshot times) refer to this shortened run",
             run.end_reason, run.end_time
         ));
     }
-    let si = Si::of(case);
     // Write everything into OUT/<case>/<backend>.partial, then rename.
     let dir = AtomicDir::create(&opts.out.join(&case.name).join(run.backend))?;
-    write_discharge_csv(&dir.path("discharge.csv"), &curve, initial_mass)?;
-    write_field_csv(&dir.path("midplane_velocity.csv"), &midplane)?;
-    write_field_csv(&dir.path("outlet_profile.csv"), &profile)?;
-    std::fs::write(dir.path("midplane.vti"), vtk::slab_field_vti(&midplane))?;
-    h5::write_fields(
-        &dir.path("fields.h5"),
-        &curve,
-        initial_mass,
-        &midplane,
-        &profile,
-        &[
-            ("case", case.name.clone()),
-            ("backend", run.backend.into()),
-            ("case_hash", case.hash.clone()),
-        ],
-    )
-    .map_err(|e| anyhow::anyhow!("writing fields.h5: {e}"))?;
+    write_discharge_files(
+        &dir,
+        &DischargeFiles {
+            curve: &curve,
+            initial_mass,
+            midplane: &midplane,
+            profile: &profile,
+            midplane_extra: &[],
+            extra_unit: "",
+            attrs: [
+                ("case", case.name.clone()),
+                ("backend", run.backend.into()),
+                ("case_hash", case.hash.clone()),
+            ],
+        },
+    )?;
     let snapshots = write_snapshots(
         &dir,
-        &obs.snapshots,
+        &run.observables.snapshots,
         discharge_time,
         &case.file.output.snapshots,
     )?;
@@ -247,16 +234,13 @@ pub fn write_silo_result(
         &midplane,
         &profile,
     )?;
-    std::fs::write(
-        dir.path("case.toml"),
-        toml::to_string(&case.file).unwrap_or_default(),
-    )?;
     for f in &run.keep {
         if let Some(name) = f.file_name() {
             std::fs::copy(f, dir.path(&name.to_string_lossy()))
                 .with_context(|| format!("keeping {}", f.display()))?;
         }
     }
+    let si = Si::of(case);
     let summary = Summary {
         case: case.name.clone(),
         description: case.file.description.clone(),
@@ -265,26 +249,18 @@ pub fn write_silo_result(
         case_hash: case.hash.clone(),
         case_source: case.source.clone(),
         command: opts.command.clone(),
-        discharge_rate: Quantity {
-            value: fit.value / m_ref,
-            stderr: Some(fit.stderr / m_ref),
-            unit: "particles/sqrt(d/g)".into(),
-        },
-        discharge_rate_si: Quantity {
-            value: si.rate(fit.value / m_ref),
-            stderr: Some(si.rate(fit.stderr / m_ref)),
-            unit: "g/s".into(),
-        },
-        beverloo: Quantity {
-            value: bev_rate.unwrap_or(0.0),
-            stderr: None,
-            unit: "particles/sqrt(d/g)".into(),
-        },
-        beverloo_si: Quantity {
-            value: si.rate(bev_rate.unwrap_or(0.0)),
-            stderr: None,
-            unit: "g/s".into(),
-        },
+        discharge_rate: Quantity::with_stderr(
+            fit.value / m_ref,
+            fit.stderr / m_ref,
+            "particles/sqrt(d/g)",
+        ),
+        discharge_rate_si: Quantity::with_stderr(
+            si.rate(fit.value / m_ref),
+            si.rate(fit.stderr / m_ref),
+            "g/s",
+        ),
+        beverloo: Quantity::exact(bev_rate.unwrap_or(0.0), "particles/sqrt(d/g)"),
+        beverloo_si: Quantity::exact(si.rate(bev_rate.unwrap_or(0.0)), "g/s"),
         rate_fit: fit,
         solid_fraction_initial: solid_fraction,
         discharge_time,
@@ -294,35 +270,66 @@ pub fn write_silo_result(
         wall_seconds: run.wall_seconds_fill + run.wall_seconds_discharge,
         warnings,
         pooled_runs: Vec::new(),
-        scene: SceneSummary::Particles(ParticleSummary {
-            particles_initial: packing.len(),
-            solid_fraction_region: region,
-            fill: run.fill,
-            end_reason: run.end_reason,
-            contact_model: case.contact.pair.name().into(),
-            collision_time: case.contact.collision_time,
-            dt: case.dt,
-            neighbor_rebuilds: run.neighbor_rebuilds,
-            wall_seconds_fill: run.wall_seconds_fill,
-            wall_seconds_discharge: run.wall_seconds_discharge,
-            particle_steps_per_second: run.particle_steps as f64
-                / run.wall_seconds_discharge.max(1e-9),
-            snapshots,
-            si_particle: format!(
-                "{} mm, {} g/cm3, g = {} m/s2",
-                case.file.physical.diameter_mm,
-                case.file.physical.density_g_cm3,
-                case.file.physical.g_m_s2
-            ),
-            extra: run.extra,
-        }),
+        scene: SceneSummary::Particles(particle_summary(case, run, snapshots, region)),
     };
-    std::fs::write(
-        dir.path("summary.json"),
-        serde_json::to_string_pretty(&summary)?,
-    )?;
-    Ok(dir.commit()?)
+    commit_result(
+        dir,
+        toml::to_string(&case.file).unwrap_or_default(),
+        &summary,
+    )
 }
+
+/// Core solid fraction of a packing and its box: 3 d from the side walls and plate, 3 d
+/// below the free surface (the 99th percentile of the particle heights).
+fn core_solid_fraction(packing: &Particles, spec: &SiloSpec) -> (f64, [[f64; 3]; 2]) {
+    let frame0 = ParticleFrame::from(packing);
+    let mut zs: Vec<f64> = packing.pos.iter().map(|x| x.z).collect();
+    zs.sort_by(f64::total_cmp);
+    let surface = zs
+        .get(zs.len().saturating_sub(1 + zs.len() / 100))
+        .copied()
+        .unwrap_or(0.0);
+    let region = [
+        [3.0, 3.0, 3.0],
+        [
+            spec.width[0] - 3.0,
+            spec.width[1] - 3.0,
+            (surface - 3.0).max(4.0),
+        ],
+    ];
+    (box_solid_fraction(&frame0, region[0], region[1]), region)
+}
+
+/// What only a particle result reports.
+fn particle_summary(
+    case: &Case,
+    run: SiloRun,
+    snapshots: Vec<SnapshotInfo>,
+    region: [[f64; 3]; 2],
+) -> ParticleSummary {
+    ParticleSummary {
+        particles_initial: run.packing.len(),
+        solid_fraction_region: region,
+        fill: run.fill,
+        end_reason: run.end_reason,
+        contact_model: case.contact.pair.name().into(),
+        collision_time: case.contact.collision_time,
+        dt: case.dt,
+        neighbor_rebuilds: run.neighbor_rebuilds,
+        wall_seconds_fill: run.wall_seconds_fill,
+        wall_seconds_discharge: run.wall_seconds_discharge,
+        particle_steps_per_second: run.particle_steps as f64 / run.wall_seconds_discharge.max(1e-9),
+        snapshots,
+        si_particle: format!(
+            "{} mm, {} g/cm3, g = {} m/s2",
+            case.file.physical.diameter_mm,
+            case.file.physical.density_g_cm3,
+            case.file.physical.g_m_s2
+        ),
+        extra: run.extra,
+    }
+}
+
 fn write_snapshots(
     dir: &AtomicDir,
     snaps: &[ParticleFrame],

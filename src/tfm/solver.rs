@@ -901,6 +901,125 @@ impl<F: FrictionalModel> Solver<F> {
         c_slip * mu / (mu + c_slip * h2)
     }
 
+    /// (U·∇) u_a at face `f` of component `a` (index `ijk`), explicit first-order upwind
+    /// on the old velocities; the other components are averaged from the four faces
+    /// around.
+    fn upwind_convection(&self, a: usize, f: usize, ijk: [usize; 3]) -> f64 {
+        let g = &self.grid;
+        let old = &self.state.vel;
+        let mut conv = 0.0;
+        for b in 0..3 {
+            let ub = if b == a {
+                old[a][f]
+            } else {
+                let lo_l = g.face(b, sub(ijk, a));
+                let hi_l = g.face(b, add(sub(ijk, a), b));
+                let lo_r = g.face(b, ijk);
+                let hi_r = g.face(b, add(ijk, b));
+                0.25 * (old[b][lo_l] + old[b][hi_l] + old[b][lo_r] + old[b][hi_r])
+            };
+            if ub == 0.0 {
+                continue;
+            }
+            let dims = g.face_dims(a);
+            let up_idx = if ub > 0.0 {
+                (ijk[b] > 0).then(|| sub(ijk, b))
+            } else {
+                (ijk[b] + 1 < dims[b]).then(|| add(ijk, b))
+            };
+            if let Some(q) = up_idx {
+                let dist = if b == 2 {
+                    let (k0, k1) = (ijk[2].min(q[2]), ijk[2].max(q[2]));
+                    if a == 2 {
+                        g.dz[k0.min(g.n[2] - 1)]
+                    } else {
+                        g.centre_distance(2, k1)
+                    }
+                } else {
+                    g.size(b, 0)
+                };
+                let grad = (old[a][f] - old[a][g.face(a, q)]) / dist * ub.signum();
+                conv += ub.abs() * grad;
+            }
+        }
+        conv
+    }
+
+    /// Normal viscous couplings of component `a` through cell centres: 2 μ_c A / Δ_c.
+    fn add_normal_viscous_couplings(
+        &self,
+        a: usize,
+        sys: &mut Stencil,
+        links: &mut Vec<(usize, usize, f64)>,
+        fixed: &[bool],
+    ) {
+        let g = &self.grid;
+        let fl = &self.fields;
+        for c in 0..g.cells() {
+            let ijk = g.cell_ijk(c);
+            let (f0, f1) = (g.face(a, ijk), g.face(a, add(ijk, a)));
+            let area = g.face_area(a, ijk[2]);
+            let coef = 2.0 * fl.viscosity[c] * area / g.size(a, ijk[a]);
+            couple_or_link(sys, links, fixed, f0, f1, coef);
+        }
+    }
+
+    /// Tangential viscous couplings of component `a` through interior edges, μ_e A_e / dist,
+    /// with the explicit cross terms μ_e ∂u_b/∂x_a.
+    fn add_edge_viscous_couplings(
+        &self,
+        a: usize,
+        sys: &mut Stencil,
+        links: &mut Vec<(usize, usize, f64)>,
+        fixed: &[bool],
+        rhs: &mut [f64],
+    ) {
+        let g = &self.grid;
+        let fl = &self.fields;
+        let old = &self.state.vel;
+        let nf = g.faces(a);
+        let [b1, b2] = others(a);
+        for f in 0..nf {
+            let ijk = g.face_ijk(a, f);
+            if ijk[a] == 0 || ijk[a] == g.n[a] {
+                continue;
+            }
+            for b in [b1, b2] {
+                let EdgeKind::Interior(gf) = g.edge(a, ijk, b, 1) else {
+                    continue;
+                };
+                let c3 = if b == b1 { b2 } else { b1 };
+                let lz = ijk[2].min(g.n[2] - 1);
+                let ha = if a == 2 {
+                    g.centre_distance(2, ijk[2])
+                } else {
+                    g.size(a, 0)
+                };
+                let ext3 = if c3 == 2 { g.dz[lz] } else { g.size(c3, 0) };
+                let edge_area = ha * ext3;
+                let dist = if b == 2 {
+                    g.centre_distance(2, ijk[2] + 1)
+                } else {
+                    g.size(b, 0)
+                };
+                let (l, r) = (sub(ijk, a), ijk);
+                let cells = [l, r, add(l, b), add(r, b)].map(|q| g.cell(q));
+                let mu_e = cells.iter().map(|&c| fl.viscosity[c]).sum::<f64>() / 4.0;
+                couple_or_link(sys, links, fixed, f, gf, mu_e * edge_area / dist);
+                // cross term μ_e ∂u_b/∂x_a at the edge
+                let ub_r = old[b][g.face(b, add(r, b))];
+                let ub_l = old[b][g.face(b, add(l, b))];
+                let tau = mu_e * (ub_r - ub_l) / ha * edge_area;
+                if !fixed[f] {
+                    rhs[f] += tau;
+                }
+                if !fixed[gf] {
+                    rhs[gf] -= tau;
+                }
+            }
+        }
+    }
+
     /// The momentum system of component `a` for this step: everything but the pressure
     /// and the values of fixed faces, which change between outer iterations (the matrix,
     /// the explicit terms and the wall coefficients use the old velocity and are fixed).
@@ -959,41 +1078,7 @@ impl<F: FrictionalModel> Solver<F> {
             };
             rhs[f] += (fl.lambda[r] * trd(r) - fl.lambda[l] * trd(l)) * area;
             // convection, explicit first-order upwind: −ρ ν_f V (U·∇) u
-            let mut conv = 0.0;
-            for b in 0..3 {
-                let ub = if b == a {
-                    old[a][f]
-                } else {
-                    let lo_l = g.face(b, sub(ijk, a));
-                    let hi_l = g.face(b, add(sub(ijk, a), b));
-                    let lo_r = g.face(b, ijk);
-                    let hi_r = g.face(b, add(ijk, b));
-                    0.25 * (old[b][lo_l] + old[b][hi_l] + old[b][lo_r] + old[b][hi_r])
-                };
-                if ub == 0.0 {
-                    continue;
-                }
-                let dims = g.face_dims(a);
-                let up_idx = if ub > 0.0 {
-                    (ijk[b] > 0).then(|| sub(ijk, b))
-                } else {
-                    (ijk[b] + 1 < dims[b]).then(|| add(ijk, b))
-                };
-                if let Some(q) = up_idx {
-                    let dist = if b == 2 {
-                        let (k0, k1) = (ijk[2].min(q[2]), ijk[2].max(q[2]));
-                        if a == 2 {
-                            g.dz[k0.min(g.n[2] - 1)]
-                        } else {
-                            g.centre_distance(2, k1)
-                        }
-                    } else {
-                        g.size(b, 0)
-                    };
-                    let grad = (old[a][f] - old[a][g.face(a, q)]) / dist * ub.signum();
-                    conv += ub.abs() * grad;
-                }
-            }
+            let conv = self.upwind_convection(a, f, ijk);
             rhs[f] -= rho * nu_f * vol * conv;
             // wall edges
             for b in [b1, b2] {
@@ -1009,54 +1094,8 @@ impl<F: FrictionalModel> Solver<F> {
                 }
             }
         }
-        // normal viscous couplings through cell centres: 2 μ_c A / Δ_c
-        for c in 0..g.cells() {
-            let ijk = g.cell_ijk(c);
-            let (f0, f1) = (g.face(a, ijk), g.face(a, add(ijk, a)));
-            let area = g.face_area(a, ijk[2]);
-            let coef = 2.0 * fl.viscosity[c] * area / g.size(a, ijk[a]);
-            couple_or_link(&mut sys, &mut links, &fixed, f0, f1, coef);
-        }
-        // tangential couplings through interior edges: μ_e A_e / dist, plus cross terms
-        for f in 0..nf {
-            let ijk = g.face_ijk(a, f);
-            if ijk[a] == 0 || ijk[a] == g.n[a] {
-                continue;
-            }
-            for b in [b1, b2] {
-                let EdgeKind::Interior(gf) = g.edge(a, ijk, b, 1) else {
-                    continue;
-                };
-                let c3 = if b == b1 { b2 } else { b1 };
-                let lz = ijk[2].min(g.n[2] - 1);
-                let ha = if a == 2 {
-                    g.centre_distance(2, ijk[2])
-                } else {
-                    g.size(a, 0)
-                };
-                let ext3 = if c3 == 2 { g.dz[lz] } else { g.size(c3, 0) };
-                let edge_area = ha * ext3;
-                let dist = if b == 2 {
-                    g.centre_distance(2, ijk[2] + 1)
-                } else {
-                    g.size(b, 0)
-                };
-                let (l, r) = (sub(ijk, a), ijk);
-                let cells = [l, r, add(l, b), add(r, b)].map(|q| g.cell(q));
-                let mu_e = cells.iter().map(|&c| fl.viscosity[c]).sum::<f64>() / 4.0;
-                couple_or_link(&mut sys, &mut links, &fixed, f, gf, mu_e * edge_area / dist);
-                // cross term μ_e ∂u_b/∂x_a at the edge
-                let ub_r = old[b][g.face(b, add(r, b))];
-                let ub_l = old[b][g.face(b, add(l, b))];
-                let tau = mu_e * (ub_r - ub_l) / ha * edge_area;
-                if !fixed[f] {
-                    rhs[f] += tau;
-                }
-                if !fixed[gf] {
-                    rhs[gf] -= tau;
-                }
-            }
-        }
+        self.add_normal_viscous_couplings(a, &mut sys, &mut links, &fixed);
+        self.add_edge_viscous_couplings(a, &mut sys, &mut links, &fixed, &mut rhs);
         let ap = (0..nf)
             .map(|f| {
                 if fixed[f] {
