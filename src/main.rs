@@ -289,8 +289,35 @@ fn print_warnings(c: &Case) {
     }
 }
 
+/// The cases of a target, each loaded on its own: a suite's invalid case is one failure,
+/// not the end of the suite. A single case's error is returned at once.
+/// A suite's name (None for a single case) and each case's name with its loaded case.
+type Targets = (Option<String>, Vec<(String, Result<AnyCase>)>);
+
+fn resolve_each(target: &str) -> Result<Targets> {
+    if let Some((label, suite)) = load_suite(target)? {
+        let cases = suite
+            .cases
+            .iter()
+            .map(|c| {
+                let loaded = load_any_case(c)
+                    .map_err(anyhow::Error::from)
+                    .with_context(|| format!("{label}: case `{c}`"));
+                (c.clone(), loaded)
+            })
+            .collect();
+        let stem = Path::new(target)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned());
+        return Ok((stem, cases));
+    }
+    let c = load_any_case(target)?;
+    Ok((None, vec![(c.name().to_string(), Ok(c))]))
+}
+
 /// `silo-verify run`: every case of the target on every requested backend; two backends
-/// also write their comparison, a suite its report.
+/// also write their comparison. A suite runs every case even when some fail, writes its
+/// report with the failures, and fails at the end when any case did.
 fn run(
     target: &str,
     backend: &str,
@@ -300,12 +327,22 @@ fn run(
     refs: &ReferenceOptions,
 ) -> Result<()> {
     let requested: Vec<&str> = backend.split(',').map(str::trim).collect();
-    let (suite, mut cases) = resolve_any(target)?;
-    if let Some(s) = seed {
-        for c in &mut cases {
-            if let AnyCase::Dem(d) = c {
-                **d = d.with_seed(s);
+    let (suite, loaded) = resolve_each(target)?;
+    let mut failures: Vec<report::SuiteFailure> = Vec::new();
+    let mut cases = Vec::new();
+    for (name, c) in loaded {
+        match c {
+            Ok(mut c) => {
+                if let (Some(s), AnyCase::Dem(d)) = (seed, &mut c) {
+                    **d = d.with_seed(s);
+                }
+                cases.push(c);
             }
+            Err(e) if suite.is_some() => {
+                eprintln!("error: {e:#}");
+                failures.push(report::SuiteFailure::new(&name, None, &e));
+            }
+            Err(e) => return Err(e),
         }
     }
     let plan = cases
@@ -327,31 +364,14 @@ fn run(
     let mut rows = Vec::new();
     for (any, backends) in cases.iter().zip(&plan) {
         for &b in backends {
-            let dir = match up_to_date(&opts.out, any, b) {
-                Some(dir) if !force && !refs.reanalyse => {
-                    eprintln!(
-                        "{} ({b}): up to date (same case hash and version) in {}; --force reruns",
-                        any.name(),
-                        dir.display()
-                    );
-                    dir
+            match run_one(any, b, force, opts, refs) {
+                Ok(Some(summary)) if b.is_native() => rows.push(summary),
+                Ok(_) => {}
+                Err(e) if suite.is_some() => {
+                    eprintln!("error: {e:#}");
+                    failures.push(report::SuiteFailure::new(any.name(), Some(b), &e));
                 }
-                _ => {
-                    if let AnyCase::Dem(c) = any {
-                        print_warnings(c);
-                    }
-                    b.run(any, opts, refs)?
-                }
-            };
-            match Summary::read(&dir) {
-                Ok(summary) => {
-                    print_result(&summary, &dir);
-                    if b.is_native() {
-                        rows.push(summary);
-                    }
-                }
-                // the explicit-particles scene writes no discharge summary
-                Err(_) => println!("{}: done -> {}", any.name(), dir.display()),
+                Err(e) => return Err(e),
             }
         }
     }
@@ -365,9 +385,62 @@ fn run(
         report::write_comparison(&opts.out.join(c), &cmp, &ra, &rb)?;
     }
     if let Some(name) = suite {
-        print!("{}", report::write_suite_report(&opts.out, &name, &rows)?);
+        print!(
+            "{}",
+            report::write_suite_report(&opts.out, &name, &rows, &failures)?
+        );
+        if !failures.is_empty() {
+            bail!(
+                "suite `{name}`: {} run(s) failed ({}); the others are in {}",
+                failures.len(),
+                failures
+                    .iter()
+                    .map(|f| f.case.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                opts.out.join(format!("suite-{name}.md")).display()
+            );
+        }
     }
     Ok(())
+}
+
+/// One case on one backend (or its up-to-date result), its line printed; the summary of a
+/// discharge result.
+fn run_one(
+    any: &AnyCase,
+    b: Backend,
+    force: bool,
+    opts: &RunOptions,
+    refs: &ReferenceOptions,
+) -> Result<Option<Summary>> {
+    let dir = match up_to_date(&opts.out, any, b) {
+        Some(dir) if !force && !refs.reanalyse => {
+            eprintln!(
+                "{} ({b}): up to date (same case hash and version) in {}; --force reruns",
+                any.name(),
+                dir.display()
+            );
+            dir
+        }
+        _ => {
+            if let AnyCase::Dem(c) = any {
+                print_warnings(c);
+            }
+            b.run(any, opts, refs)?
+        }
+    };
+    match Summary::read(&dir) {
+        Ok(summary) => {
+            print_result(&summary, &dir);
+            Ok(Some(summary))
+        }
+        // the explicit-particles scene writes no discharge summary
+        Err(_) => {
+            println!("{}: done -> {}", any.name(), dir.display());
+            Ok(None)
+        }
+    }
 }
 
 /// `silo-verify compare`: two backends' results of a case (or of two cases).

@@ -559,10 +559,38 @@ pub fn load_reference(g: &GateSection, case_source: &str) -> Result<BackendResul
     pool(&all)
 }
 
+/// A run of a suite that failed: which case, on which backend (none: the case did not
+/// load), and the error.
+#[derive(Clone, Debug, Serialize)]
+pub struct SuiteFailure {
+    pub case: String,
+    pub backend: Option<String>,
+    pub error: String,
+}
+
+impl SuiteFailure {
+    pub fn new(
+        case: &str,
+        backend: Option<crate::backend::Backend>,
+        e: &anyhow::Error,
+    ) -> SuiteFailure {
+        SuiteFailure {
+            case: case.into(),
+            backend: backend.map(|b| b.name().into()),
+            error: format!("{e:#}"),
+        }
+    }
+}
+
 /// `OUT/suite-<name>.md` and `.json`: a table of the suite's rates, plus the power-law
 /// exponent of rate against orifice size when the suite varies it (read from the cases).
 /// Returns the Markdown.
-pub fn write_suite_report(out: &Path, name: &str, rows: &[Summary]) -> Result<String> {
+pub fn write_suite_report(
+    out: &Path,
+    name: &str,
+    rows: &[Summary],
+    failures: &[SuiteFailure],
+) -> Result<String> {
     let mut md = format!(
         "# Suite `{name}`\n\n| case | rate (particles/sqrt(d/g)) | rate (g/s) | Beverloo (g/s) | nu0 |\n|---|---|---|---|---|\n"
     );
@@ -621,7 +649,19 @@ Rate change from the first to the last case: {:+.1} %\n",
             );
         }
     }
-    let json = serde_json::json!({"suite": name, "runs": rows, "derived": extra});
+    if !failures.is_empty() {
+        md += "\n## Failed runs\n\n| case | backend | error |\n|---|---|---|\n";
+        for f in failures {
+            md += &format!(
+                "| {} | {} | {} |\n",
+                f.case,
+                f.backend.as_deref().unwrap_or("-"),
+                f.error.replace('|', "\\|").replace('\n', " ")
+            );
+        }
+    }
+    let json =
+        serde_json::json!({"suite": name, "runs": rows, "failures": failures, "derived": extra});
     write_atomic(
         &out.join(format!("suite-{name}.json")),
         serde_json::to_string_pretty(&json)?.as_bytes(),

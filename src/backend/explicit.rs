@@ -39,7 +39,7 @@ pub fn read_particles_csv(path: &Path) -> Result<Particles> {
     let mut p = Particles::default();
     for (row, rec) in rdr.records().enumerate() {
         let rec = rec.with_context(|| format!("{}: row {}", path.display(), row + 2))?;
-        let mut v = [0.0; 11];
+        let mut v = [0.0f64; 11];
         for k in 0..11 {
             let s = rec.get(col[k]).unwrap_or("").trim();
             v[k] = s.parse().with_context(|| {
@@ -50,6 +50,14 @@ pub fn read_particles_csv(path: &Path) -> Result<Particles> {
                     PARTICLE_COLUMNS[k]
                 )
             })?;
+            if !v[k].is_finite() {
+                bail!(
+                    "{}: row {}, column `{}`: `{s}` is not a finite number",
+                    path.display(),
+                    row + 2,
+                    PARTICLE_COLUMNS[k]
+                );
+            }
         }
         if !(v[9] > 0.0 && v[10] > 0.0) {
             bail!(
@@ -180,7 +188,9 @@ pub fn run_particles<M: ContactModel>(
         if every.is_some_and(|k| s % k == 0) {
             write_frame(&sys, &mut traj)?;
         }
-        if s % 1000 == 0 {
+        if s % 1000 == 0 || s == steps {
+            sys.check_finite()
+                .with_context(|| format!("{} (native-dem)", case.source))?;
             ui.update(crate::dem::silo::Progress {
                 phase: "run",
                 time: sys.time,
@@ -193,10 +203,7 @@ pub fn run_particles<M: ContactModel>(
     ui.finish();
     traj.flush()?;
     drop(traj);
-    std::fs::write(
-        dir.path("final.vtp"),
-        vtk::particles_vtp(&ParticleFrame::from(&sys)),
-    )?;
+    dir.write("final.vtp", vtk::particles_vtp(&ParticleFrame::from(&sys)))?;
     let wall_seconds = t0.elapsed().as_secs_f64();
     let summary = serde_json::json!({
         "case": case.name,
@@ -215,9 +222,6 @@ pub fn run_particles<M: ContactModel>(
         "kinetic_energy": sys.kinetic_energy(),
         "warnings": case.warnings,
     });
-    std::fs::write(
-        dir.path("summary.json"),
-        serde_json::to_string_pretty(&summary)?,
-    )?;
+    dir.write("summary.json", serde_json::to_string_pretty(&summary)?)?;
     Ok(dir.commit()?)
 }

@@ -151,8 +151,8 @@ fn deck_preamble(
     let mut s = format!(
         "# LIGGGHTS deck written by silo-verify {} for case {} (hash {})\n",
         env!("CARGO_PKG_VERSION"),
-        case.name,
-        &case.hash[..12]
+        crate::output::one_line(&case.name),
+        &case.hash[..case.hash.len().min(12)]
     );
     s.push_str("# reduced units: d = 1, m = 1, g = 1, written with `units si` (LIGGGHTS needs a unit system; the numbers are the reduced ones)\n");
     s.push_str("atom_style granular\natom_modify map array\n");

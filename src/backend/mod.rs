@@ -157,6 +157,13 @@ impl Backend {
         refs: &ReferenceOptions,
     ) -> Result<PathBuf> {
         let b = self.name();
+        crate::output::check_writable(&opts.out).with_context(|| {
+            format!(
+                "--out {}: results cannot be written there",
+                opts.out.display()
+            )
+        })?;
+        let _lock = crate::output::ResultLock::acquire(&opts.out.join(case.name()).join(b))?;
         match (self, case) {
             (Backend::NativeDem, AnyCase::Dem(c)) => native_dem::run_case(c, opts)
                 .with_context(|| format!("case `{}` ({})", c.name, c.source)),

@@ -70,9 +70,8 @@ fn packing_csv(p: &Particles) -> String {
     s
 }
 
-fn read_packing(path: &Path) -> Result<Particles> {
-    let mut rdr = csv::Reader::from_path(path)
-        .with_context(|| format!("reading packing {}", path.display()))?;
+fn parse_packing(path: &Path, text: &str) -> Result<Particles> {
+    let mut rdr = csv::Reader::from_reader(text.as_bytes());
     let mut p = Particles::default();
     for (line, rec) in rdr.records().enumerate() {
         let rec = rec.with_context(|| format!("{}: row {}", path.display(), line + 2))?;
@@ -81,9 +80,9 @@ fn read_packing(path: &Path) -> Result<Particles> {
             .map(|s| s.trim().parse::<f64>())
             .collect::<std::result::Result<_, _>>()
             .with_context(|| format!("{}: row {}: not a number", path.display(), line + 2))?;
-        if v.len() != 12 {
+        if v.len() != 12 || v.iter().any(|x| !x.is_finite()) {
             bail!(
-                "{}: row {}: expected 12 columns ({PACKING_HEADER})",
+                "{}: row {}: expected 12 finite columns ({PACKING_HEADER})",
                 path.display(),
                 line + 2
             );
@@ -128,14 +127,30 @@ pub fn settled_packing<M: ContactModel>(
     let key = packing_key(case, spec, fill_spec);
     let cache_file = opts.packing_cache.join(format!("packing-{key}.csv"));
     let info_file = opts.packing_cache.join(format!("packing-{key}.json"));
-    if cache_file.is_file() && info_file.is_file() {
-        let info: FillInfo = serde_json::from_str(&std::fs::read_to_string(&info_file)?)
-            .with_context(|| format!("reading {}", info_file.display()))?;
+    remove_stale_temporaries(&opts.packing_cache);
+    // a record of an older format carries no checksum: it is filled again below
+    if cache_file.is_file()
+        && let Some(record) = read_cache_record(&info_file)
+    {
+        let text = std::fs::read_to_string(&cache_file)
+            .with_context(|| format!("reading {}", cache_file.display()))?;
+        let packing = parse_packing(&cache_file, &text)?;
+        if packing.len() != record.particles || sha256_hex(&text) != record.csv_sha256 {
+            bail!(
+                "{}: the cached packing does not match its record {} ({} particles, checksum {}, expected {} particles, checksum {}): the file was cut or changed; delete both files to fill again",
+                cache_file.display(),
+                info_file.display(),
+                packing.len(),
+                &sha256_hex(&text)[..12],
+                record.particles,
+                record.csv_sha256.chars().take(12).collect::<String>()
+            );
+        }
         return Ok((
-            read_packing(&cache_file)?,
+            packing,
             FillInfo {
                 reused_from_cache: true,
-                ..info
+                ..record.fill
             },
         ));
     }
@@ -151,10 +166,63 @@ pub fn settled_packing<M: ContactModel>(
         cache_file: cache_file.display().to_string(),
         reused_from_cache: false,
     };
-    write_atomic(&cache_file, packing_csv(&fr.particles).as_bytes())?;
-    write_atomic(&info_file, serde_json::to_string_pretty(&info)?.as_bytes())?;
+    let csv = packing_csv(&fr.particles);
+    let record = CacheRecord {
+        fill: info.clone(),
+        particles: fr.particles.len(),
+        csv_sha256: sha256_hex(&csv),
+    };
+    write_atomic(&cache_file, csv.as_bytes())?;
+    write_atomic(
+        &info_file,
+        serde_json::to_string_pretty(&record)?.as_bytes(),
+    )?;
     Ok((fr.particles, info))
 }
+
+/// The `.json` beside a cached packing: the fill's bookkeeping, and the particle count and
+/// SHA-256 of the CSV, so a cut or edited cache file is refused rather than used.
+#[derive(Serialize, serde::Deserialize)]
+struct CacheRecord {
+    #[serde(flatten)]
+    fill: FillInfo,
+    particles: usize,
+    csv_sha256: String,
+}
+
+fn read_cache_record(path: &Path) -> Option<CacheRecord> {
+    serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+}
+
+fn sha256_hex(text: &str) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(text.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Temporary files of writers that died (`.<name>.tmp<pid>` with no such process) in the
+/// packing cache.
+fn remove_stale_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name
+            .rsplit_once(".tmp")
+            .filter(|_| name.starts_with('.'))
+            .and_then(|(_, p)| p.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        if !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -> Result<PathBuf> {
     let t_start = Instant::now();
     let (spec, fill_spec, mut dspec, _) = silo_specs(case);

@@ -2,7 +2,8 @@
 //! laws resolved from restitution and stiffness, the time step from the collision time.
 
 use super::{
-    BeverlooSection, CaseError, GateSection, Source, in_range, invalid, load_merged, positive,
+    BeverlooSection, CaseError, GateSection, Source, check_gate, check_name, in_range, invalid,
+    load_merged, non_negative, positive,
 };
 use crate::analysis::discharge::RateWindow;
 use crate::dem::ContactModel;
@@ -394,7 +395,7 @@ pub fn load_case(name: &str) -> Result<Case, CaseError> {
             .try_into()
             .map_err(|e: toml::de::Error| CaseError::Parse {
                 file: merged.label.clone(),
-                message: e.to_string(),
+                message: e.to_string().trim_end().to_string(),
             })?;
     let src = Source {
         label: merged.label,
@@ -472,6 +473,12 @@ fn resolve_contact(f: &CaseFile, file: &str) -> Result<ResolvedContact, CaseErro
         positive(file, "contact.kn", kn, "normal stiffness, m g/d")?;
         Ok(kn)
     };
+    positive(
+        file,
+        "contact.characteristic_velocity",
+        c.characteristic_velocity,
+        "impact speed that sets the Hertzian collision time, sqrt(g d)",
+    )?;
     let hertz_time = |k_hertz: f64| {
         // Elastic Hertz impact at speed v, F = K δ^{3/2}: δ_max = (5 m_eff v² / (4 K))^{2/5}
         // and t_c = 2.9432 δ_max / v (Johnson, Contact Mechanics, §11.4).
@@ -570,12 +577,46 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
         0.5,
         "relative half-width of the size distribution",
     )?;
+    let name = file.name.clone().unwrap_or_else(|| src.stem.clone());
+    check_name(
+        f,
+        if file.name.is_some() {
+            "name"
+        } else {
+            "(file name)"
+        },
+        &name,
+    )?;
     let contact = resolve_contact(&file, f)?;
     let mut warnings = Vec::new();
     let tc = contact.collision_time;
+    // A collision longer than half the free-fall time over a diameter means spheres soft
+    // enough to sink into each other under their own weight; one below 1e-7 needs more
+    // than 10^8 steps per unit time.
+    if !(tc.is_finite() && (1e-7..=0.5).contains(&tc)) {
+        return Err(invalid(
+            f,
+            "contact.kn",
+            format!(
+                "the contact parameters give a collision time of {tc:.3e} sqrt(d/g), outside [1e-7, 0.5]"
+            ),
+            "give a stiffness between about 1e2 and 1e12 m g/d (the paper: 2e5), or Hertz-Mindlin moduli of the same order",
+        ));
+    }
     let dt = match file.time.dt {
         Some(dt) => {
             positive(f, "time.dt", dt, "time step, sqrt(d/g)")?;
+            if dt >= tc / 2.0 {
+                return Err(invalid(
+                    f,
+                    "time.dt",
+                    format!(
+                        "{dt:.3e} is {:.2} collision times (t_c = {tc:.3e}): the contacts are not resolved and the integration is unstable",
+                        dt / tc
+                    ),
+                    "leave time.dt unset (dt = t_c/50) or set it below t_c/10",
+                ));
+            }
             if dt > tc / 10.0 {
                 warnings.push(format!(
                     "{f}: time.dt = {dt:.3e} is above t_c/10 = {:.3e}; contacts are resolved by fewer than 10 steps (the paper uses t_c/50)",
@@ -593,6 +634,12 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
                 0.5,
                 "time step as a fraction of t_c",
             )?;
+            if file.time.dt_over_tc > 0.1 {
+                warnings.push(format!(
+                    "{f}: time.dt_over_tc = {} is above 0.1; contacts are resolved by fewer than 10 steps (the paper uses 1/50)",
+                    file.time.dt_over_tc
+                ));
+            }
             file.time.dt_over_tc * tc
         }
     };
@@ -634,6 +681,15 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
     positive(f, "output.bin", file.output.bin, "bin size, d")?;
     positive(
         f,
+        "output.profile_height",
+        file.output.profile_height,
+        "height of the outlet profile above the plate, d",
+    )?;
+    if let Some(g) = &file.gate {
+        check_gate(f, g)?;
+    }
+    positive(
+        f,
         "output.profile_bin",
         file.output.profile_bin,
         "profile bin, d",
@@ -665,6 +721,10 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
                 e.duration,
                 "simulated time, sqrt(d/g)",
             )?;
+            if let Some(t) = e.trajectory_interval {
+                positive(f, "particles.trajectory_interval", t, "sqrt(d/g)")?;
+            }
+            check_particle_file(f, &src.dir.join(&e.file))?;
             for ax in 0..3 {
                 if e.domain_hi[ax] <= e.domain_lo[ax] {
                     return Err(invalid(
@@ -688,7 +748,6 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
             }
         }
     }
-    let name = file.name.clone().unwrap_or_else(|| src.stem.clone());
     Ok(Case {
         name,
         source: src.label.clone(),
@@ -699,6 +758,42 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
         dir: src.dir.clone(),
         file,
     })
+}
+
+/// Most particles a case may ask for (memory and time beyond reason on this tool's
+/// machines; the paper's silo has 12,030).
+pub const MAX_PARTICLES: usize = 10_000_000;
+
+/// Largest particle file read, bytes (10^7 particles of about 100 bytes each).
+pub const MAX_PARTICLE_FILE_BYTES: u64 = 1 << 30;
+
+/// `particles.file` exists and is a regular file of reasonable size (so `check` catches a
+/// missing file, a directory or `/dev/zero` before a run).
+fn check_particle_file(f: &str, path: &std::path::Path) -> Result<(), CaseError> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_file() && m.len() <= MAX_PARTICLE_FILE_BYTES => Ok(()),
+        Ok(m) if m.is_file() => Err(invalid(
+            f,
+            "particles.file",
+            format!(
+                "{} is larger than {MAX_PARTICLE_FILE_BYTES} bytes",
+                path.display()
+            ),
+            "give a CSV of at most 10^7 particles",
+        )),
+        Ok(_) => Err(invalid(
+            f,
+            "particles.file",
+            format!("{} is not a regular file", path.display()),
+            "name a CSV file (path relative to the case file)",
+        )),
+        Err(e) => Err(invalid(
+            f,
+            "particles.file",
+            format!("{}: {e}", path.display()),
+            "name an existing CSV file (path relative to the case file)",
+        )),
+    }
 }
 
 fn validate_silo(file: &CaseFile, f: &str, p: &ParticleSection) -> Result<(), CaseError> {
@@ -738,11 +833,11 @@ fn validate_silo(file: &CaseFile, f: &str, p: &ParticleSection) -> Result<(), Ca
             "use an orifice of several diameters (the paper: 6-9 d)",
         ));
     }
-    if s.particles == 0 {
+    if s.particles == 0 || s.particles > MAX_PARTICLES {
         return Err(invalid(
             f,
             "silo.particles",
-            "is zero",
+            format!("{} is not between 1 and {MAX_PARTICLES}", s.particles),
             "give the number of particles to fill (the paper: 11,136-13,340)",
         ));
     }
@@ -775,6 +870,23 @@ fn validate_silo(file: &CaseFile, f: &str, p: &ParticleSection) -> Result<(), Ca
         fill.max_time,
         "longest settling, sqrt(d/g)",
     )?;
+    non_negative(
+        f,
+        "silo.fill.min_time",
+        fill.min_time,
+        "shortest settling, sqrt(d/g)",
+    )?;
+    if fill.min_time > fill.max_time {
+        return Err(invalid(
+            f,
+            "silo.fill.min_time",
+            format!(
+                "{} is above silo.fill.max_time = {}",
+                fill.min_time, fill.max_time
+            ),
+            "make min_time at most max_time",
+        ));
+    }
     positive(
         f,
         "silo.fill.kinetic_energy_tol",

@@ -27,7 +27,9 @@ use std::path::{Path, PathBuf};
 /// An error in a case or suite file: which file, which key, what is wrong, how to fix it.
 #[derive(Debug, thiserror::Error)]
 pub enum CaseError {
-    #[error("{file}: {message}")]
+    #[error(
+        "{file}: {message}; fix: correct the TOML at the position shown (every key, its type and unit are listed in the README's Case format)"
+    )]
     Parse { file: String, message: String },
     #[error("{file}: key `{key}`: {message}; fix: {fix}")]
     Invalid {
@@ -172,10 +174,7 @@ fn find_case_source(name: &str, relative_to: Option<&Path>) -> Result<Source, Ca
             .unwrap_or_default()
     };
     if as_path.is_file() {
-        let text = std::fs::read_to_string(&as_path).map_err(|e| CaseError::Io {
-            file: as_path.display().to_string(),
-            source: e,
-        })?;
+        let text = read_case_text(&as_path)?;
         return Ok(Source {
             label: as_path.display().to_string(),
             dir: as_path.parent().map(Path::to_path_buf).unwrap_or_default(),
@@ -199,6 +198,131 @@ fn find_case_source(name: &str, relative_to: Option<&Path>) -> Result<Source, Ca
     Err(CaseError::NotFound(name.to_string()))
 }
 
+/// Largest case or suite file read, bytes (a case is a few kB; this refuses `/dev/zero`
+/// and other non-files before reading them).
+pub const MAX_CASE_FILE_BYTES: u64 = 1 << 20;
+
+/// A case file's text: a regular file of at most [`MAX_CASE_FILE_BYTES`], UTF-8 (an invalid
+/// byte is reported with its offset).
+pub(crate) fn read_case_text(path: &Path) -> Result<String, CaseError> {
+    let label = path.display().to_string();
+    let meta = std::fs::metadata(path).map_err(|e| CaseError::Io {
+        file: label.clone(),
+        source: e,
+    })?;
+    if !meta.is_file() || meta.len() > MAX_CASE_FILE_BYTES {
+        return Err(CaseError::Parse {
+            file: label,
+            message: format!(
+                "not a regular file of at most {MAX_CASE_FILE_BYTES} bytes (a case file is TOML text)"
+            ),
+        });
+    }
+    let bytes = std::fs::read(path).map_err(|e| CaseError::Io {
+        file: label.clone(),
+        source: e,
+    })?;
+    String::from_utf8(bytes).map_err(|e| CaseError::Parse {
+        file: label,
+        message: format!(
+            "not UTF-8: invalid byte at offset {}",
+            e.utf8_error().valid_up_to()
+        ),
+    })
+}
+
+/// A result name (`name`, or the file's stem): it becomes a directory under `--out`, so
+/// only letters, digits, `-`, `_` and `.` are allowed, not first `.` or `-`, at most 100
+/// characters. This keeps every name out of parent directories, absolute paths, the
+/// packing cache and the lines of generated decks and dictionaries.
+pub fn check_name(file: &str, key: &str, name: &str) -> Result<(), CaseError> {
+    let ok_char = |c: char| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.');
+    let ok = !name.is_empty()
+        && name.len() <= 100
+        && name.chars().all(ok_char)
+        && !name.starts_with(['.', '-'])
+        && !name.contains("..");
+    if ok {
+        return Ok(());
+    }
+    Err(invalid(
+        file,
+        key,
+        format!("{name:?} is not a safe result name (it names the directory OUT/<name>/)"),
+        "use letters, digits, `-`, `_` and `.` only, starting with a letter or digit, at most 100 characters (e.g. name = \"silo-mu-0.25\")",
+    ))
+}
+
+/// Every float of a case table is finite: TOML allows `nan` and `inf`, no key of a case
+/// means either. Names the first offending key.
+pub(crate) fn check_finite(file: &str, table: &toml::Table) -> Result<(), CaseError> {
+    fn walk(file: &str, key: &str, v: &toml::Value) -> Result<(), CaseError> {
+        match v {
+            toml::Value::Float(x) if !x.is_finite() => Err(invalid(
+                file,
+                key,
+                format!("{x} is not a finite number"),
+                format!("give `{key}` a finite value"),
+            )),
+            toml::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .try_for_each(|(i, x)| walk(file, &format!("{key}[{i}]"), x)),
+            toml::Value::Table(t) => t.iter().try_for_each(|(k, x)| {
+                let key = if key.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{key}.{k}")
+                };
+                walk(file, &key, x)
+            }),
+            _ => Ok(()),
+        }
+    }
+    table.iter().try_for_each(|(k, v)| walk(file, k, v))
+}
+
+/// A non-negative finite number (a tolerance, a time that may be zero).
+pub(crate) fn non_negative(file: &str, key: &str, v: f64, what: &str) -> Result<(), CaseError> {
+    if !(v >= 0.0 && v.is_finite()) {
+        return Err(invalid(
+            file,
+            key,
+            format!("{v} is negative ({what})"),
+            format!("set `{key}` to a number ≥ 0"),
+        ));
+    }
+    Ok(())
+}
+
+/// A gate's tolerances are non-negative.
+pub(crate) fn check_gate(file: &str, g: &GateSection) -> Result<(), CaseError> {
+    non_negative(
+        file,
+        "gate.rate_sigma",
+        g.rate_sigma,
+        "combined standard errors",
+    )?;
+    non_negative(
+        file,
+        "gate.rate_rel_floor",
+        g.rate_rel_floor,
+        "relative rate difference",
+    )?;
+    if let Some(l2) = g.profile_l2 {
+        non_negative(file, "gate.profile_l2", l2, "relative L2 difference")?;
+    }
+    if let Some(k) = &g.known_gap {
+        non_negative(
+            file,
+            "gate.known_gap.profile_l2_tolerance",
+            k.profile_l2_tolerance,
+            "allowed change of the profile L2",
+        )?;
+    }
+    Ok(())
+}
+
 /// Merges `over` into `base` table by table (over wins).
 fn merge(base: &mut toml::Table, over: toml::Table) {
     for (k, v) in over {
@@ -217,7 +341,7 @@ fn load_table(src: &Source, depth: usize) -> Result<toml::Table, CaseError> {
             .parse()
             .map_err(|e: toml::de::Error| CaseError::Parse {
                 file: src.label.clone(),
-                message: e.to_string(),
+                message: e.to_string().trim_end().to_string(),
             })?;
     if let Some(base) = table.get("base").cloned() {
         let base = base.as_str().ok_or_else(|| {
@@ -269,6 +393,7 @@ pub(crate) struct MergedCase {
 pub(crate) fn load_merged(name: &str) -> Result<MergedCase, CaseError> {
     let src = find_case_source(name, None)?;
     let table = load_table(&src, 0)?;
+    check_finite(&src.label, &table)?;
     // The hash covers what defines the run, not the published figures beside it.
     let mut hashed = table.clone();
     hashed.remove("paper");
@@ -361,11 +486,7 @@ pub fn load_suite(name: &str) -> Result<Option<(String, SuiteFile)>, CaseError> 
     let bare = name.trim_end_matches(".toml");
     let path = Path::new(name);
     let (label, text) = if path.is_file() && name.contains("suites") {
-        let t = std::fs::read_to_string(path).map_err(|e| CaseError::Io {
-            file: name.into(),
-            source: e,
-        })?;
-        (name.to_string(), t)
+        (name.to_string(), read_case_text(path)?)
     } else if let Some(t) = builtin(bare, BUILTIN_SUITES) {
         let local = Path::new("cases/suites").join(format!("{bare}.toml"));
         match std::fs::read_to_string(&local) {
@@ -377,7 +498,7 @@ pub fn load_suite(name: &str) -> Result<Option<(String, SuiteFile)>, CaseError> 
     };
     let suite: SuiteFile = toml::from_str(&text).map_err(|e| CaseError::Parse {
         file: label.clone(),
-        message: e.to_string(),
+        message: e.to_string().trim_end().to_string(),
     })?;
     Ok(Some((label, suite)))
 }

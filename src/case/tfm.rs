@@ -2,7 +2,9 @@
 //! the DEM cases, material properties in SI units (the paper's Table 1), the frictional
 //! model and every numerical cap. Errors name the file, the key and the fix.
 
-use super::{CaseError, MergedCase, in_range, invalid, positive};
+use super::{
+    CaseError, MergedCase, check_gate, check_name, in_range, invalid, non_negative, positive,
+};
 use crate::analysis::discharge::RateWindow;
 use crate::tfm::closures::{JohnsonJackson, Material};
 use crate::tfm::friction::schaeffer::SCHAEFFER_PREFACTOR_PA;
@@ -381,9 +383,19 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         .try_into()
         .map_err(|e: toml::de::Error| CaseError::Parse {
             file: label.clone(),
-            message: e.to_string(),
+            message: e.to_string().trim_end().to_string(),
         })?;
     let fl = label.as_str();
+    let name = f.name.clone().unwrap_or_else(|| m.stem.clone());
+    check_name(
+        fl,
+        if f.name.is_some() {
+            "name"
+        } else {
+            "(file name)"
+        },
+        &name,
+    )?;
     validate_material_and_walls(fl, &f)?;
     validate_initial(fl, &f)?;
     validate_geometry(fl, &f)?;
@@ -400,6 +412,10 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
     check_granular_energy(fl, &f, &friction)?;
     let numerics = resolve_numerics(fl, &f)?;
     validate_run(fl, &f)?;
+    validate_output(fl, &f)?;
+    if let Some(g) = &f.gate {
+        check_gate(fl, g)?;
+    }
     let physics = Physics {
         material,
         friction,
@@ -413,7 +429,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         gravity: [0.0, 0.0, -mat.gravity],
     };
     Ok(TfmCase {
-        name: f.name.clone().unwrap_or(m.stem),
+        name,
         source: label,
         hash: m.hash,
         file: f,
@@ -585,6 +601,17 @@ fn validate_geometry(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
             "cells between wall and centred orifice",
         )?;
     }
+    let cells = (g.width[0] / g.dx).round()
+        * (g.width[1] / g.dx).round()
+        * ((g.height + g.headspace) / g.dz + g.below / g.dz_below).round();
+    if cells > MAX_CELLS as f64 {
+        return Err(invalid(
+            fl,
+            "geometry.dx",
+            format!("the grid would have {cells:.3e} cells, more than the limit of {MAX_CELLS}"),
+            "use coarser cells (the paper: 1 d across, 2 d high: 8,100 cells)",
+        ));
+    }
     if ini.fill_height > g.height + 1e-9 {
         return Err(invalid(
             fl,
@@ -723,6 +750,27 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
         "empty-cell threshold",
     )?;
     positive(fl, "numerics.slip_floor", nm.slip_floor, "m/s")?;
+    non_negative(fl, "numerics.theta_min", nm.theta_min, "m²/s²")?;
+    positive(fl, "numerics.outer_tol", nm.outer_tol, "change in ν")?;
+    if nm.outer_accept < nm.outer_tol {
+        return Err(invalid(
+            fl,
+            "numerics.outer_accept",
+            format!(
+                "{} is below numerics.outer_tol = {}",
+                nm.outer_accept, nm.outer_tol
+            ),
+            "make outer_accept at least outer_tol (defaults 1e-3 and 1e-5)",
+        ));
+    }
+    if nm.max_outer == 0 {
+        return Err(invalid(
+            fl,
+            "numerics.max_outer",
+            "is zero: no momentum solve per step",
+            "use at least 1 (default 4)",
+        ));
+    }
     Ok(Numerics {
         dt_max: nm.dt_max,
         cfl: nm.cfl,
@@ -737,8 +785,42 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
     })
 }
 
-/// `[run]`: a positive duration and sampling interval, a stop fraction in range.
+/// Most cells a two-fluid grid may have (about 2 GB of fields; the paper's grid has 8,100).
+pub const MAX_CELLS: usize = 5_000_000;
+
+/// `[output]`: positive bin sizes and profile height.
+fn validate_output(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
+    let o = &f.output;
+    positive(fl, "output.bin", o.bin, "bin size, d")?;
+    positive(fl, "output.profile_bin", o.profile_bin, "profile bin, d")?;
+    positive(
+        fl,
+        "output.profile_height",
+        o.profile_height,
+        "height of the outlet profile above the plate, d",
+    )
+}
+
+/// `[run]`: a positive duration and sampling interval, a stop fraction in range, a rate
+/// window inside [0, 1] with at least 3 batches.
 fn validate_run(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
+    let [lo, hi] = f.run.rate_window;
+    if !(0.0 <= lo && lo < hi && hi <= 1.0) {
+        return Err(invalid(
+            fl,
+            "run.rate_window",
+            format!("[{lo}, {hi}] is not an increasing pair in [0, 1]"),
+            "use e.g. [0.1, 0.6]",
+        ));
+    }
+    if f.run.rate_blocks < 3 {
+        return Err(invalid(
+            fl,
+            "run.rate_blocks",
+            format!("{} blocks give no usable standard error", f.run.rate_blocks),
+            "use 8",
+        ));
+    }
     positive(fl, "run.max_time", f.run.max_time, "s")?;
     in_range(
         fl,

@@ -258,6 +258,7 @@ pub fn fill<M: ContactModel>(
     while sys.time < fill.max_time {
         sys.step();
         if sys.steps % report_every == 0 {
+            sys.check_finite()?;
             ke = sys.translational_kinetic_energy() / n;
             progress(Progress {
                 phase: "fill",
@@ -280,6 +281,7 @@ pub fn fill<M: ContactModel>(
     while sys.time < t_relax_end {
         sys.step();
         if sys.steps % report_every == 0 {
+            sys.check_finite()?;
             progress(Progress {
                 phase: "relax",
                 time: sys.time,
@@ -355,6 +357,7 @@ pub fn discharge<M: ContactModel>(
             (hooks.on_snapshot)(&ParticleFrame::from(&sys));
         }
         if sys.steps % 500 == 0 {
+            sys.check_finite()?;
             (hooks.on_progress)(Progress {
                 phase: "discharge",
                 time: sys.time,

@@ -270,6 +270,14 @@ pub enum SystemError {
     },
     #[error("time step must be positive and finite, got {0}")]
     BadTimeStep(f64),
+    #[error(
+        "the particle state became non-finite at t = {time:.4} sqrt(d/g) ({quantity}) with dt = {dt:.3e} sqrt(d/g): the integration is unstable; lower time.dt (or time.dt_over_tc) or check the contact stiffness"
+    )]
+    NonFinite {
+        time: f64,
+        quantity: &'static str,
+        dt: f64,
+    },
     #[error("{0} walls given; at most 32 are supported")]
     TooManyWalls(usize),
 }
@@ -757,6 +765,22 @@ impl NeighborList {
             }
         }
         V3::zeros()
+    }
+}
+
+impl<M: ContactModel> System<M> {
+    /// An error when the translational kinetic energy is not finite (a NaN or an overflow
+    /// anywhere in the velocities: the signature of an unstable step).
+    pub fn check_finite(&self) -> Result<(), SystemError> {
+        if self.translational_kinetic_energy().is_finite() {
+            Ok(())
+        } else {
+            Err(SystemError::NonFinite {
+                time: self.time,
+                quantity: "kinetic energy",
+                dt: self.config.dt,
+            })
+        }
     }
 }
 

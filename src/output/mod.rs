@@ -7,9 +7,11 @@ pub mod vtk;
 
 use std::path::{Path, PathBuf};
 
-/// A result directory written atomically: everything goes into `<final>.partial` and the
-/// directory is renamed into place by [`AtomicDir::commit`]. An interrupted run leaves only
-/// the `.partial` directory, never a complete-looking result.
+/// A result directory written atomically: everything goes into
+/// `<final>.partial-<pid>` and the directory is renamed into place by
+/// [`AtomicDir::commit`]. An interrupted run leaves only its own `.partial-<pid>`
+/// directory, never a complete-looking result; two processes never share a partial
+/// directory (see also [`ResultLock`]).
 pub struct AtomicDir {
     pub tmp: PathBuf,
     pub target: PathBuf,
@@ -17,13 +19,11 @@ pub struct AtomicDir {
 
 impl AtomicDir {
     pub fn create(target: &Path) -> std::io::Result<Self> {
-        let mut name = target.file_name().unwrap_or_default().to_os_string();
-        name.push(".partial");
-        let tmp = target.with_file_name(name);
+        let tmp = sibling(target, &format!("partial-{}", std::process::id()));
         if tmp.exists() {
-            std::fs::remove_dir_all(&tmp)?;
+            std::fs::remove_dir_all(&tmp).map_err(|e| with_path(e, &tmp))?;
         }
-        std::fs::create_dir_all(&tmp)?;
+        std::fs::create_dir_all(&tmp).map_err(|e| with_path(e, &tmp))?;
         Ok(AtomicDir {
             tmp,
             target: target.to_path_buf(),
@@ -32,25 +32,112 @@ impl AtomicDir {
     pub fn path(&self, file: &str) -> PathBuf {
         self.tmp.join(file)
     }
-    /// Replaces any previous result with this one.
-    pub fn commit(self) -> std::io::Result<PathBuf> {
-        if self.target.exists() {
-            std::fs::remove_dir_all(&self.target)?;
-        }
-        std::fs::rename(&self.tmp, &self.target)?;
-        Ok(self.target)
+    /// Writes `file` in the partial directory; an error names the path.
+    pub fn write(&self, file: &str, bytes: impl AsRef<[u8]>) -> std::io::Result<()> {
+        let p = self.path(file);
+        std::fs::write(&p, bytes).map_err(|e| with_path(e, &p))
     }
+    /// Replaces any previous result with this one, by renames only: the old result is
+    /// moved aside, the new one moved in, then the old one deleted.
+    pub fn commit(self) -> std::io::Result<PathBuf> {
+        let old = sibling(&self.target, &format!("old-{}", std::process::id()));
+        let had_old = self.target.exists();
+        if had_old {
+            std::fs::rename(&self.target, &old).map_err(|e| with_path(e, &self.target))?;
+        }
+        std::fs::rename(&self.tmp, &self.target).map_err(|e| with_path(e, &self.target))?;
+        if had_old {
+            std::fs::remove_dir_all(&old).map_err(|e| with_path(e, &old))?;
+        }
+        Ok(self.target.clone())
+    }
+}
+
+/// `<dir>/<name>.<suffix>` beside `path`.
+fn sibling(path: &Path, suffix: &str) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".");
+    name.push(suffix);
+    path.with_file_name(name)
+}
+
+/// `s` on one line with control characters replaced by `?`, for comments and labels in
+/// generated decks and dictionaries: whatever a string holds, it cannot start a line of
+/// its own (defence in depth behind `case::check_name`).
+pub fn one_line(s: &str) -> String {
+    s.chars()
+        .map(|c| if c.is_control() { '?' } else { c })
+        .collect()
+}
+
+/// The OS error with the path it concerns (bare OS messages name no file).
+pub fn with_path(e: std::io::Error, path: &Path) -> std::io::Error {
+    std::io::Error::new(e.kind(), format!("{}: {e}", path.display()))
+}
+
+/// An exclusive lock on one result directory (`<dir>.lock`, `flock`), held for a whole
+/// run: a second run of the same case and backend into the same output folder fails at
+/// once, before computing anything, instead of racing the first. Released on drop (and
+/// by the OS when the process dies).
+pub struct ResultLock {
+    _file: std::fs::File,
+    pub path: PathBuf,
+}
+
+impl ResultLock {
+    pub fn acquire(target: &Path) -> std::io::Result<ResultLock> {
+        let path = sibling(target, "lock");
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(|e| with_path(e, dir))?;
+        }
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .map_err(|e| with_path(e, &path))?;
+        use std::os::fd::AsRawFd;
+        // SAFETY: flock on a descriptor this struct owns.
+        let rc = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
+        if rc != 0 {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::WouldBlock,
+                format!(
+                    "another silo-verify run is writing {} (lock {}); wait for it to finish or use another --out",
+                    target.display(),
+                    path.display()
+                ),
+            ));
+        }
+        Ok(ResultLock { _file: file, path })
+    }
+}
+
+/// Checks that results can be written under `out` before anything is computed: creates it
+/// and writes and removes a probe file; the error names the path.
+pub fn check_writable(out: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(out).map_err(|e| with_path(e, out))?;
+    let probe = out.join(format!(".write-probe-{}", std::process::id()));
+    std::fs::write(&probe, b"probe").map_err(|e| with_path(e, &probe))?;
+    std::fs::remove_file(&probe).map_err(|e| with_path(e, &probe))
 }
 
 /// Writes a file atomically (temporary file in the same directory, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir)?;
-    let mut tmp = tempfile_in(dir, path)?;
+    std::fs::create_dir_all(dir).map_err(|e| with_path(e, dir))?;
+    let (tmp, mut file) = tempfile_in(dir, path).map_err(|e| with_path(e, dir))?;
     use std::io::Write;
-    tmp.1.write_all(bytes)?;
-    tmp.1.sync_all()?;
-    std::fs::rename(&tmp.0, path)
+    let written = file
+        .write_all(bytes)
+        .and_then(|_| file.sync_all())
+        .and_then(|_| std::fs::rename(&tmp, path));
+    if let Err(e) = written {
+        // a full or read-only disk leaves no temporary file behind
+        let _ = std::fs::remove_file(&tmp);
+        return Err(with_path(e, path));
+    }
+    Ok(())
 }
 
 fn tempfile_in(dir: &Path, path: &Path) -> std::io::Result<(PathBuf, std::fs::File)> {

@@ -408,8 +408,8 @@ fn write_plots(
             dashed: true,
         });
     }
-    std::fs::write(
-        dir.path("discharge_rate.svg"),
+    dir.write(
+        "discharge_rate.svg",
         svg::line_chart(
             &format!("{}: discharge rate ({backend}: {model})", case.name),
             "t (s)",
@@ -420,8 +420,8 @@ fn write_plots(
     let x = profile.grid.x_centres();
     let vz: Vec<f64> = profile.vel.iter().map(|v| v[2]).collect();
     let vn: Vec<f64> = vz.iter().map(|v| v / v_ref_reduced).collect();
-    std::fs::write(
-        dir.path("outlet_profile.svg"),
+    dir.write(
+        "outlet_profile.svg",
         svg::line_chart(
             &format!(
                 "{}: v_z 2 d above the orifice (Figure 7b) and v_z / v_ref (Figure 7c)",

@@ -131,8 +131,8 @@ pub(crate) fn write_discharge_files(dir: &AtomicDir, f: &DischargeFiles) -> Resu
     write_discharge_csv(&dir.path("discharge.csv"), f.curve, f.initial_mass)?;
     write_field_csv(&dir.path("midplane_velocity.csv"), f.midplane)?;
     write_field_csv(&dir.path("outlet_profile.csv"), f.profile)?;
-    std::fs::write(
-        dir.path("midplane.vti"),
+    dir.write(
+        "midplane.vti",
         vtk::slab_field_vti_with(f.midplane, f.midplane_extra),
     )?;
     let h5_path = dir.path("fields.h5");
@@ -160,6 +160,33 @@ pub(crate) fn write_discharge_files(dir: &AtomicDir, f: &DischargeFiles) -> Resu
     .map_err(|e| anyhow::anyhow!("writing {}: {e}", h5_path.display()))
 }
 
+/// No result is committed with a non-finite number where a number must be: the fitted
+/// rate, its error, the fit window and the initial solid fraction.
+fn check_finite_result(s: &Summary) -> Result<()> {
+    let f = &s.rate_fit;
+    let checks = [
+        ("discharge_rate", s.discharge_rate.value),
+        (
+            "discharge_rate.stderr",
+            s.discharge_rate.stderr.unwrap_or(0.0),
+        ),
+        ("discharge_rate_si", s.discharge_rate_si.value),
+        ("rate_fit.t_start", f.t_start),
+        ("rate_fit.t_end", f.t_end),
+        ("solid_fraction_initial", s.solid_fraction_initial),
+        ("beverloo", s.beverloo.value),
+    ];
+    if let Some((name, v)) = checks.iter().find(|(_, v)| !v.is_finite()) {
+        anyhow::bail!(
+            "{} ({}): the result's {name} is {v} (not finite), at t = {:.3} sqrt(d/g); no result written. Likely an unstable time step or a non-finite input: check the case with `silo-verify check`",
+            s.case_source,
+            s.backend,
+            f.t_end
+        );
+    }
+    Ok(())
+}
+
 /// The shared tail, part 2: the case as run (`case.toml`), `summary.json`, and the
 /// directory renamed into place.
 pub(crate) fn commit_result(
@@ -167,10 +194,83 @@ pub(crate) fn commit_result(
     case_toml: String,
     summary: &Summary,
 ) -> Result<PathBuf> {
-    std::fs::write(dir.path("case.toml"), case_toml)?;
-    std::fs::write(
-        dir.path("summary.json"),
-        serde_json::to_string_pretty(summary)?,
-    )?;
+    check_finite_result(summary)?;
+    dir.write("case.toml", case_toml)?;
+    dir.write("summary.json", serde_json::to_string_pretty(summary)?)?;
     dir.commit().context("committing the result directory")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::summary::{ContinuumSummary, SceneSummary};
+    use super::*;
+
+    fn summary(rate: f64) -> Summary {
+        Summary {
+            case: "c".into(),
+            description: String::new(),
+            backend: "native-dem".into(),
+            program_version: String::new(),
+            case_hash: String::new(),
+            case_source: "cases/c.toml".into(),
+            command: String::new(),
+            discharge_rate: Quantity::with_stderr(rate, 0.1, "particles/sqrt(d/g)"),
+            discharge_rate_si: Quantity::with_stderr(rate, 0.1, "g/s"),
+            beverloo: Quantity::exact(1.0, "particles/sqrt(d/g)"),
+            beverloo_si: Quantity::exact(1.0, "g/s"),
+            rate_fit: Default::default(),
+            solid_fraction_initial: 0.6,
+            discharge_time: 1.0,
+            discharged_fraction: 0.5,
+            steps: 1,
+            threads: 1,
+            wall_seconds: 1.0,
+            warnings: Vec::new(),
+            pooled_runs: Vec::new(),
+            scene: SceneSummary::Continuum(ContinuumSummary::default()),
+        }
+    }
+
+    #[test]
+    fn a_non_finite_rate_commits_nothing() {
+        let out = tempfile::tempdir().unwrap();
+        let target = out.path().join("c").join("native-dem");
+        let dir = AtomicDir::create(&target).unwrap();
+        let e = commit_result(dir, String::new(), &summary(f64::NAN)).unwrap_err();
+        assert!(format!("{e}").contains("discharge_rate is NaN"), "{e}");
+        assert!(!target.exists());
+        let dir = AtomicDir::create(&target).unwrap();
+        commit_result(dir, String::new(), &summary(2.0)).unwrap();
+        assert!(target.join("summary.json").is_file());
+    }
+
+    #[test]
+    fn a_second_lock_on_one_result_directory_fails_at_once() {
+        let out = tempfile::tempdir().unwrap();
+        let target = out.path().join("c").join("native-dem");
+        let first = crate::output::ResultLock::acquire(&target).unwrap();
+        let e = crate::output::ResultLock::acquire(&target)
+            .err()
+            .expect("second lock must fail");
+        assert!(e.to_string().contains("another silo-verify run"), "{e}");
+        drop(first);
+        crate::output::ResultLock::acquire(&target).unwrap();
+    }
+
+    #[test]
+    fn commit_replaces_a_previous_result_by_renames() {
+        let out = tempfile::tempdir().unwrap();
+        let target = out.path().join("r");
+        for n in ["a", "b"] {
+            let d = AtomicDir::create(&target).unwrap();
+            d.write(n, n).unwrap();
+            d.commit().unwrap();
+        }
+        assert!(target.join("b").is_file() && !target.join("a").exists());
+        let leftovers: Vec<_> = std::fs::read_dir(out.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(leftovers.len(), 1, "{leftovers:?}");
+    }
 }

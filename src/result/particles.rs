@@ -351,7 +351,7 @@ fn write_snapshots(
             "snapshots/particles_{:04}.vtp",
             (frac * 1000.0).round() as u32
         );
-        std::fs::write(dir.path(&file), vtk::particles_vtp(f))?;
+        dir.write(&file, vtk::particles_vtp(f))?;
         pvd.push((f.time, file.clone()));
         out.push(SnapshotInfo {
             fraction_of_discharge_time: frac,
@@ -359,7 +359,7 @@ fn write_snapshots(
             file,
         });
     }
-    std::fs::write(dir.path("snapshots.pvd"), vtk::pvd(&pvd))?;
+    dir.write("snapshots.pvd", vtk::pvd(&pvd))?;
     Ok(out)
 }
 
@@ -411,8 +411,8 @@ fn write_plots(
             dashed: true,
         });
     }
-    std::fs::write(
-        dir.path("discharge.svg"),
+    dir.write(
+        "discharge.svg",
         svg::line_chart(
             &format!("{}: discharged mass (paper Fig. 2/4/5)", case.name),
             "t / sqrt(d/g)",
@@ -421,8 +421,8 @@ fn write_plots(
         ),
     )?;
     let g = &midplane.grid;
-    std::fs::write(
-        dir.path("midplane_speed.svg"),
+    dir.write(
+        "midplane_speed.svg",
         svg::heat_map(
             &format!(
                 "{}: midplane |v| during steady discharge (paper Fig. 3)",
@@ -438,8 +438,8 @@ fn write_plots(
     )?;
     let px = profile.grid.x_centres();
     let pv: Vec<f64> = profile.vel.iter().map(|v| v[2]).collect();
-    std::fs::write(
-        dir.path("outlet_profile.svg"),
+    dir.write(
+        "outlet_profile.svg",
         svg::line_chart(
             &format!(
                 "{}: v_z at {} d above the orifice (paper Fig. 7b)",
