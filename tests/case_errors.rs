@@ -67,13 +67,19 @@ fn unknown_case_and_missing_base() {
 }
 
 #[test]
-fn large_time_step_warns() {
-    let (_d, p) = case_with(&format!("{BASE}[time]\ndt = 0.01\n"));
+fn large_time_step_warns_and_an_unstable_one_is_refused() {
+    // silo-quick: t_c = 0.0157; 0.004 is a quarter of it (warned), 0.01 is 0.64 t_c
+    let (_d, p) = case_with(&format!("{BASE}[time]\ndt = 0.004\n"));
     let c = load_case(&p).unwrap();
     assert!(
         c.warnings.iter().any(|w| w.contains("t_c/10")),
         "{:?}",
         c.warnings
+    );
+    let (e, p) = err_of(&format!("{BASE}[time]\ndt = 0.01\n"));
+    assert!(
+        e.contains(&p) && e.contains("key `time.dt`") && e.contains("unstable"),
+        "{e}"
     );
 }
 

@@ -313,10 +313,11 @@ fn stall_time() -> f64 {
     20.0
 }
 fn rate_window() -> [f64; 2] {
-    [0.1, 0.6]
+    let w = RateWindow::default();
+    [w.lo, w.hi]
 }
 fn rate_blocks() -> usize {
-    8
+    RateWindow::default().blocks
 }
 fn circle() -> OrificeShape {
     OrificeShape::Circle

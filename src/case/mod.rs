@@ -39,10 +39,10 @@ pub enum CaseError {
         fix: String,
     },
     #[error(
-        "no case or suite named `{0}` (not a file, not in ./cases, not built in); `silo-verify list` shows the known ones"
+        "no case or suite named `{0}` (not a file, not in ./cases, not built in); fix: name a case file or one that `silo-verify list` shows"
     )]
     NotFound(String),
-    #[error("{file}: cannot read: {source}")]
+    #[error("{file}: cannot read: {source}; fix: check the path and its permissions")]
     Io {
         file: String,
         source: std::io::Error,

@@ -299,10 +299,11 @@ fn sample_interval() -> f64 {
     0.01
 }
 fn rate_window() -> [f64; 2] {
-    [0.1, 0.6]
+    let w = RateWindow::default();
+    [w.lo, w.hi]
 }
 fn blocks() -> usize {
-    8
+    RateWindow::default().blocks
 }
 
 /// A validated two-fluid case, resolved into solver inputs.

@@ -11,7 +11,7 @@ use crate::analysis::fields::{CellSample, SlabGrid, SlabSums, sample_cell_scalar
 use crate::case::TfmCase;
 use crate::options::RunOptions;
 use crate::output::{AtomicDir, svg};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use std::path::PathBuf;
 
 /// Names of the stress fields written on the midplane grid: the stress tensor and the
@@ -333,7 +333,8 @@ fn continuum_summary(
 
 /// Figure 7a: the discharge rate against time, from the cumulative curve over 0.02 s.
 fn write_rate_series(dir: &AtomicDir, curve: &DischargeCurve, m_p: f64, t_unit: f64) -> Result<()> {
-    let mut w = csv::Writer::from_path(dir.path("discharge_rate.csv"))?;
+    let mut w = csv::Writer::from_path(dir.path("discharge_rate.csv"))
+        .with_context(|| format!("writing {}", dir.path("discharge_rate.csv").display()))?;
     w.write_record(["time_s", "rate_g_s"])?;
     for (t, r) in rate_series(curve, m_p, t_unit) {
         w.write_record([t.to_string(), r.to_string()])?;
@@ -360,7 +361,8 @@ fn write_stress_csv(
     f: &crate::analysis::fields::SlabField,
     stress: &[Vec<f64>],
 ) -> Result<()> {
-    let mut w = csv::Writer::from_path(dir.path("midplane_stress.csv"))?;
+    let mut w = csv::Writer::from_path(dir.path("midplane_stress.csv"))
+        .with_context(|| format!("writing {}", dir.path("midplane_stress.csv").display()))?;
     let mut head = vec!["x_d", "z_d"];
     head.extend(STRESS_FIELDS);
     w.write_record(&head)?;

@@ -59,7 +59,8 @@ pub(crate) fn add_sums(acc: &mut SlabSums, s: &SlabSums) {
 }
 
 pub(crate) fn write_discharge_csv(path: &Path, curve: &DischargeCurve, m0: f64) -> Result<()> {
-    let mut w = csv::Writer::from_path(path)?;
+    let mut w =
+        csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
     // one row per removal event (native: one particle; LIGGGHTS: one thermo interval)
     w.write_record([
         "time_sqrt_d_g",
@@ -75,7 +76,8 @@ pub(crate) fn write_discharge_csv(path: &Path, curve: &DischargeCurve, m0: f64) 
 }
 
 pub(crate) fn write_field_csv(path: &Path, f: &SlabField) -> Result<()> {
-    let mut w = csv::Writer::from_path(path)?;
+    let mut w =
+        csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
     w.write_record(["x_d", "z_d", "vx", "vy", "vz", "speed", "solid_fraction"])?;
     let (xs, zs, sp) = (f.grid.x_centres(), f.grid.z_centres(), f.speed());
     for (k, z) in zs.iter().enumerate() {

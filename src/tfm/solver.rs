@@ -622,6 +622,73 @@ impl<F: FrictionalModel> Solver<F> {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// A step's volume fractions are finite, non-negative and below `numerics.nu_reject`;
+    /// else the first offending cell.
+    fn check_volume_fraction(&self, nu_new: &[f64]) -> Result<(), (usize, String)> {
+        let n = self.grid.cells();
+        for c in 0..n {
+            let v = nu_new[c];
+            if !v.is_finite() {
+                return Err((c, "NaN volume fraction".into()));
+            }
+            if v < -1e-12 {
+                return Err((c, format!("negative volume fraction {v:.3e}")));
+            }
+            if v > self.numerics.nu_reject {
+                return Err((
+                    c,
+                    format!("volume fraction {v:.4} above numerics.nu_reject"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// No cell loses more than its content in one step (outflow Courant number ≤ 1).
+    fn check_outflow_courant(&self, vel: &[Vec<f64>; 3], dt: f64) -> Result<(), (usize, String)> {
+        let g = &self.grid;
+        let n = g.cells();
+        for c in 0..n {
+            let ijk = g.cell_ijk(c);
+            let vol = g.volume(ijk);
+            let mut out = 0.0;
+            for a in 0..3 {
+                let area = g.face_area(a, ijk[2]);
+                out += (-vel[a][g.face(a, ijk)]).max(0.0) * area;
+                out += vel[a][g.face(a, add(ijk, a))].max(0.0) * area;
+            }
+            if out * dt / vol > 1.0 {
+                return Err((c, "outflow Courant number above 1".into()));
+            }
+        }
+        Ok(())
+    }
+
+    /// The mass that left through the bottom and crossed the plate's orifice in this
+    /// step, kg (the same upwind ν^n as the continuity update).
+    fn add_boundary_mass_fluxes(&self, st: &mut State, nu_n: &[f64], dt: f64) {
+        let g = &self.grid;
+        let rho = self.physics.material.rho_s;
+        for j in 0..g.n[1] {
+            for i in 0..g.n[0] {
+                let area = g.dx * g.dy;
+                let w0 = st.vel[2][g.face(2, [i, j, 0])];
+                if w0 < 0.0 {
+                    st.mass_out += rho * dt * nu_n[g.cell([i, j, 0])] * (-w0) * area;
+                }
+                if let Some(p) = g.plate {
+                    let w = st.vel[2][g.face(2, [i, j, p])];
+                    let up = if w < 0.0 {
+                        nu_n[g.cell([i, j, p])]
+                    } else {
+                        nu_n[g.cell([i, j, p - 1])]
+                    };
+                    st.mass_through_orifice -= rho * dt * up * w * area;
+                }
+            }
+        }
+    }
+
     /// One step of size dt from the current state; Err((cell, quantity)) rejects it.
     fn try_step(&mut self, dt: f64) -> Result<State, (usize, String)> {
         let g = self.grid.clone();
@@ -703,22 +770,7 @@ impl<F: FrictionalModel> Solver<F> {
             }
             nu_prev_outer = Some(nu_new.clone());
         }
-        // validity
-        for c in 0..n {
-            let v = nu_new[c];
-            if !v.is_finite() {
-                return Err((c, "NaN volume fraction".into()));
-            }
-            if v < -1e-12 {
-                return Err((c, format!("negative volume fraction {v:.3e}")));
-            }
-            if v > self.numerics.nu_reject {
-                return Err((
-                    c,
-                    format!("volume fraction {v:.4} above numerics.nu_reject"),
-                ));
-            }
-        }
+        self.check_volume_fraction(&nu_new)?;
         if !converged && inner_ok && last_change < self.numerics.outer_accept {
             // mass and pressure are consistent (inner Newton converged); the momentum
             // coupling is within outer_accept: accepted and counted
@@ -732,20 +784,7 @@ impl<F: FrictionalModel> Solver<F> {
             return Err((c, "outer iterations did not converge".into()));
         }
         // outflow CFL check on the accepted velocities (upwind positivity)
-        for c in 0..n {
-            let ijk = g.cell_ijk(c);
-            let vol = g.volume(ijk);
-            let mut out = 0.0;
-            for a in 0..3 {
-                let area = g.face_area(a, ijk[2]);
-                out += (-vel[a][g.face(a, ijk)]).max(0.0) * area;
-                out += vel[a][g.face(a, add(ijk, a))].max(0.0) * area;
-            }
-            if out * dt / vol > 1.0 {
-                return Err((c, "outflow Courant number above 1".into()));
-            }
-        }
-        let rho = self.physics.material.rho_s;
+        self.check_outflow_courant(&vel, dt)?;
         let mut st = State {
             time: self.state.time + dt,
             nu: nu_new,
@@ -754,25 +793,7 @@ impl<F: FrictionalModel> Solver<F> {
             mass_through_orifice: self.state.mass_through_orifice,
             mass_out: self.state.mass_out,
         };
-        // mass fluxes of this step (same upwind ν^n as the continuity update)
-        for j in 0..g.n[1] {
-            for i in 0..g.n[0] {
-                let area = g.dx * g.dy;
-                let w0 = st.vel[2][g.face(2, [i, j, 0])];
-                if w0 < 0.0 {
-                    st.mass_out += rho * dt * nu_n[g.cell([i, j, 0])] * (-w0) * area;
-                }
-                if let Some(p) = g.plate {
-                    let w = st.vel[2][g.face(2, [i, j, p])];
-                    let up = if w < 0.0 {
-                        nu_n[g.cell([i, j, p])]
-                    } else {
-                        nu_n[g.cell([i, j, p - 1])]
-                    };
-                    st.mass_through_orifice -= rho * dt * up * w * area;
-                }
-            }
-        }
+        self.add_boundary_mass_fluxes(&mut st, &nu_n, dt);
         self.granular_temperature(&mut st, dt)
             .map_err(|c| (c, "NaN granular temperature".to_string()))?;
         Ok(st)
