@@ -590,7 +590,32 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
     )?;
     let contact = resolve_contact(&file, f)?;
     let mut warnings = Vec::new();
-    let tc = contact.collision_time;
+    let dt = resolve_time_step(&file, f, contact.collision_time, &mut warnings)?;
+    validate_reporting(&file, f)?;
+    match file.scene {
+        Scene::Silo => validate_silo(&file, f, &p)?,
+        Scene::Particles => validate_particles_scene(&file, f, src)?,
+    }
+    Ok(Case {
+        name,
+        source: src.label.clone(),
+        hash,
+        contact,
+        dt,
+        warnings,
+        dir: src.dir.clone(),
+        file,
+    })
+}
+
+/// The time step, sqrt(d/g): `time.dt` or `time.dt_over_tc` × t_c, refused where the
+/// collision time is absurd or the step unstable, warned above t_c/10.
+fn resolve_time_step(
+    file: &CaseFile,
+    f: &str,
+    tc: f64,
+    warnings: &mut Vec<String>,
+) -> Result<f64, CaseError> {
     // A collision longer than half the free-fall time over a diameter means spheres soft
     // enough to sink into each other under their own weight; one below 1e-7 needs more
     // than 10^8 steps per unit time.
@@ -604,7 +629,7 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
             "give a stiffness between about 1e2 and 1e12 m g/d (the paper: 2e5), or Hertz-Mindlin moduli of the same order",
         ));
     }
-    let dt = match file.time.dt {
+    Ok(match file.time.dt {
         Some(dt) => {
             positive(f, "time.dt", dt, "time step, sqrt(d/g)")?;
             if dt >= tc / 2.0 {
@@ -643,7 +668,12 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
             }
             file.time.dt_over_tc * tc
         }
-    };
+    })
+}
+
+/// `[beverloo]`, `[physical]`, `[output]` and `[gate]`: what the result and its report
+/// need.
+fn validate_reporting(file: &CaseFile, f: &str) -> Result<(), CaseError> {
     positive(
         f,
         "beverloo.c",
@@ -705,60 +735,52 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
             "fraction of the discharge time",
         )?;
     }
-    match file.scene {
-        Scene::Silo => validate_silo(&file, f, &p)?,
-        Scene::Particles => {
-            let e = file.particles.as_ref().ok_or_else(|| {
-                invalid(
-                    f,
-                    "particles",
-                    "scene = \"particles\" needs a [particles] table",
-                    "add [particles] with file, duration, domain_lo, domain_hi",
-                )
-            })?;
-            positive(
+    Ok(())
+}
+
+/// `scene = "particles"`: its table, a positive duration and trajectory interval, an
+/// existing particle file, a non-empty box, non-zero plane normals.
+fn validate_particles_scene(file: &CaseFile, f: &str, src: &Source) -> Result<(), CaseError> {
+    let e = file.particles.as_ref().ok_or_else(|| {
+        invalid(
+            f,
+            "particles",
+            "scene = \"particles\" needs a [particles] table",
+            "add [particles] with file, duration, domain_lo, domain_hi",
+        )
+    })?;
+    positive(
+        f,
+        "particles.duration",
+        e.duration,
+        "simulated time, sqrt(d/g)",
+    )?;
+    if let Some(t) = e.trajectory_interval {
+        positive(f, "particles.trajectory_interval", t, "sqrt(d/g)")?;
+    }
+    check_particle_file(f, &src.dir.join(&e.file))?;
+    for ax in 0..3 {
+        if e.domain_hi[ax] <= e.domain_lo[ax] {
+            return Err(invalid(
                 f,
-                "particles.duration",
-                e.duration,
-                "simulated time, sqrt(d/g)",
-            )?;
-            if let Some(t) = e.trajectory_interval {
-                positive(f, "particles.trajectory_interval", t, "sqrt(d/g)")?;
-            }
-            check_particle_file(f, &src.dir.join(&e.file))?;
-            for ax in 0..3 {
-                if e.domain_hi[ax] <= e.domain_lo[ax] {
-                    return Err(invalid(
-                        f,
-                        "particles.domain_hi",
-                        "must exceed domain_lo on every axis",
-                        "make the box non-empty",
-                    ));
-                }
-            }
-            for (k, pl) in e.planes.iter().enumerate() {
-                let n = pl.normal;
-                if (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() < 1e-12 {
-                    return Err(invalid(
-                        f,
-                        &format!("particles.planes[{k}].normal"),
-                        "is zero",
-                        "give a normal pointing into the domain",
-                    ));
-                }
-            }
+                "particles.domain_hi",
+                "must exceed domain_lo on every axis",
+                "make the box non-empty",
+            ));
         }
     }
-    Ok(Case {
-        name,
-        source: src.label.clone(),
-        hash,
-        contact,
-        dt,
-        warnings,
-        dir: src.dir.clone(),
-        file,
-    })
+    for (k, pl) in e.planes.iter().enumerate() {
+        let n = pl.normal;
+        if (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() < 1e-12 {
+            return Err(invalid(
+                f,
+                &format!("particles.planes[{k}].normal"),
+                "is zero",
+                "give a normal pointing into the domain",
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Most particles a case may ask for (memory and time beyond reason on this tool's
