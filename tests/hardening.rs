@@ -541,3 +541,44 @@ fn issue_11_11_an_unwritable_output_folder_is_found_before_computing() {
     assert!(err.contains("not-a-dir"), "the error names the path: {err}");
     assert!(t0.elapsed() < Duration::from_secs(10), "it computed first");
 }
+
+#[test]
+fn issue_11_8_sigterm_of_a_native_run_ends_it_at_once_with_no_result() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        "tests/data/two-spheres.csv",
+        dir.path().join("two-spheres.csv"),
+    )
+    .unwrap();
+    let text = std::fs::read_to_string("tests/data/periodic-collision.toml")
+        .unwrap()
+        .replace("duration = 1.0", "duration = 1000.0");
+    std::fs::write(dir.path().join("long.toml"), text).unwrap();
+    let mut child = Command::new(BIN)
+        .args(["run", "long.toml", "--quiet"])
+        .current_dir(dir.path())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    // SAFETY: signals the child this test started.
+    unsafe {
+        libc::kill(child.id() as i32, 15);
+    }
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break st;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "SIGTERM did not end the run"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(!status.success());
+    assert!(
+        !dir.path()
+            .join("runs/long/native-dem/summary.json")
+            .exists()
+    );
+}

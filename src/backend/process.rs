@@ -3,9 +3,10 @@
 //!
 //! Each tool runs in a process group of its own (`mpirun` and its ranks included), with
 //! `PR_SET_PDEATHSIG` so that it dies with silo-verify even when silo-verify is killed
-//! with SIGKILL. A timeout, an error, SIGINT or SIGTERM of silo-verify, or dropping the
-//! [`Running`] handle terminates the whole group (SIGTERM, then SIGKILL after a grace
-//! period) and reaps it: no reference process outlives the run that started it.
+//! with SIGKILL. A timeout, an error, SIGINT or SIGTERM of silo-verify while the tool
+//! runs, or dropping the [`Running`] handle terminates the whole group (SIGTERM, then
+//! SIGKILL after a grace period) and reaps it: no reference process outlives the run that
+//! started it. Outside a supervised tool the signals keep their default action.
 
 use anyhow::{Context, Result, bail};
 use std::os::unix::process::CommandExt;
@@ -28,29 +29,57 @@ pub(crate) fn is_root() -> bool {
     unsafe { libc::geteuid() == 0 }
 }
 
-/// Set by SIGINT or SIGTERM once [`watch_signals`] has run: supervised tools are then
-/// stopped and the run fails with "interrupted".
-fn interrupted_flag() -> &'static Arc<AtomicBool> {
-    static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
-    FLAG.get_or_init(|| {
-        let flag = Arc::new(AtomicBool::new(false));
+/// The SIGINT/SIGTERM state: `interrupted` is set by either signal; while no tool is
+/// supervised (`idle`), the signal's default action runs (the process ends, as a native run
+/// should); while one is, the supervisor sees `interrupted`, stops the tool's group and fails
+/// the run. A second signal while the first is handled exits at once (status 130).
+struct Signals {
+    interrupted: Arc<AtomicBool>,
+    idle: Arc<AtomicBool>,
+}
+
+fn signals() -> &'static Signals {
+    static S: std::sync::OnceLock<Signals> = std::sync::OnceLock::new();
+    S.get_or_init(|| {
+        let s = Signals {
+            interrupted: Arc::new(AtomicBool::new(false)),
+            idle: Arc::new(AtomicBool::new(true)),
+        };
         for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            // A second signal while the first is handled ends the process at once.
-            let _ = signal_hook::flag::register_conditional_shutdown(sig, 130, flag.clone());
-            let _ = signal_hook::flag::register(sig, flag.clone());
+            let _ = signal_hook::flag::register_conditional_default(sig, s.idle.clone());
+            let _ =
+                signal_hook::flag::register_conditional_shutdown(sig, 130, s.interrupted.clone());
+            let _ = signal_hook::flag::register(sig, s.interrupted.clone());
         }
-        flag
+        s
     })
 }
 
 /// Installs the SIGINT/SIGTERM handlers (idempotent). Called before a tool is spawned.
 pub fn watch_signals() {
-    let _ = interrupted_flag();
+    let _ = signals();
 }
 
-/// True once SIGINT or SIGTERM arrived.
+/// True once SIGINT or SIGTERM arrived while a tool was supervised.
 pub fn interrupted() -> bool {
-    interrupted_flag().load(Ordering::SeqCst)
+    signals().interrupted.load(Ordering::SeqCst)
+}
+
+/// Marks a tool as supervised for its lifetime (signals then stop the tool, not the
+/// process at once).
+struct Supervising;
+
+impl Supervising {
+    fn start() -> Supervising {
+        signals().idle.store(false, Ordering::SeqCst);
+        Supervising
+    }
+}
+
+impl Drop for Supervising {
+    fn drop(&mut self) {
+        signals().idle.store(true, Ordering::SeqCst);
+    }
 }
 
 /// A spawned tool: its process group is terminated when this is dropped.
@@ -122,6 +151,7 @@ impl Running {
         every: Duration,
         mut on_tick: impl FnMut() -> Result<Tick>,
     ) -> Result<Ended> {
+        let _supervising = Supervising::start();
         loop {
             if let Some(st) = self.child.try_wait()? {
                 self.done = true;
