@@ -47,6 +47,7 @@ fn both(dir: &std::path::Path, toml: &str, csv: &str, which: u32) -> ([f64; 3], 
             radius: p.radius,
             mass: p.mass,
             time: 0.0,
+            contacts: None,
         }
     };
     let e = case.file.particles.as_ref().unwrap();

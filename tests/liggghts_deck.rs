@@ -48,6 +48,7 @@ fn two_particles(z: [f64; 2]) -> ParticleFrame {
         radius: vec![0.5; 2],
         mass: vec![1.0; 2],
         time: 0.0,
+        contacts: None,
     }
 }
 

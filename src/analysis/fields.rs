@@ -54,6 +54,10 @@ impl SlabGrid {
             .map(|k| self.z0 + (k as f64 + 0.5) * self.dz)
             .collect()
     }
+    /// The bin holding the point (x, y, z), row-major (`k nx + i`), if any.
+    pub fn bin_of(&self, x: f64, y: f64, z: f64) -> Option<usize> {
+        self.bin(x, y, z)
+    }
     fn bin(&self, x: f64, y: f64, z: f64) -> Option<usize> {
         if y < self.y_lo || y >= self.y_hi {
             return None;
@@ -255,6 +259,7 @@ mod tests {
             omega: vec![V3::zeros(); 3],
             radius: vec![0.5; 3],
             mass: vec![1.0, 3.0, 1.0],
+            contacts: None,
         };
         s.accumulate(&f);
         let fld = s.field();

@@ -6,6 +6,7 @@
 pub mod compare;
 pub mod discharge;
 pub mod fields;
+pub mod particle_stress;
 pub mod stress;
 
 /// 3-vector in reduced units (the same type as `dem::V3`).
@@ -22,6 +23,9 @@ pub struct ParticleFrame {
     pub omega: Vec<V3>,
     pub radius: Vec<f64>,
     pub mass: Vec<f64>,
+    /// The contacts of the frame, for the stress field; None where the backend reported
+    /// none (snapshots, backends without contact output).
+    pub contacts: Option<Vec<particle_stress::Contact>>,
 }
 
 impl ParticleFrame {

@@ -351,7 +351,9 @@ pub fn discharge<M: ContactModel>(
             last_removal_time = sys.time;
         }
         if sys.steps % steps_per_sample == 0 {
-            (hooks.on_sample)(&ParticleFrame::from(&sys));
+            let mut frame = ParticleFrame::from(&sys);
+            frame.contacts = Some(sys.contacts());
+            (hooks.on_sample)(&frame);
         }
         if sys.steps % steps_per_snapshot == 0 {
             (hooks.on_snapshot)(&ParticleFrame::from(&sys));

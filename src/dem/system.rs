@@ -250,6 +250,10 @@ pub struct System<M: ContactModel> {
     pub rebuilds: u64,
     pub removed: Vec<RemovalEvent>,
     wall_hist: Vec<V3>,
+    /// Force of each (particle, wall) slot at the last force evaluation, m g, for the walls
+    /// within reach (`wall_near`; zero where not in contact): the wall contacts of the
+    /// stress virial.
+    wall_force: Vec<V3>,
     /// Per particle, bit k set when wall k is within `radius + skin` at the last rebuild
     /// (no other wall can be reached before the next rebuild).
     wall_near: Vec<u32>,
@@ -325,6 +329,7 @@ impl<M: ContactModel> System<M> {
             rebuilds: 0,
             removed: Vec::new(),
             wall_hist: vec![V3::zeros(); n * nw.max(1)],
+            wall_force: Vec::new(),
             wall_near: Vec::new(),
             nl: NeighborList::default(),
             grid,
@@ -610,19 +615,30 @@ impl<M: ContactModel> System<M> {
         let nl = &self.nl;
         let wall_hist = &mut self.wall_hist;
         let wall_near = &self.wall_near;
+        // only the slots of near walls are written (and read by `contacts`)
+        if self.wall_force.len() != wall_hist.len() {
+            self.wall_force.resize(wall_hist.len(), V3::zeros());
+        }
+        let wall_force = &mut self.wall_force;
         let (force, torque) = (&mut p.force, &mut p.torque);
         force
             .par_iter_mut()
             .zip(torque.par_iter_mut())
             .zip(wall_hist.par_chunks_mut(stride))
+            .zip(wall_force.par_chunks_mut(stride))
             .enumerate()
             .with_min_len(256)
-            .for_each(|(i, ((f, t), wh))| {
+            .for_each(|(i, (((f, t), wh), wf))| {
                 let a = radius[i];
                 let mut fi = gravity * mass[i];
                 let mut ti = V3::zeros();
                 let near = wall_near[i];
-                for (k, (w, u)) in walls.iter().zip(wh.iter_mut()).enumerate() {
+                for (k, ((w, u), wfk)) in walls
+                    .iter()
+                    .zip(wh.iter_mut())
+                    .zip(wf.iter_mut())
+                    .enumerate()
+                {
                     if near & (1 << k) == 0 {
                         continue;
                     }
@@ -639,10 +655,14 @@ impl<M: ContactModel> System<M> {
                                 spin_sum: if rotation { omega[i] * a } else { V3::zeros() },
                             };
                             let cf = contact_force(&wall_models[w.model], w.friction, &k, u, dt);
+                            *wfk = cf.total;
                             fi += cf.total;
                             ti -= c.n.cross(&cf.tangential) * a;
                         }
-                        None => *u = V3::zeros(),
+                        None => {
+                            *u = V3::zeros();
+                            *wfk = V3::zeros();
+                        }
                     }
                 }
                 for k in nl.row_start[i]..nl.row_start[i + 1] {
@@ -769,6 +789,52 @@ impl NeighborList {
 }
 
 impl<M: ContactModel> System<M> {
+    /// Every contact at the last force evaluation, for the stress virial
+    /// (`analysis::particle_stress`): pairs with the branch split at the contact point by
+    /// the radii, walls with the contact point on the wall. Indices are the current
+    /// particle order (that of `ParticleFrame::from(self)`).
+    pub fn contacts(&self) -> Vec<crate::analysis::particle_stress::Contact> {
+        use crate::analysis::particle_stress::Contact;
+        let p = &self.particles;
+        let nl = &self.nl;
+        let mut out = Vec::new();
+        for (k, st) in nl.state.iter().enumerate() {
+            if st.force == V3::zeros() {
+                continue;
+            }
+            let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
+            let r_ij = self.config.domain.min_image(p.pos[i] - p.pos[j]);
+            let s = p.radius[i] + p.radius[j];
+            out.push(Contact {
+                i: i as u32,
+                j: Some(j as u32),
+                branch_i: -r_ij * (p.radius[i] / s),
+                branch_j: r_ij * (p.radius[j] / s),
+                force_on_i: st.force,
+            });
+        }
+        let stride = self.walls.len().max(1);
+        for (slot, f) in self.wall_force.iter().enumerate() {
+            if *f == V3::zeros() {
+                continue;
+            }
+            let (i, k) = (slot / stride, slot % stride);
+            if self.wall_near[i] & (1 << k) == 0 {
+                continue;
+            }
+            if let Some(c) = self.walls[k].shape.contact(&p.pos[i], p.radius[i]) {
+                out.push(Contact {
+                    i: i as u32,
+                    j: None,
+                    branch_i: -c.r,
+                    branch_j: V3::zeros(),
+                    force_on_i: *f,
+                });
+            }
+        }
+        out
+    }
+
     /// An error when the translational kinetic energy is not finite (a NaN or an overflow
     /// anywhere in the velocities: the signature of an unstable step).
     pub fn check_finite(&self) -> Result<(), SystemError> {
@@ -795,6 +861,7 @@ impl From<&Particles> for crate::analysis::ParticleFrame {
             omega: p.omega.clone(),
             radius: p.radius.clone(),
             mass: p.mass.clone(),
+            contacts: None,
         }
     }
 }

@@ -9,6 +9,9 @@ use super::{
 use crate::analysis::ParticleFrame;
 use crate::analysis::discharge::{DischargeCurve, RateFit, beverloo_rate, fit_discharge_rate};
 use crate::analysis::fields::{SlabField, SlabGrid, SlabSums, box_solid_fraction};
+use crate::analysis::particle_stress::{
+    StressAverage, StressFrame, average_stress, bin_stress, pressure,
+};
 use crate::case::{Case, silo_specs};
 use crate::dem::Particles;
 use crate::dem::silo::{self, SiloSpec};
@@ -23,6 +26,10 @@ struct Si {
     mass_g: f64,
     /// sqrt(d/g), s.
     time_s: f64,
+    /// d, m.
+    d_m: f64,
+    /// g, m/s².
+    g: f64,
 }
 
 impl Si {
@@ -33,7 +40,18 @@ impl Si {
         Si {
             mass_g: p.density_g_cm3 * std::f64::consts::PI / 6.0 * d_cm.powi(3),
             time_s: (d_m / p.g_m_s2).sqrt(),
+            d_m,
+            g: p.g_m_s2,
         }
+    }
+    /// Reduced stress (reduced mass g / d², the reference particle of reduced mass `m_ref`)
+    /// -> Pa.
+    fn stress_pa(&self, s: f64, m_ref: f64) -> f64 {
+        s * (self.mass_g * 1e-3 / m_ref) * self.g / (self.d_m * self.d_m)
+    }
+    /// Reduced granular temperature (g d) -> m²/s².
+    fn theta_si(&self, t: f64) -> f64 {
+        t * self.g * self.d_m
     }
     /// (reduced mass rate, in reference-particle masses per sqrt(d/g)) -> g/s.
     fn rate(&self, r: f64) -> f64 {
@@ -46,6 +64,8 @@ struct Sample {
     time: f64,
     midplane: SlabSums,
     profile: SlabSums,
+    /// The midplane stress of the frame, where the backend reported its contacts.
+    stress: Option<StressFrame>,
 }
 /// Observables sampled during a discharge: the same code for every particle backend.
 pub struct SiloObservables {
@@ -97,11 +117,24 @@ impl SiloObservables {
         midplane.accumulate(f);
         let mut profile = SlabSums::new(self.pgrid);
         profile.accumulate(f);
+        let stress = f.contacts.as_ref().map(|c| bin_stress(self.grid, f, c));
         self.samples.push(Sample {
             time: f.time,
             midplane,
             profile,
+            stress,
         });
+    }
+    /// The midplane stress averaged over the samples in the rate window (None when the
+    /// backend reported no contacts), with `blocks` batches for its standard errors.
+    pub fn average_stress(&self, fit: &RateFit, blocks: usize) -> Option<StressAverage> {
+        let frames: Vec<&StressFrame> = self
+            .samples
+            .iter()
+            .filter(|s| s.time >= fit.t_start && s.time <= fit.t_end)
+            .filter_map(|s| s.stress.as_ref())
+            .collect();
+        (!frames.is_empty()).then(|| average_stress(&frames, self.grid.nx * self.grid.nz, blocks))
     }
     /// The midplane field and outlet profile averaged over the samples in the rate window.
     pub fn average(&self, fit: &RateFit) -> (SlabField, SlabField) {
@@ -187,6 +220,11 @@ pub fn write_silo_result(
         anyhow::anyhow!("{} ({}): {e}{arrested}", case.source, run.backend)
     })?;
     let (midplane, profile) = run.observables.average(&fit);
+    let si = Si::of(case);
+    let stress = run
+        .observables
+        .average_stress(&fit, rule.blocks)
+        .map(|a| MidplaneStress::in_si(&a, &si, m_ref));
     let discharge_time = match run.end_reason {
         silo::EndReason::Stalled => curve.time.last().copied().unwrap_or(run.end_time),
         _ => run.end_time,
@@ -207,8 +245,8 @@ pub fn write_silo_result(
             initial_mass,
             midplane: &midplane,
             profile: &profile,
-            midplane_extra: &[],
-            extra_unit: "",
+            midplane_extra: &stress.as_ref().map(|s| s.columns()).unwrap_or_default(),
+            extra_unit: "Pa (theta: m2/s2, coordination: 1)",
             attrs: [
                 ("case", case.name.clone()),
                 ("backend", run.backend.into()),
@@ -216,6 +254,9 @@ pub fn write_silo_result(
             ],
         },
     )?;
+    if let Some(st) = &stress {
+        st.write_csv(&dir, &midplane)?;
+    }
     let snapshots = write_snapshots(
         &dir,
         &run.observables.snapshots,
@@ -240,7 +281,6 @@ pub fn write_silo_result(
                 .with_context(|| format!("keeping {}", f.display()))?;
         }
     }
-    let si = Si::of(case);
     let summary = Summary {
         case: case.name.clone(),
         description: case.file.description.clone(),
@@ -277,6 +317,73 @@ pub fn write_silo_result(
         toml::to_string(&case.file).unwrap_or_default(),
         &summary,
     )
+}
+
+/// The DEM midplane stress in SI units, in the column order of `midplane_stress.csv`.
+struct MidplaneStress {
+    /// σ_xx, σ_yy, σ_zz, σ_xy, σ_xz, σ_yz, pressure (Pa), Θ (m²/s²), coordination, then
+    /// the six standard errors (Pa), one value per bin.
+    values: Vec<Vec<f64>>,
+}
+
+/// The columns of a DEM `midplane_stress.csv` after x_d, z_d: the continuum backends'
+/// first seven (so `compare` reads both), then what only the DEM has.
+const DEM_STRESS_COLUMNS: [&str; 15] = [
+    "sigma_xx",
+    "sigma_yy",
+    "sigma_zz",
+    "sigma_xy",
+    "sigma_xz",
+    "sigma_yz",
+    "pressure",
+    "theta",
+    "coordination",
+    "sigma_xx_stderr",
+    "sigma_yy_stderr",
+    "sigma_zz_stderr",
+    "sigma_xy_stderr",
+    "sigma_xz_stderr",
+    "sigma_yz_stderr",
+];
+
+impl MidplaneStress {
+    fn in_si(a: &StressAverage, si: &Si, m_ref: f64) -> MidplaneStress {
+        let pa = |v: f64| si.stress_pa(v, m_ref);
+        let mut values: Vec<Vec<f64>> = (0..6)
+            .map(|k| a.sigma.iter().map(|s| pa(s[k])).collect())
+            .collect();
+        values.push(a.sigma.iter().map(|s| pa(pressure(s))).collect());
+        values.push(a.theta.iter().map(|t| si.theta_si(*t)).collect());
+        values.push(a.coordination.clone());
+        values.extend((0..6).map(|k| a.sigma_stderr.iter().map(|s| pa(s[k])).collect()));
+        MidplaneStress { values }
+    }
+    fn columns(&self) -> Vec<(&'static str, &[f64])> {
+        DEM_STRESS_COLUMNS
+            .iter()
+            .zip(&self.values)
+            .map(|(n, v)| (*n, v.as_slice()))
+            .collect()
+    }
+    fn write_csv(&self, dir: &AtomicDir, f: &SlabField) -> Result<()> {
+        let path = dir.path("midplane_stress.csv");
+        let mut w =
+            csv::Writer::from_path(&path).with_context(|| format!("writing {}", path.display()))?;
+        let mut head = vec!["x_d", "z_d"];
+        head.extend(DEM_STRESS_COLUMNS);
+        w.write_record(&head)?;
+        let (xs, zs) = (f.grid.x_centres(), f.grid.z_centres());
+        for (k, z) in zs.iter().enumerate() {
+            for (i, x) in xs.iter().enumerate() {
+                let b = k * f.grid.nx + i;
+                let mut row = vec![x.to_string(), z.to_string()];
+                row.extend(self.values.iter().map(|v| v[b].to_string()));
+                w.write_record(&row)?;
+            }
+        }
+        w.flush()?;
+        Ok(())
+    }
 }
 
 /// Core solid fraction of a packing and its box: 3 d from the side walls and plate, 3 d
