@@ -250,9 +250,10 @@ pub struct System<M: ContactModel> {
     pub rebuilds: u64,
     pub removed: Vec<RemovalEvent>,
     wall_hist: Vec<V3>,
-    /// Force of each (particle, wall) slot at the last force evaluation, m g, for the walls
-    /// within reach (`wall_near`; zero where not in contact): the wall contacts of the
-    /// stress virial.
+    /// Force of each (particle, wall) slot at the last force evaluation, m g, written only
+    /// for slots in contact (`contacts` reads a slot only where the wall touches the particle
+    /// at the current positions, which are those of the last evaluation): the wall contacts
+    /// of the stress virial.
     wall_force: Vec<V3>,
     /// Per particle, bit k set when wall k is within `radius + skin` at the last rebuild
     /// (no other wall can be reached before the next rebuild).
@@ -615,7 +616,7 @@ impl<M: ContactModel> System<M> {
         let nl = &self.nl;
         let wall_hist = &mut self.wall_hist;
         let wall_near = &self.wall_near;
-        // only the slots of near walls are written (and read by `contacts`)
+        // only the slots in contact are written (and read by `contacts`)
         if self.wall_force.len() != wall_hist.len() {
             self.wall_force.resize(wall_hist.len(), V3::zeros());
         }
@@ -659,10 +660,7 @@ impl<M: ContactModel> System<M> {
                             fi += cf.total;
                             ti -= c.n.cross(&cf.tangential) * a;
                         }
-                        None => {
-                            *u = V3::zeros();
-                            *wfk = V3::zeros();
-                        }
+                        None => *u = V3::zeros(),
                     }
                 }
                 for k in nl.row_start[i]..nl.row_start[i + 1] {
