@@ -322,6 +322,16 @@ fn issue_11_7_a_cut_packing_cache_is_refused() {
     assert!(!stale.exists());
 }
 
+/// The periodic two-sphere collision case with its particle file in `dir`, as
+/// `<stem>.toml`, run for `duration` sqrt(d/g) (1.0 takes about 0.04 s).
+fn explicit_case(dir: &Path, stem: &str, duration: f64) {
+    std::fs::copy("tests/data/two-spheres.csv", dir.join("two-spheres.csv")).unwrap();
+    let text = std::fs::read_to_string("tests/data/periodic-collision.toml")
+        .unwrap()
+        .replace("duration = 1.0", &format!("duration = {duration:?}"));
+    std::fs::write(dir.join(format!("{stem}.toml")), text).unwrap();
+}
+
 /// Fake OpenFOAM tools that ignore SIGTERM and record their pid: `blockMesh` hangs.
 fn fake_openfoam(dir: &Path) -> (PathBuf, PathBuf) {
     let bin = dir.join("fakebin");
@@ -444,16 +454,8 @@ fn issue_11_8_sigkill_of_silo_verify_leaves_no_reference_process() {
 #[test]
 fn issue_11_9_two_runs_on_one_output_folder_do_not_race() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::copy(
-        "tests/data/two-spheres.csv",
-        dir.path().join("two-spheres.csv"),
-    )
-    .unwrap();
     // long enough that the two runs overlap (about 2 s)
-    let text = std::fs::read_to_string("tests/data/periodic-collision.toml")
-        .unwrap()
-        .replace("duration = 1.0", "duration = 100.0");
-    std::fs::write(dir.path().join("race.toml"), text).unwrap();
+    explicit_case(dir.path(), "race", 100.0);
     let run = || {
         Command::new(BIN)
             .args(["run", "race.toml", "--quiet", "--force"])
@@ -546,15 +548,7 @@ fn issue_11_11_an_unwritable_output_folder_is_found_before_computing() {
 #[test]
 fn issue_11_8_sigterm_of_a_native_run_ends_it_at_once_with_no_result() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::copy(
-        "tests/data/two-spheres.csv",
-        dir.path().join("two-spheres.csv"),
-    )
-    .unwrap();
-    let text = std::fs::read_to_string("tests/data/periodic-collision.toml")
-        .unwrap()
-        .replace("duration = 1.0", "duration = 1000.0");
-    std::fs::write(dir.path().join("long.toml"), text).unwrap();
+    explicit_case(dir.path(), "long", 1000.0);
     let mut child = Command::new(BIN)
         .args(["run", "long.toml", "--quiet"])
         .current_dir(dir.path())

@@ -126,9 +126,9 @@ pub struct DischargeSection {
     #[serde(default = "stall_time")]
     pub stall_time: f64,
     /// Rate window [lo, hi] as fractions of the initial mass.
-    #[serde(default = "rate_window")]
+    #[serde(default = "super::default_rate_window")]
     pub rate_window: [f64; 2],
-    #[serde(default = "rate_blocks")]
+    #[serde(default = "super::default_rate_blocks")]
     pub rate_blocks: usize,
     /// Interval of analysis frames, sqrt(d/g).
     #[serde(default = "half")]
@@ -311,13 +311,6 @@ fn discharge_max_time() -> f64 {
 }
 fn stall_time() -> f64 {
     20.0
-}
-fn rate_window() -> [f64; 2] {
-    let w = RateWindow::default();
-    [w.lo, w.hi]
-}
-fn rate_blocks() -> usize {
-    RateWindow::default().blocks
 }
 fn circle() -> OrificeShape {
     OrificeShape::Circle
@@ -987,8 +980,8 @@ pub fn default_discharge() -> DischargeSection {
         max_time: discharge_max_time(),
         stop_fraction: 1.0,
         stall_time: stall_time(),
-        rate_window: rate_window(),
-        rate_blocks: rate_blocks(),
+        rate_window: super::default_rate_window(),
+        rate_blocks: super::default_rate_blocks(),
         sample_interval: half(),
     }
 }

@@ -97,6 +97,18 @@ pub struct PaperSection {
     pub source: String,
 }
 
+/// The default rate window of both schemas, fractions of the initial mass
+/// (`analysis::discharge::RateWindow::default`).
+pub(crate) fn default_rate_window() -> [f64; 2] {
+    let w = crate::analysis::discharge::RateWindow::default();
+    [w.lo, w.hi]
+}
+
+/// The default number of batches of the rate's standard error.
+pub(crate) fn default_rate_blocks() -> usize {
+    crate::analysis::discharge::RateWindow::default().blocks
+}
+
 fn bev_c() -> f64 {
     0.58
 }

@@ -211,9 +211,9 @@ pub struct RunSection {
     #[serde(default = "sample_interval")]
     pub sample_interval: f64,
     /// Rate window as fractions of the initial mass, and batches.
-    #[serde(default = "rate_window")]
+    #[serde(default = "super::default_rate_window")]
     pub rate_window: [f64; 2],
-    #[serde(default = "blocks")]
+    #[serde(default = "super::default_rate_blocks")]
     pub rate_blocks: usize,
 }
 
@@ -297,13 +297,6 @@ fn stop_fraction() -> f64 {
 }
 fn sample_interval() -> f64 {
     0.01
-}
-fn rate_window() -> [f64; 2] {
-    let w = RateWindow::default();
-    [w.lo, w.hi]
-}
-fn blocks() -> usize {
-    RateWindow::default().blocks
 }
 
 /// A validated two-fluid case, resolved into solver inputs.
