@@ -45,7 +45,13 @@ impl AtomicDir {
         if had_old {
             std::fs::rename(&self.target, &old).map_err(|e| with_path(e, &self.target))?;
         }
-        std::fs::rename(&self.tmp, &self.target).map_err(|e| with_path(e, &self.target))?;
+        if let Err(e) = std::fs::rename(&self.tmp, &self.target) {
+            // put the previous result back rather than leave none
+            if had_old {
+                let _ = std::fs::rename(&old, &self.target);
+            }
+            return Err(with_path(e, &self.target));
+        }
         if had_old {
             std::fs::remove_dir_all(&old).map_err(|e| with_path(e, &old))?;
         }
