@@ -367,7 +367,8 @@ fn run(
             match run_one(any, b, force, opts, refs) {
                 Ok(Some(summary)) if b.is_native() => rows.push(summary),
                 Ok(_) => {}
-                Err(e) if suite.is_some() => {
+                // an interrupted run (Ctrl-C while a reference tool ran) ends the suite
+                Err(e) if suite.is_some() && !silo_verify::backend::process::interrupted() => {
                     eprintln!("error: {e:#}");
                     failures.push(report::SuiteFailure::new(any.name(), Some(b), &e));
                 }
