@@ -207,20 +207,15 @@ fn run_options(out: &Path, threads: Option<usize>, quiet: bool, command: String)
     }
 }
 
-/// Cases of a target, DEM or two-fluid, and the suite's name when it is one.
+/// Cases of a target, DEM or two-fluid, and the suite's name when it is one; the first
+/// case that does not load is the error.
 fn resolve_any(target: &str) -> Result<(Option<String>, Vec<AnyCase>)> {
-    if let Some((label, suite)) = load_suite(target)? {
-        let cases = suite
-            .cases
-            .iter()
-            .map(|c| load_any_case(c).with_context(|| format!("{label}: case `{c}`")))
-            .collect::<Result<Vec<_>>>()?;
-        let stem = Path::new(target)
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned());
-        return Ok((stem, cases));
-    }
-    Ok((None, vec![load_any_case(target)?]))
+    let (suite, each) = resolve_each(target)?;
+    let cases = each
+        .into_iter()
+        .map(|(_, c)| c)
+        .collect::<Result<Vec<_>>>()?;
+    Ok((suite, cases))
 }
 
 /// `silo-verify list`: the built-in cases and suites with their descriptions.
@@ -289,11 +284,11 @@ fn print_warnings(c: &Case) {
     }
 }
 
-/// The cases of a target, each loaded on its own: a suite's invalid case is one failure,
-/// not the end of the suite. A single case's error is returned at once.
 /// A suite's name (None for a single case) and each case's name with its loaded case.
 type Targets = (Option<String>, Vec<(String, Result<AnyCase>)>);
 
+/// The cases of a target, each loaded on its own: a suite's invalid case is one failure,
+/// not the end of the suite. A single case's error is returned at once.
 fn resolve_each(target: &str) -> Result<Targets> {
     if let Some((label, suite)) = load_suite(target)? {
         let cases = suite

@@ -2,10 +2,8 @@
 //! escape the output folder, non-finite results, a corrupted packing cache, orphaned
 //! reference processes, two runs on one output folder, and suites that keep going.
 
-use silo_verify::analysis::ParticleFrame;
 use silo_verify::backend::liggghts;
 use silo_verify::case::{AnyCase, load_any_case, load_case};
-use silo_verify::dem::V3;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -25,19 +23,6 @@ fn load_err(path: &Path) -> String {
     match load_any_case(path.to_str().unwrap()) {
         Ok(_) => panic!("{} must be refused", path.display()),
         Err(e) => e.to_string(),
-    }
-}
-
-fn two_particles() -> ParticleFrame {
-    ParticleFrame {
-        id: vec![0, 1],
-        pos: vec![V3::new(2.0, 2.0, 1.0), V3::new(5.0, 5.0, 2.0)],
-        vel: vec![V3::zeros(); 2],
-        omega: vec![V3::zeros(); 2],
-        radius: vec![0.5; 2],
-        mass: vec![1.0; 2],
-        time: 0.0,
-        contacts: None,
     }
 }
 
@@ -89,17 +74,15 @@ fn issue_11_1_a_hostile_name_cannot_add_a_line_to_a_liggghts_deck() {
     case.file.description = "$(touch pwned); `touch pwned`\nshell touch pwned".into();
     let (spec, _, _, _) = silo_verify::case::silo_specs(&case);
     let dir = tempfile::tempdir().unwrap();
-    let set = liggghts::SiloDeckSettings {
-        stop_mass: 360.0,
-        max_time: 300.0,
-        chunk_steps: 63610,
-        thermo_every: 64,
-        dump_every: 1590,
-        slab_y: (4.0, 6.0),
-        snapshot_every: 5000,
-        ranks: 1,
-    };
-    let deck = liggghts::write_silo_deck(&case, &spec, &two_particles(), dir.path(), &set).unwrap();
+    let set = common::silo_deck_settings(1);
+    let deck = liggghts::write_silo_deck(
+        &case,
+        &spec,
+        &common::two_particles([1.0, 2.0]),
+        dir.path(),
+        &set,
+    )
+    .unwrap();
     let text = std::fs::read_to_string(&deck.input).unwrap();
     for line in text.lines() {
         let first = line.split_whitespace().next().unwrap_or("");

@@ -4,7 +4,8 @@
 use silo_verify::analysis::ParticleFrame;
 use silo_verify::backend::liggghts;
 use silo_verify::case::load_case;
-use silo_verify::dem::V3;
+
+mod common;
 
 fn check_snapshot(name: &str, text: &str) {
     // the provenance line carries the version and case hash; keep the snapshot stable
@@ -38,39 +39,12 @@ fn explicit_particles_deck_snapshot() {
     );
 }
 
-/// Two particles and the deck settings of the silo deck snapshots.
-fn two_particles(z: [f64; 2]) -> ParticleFrame {
-    ParticleFrame {
-        id: vec![0, 1],
-        pos: vec![V3::new(2.0, 2.0, z[0]), V3::new(5.0, 5.0, z[1])],
-        vel: vec![V3::zeros(); 2],
-        omega: vec![V3::zeros(); 2],
-        radius: vec![0.5; 2],
-        mass: vec![1.0; 2],
-        time: 0.0,
-        contacts: None,
-    }
-}
-
-fn deck_settings(ranks: usize) -> liggghts::SiloDeckSettings {
-    liggghts::SiloDeckSettings {
-        stop_mass: 360.0,
-        max_time: 300.0,
-        chunk_steps: 63610,
-        thermo_every: 64,
-        dump_every: 1590,
-        slab_y: (4.0, 6.0),
-        snapshot_every: 5000,
-        ranks,
-    }
-}
-
 #[test]
 fn silo_deck_snapshot() {
     let case = load_case("silo-quick").unwrap();
     let (spec, _, _, _) = silo_verify::case::silo_specs(&case);
-    let frame = two_particles([0.5, 3.0]);
-    let set = deck_settings(2);
+    let frame = common::two_particles([0.5, 3.0]);
+    let set = common::silo_deck_settings(2);
     let dir = tempfile::tempdir().unwrap();
     let deck = liggghts::write_silo_deck(&case, &spec, &frame, dir.path(), &set).unwrap();
     check_snapshot(
@@ -85,8 +59,8 @@ fn silo_deck_snapshot() {
 fn fill_deck_snapshot() {
     let case = load_case("silo-quick").unwrap();
     let (spec, fill, _, _) = silo_verify::case::silo_specs(&case);
-    let frame = two_particles([3.5, 6.0]);
-    let set = deck_settings(1);
+    let frame = common::two_particles([3.5, 6.0]);
+    let set = common::silo_deck_settings(1);
     let fset = liggghts::FillDeckSettings {
         fill_friction: (fill.friction, fill.wall_friction),
         min_time: fill.min_time,

@@ -39,26 +39,16 @@ pub struct Contact {
     pub force_on_i: V3,
 }
 
-/// Per-particle contact virial W_p = Σ_c (x_c − x_p) ⊗ F_c (row-major 3 × 3) and the
-/// number of contacts of each particle.
-pub fn particle_virials(n: usize, contacts: &[Contact]) -> (Vec<[f64; 9]>, Vec<u32>) {
-    let mut w = vec![[0.0; 9]; n];
+/// The number of contacts of each of `n` particles (walls count).
+pub fn coordination_numbers(n: usize, contacts: &[Contact]) -> Vec<u32> {
     let mut z = vec![0u32; n];
-    let mut add = |p: usize, b: &V3, f: &V3| {
-        for r in 0..3 {
-            for c in 0..3 {
-                w[p][3 * r + c] += b[r] * f[c];
-            }
-        }
-        z[p] += 1;
-    };
     for c in contacts {
-        add(c.i as usize, &c.branch_i, &c.force_on_i);
+        z[c.i as usize] += 1;
         if let Some(j) = c.j {
-            add(j as usize, &c.branch_j, &(-c.force_on_i));
+            z[j as usize] += 1;
         }
     }
-    (w, z)
+    z
 }
 
 /// Symmetric tensor components in the continuum backends' order: xx, yy, zz, xy, xz, yz.
@@ -128,7 +118,7 @@ pub fn bin_stress(grid: SlabGrid, frame: &ParticleFrame, contacts: &[Contact]) -
         .iter()
         .map(|x| grid.bin_of(x.x, x.y, x.z))
         .collect();
-    let (_, coordination_of) = particle_virials(frame.len(), contacts);
+    let coordination_of = coordination_numbers(frame.len(), contacts);
     // mass-weighted mean velocity per bin
     let mut mass = vec![0.0; nb];
     let mut mom = vec![V3::zeros(); nb];
@@ -315,17 +305,20 @@ mod tests {
             branch_j: r_ij * 0.5,
             force_on_i: V3::new(-f, 0.0, 0.0),
         };
-        let (w, z) = particle_virials(2, &[c]);
-        assert_eq!(z, vec![1, 1]);
-        let _ = &w;
-        // each partner: (x_c − x_p)_x F_x = (0.45)(−2) = −0.9
-        assert!((w[0][0] + 0.9).abs() < 1e-12 && (w[1][0] + 0.9).abs() < 1e-12);
-        // in one 2 x 2 x 2 bin: σ_xx = −r f / V = −0.9 · 2 / 8
-        let g = SlabGrid::covering((-1.0, 1.0), 2.0, (-1.0, 1.0), 2.0, (-1.0, 1.0));
+        assert_eq!(coordination_numbers(2, &[c]), vec![1, 1]);
         let fr = frame(
             vec![V3::zeros(), V3::new(0.9, 0.0, 0.0)],
             vec![V3::zeros(); 2],
         );
+        // two 1 x 2 x 2 bins meeting at the contact point x = 0.45: each partner's half of
+        // the branch, (x_c − x_p)_x F_x = (0.45)(−2) = −0.9, in its own bin of volume 4
+        let halves = SlabGrid::covering((-0.55, 1.45), 1.0, (-1.0, 1.0), 2.0, (-1.0, 1.0));
+        let s = bin_stress(halves, &fr, &[c]);
+        for b in 0..2 {
+            assert!((s.sigma[b][0] + 0.9 / 4.0).abs() < 1e-12, "{:?}", s.sigma);
+        }
+        // in one 2 x 2 x 2 bin: σ_xx = −r f / V = −0.9 · 2 / 8
+        let g = SlabGrid::covering((-1.0, 1.0), 2.0, (-1.0, 1.0), 2.0, (-1.0, 1.0));
         let s = bin_stress(g, &fr, &[c]);
         assert!(
             (s.sigma[0][0] + 0.9 * 2.0 / 8.0).abs() < 1e-12,

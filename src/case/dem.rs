@@ -2,8 +2,8 @@
 //! laws resolved from restitution and stiffness, the time step from the collision time.
 
 use super::{
-    BeverlooSection, CaseError, GateSection, Source, check_gate, check_name, in_range, invalid,
-    load_merged, non_negative, positive,
+    BeverlooSection, CaseError, GateSection, Source, check_gate, in_range, invalid, load_merged,
+    non_negative, positive, result_name,
 };
 use crate::analysis::discharge::RateWindow;
 use crate::dem::ContactModel;
@@ -571,16 +571,7 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
         0.5,
         "relative half-width of the size distribution",
     )?;
-    let name = file.name.clone().unwrap_or_else(|| src.stem.clone());
-    check_name(
-        f,
-        if file.name.is_some() {
-            "name"
-        } else {
-            "(file name)"
-        },
-        &name,
-    )?;
+    let name = result_name(f, file.name.as_deref(), &src.stem)?;
     let contact = resolve_contact(&file, f)?;
     let mut warnings = Vec::new();
     let dt = resolve_time_step(&file, f, contact.collision_time, &mut warnings)?;

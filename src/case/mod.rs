@@ -243,6 +243,17 @@ pub(crate) fn read_case_text(path: &Path) -> Result<String, CaseError> {
     })
 }
 
+/// A case's result name: its `name` key, or else the file's stem, checked by
+/// [`check_name`] (an error names `name` or `(file name)`).
+pub(crate) fn result_name(file: &str, name: Option<&str>, stem: &str) -> Result<String, CaseError> {
+    let (key, n) = match name {
+        Some(n) => ("name", n),
+        None => ("(file name)", stem),
+    };
+    check_name(file, key, n)?;
+    Ok(n.to_string())
+}
+
 /// A result name (`name`, or the file's stem): it becomes a directory under `--out`, so
 /// only letters, digits, `-`, `_` and `.` are allowed, not first `.` or `-`, at most 100
 /// characters. This keeps every name out of parent directories, absolute paths, the

@@ -3,7 +3,7 @@
 //! model and every numerical cap. Errors name the file, the key and the fix.
 
 use super::{
-    CaseError, MergedCase, check_gate, check_name, in_range, invalid, non_negative, positive,
+    CaseError, MergedCase, check_gate, in_range, invalid, non_negative, positive, result_name,
 };
 use crate::analysis::discharge::RateWindow;
 use crate::tfm::closures::{JohnsonJackson, Material};
@@ -380,16 +380,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
             message: e.to_string().trim_end().to_string(),
         })?;
     let fl = label.as_str();
-    let name = f.name.clone().unwrap_or_else(|| m.stem.clone());
-    check_name(
-        fl,
-        if f.name.is_some() {
-            "name"
-        } else {
-            "(file name)"
-        },
-        &name,
-    )?;
+    let name = result_name(fl, f.name.as_deref(), &m.stem)?;
     validate_material_and_walls(fl, &f)?;
     validate_initial(fl, &f)?;
     validate_geometry(fl, &f)?;

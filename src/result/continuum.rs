@@ -4,7 +4,9 @@
 //! the particle backends, so `compare` reads both.
 
 use super::summary::{ContinuumSummary, SceneSummary, Summary};
-use super::{DischargeFiles, Quantity, add_sums, commit_result, write_discharge_files};
+use super::{
+    DischargeFiles, Quantity, add_sums, commit_result, write_bin_columns_csv, write_discharge_files,
+};
 use crate::analysis::discharge::{DischargeCurve, RateFit, beverloo_rate, fit_discharge_rate};
 use crate::analysis::fields::SlabField;
 use crate::analysis::fields::{CellSample, SlabGrid, SlabSums, sample_cell_scalar, sample_cells};
@@ -169,7 +171,7 @@ pub fn write_continuum_result(
         },
     )?;
     write_rate_series(&dir, &curve, m_p, t_unit)?;
-    write_stress_csv(&dir, &avg.midplane, &avg.stress)?;
+    write_bin_columns_csv(&dir.path("midplane_stress.csv"), &avg.midplane.grid, &extra)?;
     // The published rate is shown only beside the backend that runs the paper's model.
     let paper = (run.backend == "native-tfm")
         .then(|| case.file.paper.as_ref().and_then(|p| p.discharge_rate_g_s))
@@ -354,29 +356,6 @@ fn rate_series(curve: &DischargeCurve, m_p: f64, t_unit: f64) -> Vec<(f64, f64)>
         t += h;
     }
     out
-}
-
-fn write_stress_csv(
-    dir: &AtomicDir,
-    f: &crate::analysis::fields::SlabField,
-    stress: &[Vec<f64>],
-) -> Result<()> {
-    let mut w = csv::Writer::from_path(dir.path("midplane_stress.csv"))
-        .with_context(|| format!("writing {}", dir.path("midplane_stress.csv").display()))?;
-    let mut head = vec!["x_d", "z_d"];
-    head.extend(STRESS_FIELDS);
-    w.write_record(&head)?;
-    let (xs, zs) = (f.grid.x_centres(), f.grid.z_centres());
-    for (k, z) in zs.iter().enumerate() {
-        for (i, x) in xs.iter().enumerate() {
-            let b = k * f.grid.nx + i;
-            let mut row = vec![x.to_string(), z.to_string()];
-            row.extend(stress.iter().map(|v| v[b].to_string()));
-            w.write_record(&row)?;
-        }
-    }
-    w.flush()?;
-    Ok(())
 }
 
 #[allow(clippy::too_many_arguments)]

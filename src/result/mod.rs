@@ -93,6 +93,32 @@ pub(crate) fn write_field_csv(path: &Path, f: &SlabField) -> Result<()> {
     Ok(())
 }
 
+/// `midplane_stress.csv`-style file: bin centres `x_d, z_d`, then one column per
+/// `(name, values)` with one value per bin of `grid` (row-major). Shared by the particle
+/// and continuum pipelines.
+pub(crate) fn write_bin_columns_csv(
+    path: &Path,
+    grid: &crate::analysis::fields::SlabGrid,
+    columns: &[(&str, &[f64])],
+) -> Result<()> {
+    let mut w =
+        csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
+    let mut head = vec!["x_d", "z_d"];
+    head.extend(columns.iter().map(|(n, _)| *n));
+    w.write_record(&head)?;
+    let (xs, zs) = (grid.x_centres(), grid.z_centres());
+    for (k, z) in zs.iter().enumerate() {
+        for (i, x) in xs.iter().enumerate() {
+            let b = k * grid.nx + i;
+            let mut row = vec![x.to_string(), z.to_string()];
+            row.extend(columns.iter().map(|(_, v)| v[b].to_string()));
+            w.write_record(&row)?;
+        }
+    }
+    w.flush()?;
+    Ok(())
+}
+
 impl Quantity {
     /// A value with its standard error.
     pub fn with_stderr(value: f64, stderr: f64, unit: &str) -> Quantity {

@@ -4,7 +4,7 @@
 use super::summary::{ParticleSummary, SceneSummary, Summary};
 use super::{
     DischargeFiles, FillInfo, Quantity, SnapshotInfo, add_sums, commit_result,
-    write_discharge_files,
+    write_bin_columns_csv, write_discharge_files,
 };
 use crate::analysis::ParticleFrame;
 use crate::analysis::discharge::{DischargeCurve, RateFit, beverloo_rate, fit_discharge_rate};
@@ -125,13 +125,17 @@ impl SiloObservables {
             stress,
         });
     }
+    /// The samples inside the rate window of `fit`.
+    fn in_window<'a>(&'a self, fit: &'a RateFit) -> impl Iterator<Item = &'a Sample> + 'a {
+        self.samples
+            .iter()
+            .filter(|s| s.time >= fit.t_start && s.time <= fit.t_end)
+    }
     /// The midplane stress averaged over the samples in the rate window (None when the
     /// backend reported no contacts), with `blocks` batches for its standard errors.
     pub fn average_stress(&self, fit: &RateFit, blocks: usize) -> Option<StressAverage> {
         let frames: Vec<&StressFrame> = self
-            .samples
-            .iter()
-            .filter(|s| s.time >= fit.t_start && s.time <= fit.t_end)
+            .in_window(fit)
             .filter_map(|s| s.stress.as_ref())
             .collect();
         (!frames.is_empty()).then(|| average_stress(&frames, self.grid.nx * self.grid.nz, blocks))
@@ -140,11 +144,7 @@ impl SiloObservables {
     pub fn average(&self, fit: &RateFit) -> (SlabField, SlabField) {
         let mut mid_sum = SlabSums::new(self.grid);
         let mut prof_sum = SlabSums::new(self.pgrid);
-        for s in self
-            .samples
-            .iter()
-            .filter(|s| s.time >= fit.t_start && s.time <= fit.t_end)
-        {
+        for s in self.in_window(fit) {
             add_sums(&mut mid_sum, &s.midplane);
             add_sums(&mut prof_sum, &s.profile);
         }
@@ -255,7 +255,11 @@ pub fn write_silo_result(
         },
     )?;
     if let Some(st) = &stress {
-        st.write_csv(&dir, &midplane)?;
+        write_bin_columns_csv(
+            &dir.path("midplane_stress.csv"),
+            &midplane.grid,
+            &st.columns(),
+        )?;
     }
     let snapshots = write_snapshots(
         &dir,
@@ -364,25 +368,6 @@ impl MidplaneStress {
             .zip(&self.values)
             .map(|(n, v)| (*n, v.as_slice()))
             .collect()
-    }
-    fn write_csv(&self, dir: &AtomicDir, f: &SlabField) -> Result<()> {
-        let path = dir.path("midplane_stress.csv");
-        let mut w =
-            csv::Writer::from_path(&path).with_context(|| format!("writing {}", path.display()))?;
-        let mut head = vec!["x_d", "z_d"];
-        head.extend(DEM_STRESS_COLUMNS);
-        w.write_record(&head)?;
-        let (xs, zs) = (f.grid.x_centres(), f.grid.z_centres());
-        for (k, z) in zs.iter().enumerate() {
-            for (i, x) in xs.iter().enumerate() {
-                let b = k * f.grid.nx + i;
-                let mut row = vec![x.to_string(), z.to_string()];
-                row.extend(self.values.iter().map(|v| v[b].to_string()));
-                w.write_record(&row)?;
-            }
-        }
-        w.flush()?;
-        Ok(())
     }
 }
 

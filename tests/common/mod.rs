@@ -58,3 +58,31 @@ pub fn test_options(dir: &std::path::Path, threads: usize) -> silo_verify::optio
         command: "test".into(),
     }
 }
+
+/// Two particles (at heights `z`) for deck tests.
+pub fn two_particles(z: [f64; 2]) -> silo_verify::analysis::ParticleFrame {
+    silo_verify::analysis::ParticleFrame {
+        id: vec![0, 1],
+        pos: vec![V3::new(2.0, 2.0, z[0]), V3::new(5.0, 5.0, z[1])],
+        vel: vec![V3::zeros(); 2],
+        omega: vec![V3::zeros(); 2],
+        radius: vec![0.5; 2],
+        mass: vec![1.0; 2],
+        time: 0.0,
+        contacts: None,
+    }
+}
+
+/// The silo deck settings of the deck snapshots (tests/snapshots/silo-quick.deck).
+pub fn silo_deck_settings(ranks: usize) -> silo_verify::backend::liggghts::SiloDeckSettings {
+    silo_verify::backend::liggghts::SiloDeckSettings {
+        stop_mass: 360.0,
+        max_time: 300.0,
+        chunk_steps: 63610,
+        thermo_every: 64,
+        dump_every: 1590,
+        slab_y: (4.0, 6.0),
+        snapshot_every: 5000,
+        ranks,
+    }
+}
