@@ -139,6 +139,7 @@ pub fn bench_liggghts(
             dump_every: steps + 1,
             slab_y: obs.slab_y(),
             snapshot_every: 0,
+            stress_every: 0,
             ranks: n,
         };
         let deck = liggghts::write_silo_deck(case, &spec, &frame, &dir, &set)?;

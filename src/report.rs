@@ -70,20 +70,22 @@ fn stress_errors<'a>(
     }
 }
 
+/// ‖σ‖₂² (Frobenius) of a symmetric tensor stored as xx, yy, zz, xy, xz, yz.
+fn frobenius2(s: &[f64; 6]) -> f64 {
+    s[0] * s[0] + s[1] * s[1] + s[2] * s[2] + 2.0 * (s[3] * s[3] + s[4] * s[4] + s[5] * s[5])
+}
+
 /// The paper's eq 28 per bin: ‖σ_a − σ_b‖₂ / ‖σ_b‖₂ with the Frobenius norm of the
 /// symmetric tensor (off-diagonal components counted twice); NaN where either side has no
 /// solids or σ_b vanishes.
 pub fn stress_error_map(a: &MidplaneStress, b: &MidplaneStress) -> Vec<f64> {
-    let norm2 = |s: &[f64; 6]| {
-        s[0] * s[0] + s[1] * s[1] + s[2] * s[2] + 2.0 * (s[3] * s[3] + s[4] * s[4] + s[5] * s[5])
-    };
     a.sigma
         .iter()
         .zip(&b.sigma)
         .map(|(sa, sb)| {
             let diff: [f64; 6] = std::array::from_fn(|k| sa[k] - sb[k]);
-            let nb = norm2(sb);
-            let e = (norm2(&diff) / nb).sqrt();
+            let nb = frobenius2(sb);
+            let e = (frobenius2(&diff) / nb).sqrt();
             if nb > 0.0 && e.is_finite() {
                 e
             } else {
@@ -91,6 +93,27 @@ pub fn stress_error_map(a: &MidplaneStress, b: &MidplaneStress) -> Vec<f64> {
             }
         })
         .collect()
+}
+
+fn median_of_sorted(v: &[f64]) -> f64 {
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Eq 28 with the norms summed over every bin where the per-bin error `e` is defined.
+fn field_stress_error(a: &MidplaneStress, b: &MidplaneStress, e: &[f64]) -> Option<f64> {
+    let (mut num, mut den) = (0.0, 0.0);
+    for ((sa, sb), ek) in a.sigma.iter().zip(&b.sigma).zip(e) {
+        if ek.is_finite() {
+            num += frobenius2(&std::array::from_fn(|k| sa[k] - sb[k]));
+            den += frobenius2(sb);
+        }
+    }
+    (den > 0.0).then(|| (num / den).sqrt())
 }
 
 fn read_csv_columns(path: &Path, cols: &[&str]) -> Result<Vec<Vec<f64>>> {
@@ -167,6 +190,11 @@ pub struct Comparison {
     pub stress_error_mean: Option<f64>,
     /// Bin (x, z in d) of the largest stress error.
     pub stress_error_max_at: Option<[f64; 2]>,
+    /// The median of the per-bin eq 28 errors (robust to the near-zero stresses at the free
+    /// surface, where the per-bin ratio is dominated by noise).
+    pub stress_error_median: Option<f64>,
+    /// Eq 28 over the whole field: sqrt(Σ‖σ_a − σ_b‖² / Σ‖σ_b‖²) over the same bins.
+    pub stress_error_field: Option<f64>,
     pub threads_a: f64,
     pub threads_b: f64,
 }
@@ -189,7 +217,12 @@ pub fn compare(a: &BackendResult, b: &BackendResult) -> Comparison {
         .wall_seconds_per_simulated_second()
         .unwrap_or(f64::NAN);
     let (mut emax, mut emean, mut eat) = (None, None, None);
-    if let Some((e, sb)) = stress_errors(a, b) {
+    let (mut emedian, mut efield) = (None, None);
+    if let (Some(sa), Some((e, sb))) = (&a.stress, stress_errors(a, b)) {
+        let mut sorted: Vec<f64> = e.iter().copied().filter(|v| v.is_finite()).collect();
+        sorted.sort_by(f64::total_cmp);
+        emedian = (!sorted.is_empty()).then(|| median_of_sorted(&sorted));
+        efield = field_stress_error(sa, sb, &e);
         let finite: Vec<(usize, f64)> = e
             .iter()
             .copied()
@@ -212,6 +245,8 @@ pub fn compare(a: &BackendResult, b: &BackendResult) -> Comparison {
         stress_error_max: emax,
         stress_error_mean: emean,
         stress_error_max_at: eat,
+        stress_error_median: emedian,
+        stress_error_field: efield,
         case: a.summary.case.clone(),
         a: a.summary.backend.clone(),
         b: b.summary.backend.clone(),
@@ -294,12 +329,14 @@ pub fn write_comparison(
     }
     if let Some(e) = c.stress_error_max {
         md.push_str(&format!(
-            "| midplane stress error, eq 28 | | | max {e:.3}{}, mean {} over bins with solids |\n",
+            "| midplane stress error, eq 28 | | | max {e:.3}{}, mean {}, median {} over bins with solids; whole field {} |\n",
             c.stress_error_max_at.map_or(String::new(), |p| format!(
                 " at x = {} d, z = {} d",
                 p[0], p[1]
             )),
             opt(c.stress_error_mean),
+            opt(c.stress_error_median),
+            opt(c.stress_error_field),
         ));
     }
     for (name, r) in [(&c.a, a), (&c.b, b)] {

@@ -51,6 +51,7 @@ fn short_silo_run() -> (Particles, Vec<RemovalEvent>) {
         stop_fraction: 1.0,
         stall_time: 100.0,
         sample_interval: 1.0,
+        stress_every: 1,
         snapshot_interval: 100.0,
     };
     let mut last = Particles::default();

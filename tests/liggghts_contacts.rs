@@ -153,3 +153,113 @@ normal = [0.0, 0.0, 1.0]
     );
     assert!((l[2] - spin).abs() < 0.02 * spin, "LIGGGHTS spin {}", l[2]);
 }
+
+/// The stress field of one frame from the native solver's contacts and from LIGGGHTS's
+/// contact dumps (`compute pair/gran/local`, `wall/gran/local`, parsed by
+/// `backend::lammps_dump`) through the one coarse-grainer: the settled `silo-quick` packing
+/// at the opening, at rest (so the forces are the normal springs of the same law). Bins of the plate row that touch the orifice rim are left
+/// out: LIGGGHTS's plate is a 96-gon, the native orifice a circle, and a rim contact's
+/// overlap differs by up to r(1 − cos π/96) ≈ 1e-3 d between them.
+#[test]
+fn silo_stress_at_the_opening_agrees_between_native_contacts_and_liggghts_dumps() {
+    use silo_verify::analysis::ParticleFrame;
+    use silo_verify::analysis::particle_stress::bin_stress;
+    use silo_verify::backend::native_dem::settled_packing;
+    use silo_verify::case::{materials, silo_specs};
+    use silo_verify::dem::silo::discharge_system;
+    use silo_verify::output::progress::ProgressUi;
+    use silo_verify::result::particles::SiloObservables;
+    if !have_liggghts() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let case = load_case("silo-quick").unwrap();
+    let opts = common::test_options(dir.path(), 2);
+    let (spec, fill_spec, _, _) = silo_specs(&case);
+    let mut ui = ProgressUi::new(true, "test");
+    let (native, packing) = silo_verify::with_contact_models!(case.contact, |pair, wall| {
+        let mat = materials(&case, pair, wall);
+        let (mut packing, _) =
+            settled_packing(&case, &opts, &spec, &fill_spec, &mat, &mut ui).unwrap();
+        // at rest: no damping, and no tangential force in either code (the native solver
+        // advances u_t by v_t dt in the force evaluation at construction, LIGGGHTS does not
+        // in its setup, so with the settled bed's residual velocities the two differ by a
+        // tangential kt v_t dt per contact at step 0)
+        for v in packing.vel.iter_mut().chain(packing.omega.iter_mut()) {
+            *v = silo_verify::dem::V3::zeros();
+        }
+        let sys = discharge_system(&spec, &packing, &mat).unwrap();
+        let mut f = ParticleFrame::from(&sys);
+        f.contacts = Some(sys.contacts());
+        (f, packing)
+    });
+    let grid = SiloObservables::new(&case, &spec).midplane_grid();
+    let s_native = bin_stress(grid, &native, native.contacts.as_ref().unwrap());
+
+    let mut set = common::silo_deck_settings(1);
+    set.max_time = 2.0 * case.dt;
+    set.chunk_steps = 1;
+    set.dump_every = 1;
+    set.stress_every = 1;
+    set.snapshot_every = 0;
+    set.slab_y = (0.0, spec.width[1]);
+    let work = dir.path().join("liggghts");
+    let deck = liggghts::write_silo_deck(&case, &spec, &ParticleFrame::from(&packing), &work, &set)
+        .unwrap();
+    liggghts::run_deck(&deck, Duration::from_secs(120)).unwrap();
+    use silo_verify::backend::lammps_dump::{DumpReader, gran_local_contacts, particle_frame};
+    let p = work.join("stress_particles.txt");
+    let raw = DumpReader::open(&p).unwrap().next_frame().unwrap().unwrap();
+    let pairs = DumpReader::open(&work.join("pairs.txt"))
+        .unwrap()
+        .next_frame()
+        .unwrap()
+        .unwrap();
+    let walls = DumpReader::open(&work.join("walls.txt"))
+        .unwrap()
+        .next_frame()
+        .unwrap()
+        .unwrap();
+    assert_eq!((raw.step, pairs.step, walls.step), (0, 0, 0));
+    let lf = particle_frame(&raw, case.dt, &p).unwrap();
+    let lc = gran_local_contacts(&lf, &pairs, &walls, &p).unwrap();
+    let nc = native.contacts.as_ref().unwrap();
+    eprintln!(
+        "contacts: native {} ({} wall), LIGGGHTS {} ({} wall)",
+        nc.len(),
+        nc.iter().filter(|c| c.j.is_none()).count(),
+        lc.len(),
+        walls.rows.len()
+    );
+    let s_liggghts = bin_stress(grid, &lf, &lc);
+    let o = spec.orifice();
+    let half = 0.5 * case.file.silo.as_ref().unwrap().orifice_size;
+    let (mut worst, mut compared, mut walls_seen) = (0.0f64, 0, 0);
+    for b in 0..grid.nx * grid.nz {
+        let (ix, iz) = (b % grid.nx, b / grid.nx);
+        let x0 = grid.x0 + ix as f64 * grid.dx;
+        let touches_rim = iz == 0 && x0 < o.cx + half + 1.0 && x0 + grid.dx > o.cx - half - 1.0;
+        let (a, l) = (s_native.sigma[b], s_liggghts.sigma[b]);
+        if touches_rim || !a[0].is_finite() {
+            continue;
+        }
+        let norm = a.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let diff = a
+            .iter()
+            .zip(&l)
+            .map(|(x, y)| (x - y).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        worst = worst.max(diff / norm);
+        compared += 1;
+        if ix == 0 || ix == grid.nx - 1 || iz == 0 {
+            walls_seen += 1;
+        }
+    }
+    eprintln!("largest relative difference over {compared} bins: {worst:.2e}");
+    assert!(
+        compared > 20 && walls_seen > 8,
+        "{compared} bins, {walls_seen} at walls"
+    );
+    assert!(worst < 1e-6, "largest relative bin difference {worst:e}");
+}

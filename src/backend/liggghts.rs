@@ -407,79 +407,7 @@ pub fn version_of_log(log: &str) -> Option<String> {
         .map(|l| l.trim().to_string())
 }
 
-/// Parses a `dump custom` file with columns `id type x y z vx vy vz omegax omegay omegaz
-/// radius mass` into frames; `time` is `timestep × dt`. Ids become 0-based again.
-pub fn parse_dump(path: &Path, dt: f64) -> Result<Vec<ParticleFrame>> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("reading LIGGGHTS dump {}", path.display()))?;
-    let mut frames = Vec::new();
-    let mut lines = text.lines().enumerate().peekable();
-    let bad = |n: usize, what: &str| anyhow::anyhow!("{}: line {}: {what}", path.display(), n + 1);
-    while let Some((n, line)) = lines.next() {
-        if !line.starts_with("ITEM: TIMESTEP") {
-            continue;
-        }
-        let (n1, step) = lines
-            .next()
-            .ok_or_else(|| bad(n, "truncated after TIMESTEP"))?;
-        let step: f64 = step
-            .trim()
-            .parse()
-            .map_err(|_| bad(n1, "timestep is not a number"))?;
-        let mut count = 0usize;
-        let mut cols: Vec<String> = Vec::new();
-        while let Some((k, l)) = lines.next() {
-            if l.starts_with("ITEM: NUMBER OF ATOMS") {
-                let (k2, c) = lines.next().ok_or_else(|| bad(k, "truncated"))?;
-                count = c
-                    .trim()
-                    .parse()
-                    .map_err(|_| bad(k2, "atom count is not a number"))?;
-            } else if let Some(rest) = l.strip_prefix("ITEM: ATOMS") {
-                cols = rest.split_whitespace().map(str::to_string).collect();
-                break;
-            }
-        }
-        let col = |name: &str| {
-            cols.iter()
-                .position(|c| c == name)
-                .ok_or_else(|| anyhow::anyhow!("{}: dump has no column `{name}`", path.display()))
-        };
-        let idx = [
-            "id", "x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz", "radius", "mass",
-        ]
-        .map(col);
-        let idx: Vec<usize> = idx.into_iter().collect::<Result<_>>()?;
-        let mut f = ParticleFrame {
-            time: step * dt,
-            ..Default::default()
-        };
-        for _ in 0..count {
-            let (k, l) = lines.next().ok_or_else(|| bad(n, "truncated atom list"))?;
-            let v: Vec<f64> = l
-                .split_whitespace()
-                .map(|x| x.parse::<f64>())
-                .collect::<std::result::Result<_, _>>()
-                .map_err(|_| bad(k, "not a number"))?;
-            let g = |c: usize| {
-                v.get(idx[c])
-                    .copied()
-                    .ok_or_else(|| bad(k, "too few columns"))
-            };
-            f.id.push(g(0)? as u32 - 1);
-            f.pos.push(V3::new(g(1)?, g(2)?, g(3)?));
-            f.vel.push(V3::new(g(4)?, g(5)?, g(6)?));
-            f.omega.push(V3::new(g(7)?, g(8)?, g(9)?));
-            f.radius.push(g(10)?);
-            f.mass.push(g(11)?);
-        }
-        frames.push(f);
-    }
-    if frames.is_empty() {
-        bail!("{}: no frames in the LIGGGHTS dump", path.display());
-    }
-    Ok(frames)
-}
+pub use super::lammps_dump::parse_dump;
 
 /// Settings of a silo deck that come from the run, not the case.
 #[derive(Clone, Debug)]
@@ -498,6 +426,10 @@ pub struct SiloDeckSettings {
     pub slab_y: (f64, f64),
     /// Steps between dumps of every particle (the VTK snapshots); 0: none.
     pub snapshot_every: u64,
+    /// Steps between dumps of every contact and particle for the stress field (a multiple
+    /// of `dump_every`, so they coincide with analysis frames); 0: none (the walls are then
+    /// primitive planes).
+    pub stress_every: u64,
     /// MPI ranks (1: no processors line).
     pub ranks: usize,
 }
@@ -523,9 +455,14 @@ pub fn write_silo_deck(
         spec.skin,
         friction,
     )?;
-    silo_walls_lines(&mut s, spec, model);
-    write_plate(dir, spec, "plate", true)?;
-    plate_lines(&mut s, model, "plate");
+    if set.stress_every > 0 {
+        s.push_str("fix grav all gravity 1.0 vector 0 0 -1\n");
+        mesh_walls_lines(dir, &mut s, spec, model, (-spec.removal_depth, top))?;
+    } else {
+        silo_walls_lines(&mut s, spec, model);
+        write_plate(dir, spec, "plate", true)?;
+        plate_lines(&mut s, model, "plate");
+    }
     s.push_str("fix integr all nve/sphere\n");
     discharge_lines(&mut s, case, spec, top, set);
     Deck::write(dir, &s)
@@ -598,8 +535,17 @@ pub fn write_fill_deck(
         "run {}\nwrite_dump all custom packing.txt id type x y z vx vy vz omegax omegay omegaz radius mass\nunfix wplugged\nunfix plugged\nreset_timestep 0\nprint \"silo-verify: discharge starts\"",
         steps(fill.relax_time)
     );
-    write_plate(dir, spec, "plate", true)?;
-    plate_lines(&mut s, model, "plate");
+    if set.stress_every > 0 {
+        // the side walls become meshes at the opening (their contact history restarts
+        // there, as the plate's does)
+        for w in SIDE_WALLS {
+            let _ = writeln!(s, "unfix w{w}");
+        }
+        mesh_walls_lines(dir, &mut s, spec, model, (-spec.removal_depth, top))?;
+    } else {
+        write_plate(dir, spec, "plate", true)?;
+        plate_lines(&mut s, model, "plate");
+    }
     discharge_lines(&mut s, case, spec, top, set);
     Deck::write(dir, &s)
 }
@@ -622,7 +568,8 @@ fn write_silo_data(
     Ok(top)
 }
 
-/// Gravity and the four side walls as primitive planes.
+/// Gravity and the four side walls as primitive planes (the fill, and discharges without a
+/// contact dump).
 fn silo_walls_lines(s: &mut String, spec: &crate::dem::silo::SiloSpec, model: &str) {
     let [wx, wy] = spec.width;
     s.push_str("fix grav all gravity 1.0 vector 0 0 -1\n");
@@ -637,6 +584,47 @@ fn silo_walls_lines(s: &mut String, spec: &crate::dem::silo::SiloSpec, model: &s
             "fix w{id} all wall/gran model {model} primitive type 2 {prim}"
         );
     }
+}
+
+/// The side walls, in the order of [`silo_walls_lines`].
+const SIDE_WALLS: [&str; 4] = ["xlo", "xhi", "ylo", "yhi"];
+
+/// The plate (with its orifice) and the four side walls as meshes of one `fix wall/gran`
+/// named `walls`: LIGGGHTS 3.8's `compute wall/gran/local` reports mesh walls only, and only
+/// those of the last mesh wall fix (`compute_pair_gran_local.cpp`, `init_cpgl`), so a
+/// discharge whose wall contacts feed the stress field has every wall in that one fix. The
+/// side walls span the data box in z (`z_lo` to `z_hi`), like the infinite primitive planes
+/// within it; a face contact of a mesh is the plane contact of the same law.
+fn mesh_walls_lines(
+    dir: &Path,
+    s: &mut String,
+    spec: &crate::dem::silo::SiloSpec,
+    model: &str,
+    z: (f64, f64),
+) -> Result<()> {
+    let [wx, wy] = spec.width;
+    let (lo, hi) = z;
+    let quads = [
+        [[0.0, 0.0, lo], [0.0, wy, lo], [0.0, wy, hi], [0.0, 0.0, hi]],
+        [[wx, 0.0, lo], [wx, wy, lo], [wx, wy, hi], [wx, 0.0, hi]],
+        [[0.0, 0.0, lo], [wx, 0.0, lo], [wx, 0.0, hi], [0.0, 0.0, hi]],
+        [[0.0, wy, lo], [wx, wy, lo], [wx, wy, hi], [0.0, wy, hi]],
+    ];
+    write_plate(dir, spec, "plate", true)?;
+    let _ = writeln!(s, "fix plate all mesh/surface file plate.stl type 2");
+    for (name, q) in SIDE_WALLS.iter().zip(quads) {
+        std::fs::write(
+            dir.join(format!("{name}.stl")),
+            super::stl::quad_stl(name, q),
+        )?;
+        let _ = writeln!(s, "fix {name} all mesh/surface file {name}.stl type 2");
+    }
+    let _ = writeln!(
+        s,
+        "fix walls all wall/gran model {model} mesh n_meshes 5 meshes plate {}",
+        SIDE_WALLS.join(" ")
+    );
+    Ok(())
 }
 
 /// `<name>.stl`: the bottom plate, with the case's orifice when `open`.
@@ -695,6 +683,9 @@ fn discharge_lines(
         "dump d all custom {} dump.txt id type x y z vx vy vz omegax omegay omegaz radius mass\ndump_modify d region slab sort id",
         set.dump_every
     );
+    if set.stress_every > 0 {
+        stress_dump_lines(s, set.stress_every);
+    }
     if set.snapshot_every > 0 {
         let _ = writeln!(
             s,
@@ -709,6 +700,33 @@ fn discharge_lines(
         s,
         "variable chunk loop {chunks}\nvariable mprev equal 1e300\nlabel next_chunk\nrun {}\nif \"${{mleft}} < {:e}\" then \"jump SELF done\"\nif \"${{mleft}} >= ${{mprev}}\" then \"jump SELF done\"\nvariable mprev equal ${{mleft}}\nnext chunk\njump SELF next_chunk\nlabel done\nprint \"silo-verify: discharge finished\"",
         set.chunk_steps, set.stop_mass
+    );
+}
+
+/// The stress-field dumps, every `every` steps: all contacts (`compute pair/gran/local`
+/// and `wall/gran/local`, columns [`PAIR_COLUMNS`](super::lammps_dump::PAIR_COLUMNS)) and
+/// all particles, with 10 significant digits (the default `%g` keeps 6).
+fn stress_dump_lines(s: &mut String, every: u64) {
+    let digits = |n: usize| vec!["%.10g"; n].join(" ");
+    for (compute, style, file) in [
+        ("cpair", "pair/gran/local", "pairs.txt"),
+        ("cwall", "wall/gran/local", "walls.txt"),
+    ] {
+        let cols: Vec<String> = (1..=super::lammps_dump::PAIR_COLUMNS)
+            .map(|k| format!("c_{compute}[{k}]"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "compute {compute} all {style} pos id force\ndump d{compute} all local {every} {file} {}\ndump_modify d{compute} format \"{}\"",
+            cols.join(" "),
+            digits(cols.len())
+        );
+    }
+    let _ = writeln!(
+        s,
+        "dump sp all custom {every} stress_particles.txt {}\ndump_modify sp sort id format \"%d %d {}\"",
+        super::lammps_dump::PARTICLE_COLUMNS,
+        digits(11)
     );
 }
 
@@ -837,6 +855,7 @@ fn run_silo(
                 .map(|r| m0 / spec.reference_mass() / r / 80.0)
                 .unwrap_or(200.0 / 80.0),
         ),
+        stress_every: steps_of(dspec.sample_interval) * dspec.stress_every.max(1),
         ranks,
     };
     let work = opts.out.join(&case.name).join(format!("{backend}.work"));
@@ -893,9 +912,7 @@ fn run_silo(
         );
     }
     let (events, particle_steps) = discharge_events(&rows, case.dt);
-    for f in parse_dump(&deck.dump, case.dt)? {
-        obs.sample(&f);
-    }
+    sample_with_contacts(&mut obs, &deck, case.dt)?;
     let snap = work.join("snap.txt");
     if snap.exists() {
         for f in parse_dump(&snap, case.dt)? {
@@ -936,11 +953,97 @@ fn run_silo(
                 .into()
         }],
         extra,
-        keep: vec![deck.input.clone(), log.clone(), work.join("plate.stl")],
+        keep: std::iter::once(deck.input.clone())
+            .chain([log.clone(), work.join("plate.stl")])
+            .chain(
+                SIDE_WALLS
+                    .iter()
+                    .map(|w| work.join(format!("{w}.stl")))
+                    .filter(|p| p.exists()),
+            )
+            .collect(),
     };
     let dir = write_silo_result(case, opts, &spec, run)?;
     std::fs::remove_dir_all(&work)?;
     Ok(dir)
+}
+
+/// Feeds the analysis frames of a discharge to `obs`: the slab dump's frames, where a
+/// stress dump exists at the same step its frame of every particle with the step's contacts
+/// instead (same slab particles, plus the partners and the contacts the stress needs).
+fn sample_with_contacts(
+    obs: &mut crate::result::particles::SiloObservables,
+    deck: &Deck,
+    dt: f64,
+) -> Result<()> {
+    use super::lammps_dump::{DumpReader, gran_local_contacts, particle_frame};
+    let full_path = deck.dir.join("stress_particles.txt");
+    let mut stress = if full_path.exists() {
+        Some((
+            DumpReader::open(&full_path)?,
+            DumpReader::open(&deck.dir.join("pairs.txt"))?,
+            DumpReader::open(&deck.dir.join("walls.txt"))?,
+        ))
+    } else {
+        None
+    };
+    let mut next_full: Option<ParticleFrame> = None;
+    let mut last_step = None;
+    let read_full =
+        |st: &mut (DumpReader, DumpReader, DumpReader)| -> Result<Option<ParticleFrame>> {
+            let Some(raw) = st.0.next_frame()? else {
+                return Ok(None);
+            };
+            let (Some(pairs), Some(walls)) = (st.1.next_frame()?, st.2.next_frame()?) else {
+                bail!(
+                    "{}: the contact dumps end before the particle dump",
+                    full_path.display()
+                );
+            };
+            if pairs.step != raw.step || walls.step != raw.step {
+                bail!(
+                    "{}: step {} of the particle dump meets steps {} and {} of pairs.txt and walls.txt",
+                    full_path.display(),
+                    raw.step,
+                    pairs.step,
+                    walls.step
+                );
+            }
+            let mut f = particle_frame(&raw, dt, &full_path)?;
+            f.contacts = Some(gran_local_contacts(&f, &pairs, &walls, &full_path)?);
+            Ok(Some(f))
+        };
+    if let Some(st) = stress.as_mut() {
+        next_full = read_full(st)?;
+    }
+    for f in parse_dump(&deck.dump, dt)? {
+        let step = (f.time / dt).round() as u64;
+        // LAMMPS repeats a frame at the start of each `run` chunk
+        if last_step == Some(step) {
+            continue;
+        }
+        last_step = Some(step);
+        let full_step = |g: &ParticleFrame| (g.time / dt).round() as u64;
+        while let (Some(st), Some(g)) = (stress.as_mut(), next_full.as_ref()) {
+            if full_step(g) >= step {
+                break;
+            }
+            next_full = read_full(st)?;
+        }
+        match next_full.take() {
+            Some(g) if full_step(&g) == step => {
+                obs.sample(&g);
+                if let Some(st) = stress.as_mut() {
+                    next_full = read_full(st)?;
+                }
+            }
+            other => {
+                next_full = other;
+                obs.sample(&f);
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The packing LIGGGHTS settled (`packing.txt`, last frame) and the fill's bookkeeping from

@@ -5,6 +5,7 @@
 //! through the same pipeline in `result`.
 
 pub mod explicit;
+pub mod lammps_dump;
 pub mod liggghts;
 pub mod native_dem;
 pub mod native_tfm;

@@ -142,6 +142,21 @@ pub fn plate_stl(
     s
 }
 
+/// ASCII STL of the planar quadrilateral `corners` (in order around it) as two triangles.
+pub fn quad_stl(name: &str, corners: [[f64; 3]; 4]) -> String {
+    let mut s = format!("solid {name}\n");
+    let [a, b, c, d] = corners;
+    for t in [[a, b, c], [a, c, d]] {
+        s.push_str("  facet normal 0 0 0\n    outer loop\n");
+        for [x, y, z] in t {
+            let _ = writeln!(s, "      vertex {x:.10e} {y:.10e} {z:.10e}");
+        }
+        s.push_str("    endloop\n  endfacet\n");
+    }
+    let _ = writeln!(s, "endsolid {name}");
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

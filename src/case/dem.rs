@@ -227,6 +227,15 @@ pub struct OutputSection {
     /// Snapshot times as fractions of the discharge time T_d (Figure 3).
     #[serde(default = "snapshot_fractions")]
     pub snapshots: Vec<f64>,
+    /// Analysis frames between frames whose contacts feed the midplane stress field (every
+    /// particle backend samples the stress at the same frames: the LIGGGHTS contact dump is
+    /// written at this interval).
+    #[serde(default = "stress_every")]
+    pub stress_every: u64,
+}
+
+fn stress_every() -> u64 {
+    4
 }
 
 impl Default for OutputSection {
@@ -236,6 +245,7 @@ impl Default for OutputSection {
             profile_height: 2.0,
             profile_bin: 1.0,
             snapshots: snapshot_fractions(),
+            stress_every: stress_every(),
         }
     }
 }
@@ -709,6 +719,14 @@ fn validate_reporting(file: &CaseFile, f: &str) -> Result<(), CaseError> {
         file.output.profile_bin,
         "profile bin, d",
     )?;
+    if file.output.stress_every == 0 {
+        return Err(invalid(
+            f,
+            "output.stress_every",
+            "0 analysis frames between stress frames",
+            "use a positive count, e.g. 4 (the default: every 4th analysis frame)",
+        ));
+    }
     for (k, s) in file.output.snapshots.iter().enumerate() {
         in_range(
             f,
@@ -1039,6 +1057,7 @@ pub fn silo_specs(case: &Case) -> (SiloSpec, FillSpec, DischargeSpec, RateWindow
         stop_fraction: d.stop_fraction,
         stall_time: d.stall_time,
         sample_interval: d.sample_interval,
+        stress_every: case.file.output.stress_every,
         snapshot_interval: 1.0, // set from the Beverloo estimate in run_silo
     };
     let rule = RateWindow {

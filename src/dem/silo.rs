@@ -66,6 +66,8 @@ pub struct DischargeSpec {
     pub stall_time: f64,
     /// Interval of analysis frames, sqrt(d/g).
     pub sample_interval: f64,
+    /// Analysis frames between frames that carry their contacts (the stress field).
+    pub stress_every: u64,
     /// Interval of snapshot frames, sqrt(d/g).
     pub snapshot_interval: f64,
 }
@@ -310,6 +312,29 @@ pub struct DischargeHooks<'a> {
     pub on_progress: &'a mut dyn FnMut(Progress),
 }
 
+/// The system at the opening: the packing in the open silo, forces evaluated, contact
+/// history zero (so a cached packing and a fresh one give the same discharge).
+pub fn discharge_system<M: ContactModel>(
+    spec: &SiloSpec,
+    packing: &Particles,
+    mat: &Materials<M>,
+) -> Result<System<M>, SystemError> {
+    let mut packing = packing.clone();
+    for f in packing.force.iter_mut().chain(packing.torque.iter_mut()) {
+        *f = V3::zeros();
+    }
+    let top = top_of(&packing);
+    let walls = silo_walls(spec, true, mat.wall_friction);
+    System::new(
+        packing,
+        mat.pair,
+        mat.friction,
+        walls,
+        vec![mat.wall],
+        system_config(spec, mat.dt, top, true),
+    )
+}
+
 /// Opens the orifice and discharges a settled packing (contact history starts at zero,
 /// so a cached packing and a fresh one give the same discharge).
 pub fn discharge<M: ContactModel>(
@@ -319,22 +344,9 @@ pub fn discharge<M: ContactModel>(
     mat: &Materials<M>,
     hooks: DischargeHooks<'_>,
 ) -> Result<DischargeResult, SystemError> {
-    let mut packing = packing.clone();
-    for f in packing.force.iter_mut().chain(packing.torque.iter_mut()) {
-        *f = V3::zeros();
-    }
-    let top = top_of(&packing);
     let initial_mass: f64 = packing.mass.iter().sum();
     let initial_particles = packing.len();
-    let walls = silo_walls(spec, true, mat.wall_friction);
-    let mut sys = System::new(
-        packing,
-        mat.pair,
-        mat.friction,
-        walls,
-        vec![mat.wall],
-        system_config(spec, mat.dt, top, true),
-    )?;
+    let mut sys = discharge_system(spec, packing, mat)?;
     let steps_per_sample = ((dspec.sample_interval / mat.dt).round() as u64).max(1);
     let steps_per_snapshot = ((dspec.snapshot_interval / mat.dt).round() as u64).max(1);
     let mut particle_steps = 0u64;
@@ -352,7 +364,9 @@ pub fn discharge<M: ContactModel>(
         }
         if sys.steps % steps_per_sample == 0 {
             let mut frame = ParticleFrame::from(&sys);
-            frame.contacts = Some(sys.contacts());
+            if (sys.steps / steps_per_sample).is_multiple_of(dspec.stress_every.max(1)) {
+                frame.contacts = Some(sys.contacts());
+            }
             (hooks.on_sample)(&frame);
         }
         if sys.steps % steps_per_snapshot == 0 {

@@ -104,6 +104,10 @@ impl SiloObservables {
             snapshots: Vec::new(),
         }
     }
+    /// The midplane grid (the comparison grid of every backend).
+    pub fn midplane_grid(&self) -> SlabGrid {
+        self.grid
+    }
     /// The y range of particles the analysis reads (a backend may dump only these).
     pub fn slab_y(&self) -> (f64, f64) {
         (

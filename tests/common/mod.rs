@@ -83,6 +83,7 @@ pub fn silo_deck_settings(ranks: usize) -> silo_verify::backend::liggghts::SiloD
         dump_every: 1590,
         slab_y: (4.0, 6.0),
         snapshot_every: 5000,
+        stress_every: 0,
         ranks,
     }
 }
