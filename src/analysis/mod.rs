@@ -7,6 +7,7 @@ pub mod compare;
 pub mod discharge;
 pub mod fields;
 pub mod particle_stress;
+pub mod strain_rate;
 pub mod stress;
 
 /// 3-vector in reduced units (the same type as `dem::V3`).

@@ -12,6 +12,7 @@ use crate::analysis::fields::{SlabField, SlabGrid, SlabSums, box_solid_fraction}
 use crate::analysis::particle_stress::{
     StressAverage, StressFrame, average_stress, bin_stress, pressure,
 };
+use crate::analysis::strain_rate::{StrainRateField, k_star, strain_rate};
 use crate::case::{Case, silo_specs};
 use crate::dem::Particles;
 use crate::dem::silo::{self, SiloSpec};
@@ -63,6 +64,9 @@ impl Si {
 struct Sample {
     time: f64,
     midplane: SlabSums,
+    /// The slabs of the midplane grid centred one bin below and above it in y (for
+    /// ∂u/∂y of the strain rate).
+    neighbours: [SlabSums; 2],
     profile: SlabSums,
     /// The midplane stress of the frame, where the backend reported its contacts.
     stress: Option<StressFrame>,
@@ -70,6 +74,8 @@ struct Sample {
 /// Observables sampled during a discharge: the same code for every particle backend.
 pub struct SiloObservables {
     grid: SlabGrid,
+    /// `grid` shifted by −h and +h in y.
+    neighbour_grids: [SlabGrid; 2],
     pgrid: SlabGrid,
     samples: Vec<Sample>,
     /// Candidate snapshots for the T_d fractions of `output.snapshots`.
@@ -97,7 +103,13 @@ impl SiloObservables {
             2.0,
             (mid - 1.0, mid + 1.0),
         );
+        let shifted = |dy: f64| SlabGrid {
+            y_lo: grid.y_lo + dy,
+            y_hi: grid.y_hi + dy,
+            ..grid
+        };
         SiloObservables {
+            neighbour_grids: [shifted(-h), shifted(h)],
             grid,
             pgrid,
             samples: Vec::new(),
@@ -111,8 +123,8 @@ impl SiloObservables {
     /// The y range of particles the analysis reads (a backend may dump only these).
     pub fn slab_y(&self) -> (f64, f64) {
         (
-            self.grid.y_lo.min(self.pgrid.y_lo),
-            self.grid.y_hi.max(self.pgrid.y_hi),
+            self.neighbour_grids[0].y_lo.min(self.pgrid.y_lo),
+            self.neighbour_grids[1].y_hi.max(self.pgrid.y_hi),
         )
     }
     /// An analysis frame (midplane field and outlet profile).
@@ -122,9 +134,15 @@ impl SiloObservables {
         let mut profile = SlabSums::new(self.pgrid);
         profile.accumulate(f);
         let stress = f.contacts.as_ref().map(|c| bin_stress(self.grid, f, c));
+        let neighbours = self.neighbour_grids.map(|g| {
+            let mut s = SlabSums::new(g);
+            s.accumulate(f);
+            s
+        });
         self.samples.push(Sample {
             time: f.time,
             midplane,
+            neighbours,
             profile,
             stress,
         });
@@ -153,6 +171,24 @@ impl SiloObservables {
             add_sums(&mut prof_sum, &s.profile);
         }
         (mid_sum.field(), prof_sum.field())
+    }
+    /// The mean strain rate of the midplane field averaged over the rate window.
+    pub fn average_strain_rate(&self, fit: &RateFit) -> StrainRateField {
+        let mut sums = self.neighbour_grids.map(SlabSums::new);
+        let mut mid = SlabSums::new(self.grid);
+        for s in self.in_window(fit) {
+            add_sums(&mut mid, &s.midplane);
+            for (acc, n) in sums.iter_mut().zip(&s.neighbours) {
+                add_sums(acc, n);
+            }
+        }
+        let [below, above] = sums.map(|s| s.field());
+        strain_rate(
+            &mid.field(),
+            &below,
+            &above,
+            self.grid.y_hi - self.grid.y_lo,
+        )
     }
     /// A candidate snapshot for the T_d fractions of `output.snapshots`.
     pub fn snapshot(&mut self, f: &ParticleFrame) {
@@ -225,10 +261,15 @@ pub fn write_silo_result(
     })?;
     let (midplane, profile) = run.observables.average(&fit);
     let si = Si::of(case);
+    let strain = run.observables.average_strain_rate(&fit);
+    let kn = match case.contact.pair {
+        crate::case::ContactLaw::Linear(_) => case.file.contact.kn,
+        _ => None,
+    };
     let stress = run
         .observables
         .average_stress(&fit, rule.blocks)
-        .map(|a| MidplaneStress::in_si(&a, &si, m_ref));
+        .map(|a| MidplaneStress::in_si(&a, &strain, &midplane, &si, m_ref, kn, spec));
     let discharge_time = match run.end_reason {
         silo::EndReason::Stalled => curve.time.last().copied().unwrap_or(run.end_time),
         _ => run.end_time,
@@ -250,7 +291,7 @@ pub fn write_silo_result(
             midplane: &midplane,
             profile: &profile,
             midplane_extra: &stress.as_ref().map(|s| s.columns()).unwrap_or_default(),
-            extra_unit: "Pa (theta: m2/s2, coordination: 1)",
+            extra_unit: DEM_STRESS_UNITS,
             attrs: [
                 ("case", case.name.clone()),
                 ("backend", run.backend.into()),
@@ -329,14 +370,14 @@ pub fn write_silo_result(
 
 /// The DEM midplane stress in SI units, in the column order of `midplane_stress.csv`.
 struct MidplaneStress {
-    /// σ_xx, σ_yy, σ_zz, σ_xy, σ_xz, σ_yz, pressure (Pa), Θ (m²/s²), coordination, then
-    /// the six standard errors (Pa), one value per bin.
+    /// One value per bin for each of [`DEM_STRESS_COLUMNS`].
     values: Vec<Vec<f64>>,
 }
 
 /// The columns of a DEM `midplane_stress.csv` after x_d, z_d: the continuum backends'
-/// first seven (so `compare` reads both), then what only the DEM has.
-const DEM_STRESS_COLUMNS: [&str; 15] = [
+/// first seven (so `compare` reads both), then what only the DEM has: Θ, coordination, the
+/// six standard errors, and the local state of the regime map (`analysis::strain_rate`).
+const DEM_STRESS_COLUMNS: [&str; 24] = [
     "sigma_xx",
     "sigma_yy",
     "sigma_zz",
@@ -352,11 +393,32 @@ const DEM_STRESS_COLUMNS: [&str; 15] = [
     "sigma_xy_stderr",
     "sigma_xz_stderr",
     "sigma_yz_stderr",
+    "solid_fraction",
+    "gamma_dot_xx",
+    "gamma_dot_yy",
+    "gamma_dot_zz",
+    "gamma_dot_xy",
+    "gamma_dot_xz",
+    "gamma_dot_yz",
+    "shear_rate",
+    "k_star",
 ];
 
+/// The unit of each of [`DEM_STRESS_COLUMNS`].
+const DEM_STRESS_UNITS: &str = "sigma and pressure: Pa; theta: m2/s2; coordination, solid_fraction, k_star: 1; gamma_dot (engineering strain rate du_i/dx_j + du_j/dx_i) and shear_rate (sqrt|I_2D|): 1/s";
+
 impl MidplaneStress {
-    fn in_si(a: &StressAverage, si: &Si, m_ref: f64) -> MidplaneStress {
+    fn in_si(
+        a: &StressAverage,
+        strain: &StrainRateField,
+        field: &SlabField,
+        si: &Si,
+        m_ref: f64,
+        kn: Option<f64>,
+        spec: &SiloSpec,
+    ) -> MidplaneStress {
         let pa = |v: f64| si.stress_pa(v, m_ref);
+        let per_s = |v: f64| v / si.time_s;
         let mut values: Vec<Vec<f64>> = (0..6)
             .map(|k| a.sigma.iter().map(|s| pa(s[k])).collect())
             .collect();
@@ -364,6 +426,16 @@ impl MidplaneStress {
         values.push(a.theta.iter().map(|t| si.theta_si(*t)).collect());
         values.push(a.coordination.clone());
         values.extend((0..6).map(|k| a.sigma_stderr.iter().map(|s| pa(s[k])).collect()));
+        values.push(field.solid_fraction.clone());
+        values.extend((0..6).map(|k| strain.rate.iter().map(|g| per_s(g[k])).collect()));
+        values.push(strain.shear_rate.iter().map(|g| per_s(*g)).collect());
+        values.push(
+            strain
+                .shear_rate
+                .iter()
+                .map(|g| kn.map_or(f64::NAN, |kn| k_star(kn, spec.density, spec.diameter, *g)))
+                .collect(),
+        );
         MidplaneStress { values }
     }
     fn columns(&self) -> Vec<(&'static str, &[f64])> {
