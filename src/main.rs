@@ -7,6 +7,7 @@ use silo_verify::case::{self, AnyCase, Case, load_any_case, load_case, load_suit
 use silo_verify::options::RunOptions;
 use silo_verify::report;
 use silo_verify::result::Summary;
+use silo_verify::result::shear::ShearSummary;
 use silo_verify::result::summary::{Provenance, SceneSummary};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -35,9 +36,10 @@ enum Command {
         threads: Option<usize>,
         /// Backends to run, comma-separated: `native` (native-dem for DEM cases, native-tfm
         /// for two-fluid cases), `native-dem`, `native-tfm`, `liggghts` (discharge from the
-        /// native packing), `liggghts-fill` (fill and discharge in LIGGGHTS); for two-fluid
-        /// cases `openfoam` (twoPhaseEulerFoam with the case's gas, air by default) and
-        /// `openfoam-inert` (the nearly inert gas). Two backends also write their comparison.
+        /// native packing), `liggghts-fill` (fill and discharge in LIGGGHTS), `lammps` (the
+        /// shear scene); for two-fluid cases `openfoam` (twoPhaseEulerFoam with the case's
+        /// gas, air by default) and `openfoam-inert` (the nearly inert gas). Two backends also
+        /// write their comparison.
         #[arg(long, default_value = "native")]
         backend: String,
         /// MPI ranks for LIGGGHTS and OpenFOAM (`mpirun -np N ...`; 1 runs it directly).
@@ -375,10 +377,18 @@ fn run(
         && let [a, b] = backends.as_slice()
     {
         let c = cases[0].name();
-        let ra = report::load_result(&opts.out.join(c).join(a.name()))?;
-        let rb = report::load_result(&opts.out.join(c).join(b.name()))?;
-        let cmp = report::compare(&ra, &rb);
-        report::write_comparison(&opts.out.join(c), &cmp, &ra, &rb)?;
+        let (da, db) = (
+            opts.out.join(c).join(a.name()),
+            opts.out.join(c).join(b.name()),
+        );
+        if let (Ok(sa), Ok(sb)) = (ShearSummary::read(&da), ShearSummary::read(&db)) {
+            report::write_shear_comparison(&opts.out.join(c), &report::compare_shear(&sa, &sb))?;
+        } else {
+            let ra = report::load_result(&da)?;
+            let rb = report::load_result(&db)?;
+            let cmp = report::compare(&ra, &rb);
+            report::write_comparison(&opts.out.join(c), &cmp, &ra, &rb)?;
+        }
     }
     if let Some(name) = suite {
         print!(
@@ -431,6 +441,28 @@ fn run_one(
             print_result(&summary, &dir);
             Ok(Some(summary))
         }
+        Err(_) if ShearSummary::read(&dir).is_ok() => {
+            let s = ShearSummary::read(&dir)?;
+            let a = &s.averages;
+            println!(
+                "{}: sigma_xy = {:.4} ± {:.4}, p = {:.4} ± {:.4} m g/d^2, sigma_xy/p = {:.4} ± {:.4}, I = {:.4}, Z = {:.2}{} ({}, {:.0} s wall, {:.3e} particle-steps/s) -> {}",
+                s.case,
+                a.shear_stress.value,
+                a.shear_stress.stderr,
+                a.pressure.value,
+                a.pressure.stderr,
+                a.stress_ratio.value,
+                a.stress_ratio.stderr,
+                a.inertial_number,
+                a.coordination.value,
+                if a.steady { "" } else { " (NOT STEADY)" },
+                s.backend,
+                s.wall_seconds,
+                s.particle_steps_per_second,
+                dir.display()
+            );
+            Ok(None)
+        }
         // the explicit-particles scene writes no discharge summary
         Err(_) => {
             println!("{}: done -> {}", any.name(), dir.display());
@@ -447,8 +479,18 @@ fn compare(case: &str, out: &Path, a: &str, b: &str, b_case: Option<&str>) -> Re
         Some(n) => load_any_case(n)?.name().to_string(),
         None => c.name().to_string(),
     };
-    let ra = report::load_result(&out.join(c.name()).join(a.name()))?;
-    let rb = report::load_result(&out.join(&name_b).join(b.name()))?;
+    let (da, db) = (
+        out.join(c.name()).join(a.name()),
+        out.join(&name_b).join(b.name()),
+    );
+    if let (Ok(sa), Ok(sb)) = (ShearSummary::read(&da), ShearSummary::read(&db)) {
+        let path =
+            report::write_shear_comparison(&out.join(c.name()), &report::compare_shear(&sa, &sb))?;
+        println!("-> {}", path.display());
+        return Ok(());
+    }
+    let ra = report::load_result(&da)?;
+    let rb = report::load_result(&db)?;
     let mut cmp = report::compare(&ra, &rb);
     if name_b != c.name() {
         cmp.b = format!("{name_b}-{b}");

@@ -815,3 +815,106 @@ mod pool_tests {
         );
     }
 }
+
+/// One row of a shear comparison: a quantity of both results with its standard errors.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ShearRow {
+    pub quantity: String,
+    pub a: crate::analysis::shear::Estimate,
+    pub b: crate::analysis::shear::Estimate,
+    /// (a − b) / |b|.
+    pub relative_difference: f64,
+    /// (a − b) / combined standard error.
+    pub difference_in_stderr: f64,
+}
+
+/// Two shear results of one case, quantity by quantity.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ShearComparison {
+    pub case: String,
+    pub a: String,
+    pub b: String,
+    pub rows: Vec<ShearRow>,
+    /// Particle-steps per second, a / b.
+    pub speed_ratio: f64,
+    pub threads_a: usize,
+    pub threads_b: usize,
+}
+
+pub fn compare_shear(
+    a: &crate::result::shear::ShearSummary,
+    b: &crate::result::shear::ShearSummary,
+) -> ShearComparison {
+    let (x, y) = (&a.averages, &b.averages);
+    let names = [
+        "sigma_xx", "sigma_yy", "sigma_zz", "sigma_xy", "sigma_xz", "sigma_yz",
+    ];
+    let mut pairs: Vec<(String, _, _)> = vec![
+        (
+            "shear stress sigma_xy (m g/d^2)".into(),
+            x.shear_stress,
+            y.shear_stress,
+        ),
+        ("pressure (m g/d^2)".into(), x.pressure, y.pressure),
+        ("sigma_xy / p".into(), x.stress_ratio, y.stress_ratio),
+        ("granular temperature (g d)".into(), x.theta, y.theta),
+        ("coordination number".into(), x.coordination, y.coordination),
+    ];
+    for (k, n) in names.iter().enumerate() {
+        pairs.push((format!("{n} (m g/d^2)"), x.sigma[k], y.sigma[k]));
+    }
+    let rows = pairs
+        .into_iter()
+        .map(|(quantity, a, b)| ShearRow {
+            quantity,
+            relative_difference: (a.value - b.value) / b.value.abs(),
+            difference_in_stderr: (a.value - b.value)
+                / (a.stderr.powi(2) + b.stderr.powi(2)).sqrt(),
+            a,
+            b,
+        })
+        .collect();
+    ShearComparison {
+        case: a.case.clone(),
+        a: a.backend.clone(),
+        b: b.backend.clone(),
+        rows,
+        speed_ratio: a.particle_steps_per_second / b.particle_steps_per_second,
+        threads_a: a.threads,
+        threads_b: b.threads,
+    }
+}
+
+/// `comparison-<a>-vs-<b>.{md,json}` of two shear results in `dir`; returns the Markdown
+/// path.
+pub fn write_shear_comparison(dir: &Path, c: &ShearComparison) -> Result<PathBuf> {
+    let stem = format!("comparison-{}-vs-{}", c.a, c.b);
+    let mut md = format!(
+        "# {}: {} vs {} (homogeneous shear)\n\n| quantity | {} | {} | difference |\n|---|---|---|---|\n",
+        c.case, c.a, c.b, c.a, c.b
+    );
+    for r in &c.rows {
+        md.push_str(&format!(
+            "| {} | {:.5} ± {:.5} | {:.5} ± {:.5} | {:+.2} % ({:+.2} combined standard errors) |\n",
+            r.quantity,
+            r.a.value,
+            r.a.stderr,
+            r.b.value,
+            r.b.stderr,
+            100.0 * r.relative_difference,
+            r.difference_in_stderr
+        ));
+    }
+    md.push_str(&format!(
+        "| particle-steps/s, ratio | ({} threads) | ({} threads) | {:.2} |\n\nBoth results went through the same analysis code (`analysis::shear`, `particle_stress::box_stress`).\n",
+        c.threads_a, c.threads_b, c.speed_ratio
+    ));
+    let path = dir.join(format!("{stem}.md"));
+    crate::output::write_atomic(&path, md.as_bytes())?;
+    crate::output::write_atomic(
+        &dir.join(format!("{stem}.json")),
+        serde_json::to_string_pretty(c)?.as_bytes(),
+    )?;
+    print!("{md}");
+    Ok(path)
+}

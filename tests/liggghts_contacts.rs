@@ -156,7 +156,7 @@ normal = [0.0, 0.0, 1.0]
 
 /// The stress field of one frame from the native solver's contacts and from LIGGGHTS's
 /// contact dumps (`compute pair/gran/local`, `wall/gran/local`, parsed by
-/// `backend::lammps_dump`) through the one coarse-grainer: the settled `silo-quick` packing
+/// `backend::lammps_format`) through the one coarse-grainer: the settled `silo-quick` packing
 /// at the opening, at rest (so the forces are the normal springs of the same law). Bins of the plate row that touch the orifice rim are left
 /// out: LIGGGHTS's plate is a 96-gon, the native orifice a circle, and a rim contact's
 /// overlap differs by up to r(1 − cos π/96) ≈ 1e-3 d between them.
@@ -207,7 +207,7 @@ fn silo_stress_at_the_opening_agrees_between_native_contacts_and_liggghts_dumps(
     let deck = liggghts::write_silo_deck(&case, &spec, &ParticleFrame::from(&packing), &work, &set)
         .unwrap();
     liggghts::run_deck(&deck, Duration::from_secs(120)).unwrap();
-    use silo_verify::backend::lammps_dump::{DumpReader, gran_local_contacts, particle_frame};
+    use silo_verify::backend::lammps_format::{DumpReader, gran_local_contacts, particle_frame};
     let p = work.join("stress_particles.txt");
     let raw = DumpReader::open(&p).unwrap().next_frame().unwrap().unwrap();
     let pairs = DumpReader::open(&work.join("pairs.txt"))

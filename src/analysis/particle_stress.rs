@@ -76,6 +76,69 @@ pub struct StressFrame {
     pub particles: Vec<usize>,
 }
 
+/// The branch of a contact (from the centre of `i` to the centre of `j`, or to the wall's
+/// contact point) and its symmetrised virial tensor branch ⊗ F_i (`Sym6`, m g d).
+pub fn contact_tensor(c: &Contact) -> (V3, Sym6) {
+    let branch = match c.j {
+        Some(_) => c.branch_i - c.branch_j,
+        None => c.branch_i,
+    };
+    let mut t = [0.0; 9];
+    for r in 0..3 {
+        for q in 0..3 {
+            t[3 * r + q] = branch[r] * c.force_on_i[q];
+        }
+    }
+    (branch, sym(&t))
+}
+
+/// The streaming tensor m v' ⊗ v' of a particle with fluctuating velocity v' (`Sym6`).
+pub fn kinetic_tensor(m: f64, v: &V3) -> Sym6 {
+    [
+        m * v.x * v.x,
+        m * v.y * v.y,
+        m * v.z * v.z,
+        m * v.x * v.y,
+        m * v.x * v.z,
+        m * v.y * v.z,
+    ]
+}
+
+/// The stress of a whole periodic box of volume `volume` (the homogeneous-shear scene):
+/// σ = (Σ_c branch ⊗ F − Σ_p m v' ⊗ v') / V with v' = v − `streaming`(x), every contact
+/// counted whole (no binning: the box is its own image); also Θ = Σ m |v'|² / (3 Σ m) and the
+/// mean coordination number.
+pub fn box_stress(
+    frame: &ParticleFrame,
+    contacts: &[Contact],
+    volume: f64,
+    streaming: impl Fn(&V3) -> V3,
+) -> (Sym6, f64, f64) {
+    let mut sigma = [0.0; 6];
+    for c in contacts {
+        let (_, t) = contact_tensor(c);
+        for k in 0..6 {
+            sigma[k] += t[k];
+        }
+    }
+    let (mut fluct, mut mass) = (0.0, 0.0);
+    for p in 0..frame.len() {
+        let v = frame.vel[p] - streaming(&frame.pos[p]);
+        let kin = kinetic_tensor(frame.mass[p], &v);
+        for k in 0..6 {
+            sigma[k] -= kin[k];
+        }
+        fluct += frame.mass[p] * v.norm_squared();
+        mass += frame.mass[p];
+    }
+    let z = coordination_numbers(frame.len(), contacts)
+        .iter()
+        .map(|&z| z as f64)
+        .sum::<f64>()
+        / frame.len().max(1) as f64;
+    (sigma.map(|v| v / volume), fluct / (3.0 * mass), z)
+}
+
 /// The fractions of the segment from `a` to `b` inside each bin of `grid` it crosses, as
 /// (bin, fraction of the segment's length); parts outside the grid are dropped.
 pub fn segment_bins(grid: &SlabGrid, a: &V3, b: &V3, out: &mut Vec<(usize, f64)>) {
@@ -137,18 +200,8 @@ pub fn bin_stress(grid: SlabGrid, frame: &ParticleFrame, contacts: &[Contact]) -
     let mut parts = Vec::new();
     for c in contacts {
         let xi = frame.pos[c.i as usize];
-        // the branch of the contact and its tensor
-        let (end, branch) = match c.j {
-            Some(_) => (xi + c.branch_i - c.branch_j, c.branch_i - c.branch_j),
-            None => (xi + c.branch_i, c.branch_i),
-        };
-        let mut t = [0.0; 9];
-        for r in 0..3 {
-            for q in 0..3 {
-                t[3 * r + q] = branch[r] * c.force_on_i[q];
-            }
-        }
-        let t = sym(&t);
+        let (branch, t) = contact_tensor(c);
+        let end = xi + branch;
         segment_bins(&grid, &xi, &end, &mut parts);
         for &(b, frac) in &parts {
             for k in 0..6 {
@@ -160,16 +213,9 @@ pub fn bin_stress(grid: SlabGrid, frame: &ParticleFrame, contacts: &[Contact]) -
         let Some(b) = *b else { continue };
         let v = frame.vel[p] - mom[b] / mass[b];
         let m = frame.mass[p];
-        let kin = [
-            v.x * v.x,
-            v.y * v.y,
-            v.z * v.z,
-            v.x * v.y,
-            v.x * v.z,
-            v.y * v.z,
-        ];
+        let kin = kinetic_tensor(m, &v);
         for k in 0..6 {
-            k_sum[b][k] += m * kin[k];
+            k_sum[b][k] += kin[k];
         }
         fluct[b] += m * v.norm_squared();
         z_sum[b] += coordination_of[p] as u64;

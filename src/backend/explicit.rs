@@ -121,6 +121,7 @@ pub fn build_system<M: ContactModel>(case: &Case, pair: M, wall: M) -> Result<Sy
             lo: V3::from(e.domain_lo),
             hi: V3::from(e.domain_hi),
             periodic: e.periodic,
+            lees_edwards: None,
         },
     };
     let sys = System::new(

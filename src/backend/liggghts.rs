@@ -176,43 +176,7 @@ fn deck_preamble(
     Ok((s, model))
 }
 
-/// LAMMPS data file (atom_style granular): box, Atoms and Velocities sections.
-pub fn data_file(frame: &ParticleFrame, lo: V3, hi: V3) -> String {
-    let mut s = String::with_capacity(frame.len() * 120);
-    let _ = write!(
-        s,
-        "silo-verify particles\n\n{} atoms\n2 atom types\n{} {} xlo xhi\n{} {} ylo yhi\n{} {} zlo zhi\n\nAtoms\n\n",
-        frame.len(),
-        lo.x,
-        hi.x,
-        lo.y,
-        hi.y,
-        lo.z,
-        hi.z
-    );
-    for i in 0..frame.len() {
-        let d = 2.0 * frame.radius[i];
-        let rho = frame.mass[i] / (std::f64::consts::PI / 6.0 * d * d * d);
-        let x = frame.pos[i];
-        let _ = writeln!(s, "{} 1 {d} {rho} {} {} {}", frame.id[i] + 1, x.x, x.y, x.z);
-    }
-    s.push_str("\nVelocities\n\n");
-    for i in 0..frame.len() {
-        let (v, w) = (frame.vel[i], frame.omega[i]);
-        let _ = writeln!(
-            s,
-            "{} {} {} {} {} {} {}",
-            frame.id[i] + 1,
-            v.x,
-            v.y,
-            v.z,
-            w.x,
-            w.y,
-            w.z
-        );
-    }
-    s
-}
+pub use super::lammps_format::data_file;
 
 /// An axis-aligned plane as a LIGGGHTS primitive wall (`xplane`, `yplane`, `zplane`).
 fn primitive_plane(point: [f64; 3], normal: [f64; 3]) -> Option<String> {
@@ -407,7 +371,7 @@ pub fn version_of_log(log: &str) -> Option<String> {
         .map(|l| l.trim().to_string())
 }
 
-pub use super::lammps_dump::parse_dump;
+pub use super::lammps_format::parse_dump;
 
 /// Settings of a silo deck that come from the run, not the case.
 #[derive(Clone, Debug)]
@@ -704,7 +668,7 @@ fn discharge_lines(
 }
 
 /// The stress-field dumps, every `every` steps: all contacts (`compute pair/gran/local`
-/// and `wall/gran/local`, columns [`PAIR_COLUMNS`](super::lammps_dump::PAIR_COLUMNS)) and
+/// and `wall/gran/local`, columns [`PAIR_COLUMNS`](super::lammps_format::PAIR_COLUMNS)) and
 /// all particles, with 10 significant digits (the default `%g` keeps 6).
 fn stress_dump_lines(s: &mut String, every: u64) {
     let digits = |n: usize| vec!["%.10g"; n].join(" ");
@@ -712,7 +676,7 @@ fn stress_dump_lines(s: &mut String, every: u64) {
         ("cpair", "pair/gran/local", "pairs.txt"),
         ("cwall", "wall/gran/local", "walls.txt"),
     ] {
-        let cols: Vec<String> = (1..=super::lammps_dump::PAIR_COLUMNS)
+        let cols: Vec<String> = (1..=super::lammps_format::PAIR_COLUMNS)
             .map(|k| format!("c_{compute}[{k}]"))
             .collect();
         let _ = writeln!(
@@ -725,7 +689,7 @@ fn stress_dump_lines(s: &mut String, every: u64) {
     let _ = writeln!(
         s,
         "dump sp all custom {every} stress_particles.txt {}\ndump_modify sp sort id format \"%d %d {}\"",
-        super::lammps_dump::PARTICLE_COLUMNS,
+        super::lammps_format::PARTICLE_COLUMNS,
         digits(11)
     );
 }
@@ -976,7 +940,7 @@ fn sample_with_contacts(
     deck: &Deck,
     dt: f64,
 ) -> Result<()> {
-    use super::lammps_dump::{DumpReader, gran_local_contacts, particle_frame};
+    use super::lammps_format::{DumpReader, gran_local_contacts, particle_frame};
     let full_path = deck.dir.join("stress_particles.txt");
     let mut stress = if full_path.exists() {
         Some((

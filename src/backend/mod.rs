@@ -5,7 +5,8 @@
 //! through the same pipeline in `result`.
 
 pub mod explicit;
-pub mod lammps_dump;
+pub mod lammps;
+pub mod lammps_format;
 pub mod liggghts;
 pub mod native_dem;
 pub mod native_tfm;
@@ -37,6 +38,8 @@ pub enum Backend {
     OpenFoam,
     /// OpenFOAM with the nearly inert gas (ρ and μ 1/100 of air's).
     OpenFoamInert,
+    /// LAMMPS (29 Sep 2021, GRANULAR), the homogeneous-shear scene.
+    Lammps,
 }
 
 /// Which kind of case a backend runs.
@@ -77,13 +80,14 @@ impl Default for ReferenceOptions {
 }
 
 impl Backend {
-    pub const ALL: [Backend; 6] = [
+    pub const ALL: [Backend; 7] = [
         Backend::NativeDem,
         Backend::NativeTfm,
         Backend::Liggghts,
         Backend::LiggghtsFill,
         Backend::OpenFoam,
         Backend::OpenFoamInert,
+        Backend::Lammps,
     ];
 
     /// The result directory's name, as in `OUT/<case>/<name>/`.
@@ -95,13 +99,16 @@ impl Backend {
             Backend::LiggghtsFill => "liggghts-fill",
             Backend::OpenFoam => "openfoam",
             Backend::OpenFoamInert => "openfoam-inert",
+            Backend::Lammps => "lammps",
         }
     }
 
     /// The kind of case the backend runs.
     pub fn runs(self) -> CaseKind {
         match self {
-            Backend::NativeDem | Backend::Liggghts | Backend::LiggghtsFill => CaseKind::Dem,
+            Backend::NativeDem | Backend::Liggghts | Backend::LiggghtsFill | Backend::Lammps => {
+                CaseKind::Dem
+            }
             Backend::NativeTfm | Backend::OpenFoam | Backend::OpenFoamInert => CaseKind::Tfm,
         }
     }
@@ -177,6 +184,8 @@ impl Backend {
                 run(c, opts, refs.ranks, refs.timeout)
                     .with_context(|| format!("case `{}` ({}), backend {b}", c.name, c.source))
             }
+            (Backend::Lammps, AnyCase::Dem(c)) => lammps::run_shear_case(c, opts, refs.timeout)
+                .with_context(|| format!("case `{}` ({}), backend {b}", c.name, c.source)),
             (Backend::NativeTfm, AnyCase::Tfm(t)) => native_tfm::run_tfm_case(t, opts)
                 .with_context(|| format!("case `{}` ({}), backend {b}", t.name, t.source)),
             (Backend::OpenFoam | Backend::OpenFoamInert, AnyCase::Tfm(t)) if refs.reanalyse => {

@@ -112,7 +112,62 @@ pub fn run_case(case: &Case, opts: &RunOptions) -> Result<PathBuf> {
         Scene::Particles => crate::with_contact_models!(case.contact, |pair, wall| {
             crate::backend::explicit::run_particles(case, opts, pair, wall)
         }),
+        Scene::Shear => crate::with_contact_models!(case.contact, |pair, _wall| {
+            run_shear_case(case, opts, pair)
+        }),
     })
+}
+
+/// The native shear run: `dem::shear` with its frames through `analysis::shear`.
+fn run_shear_case<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M) -> Result<PathBuf> {
+    use crate::analysis::shear::shear_sample;
+    use crate::dem::shear::{run_shear, shear_system};
+    use crate::result::shear::{ShearRun, write_shear_result};
+    let spec = case
+        .shear_spec()
+        .with_context(|| format!("{}: no valid [shear] table", case.source))?;
+    let mut sys = shear_system(&spec, pair, case.file.contact.friction, case.dt)
+        .with_context(|| format!("{}: building the sheared box", case.source))?;
+    let mut ui = ProgressUi::new(opts.quiet, &case.name);
+    let t0 = std::time::Instant::now();
+    let mut samples = Vec::new();
+    let volume = spec.volume();
+    let steps = run_shear(
+        &mut sys,
+        &spec,
+        &mut |f| {
+            let strain = f.time * spec.shear_rate;
+            samples.extend(shear_sample(f, strain, volume, |x| spec.streaming(x)));
+        },
+        &mut |p| {
+            ui.update(crate::dem::silo::Progress {
+                phase: "shear",
+                time: p.strain,
+                end_time: spec.strain,
+                particles: spec.particles,
+                steps: p.steps,
+            })
+        },
+    )
+    .with_context(|| format!("{} (native-dem)", case.source))?;
+    ui.finish();
+    let wall_seconds = t0.elapsed().as_secs_f64();
+    write_shear_result(
+        case,
+        &spec,
+        opts,
+        ShearRun {
+            backend: "native-dem",
+            samples,
+            steps,
+            threads: rayon::current_num_threads(),
+            wall_seconds,
+            particle_steps: steps * spec.particles as u64,
+            warnings: Vec::new(),
+            extra: serde_json::Map::new(),
+            keep: Vec::new(),
+        },
+    )
 }
 /// The settled packing of a silo case: from the cache when a packing with the same fill
 /// parameters exists, otherwise filled now and cached (written atomically).

@@ -24,6 +24,8 @@ pub enum Scene {
     Silo,
     /// Particles listed in a CSV file, with planes, run for a fixed time.
     Particles,
+    /// Homogeneous simple shear of a periodic box (Lees-Edwards), paper section 2.4.
+    Shear,
 }
 
 /// Contact law of a case.
@@ -267,6 +269,7 @@ pub struct CaseFile {
     pub time: TimeSection,
     pub silo: Option<SiloSection>,
     pub particles: Option<ExplicitSection>,
+    pub shear: Option<super::shear::ShearSection>,
     #[serde(default)]
     pub beverloo: BeverlooSection,
     #[serde(default)]
@@ -369,6 +372,11 @@ pub struct Case {
 }
 
 impl Case {
+    /// The resolved shear run of a `scene = "shear"` case (validated at load).
+    pub fn shear_spec(&self) -> Option<super::shear::ShearSpec> {
+        super::shear::shear_spec(&self.file, &self.source, &self.contact).ok()
+    }
+
     /// The same case with another fill seed (`silo.seed`), named `<case>-seed<s>`, with a
     /// hash of its own.
     pub fn with_seed(&self, seed: u64) -> Case {
@@ -589,6 +597,9 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
     match file.scene {
         Scene::Silo => validate_silo(&file, f, &p)?,
         Scene::Particles => validate_particles_scene(&file, f, src)?,
+        Scene::Shear => {
+            super::shear::shear_spec(&file, f, &contact)?;
+        }
     }
     Ok(Case {
         name,

@@ -14,6 +14,7 @@
 
 pub mod builtin;
 pub mod dem;
+pub mod shear;
 pub mod tfm;
 
 pub use builtin::{BUILTIN_CASES, BUILTIN_SUITES, builtin_names};

@@ -9,6 +9,7 @@
 //! * `silo`     — the paper's fill-then-discharge scene.
 
 pub mod contact;
+pub mod shear;
 pub mod silo;
 pub mod system;
 pub mod walls;
@@ -17,5 +18,5 @@ pub mod walls;
 pub type V3 = nalgebra::Vector3<f64>;
 
 pub use contact::{ContactModel, HertzMindlin, HertzianSpringDashpot, LinearSpringDashpot};
-pub use system::{Domain, Particles, RemovalEvent, System, SystemConfig};
+pub use system::{Domain, LeesEdwards, Particles, RemovalEvent, System, SystemConfig};
 pub use walls::{Orifice, OrificeShape, Wall, WallShape};

@@ -134,6 +134,7 @@ pub fn silo_domain(spec: &SiloSpec, top: f64) -> Domain {
         lo: V3::new(0.0, 0.0, -spec.removal_depth - 2.0 * spec.diameter),
         hi: V3::new(spec.width[0], spec.width[1], top.max(spec.height)),
         periodic: [false; 3],
+        lees_edwards: None,
     }
 }
 

@@ -79,6 +79,20 @@ pub struct Domain {
     pub lo: V3,
     pub hi: V3,
     pub periodic: [bool; 3],
+    /// Lees-Edwards images for simple shear (flow x, gradient y; every axis periodic).
+    pub lees_edwards: Option<LeesEdwards>,
+}
+
+/// Lees-Edwards boundaries (Lees & Edwards 1972, paper ref 34) for the streaming velocity
+/// u = γ̇ (y − y_lo) x̂: the periodic image one box length L_y above a particle is displaced
+/// by `offset` in x and moves `γ̇ L_y` faster, the convention of a LAMMPS triclinic box whose
+/// xy tilt grows at `fix deform ... xy erate γ̇` with `remap v`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LeesEdwards {
+    /// γ̇, sqrt(g/d).
+    pub shear_rate: f64,
+    /// The current x displacement of the image above, in [0, L_x), d.
+    pub offset: f64,
 }
 
 impl Domain {
@@ -87,9 +101,23 @@ impl Domain {
     }
     /// Minimum-image displacement along periodic axes.
     #[inline(always)]
-    fn min_image(&self, mut d: V3) -> V3 {
+    fn min_image(&self, d: V3) -> V3 {
+        self.min_image_velocity(d).0
+    }
+    /// The minimum-image displacement x_i − x_j and the velocity of the image of j relative
+    /// to j's own (nonzero only across a Lees-Edwards boundary).
+    #[inline(always)]
+    fn min_image_velocity(&self, mut d: V3) -> (V3, V3) {
         if self.periodic == [false; 3] {
-            return d;
+            return (d, V3::zeros());
+        }
+        let mut dv = V3::zeros();
+        if let Some(le) = self.lees_edwards {
+            let ly = self.hi.y - self.lo.y;
+            let images = (d.y / ly).round();
+            d.y -= images * ly;
+            d.x -= images * le.offset;
+            dv.x = images * le.shear_rate * ly;
         }
         for ax in 0..3 {
             if self.periodic[ax] {
@@ -97,9 +125,20 @@ impl Domain {
                 d[ax] -= l * (d[ax] / l).round();
             }
         }
-        d
+        (d, dv)
     }
-    fn wrap(&self, p: &mut V3) {
+    /// Puts `p` back into the box; across a Lees-Edwards boundary the particle enters at
+    /// the image position with the image's velocity.
+    fn wrap(&self, p: &mut V3, v: &mut V3) {
+        if let Some(le) = self.lees_edwards {
+            let ly = self.hi.y - self.lo.y;
+            let images = ((p.y - self.lo.y) / ly).floor();
+            if images != 0.0 {
+                p.y -= images * ly;
+                p.x -= images * le.offset;
+                v.x -= images * le.shear_rate * ly;
+            }
+        }
         for ax in 0..3 {
             if self.periodic[ax] {
                 let l = self.hi[ax] - self.lo[ax];
@@ -200,12 +239,24 @@ impl CellGrid {
     fn count(&self) -> usize {
         self.n[0] * self.n[1] * self.n[2]
     }
-    /// Distinct cells of the 27-cell stencil around `c`, ascending.
-    fn stencil(&self, c: [usize; 3], out: &mut Vec<usize>) {
+    /// Distinct cells of the 27-cell stencil around `c`, ascending. With a Lees-Edwards
+    /// `offset`, the cells across the y boundary are those of the displaced image: four x
+    /// cells from c_x − n − 2 (crossing up) or c_x + n − 1 (crossing down), n = ⌊offset / s_x⌋,
+    /// a range that holds every partner within one cell size and is symmetric between the
+    /// two rows (so each pair is found once).
+    fn stencil(&self, c: [usize; 3], le_offset: Option<f64>, out: &mut Vec<usize>) {
         out.clear();
+        let shift = le_offset.map(|o| (o / self.size.x).floor() as i64);
         for dz in -1i64..=1 {
             for dy in -1i64..=1 {
-                for dx in -1i64..=1 {
+                let cy = c[1] as i64 + dy;
+                let crossing = shift.filter(|_| cy < 0 || cy >= self.n[1] as i64);
+                let xs: Vec<i64> = match crossing {
+                    Some(n) if cy >= self.n[1] as i64 => (-n - 2..=-n + 1).collect(),
+                    Some(n) => (n - 1..=n + 2).collect(),
+                    None => vec![-1, 0, 1],
+                };
+                for dx in xs {
                     let d = [dx, dy, dz];
                     let mut cc = [0usize; 3];
                     let mut ok = true;
@@ -259,6 +310,8 @@ pub struct System<M: ContactModel> {
     /// (no other wall can be reached before the next rebuild).
     wall_near: Vec<u32>,
     nl: NeighborList,
+    /// The Lees-Edwards offset at the last rebuild.
+    offset_at_build: f64,
     grid: CellGrid,
 }
 
@@ -285,6 +338,8 @@ pub enum SystemError {
     },
     #[error("{0} walls given; at most 32 are supported")]
     TooManyWalls(usize),
+    #[error("Lees-Edwards boundaries need every axis periodic")]
+    LeesEdwardsNeedsPeriodic,
 }
 
 impl<M: ContactModel> System<M> {
@@ -312,6 +367,9 @@ impl<M: ContactModel> System<M> {
                 });
             }
         }
+        if config.domain.lees_edwards.is_some() && config.domain.periodic != [true; 3] {
+            return Err(SystemError::LeesEdwardsNeedsPeriodic);
+        }
         if walls.len() > 32 {
             return Err(SystemError::TooManyWalls(walls.len()));
         }
@@ -333,6 +391,7 @@ impl<M: ContactModel> System<M> {
             wall_force: Vec::new(),
             wall_near: Vec::new(),
             nl: NeighborList::default(),
+            offset_at_build: 0.0,
             grid,
         };
         sys.rebuild();
@@ -382,6 +441,10 @@ impl<M: ContactModel> System<M> {
     pub fn step(&mut self) {
         let dt = self.config.dt;
         let rotation = self.config.rotation;
+        if let Some(le) = self.config.domain.lees_edwards.as_mut() {
+            let d = self.config.domain.hi - self.config.domain.lo;
+            le.offset = (le.offset + le.shear_rate * d.y * dt).rem_euclid(d.x);
+        }
         let domain = self.config.domain;
         {
             let p = &mut self.particles;
@@ -399,7 +462,7 @@ impl<M: ContactModel> System<M> {
                         *w += torque[i] * (0.5 * dt / inertia);
                     }
                     *x += *v * dt;
-                    domain.wrap(x);
+                    domain.wrap(x, v);
                 });
         }
         // positions are now those of t + dt: removals found by the rebuild carry that time
@@ -428,8 +491,22 @@ impl<M: ContactModel> System<M> {
     }
 
     fn needs_rebuild(&self) -> bool {
-        let half_skin2 = 0.25 * self.config.skin * self.config.skin;
         let domain = &self.config.domain;
+        if let Some(le) = domain.lees_edwards {
+            // a pair across the sheared boundary also moves by the offset's change
+            let lx = domain.hi.x - domain.lo.x;
+            let moved = (le.offset - self.offset_at_build).rem_euclid(lx);
+            let moved = moved.min(lx - moved);
+            let max2 = self
+                .particles
+                .pos
+                .iter()
+                .zip(&self.nl.pos_at_build)
+                .map(|(x, x0)| domain.min_image(x - x0).norm_squared())
+                .fold(0.0, f64::max);
+            return 2.0 * max2.sqrt() + moved > self.config.skin;
+        }
+        let half_skin2 = 0.25 * self.config.skin * self.config.skin;
         let zmin = self.config.removal_z.unwrap_or(f64::NEG_INFINITY);
         self.particles
             .pos
@@ -521,7 +598,8 @@ impl<M: ContactModel> System<M> {
             let ci = self.grid.coords(&p.pos[i]);
             let cidx = self.grid.index(ci);
             if cidx != last_cell {
-                self.grid.stencil(ci, &mut stencil);
+                self.grid
+                    .stencil(ci, domain.lees_edwards.map(|le| le.offset), &mut stencil);
                 last_cell = cidx;
             }
             for &c in &stencil {
@@ -542,6 +620,7 @@ impl<M: ContactModel> System<M> {
             }
         }
         nl.row_start.push(nl.pair_i.len() as u32);
+        self.offset_at_build = domain.lees_edwards.map_or(0.0, |le| le.offset);
         // 4. reverse index: pairs in which each particle is the second partner.
         let mut rev_start = vec![0u32; n + 1];
         for &j in &nl.pair_j {
@@ -580,7 +659,7 @@ impl<M: ContactModel> System<M> {
             .with_min_len(1024)
             .for_each(|((&i, &j), st)| {
                 let (i, j) = (i as usize, j as usize);
-                let d = domain.min_image(pos[i] - pos[j]);
+                let (d, image_velocity) = domain.min_image_velocity(pos[i] - pos[j]);
                 let r2 = d.norm_squared();
                 let sum = radius[i] + radius[j];
                 if r2 >= sum * sum {
@@ -601,7 +680,7 @@ impl<M: ContactModel> System<M> {
                     reff: radius[i] * radius[j] / sum,
                     n,
                     r_ij: d,
-                    v_ij: vel[i] - vel[j],
+                    v_ij: vel[i] - vel[j] - image_velocity,
                     spin_sum,
                 };
                 let cf = contact_force(&model, mu, &k, &mut st.hist, dt);

@@ -8,6 +8,7 @@
 
 pub mod continuum;
 pub mod particles;
+pub mod shear;
 pub mod summary;
 
 pub use summary::Summary;

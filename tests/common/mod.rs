@@ -12,6 +12,7 @@ pub fn config(dt: f64, gravity: V3, lo: V3, hi: V3) -> SystemConfig {
             lo,
             hi,
             periodic: [false; 3],
+            lees_edwards: None,
         },
     }
 }

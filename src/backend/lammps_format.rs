@@ -1,7 +1,8 @@
-//! Readers of LAMMPS-format dump files, shared by the LIGGGHTS and LAMMPS drivers (both
-//! write the same text format): `dump custom` (per-atom rows) and `dump local` (per-contact
-//! rows of `compute pair/gran/local`, `wall/gran/local`). Frames are read one at a time, so a
-//! long run's dumps never sit in memory whole.
+//! LAMMPS-format text files, shared by the LIGGGHTS and LAMMPS drivers (both read and write
+//! the same formats): the data file a run starts from, and the dumps it writes, `dump
+//! custom` (per-atom rows) and `dump local` (per-contact rows of `compute pair/gran/local`,
+//! `wall/gran/local`). Dump frames are read one at a time, so a long run's dumps never sit
+//! in memory whole.
 //!
 //! A frame is `ITEM: TIMESTEP`, the step, `ITEM: NUMBER OF ATOMS` (or `ENTRIES`), the count,
 //! `ITEM: BOX BOUNDS ...` with three lines, `ITEM: ATOMS <columns>` (or `ENTRIES`), and
@@ -14,6 +15,55 @@ use anyhow::{Context, Result, anyhow, bail};
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
+
+/// LAMMPS data file (atom_style granular in LIGGGHTS, sphere in LAMMPS: the same columns):
+/// box, Atoms and Velocities sections.
+pub fn data_file(frame: &ParticleFrame, lo: V3, hi: V3) -> String {
+    data_file_tilted(frame, lo, hi, None)
+}
+
+/// [`data_file`] of a triclinic box with tilt factors (xy, xz, yz).
+pub fn data_file_tilted(frame: &ParticleFrame, lo: V3, hi: V3, tilt: Option<[f64; 3]>) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::with_capacity(frame.len() * 120);
+    let _ = write!(
+        s,
+        "silo-verify particles\n\n{} atoms\n2 atom types\n{} {} xlo xhi\n{} {} ylo yhi\n{} {} zlo zhi\n",
+        frame.len(),
+        lo.x,
+        hi.x,
+        lo.y,
+        hi.y,
+        lo.z,
+        hi.z
+    );
+    if let Some([xy, xz, yz]) = tilt {
+        let _ = writeln!(s, "{xy} {xz} {yz} xy xz yz");
+    }
+    s.push_str("\nAtoms\n\n");
+    for i in 0..frame.len() {
+        let d = 2.0 * frame.radius[i];
+        let rho = frame.mass[i] / (std::f64::consts::PI / 6.0 * d * d * d);
+        let x = frame.pos[i];
+        let _ = writeln!(s, "{} 1 {d} {rho} {} {} {}", frame.id[i] + 1, x.x, x.y, x.z);
+    }
+    s.push_str("\nVelocities\n\n");
+    for i in 0..frame.len() {
+        let (v, w) = (frame.vel[i], frame.omega[i]);
+        let _ = writeln!(
+            s,
+            "{} {} {} {} {} {} {}",
+            frame.id[i] + 1,
+            v.x,
+            v.y,
+            v.z,
+            w.x,
+            w.y,
+            w.z
+        );
+    }
+    s
+}
 
 /// One frame of a dump: its step, column names and rows (all numbers as f64).
 #[derive(Clone, Debug, Default, PartialEq)]

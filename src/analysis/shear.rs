@@ -1,0 +1,161 @@
+//! Averages of a homogeneous-shear run (the same for every particle backend): the box
+//! stress of each sample (`particle_stress::box_stress`, eq A.9 over the whole periodic box),
+//! block means after the transient, the steady-state check, and the rheology numbers of the
+//! regime map: shear stress, pressure, σ_xy/p, Θ, coordination, inertial number, k*.
+//!
+//! Sign convention: σ tension positive (as everywhere in the project); with u = γ̇ y x̂ the
+//! shear stress is τ = σ_xy > 0 (σ = −p I + 2 η D for a fluid resisting the shear; LAMMPS's
+//! pressure tensor has P_xy = −σ_xy) and the pressure p = −tr σ / 3.
+
+use super::particle_stress::{Sym6, box_stress, pressure};
+use super::{ParticleFrame, V3};
+
+/// One sample: strain γ̇ t, the box stress, Θ (per unit mass, /3) and the mean coordination.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ShearSample {
+    pub strain: f64,
+    pub sigma: Sym6,
+    pub theta: f64,
+    pub coordination: f64,
+}
+
+/// The sample of a frame that carries its contacts (None without them).
+pub fn shear_sample(
+    frame: &ParticleFrame,
+    strain: f64,
+    volume: f64,
+    streaming: impl Fn(&V3) -> V3,
+) -> Option<ShearSample> {
+    let contacts = frame.contacts.as_ref()?;
+    let (sigma, theta, coordination) = box_stress(frame, contacts, volume, streaming);
+    Some(ShearSample {
+        strain,
+        sigma,
+        theta,
+        coordination,
+    })
+}
+
+/// A mean and its block-means standard error (NaN, written as JSON null, where a backend
+/// does not report the quantity).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Estimate {
+    #[serde(deserialize_with = "nan_if_null")]
+    pub value: f64,
+    #[serde(deserialize_with = "nan_if_null")]
+    pub stderr: f64,
+}
+
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    use serde::Deserialize;
+    Option::<f64>::deserialize(d).map(|v| v.unwrap_or(f64::NAN))
+}
+
+/// Mean of `v` and the standard error from `blocks` consecutive block means (the trailing
+/// remainder of fewer than a block is dropped from the error, not from the mean).
+pub fn block_estimate(v: &[f64], blocks: usize) -> Estimate {
+    let n = v.len();
+    let mean = v.iter().sum::<f64>() / n.max(1) as f64;
+    let per = n / blocks.max(1);
+    if blocks < 2 || per == 0 {
+        return Estimate {
+            value: mean,
+            stderr: f64::NAN,
+        };
+    }
+    let means: Vec<f64> = (0..blocks)
+        .map(|b| v[b * per..(b + 1) * per].iter().sum::<f64>() / per as f64)
+        .collect();
+    let mu = means.iter().sum::<f64>() / blocks as f64;
+    let var = means.iter().map(|m| (m - mu).powi(2)).sum::<f64>() / (blocks as f64 - 1.0);
+    Estimate {
+        value: mean,
+        stderr: (var / blocks as f64).sqrt(),
+    }
+}
+
+/// Everything a shear result reports (reduced units: stress m g / d², Θ g d).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ShearAverages {
+    /// σ_xx, σ_yy, σ_zz, σ_xy, σ_xz, σ_yz.
+    pub sigma: [Estimate; 6],
+    pub pressure: Estimate,
+    /// τ = σ_xy.
+    pub shear_stress: Estimate,
+    /// τ / p, from the block means of the ratio.
+    pub stress_ratio: Estimate,
+    pub theta: Estimate,
+    pub coordination: Estimate,
+    /// I = γ̇ d / sqrt(p / ρ_s).
+    pub inertial_number: f64,
+    /// Samples averaged (after the transient).
+    pub samples: usize,
+    /// Steady-state check: the second half's mean minus the first half's, in combined
+    /// standard errors of the halves (block means within each half), for τ and p.
+    pub drift_shear_stress: f64,
+    pub drift_pressure: f64,
+    /// |drift| < 3 for both.
+    pub steady: bool,
+}
+
+/// The averages over the samples past `transient` strain.
+pub fn shear_averages(
+    samples: &[ShearSample],
+    transient: f64,
+    blocks: usize,
+    shear_rate: f64,
+    diameter: f64,
+    density: f64,
+) -> ShearAverages {
+    let kept: Vec<&ShearSample> = samples.iter().filter(|s| s.strain > transient).collect();
+    let series = |f: &dyn Fn(&ShearSample) -> f64| kept.iter().map(|s| f(s)).collect::<Vec<f64>>();
+    let sigma = std::array::from_fn(|k| block_estimate(&series(&|s| s.sigma[k]), blocks));
+    let p = series(&|s| pressure(&s.sigma));
+    let tau = series(&|s| s.sigma[3]);
+    let ratio: Vec<f64> = tau.iter().zip(&p).map(|(t, p)| t / p).collect();
+    let pressure_est = block_estimate(&p, blocks);
+    let drift = |v: &[f64]| {
+        let h = v.len() / 2;
+        let half_blocks = (blocks / 2).max(2);
+        let (a, b) = (
+            block_estimate(&v[..h], half_blocks),
+            block_estimate(&v[h..], half_blocks),
+        );
+        (b.value - a.value) / (a.stderr.powi(2) + b.stderr.powi(2)).sqrt()
+    };
+    let (dt, dp) = (drift(&tau), drift(&p));
+    ShearAverages {
+        sigma,
+        pressure: pressure_est,
+        shear_stress: block_estimate(&tau, blocks),
+        stress_ratio: block_estimate(&ratio, blocks),
+        theta: block_estimate(&series(&|s| s.theta), blocks),
+        coordination: block_estimate(&series(&|s| s.coordination), blocks),
+        inertial_number: shear_rate * diameter / (pressure_est.value / density).sqrt(),
+        samples: kept.len(),
+        drift_shear_stress: dt,
+        drift_pressure: dp,
+        steady: dt.abs() < 3.0 && dp.abs() < 3.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn block_estimate_of_independent_noise_matches_sigma_over_root_n() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let v: Vec<f64> = (0..8000).map(|_| rng.r#gen::<f64>() - 0.5).collect();
+        let e = block_estimate(&v, 8);
+        let want = (1.0f64 / 12.0).sqrt() / (8000f64).sqrt();
+        assert!(e.value.abs() < 4.0 * want);
+        // the block estimate of the error has ~1/sqrt(2 (blocks - 1)) relative scatter
+        assert!(
+            (e.stderr / want - 1.0).abs() < 0.6,
+            "{} vs {want}",
+            e.stderr
+        );
+    }
+}

@@ -1,0 +1,291 @@
+//! LAMMPS driver (Debian `lammps`, 29 Sep 2021, GRANULAR package) for the homogeneous-shear
+//! scene: writes the case as a LAMMPS deck, runs `lmp` as a child process and parses its
+//! thermo output into the same [`ShearSample`]s the native solver produces, so both go
+//! through `analysis::shear`.
+//!
+//! Mapping (LAMMPS documentation: `pair_style gran/hooke/history`, `fix deform`,
+//! `compute temp/deform`, `compute pressure`):
+//!
+//! | silo-verify | LAMMPS |
+//! |---|---|
+//! | linear law, eqs A.5-A.6 | `pair_style gran/hooke/history Kn Kt γn γt μ 1`: F_n = Kn δ − m_eff γn v_n, F_t = −Kt ξ − m_eff γt v_t capped at μ F_n (the total, as the native law) |
+//! | Lees-Edwards, u = γ̇ y x̂ | triclinic box, `fix deform 1 all deform 1 xy erate γ̇ remap v flip yes` (tilt xy = γ̇ L t, images displaced and moving as `dem::LeesEdwards`) |
+//! | SLLOD, no thermostat | `fix nve/sphere` (Newton for the laboratory velocity; see `dem::shear`) |
+//! | box stress, eq A.9 | `compute pressure` with `compute temp/deform` (kinetic part about u = γ̇ (y − y_lo) x̂): σ = −P |
+//!
+//! Atoms are one type; the start is the native solver's (`dem::shear::fcc_start`), written
+//! as a data file.
+
+use super::lammps_format::data_file_tilted;
+use super::process;
+use crate::analysis::ParticleFrame;
+use crate::analysis::shear::ShearSample;
+use crate::case::{Case, ContactLaw, Scene};
+use crate::dem::V3;
+use crate::dem::shear::ShearSpec;
+use crate::options::RunOptions;
+use anyhow::{Context, Result, bail};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// The `lmp` executable: `$LAMMPS` if set, else `lmp` on PATH.
+pub fn find_binary() -> Result<PathBuf> {
+    find_binary_from(
+        std::env::var_os("LAMMPS"),
+        std::env::var_os("PATH").unwrap_or_default(),
+    )
+}
+
+fn find_binary_from(var: Option<std::ffi::OsString>, path: std::ffi::OsString) -> Result<PathBuf> {
+    if let Some(v) = var {
+        let p = PathBuf::from(&v);
+        if p.is_file() {
+            return Ok(p);
+        }
+        bail!(
+            "LAMMPS={} is not a file; point it at the `lmp` binary or unset it",
+            p.display()
+        );
+    }
+    std::env::split_paths(&path)
+        .map(|d| d.join("lmp"))
+        .find(|p| p.is_file())
+        .context("LAMMPS (`lmp`) is not on PATH: install it with `apt-get install -y lammps` (scripts/install-deps.sh does), or set LAMMPS=/path/to/lmp")
+}
+
+/// Steps between thermo lines (samples) and the total, for `spec` at time step `dt`.
+fn steps(spec: &ShearSpec, dt: f64) -> (u64, u64) {
+    let total = (spec.strain / (spec.shear_rate * dt)).ceil() as u64;
+    let every = ((spec.sample_strain / (spec.shear_rate * dt)).round() as u64).max(1);
+    (every, total)
+}
+
+/// Writes `in.deck` and `shear.data` into `dir`.
+pub fn write_shear_deck(
+    case: &Case,
+    spec: &ShearSpec,
+    start: &ParticleFrame,
+    dir: &Path,
+) -> Result<PathBuf> {
+    let ContactLaw::Linear(l) = case.contact.pair else {
+        bail!(
+            "{}: contact.model: the LAMMPS shear deck maps the linear law only (gran/hooke/history); use model = \"linear\" or the native backend",
+            case.source
+        );
+    };
+    std::fs::create_dir_all(dir)?;
+    let box_l = spec.box_length;
+    std::fs::write(
+        dir.join("shear.data"),
+        data_file_tilted(
+            start,
+            V3::zeros(),
+            V3::new(box_l, box_l, box_l),
+            Some([0.0; 3]),
+        ),
+    )?;
+    let (every, total) = steps(spec, case.dt);
+    let mut s = format!(
+        "# LAMMPS deck written by silo-verify {} for case {} (hash {})\n# reduced units: d = 1, m = 1, g = 1 (`units lj`; no gravity in the shear scene)\n",
+        env!("CARGO_PKG_VERSION"),
+        crate::output::one_line(&case.name),
+        &case.hash[..case.hash.len().min(12)]
+    );
+    s.push_str("units lj\natom_style sphere\natom_modify map array\nboundary p p p\nnewton off\ncomm_modify vel yes\nread_data shear.data\n");
+    let _ = writeln!(
+        s,
+        "# contact law: linear spring-dashpot with tangential history (eqs A.5-A.6)\npair_style gran/hooke/history {:e} {:e} {:e} {:e} {} 1\npair_coeff * *",
+        l.kn, l.kt, l.gamma_n, l.gamma_t, case.file.contact.friction
+    );
+    let _ = writeln!(
+        s,
+        "neighbor {} bin\nneigh_modify delay 0\ntimestep {:e}",
+        0.3 * spec.diameter,
+        case.dt
+    );
+    let _ = writeln!(
+        s,
+        "# simple shear: Lees-Edwards by a deforming triclinic box\nfix integr all nve/sphere\nfix shear all deform 1 xy erate {:e} remap v flip yes",
+        spec.shear_rate
+    );
+    s.push_str("# box stress: virial plus the kinetic part about the streaming profile\ncompute tdef all temp/deform\ncompute p all pressure tdef\n");
+    let _ = writeln!(
+        s,
+        "thermo_style custom step c_p[1] c_p[2] c_p[3] c_p[4] c_p[5] c_p[6] c_tdef\nthermo_modify norm no format float %.10g\nthermo {every}\nrun {total}\nprint \"silo-verify: shear finished\""
+    );
+    let input = dir.join("in.deck");
+    std::fs::write(&input, s)?;
+    Ok(input)
+}
+
+/// Thermo rows `(step, P_xx, P_yy, P_zz, P_xy, P_xz, P_yz, T)` of a log.
+pub fn parse_thermo(log: &str) -> Vec<[f64; 8]> {
+    let mut rows: Vec<[f64; 8]> = Vec::new();
+    let mut in_table = false;
+    for line in log.lines() {
+        if line.trim_start().starts_with("Step") {
+            in_table = true;
+            continue;
+        }
+        if line.starts_with("Loop time") {
+            in_table = false;
+            continue;
+        }
+        if !in_table {
+            continue;
+        }
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .filter_map(|w| w.parse().ok())
+            .collect();
+        if v.len() == 8 && line.split_whitespace().count() == 8 {
+            let row: [f64; 8] = std::array::from_fn(|k| v[k]);
+            if rows.last().is_none_or(|r| r[0] < row[0]) {
+                rows.push(row);
+            }
+        }
+    }
+    rows
+}
+
+/// The samples of a thermo table: σ = −P, strain γ̇ t. LAMMPS reports no per-contact
+/// coordination in thermo output, so `coordination` is NaN; Θ = Σ m v'² / (3 Σ m) from
+/// `compute temp/deform`'s T = Σ m v'² / (3N − 3) (k_B = 1 in `units lj`).
+fn samples_of(rows: &[[f64; 8]], spec: &ShearSpec, dt: f64) -> Vec<ShearSample> {
+    let n = spec.particles as f64;
+    rows.iter()
+        .filter(|r| r[0] > 0.0)
+        .map(|r| ShearSample {
+            strain: r[0] * dt * spec.shear_rate,
+            // LAMMPS order xx yy zz xy xz yz, the project's Sym6 order
+            sigma: [-r[1], -r[2], -r[3], -r[4], -r[5], -r[6]],
+            theta: r[7] * (3.0 * n - 3.0) / (3.0 * n * spec.mass()),
+            coordination: f64::NAN,
+        })
+        .collect()
+}
+
+/// Runs a shear case in LAMMPS and commits `OUT/<case>/lammps/`.
+pub fn run_shear_case(case: &Case, opts: &RunOptions, timeout: Duration) -> Result<PathBuf> {
+    use crate::output::progress::ProgressUi;
+    use crate::result::shear::{ShearRun, write_shear_result};
+    if case.file.scene != Scene::Shear {
+        bail!(
+            "{}: the LAMMPS driver runs scene = \"shear\" (use liggghts for silos)",
+            case.source
+        );
+    }
+    let bin = find_binary()?;
+    let spec = case
+        .shear_spec()
+        .with_context(|| format!("{}: no valid [shear] table", case.source))?;
+    let work = opts.out.join(&case.name).join("lammps.work");
+    if work.exists() {
+        std::fs::remove_dir_all(&work)?;
+    }
+    let start = ParticleFrame::from(&crate::dem::shear::fcc_start(&spec));
+    let input = write_shear_deck(case, &spec, &start, &work)?;
+    let log = work.join("log.lammps");
+    let mut cmd = std::process::Command::new(&bin);
+    cmd.arg("-in")
+        .arg("in.deck")
+        .arg("-log")
+        .arg("none")
+        .current_dir(&work);
+    let mut ui = ProgressUi::new(opts.quiet, &format!("{} (lammps)", case.name));
+    let (_, total) = steps(&spec, case.dt);
+    let t0 = std::time::Instant::now();
+    let mut child = process::spawn(cmd, "LAMMPS", &log)?;
+    let ended = child
+        .supervise(t0, timeout, Duration::from_millis(500), || {
+            if let Ok(text) = std::fs::read_to_string(&log)
+                && let Some(step) = text
+                    .lines()
+                    .rev()
+                    .find_map(|l| l.split_whitespace().next()?.parse::<u64>().ok())
+            {
+                ui.update(crate::dem::silo::Progress {
+                    phase: "lammps",
+                    time: step as f64 * case.dt * spec.shear_rate,
+                    end_time: spec.strain,
+                    particles: spec.particles,
+                    steps: step,
+                });
+            }
+            Ok(process::Tick::Continue)
+        })
+        .with_context(|| format!("running {}", input.display()))?;
+    ui.finish();
+    let process::Ended::Exited(status) = ended else {
+        bail!("LAMMPS was stopped before it finished");
+    };
+    let text = std::fs::read_to_string(&log).unwrap_or_default();
+    if let Some(line) = text.lines().find(|l| l.starts_with("ERROR")) {
+        bail!(
+            "LAMMPS failed on {}: {line} (log: {})",
+            input.display(),
+            log.display()
+        );
+    }
+    if !status.success() || !text.contains("silo-verify: shear finished") {
+        bail!(
+            "LAMMPS exited with {status} before the end of {} (log: {})",
+            input.display(),
+            log.display()
+        );
+    }
+    let wall_seconds = t0.elapsed().as_secs_f64();
+    let rows = parse_thermo(&text);
+    let samples = samples_of(&rows, &spec, case.dt);
+    let mut extra = serde_json::Map::new();
+    if let Some(v) = text.lines().find(|l| l.starts_with("LAMMPS (")) {
+        extra.insert("lammps_version".into(), v.trim().into());
+    }
+    extra.insert("lammps_binary".into(), bin.display().to_string().into());
+    let dir = write_shear_result(
+        case,
+        &spec,
+        opts,
+        ShearRun {
+            backend: "lammps",
+            samples,
+            steps: total,
+            threads: 1,
+            wall_seconds,
+            particle_steps: total * spec.particles as u64,
+            warnings: vec![
+                "LAMMPS's thermo output has no coordination number (NaN); Θ is compute temp/deform's temperature".into(),
+            ],
+            extra,
+            keep: vec![input.clone(), log.clone(), work.join("shear.data")],
+        },
+    )?;
+    std::fs::remove_dir_all(&work)?;
+    Ok(dir)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thermo_rows_are_read_once_each_and_garbage_skipped() {
+        let log = "LAMMPS (29 Sep 2021)\nStep c_p[1] c_p[2] c_p[3] c_p[4] c_p[5] c_p[6] c_tdef \n0 1 2 3 4 5 6 7\n100 1.5 2 3 -4 5 6 7\nWARNING: something\nLoop time of 1 on 1 procs for 100 steps with 500 atoms\n";
+        let rows = parse_thermo(log);
+        assert_eq!(rows.len(), 2);
+        assert_eq!(rows[1][4], -4.0);
+    }
+
+    #[test]
+    fn missing_binary_error_says_how_to_install() {
+        let e = find_binary_from(None, "/nonexistent-dir".into())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("apt-get install -y lammps"), "{e}");
+        let e = find_binary_from(Some("/nonexistent/lmp".into()), "".into())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("LAMMPS=/nonexistent/lmp"), "{e}");
+    }
+}

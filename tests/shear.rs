@@ -1,0 +1,206 @@
+//! The homogeneous-shear scene (`scene = "shear"`): Lees-Edwards images against a hand
+//! computation, bitwise determinism across thread counts, Bagnold scaling in the rigid
+//! limit, and the native solver against LAMMPS on the same case through the same analysis.
+//! Without `lmp` on PATH the LAMMPS test is skipped locally and fails under CI (CI=true).
+
+use silo_verify::backend::lammps;
+use silo_verify::backend::native_dem::run_case;
+use silo_verify::case::load_case;
+use silo_verify::dem::*;
+use silo_verify::result::shear::ShearSummary;
+
+mod common;
+
+/// A shear case with `extra` lines appended to its [shear] table.
+fn shear_case(dir: &std::path::Path, name: &str, shear: &str) -> silo_verify::case::Case {
+    let text = format!(
+        "scene = \"shear\"\n[contact]\nmodel = \"linear\"\nkn = 2.0e5\nrestitution = 0.7\nfriction = 0.5\n[wall]\nfriction = 0.0\n[time]\ndt_over_tc = 0.02\n[shear]\n{shear}\n"
+    );
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, text).unwrap();
+    load_case(p.to_str().unwrap()).unwrap()
+}
+
+#[test]
+fn a_pair_across_the_sheared_boundary_touches_through_the_displaced_moving_image() {
+    let l = 6.0;
+    let rate = 0.5;
+    let offset = 1.7;
+    let mut p = Particles::default();
+    // A near the top; B near the bottom at x such that B's image (x_B + offset, y_B + L)
+    // sits 0.95 d above A: an overlap of 0.05 d across the boundary
+    p.push(
+        0,
+        V3::new(3.0, l - 0.45, 3.0),
+        V3::zeros(),
+        V3::zeros(),
+        0.5,
+        1.0,
+    );
+    p.push(
+        1,
+        V3::new(3.0 - offset, 0.5, 3.0),
+        V3::zeros(),
+        V3::zeros(),
+        0.5,
+        1.0,
+    );
+    let mut cfg = common::config(1e-4, V3::zeros(), V3::zeros(), V3::new(l, l, l));
+    cfg.domain.periodic = [true; 3];
+    cfg.domain.lees_edwards = Some(LeesEdwards {
+        shear_rate: rate,
+        offset,
+    });
+    let kn = 1e4;
+    let m = common::linear(kn, 1.0, 0.5);
+    let sys = System::new(p, m, 0.0, vec![], vec![], cfg.clone()).unwrap();
+    let c = sys.contacts();
+    assert_eq!(c.len(), 1, "one contact across the boundary");
+    // the force on A is kn δ along −y (pushed down, away from the image above)
+    let f_a = if sys.particles.id[c[0].i as usize] == 0 {
+        c[0].force_on_i
+    } else {
+        -c[0].force_on_i
+    };
+    // the image moves at +γ̇ L x̂ relative to B: with no friction only the normal force acts
+    assert!((f_a.y + kn * 0.05).abs() < 1e-6 * kn, "{f_a:?}");
+    assert!(f_a.x.abs() < 1e-9 && f_a.z.abs() < 1e-9, "{f_a:?}");
+    // with friction and rotation off the tangential spring sees the image velocity after a step
+    let mut p = Particles::default();
+    p.push(
+        0,
+        V3::new(3.0, l - 0.45, 3.0),
+        V3::zeros(),
+        V3::zeros(),
+        0.5,
+        1.0,
+    );
+    p.push(
+        1,
+        V3::new(3.0 - offset, 0.5, 3.0),
+        V3::zeros(),
+        V3::zeros(),
+        0.5,
+        1.0,
+    );
+    let mut sys = System::new(p, m, 0.5, vec![], vec![], cfg).unwrap();
+    sys.step();
+    let c = sys.contacts();
+    let f_a = if sys.particles.id[c[0].i as usize] == 0 {
+        c[0].force_on_i
+    } else {
+        -c[0].force_on_i
+    };
+    // A is at rest and the image above moves at +γ̇ L x̂: friction drags A along +x
+    assert!(f_a.x > 0.0, "{f_a:?}");
+}
+
+#[test]
+fn shear_runs_are_bitwise_identical_across_thread_counts() {
+    let dir = tempfile::tempdir().unwrap();
+    let case = shear_case(
+        dir.path(),
+        "det",
+        "particles = 256\nsolid_fraction = 0.58\nk_star = 1.0e5\nstrain = 1.0\ntransient_strain = 0.2\nsample_strain = 0.05\nblocks = 4",
+    );
+    let a = run_case(&case, &common::test_options(&dir.path().join("one"), 1)).unwrap();
+    let b = run_case(&case, &common::test_options(&dir.path().join("two"), 2)).unwrap();
+    let (sa, sb) = (
+        std::fs::read_to_string(a.join("stress.csv")).unwrap(),
+        std::fs::read_to_string(b.join("stress.csv")).unwrap(),
+    );
+    assert!(sa.lines().count() > 15);
+    assert_eq!(sa, sb, "1 and 2 threads differ");
+}
+
+/// Bagnold scaling (paper section 2.4, ref 30): in the rigid limit σ_xy ∝ γ̇², so
+/// σ_xy / (ρ_s d² γ̇²) is the same at γ̇ and 2γ̇. Reduced for CI (256 spheres, ν = 0.50 well
+/// below jamming, k* = 4e6 and 1e6, 10 strain): agreement within 3 combined standard errors;
+/// the 2 % at k* ≥ 1e7 needs the longer stored campaign run (`shear-bagnold-*`).
+#[test]
+fn bagnold_scaled_shear_stress_is_the_same_at_twice_the_shear_rate() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, k: f64| {
+        let case = shear_case(
+            dir.path(),
+            name,
+            &format!(
+                "particles = 256\nsolid_fraction = 0.50\nk_star = {k:e}\nstrain = 10.0\ntransient_strain = 2.0\nsample_strain = 0.05"
+            ),
+        );
+        let d = run_case(&case, &common::test_options(&dir.path().join(name), 2)).unwrap();
+        ShearSummary::read(&d).unwrap()
+    };
+    let slow = run("slow", 4e6);
+    let fast = run("fast", 1e6);
+    assert!((fast.shear_rate / slow.shear_rate - 2.0).abs() < 1e-12);
+    let scale = |s: &ShearSummary| 1.0 / (s.averages.shear_stress.value / s.bagnold_shear_stress);
+    let (bs, bf) = (slow.bagnold_shear_stress, fast.bagnold_shear_stress);
+    let (es, ef) = (
+        slow.averages.shear_stress.stderr * scale(&slow),
+        fast.averages.shear_stress.stderr * scale(&fast),
+    );
+    let z = (bf - bs) / (es * es + ef * ef).sqrt();
+    eprintln!(
+        "Bagnold stress: k* 4e6 {bs:.4} ± {es:.4}, k* 1e6 {bf:.4} ± {ef:.4}: {:+.2} %, {z:+.2} combined standard errors",
+        100.0 * (bf / bs - 1.0)
+    );
+    assert!(slow.averages.steady && fast.averages.steady);
+    assert!(
+        z.abs() < 3.0,
+        "Bagnold scaling broken: {z:.2} combined standard errors"
+    );
+}
+
+fn have_lammps() -> bool {
+    match lammps::find_binary() {
+        Ok(_) => true,
+        Err(e) if std::env::var("CI").is_ok_and(|v| v == "true") => panic!("CI needs LAMMPS: {e}"),
+        Err(e) => {
+            eprintln!("skipped: {e}");
+            false
+        }
+    }
+}
+
+/// `shear-quick` (500 spheres, ν = 0.58, μ_p = 0.5, e = 0.7, k* = 1e5) natively and in
+/// LAMMPS from the same start: σ_xy, p and σ_xy/p within 3 combined standard errors.
+#[test]
+fn native_and_lammps_shear_stresses_agree_on_shear_quick() {
+    if !have_lammps() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let case = load_case("shear-quick").unwrap();
+    let opts = common::test_options(dir.path(), 2);
+    let n = ShearSummary::read(&run_case(&case, &opts).unwrap()).unwrap();
+    let l = ShearSummary::read(
+        &lammps::run_shear_case(&case, &opts, std::time::Duration::from_secs(600)).unwrap(),
+    )
+    .unwrap();
+    for (name, a, b) in [
+        (
+            "shear stress",
+            n.averages.shear_stress,
+            l.averages.shear_stress,
+        ),
+        ("pressure", n.averages.pressure, l.averages.pressure),
+        (
+            "stress ratio",
+            n.averages.stress_ratio,
+            l.averages.stress_ratio,
+        ),
+        ("theta", n.averages.theta, l.averages.theta),
+    ] {
+        let z = (a.value - b.value) / (a.stderr.powi(2) + b.stderr.powi(2)).sqrt();
+        eprintln!(
+            "{name}: native {:.4} ± {:.4}, LAMMPS {:.4} ± {:.4}: {:+.2} %, {z:+.2} combined standard errors",
+            a.value,
+            a.stderr,
+            b.value,
+            b.stderr,
+            100.0 * (a.value / b.value - 1.0)
+        );
+        assert!(z.abs() < 3.0, "{name}: {z:.2} combined standard errors");
+    }
+}
