@@ -160,3 +160,89 @@ pub fn bench_liggghts(
     }
     Ok(rows)
 }
+
+/// The shear scene for `steps` steps from its FCC start (after `warmup` steps) at each
+/// thread count, natively.
+pub fn bench_shear(
+    case: &Case,
+    threads: &[usize],
+    steps: u64,
+    warmup: u64,
+) -> Result<Vec<BenchRow>> {
+    let spec = case
+        .shear_spec()
+        .with_context(|| format!("{}: bench needs a valid [shear] table", case.source))?;
+    let mut rows = Vec::new();
+    for &t in threads {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
+        let secs = pool.install(|| {
+            crate::with_contact_models!(case.contact, |pair, _wall| {
+                let mut sys = crate::dem::shear::shear_system(
+                    &spec,
+                    pair,
+                    case.file.contact.friction,
+                    case.dt,
+                )?;
+                for _ in 0..warmup {
+                    sys.step();
+                }
+                let t0 = std::time::Instant::now();
+                for _ in 0..steps {
+                    sys.step();
+                }
+                let secs = t0.elapsed().as_secs_f64();
+                sys.check_finite()?;
+                Ok::<f64, anyhow::Error>(secs)
+            })
+        })?;
+        rows.push(BenchRow {
+            backend: "native-dem",
+            threads: t,
+            particles: spec.particles,
+            steps,
+            wall_seconds: secs,
+            particle_steps_per_second: (steps * spec.particles as u64) as f64 / secs,
+        });
+    }
+    Ok(rows)
+}
+
+/// The same shear case in LAMMPS (1 rank): the deck of `backend::lammps` run for `steps`
+/// steps, timed by LAMMPS's own `Loop time` (the run only, not start-up).
+pub fn bench_lammps_shear(case: &Case, opts: &RunOptions, steps: u64) -> Result<Vec<BenchRow>> {
+    use crate::backend::lammps;
+    let spec = case
+        .shear_spec()
+        .with_context(|| format!("{}: bench needs a valid [shear] table", case.source))?;
+    let mut short = spec;
+    short.strain = steps as f64 * spec.shear_rate * case.dt;
+    short.sample_strain = short.strain;
+    let dir = opts.out.join(".bench").join(format!("bench-lammps-{}", case.name));
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir)?;
+    }
+    let start = crate::analysis::ParticleFrame::from(&crate::dem::shear::fcc_start(&spec));
+    let input = lammps::write_shear_deck(case, &short, &start, &dir)?;
+    let log = dir.join("log.lammps");
+    let mut cmd = std::process::Command::new(lammps::find_binary()?);
+    cmd.arg("-in").arg("in.deck").arg("-log").arg("none").current_dir(&dir);
+    let mut child = crate::backend::process::spawn(cmd, "LAMMPS", &log)?;
+    child.supervise(
+        std::time::Instant::now(),
+        std::time::Duration::from_secs(3600),
+        std::time::Duration::from_millis(200),
+        || Ok(crate::backend::process::Tick::Continue),
+    )?;
+    let text = std::fs::read_to_string(&log)?;
+    let (secs, n, atoms) = crate::backend::liggghts::loop_time(&text)
+        .with_context(|| format!("{}: no `Loop time` line (log {})", input.display(), log.display()))?;
+    std::fs::remove_dir_all(&dir)?;
+    Ok(vec![BenchRow {
+        backend: "lammps",
+        threads: 1,
+        particles: atoms as usize,
+        steps: n,
+        wall_seconds: secs,
+        particle_steps_per_second: (n * atoms) as f64 / secs,
+    }])
+}

@@ -572,8 +572,18 @@ fn bench(
 ) -> Result<()> {
     let c = load_case(case)?;
     let mut rows = Vec::new();
+    let shear = c.file.scene == silo_verify::case::Scene::Shear;
     for b in backends {
         match b.parse::<Backend>()? {
+            Backend::NativeDem if shear => rows.extend(silo_verify::bench::bench_shear(
+                &c,
+                threads,
+                steps,
+                steps / 10 + 10,
+            )?),
+            Backend::Lammps if shear => {
+                rows.extend(silo_verify::bench::bench_lammps_shear(&c, opts, steps)?)
+            }
             Backend::NativeDem => rows.extend(silo_verify::bench::bench_discharge(
                 &c,
                 opts,
@@ -584,11 +594,14 @@ fn bench(
             Backend::Liggghts => rows.extend(silo_verify::bench::bench_liggghts(
                 &c, opts, threads, steps,
             )?),
-            other => bail!("backend `{other}` has no discharge benchmark (native-dem, liggghts)"),
+            other => bail!(
+                "backend `{other}` has no benchmark for this case (silo: native-dem, liggghts; shear: native-dem, lammps)"
+            ),
         }
     }
     println!(
-        "discharge benchmark, case {} ({} particles at the opening), {steps} steps",
+        "{} benchmark, case {} ({} particles at the start), {steps} steps",
+        if shear { "shear" } else { "discharge" },
         c.name,
         rows.first().map(|r| r.particles).unwrap_or(0)
     );
