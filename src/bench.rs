@@ -217,7 +217,10 @@ pub fn bench_lammps_shear(case: &Case, opts: &RunOptions, steps: u64) -> Result<
     let mut short = spec;
     short.strain = steps as f64 * spec.shear_rate * case.dt;
     short.sample_strain = short.strain;
-    let dir = opts.out.join(".bench").join(format!("bench-lammps-{}", case.name));
+    let dir = opts
+        .out
+        .join(".bench")
+        .join(format!("bench-lammps-{}", case.name));
     if dir.exists() {
         std::fs::remove_dir_all(&dir)?;
     }
@@ -225,7 +228,11 @@ pub fn bench_lammps_shear(case: &Case, opts: &RunOptions, steps: u64) -> Result<
     let input = lammps::write_shear_deck(case, &short, &start, &dir)?;
     let log = dir.join("log.lammps");
     let mut cmd = std::process::Command::new(lammps::find_binary()?);
-    cmd.arg("-in").arg("in.deck").arg("-log").arg("none").current_dir(&dir);
+    cmd.arg("-in")
+        .arg("in.deck")
+        .arg("-log")
+        .arg("none")
+        .current_dir(&dir);
     let mut child = crate::backend::process::spawn(cmd, "LAMMPS", &log)?;
     child.supervise(
         std::time::Instant::now(),
@@ -234,8 +241,13 @@ pub fn bench_lammps_shear(case: &Case, opts: &RunOptions, steps: u64) -> Result<
         || Ok(crate::backend::process::Tick::Continue),
     )?;
     let text = std::fs::read_to_string(&log)?;
-    let (secs, n, atoms) = crate::backend::liggghts::loop_time(&text)
-        .with_context(|| format!("{}: no `Loop time` line (log {})", input.display(), log.display()))?;
+    let (secs, n, atoms) = crate::backend::liggghts::loop_time(&text).with_context(|| {
+        format!(
+            "{}: no `Loop time` line (log {})",
+            input.display(),
+            log.display()
+        )
+    })?;
     std::fs::remove_dir_all(&dir)?;
     Ok(vec![BenchRow {
         backend: "lammps",

@@ -14,6 +14,7 @@
 //! * the binary (`src/main.rs`) — the CLI, one small function per command.
 
 pub mod analysis;
+pub mod assess;
 pub mod backend;
 pub mod bench;
 pub mod case;

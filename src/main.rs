@@ -67,6 +67,24 @@ enum Command {
         reanalyse: bool,
     },
     /// Compare two backends' results of a case (default native-dem against liggghts).
+    /// The paper's a-priori model assessment (eq 28, Figure 8): each continuum model's
+    /// stress on the DEM's midplane state (ν, Θ, strain rate) against the DEM stress.
+    Assess {
+        /// The DEM case whose result is assessed (e.g. `silo-paper`).
+        case: String,
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+        /// The DEM backend whose result is read.
+        #[arg(long, default_value = "native-dem")]
+        backend: String,
+        /// The continuum cases whose models are evaluated (their material and closures).
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "tfm-silo-schaeffer,tfm-silo-ss,tfm-silo-css"
+        )]
+        models: Vec<String>,
+    },
     Compare {
         case: String,
         #[arg(long, default_value = "runs")]
@@ -164,6 +182,12 @@ fn real_main() -> Result<bool> {
             b,
             b_case,
         } => compare(&case, &out, &a, &b, b_case.as_deref()),
+        Command::Assess {
+            case,
+            out,
+            backend,
+            models,
+        } => assess(&case, &out, &backend, &models),
         Command::Gate {
             target,
             out,
@@ -469,6 +493,27 @@ fn run_one(
             Ok(None)
         }
     }
+}
+
+/// `silo-verify assess`: the a-priori assessment of continuum models on a DEM result.
+fn assess(case: &str, out: &Path, backend: &str, models: &[String]) -> Result<()> {
+    let c = load_any_case(case)?;
+    let b = backend.parse::<Backend>()?;
+    let dem_dir = out.join(c.name()).join(b.name());
+    let mut tfm = Vec::new();
+    for m in models {
+        match load_any_case(m)? {
+            AnyCase::Tfm(t) => tfm.push(*t),
+            AnyCase::Dem(d) => bail!(
+                "--models {m}: `{}` is a DEM case; name two-fluid cases (e.g. tfm-silo-schaeffer)",
+                d.source
+            ),
+        }
+    }
+    let (_, path) =
+        silo_verify::assess::assess(&dem_dir, &tfm, &out.join(c.name()).join("a-priori"))?;
+    println!("-> {}", path.display());
+    Ok(())
 }
 
 /// `silo-verify compare`: two backends' results of a case (or of two cases).

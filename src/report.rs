@@ -40,7 +40,7 @@ const STRESS_COLUMNS: [&str; 8] = [
     "x_d", "z_d", "sigma_xx", "sigma_yy", "sigma_zz", "sigma_xy", "sigma_xz", "sigma_yz",
 ];
 
-fn read_stress(dir: &Path) -> Result<Option<MidplaneStress>> {
+pub(crate) fn read_stress(dir: &Path) -> Result<Option<MidplaneStress>> {
     let p = dir.join("midplane_stress.csv");
     if !p.is_file() {
         return Ok(None);
@@ -95,7 +95,7 @@ pub fn stress_error_map(a: &MidplaneStress, b: &MidplaneStress) -> Vec<f64> {
         .collect()
 }
 
-fn median_of_sorted(v: &[f64]) -> f64 {
+pub(crate) fn median_of_sorted(v: &[f64]) -> f64 {
     let n = v.len();
     if n % 2 == 1 {
         v[n / 2]
@@ -105,7 +105,7 @@ fn median_of_sorted(v: &[f64]) -> f64 {
 }
 
 /// Eq 28 with the norms summed over every bin where the per-bin error `e` is defined.
-fn field_stress_error(a: &MidplaneStress, b: &MidplaneStress, e: &[f64]) -> Option<f64> {
+pub(crate) fn field_stress_error(a: &MidplaneStress, b: &MidplaneStress, e: &[f64]) -> Option<f64> {
     let (mut num, mut den) = (0.0, 0.0);
     for ((sa, sb), ek) in a.sigma.iter().zip(&b.sigma).zip(e) {
         if ek.is_finite() {
@@ -116,7 +116,7 @@ fn field_stress_error(a: &MidplaneStress, b: &MidplaneStress, e: &[f64]) -> Opti
     (den > 0.0).then(|| (num / den).sqrt())
 }
 
-fn read_csv_columns(path: &Path, cols: &[&str]) -> Result<Vec<Vec<f64>>> {
+pub(crate) fn read_csv_columns(path: &Path, cols: &[&str]) -> Result<Vec<Vec<f64>>> {
     let mut rdr =
         csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
     let headers = rdr.headers()?.clone();
@@ -413,6 +413,23 @@ fn write_stress_error(
     e: &[f64],
     sb: &MidplaneStress,
 ) -> Result<()> {
+    write_error_map(
+        dir,
+        stem,
+        &format!("{}: stress error (eq 28), {} vs {}", c.case, c.a, c.b),
+        e,
+        sb,
+    )
+}
+
+/// An eq 28 error map on `sb`'s bins as `<stem>-stress-error.csv` and `.svg`.
+pub(crate) fn write_error_map(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    e: &[f64],
+    sb: &MidplaneStress,
+) -> Result<()> {
     let mut csv = String::from("x_d,z_d,stress_error\n");
     for ((x, z), v) in sb.x.iter().zip(&sb.z).zip(e) {
         csv.push_str(&format!("{x},{z},{v}\n"));
@@ -430,7 +447,7 @@ fn write_stress_error(
     if xs.len() > 1 && zs.len() > 1 {
         let (hx, hz) = (0.5 * (xs[1] - xs[0]), 0.5 * (zs[1] - zs[0]));
         let svg = svg::heat_map(
-            &format!("{}: stress error (eq 28), {} vs {}", c.case, c.a, c.b),
+            title,
             "relative error",
             xs.len(),
             zs.len(),

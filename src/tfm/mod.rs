@@ -8,6 +8,7 @@
 // Cell, face and edge ids index several arrays at once throughout the discretisation.
 #![allow(clippy::needless_range_loop)]
 
+pub mod a_priori;
 pub mod closures;
 pub mod friction;
 pub mod grid;

@@ -507,28 +507,20 @@ impl<F: FrictionalModel> Solver<F> {
             if nu < self.numerics.nu_void {
                 continue;
             }
-            let (mut p, mut mu, mut lam) = (0.0, 0.0, 0.0);
-            if !self.physics.friction.is_whole_stress() {
-                let k = kinetic(&m, nu, th);
-                p += k.pressure;
-                mu += k.shear_viscosity;
-                lam += k.lambda;
+            let cs = cell_stress(&m, &self.physics.friction, nu, th, rate, mu_max);
+            if let Some(k) = cs.kinetic {
                 f.kin_viscosity[c] = k.shear_viscosity;
                 f.kin_bulk[c] = k.bulk_viscosity;
                 f.conductivity[c] = k.conductivity;
                 f.dissipation[c] = k.dissipation_coeff;
             }
-            let fs = self.physics.friction.stress_at(nu, th, rate, mu_max);
-            if fs.viscosity >= mu_max {
+            if cs.capped {
                 capped += 1;
             }
-            p += fs.pressure;
-            mu += fs.viscosity;
-            lam -= 2.0 / 3.0 * fs.viscosity;
-            f.pressure[c] = p;
-            f.frictional_pressure[c] = fs.pressure;
-            f.viscosity[c] = mu;
-            f.lambda[c] = lam;
+            f.pressure[c] = cs.pressure;
+            f.frictional_pressure[c] = cs.frictional_pressure;
+            f.viscosity[c] = cs.viscosity;
+            f.lambda[c] = cs.lambda;
         }
         self.stats.mu_capped_cells = capped;
         self.fields = f;
@@ -1281,5 +1273,55 @@ impl<F: FrictionalModel> Solver<F> {
             }
         }
         Ok(())
+    }
+}
+
+/// The stress coefficients of a cell (τ = (−P + λ ∇·v) I + 2 μ D, paper eqs 4-9): kinetic
+/// theory (unless the model is the whole stress) plus the frictional model, at ν, Θ (m²/s²)
+/// and the strain-rate invariants; what the solver uses in every cell and the a-priori
+/// assessment (`tfm::a_priori`) evaluates on DEM states.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellStress {
+    /// P, Pa.
+    pub pressure: f64,
+    pub frictional_pressure: f64,
+    /// μ, Pa·s.
+    pub viscosity: f64,
+    /// λ, Pa·s.
+    pub lambda: f64,
+    /// The kinetic-theory coefficients, where they apply.
+    pub kinetic: Option<closures::Kinetic>,
+    /// The frictional viscosity reached `mu_max`.
+    pub capped: bool,
+}
+
+pub fn cell_stress<F: FrictionalModel>(
+    m: &Material,
+    friction: &F,
+    nu: f64,
+    theta: f64,
+    rate: StrainRate,
+    mu_max: f64,
+) -> CellStress {
+    let (mut p, mut mu, mut lam) = (0.0, 0.0, 0.0);
+    let mut kin = None;
+    if !friction.is_whole_stress() {
+        let k = kinetic(m, nu, theta);
+        p += k.pressure;
+        mu += k.shear_viscosity;
+        lam += k.lambda;
+        kin = Some(k);
+    }
+    let fs = friction.stress_at(nu, theta, rate, mu_max);
+    p += fs.pressure;
+    mu += fs.viscosity;
+    lam -= 2.0 / 3.0 * fs.viscosity;
+    CellStress {
+        pressure: p,
+        frictional_pressure: fs.pressure,
+        viscosity: mu,
+        lambda: lam,
+        kinetic: kin,
+        capped: fs.viscosity >= mu_max,
     }
 }
