@@ -34,8 +34,10 @@ fn table(name: &str, doc: &str, files: &[(String, String)]) -> String {
 fn main() {
     println!("cargo:rerun-if-changed=cases");
     println!("cargo:rerun-if-changed=cases/suites");
+    println!("cargo:rerun-if-changed=cases/maps");
     let cases = toml_files(Path::new("cases"));
     let suites = toml_files(Path::new("cases/suites"));
+    let maps = toml_files(Path::new("cases/maps"));
     let mut s = table(
         "BUILTIN_CASES",
         "Case files of `cases/`, embedded at build time.",
@@ -45,6 +47,11 @@ fn main() {
         "BUILTIN_SUITES",
         "Suite files of `cases/suites/`, embedded at build time.",
         &suites,
+    );
+    s += &table(
+        "BUILTIN_MAPS",
+        "Regime-map files of `cases/maps/`, embedded at build time.",
+        &maps,
     );
     let out = std::env::var("OUT_DIR").expect("cargo sets OUT_DIR");
     std::fs::write(Path::new(&out).join("builtin_cases.rs"), s).expect("writing OUT_DIR");

@@ -21,6 +21,7 @@ pub mod case;
 pub mod dem;
 pub mod options;
 pub mod output;
+pub mod regime_map;
 pub mod report;
 pub mod result;
 pub mod tfm;

@@ -85,6 +85,22 @@ enum Command {
         )]
         models: Vec<String>,
     },
+    /// Run the homogeneous-shear points of a regime map (`cases/maps/<map>.toml`, e.g.
+    /// `ci`, `paper`) and classify them; with --silo, label that DEM result's midplane bins
+    /// (Figure 6).
+    RegimeMap {
+        map: String,
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+        #[arg(long)]
+        threads: Option<usize>,
+        /// A DEM silo case whose native result is labelled with the map.
+        #[arg(long)]
+        silo: Option<String>,
+        /// Read the map from this `regime-map.json` instead of running it.
+        #[arg(long)]
+        stored: Option<PathBuf>,
+    },
     Compare {
         case: String,
         #[arg(long, default_value = "runs")]
@@ -182,6 +198,13 @@ fn real_main() -> Result<bool> {
             b,
             b_case,
         } => compare(&case, &out, &a, &b, b_case.as_deref()),
+        Command::RegimeMap {
+            map,
+            out,
+            threads,
+            silo,
+            stored,
+        } => regime_map(&map, &out, threads, silo.as_deref(), stored.as_deref()),
         Command::Assess {
             case,
             out,
@@ -493,6 +516,38 @@ fn run_one(
             Ok(None)
         }
     }
+}
+
+/// `silo-verify regime-map`: the map's points (run or read back) and the silo's field.
+fn regime_map(
+    map: &str,
+    out: &Path,
+    threads: Option<usize>,
+    silo: Option<&str>,
+    stored: Option<&Path>,
+) -> Result<()> {
+    let opts = run_options(
+        out,
+        threads,
+        true,
+        std::env::args().collect::<Vec<_>>().join(" "),
+    );
+    let points = match stored {
+        Some(p) => silo_verify::regime_map::read_map(p)?,
+        None => silo_verify::regime_map::run_map(map, &opts)?.0,
+    };
+    if let Some(s) = silo {
+        let AnyCase::Dem(c) = load_any_case(s)? else {
+            bail!("--silo {s}: a DEM silo case is needed");
+        };
+        silo_verify::regime_map::silo_regime_field(
+            &points,
+            &out.join(&c.name).join("native-dem"),
+            c.file.contact.friction,
+            &out.join(&c.name).join("regime"),
+        )?;
+    }
+    Ok(())
 }
 
 /// `silo-verify assess`: the a-priori assessment of continuum models on a DEM result.

@@ -204,3 +204,36 @@ fn native_and_lammps_shear_stresses_agree_on_shear_quick() {
         assert!(z.abs() < 3.0, "{name}: {z:.2} combined standard errors");
     }
 }
+
+/// The CI regime map (`cases/maps/ci.toml`: μ_p = 0.5, ν = 0.52 and 0.60, k* = 1e4-1e6):
+/// below jamming the stress scales as γ̇² (inertial, n within 0.3 of 2), above it is rate
+/// independent (quasi-static, |n| < 0.5); and the map labels a state it holds.
+#[test]
+fn the_ci_regime_map_is_inertial_below_jamming_and_quasi_static_above() {
+    use silo_verify::analysis::regime::{Regime, regime_at};
+    let dir = tempfile::tempdir().unwrap();
+    let (points, out) =
+        silo_verify::regime_map::run_map("ci", &common::test_options(dir.path(), 2)).unwrap();
+    assert!(out.join("regime-map.csv").is_file() && out.join("regime-map.md").is_file());
+    assert_eq!(points.len(), 6);
+    for p in &points {
+        eprintln!(
+            "nu {} k* {:e}: n = {:.3} {:?}",
+            p.nu, p.k_star, p.exponent, p.regime
+        );
+        if p.nu < 0.55 {
+            assert!((p.exponent - 2.0).abs() < 0.3, "{p:?}");
+            assert_eq!(p.regime, Some(Regime::Inertial));
+        } else {
+            assert!(p.exponent.abs() < 0.5, "{p:?}");
+            assert_eq!(p.regime, Some(Regime::QuasiStatic));
+        }
+    }
+    assert_eq!(
+        regime_at(&points, 0.61, 0.5, 3e5),
+        Some(Regime::QuasiStatic)
+    );
+    // a stored map reads back
+    let back = silo_verify::regime_map::read_map(&out.join("regime-map.json")).unwrap();
+    assert_eq!(back.len(), 6);
+}

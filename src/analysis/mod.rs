@@ -7,6 +7,7 @@ pub mod compare;
 pub mod discharge;
 pub mod fields;
 pub mod particle_stress;
+pub mod regime;
 pub mod shear;
 pub mod strain_rate;
 pub mod stress;

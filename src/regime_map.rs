@@ -1,0 +1,232 @@
+//! `silo-verify regime-map`: runs the homogeneous-shear points of a map file
+//! (`cases/maps/*.toml`: a base shear case and lists of ν, μ_p and k*), classifies them
+//! (`analysis::regime`) and, given a DEM silo result, labels its midplane bins (Figure 6).
+//!
+//! Each point is written as a case file `OUT/regime-map-<map>/cases/<point>.toml` (based on
+//! the map's base case, so it reruns alone with `silo-verify run <that file>`) and run on
+//! the native solver; a point whose result has the same case hash is reused.
+
+use crate::analysis::regime::{MapPoint, Regime, classify_map, regime_at};
+use crate::backend::{Backend, ReferenceOptions};
+use crate::case::builtin::{BUILTIN_MAPS, builtin};
+use crate::case::{AnyCase, load_any_case};
+use crate::options::RunOptions;
+use crate::result::shear::ShearSummary;
+use anyhow::{Context, Result, bail};
+use std::path::{Path, PathBuf};
+
+/// A map file.
+#[derive(Clone, Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapFile {
+    #[serde(default)]
+    pub description: String,
+    /// The shear case every point is based on (built-in name or path).
+    pub base: String,
+    pub solid_fraction: Vec<f64>,
+    pub friction: Vec<f64>,
+    pub k_star: Vec<f64>,
+    /// Overrides of the base's [shear] strain and transient strain.
+    pub strain: Option<f64>,
+    pub transient_strain: Option<f64>,
+}
+
+/// Reads a map by path or built-in name (`cases/maps/<name>.toml`).
+pub fn load_map(name: &str) -> Result<(String, MapFile)> {
+    let bare = name.trim_end_matches(".toml");
+    let path = Path::new(name);
+    let (label, text) = if path.is_file() {
+        (name.to_string(), std::fs::read_to_string(path)?)
+    } else if let Some(t) = builtin(bare, BUILTIN_MAPS) {
+        (format!("builtin:cases/maps/{bare}.toml"), t.to_string())
+    } else {
+        let names: Vec<&str> = BUILTIN_MAPS.iter().map(|(n, _)| *n).collect();
+        bail!(
+            "no regime map `{name}` (a path to a map file, or a built-in map: {})",
+            names.join(", ")
+        );
+    };
+    let map: MapFile = toml::from_str(&text).with_context(|| format!("{label}: not a map file"))?;
+    for (key, v) in [
+        ("solid_fraction", &map.solid_fraction),
+        ("friction", &map.friction),
+        ("k_star", &map.k_star),
+    ] {
+        if v.is_empty() || v.iter().any(|x| !x.is_finite() || *x < 0.0) {
+            bail!("{label}: `{key}` must be a non-empty list of finite, non-negative numbers");
+        }
+    }
+    Ok((bare.rsplit('/').next().unwrap_or(bare).to_string(), map))
+}
+
+/// The case text of one point.
+fn point_case(map: &MapFile, nu: f64, mu: f64, k: f64) -> String {
+    let mut s = format!(
+        "# a regime-map point written by silo-verify regime-map\nbase = {:?}\ndescription = \"regime map point: nu = {nu}, mu_p = {mu}, k* = {k:e}\"\n\n[contact]\nfriction = {mu:?}\n\n[shear]\nsolid_fraction = {nu:?}\nk_star = {k:?}\n",
+        map.base
+    );
+    if let Some(x) = map.strain {
+        s.push_str(&format!("strain = {x:?}\n"));
+    }
+    if let Some(x) = map.transient_strain {
+        s.push_str(&format!("transient_strain = {x:?}\n"));
+    }
+    s
+}
+
+/// Runs (or reuses) every point and writes `regime-map.{csv,md,json}`; returns the points.
+pub fn run_map(name: &str, opts: &RunOptions) -> Result<(Vec<MapPoint>, PathBuf)> {
+    let (stem, map) = load_map(name)?;
+    let dir = opts.out.join(format!("regime-map-{stem}"));
+    let cases_dir = dir.join("cases");
+    std::fs::create_dir_all(&cases_dir)?;
+    let mut points = Vec::new();
+    let total = map.solid_fraction.len() * map.friction.len() * map.k_star.len();
+    for &mu in &map.friction {
+        for &nu in &map.solid_fraction {
+            for &k in &map.k_star {
+                let pname = format!("{stem}-nu{nu:.3}-mu{mu:.2}-k{k:.0e}").replace('+', "");
+                let file = cases_dir.join(format!("{pname}.toml"));
+                std::fs::write(&file, point_case(&map, nu, mu, k))?;
+                let any = load_any_case(file.to_str().context("non-UTF-8 output path")?)?;
+                let AnyCase::Dem(case) = &any else {
+                    bail!("{}: the map's base must be a shear case", map.base);
+                };
+                let res = opts.out.join(&case.name).join("native-dem");
+                let reuse = ShearSummary::read(&res).is_ok_and(|s| s.case_hash == case.hash);
+                if !reuse {
+                    eprintln!(
+                        "regime map {stem}: point {}/{total}: nu = {nu}, mu_p = {mu}, k* = {k:e}",
+                        points.len() + 1
+                    );
+                    Backend::NativeDem.run(&any, opts, &ReferenceOptions::default())?;
+                }
+                let s = ShearSummary::read(&res)?;
+                if !s.averages.steady {
+                    eprintln!(
+                        "warning: {}: not steady (drift τ {:.1}, p {:.1} standard errors)",
+                        case.name, s.averages.drift_shear_stress, s.averages.drift_pressure
+                    );
+                }
+                points.push(MapPoint {
+                    nu,
+                    mu_p: mu,
+                    k_star: s.k_star.unwrap_or(k),
+                    shear_rate: s.shear_rate,
+                    shear_stress: s.averages.shear_stress.value,
+                    shear_stress_stderr: s.averages.shear_stress.stderr,
+                    pressure: s.averages.pressure.value,
+                    exponent: f64::NAN,
+                    regime: None,
+                });
+            }
+        }
+    }
+    classify_map(&mut points);
+    let mut csv = String::from(
+        "nu,mu_p,k_star,shear_rate,shear_stress,shear_stress_stderr,pressure,exponent,regime\n",
+    );
+    let mut md = format!(
+        "# Regime map `{stem}`\n\n{}\n\nHomogeneous shear (native DEM, Lees-Edwards; stress in m g/d², shear rate in sqrt(g/d)). n = d ln τ / d ln γ̇ between neighbouring shear rates; quasi-static n < {}, inertial n > {}, intermediate between (`analysis::regime`).\n\n| ν | μ_p | k* | γ̇ | τ | n | regime |\n|---|---|---|---|---|---|---|\n",
+        map.description,
+        crate::analysis::regime::QUASI_STATIC_BELOW,
+        crate::analysis::regime::INERTIAL_ABOVE
+    );
+    for p in &points {
+        let label = p.regime.map_or("—".to_string(), |r| format!("{r:?}"));
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{}\n",
+            p.nu,
+            p.mu_p,
+            p.k_star,
+            p.shear_rate,
+            p.shear_stress,
+            p.shear_stress_stderr,
+            p.pressure,
+            p.exponent,
+            p.regime.map_or(f64::NAN, Regime::value)
+        ));
+        md.push_str(&format!(
+            "| {} | {} | {:.0e} | {:.4} | {:.4} ± {:.4} | {:.2} | {label} |\n",
+            p.nu, p.mu_p, p.k_star, p.shear_rate, p.shear_stress, p.shear_stress_stderr, p.exponent
+        ));
+    }
+    crate::output::write_atomic(&dir.join("regime-map.csv"), csv.as_bytes())?;
+    crate::output::write_atomic(&dir.join("regime-map.md"), md.as_bytes())?;
+    crate::output::write_atomic(
+        &dir.join("regime-map.json"),
+        serde_json::to_string_pretty(&points)?.as_bytes(),
+    )?;
+    print!("{md}");
+    Ok((points, dir))
+}
+
+/// Reads a stored map (`regime-map.json`).
+pub fn read_map(path: &Path) -> Result<Vec<MapPoint>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not a regime map", path.display()))
+}
+
+/// Figure 6: the regime of every midplane bin of a DEM silo result from its ν and k*
+/// (`midplane_stress.csv`) and the case's μ_p; writes `regime-field.{csv,svg,md}` into
+/// `out` and returns the area fraction of each regime among the labelled bins.
+pub fn silo_regime_field(
+    map: &[MapPoint],
+    dem_dir: &Path,
+    mu_p: f64,
+    out: &Path,
+) -> Result<[f64; 3]> {
+    let p = dem_dir.join("midplane_stress.csv");
+    let c = crate::report::read_csv_columns(&p, &["x_d", "z_d", "solid_fraction", "k_star"])?;
+    let labels: Vec<Option<Regime>> = (0..c[0].len())
+        .map(|b| regime_at(map, c[2][b], mu_p, c[3][b]))
+        .collect();
+    let values: Vec<f64> = labels
+        .iter()
+        .map(|l| l.map_or(f64::NAN, Regime::value))
+        .collect();
+    std::fs::create_dir_all(out)?;
+    let mut csv = String::from("x_d,z_d,solid_fraction,k_star,regime\n");
+    for b in 0..values.len() {
+        csv.push_str(&format!(
+            "{},{},{},{},{}\n",
+            c[0][b], c[1][b], c[2][b], c[3][b], values[b]
+        ));
+    }
+    crate::output::write_atomic(&out.join("regime-field.csv"), csv.as_bytes())?;
+    let mut xs = c[0].clone();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    let mut zs = c[1].clone();
+    zs.sort_by(f64::total_cmp);
+    zs.dedup();
+    if xs.len() > 1 && zs.len() > 1 {
+        let (hx, hz) = (0.5 * (xs[1] - xs[0]), 0.5 * (zs[1] - zs[0]));
+        let svg = crate::output::svg::heat_map(
+            &format!("regime (0 quasi-static, 1 intermediate, 2 inertial), mu_p = {mu_p}"),
+            "regime",
+            xs.len(),
+            zs.len(),
+            (xs[0] - hx, xs[xs.len() - 1] + hx),
+            (zs[0] - hz, zs[zs.len() - 1] + hz),
+            &values,
+        );
+        crate::output::write_atomic(&out.join("regime-field.svg"), svg.as_bytes())?;
+    }
+    let labelled = labels.iter().flatten().count().max(1) as f64;
+    let frac = [Regime::QuasiStatic, Regime::Intermediate, Regime::Inertial]
+        .map(|r| labels.iter().filter(|l| **l == Some(r)).count() as f64 / labelled);
+    let md = format!(
+        "# Regime field of `{}` (Figure 6)\n\n{} of {} midplane bins labelled (the others have no solids, no strain rate or lie outside the map).\n\n| regime | area fraction |\n|---|---|\n| quasi-static | {:.3} |\n| intermediate | {:.3} |\n| inertial | {:.3} |\n",
+        dem_dir.display(),
+        labels.iter().flatten().count(),
+        labels.len(),
+        frac[0],
+        frac[1],
+        frac[2]
+    );
+    crate::output::write_atomic(&out.join("regime-field.md"), md.as_bytes())?;
+    print!("{md}");
+    Ok(frac)
+}
