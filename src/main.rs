@@ -100,6 +100,10 @@ enum Command {
         /// Read the map from this `regime-map.json` instead of running it.
         #[arg(long)]
         stored: Option<PathBuf>,
+        /// Continuum cases whose models' shear stress is evaluated at every map point
+        /// (Figure 9), into `DIR/regime-map-<map>/figure9.*`.
+        #[arg(long, value_delimiter = ',')]
+        models: Vec<String>,
     },
     Compare {
         case: String,
@@ -204,7 +208,15 @@ fn real_main() -> Result<bool> {
             threads,
             silo,
             stored,
-        } => regime_map(&map, &out, threads, silo.as_deref(), stored.as_deref()),
+            models,
+        } => regime_map(
+            &map,
+            &out,
+            threads,
+            silo.as_deref(),
+            stored.as_deref(),
+            &models,
+        ),
         Command::Assess {
             case,
             out,
@@ -525,6 +537,7 @@ fn regime_map(
     threads: Option<usize>,
     silo: Option<&str>,
     stored: Option<&Path>,
+    models: &[String],
 ) -> Result<()> {
     let opts = run_options(
         out,
@@ -536,6 +549,26 @@ fn regime_map(
         Some(p) => silo_verify::regime_map::read_map(p)?,
         None => silo_verify::regime_map::run_map(map, &opts)?.0,
     };
+    if !models.is_empty() {
+        let (stem, file) = silo_verify::regime_map::load_map(map)?;
+        let AnyCase::Dem(base) = load_any_case(&file.base)? else {
+            bail!("{map}: its base `{}` is not a shear case", file.base);
+        };
+        let mut tfm = Vec::new();
+        for m in models {
+            match load_any_case(m)? {
+                AnyCase::Tfm(t) => tfm.push(*t),
+                AnyCase::Dem(d) => bail!("--models {m}: `{}` is a DEM case", d.source),
+            }
+        }
+        let path = silo_verify::regime_map::figure9(
+            &points,
+            &tfm,
+            base.file.contact.restitution,
+            &out.join(format!("regime-map-{stem}")),
+        )?;
+        println!("-> {}", path.display());
+    }
     if let Some(s) = silo {
         let AnyCase::Dem(c) = load_any_case(s)? else {
             bail!("--silo {s}: a DEM silo case is needed");

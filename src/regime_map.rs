@@ -116,6 +116,7 @@ pub fn run_map(name: &str, opts: &RunOptions) -> Result<(Vec<MapPoint>, PathBuf)
                     shear_stress: s.averages.shear_stress.value,
                     shear_stress_stderr: s.averages.shear_stress.stderr,
                     pressure: s.averages.pressure.value,
+                    theta: s.averages.theta.value,
                     exponent: f64::NAN,
                     regime: None,
                 });
@@ -229,4 +230,123 @@ pub fn silo_regime_field(
     crate::output::write_atomic(&out.join("regime-field.md"), md.as_bytes())?;
     print!("{md}");
     Ok(frac)
+}
+
+/// Figure 9: σ_xy against γ̇ of the map's shear DEM points beside each continuum model's
+/// σ_xy at the same ν, γ̇ and the DEM's Θ (simple shear D_xy = D_yx = γ̇/2; the solver's
+/// `cell_stress` through `tfm::a_priori`), in SI units for each model case's particle (its
+/// d, ρ_s and g; the model's restitution set to the DEM case's `restitution`). Writes
+/// `figure9.{csv,md,svg}` into `out`, one series per (ν, μ_p).
+pub fn figure9(
+    points: &[MapPoint],
+    models: &[crate::case::tfm::TfmCase],
+    restitution: f64,
+    out: &Path,
+) -> Result<PathBuf> {
+    use crate::output::svg::{Series, line_chart};
+    use crate::tfm::a_priori::{BinState, model_stress};
+    let Some(first) = models.first() else {
+        bail!("figure 9 needs at least one continuum model (--models)");
+    };
+    let (d, rho, g) = (
+        first.physics.material.d,
+        first.physics.material.rho_s,
+        -first.physics.gravity[2],
+    );
+    let mass = rho * std::f64::consts::PI / 6.0 * d.powi(3);
+    let stress_pa = mass * g / (d * d);
+    let rate_si = (g / d).sqrt();
+    let mut csv = String::from("nu,mu_p,shear_rate_1_s,dem_shear_stress_pa,dem_stderr_pa");
+    for m in models {
+        csv.push_str(&format!(",{}_pa", m.name));
+    }
+    csv.push('\n');
+    let mut md = format!(
+        "# Figure 9: shear stress against shear rate, shear DEM and continuum models\n\nSI for d = {d} m, ρ_s = {rho} kg/m³, g = {g} m/s² (the model cases' particle); models evaluated at the DEM's ν, γ̇ and Θ with e = {restitution}.\n\n| ν | μ_p | γ̇ (1/s) | DEM σ_xy (Pa) |"
+    );
+    for m in models {
+        md.push_str(&format!(" {} (Pa) |", m.model_label()));
+    }
+    md.push_str("\n|---|---|---|---|");
+    md.push_str(&"---|".repeat(models.len()));
+    md.push('\n');
+    let mut keys: Vec<(f64, f64)> = points.iter().map(|p| (p.nu, p.mu_p)).collect();
+    keys.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    keys.dedup();
+    let mut owned: Vec<(String, Vec<f64>, Vec<f64>, bool)> = Vec::new();
+    for (nu, mu) in keys {
+        let mut series: Vec<&MapPoint> = points
+            .iter()
+            .filter(|p| p.nu == nu && p.mu_p == mu)
+            .collect();
+        series.sort_by(|a, b| a.shear_rate.total_cmp(&b.shear_rate));
+        let xs: Vec<f64> = series
+            .iter()
+            .map(|p| (p.shear_rate * rate_si).log10())
+            .collect();
+        let dem: Vec<f64> = series.iter().map(|p| p.shear_stress * stress_pa).collect();
+        let mut model_y = vec![Vec::new(); models.len()];
+        for (p, &dem_pa) in series.iter().zip(&dem) {
+            let gamma = p.shear_rate * rate_si;
+            csv.push_str(&format!(
+                "{nu},{mu},{gamma},{dem_pa},{}",
+                p.shear_stress_stderr * stress_pa
+            ));
+            md.push_str(&format!("| {nu} | {mu} | {gamma:.4} | {dem_pa:.4} |"));
+            for (k, m) in models.iter().enumerate() {
+                let mut physics = m.physics;
+                physics.material.e = restitution;
+                let s = BinState {
+                    nu,
+                    theta: p.theta * g * d,
+                    strain: [0.0, 0.5 * gamma, 0.0, 0.5 * gamma, 0.0, 0.0, 0.0, 0.0, 0.0],
+                };
+                let tau = model_stress(&physics, m.numerics.mu_max, &s)[3];
+                csv.push_str(&format!(",{tau}"));
+                md.push_str(&format!(" {tau:.4} |"));
+                model_y[k].push(tau.abs().log10());
+            }
+            csv.push('\n');
+            md.push('\n');
+        }
+        owned.push((
+            format!("DEM nu {nu} mu {mu}"),
+            xs.clone(),
+            dem.iter().map(|v| v.abs().log10()).collect(),
+            false,
+        ));
+        for (k, m) in models.iter().enumerate() {
+            owned.push((
+                format!("{} nu {nu}", m.name),
+                xs.clone(),
+                model_y[k].clone(),
+                true,
+            ));
+        }
+    }
+    let series: Vec<Series<'_>> = owned
+        .iter()
+        .map(|(l, x, y, dashed)| Series {
+            label: l,
+            x,
+            y,
+            dashed: *dashed,
+        })
+        .collect();
+    std::fs::create_dir_all(out)?;
+    crate::output::write_atomic(
+        &out.join("figure9.svg"),
+        line_chart(
+            "Figure 9: shear stress against shear rate",
+            "log10 shear rate (1/s)",
+            "log10 |sigma_xy| (Pa)",
+            &series,
+        )
+        .as_bytes(),
+    )?;
+    crate::output::write_atomic(&out.join("figure9.csv"), csv.as_bytes())?;
+    let path = out.join("figure9.md");
+    crate::output::write_atomic(&path, md.as_bytes())?;
+    print!("{md}");
+    Ok(path)
 }

@@ -237,3 +237,52 @@ fn the_ci_regime_map_is_inertial_below_jamming_and_quasi_static_above() {
     let back = silo_verify::regime_map::read_map(&out.join("regime-map.json")).unwrap();
     assert_eq!(back.len(), 6);
 }
+
+/// The dilute, nearly elastic, frictionless limit (ν = 0.15, e = 0.9, μ_p = 0, rigid
+/// k* = 10⁶) against the Lun et al. (1984) kinetic theory with the project's own closures
+/// (`tfm::closures::kinetic`, the two-fluid solver's): in steady simple shear the shear
+/// work μ_s(Θ) γ̇² balances the collisional dissipation J(Θ); with μ_s = c_μ √Θ and
+/// J = c_J Θ^{3/2} this gives Θ = c_μ γ̇² / c_J, then σ_xy = μ_s γ̇ and p = P_s(ν, Θ).
+/// Tolerance 20 % on Θ, σ_xy and p: our bound for a first-order kinetic theory in this
+/// limit (it neglects velocity correlations and the anisotropy of the fluctuations), not a
+/// fitted number; the measured differences are printed.
+#[test]
+fn dilute_elastic_shear_agrees_with_lun_kinetic_theory() {
+    use silo_verify::tfm::closures::{Material, kinetic};
+    let dir = tempfile::tempdir().unwrap();
+    let text = "scene = \"shear\"\n[contact]\nmodel = \"linear\"\nkn = 2.0e5\nrestitution = 0.9\nfriction = 0.0\n[wall]\nfriction = 0.0\n[time]\ndt_over_tc = 0.02\n[shear]\nparticles = 500\nsolid_fraction = 0.15\nk_star = 1.0e6\nstrain = 30.0\ntransient_strain = 6.0\nsample_strain = 0.05\n";
+    let p = dir.path().join("dilute.toml");
+    std::fs::write(&p, text).unwrap();
+    let case = load_case(p.to_str().unwrap()).unwrap();
+    let s = ShearSummary::read(&run_case(&case, &common::test_options(dir.path(), 2)).unwrap())
+        .unwrap();
+    let a = &s.averages;
+    let m = Material {
+        rho_s: 6.0 / std::f64::consts::PI,
+        d: 1.0,
+        e: 0.9,
+        nu_max: 0.64,
+        g0_cap_fraction: 0.999,
+    };
+    let nu = 0.15;
+    let unit = kinetic(&m, nu, 1.0);
+    let (c_mu, c_j) = (unit.shear_viscosity, unit.dissipation_coeff);
+    let gamma = s.shear_rate;
+    let theta = c_mu * gamma * gamma / c_j;
+    let k = kinetic(&m, nu, theta);
+    let (tau, p_kt) = (k.shear_viscosity * gamma, k.pressure);
+    for (name, dem, kt) in [
+        ("theta", a.theta.value, theta),
+        ("shear stress", a.shear_stress.value, tau),
+        ("pressure", a.pressure.value, p_kt),
+    ] {
+        eprintln!(
+            "{name}: DEM {dem:.5}, kinetic theory {kt:.5}: {:+.1} %",
+            100.0 * (dem / kt - 1.0)
+        );
+        assert!(
+            (dem / kt - 1.0).abs() < 0.20,
+            "{name}: DEM {dem} vs kinetic theory {kt}"
+        );
+    }
+}

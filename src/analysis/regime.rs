@@ -51,10 +51,17 @@ pub struct MapPoint {
     pub shear_stress: f64,
     pub shear_stress_stderr: f64,
     pub pressure: f64,
+    /// Θ of the run (g d; NaN in maps stored before it was recorded).
+    #[serde(default = "nan")]
+    pub theta: f64,
     /// n = d ln τ / d ln γ̇ (central difference between the neighbouring shear rates of the
     /// same (ν, μ_p); one-sided at the ends; NaN for a lone point).
     pub exponent: f64,
     pub regime: Option<Regime>,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 /// Fills `exponent` and `regime` of every point from its (ν, μ_p) series.
@@ -136,6 +143,7 @@ mod tests {
             shear_stress: tau,
             shear_stress_stderr: 0.0,
             pressure: tau,
+            theta: 1.0,
             exponent: f64::NAN,
             regime: None,
         }
