@@ -6,8 +6,8 @@
 
 use crate::case::tfm::TfmCase;
 use crate::report::{
-    MidplaneStress, field_stress_error, median_of_sorted, read_csv_columns, read_stress,
-    stress_error_map, write_error_map,
+    MidplaneStress, error_statistics, read_csv_columns, read_stress, stress_error_map,
+    write_error_map,
 };
 use crate::tfm::a_priori::{BinState, model_stress};
 use anyhow::{Context, Result, bail};
@@ -113,13 +113,7 @@ pub fn assess(dem_dir: &Path, models: &[TfmCase], out: &Path) -> Result<(APriori
             sigma,
         };
         let e = stress_error_map(&ms, &dem);
-        let finite: Vec<(usize, f64)> = e
-            .iter()
-            .copied()
-            .enumerate()
-            .filter(|(_, v)| v.is_finite())
-            .collect();
-        let Some(&(imax, vmax)) = finite.iter().max_by(|a, b| a.1.total_cmp(&b.1)) else {
+        let Some(st) = error_statistics(&ms, &dem, &e) else {
             bail!(
                 "{}: no bin where both {} and the DEM have a stress",
                 p.display(),
@@ -137,16 +131,12 @@ pub fn assess(dem_dir: &Path, models: &[TfmCase], out: &Path) -> Result<(APriori
         result.models.push(ModelError {
             case: m.name.clone(),
             model: label.clone(),
-            bins: finite.len(),
-            max: vmax,
-            max_at: [dem.x[imax], dem.z[imax]],
-            mean: finite.iter().map(|p| p.1).sum::<f64>() / finite.len() as f64,
-            median: {
-                let mut v: Vec<f64> = finite.iter().map(|p| p.1).collect();
-                v.sort_by(f64::total_cmp);
-                median_of_sorted(&v)
-            },
-            field: field_stress_error(&ms, &dem, &e).unwrap_or(f64::NAN),
+            bins: st.bins,
+            max: st.max,
+            max_at: st.max_at,
+            mean: st.mean,
+            median: st.median,
+            field: st.field.unwrap_or(f64::NAN),
             paper_max: paper_max(&label),
         });
     }

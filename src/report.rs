@@ -95,6 +95,46 @@ pub fn stress_error_map(a: &MidplaneStress, b: &MidplaneStress) -> Vec<f64> {
         .collect()
 }
 
+/// Summary statistics of an eq 28 map `e` of `a` against `b` over the bins where it is
+/// defined (None when it is defined nowhere).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct ErrorStatistics {
+    pub bins: usize,
+    pub max: f64,
+    /// Bin centre (x, z in d) of the first bin with the largest error.
+    pub max_at: [f64; 2],
+    pub mean: f64,
+    pub median: f64,
+    pub field: Option<f64>,
+}
+
+pub(crate) fn error_statistics(
+    a: &MidplaneStress,
+    b: &MidplaneStress,
+    e: &[f64],
+) -> Option<ErrorStatistics> {
+    let finite: Vec<(usize, f64)> = e
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|(_, v)| v.is_finite())
+        .collect();
+    let (imax, max) = finite
+        .iter()
+        .copied()
+        .reduce(|best, p| if p.1 > best.1 { p } else { best })?;
+    let mut sorted: Vec<f64> = finite.iter().map(|p| p.1).collect();
+    sorted.sort_by(f64::total_cmp);
+    Some(ErrorStatistics {
+        bins: finite.len(),
+        max,
+        max_at: [b.x[imax], b.z[imax]],
+        mean: sorted.iter().sum::<f64>() / sorted.len() as f64,
+        median: median_of_sorted(&sorted),
+        field: field_stress_error(a, b, e),
+    })
+}
+
 pub(crate) fn median_of_sorted(v: &[f64]) -> f64 {
     let n = v.len();
     if n % 2 == 1 {
@@ -216,37 +256,17 @@ pub fn compare(a: &BackendResult, b: &BackendResult) -> Comparison {
         .summary
         .wall_seconds_per_simulated_second()
         .unwrap_or(f64::NAN);
-    let (mut emax, mut emean, mut eat) = (None, None, None);
-    let (mut emedian, mut efield) = (None, None);
-    if let (Some(sa), Some((e, sb))) = (&a.stress, stress_errors(a, b)) {
-        let mut sorted: Vec<f64> = e.iter().copied().filter(|v| v.is_finite()).collect();
-        sorted.sort_by(f64::total_cmp);
-        emedian = (!sorted.is_empty()).then(|| median_of_sorted(&sorted));
-        efield = field_stress_error(sa, sb, &e);
-        let finite: Vec<(usize, f64)> = e
-            .iter()
-            .copied()
-            .enumerate()
-            .filter(|(_, v)| v.is_finite())
-            .collect();
-        // the first bin of the largest error
-        let largest = finite
-            .iter()
-            .copied()
-            .reduce(|best, p| if p.1 > best.1 { p } else { best });
-        if let Some((imax, vmax)) = largest {
-            emax = Some(vmax);
-            emean = Some(finite.iter().map(|p| p.1).sum::<f64>() / finite.len() as f64);
-            eat = Some([sb.x[imax], sb.z[imax]]);
-        }
-    }
+    let stats = match (&a.stress, stress_errors(a, b)) {
+        (Some(sa), Some((e, sb))) => error_statistics(sa, sb, &e),
+        _ => None,
+    };
     Comparison {
         wall_per_simulated_ratio: (wa.is_finite() && wb.is_finite()).then_some(wb / wa),
-        stress_error_max: emax,
-        stress_error_mean: emean,
-        stress_error_max_at: eat,
-        stress_error_median: emedian,
-        stress_error_field: efield,
+        stress_error_max: stats.map(|s| s.max),
+        stress_error_mean: stats.map(|s| s.mean),
+        stress_error_max_at: stats.map(|s| s.max_at),
+        stress_error_median: stats.map(|s| s.median),
+        stress_error_field: stats.and_then(|s| s.field),
         case: a.summary.case.clone(),
         a: a.summary.backend.clone(),
         b: b.summary.backend.clone(),
