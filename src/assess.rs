@@ -111,6 +111,7 @@ pub fn assess(dem_dir: &Path, models: &[TfmCase], out: &Path) -> Result<(APriori
             x: dem.x.clone(),
             z: dem.z.clone(),
             sigma,
+            stderr: None,
         };
         let e = stress_error_map(&ms, &dem);
         let Some(st) = error_statistics(&ms, &dem, &e) else {

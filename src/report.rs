@@ -34,6 +34,8 @@ pub struct MidplaneStress {
     pub x: Vec<f64>,
     pub z: Vec<f64>,
     pub sigma: Vec<[f64; 6]>,
+    /// The standard error of each component (DEM results: batch means), where written.
+    pub stderr: Option<Vec<[f64; 6]>>,
 }
 
 const STRESS_COLUMNS: [&str; 8] = [
@@ -49,11 +51,45 @@ pub(crate) fn read_stress(dir: &Path) -> Result<Option<MidplaneStress>> {
     let sigma = (0..c[0].len())
         .map(|i| [c[2][i], c[3][i], c[4][i], c[5][i], c[6][i], c[7][i]])
         .collect();
+    let names: Vec<String> = STRESS_COLUMNS[2..]
+        .iter()
+        .map(|n| format!("{n}_stderr"))
+        .collect();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    let stderr = read_csv_columns(&p, &names).ok().map(|e| {
+        (0..c[0].len())
+            .map(|i| std::array::from_fn(|k| e[k][i]))
+            .collect()
+    });
     Ok(Some(MidplaneStress {
         x: c[0].clone(),
         z: c[1].clone(),
         sigma,
+        stderr,
     }))
+}
+
+/// Where both stress fields carry standard errors: the fraction of (bin, component) values
+/// whose difference is within 3 combined standard errors, and the median |difference| in
+/// combined standard errors (a Gaussian's is 0.67), over the values with finite errors.
+pub(crate) fn stress_agreement(a: &MidplaneStress, b: &MidplaneStress) -> Option<(f64, f64, usize)> {
+    let (ea, eb) = (a.stderr.as_ref()?, b.stderr.as_ref()?);
+    let mut z: Vec<f64> = Vec::new();
+    for (((sa, sb), ea), eb) in a.sigma.iter().zip(&b.sigma).zip(ea).zip(eb) {
+        for k in 0..6 {
+            let se = ea[k].hypot(eb[k]);
+            let d = sa[k] - sb[k];
+            if se > 0.0 && se.is_finite() && d.is_finite() {
+                z.push((d / se).abs());
+            }
+        }
+    }
+    if z.is_empty() {
+        return None;
+    }
+    z.sort_by(f64::total_cmp);
+    let within = z.iter().filter(|v| **v < 3.0).count() as f64 / z.len() as f64;
+    Some((within, median_of_sorted(&z), z.len()))
 }
 
 /// The eq 28 map of `a` against `b` and `b`'s stress (for the bin positions), when both
@@ -235,6 +271,11 @@ pub struct Comparison {
     pub stress_error_median: Option<f64>,
     /// Eq 28 over the whole field: sqrt(Σ‖σ_a − σ_b‖² / Σ‖σ_b‖²) over the same bins.
     pub stress_error_field: Option<f64>,
+    /// Both with standard errors: the fraction of (bin, component) differences within 3
+    /// combined standard errors, the median |difference| in them, and how many values.
+    pub stress_within_3_stderr: Option<f64>,
+    pub stress_median_abs_z: Option<f64>,
+    pub stress_values_with_stderr: Option<usize>,
     pub threads_a: f64,
     pub threads_b: f64,
 }
@@ -256,6 +297,10 @@ pub fn compare(a: &BackendResult, b: &BackendResult) -> Comparison {
         .summary
         .wall_seconds_per_simulated_second()
         .unwrap_or(f64::NAN);
+    let agreement = match (&a.stress, &b.stress) {
+        (Some(sa), Some(sb)) if sa.sigma.len() == sb.sigma.len() => stress_agreement(sa, sb),
+        _ => None,
+    };
     let stats = match (&a.stress, stress_errors(a, b)) {
         (Some(sa), Some((e, sb))) => error_statistics(sa, sb, &e),
         _ => None,
@@ -267,6 +312,9 @@ pub fn compare(a: &BackendResult, b: &BackendResult) -> Comparison {
         stress_error_max_at: stats.map(|s| s.max_at),
         stress_error_median: stats.map(|s| s.median),
         stress_error_field: stats.and_then(|s| s.field),
+        stress_within_3_stderr: agreement.map(|g| g.0),
+        stress_median_abs_z: agreement.map(|g| g.1),
+        stress_values_with_stderr: agreement.map(|g| g.2),
         case: a.summary.case.clone(),
         a: a.summary.backend.clone(),
         b: b.summary.backend.clone(),
@@ -358,6 +406,16 @@ pub fn write_comparison(
             opt(c.stress_error_median),
             opt(c.stress_error_field),
         ));
+        if let (Some(w), Some(z), Some(n)) = (
+            c.stress_within_3_stderr,
+            c.stress_median_abs_z,
+            c.stress_values_with_stderr,
+        ) {
+            md.push_str(&format!(
+                "| midplane stress, statistical agreement | | | {:.1} % of {n} (bin, component) differences within 3 combined standard errors; median {z:.2} (Gaussian: 0.67) |\n",
+                100.0 * w
+            ));
+        }
     }
     for (name, r) in [(&c.a, a), (&c.b, b)] {
         if let Some(m) = r.summary.model() {
@@ -796,12 +854,21 @@ mod pool_tests {
             x: vec![1.0; sigma.len()],
             z: vec![1.0; sigma.len()],
             sigma,
+            stderr: None,
         };
         // b = -p I (|b|² = 3 p²); a adds a shear τ_xz (counted twice: 2 τ²)
         let b = st(vec![[-2.0, -2.0, -2.0, 0.0, 0.0, 0.0], [0.0; 6]]);
         let a = st(vec![[-2.0, -2.0, -2.0, 0.0, 1.0, 0.0], [1.0; 6]]);
         let e = stress_error_map(&a, &b);
         assert!((e[0] - (2.0f64 / 12.0).sqrt()).abs() < 1e-12, "{e:?}");
+        // statistical agreement: differences of 1 and 0 against errors of 1/sqrt(2) each
+        let (mut a2, mut b2) = (a.clone(), b.clone());
+        a2.stderr = Some(vec![[0.5f64.sqrt(); 6]; 2]);
+        b2.stderr = Some(vec![[0.5f64.sqrt(); 6]; 2]);
+        a2.sigma[1] = [4.0; 6]; // every component 4 standard errors off
+        let (within, median, n) = stress_agreement(&a2, &b2).unwrap();
+        assert_eq!(n, 12);
+        assert!((within - 0.5).abs() < 1e-12 && median > 0.0, "{within} {median}");
         assert!(
             e[1].is_nan(),
             "a vanishing reference stress has no relative error"
