@@ -72,7 +72,10 @@ pub(crate) fn read_stress(dir: &Path) -> Result<Option<MidplaneStress>> {
 /// Where both stress fields carry standard errors: the fraction of (bin, component) values
 /// whose difference is within 3 combined standard errors, and the median |difference| in
 /// combined standard errors (a Gaussian's is 0.67), over the values with finite errors.
-pub(crate) fn stress_agreement(a: &MidplaneStress, b: &MidplaneStress) -> Option<(f64, f64, usize)> {
+pub(crate) fn stress_agreement(
+    a: &MidplaneStress,
+    b: &MidplaneStress,
+) -> Option<(f64, f64, usize)> {
     let (ea, eb) = (a.stderr.as_ref()?, b.stderr.as_ref()?);
     let mut z: Vec<f64> = Vec::new();
     for (((sa, sb), ea), eb) in a.sigma.iter().zip(&b.sigma).zip(ea).zip(eb) {
@@ -868,7 +871,10 @@ mod pool_tests {
         a2.sigma[1] = [4.0; 6]; // every component 4 standard errors off
         let (within, median, n) = stress_agreement(&a2, &b2).unwrap();
         assert_eq!(n, 12);
-        assert!((within - 0.5).abs() < 1e-12 && median > 0.0, "{within} {median}");
+        assert!(
+            (within - 0.5).abs() < 1e-12 && median > 0.0,
+            "{within} {median}"
+        );
         assert!(
             e[1].is_nan(),
             "a vanishing reference stress has no relative error"

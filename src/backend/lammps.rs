@@ -251,6 +251,10 @@ pub fn run_shear_case(case: &Case, opts: &RunOptions, timeout: Duration) -> Resu
             backend: "lammps",
             samples,
             steps: total,
+            neighbor_rebuilds: text
+                .lines()
+                .find_map(|l| l.strip_prefix("Neighbor list builds = "))
+                .and_then(|v| v.trim().parse().ok()),
             threads: 1,
             wall_seconds,
             particle_steps: total * spec.particles as u64,

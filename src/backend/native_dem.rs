@@ -160,6 +160,7 @@ fn run_shear_case<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M) -> R
             backend: "native-dem",
             samples,
             steps,
+            neighbor_rebuilds: Some(sys.rebuilds),
             threads: rayon::current_num_threads(),
             wall_seconds,
             particle_steps: steps * spec.particles as u64,

@@ -15,6 +15,8 @@ pub struct ShearRun {
     pub backend: &'static str,
     pub samples: Vec<ShearSample>,
     pub steps: u64,
+    /// Neighbour-list rebuilds (native), None where the backend does not say.
+    pub neighbor_rebuilds: Option<u64>,
     pub threads: usize,
     pub wall_seconds: f64,
     pub particle_steps: u64,
@@ -55,6 +57,8 @@ pub struct ShearSummary {
     /// τ / (ρ_s d² γ̇²): Bagnold's scaled stress.
     pub bagnold_shear_stress: f64,
     pub steps: u64,
+    #[serde(default)]
+    pub neighbor_rebuilds: Option<u64>,
     pub threads: usize,
     pub wall_seconds: f64,
     pub particle_steps_per_second: f64,
@@ -154,6 +158,7 @@ pub fn write_shear_result(
             / (spec.density * spec.diameter.powi(2) * spec.shear_rate.powi(2)),
         averages: a,
         steps: run.steps,
+        neighbor_rebuilds: run.neighbor_rebuilds,
         threads: run.threads,
         wall_seconds: run.wall_seconds,
         particle_steps_per_second: run.particle_steps as f64 / run.wall_seconds.max(1e-9),
