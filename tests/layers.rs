@@ -150,14 +150,23 @@ fn every_stored_reference_summary_reads_as_the_typed_summary() {
     );
     assert!(all.len() >= 20, "found {} stored summaries", all.len());
     for p in &all {
-        let s = silo_verify::result::Summary::read(p.parent().unwrap())
-            .unwrap_or_else(|e| panic!("{e:#}"));
-        assert!(s.discharge_rate.value.is_finite(), "{}", p.display());
+        let dir = p.parent().unwrap();
+        // a shear-scene result has its own typed summary
+        let command = match silo_verify::result::shear::ShearSummary::read(dir) {
+            Ok(s) => {
+                assert!(s.averages.shear_stress.value.is_finite(), "{}", p.display());
+                s.command
+            }
+            Err(_) => {
+                let s = silo_verify::result::Summary::read(dir).unwrap_or_else(|e| panic!("{e:#}"));
+                assert!(s.discharge_rate.value.is_finite(), "{}", p.display());
+                s.command
+            }
+        };
         assert!(
-            !s.command.contains("/work/") && !s.command.contains("/tmp/"),
-            "{}: command names a machine's path: {}",
+            !command.contains("/work/") && !command.contains("/tmp/"),
+            "{}: command names a machine's path: {command}",
             p.display(),
-            s.command
         );
     }
 }
