@@ -251,10 +251,10 @@ impl CellGrid {
             for dy in -1i64..=1 {
                 let cy = c[1] as i64 + dy;
                 let crossing = shift.filter(|_| cy < 0 || cy >= self.n[1] as i64);
-                let xs: Vec<i64> = match crossing {
-                    Some(n) if cy >= self.n[1] as i64 => (-n - 2..=-n + 1).collect(),
-                    Some(n) => (n - 1..=n + 2).collect(),
-                    None => vec![-1, 0, 1],
+                let xs = match crossing {
+                    Some(n) if cy >= self.n[1] as i64 => -n - 2..=-n + 1,
+                    Some(n) => n - 1..=n + 2,
+                    None => -1..=1,
                 };
                 for dx in xs {
                     let d = [dx, dy, dz];
