@@ -11,7 +11,7 @@ use silo_verify::result::shear::ShearSummary;
 
 mod common;
 
-/// A shear case with `extra` lines appended to its [shear] table.
+/// A shear case from the lines of its [shear] table (linear law, μ_p 0.5, e 0.7).
 fn shear_case(dir: &std::path::Path, name: &str, shear: &str) -> silo_verify::case::Case {
     let text = format!(
         "scene = \"shear\"\n[contact]\nmodel = \"linear\"\nkn = 2.0e5\nrestitution = 0.7\nfriction = 0.5\n[wall]\nfriction = 0.0\n[time]\ndt_over_tc = 0.02\n[shear]\n{shear}\n"
@@ -21,30 +21,23 @@ fn shear_case(dir: &std::path::Path, name: &str, shear: &str) -> silo_verify::ca
     load_case(p.to_str().unwrap()).unwrap()
 }
 
+/// Two spheres at rest in a box of edge `l`: A near the top; B near the bottom at x such
+/// that B's image (x_B + offset, y_B + L) sits 0.95 d above A: an overlap of 0.05 d across
+/// the boundary.
+fn across_the_boundary(l: f64, offset: f64) -> Particles {
+    let mut p = Particles::default();
+    let zero = V3::zeros();
+    p.push(0, V3::new(3.0, l - 0.45, 3.0), zero, zero, 0.5, 1.0);
+    p.push(1, V3::new(3.0 - offset, 0.5, 3.0), zero, zero, 0.5, 1.0);
+    p
+}
+
 #[test]
 fn a_pair_across_the_sheared_boundary_touches_through_the_displaced_moving_image() {
     let l = 6.0;
     let rate = 0.5;
     let offset = 1.7;
-    let mut p = Particles::default();
-    // A near the top; B near the bottom at x such that B's image (x_B + offset, y_B + L)
-    // sits 0.95 d above A: an overlap of 0.05 d across the boundary
-    p.push(
-        0,
-        V3::new(3.0, l - 0.45, 3.0),
-        V3::zeros(),
-        V3::zeros(),
-        0.5,
-        1.0,
-    );
-    p.push(
-        1,
-        V3::new(3.0 - offset, 0.5, 3.0),
-        V3::zeros(),
-        V3::zeros(),
-        0.5,
-        1.0,
-    );
+    let p = across_the_boundary(l, offset);
     let mut cfg = common::config(1e-4, V3::zeros(), V3::zeros(), V3::new(l, l, l));
     cfg.domain.periodic = [true; 3];
     cfg.domain.lees_edwards = Some(LeesEdwards {
@@ -66,23 +59,7 @@ fn a_pair_across_the_sheared_boundary_touches_through_the_displaced_moving_image
     assert!((f_a.y + kn * 0.05).abs() < 1e-6 * kn, "{f_a:?}");
     assert!(f_a.x.abs() < 1e-9 && f_a.z.abs() < 1e-9, "{f_a:?}");
     // with friction and rotation off the tangential spring sees the image velocity after a step
-    let mut p = Particles::default();
-    p.push(
-        0,
-        V3::new(3.0, l - 0.45, 3.0),
-        V3::zeros(),
-        V3::zeros(),
-        0.5,
-        1.0,
-    );
-    p.push(
-        1,
-        V3::new(3.0 - offset, 0.5, 3.0),
-        V3::zeros(),
-        V3::zeros(),
-        0.5,
-        1.0,
-    );
+    let p = across_the_boundary(l, offset);
     let mut sys = System::new(p, m, 0.5, vec![], vec![], cfg).unwrap();
     sys.step();
     let c = sys.contacts();

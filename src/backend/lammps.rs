@@ -38,20 +38,12 @@ pub fn find_binary() -> Result<PathBuf> {
 }
 
 fn find_binary_from(var: Option<std::ffi::OsString>, path: std::ffi::OsString) -> Result<PathBuf> {
-    if let Some(v) = var {
-        let p = PathBuf::from(&v);
-        if p.is_file() {
-            return Ok(p);
-        }
-        bail!(
-            "LAMMPS={} is not a file; point it at the `lmp` binary or unset it",
-            p.display()
-        );
-    }
-    std::env::split_paths(&path)
-        .map(|d| d.join("lmp"))
-        .find(|p| p.is_file())
-        .context("LAMMPS (`lmp`) is not on PATH: install it with `apt-get install -y lammps` (scripts/install-deps.sh does), or set LAMMPS=/path/to/lmp")
+    process::find_tool(
+        ("LAMMPS", var),
+        &path,
+        "lmp",
+        "install LAMMPS (Debian: apt-get install -y lammps, see scripts/install-deps.sh)",
+    )
 }
 
 /// Steps between thermo lines (samples) and the total, for `spec` at time step `dt`.

@@ -39,21 +39,11 @@ pub fn find_binary() -> Result<PathBuf> {
 
 /// [`find_binary`] for a given `$LIGGGHTS` and `$PATH`.
 fn find_binary_from(var: Option<std::ffi::OsString>, path: std::ffi::OsString) -> Result<PathBuf> {
-    if let Some(p) = var {
-        let p = PathBuf::from(p);
-        if p.is_file() {
-            return Ok(p);
-        }
-        bail!(
-            "LIGGGHTS={} is not a file; unset it or point it at the liggghts binary",
-            p.display()
-        );
-    }
-    if let Some(c) = crate::backend::process::on_path(&path, "liggghts") {
-        return Ok(c);
-    }
-    bail!(
-        "the LIGGGHTS binary `liggghts` is not on PATH; install it (Debian: apt-get install -y liggghts openmpi-bin, see scripts/install-deps.sh) or set LIGGGHTS=/path/to/liggghts"
+    process::find_tool(
+        ("LIGGGHTS", var),
+        &path,
+        "liggghts",
+        "install it (Debian: apt-get install -y liggghts openmpi-bin, see scripts/install-deps.sh)",
     )
 }
 

@@ -23,6 +23,30 @@ pub(crate) fn on_path(path: &std::ffi::OsStr, tool: &str) -> Option<PathBuf> {
         .find(|p| p.is_file())
 }
 
+/// A reference tool's executable: the path in the environment variable `var` when set (an
+/// error if it is not a file), else `tool` on `path`; `install` says how to get it.
+pub(crate) fn find_tool(
+    var: (&str, Option<std::ffi::OsString>),
+    path: &std::ffi::OsStr,
+    tool: &str,
+    install: &str,
+) -> anyhow::Result<PathBuf> {
+    let (name, value) = var;
+    if let Some(p) = value {
+        let p = PathBuf::from(p);
+        if p.is_file() {
+            return Ok(p);
+        }
+        anyhow::bail!(
+            "{name}={} is not a file; unset it or point it at the {tool} binary",
+            p.display()
+        );
+    }
+    on_path(path, tool).ok_or_else(|| {
+        anyhow::anyhow!("`{tool}` is not on PATH; {install}, or set {name}=/path/to/{tool}")
+    })
+}
+
 /// Running as root (mpirun then needs `--allow-run-as-root`).
 pub(crate) fn is_root() -> bool {
     // SAFETY: geteuid has no preconditions and cannot fail.
