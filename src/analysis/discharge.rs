@@ -133,11 +133,10 @@ pub fn fit_discharge_rate(
             (mc - curve.mass_at(a)) / dtb
         })
         .collect();
-    let mean = block_rates.iter().sum::<f64>() / blocks as f64;
-    let var = block_rates.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / (blocks - 1) as f64;
+    let (mean, stderr) = super::batch_mean_stderr(&block_rates);
     Ok(RateFit {
         value: mean,
-        stderr: (var / blocks as f64).sqrt(),
+        stderr,
         t_start: t0,
         t_end: t1,
         fraction_start: curve.mass_at(t0) / initial_mass,

@@ -12,6 +12,16 @@ pub mod shear;
 pub mod strain_rate;
 pub mod stress;
 
+/// The mean of batch means and its standard error, sqrt(s² / n) with the n − 1 sample
+/// variance s² of the batch means: the one batch-means estimate of the discharge rate, the
+/// stress field and the shear averages.
+pub fn batch_mean_stderr(means: &[f64]) -> (f64, f64) {
+    let n = means.len() as f64;
+    let mu = means.iter().sum::<f64>() / n;
+    let var = means.iter().map(|m| (m - mu).powi(2)).sum::<f64>() / (n - 1.0);
+    (mu, (var / n).sqrt())
+}
+
 /// 3-vector in reduced units (the same type as `dem::V3`).
 pub type V3 = nalgebra::Vector3<f64>;
 

@@ -297,10 +297,7 @@ pub fn average_stress(frames: &[&StressFrame], nb: usize, blocks: usize) -> Stre
                 if means.iter().any(|m| !m.is_finite()) {
                     return f64::NAN;
                 }
-                let n = means.len() as f64;
-                let mu = means.iter().sum::<f64>() / n;
-                let var = means.iter().map(|m| (m - mu).powi(2)).sum::<f64>() / (n - 1.0);
-                (var / n).sqrt()
+                super::batch_mean_stderr(&means).1
             })
         })
         .collect();

@@ -66,11 +66,9 @@ pub fn block_estimate(v: &[f64], blocks: usize) -> Estimate {
     let means: Vec<f64> = (0..blocks)
         .map(|b| v[b * per..(b + 1) * per].iter().sum::<f64>() / per as f64)
         .collect();
-    let mu = means.iter().sum::<f64>() / blocks as f64;
-    let var = means.iter().map(|m| (m - mu).powi(2)).sum::<f64>() / (blocks as f64 - 1.0);
     Estimate {
         value: mean,
-        stderr: (var / blocks as f64).sqrt(),
+        stderr: super::batch_mean_stderr(&means).1,
     }
 }
 
