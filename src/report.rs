@@ -38,20 +38,20 @@ pub struct MidplaneStress {
     pub stderr: Option<Vec<[f64; 6]>>,
 }
 
-const STRESS_COLUMNS: [&str; 8] = [
-    "x_d", "z_d", "sigma_xx", "sigma_yy", "sigma_zz", "sigma_xy", "sigma_xz", "sigma_yz",
-];
-
 pub(crate) fn read_stress(dir: &Path) -> Result<Option<MidplaneStress>> {
     let p = dir.join("midplane_stress.csv");
     if !p.is_file() {
         return Ok(None);
     }
-    let c = read_csv_columns(&p, &STRESS_COLUMNS)?;
+    let columns: Vec<&str> = ["x_d", "z_d"]
+        .into_iter()
+        .chain(crate::result::SIGMA_COLUMNS)
+        .collect();
+    let c = read_csv_columns(&p, &columns)?;
     let sigma = (0..c[0].len())
         .map(|i| [c[2][i], c[3][i], c[4][i], c[5][i], c[6][i], c[7][i]])
         .collect();
-    let names: Vec<String> = STRESS_COLUMNS[2..]
+    let names: Vec<String> = crate::result::SIGMA_COLUMNS
         .iter()
         .map(|n| format!("{n}_stderr"))
         .collect();

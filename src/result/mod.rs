@@ -11,6 +11,14 @@ pub mod particles;
 pub mod shear;
 pub mod summary;
 
+/// The midplane stress columns every backend's `midplane_stress.csv` starts with (after
+/// x_d, z_d; Pa), so that `compare` reads any two of them: the DEM's
+/// (`particles::DEM_STRESS_COLUMNS`) and the continuum's (`continuum::STRESS_FIELDS`)
+/// begin with these (checked by a test).
+pub const SIGMA_COLUMNS: [&str; 6] = [
+    "sigma_xx", "sigma_yy", "sigma_zz", "sigma_xy", "sigma_xz", "sigma_yz",
+];
+
 pub use summary::Summary;
 
 use crate::analysis::discharge::DischargeCurve;
@@ -233,6 +241,15 @@ pub(crate) fn commit_result(
 mod tests {
     use super::summary::{ContinuumSummary, SceneSummary};
     use super::*;
+
+    #[test]
+    fn every_stress_file_starts_with_the_shared_columns_and_the_pressure() {
+        let dem = &particles::DEM_STRESS_COLUMNS;
+        let tfm = &continuum::STRESS_FIELDS;
+        assert_eq!(dem[..6], SIGMA_COLUMNS);
+        assert_eq!(tfm[..6], SIGMA_COLUMNS);
+        assert_eq!((dem[6], tfm[6]), ("pressure", "pressure"));
+    }
 
     fn summary(rate: f64) -> Summary {
         Summary {

@@ -377,7 +377,7 @@ struct MidplaneStress {
 /// The columns of a DEM `midplane_stress.csv` after x_d, z_d: the continuum backends'
 /// first seven (so `compare` reads both), then what only the DEM has: Θ, coordination, the
 /// six standard errors, and the local state of the regime map (`analysis::strain_rate`).
-const DEM_STRESS_COLUMNS: [&str; 24] = [
+pub(crate) const DEM_STRESS_COLUMNS: [&str; 24] = [
     "sigma_xx",
     "sigma_yy",
     "sigma_zz",
