@@ -658,17 +658,16 @@ fn discharge_lines(
 }
 
 /// The stress-field dumps, every `every` steps: all contacts (`compute pair/gran/local`
-/// and `wall/gran/local`, columns [`PAIR_COLUMNS`](super::lammps_format::PAIR_COLUMNS)) and
+/// and `wall/gran/local`, columns `lammps_format::PAIR_COLUMNS` and `WALL_COLUMNS`) and
 /// all particles, with 10 significant digits (the default `%g` keeps 6).
 fn stress_dump_lines(s: &mut String, every: u64) {
     let digits = |n: usize| vec!["%.10g"; n].join(" ");
-    for (compute, style, file) in [
-        ("cpair", "pair/gran/local", "pairs.txt"),
-        ("cwall", "wall/gran/local", "walls.txt"),
+    use super::lammps_format::{PAIR_COLUMNS, PARTICLE_COLUMNS, WALL_COLUMNS};
+    for (compute, style, file, n) in [
+        ("cpair", "pair/gran/local", "pairs.txt", PAIR_COLUMNS),
+        ("cwall", "wall/gran/local", "walls.txt", WALL_COLUMNS),
     ] {
-        let cols: Vec<String> = (1..=super::lammps_format::PAIR_COLUMNS)
-            .map(|k| format!("c_{compute}[{k}]"))
-            .collect();
+        let cols: Vec<String> = (1..=n).map(|k| format!("c_{compute}[{k}]")).collect();
         let _ = writeln!(
             s,
             "compute {compute} all {style} pos id force\ndump d{compute} all local {every} {file} {}\ndump_modify d{compute} format \"{}\"",
@@ -679,8 +678,9 @@ fn stress_dump_lines(s: &mut String, every: u64) {
     let _ = writeln!(
         s,
         "dump sp all custom {every} stress_particles.txt {}\ndump_modify sp sort id format \"%d %d {}\"",
-        super::lammps_format::PARTICLE_COLUMNS,
-        digits(11)
+        PARTICLE_COLUMNS,
+        // id and type are integers
+        digits(PARTICLE_COLUMNS.split_whitespace().count() - 2)
     );
 }
 
@@ -942,7 +942,6 @@ fn sample_with_contacts(
         None
     };
     let mut next_full: Option<ParticleFrame> = None;
-    let mut last_step = None;
     let read_full =
         |st: &mut (DumpReader, DumpReader, DumpReader)| -> Result<Option<ParticleFrame>> {
             let Some(raw) = st.0.next_frame()? else {
@@ -972,11 +971,6 @@ fn sample_with_contacts(
     }
     for f in parse_dump(&deck.dump, dt)? {
         let step = (f.time / dt).round() as u64;
-        // LAMMPS repeats a frame at the start of each `run` chunk
-        if last_step == Some(step) {
-            continue;
-        }
-        last_step = Some(step);
         let full_step = |g: &ParticleFrame| (g.time / dt).round() as u64;
         while let (Some(st), Some(g)) = (stress.as_mut(), next_full.as_ref()) {
             if full_step(g) >= step {
