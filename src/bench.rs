@@ -226,21 +226,13 @@ pub fn bench_lammps_shear(case: &Case, opts: &RunOptions, steps: u64) -> Result<
     }
     let start = crate::analysis::ParticleFrame::from(&crate::dem::shear::fcc_start(&spec));
     let input = lammps::write_shear_deck(case, &short, &start, &dir)?;
-    let log = dir.join("log.lammps");
-    let mut cmd = std::process::Command::new(lammps::find_binary()?);
-    cmd.arg("-in")
-        .arg("in.deck")
-        .arg("-log")
-        .arg("none")
-        .current_dir(&dir);
-    let mut child = crate::backend::process::spawn(cmd, "LAMMPS", &log)?;
-    child.supervise(
-        std::time::Instant::now(),
+    let text = lammps::run_deck(
+        &lammps::find_binary()?,
+        &input,
         std::time::Duration::from_secs(3600),
-        std::time::Duration::from_millis(200),
-        || Ok(crate::backend::process::Tick::Continue),
+        &mut |_| {},
     )?;
-    let text = std::fs::read_to_string(&log)?;
+    let log = dir.join("log.lammps");
     let (secs, n, atoms) = crate::backend::liggghts::loop_time(&text).with_context(|| {
         format!(
             "{}: no `Loop time` line (log {})",

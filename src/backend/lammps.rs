@@ -46,13 +46,6 @@ fn find_binary_from(var: Option<std::ffi::OsString>, path: std::ffi::OsString) -
     )
 }
 
-/// Steps between thermo lines (samples) and the total, for `spec` at time step `dt`.
-fn steps(spec: &ShearSpec, dt: f64) -> (u64, u64) {
-    let total = (spec.strain / (spec.shear_rate * dt)).ceil() as u64;
-    let every = ((spec.sample_strain / (spec.shear_rate * dt)).round() as u64).max(1);
-    (every, total)
-}
-
 /// Writes `in.deck` and `shear.data` into `dir`.
 pub fn write_shear_deck(
     case: &Case,
@@ -77,7 +70,7 @@ pub fn write_shear_deck(
             Some([0.0; 3]),
         ),
     )?;
-    let (every, total) = steps(spec, case.dt);
+    let (every, total) = spec.steps(case.dt);
     let mut s = format!(
         "# LAMMPS deck written by silo-verify {} for case {} (hash {})\n# reduced units: d = 1, m = 1, g = 1 (`units lj`; no gravity in the shear scene)\n",
         env!("CARGO_PKG_VERSION"),
@@ -158,6 +151,64 @@ fn samples_of(rows: &[[f64; 8]], spec: &ShearSpec, dt: f64) -> Vec<ShearSample> 
         .collect()
 }
 
+/// Runs the deck `input` (written by [`write_shear_deck`]) with `bin` in its directory,
+/// output to `log.lammps` there, reporting the last thermo step to `progress`; returns the
+/// log. An `ERROR` line, a failed exit or a run that stops before the deck's last line is
+/// an error naming the deck and the log.
+pub fn run_deck(
+    bin: &Path,
+    input: &Path,
+    timeout: Duration,
+    progress: &mut dyn FnMut(u64),
+) -> Result<String> {
+    let dir = input.parent().context("the deck has no directory")?;
+    let log = dir.join("log.lammps");
+    let mut cmd = std::process::Command::new(bin);
+    cmd.arg("-in")
+        .arg(input.file_name().unwrap_or_default())
+        .arg("-log")
+        .arg("none")
+        .current_dir(dir);
+    let mut child = process::spawn(cmd, "LAMMPS", &log)?;
+    let ended = child
+        .supervise(
+            std::time::Instant::now(),
+            timeout,
+            Duration::from_millis(500),
+            || {
+                if let Ok(text) = std::fs::read_to_string(&log)
+                    && let Some(step) = text
+                        .lines()
+                        .rev()
+                        .find_map(|l| l.split_whitespace().next()?.parse::<u64>().ok())
+                {
+                    progress(step);
+                }
+                Ok(process::Tick::Continue)
+            },
+        )
+        .with_context(|| format!("running {}", input.display()))?;
+    let process::Ended::Exited(status) = ended else {
+        bail!("LAMMPS was stopped before it finished");
+    };
+    let text = std::fs::read_to_string(&log).unwrap_or_default();
+    if let Some(line) = text.lines().find(|l| l.starts_with("ERROR")) {
+        bail!(
+            "LAMMPS failed on {}: {line} (log: {})",
+            input.display(),
+            log.display()
+        );
+    }
+    if !status.success() || !text.contains("silo-verify: shear finished") {
+        bail!(
+            "LAMMPS exited with {status} before the end of {} (log: {})",
+            input.display(),
+            log.display()
+        );
+    }
+    Ok(text)
+}
+
 /// Runs a shear case in LAMMPS and commits `OUT/<case>/lammps/`.
 pub fn run_shear_case(case: &Case, opts: &RunOptions, timeout: Duration) -> Result<PathBuf> {
     use crate::output::progress::ProgressUi;
@@ -178,55 +229,20 @@ pub fn run_shear_case(case: &Case, opts: &RunOptions, timeout: Duration) -> Resu
     }
     let start = ParticleFrame::from(&crate::dem::shear::fcc_start(&spec));
     let input = write_shear_deck(case, &spec, &start, &work)?;
-    let log = work.join("log.lammps");
-    let mut cmd = std::process::Command::new(&bin);
-    cmd.arg("-in")
-        .arg("in.deck")
-        .arg("-log")
-        .arg("none")
-        .current_dir(&work);
     let mut ui = ProgressUi::new(opts.quiet, &format!("{} (lammps)", case.name));
-    let (_, total) = steps(&spec, case.dt);
+    let (_, total) = spec.steps(case.dt);
     let t0 = std::time::Instant::now();
-    let mut child = process::spawn(cmd, "LAMMPS", &log)?;
-    let ended = child
-        .supervise(t0, timeout, Duration::from_millis(500), || {
-            if let Ok(text) = std::fs::read_to_string(&log)
-                && let Some(step) = text
-                    .lines()
-                    .rev()
-                    .find_map(|l| l.split_whitespace().next()?.parse::<u64>().ok())
-            {
-                ui.update(crate::dem::silo::Progress {
-                    phase: "lammps",
-                    time: step as f64 * case.dt * spec.shear_rate,
-                    end_time: spec.strain,
-                    particles: spec.particles,
-                    steps: step,
-                });
-            }
-            Ok(process::Tick::Continue)
+    let text = run_deck(&bin, &input, timeout, &mut |step| {
+        ui.update(crate::dem::silo::Progress {
+            phase: "lammps",
+            time: step as f64 * case.dt * spec.shear_rate,
+            end_time: spec.strain,
+            particles: spec.particles,
+            steps: step,
         })
-        .with_context(|| format!("running {}", input.display()))?;
+    })?;
     ui.finish();
-    let process::Ended::Exited(status) = ended else {
-        bail!("LAMMPS was stopped before it finished");
-    };
-    let text = std::fs::read_to_string(&log).unwrap_or_default();
-    if let Some(line) = text.lines().find(|l| l.starts_with("ERROR")) {
-        bail!(
-            "LAMMPS failed on {}: {line} (log: {})",
-            input.display(),
-            log.display()
-        );
-    }
-    if !status.success() || !text.contains("silo-verify: shear finished") {
-        bail!(
-            "LAMMPS exited with {status} before the end of {} (log: {})",
-            input.display(),
-            log.display()
-        );
-    }
+    let log = work.join("log.lammps");
     let wall_seconds = t0.elapsed().as_secs_f64();
     let rows = parse_thermo(&text);
     let samples = samples_of(&rows, &spec, case.dt);

@@ -52,6 +52,12 @@ impl ShearSpec {
     pub fn streaming(&self, x: &V3) -> V3 {
         V3::new(self.shear_rate * x.y, 0.0, 0.0)
     }
+    /// (steps between samples, total steps) at time step `dt`.
+    pub fn steps(&self, dt: f64) -> (u64, u64) {
+        let total = (self.strain / (self.shear_rate * dt)).ceil() as u64;
+        let every = ((self.sample_strain / (self.shear_rate * dt)).round() as u64).max(1);
+        (every, total)
+    }
     pub fn mass(&self) -> f64 {
         self.density * std::f64::consts::PI / 6.0 * self.diameter.powi(3)
     }
@@ -151,9 +157,7 @@ pub fn run_shear<M: ContactModel>(
     on_sample: &mut dyn FnMut(&ParticleFrame),
     on_progress: &mut dyn FnMut(ShearProgress),
 ) -> Result<u64, SystemError> {
-    let dt = sys.config.dt;
-    let steps_total = (spec.strain / (spec.shear_rate * dt)).ceil() as u64;
-    let every = ((spec.sample_strain / (spec.shear_rate * dt)).round() as u64).max(1);
+    let (every, steps_total) = spec.steps(sys.config.dt);
     for _ in 0..steps_total {
         sys.step();
         if sys.steps.is_multiple_of(every) {
