@@ -554,13 +554,7 @@ fn regime_map(
         let AnyCase::Dem(base) = load_any_case(&file.base)? else {
             bail!("{map}: its base `{}` is not a shear case", file.base);
         };
-        let mut tfm = Vec::new();
-        for m in models {
-            match load_any_case(m)? {
-                AnyCase::Tfm(t) => tfm.push(*t),
-                AnyCase::Dem(d) => bail!("--models {m}: `{}` is a DEM case", d.source),
-            }
-        }
+        let tfm = load_model_cases(models)?;
         let path = silo_verify::regime_map::figure9(
             &points,
             &tfm,
@@ -583,21 +577,26 @@ fn regime_map(
     Ok(())
 }
 
+/// The two-fluid cases named by `--models`.
+fn load_model_cases(models: &[String]) -> Result<Vec<silo_verify::case::tfm::TfmCase>> {
+    models
+        .iter()
+        .map(|m| match load_any_case(m)? {
+            AnyCase::Tfm(t) => Ok(*t),
+            AnyCase::Dem(d) => bail!(
+                "--models {m}: `{}` is a DEM case; name two-fluid cases (e.g. tfm-silo-schaeffer)",
+                d.source
+            ),
+        })
+        .collect()
+}
+
 /// `silo-verify assess`: the a-priori assessment of continuum models on a DEM result.
 fn assess(case: &str, out: &Path, backend: &str, models: &[String]) -> Result<()> {
     let c = load_any_case(case)?;
     let b = backend.parse::<Backend>()?;
     let dem_dir = out.join(c.name()).join(b.name());
-    let mut tfm = Vec::new();
-    for m in models {
-        match load_any_case(m)? {
-            AnyCase::Tfm(t) => tfm.push(*t),
-            AnyCase::Dem(d) => bail!(
-                "--models {m}: `{}` is a DEM case; name two-fluid cases (e.g. tfm-silo-schaeffer)",
-                d.source
-            ),
-        }
-    }
+    let tfm = load_model_cases(models)?;
     let (_, path) =
         silo_verify::assess::assess(&dem_dir, &tfm, &out.join(c.name()).join("a-priori"))?;
     println!("-> {}", path.display());
