@@ -196,23 +196,13 @@ pub fn silo_regime_field(
         ));
     }
     crate::output::write_atomic(&out.join("regime-field.csv"), csv.as_bytes())?;
-    let mut xs = c[0].clone();
-    xs.sort_by(f64::total_cmp);
-    xs.dedup();
-    let mut zs = c[1].clone();
-    zs.sort_by(f64::total_cmp);
-    zs.dedup();
-    if xs.len() > 1 && zs.len() > 1 {
-        let (hx, hz) = (0.5 * (xs[1] - xs[0]), 0.5 * (zs[1] - zs[0]));
-        let svg = crate::output::svg::heat_map(
-            &format!("regime (0 quasi-static, 1 intermediate, 2 inertial), mu_p = {mu_p}"),
-            "regime",
-            xs.len(),
-            zs.len(),
-            (xs[0] - hx, xs[xs.len() - 1] + hx),
-            (zs[0] - hz, zs[zs.len() - 1] + hz),
-            &values,
-        );
+    if let Some(svg) = crate::output::svg::heat_map_of_bins(
+        &format!("regime (0 quasi-static, 1 intermediate, 2 inertial), mu_p = {mu_p}"),
+        "regime",
+        &c[0],
+        &c[1],
+        &values,
+    ) {
         crate::output::write_atomic(&out.join("regime-field.svg"), svg.as_bytes())?;
     }
     let labelled = labels.iter().flatten().count().max(1) as f64;

@@ -519,23 +519,7 @@ pub(crate) fn write_error_map(
         &dir.join(format!("{stem}-stress-error.csv")),
         csv.as_bytes(),
     )?;
-    let mut xs: Vec<f64> = sb.x.clone();
-    xs.sort_by(f64::total_cmp);
-    xs.dedup();
-    let mut zs: Vec<f64> = sb.z.clone();
-    zs.sort_by(f64::total_cmp);
-    zs.dedup();
-    if xs.len() > 1 && zs.len() > 1 {
-        let (hx, hz) = (0.5 * (xs[1] - xs[0]), 0.5 * (zs[1] - zs[0]));
-        let svg = svg::heat_map(
-            title,
-            "relative error",
-            xs.len(),
-            zs.len(),
-            (xs[0] - hx, xs[xs.len() - 1] + hx),
-            (zs[0] - hz, zs[zs.len() - 1] + hz),
-            e,
-        );
+    if let Some(svg) = svg::heat_map_of_bins(title, "relative error", &sb.x, &sb.z, e) {
         write_atomic(
             &dir.join(format!("{stem}-stress-error.svg")),
             svg.as_bytes(),

@@ -197,6 +197,38 @@ fn colour_map(t: f64) -> String {
     "#c81414".into()
 }
 
+/// [`heat_map`] of per-bin `values` on a regular grid given by each bin's centre (`x`, `z`,
+/// row-major as the values): the grid's extent is the outer centres ± half a spacing. None
+/// when the centres do not span at least two bins per axis.
+pub fn heat_map_of_bins(
+    title: &str,
+    label: &str,
+    x: &[f64],
+    z: &[f64],
+    values: &[f64],
+) -> Option<String> {
+    let distinct = |v: &[f64]| {
+        let mut v = v.to_vec();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v
+    };
+    let (xs, zs) = (distinct(x), distinct(z));
+    if xs.len() < 2 || zs.len() < 2 {
+        return None;
+    }
+    let (hx, hz) = (0.5 * (xs[1] - xs[0]), 0.5 * (zs[1] - zs[0]));
+    Some(heat_map(
+        title,
+        label,
+        xs.len(),
+        zs.len(),
+        (xs[0] - hx, xs[xs.len() - 1] + hx),
+        (zs[0] - hz, zs[zs.len() - 1] + hz),
+        values,
+    ))
+}
+
 /// A heat map of `values` (row-major, `nz` rows of `nx`) over `[x0, x1] × [z0, z1]`;
 /// NaN bins are left white.
 #[allow(clippy::too_many_arguments)]
