@@ -173,22 +173,16 @@ impl SiloObservables {
         (mid_sum.field(), prof_sum.field())
     }
     /// The mean strain rate of the midplane field averaged over the rate window.
-    pub fn average_strain_rate(&self, fit: &RateFit) -> StrainRateField {
+    /// `midplane` is the window's midplane field ([`Self::average`]).
+    pub fn average_strain_rate(&self, fit: &RateFit, midplane: &SlabField) -> StrainRateField {
         let mut sums = self.neighbour_grids.map(SlabSums::new);
-        let mut mid = SlabSums::new(self.grid);
         for s in self.in_window(fit) {
-            add_sums(&mut mid, &s.midplane);
             for (acc, n) in sums.iter_mut().zip(&s.neighbours) {
                 add_sums(acc, n);
             }
         }
         let [below, above] = sums.map(|s| s.field());
-        strain_rate(
-            &mid.field(),
-            &below,
-            &above,
-            self.grid.y_hi - self.grid.y_lo,
-        )
+        strain_rate(midplane, &below, &above, self.grid.y_hi - self.grid.y_lo)
     }
     /// A candidate snapshot for the T_d fractions of `output.snapshots`.
     pub fn snapshot(&mut self, f: &ParticleFrame) {
@@ -261,7 +255,7 @@ pub fn write_silo_result(
     })?;
     let (midplane, profile) = run.observables.average(&fit);
     let si = Si::of(case);
-    let strain = run.observables.average_strain_rate(&fit);
+    let strain = run.observables.average_strain_rate(&fit, &midplane);
     let kn = match case.contact.pair {
         crate::case::ContactLaw::Linear(_) => case.file.contact.kn,
         _ => None,
