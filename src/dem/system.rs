@@ -497,14 +497,15 @@ impl<M: ContactModel> System<M> {
             let lx = domain.hi.x - domain.lo.x;
             let moved = (le.offset - self.offset_at_build).rem_euclid(lx);
             let moved = moved.min(lx - moved);
-            let max2 = self
-                .particles
-                .pos
-                .iter()
-                .zip(&self.nl.pos_at_build)
-                .map(|(x, x0)| domain.min_image(x - x0).norm_squared())
-                .fold(0.0, f64::max);
-            return 2.0 * max2.sqrt() + moved > self.config.skin;
+            // 2 max |Δx| + moved > skin, as soon as one particle exceeds its share
+            let share = 0.5 * (self.config.skin - moved);
+            return share <= 0.0
+                || self
+                    .particles
+                    .pos
+                    .iter()
+                    .zip(&self.nl.pos_at_build)
+                    .any(|(x, x0)| domain.min_image(x - x0).norm_squared() > share * share);
         }
         let half_skin2 = 0.25 * self.config.skin * self.config.skin;
         let zmin = self.config.removal_z.unwrap_or(f64::NEG_INFINITY);
