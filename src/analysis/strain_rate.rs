@@ -38,6 +38,11 @@ pub fn k_star(kn: f64, rho_s: f64, d: f64, shear_rate: f64) -> f64 {
     kn / (rho_s * d.powi(3) * shear_rate * shear_rate)
 }
 
+/// The shear rate of a given k* (the inverse of [`k_star`]).
+pub fn shear_rate_of_k_star(kn: f64, rho_s: f64, d: f64, k_star: f64) -> f64 {
+    (kn / (rho_s * d.powi(3) * k_star)).sqrt()
+}
+
 /// The strain-rate field of `mid` (the midplane slab) with `below` and `above`, the slabs
 /// of the same x-z grid centred `dy` below and above it.
 pub fn strain_rate(

@@ -120,7 +120,7 @@ pub fn shear_spec(
                     "give shear.shear_rate instead",
                 )
             })?;
-            (kn / (p.density * p.diameter.powi(3) * k)).sqrt()
+            crate::analysis::strain_rate::shear_rate_of_k_star(kn, p.density, p.diameter, k)
         }
         _ => {
             return Err(invalid(
