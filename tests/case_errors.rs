@@ -89,3 +89,49 @@ fn every_builtin_case_validates() {
         silo_verify::case::load_any_case(name).unwrap_or_else(|e| panic!("{name}: {e}"));
     }
 }
+
+#[test]
+fn a_missing_wall_table_names_the_key_and_the_fix() {
+    let (e, p) = err_of(
+        "scene = \"particles\"\n[contact]\nmodel = \"linear\"\nkn = 2e5\nrestitution = 0.9\nfriction = 0.0\n\
+         [particles]\nfile = \"p.csv\"\nduration = 1.0\ndomain_lo = [0.0, 0.0, 0.0]\ndomain_hi = [4.0, 4.0, 4.0]\n",
+    );
+    assert!(
+        e.contains(&p) && e.contains("key `wall`") && e.contains("add `[wall]` with `friction"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_wall_material_sets_the_hertz_mindlin_wall_law_and_is_refused_elsewhere() {
+    let hm = "[contact]\nmodel = \"hertz-mindlin\"\nyoungs_modulus = 1.0e6\npoisson_ratio = 0.3\n";
+    let (_d, p) = case_with(&format!(
+        "{BASE}{hm}[wall]\nfriction = 0.1\nyoungs_modulus = 1.0e12\npoisson_ratio = 0.25\n"
+    ));
+    let c = load_case(&p).unwrap();
+    let silo_verify::case::ContactLaw::HertzMindlin(w) = c.contact.wall else {
+        panic!("a hertz-mindlin wall");
+    };
+    // the nearly rigid wall: Y* = Y / (1 − ν²) of the particle alone, to 1e-6
+    assert!(
+        (w.y_star / (1.0e6 / (1.0 - 0.09)) - 1.0).abs() < 2e-6,
+        "{}",
+        w.y_star
+    );
+    let (_d, p) = case_with(&format!("{BASE}{hm}"));
+    let silo_verify::case::ContactLaw::HertzMindlin(same) = load_case(&p).unwrap().contact.wall
+    else {
+        panic!("a hertz-mindlin wall");
+    };
+    assert!((same.y_star / (1.0e6 / (2.0 * (1.0 - 0.09))) - 1.0).abs() < 1e-12);
+    let (e, _) = err_of(&format!(
+        "{BASE}[wall]\nfriction = 0.1\nyoungs_modulus = 1.0e9\n"
+    ));
+    // a missing key inside a table is named with its table
+    let (e2, _) = err_of("scene = \"silo\"\n[contact]\nkn = 2e5\n[wall]\nfriction = 0.1\n");
+    assert!(e2.contains("key `contact.model`"), "{e2}");
+    assert!(
+        e.contains("wall.youngs_modulus") && e.contains("hertz-mindlin"),
+        "{e}"
+    );
+}

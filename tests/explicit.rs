@@ -62,3 +62,63 @@ fn overlapping_start_is_an_error() {
     );
     assert!(e.contains("overlap") && e.contains("rows 2 and 3"), "{e}");
 }
+
+/// `run` reuses a result only while every input is unchanged: editing the particle file the
+/// case names (not the case itself) reruns it.
+#[test]
+fn an_edited_particle_file_makes_the_result_stale() {
+    let dir = tempfile::tempdir().unwrap();
+    let case = dir.path().join("c.toml");
+    std::fs::copy("tests/data/periodic-collision.toml", &case).unwrap();
+    let csv = dir.path().join("two-spheres.csv");
+    std::fs::copy("tests/data/two-spheres.csv", &csv).unwrap();
+    let out = dir.path().join("out");
+    let run = || {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_silo-verify"))
+            .args(["run", case.to_str().unwrap(), "--quiet", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr)
+    };
+    let summary = || std::fs::read_to_string(out.join("c/native-dem/summary.json")).unwrap();
+    assert!(!run().contains("up to date"));
+    let first = summary();
+    assert!(run().contains("up to date"), "unchanged inputs are reused");
+    let text = std::fs::read_to_string(&csv)
+        .unwrap()
+        .replace("-1.0,0.0,0.0", "-0.5,0.0,0.0");
+    std::fs::write(&csv, text).unwrap();
+    let third = run();
+    assert!(!third.contains("up to date"), "{third}");
+    assert_ne!(summary(), first, "the rerun wrote a new result");
+}
+
+/// A sphere that starts inside a plane is refused with the plane's key and the row, not
+/// shot out of it at thousands of d/sqrt(d/g).
+#[test]
+fn a_sphere_starting_inside_a_plane_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("p.csv"),
+        "x,y,z,vx,vy,vz,wx,wy,wz,diameter,density\n2,2,2,0,0,0,0,0,0,1,1\n2,2,0.2,0,0,0,0,0,0,1,1\n",
+    )
+    .unwrap();
+    let case = std::fs::read_to_string("tests/data/periodic-collision.toml")
+        .unwrap()
+        .replace("two-spheres.csv", "p.csv")
+        .replace(
+            "periodic = [true, true, true]",
+            "periodic = [true, true, false]",
+        )
+        + "\n[[particles.planes]]\npoint = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\n";
+    std::fs::write(dir.path().join("c.toml"), case).unwrap();
+    let c = load_case(dir.path().join("c.toml").to_str().unwrap()).unwrap();
+    let opts = common::test_options(&dir.path().join("out"), 1);
+    let e = format!("{:#}", run_case(&c, &opts).expect_err("must be refused"));
+    assert!(
+        e.contains("particles.planes[0]") && e.contains("row 3") && e.contains("30.0 %"),
+        "{e}"
+    );
+}

@@ -82,6 +82,42 @@ pub fn read_particles_csv(path: &Path) -> Result<Particles> {
     Ok(p)
 }
 
+/// Largest overlap of a sphere with a plane at the start, relative to its diameter (the
+/// pair limit too): beyond it the spring would shoot the sphere out at an unphysical speed.
+const MAX_START_OVERLAP: f64 = 0.05;
+
+/// No sphere may start deeper than [`MAX_START_OVERLAP`] in a plane (or behind it): the
+/// error names the plane's key, the particle's row and the fix.
+fn check_plane_overlaps(case: &Case, path: &Path, p: &Particles, walls: &[Wall]) -> Result<()> {
+    for (k, w) in walls.iter().enumerate() {
+        let WallShape::Plane { point, normal } = w.shape else {
+            continue;
+        };
+        for i in 0..p.len() {
+            let (a, s) = (p.radius[i], (p.pos[i] - point).dot(&normal));
+            let rel = (a - s) / (2.0 * a);
+            if rel > MAX_START_OVERLAP {
+                let how = if s < 0.0 {
+                    "its centre is behind the plane".to_string()
+                } else {
+                    format!(
+                        "it overlaps the plane by {:.1} % of its diameter",
+                        100.0 * rel
+                    )
+                };
+                bail!(
+                    "{}: key `particles.planes[{k}]`: the particle in row {} of {} starts inside the plane ({how}; at most {:.0} % allowed); move the particle or the plane",
+                    case.source,
+                    i + 2,
+                    path.display(),
+                    100.0 * MAX_START_OVERLAP
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Builds the system of an explicit-particles case.
 pub fn build_system<M: ContactModel>(case: &Case, pair: M, wall: M) -> Result<System<M>> {
     let e = case
@@ -96,7 +132,7 @@ pub fn build_system<M: ContactModel>(case: &Case, pair: M, wall: M) -> Result<Sy
     };
     let particles = read_particles_csv(&path)
         .with_context(|| format!("{}: key `particles.file`", case.source))?;
-    let walls = e
+    let walls: Vec<Wall> = e
         .planes
         .iter()
         .map(|pl| {
@@ -111,6 +147,7 @@ pub fn build_system<M: ContactModel>(case: &Case, pair: M, wall: M) -> Result<Sy
             }
         })
         .collect();
+    check_plane_overlaps(case, &path, &particles, &walls)?;
     let config = SystemConfig {
         dt: case.dt,
         gravity: V3::from(e.gravity),
@@ -224,5 +261,6 @@ pub fn run_particles<M: ContactModel>(
         "warnings": case.warnings,
     });
     dir.write("summary.json", serde_json::to_string_pretty(&summary)?)?;
+    crate::page::write_run_page(&dir.tmp)?;
     Ok(dir.commit()?)
 }

@@ -87,6 +87,12 @@ pub struct WallSection {
     /// Normal restitution of a particle-wall impact (default: the pair restitution). The
     /// wall is infinitely heavy, so its damping is computed with m_eff = m.
     pub restitution: Option<f64>,
+    /// Young's modulus of the walls, m g/d² (`hertz-mindlin` only; default: the particle's
+    /// `contact.youngs_modulus`). A rigid wall is a modulus many times the particle's:
+    /// 10⁶ × gives the rigid-wall Y* to 1 part in 10⁶.
+    pub youngs_modulus: Option<f64>,
+    /// Poisson ratio of the walls (`hertz-mindlin` only; default: `contact.poisson_ratio`).
+    pub poisson_ratio: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
@@ -402,13 +408,9 @@ pub fn load_case(name: &str) -> Result<Case, CaseError> {
             "use `silo-verify run` (which dispatches on the scene) or name a DEM case",
         ));
     }
-    let file: CaseFile =
-        toml::Value::Table(merged.table)
-            .try_into()
-            .map_err(|e: toml::de::Error| CaseError::Parse {
-                file: merged.label.clone(),
-                message: e.to_string().trim_end().to_string(),
-            })?;
+    let file: CaseFile = toml::Value::Table(merged.table)
+        .try_into()
+        .map_err(|e: toml::de::Error| super::schema_error(&merged.label, e))?;
     let src = Source {
         label: merged.label,
         dir: merged.dir,
@@ -499,6 +501,16 @@ fn resolve_contact(f: &CaseFile, file: &str) -> Result<ResolvedContact, CaseErro
         2.9432 * delta_max / v
     };
     match c.model {
+        ContactKind::Linear | ContactKind::Hertz
+            if f.wall.youngs_modulus.is_some() || f.wall.poisson_ratio.is_some() =>
+        {
+            Err(invalid(
+                file,
+                "wall.youngs_modulus",
+                "a wall material is used by `hertz-mindlin` only (this case's walls have the pair's spring)",
+                "remove wall.youngs_modulus and wall.poisson_ratio, or set contact.model = \"hertz-mindlin\"",
+            ))
+        }
         ContactKind::Linear | ContactKind::Hertz => {
             let kn = kn_of()?;
             in_range(
@@ -564,8 +576,9 @@ fn resolve_contact(f: &CaseFile, file: &str) -> Result<ResolvedContact, CaseErro
                 0.5,
                 "Poisson ratio",
             )?;
+            let (y_w, nu_w) = wall_material(f, file, y, nu)?;
             let pair = HertzMindlin::from_material(y, nu, c.restitution);
-            let wall = HertzMindlin::from_material(y, nu, e_w);
+            let wall = HertzMindlin::between(y, nu, y_w, nu_w, e_w);
             let reff = 0.25 * p.diameter;
             Ok(ResolvedContact {
                 pair: ContactLaw::HertzMindlin(pair),
@@ -574,6 +587,27 @@ fn resolve_contact(f: &CaseFile, file: &str) -> Result<ResolvedContact, CaseErro
             })
         }
     }
+}
+
+/// The walls' Young's modulus and Poisson ratio (`wall.*`, default the particle's).
+fn wall_material(f: &CaseFile, file: &str, y: f64, nu: f64) -> Result<(f64, f64), CaseError> {
+    let y_w = f.wall.youngs_modulus.unwrap_or(y);
+    positive(
+        file,
+        "wall.youngs_modulus",
+        y_w,
+        "Young's modulus of the walls, m g/d²",
+    )?;
+    let nu_w = f.wall.poisson_ratio.unwrap_or(nu);
+    in_range(
+        file,
+        "wall.poisson_ratio",
+        nu_w,
+        -0.99,
+        0.5,
+        "Poisson ratio of the walls",
+    )?;
+    Ok((y_w, nu_w))
 }
 
 fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseError> {
@@ -594,9 +628,15 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
     let mut warnings = Vec::new();
     let dt = resolve_time_step(&file, f, contact.collision_time, &mut warnings)?;
     validate_reporting(&file, f)?;
+    let mut hash = hash;
     match file.scene {
         Scene::Silo => validate_silo(&file, f, &p)?,
-        Scene::Particles => validate_particles_scene(&file, f, src)?,
+        Scene::Particles => {
+            validate_particles_scene(&file, f, src)?;
+            if let Some(e) = &file.particles {
+                hash = hash_with_input(f, &hash, "particles.file", &src.dir.join(&e.file))?;
+            }
+        }
         Scene::Shear => {
             super::shear::shear_spec(&file, f, &contact)?;
         }
@@ -802,6 +842,30 @@ pub const MAX_PARTICLES: usize = 10_000_000;
 
 /// Largest particle file read, bytes (10^7 particles of about 100 bytes each).
 pub const MAX_PARTICLE_FILE_BYTES: u64 = 1 << 30;
+
+/// The case hash extended by the contents of a file the run reads (`key`), so that an
+/// edited input file makes the stored result stale, as an edited case does.
+fn hash_with_input(
+    f: &str,
+    hash: &str,
+    key: &str,
+    path: &std::path::Path,
+) -> Result<String, CaseError> {
+    use sha2::Digest;
+    let bytes = std::fs::read(path).map_err(|e| {
+        invalid(
+            f,
+            key,
+            format!("{}: {e}", path.display()),
+            "name an existing, readable file (path relative to the case file)",
+        )
+    })?;
+    let mut h = sha2::Sha256::new();
+    h.update(hash.as_bytes());
+    h.update(format!(" {key} ").as_bytes());
+    h.update(sha2::Sha256::digest(&bytes));
+    Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+}
 
 /// `particles.file` exists and is a regular file of reasonable size (so `check` catches a
 /// missing file, a directory or `/dev/zero` before a run).

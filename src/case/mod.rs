@@ -359,6 +359,54 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
     }
 }
 
+/// The error of a merged case table that does not fit the schema: a missing required
+/// table or key becomes an error naming that key and what to add; any other mismatch
+/// keeps TOML's message (which names the key and the expected type).
+pub(crate) fn schema_error(file: &str, e: toml::de::Error) -> CaseError {
+    let message = e.to_string().trim_end().to_string();
+    let missing = message
+        .split("missing field `")
+        .nth(1)
+        .and_then(|r| r.split('`').next())
+        .map(|field| {
+            // "missing field `model`\nin `contact`": the dotted key `contact.model`
+            match message
+                .split("in `")
+                .nth(1)
+                .and_then(|r| r.split('`').next())
+            {
+                Some(table) => format!("{table}.{field}"),
+                None => field.to_owned(),
+            }
+        });
+    match missing.as_deref() {
+        Some("wall") => invalid(
+            file,
+            "wall",
+            "the [wall] table is missing (it is required even without walls: its friction is the default of every plane)",
+            "add `[wall]` with `friction = 0.1` (the particle-wall friction coefficient)",
+        ),
+        Some("contact") => invalid(
+            file,
+            "contact",
+            "the [contact] table is missing",
+            "add `[contact]` with `kn`, `restitution` and `friction` (see the README's Case format)",
+        ),
+        Some(key) => invalid(
+            file,
+            key,
+            format!("required key `{key}` is missing ({message})"),
+            format!(
+                "add `{key}` (its table, type and unit are listed in the README's Case format)"
+            ),
+        ),
+        None => CaseError::Parse {
+            file: file.to_owned(),
+            message,
+        },
+    }
+}
+
 fn load_table(src: &Source, depth: usize) -> Result<toml::Table, CaseError> {
     let mut table: toml::Table =
         src.text

@@ -375,10 +375,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
     let label = m.label.clone();
     let f: TfmCaseFile = toml::Value::Table(m.table)
         .try_into()
-        .map_err(|e: toml::de::Error| CaseError::Parse {
-            file: label.clone(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
+        .map_err(|e: toml::de::Error| super::schema_error(&label, e))?;
     let fl = label.as_str();
     let name = result_name(fl, f.name.as_deref(), &m.stem)?;
     validate_material_and_walls(fl, &f)?;

@@ -128,6 +128,20 @@ impl HertzMindlin {
             beta: ln_e / (ln_e * ln_e + std::f64::consts::PI.powi(2)).sqrt(),
         }
     }
+
+    /// A contact between two materials (particle `y1`, `nu1`; wall `y2`, `nu2`):
+    /// 1/Y* = (1 − ν1²)/Y1 + (1 − ν2²)/Y2 and 1/G* = 2(2 − ν1)(1 + ν1)/Y1 +
+    /// 2(2 − ν2)(1 + ν2)/Y2 (Hertz; Mindlin with G = Y / (2(1 + ν)), the LIGGGHTS 3.8
+    /// `hertz` convention). Equal materials give [`HertzMindlin::from_material`].
+    pub fn between(y1: f64, nu1: f64, y2: f64, nu2: f64, e: f64) -> Self {
+        let inv_y = (1.0 - nu1 * nu1) / y1 + (1.0 - nu2 * nu2) / y2;
+        let inv_g = 2.0 * (2.0 - nu1) * (1.0 + nu1) / y1 + 2.0 * (2.0 - nu2) * (1.0 + nu2) / y2;
+        HertzMindlin {
+            y_star: 1.0 / inv_y,
+            g_star: 1.0 / inv_g,
+            ..Self::from_material(y1, nu1, e)
+        }
+    }
 }
 
 impl ContactModel for HertzMindlin {
@@ -216,6 +230,21 @@ pub fn contact_force<M: ContactModel>(
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn hertz_mindlin_between_materials_reduces_to_one_material_and_to_a_rigid_wall() {
+        let (y, nu, e) = (1.0e6, 0.3, 0.8);
+        let same = HertzMindlin::between(y, nu, y, nu, e);
+        let one = HertzMindlin::from_material(y, nu, e);
+        assert!((same.y_star / one.y_star - 1.0).abs() < 1e-14);
+        assert!((same.g_star / one.g_star - 1.0).abs() < 1e-14);
+        assert_eq!(same.beta, one.beta);
+        // a rigid wall: Y* = Y / (1 − ν²), G* = Y / (2 (2 − ν)(1 + ν)) (Hertz, Mindlin)
+        let rigid = HertzMindlin::between(y, nu, 1e12 * y, 0.25, e);
+        assert!((rigid.y_star / (y / (1.0 - nu * nu)) - 1.0).abs() < 1e-11);
+        assert!((rigid.g_star / (y / (2.0 * (2.0 - nu) * (1.0 + nu))) - 1.0).abs() < 1e-11);
+    }
+
     use super::*;
 
     #[test]
