@@ -25,9 +25,12 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a case (name, path to a .toml) or a suite (e.g. `all`, `friction`, `orifice`).
+    /// Run cases (names, paths to .toml files) or suites (e.g. `all`, `friction`,
+    /// `orifice`), one after the other; writes OUT/index.html over every result.
     Run {
-        target: String,
+        /// Case or suite names (`silo-verify list`) or paths to case/suite TOML files.
+        #[arg(required = true, num_args = 1..)]
+        targets: Vec<String>,
         /// Result directory; each run writes OUT/<case>/<backend>/.
         #[arg(long, default_value = "runs")]
         out: PathBuf,
@@ -131,6 +134,14 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// (Re)write the report pages of existing results without rerunning anything: a
+    /// result directory gets its report.html, an output directory (e.g. `runs`, or a
+    /// campaign under `reference/`) a page for every result in it and its index.html.
+    Report {
+        /// Result directories (holding summary.json) or output directories.
+        #[arg(required = true, num_args = 1..)]
+        dirs: Vec<PathBuf>,
+    },
     /// List built-in cases and suites.
     List,
     /// Validate a case or suite without running it.
@@ -153,6 +164,55 @@ enum Command {
     },
 }
 
+/// OUT/index.html over every result; a failure to write it is reported, not fatal (the
+/// results themselves are complete).
+fn write_index(out: &std::path::Path) {
+    if out.is_dir()
+        && let Err(e) = silo_verify::page::write_index(out)
+    {
+        eprintln!(
+            "warning: could not write {}/index.html: {e:#}",
+            out.display()
+        );
+    }
+}
+
+/// `silo-verify report DIR...`.
+fn report_pages(dirs: &[PathBuf]) -> Result<()> {
+    for dir in dirs {
+        if dir.join("summary.json").is_file() {
+            let p = silo_verify::page::write_run_page(dir)?;
+            println!("{}", p.display());
+            continue;
+        }
+        anyhow::ensure!(
+            dir.is_dir(),
+            "{}: not a directory (give a result directory with summary.json, or an output directory such as `runs`)",
+            dir.display()
+        );
+        for p in silo_verify::page::write_pages_under(dir)?
+            .into_iter()
+            .chain(silo_verify::report::rewrite_suite_pages(dir)?)
+        {
+            println!("{}", p.display());
+        }
+        // stored campaigns one level down (reference/<campaign>/suite-*.json)
+        for sub in std::fs::read_dir(dir)?.filter_map(|e| e.ok()) {
+            if sub.file_type().is_ok_and(|t| t.is_dir()) {
+                for p in silo_verify::report::rewrite_suite_pages(&sub.path())? {
+                    println!("{}", p.display());
+                }
+            }
+        }
+        if let Some(p) = silo_verify::figures::write_paper_figures(dir)? {
+            println!("{}", p.display());
+        }
+        let p = silo_verify::page::write_index(dir)?;
+        println!("{}", p.display());
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     match real_main() {
         Ok(true) => ExitCode::SUCCESS,
@@ -172,7 +232,7 @@ fn real_main() -> Result<bool> {
         Command::List => list(),
         Command::Check { target } => check(&target),
         Command::Run {
-            target,
+            targets,
             out,
             threads,
             backend,
@@ -193,15 +253,24 @@ fn real_main() -> Result<bool> {
                 timeout: std::time::Duration::from_secs(timeout),
                 reanalyse,
             };
-            run(&target, &backend, seed, force, &opts, &refs)
+            for target in &targets {
+                run(target, &backend, seed, force, &opts, &refs)?;
+            }
+            write_index(&out);
+            Ok(())
         }
+        Command::Report { dirs } => report_pages(&dirs),
         Command::Compare {
             case,
             out,
             a,
             b,
             b_case,
-        } => compare(&case, &out, &a, &b, b_case.as_deref()),
+        } => {
+            compare(&case, &out, &a, &b, b_case.as_deref())?;
+            write_index(&out);
+            Ok(())
+        }
         Command::RegimeMap {
             map,
             out,

@@ -321,6 +321,7 @@ pub fn figure9(
             x,
             y,
             dashed: *dashed,
+            err: &[],
         })
         .collect();
     std::fs::create_dir_all(out)?;

@@ -7,6 +7,7 @@ use crate::analysis::compare::{
 use crate::analysis::discharge::power_law_exponent;
 use crate::case::GateSection;
 use crate::output::{svg, write_atomic};
+use crate::page::{Cell, Page, Table};
 use crate::result::{Quantity, Summary};
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
@@ -241,17 +242,35 @@ pub fn load_result(dir: &Path) -> Result<BackendResult> {
     })
 }
 
+/// A measured value of a comparison, written to JSON as `{value, stderr, unit}`.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Measured {
+    pub value: f64,
+    pub stderr: f64,
+    pub unit: &'static str,
+}
+
+impl Measured {
+    fn of(q: &Quantity, unit: &'static str) -> Measured {
+        Measured {
+            value: q.value,
+            stderr: q.stderr.unwrap_or(f64::NAN),
+            unit,
+        }
+    }
+}
+
 /// The comparison of backend `a` against reference `b`.
 #[derive(Clone, Debug, Serialize)]
 pub struct Comparison {
     pub case: String,
     pub a: String,
     pub b: String,
-    /// Rates, particles/sqrt(d/g), with standard errors.
-    pub rate_a: [f64; 2],
-    pub rate_b: [f64; 2],
-    pub rate_a_si: [f64; 2],
-    pub rate_b_si: [f64; 2],
+    /// Rates with their standard errors, particles/sqrt(d/g) and g/s.
+    pub rate_a: Measured,
+    pub rate_b: Measured,
+    pub rate_a_si: Measured,
+    pub rate_b_si: Measured,
     pub rate_difference: f64,
     pub rate_relative_difference: f64,
     /// (a − b) / combined standard error.
@@ -321,16 +340,10 @@ pub fn compare(a: &BackendResult, b: &BackendResult) -> Comparison {
         case: a.summary.case.clone(),
         a: a.summary.backend.clone(),
         b: b.summary.backend.clone(),
-        rate_a: [ra, sa],
-        rate_b: [rb, sb],
-        rate_a_si: [
-            a.summary.discharge_rate_si.value,
-            a.summary.discharge_rate_si.stderr.unwrap_or(f64::NAN),
-        ],
-        rate_b_si: [
-            b.summary.discharge_rate_si.value,
-            b.summary.discharge_rate_si.stderr.unwrap_or(f64::NAN),
-        ],
+        rate_a: Measured::of(&a.summary.discharge_rate, "particles/sqrt(d/g)"),
+        rate_b: Measured::of(&b.summary.discharge_rate, "particles/sqrt(d/g)"),
+        rate_a_si: Measured::of(&a.summary.discharge_rate_si, "g/s"),
+        rate_b_si: Measured::of(&b.summary.discharge_rate_si, "g/s"),
         rate_difference: ra - rb,
         rate_relative_difference: (ra - rb) / rb,
         rate_difference_in_stderr: difference_in_stderr(ra, sa, rb, sb),
@@ -355,81 +368,25 @@ pub fn write_comparison(
     b: &BackendResult,
 ) -> Result<PathBuf> {
     let stem = format!("comparison-{}-vs-{}", c.a, c.b);
-    let mut md = format!(
-        "# {case}: {a} vs {b}\n\n| quantity | {a} | {b} | difference |\n|---|---|---|---|\n\
-| discharge rate (particles/sqrt(d/g)) | {:.3} ± {:.3} | {:.3} ± {:.3} | {:+.3} ({:+.1} %, {:+.2} combined standard errors) |\n\
-| discharge rate (g/s) | {:.3} ± {:.3} | {:.3} ± {:.3} | |\n\
-| outlet profile v_z, relative L2 | | | {} |\n\
-| midplane speed, max abs difference (sqrt(g d)) | | | {} |\n",
-        c.rate_a[0],
-        c.rate_a[1],
-        c.rate_b[0],
-        c.rate_b[1],
-        c.rate_difference,
-        100.0 * c.rate_relative_difference,
-        c.rate_difference_in_stderr,
-        c.rate_a_si[0],
-        c.rate_a_si[1],
-        c.rate_b_si[0],
-        c.rate_b_si[1],
-        opt(c.profile_relative_l2),
-        opt(c.midplane_speed_max_abs_difference),
-        case = c.case,
-        a = c.a,
-        b = c.b,
-    );
-    let (psa, psb) = (
-        a.summary.particle_steps_per_second().unwrap_or(f64::NAN),
-        b.summary.particle_steps_per_second().unwrap_or(f64::NAN),
-    );
-    if psa.is_finite() || psb.is_finite() {
-        md.push_str(&format!(
-            "| particle-steps/s | {psa:.3e} ({} threads) | {psb:.3e} ({} threads) | ratio {:.2} |\n",
-            c.threads_a, c.threads_b, c.speed_ratio
-        ));
-    }
-    if let Some(r) = c.wall_per_simulated_ratio {
-        md.push_str(&format!(
-            "| wall s per simulated s | {:.1} ({} cores) | {:.1} ({} cores) | {} is {r:.2} x as fast |\n",
-            a.summary.wall_seconds_per_simulated_second().unwrap_or(f64::NAN),
-            c.threads_a,
-            b.summary.wall_seconds_per_simulated_second().unwrap_or(f64::NAN),
-            c.threads_b,
-            c.a,
-        ));
-    }
-    if let Some(e) = c.stress_error_max {
-        md.push_str(&format!(
-            "| midplane stress error, eq 28 | | | max {e:.3}{}, mean {}, median {} over bins with solids; whole field {} |\n",
-            c.stress_error_max_at.map_or(String::new(), |p| format!(
-                " at x = {} d, z = {} d",
-                p[0], p[1]
-            )),
-            opt(c.stress_error_mean),
-            opt(c.stress_error_median),
-            opt(c.stress_error_field),
-        ));
-        if let (Some(w), Some(z), Some(n)) = (
-            c.stress_within_3_stderr,
-            c.stress_median_abs_z,
-            c.stress_values_with_stderr,
-        ) {
-            md.push_str(&format!(
-                "| midplane stress, statistical agreement | | | {:.1} % of {n} (bin, component) differences within 3 combined standard errors; median {z:.2} (Gaussian: 0.67) |\n",
-                100.0 * w
-            ));
-        }
-    }
+    let table = comparison_table(c, a, b);
+    let mut notes = String::new();
     for (name, r) in [(&c.a, a), (&c.b, b)] {
         if let Some(m) = r.summary.model() {
-            md.push_str(&format!("\n{name} ran: {m}."));
+            notes.push_str(&format!("\n{name} ran: {m}."));
         }
     }
-    md.push_str(&format!(
+    notes.push_str(&format!(
         "\n\nResults: `{}` and `{}`. Both went through the same analysis code (silo-verify's observables).\n",
         a.dir.display(),
         b.dir.display()
     ));
+    let md = format!(
+        "# {}: {} vs {}\n\n{}{notes}",
+        c.case,
+        c.a,
+        c.b,
+        table.markdown()
+    );
     write_atomic(&dir.join(format!("{stem}.md")), md.as_bytes())?;
     write_atomic(
         &dir.join(format!("{stem}.json")),
@@ -452,12 +409,14 @@ pub fn write_comparison(
                     x: &pa.0,
                     y: &pa.1,
                     dashed: false,
+                    err: &[],
                 },
                 svg::Series {
                     label: &c.b,
                     x: &pb.0,
                     y: &pb.1,
                     dashed: true,
+                    err: &[],
                 },
             ],
         );
@@ -482,8 +441,132 @@ pub fn write_comparison(
     if let Some((e, sb)) = stress_errors(a, b) {
         write_stress_error(dir, &stem, c, &e, sb)?;
     }
+    let mut page = Page::new(
+        &format!("{}: {} vs {}", c.case, c.a, c.b),
+        "Both results went through the same analysis code (silo-verify's observables).",
+    );
+    page.table(table);
+    for (name, r) in [(&c.a, a), (&c.b, b)] {
+        if let Some(m) = r.summary.model() {
+            page.provenance(&format!("{name} model"), m);
+        }
+        page.provenance(&format!("{name} result"), r.dir.display().to_string());
+    }
+    page.figures_from(dir, &stem)?.links_from(dir, &stem)?;
+    page.write(&dir.join(format!("{stem}.html")))?;
     print!("{md}");
     Ok(dir.join(format!("{stem}.md")))
+}
+
+/// The rows of a comparison, for its Markdown and its page alike.
+fn comparison_table(c: &Comparison, a: &BackendResult, b: &BackendResult) -> Table {
+    let mut t = Table::new(
+        "comparison",
+        "Comparison",
+        &["quantity", &c.a, &c.b, "difference"],
+    );
+    let mut row = |q: &str, va: String, vb: String, d: String| {
+        t.rows.push(vec![
+            Cell::text(q),
+            Cell::num(va),
+            Cell::num(vb),
+            Cell::text(d),
+        ]);
+    };
+    row(
+        "discharge rate (particles/sqrt(d/g))",
+        format!("{:.3} ± {:.3}", c.rate_a.value, c.rate_a.stderr),
+        format!("{:.3} ± {:.3}", c.rate_b.value, c.rate_b.stderr),
+        format!(
+            "{:+.3} ({:+.1} %, {:+.2} combined standard errors)",
+            c.rate_difference,
+            100.0 * c.rate_relative_difference,
+            c.rate_difference_in_stderr
+        ),
+    );
+    row(
+        "discharge rate (g/s)",
+        format!("{:.3} ± {:.3}", c.rate_a_si.value, c.rate_a_si.stderr),
+        format!("{:.3} ± {:.3}", c.rate_b_si.value, c.rate_b_si.stderr),
+        String::new(),
+    );
+    row(
+        "outlet profile v_z, relative L2",
+        String::new(),
+        String::new(),
+        opt(c.profile_relative_l2),
+    );
+    row(
+        "midplane speed, max abs difference (sqrt(g d))",
+        String::new(),
+        String::new(),
+        opt(c.midplane_speed_max_abs_difference),
+    );
+    let (psa, psb) = (
+        a.summary.particle_steps_per_second().unwrap_or(f64::NAN),
+        b.summary.particle_steps_per_second().unwrap_or(f64::NAN),
+    );
+    if psa.is_finite() || psb.is_finite() {
+        row(
+            "particle-steps/s",
+            format!("{psa:.3e} ({} threads)", c.threads_a),
+            format!("{psb:.3e} ({} threads)", c.threads_b),
+            format!("ratio {:.2}", c.speed_ratio),
+        );
+    }
+    if let Some(r) = c.wall_per_simulated_ratio {
+        row(
+            "wall s per simulated s",
+            format!(
+                "{:.1} ({} cores)",
+                a.summary
+                    .wall_seconds_per_simulated_second()
+                    .unwrap_or(f64::NAN),
+                c.threads_a
+            ),
+            format!(
+                "{:.1} ({} cores)",
+                b.summary
+                    .wall_seconds_per_simulated_second()
+                    .unwrap_or(f64::NAN),
+                c.threads_b
+            ),
+            format!("{} is {r:.2} x as fast", c.a),
+        );
+    }
+    if let Some(e) = c.stress_error_max {
+        row(
+            "midplane stress error, eq 28",
+            String::new(),
+            String::new(),
+            format!(
+                "max {e:.3}{}, mean {}, median {} over bins with solids; whole field {}",
+                c.stress_error_max_at.map_or(String::new(), |p| format!(
+                    " at x = {} d, z = {} d",
+                    p[0], p[1]
+                )),
+                opt(c.stress_error_mean),
+                opt(c.stress_error_median),
+                opt(c.stress_error_field),
+            ),
+        );
+        if let (Some(w), Some(z), Some(n)) = (
+            c.stress_within_3_stderr,
+            c.stress_median_abs_z,
+            c.stress_values_with_stderr,
+        ) {
+            row(
+                "midplane stress, statistical agreement",
+                String::new(),
+                String::new(),
+                format!(
+                    "{:.1} % of {n} (bin, component) differences within 3 combined standard errors; median {z:.2} (Gaussian: 0.67)",
+                    100.0 * w
+                ),
+            );
+        }
+    }
+    t
 }
 
 /// The eq 28 error map as CSV and SVG heat map (`<stem>-stress-error.*`).
@@ -543,17 +626,17 @@ pub fn gate_checks(c: &Comparison, g: &GateSection) -> Vec<GateCheck> {
     if let Some(k) = &g.known_gap {
         return known_gap_checks(c, g, k);
     }
-    let sigma = (c.rate_a[1].powi(2) + c.rate_b[1].powi(2)).sqrt();
-    let allowed = (g.rate_sigma * sigma).max(g.rate_rel_floor * c.rate_b[0].abs());
+    let sigma = (c.rate_a.stderr.powi(2) + c.rate_b.stderr.powi(2)).sqrt();
+    let allowed = (g.rate_sigma * sigma).max(g.rate_rel_floor * c.rate_b.value.abs());
     let mut v = vec![GateCheck {
         quantity: format!("discharge rate |{} - {}| (particles/sqrt(d/g))", c.a, c.b),
         value: c.rate_difference.abs(),
         allowed,
         pass: rate_within(
-            c.rate_a[0],
-            c.rate_a[1],
-            c.rate_b[0],
-            c.rate_b[1],
+            c.rate_a.value,
+            c.rate_a.stderr,
+            c.rate_b.value,
+            c.rate_b.stderr,
             g.rate_sigma,
             g.rate_rel_floor,
         ),
@@ -572,7 +655,12 @@ pub fn gate_checks(c: &Comparison, g: &GateSection) -> Vec<GateCheck> {
 
 fn known_gap_checks(c: &Comparison, g: &GateSection, k: &crate::case::KnownGap) -> Vec<GateCheck> {
     // the relative difference's standard error from both rates' errors
-    let (a, sa, b, sb) = (c.rate_a[0], c.rate_a[1], c.rate_b[0], c.rate_b[1]);
+    let (a, sa, b, sb) = (
+        c.rate_a.value,
+        c.rate_a.stderr,
+        c.rate_b.value,
+        c.rate_b.stderr,
+    );
     let sigma_rel = (a / b) * ((sa / a).powi(2) + (sb / b).powi(2)).sqrt();
     let allowed = (g.rate_sigma * sigma_rel).max(g.rate_rel_floor);
     let moved = (c.rate_relative_difference - k.rate_relative_difference).abs();
@@ -680,7 +768,7 @@ pub fn load_reference(g: &GateSection, case_source: &str) -> Result<BackendResul
 
 /// A run of a suite that failed: which case, on which backend (none: the case did not
 /// load), and the error.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct SuiteFailure {
     pub case: String,
     pub backend: Option<String>,
@@ -710,24 +798,39 @@ pub fn write_suite_report(
     rows: &[Summary],
     failures: &[SuiteFailure],
 ) -> Result<String> {
-    let mut md = format!(
-        "# Suite `{name}`\n\n| case | rate (particles/sqrt(d/g)) | rate (g/s) | Beverloo (g/s) | nu0 |\n|---|---|---|---|---|\n"
+    let mut table = Table::new(
+        "suite",
+        &format!("Suite {name}"),
+        &[
+            "case",
+            "rate (particles/sqrt(d/g))",
+            "rate (g/s)",
+            "Beverloo (g/s)",
+            "nu0",
+        ],
     );
     let mut orifice = Vec::new();
     let mut effective = Vec::new();
     let mut rates = Vec::new();
+    let mut case_files = Vec::new();
     for s in rows {
         let (r, r_si) = (&s.discharge_rate, &s.discharge_rate_si);
-        md += &format!(
-            "| {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {:.3} |\n",
-            s.case,
-            r.value,
-            r.stderr.unwrap_or(f64::NAN),
-            r_si.value,
-            r_si.stderr.unwrap_or(f64::NAN),
-            s.beverloo_si.value,
-            s.solid_fraction_initial,
-        );
+        table.rows.push(vec![
+            result_link(out, s),
+            Cell::num(format!(
+                "{:.3} ± {:.3}",
+                r.value,
+                r.stderr.unwrap_or(f64::NAN)
+            )),
+            Cell::num(format!(
+                "{:.3} ± {:.3}",
+                r_si.value,
+                r_si.stderr.unwrap_or(f64::NAN)
+            )),
+            Cell::num(format!("{:.3}", s.beverloo_si.value)),
+            Cell::num(format!("{:.3}", s.solid_fraction_initial)),
+        ]);
+        case_files.push(case_parameters(&s.case));
         if let Ok(c) = crate::case::load_case(&s.case)
             && let Some(silo) = &c.file.silo
         {
@@ -736,14 +839,15 @@ pub fn write_suite_report(
             rates.push(r.value);
         }
     }
+    let mut md = format!("# Suite `{name}`\n\n{}", table.markdown());
+    let mut notes = Vec::new();
     let mut extra = serde_json::Map::new();
     if let (Some(first), Some(last)) = (rates.first(), rates.last()) {
         let change = (last - first) / first;
-        md += &format!(
-            "
-Rate change from the first to the last case: {:+.1} %\n",
+        notes.push(format!(
+            "Rate change from the first to the last case: {:+.1} %",
             100.0 * change
-        );
+        ));
         extra.insert(
             "relative_change_first_to_last".into(),
             serde_json::json!(change),
@@ -751,33 +855,34 @@ Rate change from the first to the last case: {:+.1} %\n",
     }
     let distinct = orifice.windows(2).any(|w| w[0] != w[1]);
     if distinct && let Some((b, se)) = power_law_exponent(&orifice, &rates) {
-        md += &format!(
-            "\nFitted exponent of rate against D: {b:.2} ± {se:.2} (paper Figure 5a: 2.4)\n"
-        );
+        notes.push(format!(
+            "Fitted exponent of rate against D: {b:.2} ± {se:.2} (paper Figure 5a: 2.4)"
+        ));
         extra.insert(
             "orifice_exponent".into(),
             serde_json::json!({"value": b, "stderr": se}),
         );
         if let Some((b, se)) = power_law_exponent(&effective, &rates) {
-            md += &format!(
-                "Fitted exponent of rate against D - k d (Beverloo's form, k from the case): {b:.2} ± {se:.2} (Beverloo: 2.5)\n"
-            );
+            notes.push(format!(
+                "Fitted exponent of rate against D - k d (Beverloo's form, k from the case): {b:.2} ± {se:.2} (Beverloo: 2.5)"
+            ));
             extra.insert(
                 "orifice_exponent_beverloo_form".into(),
                 serde_json::json!({"value": b, "stderr": se}),
             );
         }
     }
+    md += &notes.iter().map(|n| format!("\n{n}\n")).collect::<String>();
+    let mut failed = Table::new("failures", "Failed runs", &["case", "backend", "error"]);
+    for f in failures {
+        failed.rows.push(vec![
+            Cell::text(&f.case),
+            Cell::text(f.backend.as_deref().unwrap_or("-")),
+            Cell::status(false, f.error.replace('\n', " ")),
+        ]);
+    }
     if !failures.is_empty() {
-        md += "\n## Failed runs\n\n| case | backend | error |\n|---|---|---|\n";
-        for f in failures {
-            md += &format!(
-                "| {} | {} | {} |\n",
-                f.case,
-                f.backend.as_deref().unwrap_or("-"),
-                f.error.replace('|', "\\|").replace('\n', " ")
-            );
-        }
+        md += &format!("\n## Failed runs\n\n{}", failed.markdown());
     }
     let json =
         serde_json::json!({"suite": name, "runs": rows, "failures": failures, "derived": extra});
@@ -786,7 +891,188 @@ Rate change from the first to the last case: {:+.1} %\n",
         serde_json::to_string_pretty(&json)?.as_bytes(),
     )?;
     write_atomic(&out.join(format!("suite-{name}.md")), md.as_bytes())?;
+    let varied = varied_parameter(&case_files);
+    if let Some((key, x)) = &varied {
+        let y: Vec<f64> = rows.iter().map(|s| s.discharge_rate_si.value).collect();
+        let e: Vec<f64> = rows
+            .iter()
+            .map(|s| s.discharge_rate_si.stderr.unwrap_or(f64::NAN))
+            .collect();
+        let bev: Vec<f64> = rows.iter().map(|s| s.beverloo_si.value).collect();
+        let mut series = vec![
+            svg::Series {
+                label: "this run (± 1 stderr)",
+                x,
+                y: &y,
+                dashed: false,
+                err: &e,
+            },
+            svg::Series {
+                label: "Beverloo (eq 27)",
+                x,
+                y: &bev,
+                dashed: true,
+                err: &[],
+            },
+        ];
+        let paper = paper_trend(key, x, &y);
+        if let Some((label, px, py)) = &paper {
+            series.push(svg::Series {
+                label,
+                x: px,
+                y: py,
+                dashed: true,
+                err: &[],
+            });
+            notes.push(format!(
+                "{label}: the paper's published trend, drawn through this suite's own point (the paper states the trend, not the absolute values of these runs)."
+            ));
+        }
+        let svg = svg::line_chart(
+            &format!("suite {name}: discharge rate against {key}"),
+            key,
+            "discharge rate, g/s",
+            &series,
+        );
+        write_atomic(&out.join(format!("suite-{name}-trend.svg")), svg.as_bytes())?;
+        notes.push(format!(
+            "x axis: `{key}`, the one parameter the suite's cases vary (read from the cases)."
+        ));
+    }
+    let mut page = Page::new(&format!("Suite {name}"), &format!("{} runs", rows.len()));
+    page.table(table);
+    for n in &notes {
+        page.note(n);
+    }
+    if !failures.is_empty() {
+        page.table(failed);
+    }
+    page.figures_from(out, &format!("suite-{name}"))?
+        .links_from(out, &format!("suite-{name}"))?;
+    page.write(&out.join(format!("suite-{name}.html")))?;
     Ok(md)
+}
+
+/// Rewrites the pages of every stored suite report (`suite-<name>.json`) in `dir` from
+/// the JSON alone (no case is run): the page, its trend plot, and the Markdown.
+pub fn rewrite_suite_pages(dir: &Path) -> Result<Vec<PathBuf>> {
+    #[derive(serde::Deserialize)]
+    struct Stored {
+        suite: String,
+        runs: Vec<Summary>,
+        #[serde(default)]
+        failures: Vec<SuiteFailure>,
+    }
+    let mut out = Vec::new();
+    let mut names: Vec<_> = std::fs::read_dir(dir)
+        .with_context(|| format!("listing {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("suite-") && n.ends_with(".json"))
+        })
+        .collect();
+    names.sort();
+    for path in names {
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("reading {}", path.display()))?;
+        let s: Stored = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a suite report", path.display()))?;
+        write_suite_report(dir, &s.suite, &s.runs, &s.failures)?;
+        out.push(dir.join(format!("suite-{}.html", s.suite)));
+    }
+    Ok(out)
+}
+
+/// The case's name, linked to its run page where one is beside the suite report
+/// (`<case>/<backend>/` under `runs`, `<case>/` in a stored campaign).
+fn result_link(out: &Path, s: &Summary) -> Cell {
+    [
+        format!("{}/{}/report.html", s.case, s.backend),
+        format!("{}/report.html", s.case),
+    ]
+    .into_iter()
+    .find(|rel| out.join(rel).is_file())
+    .map_or_else(|| Cell::text(&s.case), |rel| Cell::link(&s.case, rel))
+}
+
+/// The paper's stated trend for a suite varying `key`, anchored at this suite's point:
+/// Figure 5a, rate ∝ D^2.4 (through the first case); section 2.2 on Figure 4, the rate
+/// 30 % lower at μ_p = 0.5 than at μ_p = 0.1 (straight line through the μ_p = 0.1 case).
+fn paper_trend(key: &str, x: &[f64], y: &[f64]) -> Option<(String, Vec<f64>, Vec<f64>)> {
+    let (lo, hi) = x
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    match key {
+        "silo.orifice_size" => {
+            let (x0, y0) = (*x.first()?, *y.first()?);
+            let px: Vec<f64> = (0..=20).map(|i| lo + (hi - lo) * i as f64 / 20.0).collect();
+            let py = px.iter().map(|d| y0 * (d / x0).powf(2.4)).collect();
+            Some(("paper Fig. 5a: rate ∝ D^2.4".into(), px, py))
+        }
+        "contact.friction" => {
+            let i = x.iter().position(|&m| (m - 0.1).abs() < 1e-12)?;
+            let y0 = y[i];
+            let px = vec![0.1, 0.5];
+            let py = vec![y0, 0.7 * y0];
+            Some(("paper Fig. 4: −30 %, 0.1 to 0.5".into(), px, py))
+        }
+        _ => None,
+    }
+}
+
+/// A case's parameters as dotted keys (`silo.orifice_size`) with their numeric values.
+fn case_parameters(name: &str) -> Vec<(String, f64)> {
+    let value = match crate::case::load_any_case(name) {
+        Ok(crate::case::AnyCase::Dem(c)) => toml::Value::try_from(&c.file).ok(),
+        Ok(crate::case::AnyCase::Tfm(c)) => toml::Value::try_from(&c.file).ok(),
+        Err(_) => None,
+    };
+    let mut out = Vec::new();
+    fn walk(v: &toml::Value, key: String, out: &mut Vec<(String, f64)>) {
+        match v {
+            toml::Value::Table(t) => {
+                for (k, x) in t {
+                    let key = if key.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{key}.{k}")
+                    };
+                    walk(x, key, out);
+                }
+            }
+            toml::Value::Float(f) => out.push((key, *f)),
+            toml::Value::Integer(i) => out.push((key, *i as f64)),
+            _ => {}
+        }
+    }
+    if let Some(v) = value {
+        walk(&v, String::new(), &mut out);
+    }
+    out
+}
+
+/// The first parameter (dotted key) whose value differs between the cases of a suite and
+/// is set in all of them, with its value per case; published figures (`paper.*`) and the
+/// gate are not parameters.
+fn varied_parameter(cases: &[Vec<(String, f64)>]) -> Option<(String, Vec<f64>)> {
+    let first = cases.first()?;
+    first
+        .iter()
+        .filter(|(k, _)| !k.starts_with("paper.") && !k.starts_with("gate."))
+        .find_map(|(key, _)| {
+            let xs: Option<Vec<f64>> = cases
+                .iter()
+                .map(|c| c.iter().find(|(k, _)| k == key).map(|(_, v)| *v))
+                .collect();
+            let xs = xs?;
+            xs.windows(2)
+                .any(|w| w[0] != w[1])
+                .then(|| (key.clone(), xs))
+        })
 }
 
 #[cfg(test)]

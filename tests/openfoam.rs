@@ -162,10 +162,10 @@ fn live_reduced_silo_matches_its_stored_reference() {
     let c = silo_verify::report::compare(&live, &stored);
     assert!(
         silo_verify::analysis::compare::rate_within(
-            c.rate_a[0],
-            c.rate_a[1],
-            c.rate_b[0],
-            c.rate_b[1],
+            c.rate_a.value,
+            c.rate_a.stderr,
+            c.rate_b.value,
+            c.rate_b.stderr,
             3.0,
             0.05
         ),

@@ -20,6 +20,7 @@ fn silo_quick_runs_and_writes_every_output() {
         "discharge.svg",
         "midplane_speed.svg",
         "snapshots/particles_0500.vtp",
+        "walls.vtp",
     ] {
         assert!(dir.join(f).is_file(), "missing {f}");
     }
@@ -48,6 +49,8 @@ fn silo_quick_runs_and_writes_every_output() {
         .collect();
     assert!((last[1] - s["discharged_fraction"].as_f64().unwrap()).abs() < 1e-12);
     assert!(last[1] >= 0.7, "stop_fraction 0.7 not reached: {}", last[1]);
+    common::check_fields_h5_with_h5py(&dir, &["sigma_zz", "sigma_zz_stderr", "k_star"]);
+    common::check_vtk_files_with_vtk(&dir, &["velocity", "speed", "sigma_zz", "k_star"]);
 
     // The CI gate: native against the stored LIGGGHTS result passes ...
     let g = case.file.gate.clone().expect("silo-quick has a [gate]");

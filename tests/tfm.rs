@@ -509,6 +509,8 @@ fn reduced_tfm_silo_writes_every_output_and_a_failed_fit_writes_none() {
     );
     assert!(s["mass_balance"]["relative_error"].as_f64().unwrap().abs() < 1e-12);
     assert!(s["caps"].as_array().unwrap().len() >= 4);
+    common::check_fields_h5_with_h5py(&dir, &["sigma_xz", "pressure", "shear_viscosity"]);
+    common::check_vtk_files_with_vtk(&dir, &["velocity", "speed", "pressure"]);
     // the shared comparison reader accepts it like a particle backend's result
     let r = silo_verify::report::load_result(&dir).unwrap();
     assert!(!r.profile.0.is_empty() && r.discharge.0.len() > 10);

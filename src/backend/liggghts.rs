@@ -107,13 +107,17 @@ fn contact_lines(case: &Case, friction: (f64, f64), out: &mut String) -> Result<
             let nu = c.poisson_ratio.unwrap_or_default();
             let e = c.restitution;
             let e_w = case.file.wall.restitution.unwrap_or(e);
+            // type 2 (the walls) has the wall material, as the native wall law
+            // (HertzMindlin::between): LIGGGHTS combines the two types' moduli the same way.
+            let y_w = case.file.wall.youngs_modulus.unwrap_or(y);
+            let nu_w = case.file.wall.poisson_ratio.unwrap_or(nu);
             let _ = writeln!(
                 out,
-                "fix m_Y all property/global youngsModulus peratomtype {y:e} {y:e}"
+                "fix m_Y all property/global youngsModulus peratomtype {y:e} {y_w:e}"
             );
             let _ = writeln!(
                 out,
-                "fix m_nu all property/global poissonsRatio peratomtype {nu} {nu}"
+                "fix m_nu all property/global poissonsRatio peratomtype {nu} {nu_w}"
             );
             out.push_str(&pair2("coefficientRestitution", e, e_w));
             out.push_str(&friction_line(mu, mu_w));
@@ -262,6 +266,34 @@ pub fn write_particles_deck(
     s.push_str("dump_modify d sort id\n");
     let _ = writeln!(s, "run {steps}");
     Deck::write(dir, &s)
+}
+
+/// `Allrun` beside the deck: the command silo-verify ran, to rerun it by hand in the
+/// result directory (which keeps the deck, its data file and its STL meshes); its log goes
+/// to `log.liggghts.rerun`, leaving the analysed `log.liggghts` as it was.
+fn write_allrun(dir: &Path, deck: &Deck, ranks: usize) -> Result<PathBuf> {
+    let input = deck
+        .input
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "in.deck".into());
+    let launcher = if ranks > 1 {
+        format!("mpirun --allow-run-as-root -np {ranks} ")
+    } else {
+        String::new()
+    };
+    let text = format!(
+        "#!/bin/sh\n\
+         # Reruns this LIGGGHTS run by hand as silo-verify ran it (LIGGGHTS 3.8, Debian package\n\
+         # `liggghts`): `sh Allrun` in this directory. The dumps (dump*.txt, snap.txt) are\n\
+         # written here; the log goes to log.liggghts.rerun (log.liggghts is the analysed one).\n\
+         set -e\n\
+         cd \"$(dirname \"$0\")\"\n\
+         {launcher}liggghts -in {input} -log none > log.liggghts.rerun 2>&1\n"
+    );
+    let path = dir.join("Allrun");
+    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    Ok(path)
 }
 
 /// Runs `liggghts -in in.deck` (or `mpirun -np N liggghts ...` for `ranks > 1`) in the
@@ -569,7 +601,7 @@ fn mesh_walls_lines(
     for (name, q) in SIDE_WALLS.iter().zip(quads) {
         std::fs::write(
             dir.join(format!("{name}.stl")),
-            super::stl::quad_stl(name, q),
+            crate::output::stl::quad_stl(name, q),
         )?;
         let _ = writeln!(s, "fix {name} all mesh/surface file {name}.stl type 2");
     }
@@ -591,7 +623,7 @@ fn write_plate(
     let o = spec.orifice();
     std::fs::write(
         dir.join(format!("{name}.stl")),
-        super::stl::plate_stl(
+        crate::output::stl::plate_stl(
             name,
             spec.width[0],
             spec.width[1],
@@ -908,7 +940,17 @@ fn run_silo(
         }],
         extra,
         keep: std::iter::once(deck.input.clone())
-            .chain([log.clone(), work.join("plate.stl")])
+            .chain([
+                log.clone(),
+                work.join("plate.stl"),
+                write_allrun(&work, &deck, ranks)?,
+            ])
+            .chain(
+                ["packing.data", "lattice.data"]
+                    .iter()
+                    .map(|f| work.join(f))
+                    .filter(|p| p.exists()),
+            )
             .chain(
                 SIDE_WALLS
                     .iter()

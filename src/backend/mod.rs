@@ -13,7 +13,6 @@ pub mod native_tfm;
 pub mod openfoam;
 pub mod openfoam_closures;
 pub mod process;
-pub mod stl;
 
 use crate::case::AnyCase;
 use crate::case::tfm::Gas;

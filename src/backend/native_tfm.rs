@@ -116,7 +116,7 @@ fn run_with_model<F: FrictionalModel>(
     let m_p = case.particle_mass();
     let m0 = s.mass_inside();
     let grids = ComparisonGrids::for_case(case);
-    let bar = crate::output::progress::progress_bar(opts.quiet, &case.name);
+    let mut bar = crate::output::progress::progress_bar(opts.quiet, &case.name);
     let run = &case.file.run;
     let mut events = Vec::new();
     let mut frames = Vec::new();

@@ -1120,7 +1120,7 @@ fn run_solver(
     };
     let run = &case.file.run;
     let rho = case.file.material.density;
-    let bar =
+    let mut bar =
         crate::output::progress::progress_bar(opts.quiet, &format!("{} (OpenFOAM)", case.name));
     let mut end_reason = "max_time";
     let mut log_tail = LogTail {

@@ -2,6 +2,7 @@
 
 pub mod h5;
 pub mod progress;
+pub mod stl;
 pub mod svg;
 pub mod vtk;
 

@@ -1,9 +1,41 @@
-//! The progress bar every long run shows on the terminal (hidden with `--quiet`).
+//! Progress of a long run: a bar on a terminal; on a batch job's log (stderr not a
+//! terminal) one line every `SILO_VERIFY_PROGRESS_SECONDS` (default 30 s), as LIGGGHTS and
+//! OpenFOAM users expect from a queued run; nothing with `--quiet`.
 
 use crate::dem::silo::Progress;
+use std::io::IsTerminal;
+use std::time::{Duration, Instant};
 
-pub fn progress_bar(quiet: bool, case: &str) -> indicatif::ProgressBar {
-    let bar = if quiet {
+/// Seconds between log lines when stderr is not a terminal.
+fn log_interval() -> Duration {
+    std::env::var("SILO_VERIFY_PROGRESS_SECONDS")
+        .ok()
+        .and_then(|s| s.parse::<f64>().ok())
+        .filter(|s| s.is_finite() && *s >= 0.0)
+        .map_or(Duration::from_secs(30), Duration::from_secs_f64)
+}
+
+/// Log lines for a run whose stderr is a file or a pipe.
+struct LogLines {
+    case: String,
+    every: Duration,
+    start: Instant,
+    last: Option<Instant>,
+}
+
+/// A progress display with indicatif's interface where the code uses it: the position
+/// out of the length, a message, finish.
+pub struct RunProgress {
+    bar: indicatif::ProgressBar,
+    log: Option<LogLines>,
+    length: u64,
+    position: u64,
+    message: String,
+}
+
+pub fn progress_bar(quiet: bool, case: &str) -> RunProgress {
+    let terminal = std::io::stderr().is_terminal();
+    let bar = if quiet || !terminal {
         indicatif::ProgressBar::hidden()
     } else {
         let b = indicatif::ProgressBar::new(1000);
@@ -16,11 +48,78 @@ pub fn progress_bar(quiet: bool, case: &str) -> indicatif::ProgressBar {
         b
     };
     bar.set_prefix(case.to_string());
-    bar
+    RunProgress {
+        bar,
+        log: (!quiet && !terminal).then(|| LogLines {
+            case: case.to_string(),
+            every: log_interval(),
+            start: Instant::now(),
+            last: None,
+        }),
+        length: 1000,
+        position: 0,
+        message: String::new(),
+    }
 }
 
+impl RunProgress {
+    pub fn set_length(&mut self, n: u64) {
+        self.length = n.max(1);
+        self.bar.set_length(self.length);
+    }
+    pub fn reset(&mut self) {
+        self.position = 0;
+        self.bar.reset();
+    }
+    pub fn set_position(&mut self, p: u64) {
+        self.position = p;
+        self.bar.set_position(p);
+        self.log_line();
+    }
+    pub fn set_message(&mut self, m: String) {
+        self.message.clone_from(&m);
+        self.bar.set_message(m);
+    }
+    pub fn finish_and_clear(&self) {
+        self.bar.finish_and_clear();
+        if let Some(l) = &self.log {
+            eprintln!(
+                "{}: done after {:.0} s",
+                l.case,
+                l.start.elapsed().as_secs_f64()
+            );
+        }
+    }
+
+    /// One line on the log when the interval has passed since the last one.
+    fn log_line(&mut self) {
+        let Some(l) = self.log.as_mut() else {
+            return;
+        };
+        let now = Instant::now();
+        if l.last.is_some_and(|t| now - t < l.every) {
+            return;
+        }
+        l.last = Some(now);
+        let frac = (self.position as f64 / self.length as f64).clamp(0.0, 1.0);
+        let elapsed = l.start.elapsed().as_secs_f64();
+        let eta = if frac > 0.01 {
+            format!(", eta {:.0} s", elapsed * (1.0 - frac) / frac)
+        } else {
+            String::new()
+        };
+        eprintln!(
+            "{}: {:.1} % {} (elapsed {elapsed:.0} s{eta})",
+            l.case,
+            100.0 * frac,
+            self.message
+        );
+    }
+}
+
+/// The progress of a particle run, by phase (fill, relax, discharge, a reference code).
 pub struct ProgressUi {
-    bar: indicatif::ProgressBar,
+    bar: RunProgress,
     phase: &'static str,
 }
 
@@ -37,11 +136,11 @@ impl ProgressUi {
             self.bar.reset();
             self.bar.set_length((p.end_time * 100.0).max(1.0) as u64);
         }
-        self.bar.set_position((p.time * 100.0) as u64);
         self.bar.set_message(format!(
             "{} t={:.1} particles={}",
             p.phase, p.time, p.particles
         ));
+        self.bar.set_position((p.time * 100.0) as u64);
     }
     pub fn finish(&self) {
         self.bar.finish_and_clear();

@@ -3,22 +3,25 @@
 
 use std::fmt::Write;
 
-const W: f64 = 640.0;
+const W: f64 = 830.0;
 const H: f64 = 420.0;
 const ML: f64 = 70.0;
-const MR: f64 = 20.0;
+/// Right margin: the legend sits there, off the data.
+const MR: f64 = 210.0;
 const MT: f64 = 40.0;
 const MB: f64 = 55.0;
 const COLOURS: [&str; 6] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf",
 ];
 
-/// One line of a chart; `dashed` lines are reference curves (e.g. Beverloo).
+/// One line of a chart; `dashed` lines are reference curves (e.g. Beverloo). With `err`
+/// (one standard error per point; empty for none) the points are marked with error bars.
 pub struct Series<'a> {
     pub label: &'a str,
     pub x: &'a [f64],
     pub y: &'a [f64],
     pub dashed: bool,
+    pub err: &'a [f64],
 }
 
 fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
@@ -132,7 +135,12 @@ fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
 /// A line chart of several series.
 pub fn line_chart(title: &str, xlabel: &str, ylabel: &str, series: &[Series<'_>]) -> String {
     let xr = range(series.iter().flat_map(|s| s.x.iter().copied()));
-    let yr0 = range(series.iter().flat_map(|s| s.y.iter().copied()));
+    let yr0 = range(series.iter().flat_map(|s| {
+        s.y.iter().enumerate().flat_map(move |(i, &y)| {
+            let e = s.err.get(i).copied().unwrap_or(0.0);
+            [y - e, y + e]
+        })
+    }));
     let pad = 0.05 * (yr0.1 - yr0.0);
     let yr = (yr0.0 - pad, yr0.1 + pad);
     let mut s = header(title);
@@ -160,13 +168,28 @@ pub fn line_chart(title: &str, xlabel: &str, ylabel: &str, series: &[Series<'_>]
             s,
             r#"<polyline points="{pts}" fill="none" stroke="{c}" stroke-width="1.8"{dash}/>"#
         );
-        let ly = MT + 16.0 + 16.0 * k as f64;
+        let px = |x: f64| ML + (x - xr.0) / (xr.1 - xr.0) * pw;
+        let py = |y: f64| MT + ph - (y - yr.0) / (yr.1 - yr.0) * ph;
+        for ((&x, &y), &e) in se.x.iter().zip(se.y).zip(se.err) {
+            if x.is_finite() && y.is_finite() && e.is_finite() {
+                let _ = writeln!(
+                    s,
+                    r#"<line x1="{0:.2}" y1="{1:.2}" x2="{0:.2}" y2="{2:.2}" stroke="{c}" stroke-width="1.5"/><circle cx="{0:.2}" cy="{3:.2}" r="3.5" fill="{c}"/>"#,
+                    px(x),
+                    py(y - e),
+                    py(y + e),
+                    py(y)
+                );
+            }
+        }
+        let ly = MT + 10.0 + 18.0 * k as f64;
+        let lx = W - MR + 12.0;
         let _ = writeln!(
             s,
-            r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"{dash}/><text x="{}" y="{}">{}</text>"#,
-            ML + 10.0,
-            ML + 34.0,
-            ML + 40.0,
+            r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"{dash}/><text x="{}" y="{}" font-size="11">{}</text>"#,
+            lx,
+            lx + 24.0,
+            lx + 30.0,
             ly + 4.0,
             esc(se.label)
         );
@@ -175,27 +198,38 @@ pub fn line_chart(title: &str, xlabel: &str, ylabel: &str, series: &[Series<'_>]
     s
 }
 
+/// Viridis (perceptually uniform, readable in grey and by colour-blind readers): the
+/// matplotlib map sampled at nine points (`matplotlib.cm.viridis`, 0, 1/8, ..., 1),
+/// linearly interpolated between them.
 fn colour_map(t: f64) -> String {
-    // blue -> cyan -> yellow -> red
-    let t = t.clamp(0.0, 1.0);
-    let stops = [
-        (0.0, [48.0, 18.0, 160.0]),
-        (0.35, [30.0, 160.0, 220.0]),
-        (0.7, [250.0, 220.0, 40.0]),
-        (1.0, [200.0, 20.0, 20.0]),
+    const VIRIDIS: [[f64; 3]; 9] = [
+        [68.0, 1.0, 84.0],
+        [71.0, 44.0, 122.0],
+        [59.0, 81.0, 139.0],
+        [44.0, 113.0, 142.0],
+        [33.0, 144.0, 141.0],
+        [39.0, 173.0, 129.0],
+        [92.0, 200.0, 99.0],
+        [170.0, 220.0, 50.0],
+        [253.0, 231.0, 37.0],
     ];
-    for w in stops.windows(2) {
-        let ((a, ca), (b, cb)) = (w[0], w[1]);
-        if t <= b {
-            let f = (t - a) / (b - a);
-            let c: Vec<u8> = (0..3)
-                .map(|i| (ca[i] + f * (cb[i] - ca[i])) as u8)
-                .collect();
-            return format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2]);
-        }
-    }
-    "#c81414".into()
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let f = t * 8.0;
+    let k = (f.floor() as usize).min(7);
+    let w = f - k as f64;
+    let c: Vec<u8> = (0..3)
+        .map(|i| (VIRIDIS[k][i] + w * (VIRIDIS[k + 1][i] - VIRIDIS[k][i])).round() as u8)
+        .collect();
+    format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2])
 }
+
+/// Fill of a bin without data (empty, or masked for too few particles): light grey,
+/// outside the colour map, with its own legend entry.
+const NO_DATA: &str = "#d9d9d9";
 
 /// [`heat_map`] of per-bin `values` on a regular grid given by each bin's centre (`x`, `z`,
 /// row-major as the values): the grid's extent is the outer centres ± half a spacing. None
@@ -226,11 +260,13 @@ pub fn heat_map_of_bins(
         (xs[0] - hx, xs[xs.len() - 1] + hx),
         (zs[0] - hz, zs[zs.len() - 1] + hz),
         values,
+        None,
     ))
 }
 
-/// A heat map of `values` (row-major, `nz` rows of `nx`) over `[x0, x1] × [z0, z1]`;
-/// NaN bins are left white.
+/// A heat map of `values` (row-major, `nz` rows of `nx`) over `[x0, x1] × [z0, z1]` in
+/// viridis with a labelled, ticked colour bar; NaN bins are grey ("no data"), and the
+/// orifice (its x range at z = 0), when given, is marked on the plate.
 #[allow(clippy::too_many_arguments)]
 pub fn heat_map(
     title: &str,
@@ -240,6 +276,7 @@ pub fn heat_map(
     x: (f64, f64),
     z: (f64, f64),
     values: &[f64],
+    orifice: Option<(f64, f64)>,
 ) -> String {
     let vr = range(values.iter().copied());
     let mut s = header(title);
@@ -251,10 +288,11 @@ pub fn heat_map(
     for k in 0..nz {
         for i in 0..nx {
             let v = values[k * nx + i];
-            if !v.is_finite() {
-                continue;
-            }
-            let c = colour_map((v - vr.0) / (vr.1 - vr.0));
+            let c = if v.is_finite() {
+                colour_map((v - vr.0) / (vr.1 - vr.0))
+            } else {
+                NO_DATA.to_string()
+            };
             let _ = writeln!(
                 s,
                 r#"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="{c}"/>"#,
@@ -310,16 +348,46 @@ pub fn heat_map(
     }
     let _ = writeln!(
         s,
-        r#"<text x="{}" y="{}">{}</text><text x="{}" y="{}">{}</text><text x="{bx}" y="{}">{}</text>"#,
-        bx + 20.0,
-        MT + ph,
-        fmt_tick(vr.0),
-        bx + 20.0,
-        MT + 10.0,
-        fmt_tick(vr.1),
+        r#"<rect x="{bx}" y="{MT}" width="16" height="{ph}" fill="none" stroke="black" stroke-width="0.5"/>"#
+    );
+    for t in nice_ticks(vr.0, vr.1) {
+        let py = MT + ph - (t - vr.0) / (vr.1 - vr.0) * ph;
+        let _ = writeln!(
+            s,
+            r#"<line x1="{}" y1="{py:.2}" x2="{}" y2="{py:.2}" stroke="black"/><text x="{}" y="{:.2}">{}</text>"#,
+            bx + 16.0,
+            bx + 20.0,
+            bx + 23.0,
+            py + 4.0,
+            fmt_tick(t)
+        );
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="{bx}" y="{}">{}</text>"#,
         MT - 8.0,
         esc(label)
     );
+    if values.iter().any(|v| !v.is_finite()) {
+        let _ = writeln!(
+            s,
+            r#"<rect x="{bx}" y="{}" width="16" height="10" fill="{NO_DATA}" stroke="black" stroke-width="0.5"/><text x="{}" y="{}">no data</text>"#,
+            MT + ph + 12.0,
+            bx + 20.0,
+            MT + ph + 21.0
+        );
+    }
+    if let Some((o0, o1)) = orifice {
+        let y = MT + ph - (0.0 - z.0) * scale;
+        let _ = writeln!(
+            s,
+            r##"<line x1="{:.2}" y1="{y:.2}" x2="{:.2}" y2="{y:.2}" stroke="#e8000b" stroke-width="4"/><text x="{:.2}" y="{:.2}" text-anchor="middle" fill="#e8000b">orifice</text>"##,
+            ML + (o0 - x.0) * scale,
+            ML + (o1 - x.0) * scale,
+            ML + (0.5 * (o0 + o1) - x.0) * scale,
+            y + 28.0
+        );
+    }
     s.push_str("</svg>\n");
     s
 }

@@ -154,6 +154,7 @@ pub fn write_continuum_result(
         .zip(&avg.stress)
         .map(|(n, v)| (*n, v.as_slice()))
         .collect();
+    let case_toml = toml::to_string(&case.file).unwrap_or_default();
     write_discharge_files(
         &dir,
         &DischargeFiles {
@@ -162,7 +163,8 @@ pub fn write_continuum_result(
             midplane: &avg.midplane,
             profile: &avg.profile,
             midplane_extra: &extra,
-            extra_unit: "Pa (strain_rate: 1/s, theta: m2/s2, shear_viscosity: Pa s)",
+            fit: &fit,
+            case_toml: &case_toml,
             attrs: [
                 ("case", case.name.clone()),
                 ("backend", run.backend.clone()),
@@ -190,11 +192,7 @@ pub fn write_continuum_result(
     )?;
     let discharged = curve.total() / m0_p;
     let summary = continuum_summary(case, opts, run, fit, discharged, v_ref, paper, warnings);
-    commit_result(
-        dir,
-        toml::to_string(&case.file).unwrap_or_default(),
-        &summary,
-    )
+    commit_result(dir, case_toml, &summary)
 }
 
 /// The fields averaged over the frames inside the rate window.
@@ -378,6 +376,7 @@ fn write_plots(
         x: &t,
         y: &r,
         dashed: false,
+        err: &[],
     }];
     let paper = paper.map(|p| [p, p]);
     let px = [0.0, t.last().copied().unwrap_or(1.0)];
@@ -387,6 +386,7 @@ fn write_plots(
             x: &px,
             y: p,
             dashed: true,
+            err: &[],
         });
     }
     dir.write(
@@ -416,12 +416,14 @@ fn write_plots(
                     x: &x,
                     y: &vz,
                     dashed: false,
+                    err: &[],
                 },
                 svg::Series {
                     label: "v_z / v_ref",
                     x: &x,
                     y: &vn,
                     dashed: true,
+                    err: &[],
                 },
             ],
         ),

@@ -21,7 +21,7 @@ pub const SIGMA_COLUMNS: [&str; 6] = [
 
 pub use summary::Summary;
 
-use crate::analysis::discharge::DischargeCurve;
+use crate::analysis::discharge::{DischargeCurve, RateFit};
 use crate::analysis::fields::{SlabField, SlabSums};
 use crate::output::{AtomicDir, h5, vtk};
 use anyhow::{Context, Result};
@@ -154,12 +154,31 @@ pub(crate) struct DischargeFiles<'a> {
     pub initial_mass: f64,
     pub midplane: &'a SlabField,
     pub profile: &'a SlabField,
-    /// Extra midplane cell scalars (continuum stresses), written into `midplane.vti` and,
-    /// with `extra_unit`, as the HDF5 group `midplane_stress`.
+    /// Extra midplane cell scalars (stresses, SI), written into `midplane.vti` and as the
+    /// HDF5 group `midplane_stress`, each with the unit [`column_unit`] gives its name.
     pub midplane_extra: &'a [(&'a str, &'a [f64])],
-    pub extra_unit: &'a str,
+    /// The fitted rate, written beside the fields as HDF5 root attributes.
+    pub fit: &'a RateFit,
+    /// The merged case as run, written as the root attribute `case_toml`.
+    pub case_toml: &'a str,
     /// HDF5 root attributes (case, backend, case hash).
     pub attrs: [(&'a str, String); 3],
+}
+
+/// The SI unit of a midplane bin column (`midplane_stress.csv`, `/midplane_stress/*`),
+/// from its name: one table for every backend's columns.
+pub(crate) fn column_unit(name: &str) -> &'static str {
+    let base = name.strip_suffix("_stderr").unwrap_or(name);
+    match base {
+        "pressure" | "frictional_pressure" => "Pa",
+        "shear_viscosity" => "Pa s",
+        "theta" => "m2/s2",
+        "strain_rate" | "shear_rate" => "1/s",
+        "coordination" | "solid_fraction" | "k_star" => "1",
+        b if b.starts_with("sigma_") => "Pa",
+        b if b.starts_with("gamma_dot_") => "1/s",
+        _ => "unknown",
+    }
 }
 
 /// The shared tail of both pipelines, part 1: `discharge.csv`, `midplane_velocity.csv`,
@@ -172,29 +191,39 @@ pub(crate) fn write_discharge_files(dir: &AtomicDir, f: &DischargeFiles) -> Resu
         "midplane.vti",
         vtk::slab_field_vti_with(f.midplane, f.midplane_extra),
     )?;
+    let mut attrs: Vec<(&str, h5::Attr)> = f
+        .attrs
+        .iter()
+        .map(|(k, v)| (*k, h5::Attr::Text(v.clone())))
+        .collect();
+    attrs.extend([
+        ("discharge_rate", h5::Attr::Number(f.fit.value)),
+        ("discharge_rate_stderr", h5::Attr::Number(f.fit.stderr)),
+        (
+            "discharge_rate_unit",
+            h5::Attr::Text("reference-particle masses per sqrt(d/g)".into()),
+        ),
+        ("rate_fit_t_start", h5::Attr::Number(f.fit.t_start)),
+        ("rate_fit_t_end", h5::Attr::Number(f.fit.t_end)),
+        ("case_toml", h5::Attr::Text(f.case_toml.to_owned())),
+    ]);
+    let stress: Vec<h5::Column> = f
+        .midplane_extra
+        .iter()
+        .map(|(n, v)| (*n, column_unit(n), *v))
+        .collect();
     let h5_path = dir.path("fields.h5");
-    h5::write_fields(
-        &h5_path,
-        f.curve,
-        f.initial_mass,
-        f.midplane,
-        f.profile,
-        &f.attrs,
-    )
-    .and_then(|_| {
-        if f.midplane_extra.is_empty() {
-            return Ok(());
-        }
-        let g = &f.midplane.grid;
-        h5::append_group(
-            &h5_path,
-            "midplane_stress",
-            [g.nz, g.nx],
-            f.midplane_extra,
-            f.extra_unit,
-        )
+    let bytes = h5::fields_file(&h5::Fields {
+        curve: f.curve,
+        initial_mass: f.initial_mass,
+        midplane: f.midplane,
+        profile: f.profile,
+        attrs: &attrs,
+        stress: &stress,
     })
-    .map_err(|e| anyhow::anyhow!("writing {}: {e}", h5_path.display()))
+    .map_err(|e| anyhow::anyhow!("writing {}: {e}", h5_path.display()))?;
+    dir.write("fields.h5", bytes)?;
+    Ok(())
 }
 
 /// No result is committed with a non-finite number where a number must be: the fitted
@@ -234,6 +263,7 @@ pub(crate) fn commit_result(
     check_finite_result(summary)?;
     dir.write("case.toml", case_toml)?;
     dir.write("summary.json", serde_json::to_string_pretty(summary)?)?;
+    crate::page::write_run_page(&dir.tmp)?;
     dir.commit().context("committing the result directory")
 }
 
@@ -288,6 +318,19 @@ mod tests {
         let dir = AtomicDir::create(&target).unwrap();
         commit_result(dir, String::new(), &summary(2.0)).unwrap();
         assert!(target.join("summary.json").is_file());
+    }
+
+    #[test]
+    fn every_midplane_column_of_every_backend_has_a_unit() {
+        for name in particles::DEM_STRESS_COLUMNS
+            .iter()
+            .chain(continuum::STRESS_FIELDS.iter())
+        {
+            assert_ne!(column_unit(name), "unknown", "{name}");
+        }
+        assert_eq!(column_unit("sigma_xy_stderr"), "Pa");
+        assert_eq!(column_unit("gamma_dot_xz"), "1/s");
+        assert_eq!(column_unit("shear_viscosity"), "Pa s");
     }
 
     #[test]

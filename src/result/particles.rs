@@ -17,7 +17,7 @@ use crate::case::{Case, silo_specs};
 use crate::dem::Particles;
 use crate::dem::silo::{self, SiloSpec};
 use crate::options::RunOptions;
-use crate::output::{AtomicDir, svg, vtk};
+use crate::output::{AtomicDir, stl, svg, vtk};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 
@@ -277,6 +277,7 @@ pub fn write_silo_result(
     }
     // Write everything into OUT/<case>/<backend>.partial, then rename.
     let dir = AtomicDir::create(&opts.out.join(&case.name).join(run.backend))?;
+    let case_toml = toml::to_string(&case.file).unwrap_or_default();
     write_discharge_files(
         &dir,
         &DischargeFiles {
@@ -285,7 +286,8 @@ pub fn write_silo_result(
             midplane: &midplane,
             profile: &profile,
             midplane_extra: &stress.as_ref().map(|s| s.columns()).unwrap_or_default(),
-            extra_unit: DEM_STRESS_UNITS,
+            fit: &fit,
+            case_toml: &case_toml,
             attrs: [
                 ("case", case.name.clone()),
                 ("backend", run.backend.into()),
@@ -305,6 +307,14 @@ pub fn write_silo_result(
         &run.observables.snapshots,
         discharge_time,
         &case.file.output.snapshots,
+    )?;
+    let orifice = spec.orifice();
+    dir.write(
+        "walls.vtp",
+        vtk::polygons_vtp(
+            &stl::silo_wall_polygons(spec.width, spec.height, Some(&orifice)),
+            &stl::SILO_WALL_NAMES,
+        ),
     )?;
     write_plots(
         &dir,
@@ -355,11 +365,7 @@ pub fn write_silo_result(
         pooled_runs: Vec::new(),
         scene: SceneSummary::Particles(particle_summary(case, run, snapshots, region)),
     };
-    commit_result(
-        dir,
-        toml::to_string(&case.file).unwrap_or_default(),
-        &summary,
-    )
+    commit_result(dir, case_toml, &summary)
 }
 
 /// The DEM midplane stress in SI units, in the column order of `midplane_stress.csv`.
@@ -397,9 +403,6 @@ pub(crate) const DEM_STRESS_COLUMNS: [&str; 24] = [
     "shear_rate",
     "k_star",
 ];
-
-/// The unit of each of [`DEM_STRESS_COLUMNS`].
-const DEM_STRESS_UNITS: &str = "sigma and pressure: Pa; theta: m2/s2; coordination, solid_fraction, k_star: 1; gamma_dot (engineering strain rate du_i/dx_j + du_j/dx_i) and shear_rate (sqrt|I_2D|): 1/s";
 
 impl MidplaneStress {
     fn in_si(
@@ -525,6 +528,31 @@ fn write_snapshots(
     Ok(out)
 }
 
+/// The orifice's extent along x on the midplane, d.
+fn orifice_x_range(spec: &SiloSpec) -> (f64, f64) {
+    let o = spec.orifice();
+    (o.cx - 0.5 * o.size, o.cx + 0.5 * o.size)
+}
+
+/// Bins whose time-averaged solid fraction is below this are masked in the speed map: a
+/// few particles passing through make a mean velocity that is noise, not flow.
+const MIN_SOLID_FRACTION_SHOWN: f64 = 0.05;
+
+/// The midplane speed with sparsely occupied bins masked (NaN: "no data" on the map).
+fn masked_speed(f: &SlabField) -> Vec<f64> {
+    f.speed()
+        .iter()
+        .zip(&f.solid_fraction)
+        .map(|(&v, &nu)| {
+            if nu >= MIN_SOLID_FRACTION_SHOWN {
+                v
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
+}
+
 #[allow(clippy::too_many_arguments)]
 fn write_plots(
     dir: &AtomicDir,
@@ -557,12 +585,14 @@ fn write_plots(
             x: &curve.time,
             y: &frac,
             dashed: false,
+            err: &[],
         },
         svg::Series {
             label: "fitted rate (window)",
             x: &fit_x,
             y: &fit_y,
             dashed: true,
+            err: &[],
         },
     ];
     if let Some(by) = bev_y.as_ref() {
@@ -571,6 +601,7 @@ fn write_plots(
             x: &bev_x,
             y: by,
             dashed: true,
+            err: &[],
         });
     }
     dir.write(
@@ -595,7 +626,8 @@ fn write_plots(
             g.nz,
             (g.x0, g.x0 + g.nx as f64 * g.dx),
             (g.z0, g.z0 + g.nz as f64 * g.dz),
-            &midplane.speed(),
+            &masked_speed(midplane),
+            Some(orifice_x_range(&silo_specs(case).0)),
         ),
     )?;
     let px = profile.grid.x_centres();
@@ -614,6 +646,7 @@ fn write_plots(
                 x: &px,
                 y: &pv,
                 dashed: false,
+                err: &[],
             }],
         ),
     )?;

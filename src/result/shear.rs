@@ -168,5 +168,6 @@ pub fn write_shear_result(
     };
     dir.write("case.toml", toml::to_string(&case.file).unwrap_or_default())?;
     dir.write("summary.json", serde_json::to_string_pretty(&summary)?)?;
+    crate::page::write_run_page(&dir.tmp)?;
     Ok(dir.commit()?)
 }

@@ -88,3 +88,125 @@ pub fn silo_deck_settings(ranks: usize) -> silo_verify::backend::liggghts::SiloD
         ranks,
     }
 }
+
+/// Checks `fields.h5` with h5py (the HDF5 C library, as a user opens it): every dataset has
+/// a string `unit`, the (nz, nx) midplane arrays match the x and z axes, and the root
+/// attribute `discharge_rate` is the summary's. Without h5py the check is skipped with a
+/// note, except under CI (`CI` set), where `.ci/run` installs it and its absence fails.
+pub fn check_fields_h5_with_h5py(dir: &std::path::Path, stress_datasets: &[&str]) {
+    const SCRIPT: &str = r#"
+import json, sys, h5py, numpy as np
+path, summary, want = sys.argv[1], sys.argv[2], sys.argv[3].split(",") if sys.argv[3] else []
+s = json.load(open(summary))
+with h5py.File(path, "r") as f:
+    names = []
+    f.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
+    for n in names:
+        u = f[n].attrs["unit"]
+        assert isinstance(u, str) and u and ";" not in u, (n, u)
+        assert np.all(np.isfinite(f[n][()]) | np.isnan(f[n][()])), n
+    nz, nx = len(f["midplane/z"]), len(f["midplane/x"])
+    assert f["midplane/speed"].shape == (nz, nx), f["midplane/speed"].shape
+    for w in want:
+        assert f["midplane_stress/" + w].shape == (nz, nx), w
+    assert abs(f.attrs["discharge_rate"] - s["discharge_rate"]["value"]) < 1e-9 * abs(f.attrs["discharge_rate"])
+    assert f.attrs["case"] == s["case"], f.attrs["case"]
+    assert "[" in f.attrs["case_toml"]
+    print("h5py read", len(names), "datasets")
+"#;
+    let Some(python) = python_with("h5py") else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have h5py (pip install h5py): .ci/run installs it"
+        );
+        eprintln!("note: h5py not installed, fields.h5 not read back with the C library");
+        return;
+    };
+    let out = std::process::Command::new(python)
+        .arg("-c")
+        .arg(SCRIPT)
+        .arg(dir.join("fields.h5"))
+        .arg(dir.join("summary.json"))
+        .arg(stress_datasets.join(","))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success() && String::from_utf8_lossy(&out.stdout).contains("h5py read"),
+        "h5py check of {}: {}{}",
+        dir.display(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprint!("{}", String::from_utf8_lossy(&out.stdout));
+}
+
+/// The first Python (`python3` on PATH, then Debian's `/usr/bin/python3`, where
+/// `scripts/install-deps.sh` puts python3-h5py and python3-vtk9) that imports `module`.
+pub fn python_with(module: &str) -> Option<&'static str> {
+    ["python3", "/usr/bin/python3"].into_iter().find(|py| {
+        std::process::Command::new(py)
+            .args(["-c", &format!("import {module}")])
+            .output()
+            .map(|o| o.status.success())
+            .unwrap_or(false)
+    })
+}
+
+/// Reads the result's VTK files with VTK's own XML readers (python3-vtk9): `midplane.vti`
+/// has its cell arrays (`want_cell_arrays`) with one value per bin, NaN only where the bin
+/// is empty (solid fraction 0); every `snapshots/*.vtp` gives its `TIME` field data equal
+/// to the summary's snapshot time, and `walls.vtp`, when present, has polygons. Skipped
+/// with a note without python3-vtk9, except under CI.
+pub fn check_vtk_files_with_vtk(dir: &std::path::Path, want_cell_arrays: &[&str]) {
+    const SCRIPT: &str = r#"
+import json, math, os, sys, vtk
+from vtk.util.numpy_support import vtk_to_numpy
+d, want = sys.argv[1], sys.argv[2].split(",")
+s = json.load(open(os.path.join(d, "summary.json")))
+r = vtk.vtkXMLImageDataReader(); r.SetFileName(os.path.join(d, "midplane.vti")); r.Update()
+img = r.GetOutput(); cd = img.GetCellData()
+assert img.GetNumberOfCells() > 0, "no cells"
+nu = vtk_to_numpy(cd.GetArray("solid_fraction"))
+for w in want:
+    a = cd.GetArray(w); assert a is not None, w
+    v = vtk_to_numpy(a).reshape(img.GetNumberOfCells(), -1)
+    assert len(v) == img.GetNumberOfCells(), w
+    bad = [i for i in range(len(v)) if any(math.isnan(x) for x in v[i]) and nu[i] > 0.05]
+    assert w.endswith("stderr") or w == "k_star" or not bad, (w, bad[:5])
+n = 0
+for snap in s.get("snapshots", []):
+    p = vtk.vtkXMLPolyDataReader(); p.SetFileName(os.path.join(d, snap["file"])); p.Update()
+    out = p.GetOutput(); t = out.GetFieldData().GetArray("TIME")
+    assert t is not None, snap["file"]
+    assert abs(t.GetValue(0) - snap["time"]) <= 1e-12 * max(1, abs(snap["time"])), (t.GetValue(0), snap)
+    assert out.GetNumberOfPoints() > 0 and out.GetPointData().GetArray("velocity") is not None
+    n += 1
+if os.path.exists(os.path.join(d, "walls.vtp")):
+    p = vtk.vtkXMLPolyDataReader(); p.SetFileName(os.path.join(d, "walls.vtp")); p.Update()
+    assert p.GetOutput().GetNumberOfPolys() > 4
+print("vtk read midplane.vti and", n, "snapshots")
+"#;
+    let Some(python) = python_with("vtk") else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have python3-vtk9: scripts/install-deps.sh installs it"
+        );
+        eprintln!("note: VTK's Python module not installed, VTK files not read back");
+        return;
+    };
+    let out = std::process::Command::new(python)
+        .arg("-c")
+        .arg(SCRIPT)
+        .arg(dir)
+        .arg(want_cell_arrays.join(","))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && stdout.contains("vtk read"),
+        "VTK check of {}: {stdout}{}",
+        dir.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprint!("{stdout}");
+}

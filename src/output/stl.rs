@@ -157,6 +157,43 @@ pub fn quad_stl(name: &str, corners: [[f64; 3]; 4]) -> String {
     s
 }
 
+/// The silo's walls as polygons for `walls.vtp`, lengths in d: the four side walls
+/// (0 to 3: x = 0, x = W_x, y = 0, y = W_y, up to `height`) and the plate (4) as the
+/// triangles of [`plate_triangles`] around the orifice.
+pub fn silo_wall_polygons(
+    width: [f64; 2],
+    height: f64,
+    orifice: Option<&Orifice>,
+) -> Vec<(usize, Vec<[f64; 3]>)> {
+    let [wx, wy] = width;
+    let h = height;
+    let mut out = vec![
+        (
+            0,
+            vec![[0.0, 0.0, 0.0], [0.0, wy, 0.0], [0.0, wy, h], [0.0, 0.0, h]],
+        ),
+        (
+            1,
+            vec![[wx, 0.0, 0.0], [wx, wy, 0.0], [wx, wy, h], [wx, 0.0, h]],
+        ),
+        (
+            2,
+            vec![[0.0, 0.0, 0.0], [wx, 0.0, 0.0], [wx, 0.0, h], [0.0, 0.0, h]],
+        ),
+        (
+            3,
+            vec![[0.0, wy, 0.0], [wx, wy, 0.0], [wx, wy, h], [0.0, wy, h]],
+        ),
+    ];
+    for t in plate_triangles(wx, wy, orifice, 96) {
+        out.push((4, t.iter().map(|&(x, y)| [x, y, 0.0]).collect()));
+    }
+    out
+}
+
+/// Names of the walls of [`silo_wall_polygons`], by index.
+pub const SILO_WALL_NAMES: [&str; 5] = ["x_lo", "x_hi", "y_lo", "y_hi", "plate"];
+
 #[cfg(test)]
 mod tests {
     use super::*;

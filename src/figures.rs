@@ -1,0 +1,359 @@
+//! The paper's figures and the "gap to the paper" table, from stored results.
+//!
+//! A directory of stored results (e.g. `reference/`) holds `paper-figures.toml`: which
+//! result directories make each figure, the paper's published values (with where they are
+//! published), and the rows of the gap table with the controlled experiment that explains
+//! each gap. `silo-verify report <dir>` writes `paper-figures.html` and one SVG per figure
+//! from those files alone: nothing is run, and every number is read from a stored result.
+
+use crate::output::{svg, write_atomic};
+use crate::page::{Cell, Page, Table};
+use anyhow::{Context, Result, bail};
+use serde::Deserialize;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// `paper-figures.toml`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FiguresFile {
+    #[serde(default)]
+    pub description: String,
+    #[serde(default, rename = "figure")]
+    pub figures: Vec<FigureSpec>,
+    #[serde(default, rename = "gap")]
+    pub gaps: Vec<GapRow>,
+}
+
+/// One figure: its kind, the stored results plotted and the published values overlaid.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FigureSpec {
+    pub id: String,
+    pub title: String,
+    /// `rate_series` (Figure 7a: rate in g/s against time in s), `outlet_profile`
+    /// (Figure 7b: v_z against x at the profile height) or `outlet_profile_normalised`
+    /// (Figure 7c: the same divided by v_ref = ṁ / (ρ_b A)).
+    pub kind: String,
+    #[serde(default)]
+    pub series: Vec<SeriesSpec>,
+    /// Published values drawn as labelled horizontal dashed lines (rate_series).
+    #[serde(default)]
+    pub published: Vec<Published>,
+    #[serde(default)]
+    pub note: String,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeriesSpec {
+    pub label: String,
+    /// A result directory (holding summary.json), relative to the figures file.
+    pub result: String,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Published {
+    pub label: String,
+    pub value: f64,
+    pub source: String,
+}
+
+/// A row of the gap table: a quantity, the paper's value, ours, and the experiment that
+/// moves it with its result. The verdict is computed: "explained" when the experiment's
+/// value is within `tolerance` (relative) of the paper's.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GapRow {
+    pub quantity: String,
+    pub paper: f64,
+    pub paper_source: String,
+    /// `particles/sqrt(d/g)` (the summary's `discharge_rate`) or `g/s` (`discharge_rate_si`).
+    pub unit: String,
+    pub ours: String,
+    #[serde(default)]
+    pub experiment: String,
+    /// The experiment's result directory; none: no experiment yet.
+    pub experiment_result: Option<String>,
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
+}
+
+fn default_tolerance() -> f64 {
+    0.02
+}
+
+fn read_summary(dir: &Path) -> Result<Value> {
+    let p = dir.join("summary.json");
+    let text = std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", p.display()))
+}
+
+fn quantity(s: &Value, key: &str) -> Option<(f64, f64)> {
+    let q = s.get(key)?;
+    Some((
+        q.get("value")?.as_f64()?,
+        q.get("stderr").and_then(Value::as_f64).unwrap_or(f64::NAN),
+    ))
+}
+
+/// The rate of a stored result in `unit`, with its standard error.
+fn rate_in(dir: &Path, unit: &str) -> Result<(f64, f64)> {
+    let s = read_summary(dir)?;
+    let key = match unit {
+        "g/s" => "discharge_rate_si",
+        "particles/sqrt(d/g)" => "discharge_rate",
+        other => bail!("unit {other:?}: use \"g/s\" or \"particles/sqrt(d/g)\""),
+    };
+    quantity(&s, key).with_context(|| format!("{}: no {key}", dir.display()))
+}
+
+fn csv_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
+    let mut r =
+        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    let header: Vec<String> = r.headers()?.iter().map(str::to_owned).collect();
+    let mut cols = vec![Vec::new(); header.len()];
+    for row in r.records() {
+        let row = row.with_context(|| format!("reading {}", path.display()))?;
+        for (c, v) in cols.iter_mut().zip(row.iter()) {
+            c.push(v.trim().parse::<f64>().unwrap_or(f64::NAN));
+        }
+    }
+    Ok((header, cols))
+}
+
+fn column<'a>(h: &[String], cols: &'a [Vec<f64>], name: &str, path: &Path) -> Result<&'a [f64]> {
+    h.iter()
+        .position(|c| c == name)
+        .map(|i| cols[i].as_slice())
+        .with_context(|| format!("{}: no column {name}", path.display()))
+}
+
+/// Rate in g/s against time in s of a stored result: the continuum backends' own
+/// `discharge_rate.csv`, or, for a particle backend, the discharged count of
+/// `discharge.csv` differenced over 40 equal windows, in g/s through the summary's
+/// SI/reduced rate ratio and the case's physical time unit.
+fn rate_series(dir: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
+    let direct = dir.join("discharge_rate.csv");
+    if direct.is_file() {
+        let (h, c) = csv_columns(&direct)?;
+        return Ok((
+            column(&h, &c, "time_s", &direct)?.to_vec(),
+            column(&h, &c, "rate_g_s", &direct)?.to_vec(),
+        ));
+    }
+    let s = read_summary(dir)?;
+    let (r, _) = quantity(&s, "discharge_rate").context("no discharge_rate")?;
+    let (r_si, _) = quantity(&s, "discharge_rate_si").context("no discharge_rate_si")?;
+    let case_name = s.get("case").and_then(Value::as_str).unwrap_or("");
+    let case = crate::case::load_case(case_name)
+        .with_context(|| format!("{}: the case {case_name:?} of its summary", dir.display()))?;
+    let p = &case.file.physical;
+    let t_unit = (p.diameter_mm * 1e-3 / p.g_m_s2).sqrt();
+    let path = dir.join("discharge.csv");
+    let (h, c) = csv_columns(&path)?;
+    let t = column(&h, &c, "time_sqrt_d_g", &path)?;
+    let n = column(&h, &c, "discharged_particles", &path)?;
+    let t_end = t.iter().copied().fold(0.0, f64::max);
+    let windows = 40;
+    let dt = t_end / windows as f64;
+    let count_before = |time: f64| {
+        let k = t.partition_point(|&x| x <= time);
+        if k == 0 { 0.0 } else { n[k - 1] }
+    };
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    for w in 0..windows {
+        let (a, b) = (w as f64 * dt, (w + 1) as f64 * dt);
+        xs.push(0.5 * (a + b) * t_unit);
+        ys.push((count_before(b) - count_before(a)) / dt * r_si / r);
+    }
+    Ok((xs, ys))
+}
+
+/// The outlet profile (x / d, v_z / sqrt(g d)) of a stored result and its v_ref in
+/// sqrt(g d): the continuum summary's `v_ref` (m/s) or, for a particle result,
+/// ṁ / (ρ_b A) from its rate, initial solid fraction and the case's orifice.
+fn outlet_profile(dir: &Path) -> Result<(Vec<f64>, Vec<f64>, f64)> {
+    let path = dir.join("outlet_profile.csv");
+    let (h, c) = csv_columns(&path)?;
+    let x = column(&h, &c, "x_d", &path)?.to_vec();
+    let vz = column(&h, &c, "vz", &path)?.to_vec();
+    let s = read_summary(dir)?;
+    let case_name = s.get("case").and_then(Value::as_str).unwrap_or("");
+    let v_ref = match crate::case::load_any_case(case_name)
+        .with_context(|| format!("{}: the case {case_name:?}", dir.display()))?
+    {
+        crate::case::AnyCase::Tfm(t) => {
+            let (v, _) = quantity(&s, "v_ref").context("no v_ref")?;
+            v / (t.file.material.gravity * t.d).sqrt()
+        }
+        crate::case::AnyCase::Dem(c) => {
+            let (rate, _) = quantity(&s, "discharge_rate").context("no discharge_rate")?;
+            let nu0 = s
+                .get("solid_fraction_initial")
+                .and_then(Value::as_f64)
+                .context("no solid_fraction_initial")?;
+            let spec = crate::case::dem::silo_specs(&c).0;
+            // rate in reference-particle masses m per sqrt(d/g); ρ_s = m / (π d³ / 6)
+            rate * spec.reference_mass() / (nu0 * spec.density * spec.orifice().area())
+        }
+    };
+    Ok((x, vz, v_ref))
+}
+
+/// Writes `<id>.svg` for one figure; returns the notes for the page.
+fn write_figure(dir: &Path, f: &FigureSpec) -> Result<Vec<String>> {
+    let mut data: Vec<(String, Vec<f64>, Vec<f64>)> = Vec::new();
+    let mut notes = Vec::new();
+    let (xlabel, ylabel) = match f.kind.as_str() {
+        "rate_series" => {
+            for s in &f.series {
+                let (x, y) = rate_series(&dir.join(&s.result))
+                    .with_context(|| format!("figure {}: series {:?}", f.id, s.label))?;
+                data.push((s.label.clone(), x, y));
+            }
+            let t_max = data
+                .iter()
+                .flat_map(|d| d.1.iter().copied())
+                .fold(0.0, f64::max);
+            for p in &f.published {
+                data.push((
+                    format!("{} ({})", p.label, p.source),
+                    vec![0.0, t_max],
+                    vec![p.value; 2],
+                ));
+            }
+            ("t, s", "discharge rate, g/s")
+        }
+        "outlet_profile" | "outlet_profile_normalised" => {
+            let normalised = f.kind == "outlet_profile_normalised";
+            for s in &f.series {
+                let (x, vz, v_ref) = outlet_profile(&dir.join(&s.result))
+                    .with_context(|| format!("figure {}: series {:?}", f.id, s.label))?;
+                let y = if normalised {
+                    notes.push(format!("{}: v_ref = {v_ref:.3} sqrt(g d)", s.label));
+                    vz.iter().map(|v| v / v_ref).collect()
+                } else {
+                    vz
+                };
+                data.push((s.label.clone(), x, y));
+            }
+            if normalised {
+                ("x / d", "v_z / v_ref")
+            } else {
+                ("x / d", "v_z / sqrt(g d)")
+            }
+        }
+        other => bail!(
+            "figure {}: kind {other:?}: use rate_series, outlet_profile or outlet_profile_normalised",
+            f.id
+        ),
+    };
+    // the published values are the last series, dashed
+    let published_from = data.len() - f.published.len().min(data.len());
+    let series: Vec<svg::Series> = data
+        .iter()
+        .enumerate()
+        .map(|(k, (label, x, y))| svg::Series {
+            label,
+            x,
+            y,
+            dashed: k >= published_from,
+            err: &[],
+        })
+        .collect();
+    let chart = svg::line_chart(&f.title, xlabel, ylabel, &series);
+    write_atomic(&dir.join(format!("{}.svg", f.id)), chart.as_bytes())?;
+    Ok(notes)
+}
+
+/// The gap table: paper, ours, the experiment and its verdict.
+fn gap_table(dir: &Path, gaps: &[GapRow]) -> Result<Table> {
+    let mut t = Table::new(
+        "gap",
+        "Gap to the paper",
+        &[
+            "quantity",
+            "paper",
+            "ours",
+            "ours vs paper",
+            "experiment that moves it",
+            "its result",
+            "verdict",
+        ],
+    );
+    for g in gaps {
+        let (ours, ours_se) = rate_in(&dir.join(&g.ours), &g.unit)
+            .with_context(|| format!("gap row {:?}", g.quantity))?;
+        let (result, verdict) = match &g.experiment_result {
+            Some(r) => {
+                let (v, se) = rate_in(&dir.join(r), &g.unit)
+                    .with_context(|| format!("gap row {:?}: experiment", g.quantity))?;
+                let off = (v - g.paper) / g.paper;
+                let explained = off.abs() <= g.tolerance;
+                (
+                    Cell::link(
+                        format!("{v:.3} ± {se:.3} ({:+.1} % from the paper)", 100.0 * off),
+                        format!("{r}/report.html"),
+                    ),
+                    Cell::status(
+                        explained,
+                        if explained {
+                            format!("explained (within {:.0} %)", 100.0 * g.tolerance)
+                        } else {
+                            format!("not explained (beyond {:.0} %)", 100.0 * g.tolerance)
+                        },
+                    ),
+                )
+            }
+            None => (
+                Cell::text("no experiment stored yet"),
+                Cell::status(false, "not explained"),
+            ),
+        };
+        t.rows.push(vec![
+            Cell::text(&g.quantity),
+            Cell::num(format!("{} {} ({})", g.paper, g.unit, g.paper_source)),
+            Cell::link(
+                format!("{ours:.3} ± {ours_se:.3}"),
+                format!("{}/report.html", g.ours),
+            ),
+            Cell::num(format!("{:+.1} %", 100.0 * (ours - g.paper) / g.paper)),
+            Cell::text(&g.experiment),
+            result,
+            verdict,
+        ]);
+    }
+    Ok(t)
+}
+
+/// Writes `paper-figures.html` (and its SVGs and `paper-figures.md`) for the stored
+/// results in `dir` when `dir/paper-figures.toml` exists; None otherwise.
+pub fn write_paper_figures(dir: &Path) -> Result<Option<PathBuf>> {
+    let spec_path = dir.join("paper-figures.toml");
+    if !spec_path.is_file() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&spec_path)
+        .with_context(|| format!("reading {}", spec_path.display()))?;
+    let spec: FiguresFile =
+        toml::from_str(&text).with_context(|| format!("parsing {}", spec_path.display()))?;
+    let mut page = Page::new("The paper's figures from stored results", &spec.description);
+    let gap = gap_table(dir, &spec.gaps)?;
+    let mut md = format!("# Gap to the paper\n\n{}", gap.markdown());
+    page.table(gap);
+    for f in &spec.figures {
+        for n in write_figure(dir, f)? {
+            page.note(format!("{}: {n}", f.id));
+        }
+        if !f.note.is_empty() {
+            page.note(format!("{}: {}", f.id, f.note));
+            md += &format!("\n{}: {}\n", f.id, f.note);
+        }
+        page.figures_from(dir, &format!("{}.svg", f.id))?;
+    }
+    page.provenance("figures file", spec_path.display().to_string());
+    write_atomic(&dir.join("paper-figures.md"), md.as_bytes())?;
+    page.write(&dir.join("paper-figures.html")).map(Some)
+}
