@@ -43,7 +43,7 @@ enum Command {
         /// shear scene); for two-fluid cases `openfoam` (twoPhaseEulerFoam with the case's
         /// gas, air by default) and `openfoam-inert` (the nearly inert gas). Two backends also
         /// write their comparison.
-        #[arg(long, default_value = "native")]
+        #[arg(long, visible_alias = "backends", default_value = "native")]
         backend: String,
         /// MPI ranks for LIGGGHTS and OpenFOAM (`mpirun -np N ...`; 1 runs it directly).
         #[arg(long, default_value_t = 1)]
@@ -69,7 +69,6 @@ enum Command {
         #[arg(long)]
         reanalyse: bool,
     },
-    /// Compare two backends' results of a case (default native-dem against liggghts).
     /// The paper's a-priori model assessment (eq 28, Figure 8): each continuum model's
     /// stress on the DEM's midplane state (ν, Θ, strain rate) against the DEM stress.
     Assess {
@@ -92,6 +91,7 @@ enum Command {
     /// `ci`, `paper`) and classify them; with --silo, label that DEM result's midplane bins
     /// (Figure 6).
     RegimeMap {
+        /// A regime map: `ci`, `figure9`, `paper` (cases/maps/) or a path to a map TOML.
         map: String,
         #[arg(long, default_value = "runs")]
         out: PathBuf,
@@ -108,14 +108,21 @@ enum Command {
         #[arg(long, value_delimiter = ',')]
         models: Vec<String>,
     },
+    /// Compare two backends' results of a case through the same analysis (defaults from
+    /// the case's scene): DIR/<case>/comparison-<a>-vs-<b>.{md,json,html}.
     Compare {
+        /// The case whose results are compared (DIR/<case>/<backend>/).
         case: String,
         #[arg(long, default_value = "runs")]
         out: PathBuf,
-        #[arg(long, default_value = "native-dem")]
-        a: String,
-        #[arg(long, default_value = "liggghts")]
-        b: String,
+        /// The backend compared (default from the case's scene: native-dem for particle
+        /// cases, native-tfm for two-fluid cases).
+        #[arg(long = "backend-a", visible_alias = "a")]
+        a: Option<String>,
+        /// The reference it is compared against (default from the scene: liggghts for a
+        /// silo, lammps for shear, openfoam for a two-fluid case).
+        #[arg(long = "backend-b", visible_alias = "b")]
+        b: Option<String>,
         /// Read b from another case (e.g. `--b native-dem --b-case silo-paper` beside a
         /// two-fluid case: DEM against continuum on the same comparison grid).
         #[arg(long)]
@@ -124,6 +131,7 @@ enum Command {
     /// Run a suite's cases natively and gate them against their stored references (each
     /// case's [gate] table); exit status 1 when any gated quantity is out of tolerance.
     Gate {
+        /// A suite (e.g. `ci`) or case whose cases have a [gate] table.
         target: String,
         #[arg(long, default_value = "runs")]
         out: PathBuf,
@@ -145,10 +153,14 @@ enum Command {
     /// List built-in cases and suites.
     List,
     /// Validate a case or suite without running it.
-    Check { target: String },
+    Check {
+        /// A case or suite name (`silo-verify list`) or a path to a TOML file.
+        target: String,
+    },
     /// Particle-steps per second during discharge, at several thread counts, side by side.
     Bench {
-        #[arg(default_value = "silo-paper")]
+        /// The case to time (e.g. `silo-quick`, `silo-paper`, `shear-quick`): the settled
+        /// packing at the opening is timed for --steps steps.
         case: String,
         #[arg(long, value_delimiter = ',', default_value = "1,2")]
         threads: Vec<usize>,
@@ -158,8 +170,14 @@ enum Command {
         out: PathBuf,
         #[arg(long)]
         quiet: bool,
-        /// Backends to measure side by side: native-dem, liggghts (threads = MPI ranks).
-        #[arg(long, value_delimiter = ',', default_value = "native-dem")]
+        /// Backends to measure side by side: native-dem, liggghts (threads = MPI ranks),
+        /// lammps (shear cases). `--backend` is the same option.
+        #[arg(
+            long,
+            visible_alias = "backend",
+            value_delimiter = ',',
+            default_value = "native-dem"
+        )]
         backends: Vec<String>,
     },
 }
@@ -267,7 +285,7 @@ fn real_main() -> Result<bool> {
             b,
             b_case,
         } => {
-            compare(&case, &out, &a, &b, b_case.as_deref())?;
+            compare(&case, &out, a.as_deref(), b.as_deref(), b_case.as_deref())?;
             write_index(&out);
             Ok(())
         }
@@ -673,9 +691,26 @@ fn assess(case: &str, out: &Path, backend: &str, models: &[String]) -> Result<()
 }
 
 /// `silo-verify compare`: two backends' results of a case (or of two cases).
-fn compare(case: &str, out: &Path, a: &str, b: &str, b_case: Option<&str>) -> Result<()> {
+fn compare(
+    case: &str,
+    out: &Path,
+    a: Option<&str>,
+    b: Option<&str>,
+    b_case: Option<&str>,
+) -> Result<()> {
     let c = load_any_case(case)?;
-    let (a, b) = (a.parse::<Backend>()?, b.parse::<Backend>()?);
+    // defaults from the scene: the native backend against the scene's reference code
+    let (default_a, default_b) = match &c {
+        AnyCase::Tfm(_) => ("native-tfm", "openfoam"),
+        AnyCase::Dem(d) if d.file.scene == silo_verify::case::Scene::Shear => {
+            ("native-dem", "lammps")
+        }
+        AnyCase::Dem(_) => ("native-dem", "liggghts"),
+    };
+    let (a, b) = (
+        a.unwrap_or(default_a).parse::<Backend>()?,
+        b.unwrap_or(default_b).parse::<Backend>()?,
+    );
     let name_b = match b_case {
         Some(n) => load_any_case(n)?.name().to_string(),
         None => c.name().to_string(),

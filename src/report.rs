@@ -741,13 +741,22 @@ pub fn pool(results: &[BackendResult]) -> Result<BackendResult> {
 /// The reference directories of a gate: `reference`, then `<reference>-seed<s>` per extra
 /// seed.
 pub fn reference_dirs(g: &GateSection) -> Vec<PathBuf> {
-    std::iter::once(PathBuf::from(&g.reference))
-        .chain(
-            g.seeds
-                .iter()
-                .map(|s| PathBuf::from(format!("{}-seed{s}", g.reference))),
-        )
+    std::iter::once(g.reference.clone())
+        .chain(g.seeds.iter().map(|s| format!("{}-seed{s}", g.reference)))
+        .map(|r| reference_path(&r))
         .collect()
+}
+
+/// A stored reference's directory: relative to the working directory when it is there,
+/// else relative to the source tree silo-verify was built from (so `gate ci` works from
+/// any directory of a checkout and from an installed binary beside its checkout).
+pub fn reference_path(reference: &str) -> PathBuf {
+    let here = PathBuf::from(reference);
+    if here.exists() || here.is_absolute() {
+        return here;
+    }
+    let built = Path::new(env!("CARGO_MANIFEST_DIR")).join(reference);
+    if built.exists() { built } else { here }
 }
 
 /// Loads a gate's reference directory, with an error that says how to regenerate it.
@@ -756,9 +765,10 @@ pub fn load_reference(g: &GateSection, case_source: &str) -> Result<BackendResul
     for dir in reference_dirs(g) {
         if !dir.join("summary.json").is_file() {
             bail!(
-                "{case_source}: key `gate.reference`/`gate.seeds`: {} holds no summary.json; regenerate it with the command in {}",
+                "{case_source}: key `gate.reference`/`gate.seeds`: {} holds no summary.json (looked in the working directory and in {}); run from a checkout of silo-verify, or regenerate it with the command in {}",
                 dir.display(),
-                PathBuf::from(&g.reference).join("README.md").display()
+                env!("CARGO_MANIFEST_DIR"),
+                reference_path(&g.reference).join("README.md").display()
             );
         }
         all.push(load_result(&dir)?);

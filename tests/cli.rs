@@ -44,3 +44,28 @@ fn a_batch_run_logs_progress_lines_and_takes_several_targets() {
     assert!(o.status.success());
     assert!(!String::from_utf8_lossy(&o.stderr).contains(" % "));
 }
+
+#[test]
+fn a_gate_runs_from_any_directory_and_a_misspelt_backend_gets_a_suggestion() {
+    let cwd = tempfile::tempdir().unwrap();
+    // the stored reference is found beside the source tree, not only in the working dir
+    let o = Command::new(BIN)
+        .args(["gate", "tfm-silo-quick", "--quiet", "--out", "runs"])
+        .current_dir(cwd.path())
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = Command::new(BIN)
+        .args(["compare", "silo-quick", "--backend-b", "liggghs"])
+        .current_dir(cwd.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(err.contains("did you mean `liggghts`?"), "{err}");
+}

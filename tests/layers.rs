@@ -74,7 +74,7 @@ fn graph() -> BTreeMap<String, BTreeSet<String>> {
 fn numerics_import_no_io_layer() {
     let g = graph();
     let io = [
-        "case", "result", "backend", "output", "report", "options", "bench",
+        "case", "result", "backend", "output", "report", "options", "bench", "page", "figures",
     ];
     for numerics in ["dem", "tfm", "analysis"] {
         let bad: Vec<&String> = g[numerics]

@@ -141,16 +141,8 @@ fn run_comparison_suite_and_index_pages_load_in_a_browser() {
             std::fs::copy(e.path(), copy.join(e.file_name())).unwrap();
         }
     }
-    cli(&[
-        "compare",
-        "tfm-silo-quick",
-        "--out",
-        runs_s,
-        "--a",
-        "native-tfm",
-        "--b",
-        "openfoam",
-    ]);
+    // the backends default from the case's scene: native-tfm against openfoam
+    cli(&["compare", "tfm-silo-quick", "--out", runs_s]);
     let cmp = runs.join("tfm-silo-quick/comparison-native-tfm-vs-openfoam.html");
     check_in_browser(&cmp, "native-tfm vs openfoam", 3, "comparison");
     // a suite page, regenerated from a stored campaign's suite JSON without running

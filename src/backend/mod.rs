@@ -217,10 +217,34 @@ impl std::str::FromStr for Backend {
             .find(|b| b.name() == s)
             .with_context(|| {
                 let names: Vec<&str> = Backend::ALL.iter().map(|b| b.name()).collect();
+                let hint = names
+                    .iter()
+                    .chain(std::iter::once(&"native"))
+                    .map(|n| (edit_distance(s, n), *n))
+                    .min()
+                    .filter(|(d, _)| *d <= 3)
+                    .map(|(_, n)| format!("did you mean `{n}`? "))
+                    .unwrap_or_default();
                 format!(
-                    "unknown backend `{s}` (known: native, {})",
+                    "unknown backend `{s}`: {hint}known: native, {}",
                     names.join(", ")
                 )
             })
     }
+}
+
+/// Levenshtein distance, for "did you mean" (a handful of short names: no crate needed).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            cur[j + 1] = (prev[j] + usize::from(ca != *cb))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
 }
