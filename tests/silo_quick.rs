@@ -79,6 +79,63 @@ fn silo_quick_runs_and_writes_every_output() {
         serde_json::from_str(&std::fs::read_to_string(dir2.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s2["fill"]["reused_from_cache"], true);
     assert_eq!(s2["discharge_rate"]["value"], s["discharge_rate"]["value"]);
+
+    // A discharge from a given packing (`silo.packing`, here the cached CSV): no fill, the
+    // identical rate, the file and its SHA-256 recorded as the packing's provenance.
+    let cached = std::fs::read_dir(out.path().join("cache"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|x| x == "csv"))
+        .expect("a cached packing");
+    let import = out.path().join("imported.toml");
+    std::fs::write(
+        &import,
+        format!(
+            "base = \"silo-quick\"\nname = \"silo-quick-imported\"\n[silo]\npacking = {:?}\n",
+            cached.display().to_string()
+        ),
+    )
+    .unwrap();
+    let imported = load_case(import.to_str().unwrap()).unwrap();
+    let dir3 = run_case(&imported, &opts).unwrap();
+    let s3: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir3.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s3["discharge_rate"]["value"], s["discharge_rate"]["value"]);
+    assert_eq!(s3["fill"]["steps"], 0, "no fill ran");
+    assert!(
+        s3["fill"]["packing_file"]
+            .as_str()
+            .unwrap()
+            .ends_with(".csv")
+    );
+    assert_eq!(s3["fill"]["packing_sha256"].as_str().unwrap().len(), 64);
+
+    // The same packing as a LAMMPS/LIGGGHTS dump is read too; one particle short is an
+    // error naming the key and the fix, before anything runs.
+    let text = std::fs::read_to_string(&cached).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    let mut dump = format!(
+        "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff ff\n0 10\n0 10\n-1 40\nITEM: ATOMS id type x y z vx vy vz omegax omegay omegaz radius mass\n",
+        rows.len() - 1
+    );
+    for r in &rows[1..] {
+        let v: Vec<&str> = r.split(',').collect();
+        dump += &format!("{} 1 {}\n", v[0], v[1..].join(" "));
+    }
+    std::fs::write(out.path().join("packing.dump"), dump).unwrap();
+    std::fs::write(
+        &import,
+        "base = \"silo-quick\"\nname = \"silo-quick-dump\"\n[silo]\npacking = \"packing.dump\"\n",
+    )
+    .unwrap();
+    let from_dump = load_case(import.to_str().unwrap()).unwrap();
+    let e = format!("{:#}", run_case(&from_dump, &opts).unwrap_err());
+    assert!(
+        e.contains("silo.packing")
+            && e.contains("1199 particles")
+            && e.contains("set silo.particles = 1199"),
+        "{e}"
+    );
 }
 
 #[test]

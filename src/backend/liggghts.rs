@@ -810,6 +810,8 @@ fn run_silo(
             steps: 0,
             cache_file: String::new(),
             reused_from_cache: false,
+            packing_file: None,
+            packing_sha256: None,
         };
         (lattice, info)
     } else {

@@ -180,6 +180,9 @@ pub fn settled_packing<M: ContactModel>(
     mat: &Materials<M>,
     ui: &mut ProgressUi,
 ) -> Result<(Particles, FillInfo)> {
+    if let Some(file) = case.file.silo.as_ref().and_then(|s| s.packing.as_ref()) {
+        return imported_packing(case, spec, fill_spec, &case.dir.join(file));
+    }
     let key = packing_key(case, spec, fill_spec);
     let cache_file = opts.packing_cache.join(format!("packing-{key}.csv"));
     let info_file = opts.packing_cache.join(format!("packing-{key}.json"));
@@ -221,6 +224,8 @@ pub fn settled_packing<M: ContactModel>(
         steps: fr.steps,
         cache_file: cache_file.display().to_string(),
         reused_from_cache: false,
+        packing_file: None,
+        packing_sha256: None,
     };
     let csv = packing_csv(&fr.particles);
     let record = CacheRecord {
@@ -234,6 +239,83 @@ pub fn settled_packing<M: ContactModel>(
         serde_json::to_string_pretty(&record)?.as_bytes(),
     )?;
     Ok((fr.particles, info))
+}
+
+/// `silo.packing`: the settled packing read from `path` (a particle CSV, a packing-cache
+/// CSV or the last frame of a LAMMPS/LIGGGHTS dump) instead of a fill. Every particle must
+/// lie inside the box and above the plate, and their number must be `silo.particles`.
+fn imported_packing(
+    case: &Case,
+    spec: &SiloSpec,
+    fill_spec: &FillSpec,
+    path: &Path,
+) -> Result<(Particles, FillInfo)> {
+    let key = format!("{}: key `silo.packing` ({})", case.source, path.display());
+    let bytes = std::fs::read(path).with_context(|| key.clone())?;
+    let text = String::from_utf8_lossy(&bytes);
+    let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
+    let packing = if first.starts_with("ITEM:") {
+        let frames =
+            crate::backend::lammps_format::parse_dump(path, 1.0).with_context(|| key.clone())?;
+        let f = frames.last().context("no frame")?;
+        let mut p = Particles::default();
+        for i in 0..f.len() {
+            p.push(
+                f.id[i],
+                f.pos[i],
+                f.vel[i],
+                f.omega[i],
+                f.radius[i],
+                f.mass[i],
+            );
+        }
+        p
+    } else if first.trim() == PACKING_HEADER {
+        parse_packing(path, &text).with_context(|| key.clone())?
+    } else {
+        crate::backend::explicit::read_particles_csv(path).with_context(|| key.clone())?
+    };
+    if packing.len() != spec.particles {
+        bail!(
+            "{key}: {} particles, but silo.particles = {}; fix: set silo.particles = {}",
+            packing.len(),
+            spec.particles,
+            packing.len()
+        );
+    }
+    let [wx, wy] = spec.width;
+    for i in 0..packing.len() {
+        let (x, a) = (packing.pos[i], packing.radius[i]);
+        let inside = x.x > 0.0 && x.x < wx && x.y > 0.0 && x.y < wy && x.z > 0.5 * a;
+        if !inside || !x.iter().all(|c| c.is_finite()) {
+            bail!(
+                "{key}: particle {} (row {}) at ({}, {}, {}) is outside the silo box [0, {wx}] x [0, {wy}] or below the plate; fix: give a packing of this case's box (lengths in d)",
+                packing.id[i],
+                i + 2,
+                x.x,
+                x.y,
+                x.z
+            );
+        }
+    }
+    let info = FillInfo {
+        friction: fill_spec.friction,
+        wall_friction: fill_spec.wall_friction,
+        settled: true,
+        settle_time: 0.0,
+        relax_time: 0.0,
+        kinetic_energy_per_particle: 0.5
+            * (0..packing.len())
+                .map(|i| packing.mass[i] * packing.vel[i].norm_squared())
+                .sum::<f64>()
+            / packing.len() as f64,
+        steps: 0,
+        cache_file: String::new(),
+        reused_from_cache: false,
+        packing_file: Some(path.display().to_string()),
+        packing_sha256: Some(sha256_hex_bytes(&bytes)),
+    };
+    Ok((packing, info))
 }
 
 /// The `.json` beside a cached packing: the fill's bookkeeping, and the particle count and
@@ -251,8 +333,12 @@ fn read_cache_record(path: &Path) -> Option<CacheRecord> {
 }
 
 fn sha256_hex(text: &str) -> String {
+    sha256_hex_bytes(text.as_bytes())
+}
+
+fn sha256_hex_bytes(bytes: &[u8]) -> String {
     use sha2::Digest;
-    sha2::Sha256::digest(text.as_bytes())
+    sha2::Sha256::digest(bytes)
         .iter()
         .map(|b| format!("{b:02x}"))
         .collect()

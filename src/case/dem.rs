@@ -162,6 +162,12 @@ pub struct SiloSection {
     pub removal_depth: f64,
     pub fill: Option<FillSection>,
     pub discharge: Option<DischargeSection>,
+    /// A settled packing to discharge instead of filling one (path relative to the case
+    /// file): a CSV with the `particles.file` columns (`x,y,z,vx,vy,vz,wx,wy,wz,diameter,
+    /// density`) or a packing-cache CSV, or a LAMMPS/LIGGGHTS `dump custom` (its last
+    /// frame; columns `id x y z vx vy vz omegax omegay omegaz radius mass`). Its SHA-256
+    /// is part of the case hash and of the summary's `fill`.
+    pub packing: Option<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -630,7 +636,14 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
     validate_reporting(&file, f)?;
     let mut hash = hash;
     match file.scene {
-        Scene::Silo => validate_silo(&file, f, &p)?,
+        Scene::Silo => {
+            validate_silo(&file, f, &p)?;
+            if let Some(pk) = file.silo.as_ref().and_then(|s| s.packing.as_ref()) {
+                let path = src.dir.join(pk);
+                check_input_file(f, "silo.packing", &path)?;
+                hash = hash_with_input(f, &hash, "silo.packing", &path)?;
+            }
+        }
         Scene::Particles => {
             validate_particles_scene(&file, f, src)?;
             if let Some(e) = &file.particles {
@@ -870,28 +883,33 @@ fn hash_with_input(
 /// `particles.file` exists and is a regular file of reasonable size (so `check` catches a
 /// missing file, a directory or `/dev/zero` before a run).
 fn check_particle_file(f: &str, path: &std::path::Path) -> Result<(), CaseError> {
+    check_input_file(f, "particles.file", path)
+}
+
+/// An input file the case names (`key`) exists and is a regular file of reasonable size.
+fn check_input_file(f: &str, key: &str, path: &std::path::Path) -> Result<(), CaseError> {
     match std::fs::metadata(path) {
         Ok(m) if m.is_file() && m.len() <= MAX_PARTICLE_FILE_BYTES => Ok(()),
         Ok(m) if m.is_file() => Err(invalid(
             f,
-            "particles.file",
+            key,
             format!(
                 "{} is larger than {MAX_PARTICLE_FILE_BYTES} bytes",
                 path.display()
             ),
-            "give a CSV of at most 10^7 particles",
+            "give a file of at most 10^7 particles",
         )),
         Ok(_) => Err(invalid(
             f,
-            "particles.file",
+            key,
             format!("{} is not a regular file", path.display()),
-            "name a CSV file (path relative to the case file)",
+            "name a regular file (path relative to the case file)",
         )),
         Err(e) => Err(invalid(
             f,
-            "particles.file",
+            key,
             format!("{}: {e}", path.display()),
-            "name an existing CSV file (path relative to the case file)",
+            "name an existing file (path relative to the case file)",
         )),
     }
 }

@@ -47,6 +47,12 @@ pub struct FillInfo {
     pub steps: u64,
     pub cache_file: String,
     pub reused_from_cache: bool,
+    /// `silo.packing`: the file the packing was read from instead of a fill, and its
+    /// SHA-256 (the packing's provenance).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub packing_file: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub packing_sha256: Option<String>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
