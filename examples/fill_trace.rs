@@ -29,6 +29,7 @@ fn main() {
             rotation: true,
             removal_z: None,
             domain: silo_domain(&spec, top),
+            tangential_cap: case.file.contact.tangential_cap,
         },
     )
     .unwrap();

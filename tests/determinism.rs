@@ -36,6 +36,7 @@ fn short_silo_run() -> (Particles, Vec<RemovalEvent>) {
         friction: 0.5,
         wall_friction: 0.3,
         dt: linear_contact_time(kn, 0.5, gn) / 50.0,
+        tangential_cap: Default::default(),
     };
     let fill_spec = FillSpec {
         friction: 0.5,

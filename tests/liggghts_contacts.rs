@@ -263,3 +263,69 @@ fn silo_stress_at_the_opening_agrees_between_native_contacts_and_liggghts_dumps(
     );
     assert!(worst < 1e-6, "largest relative bin difference {worst:e}");
 }
+
+/// Hertz-Mindlin (tangential damping on) at a small impact angle, where the contact sticks
+/// and then slides: LIGGGHTS 3.8 caps the tangential spring only, so the native solver with
+/// `contact.tangential_cap = "spring"` is the same law, and the default cap (spring and
+/// damping together) is not. Both printed; the matched one must agree to 0.5 %.
+#[test]
+fn hertz_mindlin_tangential_cap_matches_liggghts_when_named_the_same() {
+    if !have_liggghts() {
+        return;
+    }
+    let case_with = |cap: &str| {
+        format!(
+            r#"scene = "particles"
+[contact]
+model = "hertz-mindlin"
+youngs_modulus = 5.0e6
+poisson_ratio = 0.3
+restitution = 0.7
+friction = 0.3
+characteristic_velocity = 1.0
+tangential_cap = "{cap}"
+[wall]
+friction = 0.3
+[time]
+dt_over_tc = 0.002
+[particles]
+file = "p.csv"
+duration = 0.05
+gravity = [0.0, 0.0, 0.0]
+trajectory_interval = 0.05
+domain_lo = [-5.0, -5.0, -1.0]
+domain_hi = [5.0, 5.0, 5.0]
+[[particles.planes]]
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+"#
+        )
+    };
+    // tangential : normal speed 0.6 : 1, below the 7/2 μ (1 + e) = 1.79 of gross sliding
+    let csv = format!("{HEADER}-1.0,0,0.51,0.6,0,-1,0,0,0,1,1.909859317102744\n");
+    let d1 = tempfile::tempdir().unwrap();
+    let (spring, l) = both(d1.path(), &case_with("spring"), &csv, 0);
+    let d2 = tempfile::tempdir().unwrap();
+    let (combined, _) = both(d2.path(), &case_with("spring-and-damping"), &csv, 0);
+    let rel = |a: f64| (a - l[2]).abs() / l[2].abs();
+    eprintln!(
+        "rebound spin | LIGGGHTS {:.5} | native spring {:.5} ({:.2e}) | native spring-and-damping {:.5} ({:.2e})",
+        l[2],
+        spring[2],
+        rel(spring[2]),
+        combined[2],
+        rel(combined[2])
+    );
+    assert!(
+        rel(spring[2]) < 0.005,
+        "matched cap: {spring:?} vs LIGGGHTS {l:?}"
+    );
+    assert!(
+        rel(combined[2]) > 0.01,
+        "the other cap is another law here: {combined:?}"
+    );
+    assert!(
+        (spring[0] - l[0]).abs() < 0.005 * l[0].abs(),
+        "tangential speed {spring:?} {l:?}"
+    );
+}

@@ -154,6 +154,7 @@ pub fn build_system<M: ContactModel>(case: &Case, pair: M, wall: M) -> Result<Sy
         skin: 0.3 * case.file.particle().diameter,
         rotation: e.rotation,
         removal_z: None,
+        tangential_cap: case.file.contact.tangential_cap,
         domain: Domain {
             lo: V3::from(e.domain_lo),
             hi: V3::from(e.domain_hi),

@@ -11,6 +11,13 @@
 //! | `hertz-mindlin` | `model hertz tangential history`; `youngsModulus`, `poissonsRatio` per type, `coefficientRestitution`, `coefficientFriction` per type pair |
 //! | `hertz` (appendix, f = (δ/d)^½) | no LIGGGHTS equivalent: refused with an error |
 //!
+//! Tangential force: LIGGGHTS 3.8 (`tangential_model_history.h`) caps the spring −k_t u_t at
+//! μ|F_n| and adds the damping −γ_t v_t only while sticking; that is the native
+//! `contact.tangential_cap = "spring"`. The native default, `"spring-and-damping"` (LAMMPS
+//! gran/hooke/history), caps the sum: the same law without tangential damping (the paper's
+//! linear law, γ_t = 0), another while sliding with it (Hertz-Mindlin): a LIGGGHTS result of
+//! such a case carries a warning (`tangential_cap_warning`).
+//!
 //! Atom type 1 is the particles, type 2 the walls. LIGGGHTS uses m_eff = m for a
 //! particle-wall contact (the wall is infinitely heavy), the same convention as the native
 //! solver, so the wall damping constant computed for the case's wall restitution gives that
@@ -266,6 +273,20 @@ pub fn write_particles_deck(
     s.push_str("dump_modify d sort id\n");
     let _ = writeln!(s, "run {steps}");
     Deck::write(dir, &s)
+}
+
+/// LIGGGHTS 3.8 caps the tangential spring only (`tangential_model_history.h`): a case
+/// that caps spring and damping together, with tangential damping, is not the same law
+/// there while contacts slide. None when the two agree.
+pub fn tangential_cap_warning(case: &Case) -> Option<String> {
+    let damped = match case.contact.pair {
+        ContactLaw::Linear(l) => l.gamma_t > 0.0,
+        ContactLaw::Hertz(_) => case.file.contact.gamma_t_over_gamma_n > 0.0,
+        ContactLaw::HertzMindlin(h) => h.beta != 0.0,
+    };
+    (damped && case.file.contact.tangential_cap == crate::dem::TangentialCap::SpringAndDamping).then(|| {
+        "contact.tangential_cap = \"spring-and-damping\" with tangential damping: LIGGGHTS 3.8 caps the spring only (tangential_model_history.h), so sliding contacts differ between the two codes; set contact.tangential_cap = \"spring\" to run LIGGGHTS's law natively".to_string()
+    })
 }
 
 /// `Allrun` beside the deck: the command silo-verify ran, to rerun it by hand in the
@@ -934,12 +955,15 @@ fn run_silo(
         wall_seconds_discharge: wall_discharge,
         particle_steps,
         observables: obs,
-        warnings: vec![if own_fill {
+        warnings: tangential_cap_warning(case)
+            .into_iter()
+            .chain(std::iter::once(if own_fill {
             "the fill ran in LIGGGHTS from the native fill's lattice (same start, same fill procedure)".into()
         } else {
             "the fill is the native one (same settled packing); LIGGGHTS runs the discharge only"
                 .into()
-        }],
+        }))
+        .collect(),
         extra,
         keep: std::iter::once(deck.input.clone())
             .chain([

@@ -77,6 +77,11 @@ pub struct ContactSection {
     /// Impact speed that sets the Hertzian collision time for dt, sqrt(g d).
     #[serde(default = "one")]
     pub characteristic_velocity: f64,
+    /// What the Coulomb limit caps: `"spring-and-damping"` (default; LAMMPS
+    /// gran/hooke/history) or `"spring"` (LIGGGHTS 3.8 tangential history). The same with
+    /// no tangential damping; they differ while sliding with it (Hertz-Mindlin).
+    #[serde(default)]
+    pub tangential_cap: crate::dem::TangentialCap,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -1169,5 +1174,6 @@ pub fn materials<M: ContactModel>(case: &Case, pair: M, wall: M) -> Materials<M>
         friction: case.file.contact.friction,
         wall_friction: case.file.wall.friction,
         dt: case.dt,
+        tangential_cap: case.file.contact.tangential_cap,
     }
 }

@@ -192,5 +192,6 @@ pub fn shear_spec(
         diameter: p.diameter,
         density: p.density,
         kn,
+        tangential_cap: file.contact.tangential_cap,
     })
 }

@@ -193,13 +193,30 @@ pub struct ContactForce {
     pub tangential: V3,
 }
 
+/// Which tangential force the Coulomb limit μ|F_n| caps. The two agree when the
+/// tangential damping is zero (`contact.gamma_t_over_gamma_n = 0`, the paper's linear law)
+/// and differ while sliding with it (Hertz-Mindlin always has it).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TangentialCap {
+    /// |−k_t u_t − γ_t v_t| ≤ μ|F_n|: spring and damping together (LAMMPS
+    /// `gran/hooke/history`, `pair_gran_hooke_history.cpp`; the default here).
+    #[default]
+    SpringAndDamping,
+    /// |k_t u_t| ≤ μ|F_n|, the damping added only while sticking and dropped while
+    /// sliding (LIGGGHTS 3.8 `tangential_model_history.h`).
+    Spring,
+}
+
 /// One contact: advances the elastic tangential displacement `u_t` by eq A.4 over `dt`,
-/// then returns the force of eqs A.5-A.6 with Coulomb truncation at friction `mu`
-/// (the displacement is truncated with it, so that `|F_t| = μ |F_n|` while sliding).
+/// then returns the force of eqs A.5-A.6 with Coulomb truncation at friction `mu` as
+/// `cap` says (the displacement is truncated with it, so that the capped force is
+/// `μ |F_n|` while sliding).
 #[inline(always)]
 pub fn contact_force<M: ContactModel>(
     model: &M,
     mu: f64,
+    cap: TangentialCap,
     k: &ContactKinematics,
     u_t: &mut V3,
     dt: f64,
@@ -211,17 +228,35 @@ pub fn contact_force<M: ContactModel>(
     *u_t += (vt - k.r_ij * (u_t.dot(&k.v_ij) / r2)) * dt;
     let c = model.coeffs(k.delta, k.d_ij, k.meff, k.reff);
     let f_n = k.n * (c.kn * k.delta) - vn * c.cn; // A.5
-    let mut f_t = -*u_t * c.kt - vt * c.ct; // A.6
-    let fn_mag = f_n.norm();
-    let ft_mag = f_t.norm();
-    let limit = mu * fn_mag;
-    if ft_mag > limit {
-        // Coulomb yield: slide with |F_t| = μ|F_n|, and keep u_t consistent with it.
-        f_t *= if ft_mag > 0.0 { limit / ft_mag } else { 0.0 };
-        if c.kt > 0.0 {
-            *u_t = -(f_t + vt * c.ct) / c.kt;
+    let limit = mu * f_n.norm();
+    let f_t = match cap {
+        TangentialCap::SpringAndDamping => {
+            let mut f_t = -*u_t * c.kt - vt * c.ct; // A.6
+            let ft_mag = f_t.norm();
+            if ft_mag > limit {
+                // Coulomb yield: slide with |F_t| = μ|F_n|, and keep u_t consistent with it.
+                f_t *= if ft_mag > 0.0 { limit / ft_mag } else { 0.0 };
+                if c.kt > 0.0 {
+                    *u_t = -(f_t + vt * c.ct) / c.kt;
+                }
+            }
+            f_t
         }
-    }
+        TangentialCap::Spring => {
+            let spring = -*u_t * c.kt;
+            let s_mag = spring.norm();
+            if s_mag > limit {
+                // sliding: the spring alone at μ|F_n|, no damping; u_t rescaled with it
+                let f_t = spring * if s_mag > 0.0 { limit / s_mag } else { 0.0 };
+                if c.kt > 0.0 {
+                    *u_t = -f_t / c.kt;
+                }
+                f_t
+            } else {
+                spring - vt * c.ct // sticking: A.6 with its damping
+            }
+        }
+    };
     ContactForce {
         total: f_n + f_t,
         tangential: f_t,
@@ -230,6 +265,55 @@ pub fn contact_force<M: ContactModel>(
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn the_two_tangential_caps_agree_when_sticking_and_differ_while_sliding_with_damping() {
+        use super::*;
+        let m = LinearSpringDashpot {
+            kn: 1000.0,
+            kt: 300.0,
+            gamma_n: 0.0,
+            gamma_t: 10.0,
+        };
+        let kin = |vt: f64| ContactKinematics {
+            delta: 0.01,
+            d_ij: 1.0,
+            meff: 0.5,
+            reff: 0.25,
+            n: V3::z(),
+            r_ij: V3::z() * 0.99,
+            v_ij: V3::x() * vt,
+            spin_sum: V3::zeros(),
+        };
+        let fn_mag = 1000.0 * 0.01;
+        let run = |cap, vt, u0: f64| {
+            let mut u = V3::x() * u0;
+            let f = contact_force(&m, 0.5, cap, &kin(vt), &mut u, 0.0);
+            (f.tangential, u)
+        };
+        // sticking (small spring, slow): identical forces
+        let (a, _) = run(TangentialCap::SpringAndDamping, 0.01, 1e-3);
+        let (b, _) = run(TangentialCap::Spring, 0.01, 1e-3);
+        assert!((a - b).norm() < 1e-15, "{a} {b}");
+        // sliding: both at μ|F_n| = 5, but the spring-only cap keeps u_t at μF_n/k_t
+        let (a, ua) = run(TangentialCap::SpringAndDamping, 0.1, 0.1);
+        let (b, ub) = run(TangentialCap::Spring, 0.1, 0.1);
+        assert!((a.norm() - 0.5 * fn_mag).abs() < 1e-12 && (b.norm() - 0.5 * fn_mag).abs() < 1e-12);
+        assert!((ub.x - 0.5 * fn_mag / 300.0).abs() < 1e-12, "{ub}");
+        // with damping the combined cap leaves a smaller spring: γ_t v_t / k_t less
+        let g = m.coeffs(0.01, 1.0, 0.5, 0.25).ct;
+        assert!(
+            (ua.x - (0.5 * fn_mag - g * 0.1) / 300.0).abs() < 1e-12,
+            "{ua}"
+        );
+        // a spring still below the limit with damping above it: the two differ
+        let (a, _) = run(TangentialCap::SpringAndDamping, 0.5, 0.015);
+        let (b, _) = run(TangentialCap::Spring, 0.5, 0.015);
+        assert!(
+            (a.norm() - 5.0).abs() < 1e-12 && (b.norm() - (4.5 + g * 0.5)).abs() < 1e-12,
+            "{a} {b}"
+        );
+    }
 
     #[test]
     fn hertz_mindlin_between_materials_reduces_to_one_material_and_to_a_rigid_wall() {

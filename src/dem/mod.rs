@@ -17,6 +17,8 @@ pub mod walls;
 /// 3-vector in reduced units.
 pub type V3 = nalgebra::Vector3<f64>;
 
-pub use contact::{ContactModel, HertzMindlin, HertzianSpringDashpot, LinearSpringDashpot};
+pub use contact::{
+    ContactModel, HertzMindlin, HertzianSpringDashpot, LinearSpringDashpot, TangentialCap,
+};
 pub use system::{Domain, LeesEdwards, Particles, RemovalEvent, System, SystemConfig};
 pub use walls::{Orifice, OrificeShape, Wall, WallShape};

@@ -36,6 +36,8 @@ pub struct ShearSpec {
     pub density: f64,
     /// Normal stiffness of a linear law (k* is defined for it only), m g / d.
     pub kn: Option<f64>,
+    /// What the Coulomb limit caps (`contact.tangential_cap`).
+    pub tangential_cap: super::TangentialCap,
 }
 
 impl ShearSpec {
@@ -129,6 +131,7 @@ pub fn shear_system<M: ContactModel>(
         skin: 0.3 * spec.diameter,
         rotation: true,
         removal_z: None,
+        tangential_cap: spec.tangential_cap,
         domain: Domain {
             lo: V3::zeros(),
             hi: V3::new(l, l, l),

@@ -80,6 +80,8 @@ pub struct Materials<M: ContactModel> {
     pub friction: f64,
     pub wall_friction: f64,
     pub dt: f64,
+    /// What the Coulomb limit caps in every contact.
+    pub tangential_cap: super::TangentialCap,
 }
 
 /// Progress of a long phase, reported every few hundred steps.
@@ -221,7 +223,13 @@ impl SiloSpec {
     }
 }
 
-fn system_config(spec: &SiloSpec, dt: f64, top: f64, removal: bool) -> SystemConfig {
+fn system_config<M: ContactModel>(
+    spec: &SiloSpec,
+    mat: &Materials<M>,
+    top: f64,
+    removal: bool,
+) -> SystemConfig {
+    let dt = mat.dt;
     SystemConfig {
         dt,
         gravity: V3::new(0.0, 0.0, -1.0),
@@ -229,6 +237,7 @@ fn system_config(spec: &SiloSpec, dt: f64, top: f64, removal: bool) -> SystemCon
         rotation: true,
         removal_z: removal.then_some(-spec.removal_depth),
         domain: silo_domain(spec, top),
+        tangential_cap: mat.tangential_cap,
     }
 }
 
@@ -252,7 +261,7 @@ pub fn fill<M: ContactModel>(
         fill.friction,
         walls,
         vec![mat.wall],
-        system_config(spec, mat.dt, top, false),
+        system_config(spec, mat, top, false),
     )?;
     let n = sys.len() as f64;
     let report_every = 500;
@@ -332,7 +341,7 @@ pub fn discharge_system<M: ContactModel>(
         mat.friction,
         walls,
         vec![mat.wall],
-        system_config(spec, mat.dt, top, true),
+        system_config(spec, mat, top, true),
     )
 }
 

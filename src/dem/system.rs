@@ -14,7 +14,7 @@
 //! velocities, as in LAMMPS/LIGGGHTS.
 
 use super::V3;
-use super::contact::{ContactKinematics, ContactModel, contact_force};
+use super::contact::{ContactKinematics, ContactModel, TangentialCap, contact_force};
 use super::walls::{Wall, WallShape};
 use rayon::prelude::*;
 
@@ -171,6 +171,8 @@ pub struct SystemConfig {
     /// Particles whose centre falls below this height are removed and counted.
     pub removal_z: Option<f64>,
     pub domain: Domain,
+    /// What the Coulomb limit caps in every contact (pairs and walls).
+    pub tangential_cap: TangentialCap,
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -647,6 +649,7 @@ impl<M: ContactModel> System<M> {
         let dt = self.config.dt;
         let model = self.model;
         let mu = self.friction;
+        let cap = self.config.tangential_cap;
         let domain = self.config.domain;
         let rotation = self.config.rotation;
         let p = &mut self.particles;
@@ -684,7 +687,7 @@ impl<M: ContactModel> System<M> {
                     v_ij: vel[i] - vel[j] - image_velocity,
                     spin_sum,
                 };
-                let cf = contact_force(&model, mu, &k, &mut st.hist, dt);
+                let cf = contact_force(&model, mu, cap, &k, &mut st.hist, dt);
                 st.force = cf.total;
                 st.n_cross_ft = n.cross(&cf.tangential);
             });
@@ -735,7 +738,8 @@ impl<M: ContactModel> System<M> {
                                 v_ij: vel[i],
                                 spin_sum: if rotation { omega[i] * a } else { V3::zeros() },
                             };
-                            let cf = contact_force(&wall_models[w.model], w.friction, &k, u, dt);
+                            let cf =
+                                contact_force(&wall_models[w.model], w.friction, cap, &k, u, dt);
                             *wfk = cf.total;
                             fi += cf.total;
                             ti -= c.n.cross(&cf.tangential) * a;

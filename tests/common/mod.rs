@@ -8,6 +8,7 @@ pub fn config(dt: f64, gravity: V3, lo: V3, hi: V3) -> SystemConfig {
         skin: 0.3,
         rotation: true,
         removal_z: None,
+        tangential_cap: TangentialCap::default(),
         domain: Domain {
             lo,
             hi,
