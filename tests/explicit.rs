@@ -122,3 +122,52 @@ fn a_sphere_starting_inside_a_plane_is_refused() {
         "{e}"
     );
 }
+
+/// Without `contact.characteristic_velocity`, a Hertzian explicit scene takes the impact
+/// speed from its particles (two spheres at ±3: approach speed 6), not 1: the collision
+/// time (and so dt) is the one of the actual impact, and the choice is noted.
+#[test]
+fn the_hertzian_collision_time_comes_from_the_particle_speeds() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("p.csv"),
+        "x,y,z,vx,vy,vz,wx,wy,wz,diameter,density\n1.4,2,2,3,0,0,0,0,0,1,1.909859317102744\n2.6,2,2,-3,0,0,0,0,0,1,1.909859317102744\n",
+    )
+    .unwrap();
+    let base = std::fs::read_to_string("tests/data/periodic-collision.toml")
+        .unwrap()
+        .replace("two-spheres.csv", "p.csv")
+        .replace(
+            "model = \"linear\"\nkn = 2.0e5",
+            "model = \"hertz-mindlin\"\nyoungs_modulus = 1.0e6\npoisson_ratio = 0.3",
+        );
+    let load = |text: String| {
+        std::fs::write(dir.path().join("c.toml"), text).unwrap();
+        load_case(dir.path().join("c.toml").to_str().unwrap()).unwrap()
+    };
+    let derived = load(base.clone());
+    let given = load(base.replace(
+        "poisson_ratio = 0.3",
+        "poisson_ratio = 0.3\ncharacteristic_velocity = 6.0",
+    ));
+    let at_one = load(base.replace(
+        "poisson_ratio = 0.3",
+        "poisson_ratio = 0.3\ncharacteristic_velocity = 1.0",
+    ));
+    let (t, t6, t1) = (
+        derived.contact.collision_time,
+        given.contact.collision_time,
+        at_one.contact.collision_time,
+    );
+    assert!((t / t6 - 1.0).abs() < 1e-12, "{t} vs {t6}");
+    // Hertz: t_c ∝ v^(-1/5), so the speed-1 estimate is 6^(1/5) = 1.43 times too long
+    assert!((t1 / t - 6f64.powf(0.2)).abs() < 1e-9, "{t1} / {t}");
+    assert!(
+        derived
+            .warnings
+            .iter()
+            .any(|w| w.contains("characteristic_velocity not set")),
+        "{:?}",
+        derived.warnings
+    );
+}

@@ -74,9 +74,11 @@ pub struct ContactSection {
     pub youngs_modulus: Option<f64>,
     /// Poisson ratio (hertz-mindlin).
     pub poisson_ratio: Option<f64>,
-    /// Impact speed that sets the Hertzian collision time for dt, sqrt(g d).
-    #[serde(default = "one")]
-    pub characteristic_velocity: f64,
+    /// Impact speed that sets the Hertzian collision time for dt, sqrt(g d) (default:
+    /// for an explicit scene the fastest approach in `particles.file`, 2 max|v| with two
+    /// or more spheres and max|v| with one, at least 1; otherwise 1, the free-fall speed
+    /// over one diameter's scale).
+    pub characteristic_velocity: Option<f64>,
     /// What the Coulomb limit caps: `"spring-and-damping"` (default; LAMMPS
     /// gran/hooke/history) or `"spring"` (LIGGGHTS 3.8 tangential history). The same with
     /// no tangential damping; they differ while sliding with it (Hertz-Mindlin).
@@ -440,7 +442,7 @@ impl CaseFile {
     }
 }
 
-fn resolve_contact(f: &CaseFile, file: &str) -> Result<ResolvedContact, CaseError> {
+fn resolve_contact(f: &CaseFile, file: &str, v_char: f64) -> Result<ResolvedContact, CaseError> {
     let c = &f.contact;
     let p = f.particle();
     let m_ref = p.density * std::f64::consts::PI / 6.0 * p.diameter.powi(3);
@@ -501,13 +503,13 @@ fn resolve_contact(f: &CaseFile, file: &str) -> Result<ResolvedContact, CaseErro
     positive(
         file,
         "contact.characteristic_velocity",
-        c.characteristic_velocity,
+        v_char,
         "impact speed that sets the Hertzian collision time, sqrt(g d)",
     )?;
     let hertz_time = |k_hertz: f64| {
         // Elastic Hertz impact at speed v, F = K δ^{3/2}: δ_max = (5 m_eff v² / (4 K))^{2/5}
         // and t_c = 2.9432 δ_max / v (Johnson, Contact Mechanics, §11.4).
-        let v = c.characteristic_velocity;
+        let v = v_char;
         let delta_max = (1.25 * meff_pair * v * v / k_hertz).powf(0.4);
         2.9432 * delta_max / v
     };
@@ -600,6 +602,34 @@ fn resolve_contact(f: &CaseFile, file: &str) -> Result<ResolvedContact, CaseErro
     }
 }
 
+/// The impact speed of the Hertzian collision time, sqrt(g d): `contact.characteristic_
+/// velocity`, or for an explicit scene the fastest approach its particle file holds (noted
+/// in the warnings), or 1.
+fn characteristic_velocity(file: &CaseFile, src: &Source, warnings: &mut Vec<String>) -> f64 {
+    if let Some(v) = file.contact.characteristic_velocity {
+        return v;
+    }
+    let Some(e) = file
+        .particles
+        .as_ref()
+        .filter(|_| file.scene == Scene::Particles)
+    else {
+        return 1.0;
+    };
+    let Ok(p) = super::particles_file::read_particles_csv(&src.dir.join(&e.file)) else {
+        return 1.0; // the file's own error comes from validate_particles_scene
+    };
+    let vmax = p.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let approach = if p.len() > 1 { 2.0 * vmax } else { vmax };
+    let v = approach.max(1.0);
+    if !matches!(file.contact.model, ContactKind::Linear) {
+        warnings.push(format!(
+            "contact.characteristic_velocity not set: {v:.4} sqrt(g d) from particles.file (fastest approach {approach:.4}, at least 1) sets the Hertzian collision time"
+        ));
+    }
+    v
+}
+
 /// The walls' Young's modulus and Poisson ratio (`wall.*`, default the particle's).
 fn wall_material(f: &CaseFile, file: &str, y: f64, nu: f64) -> Result<(f64, f64), CaseError> {
     let y_w = f.wall.youngs_modulus.unwrap_or(y);
@@ -635,8 +665,9 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
         "relative half-width of the size distribution",
     )?;
     let name = result_name(f, file.name.as_deref(), &src.stem)?;
-    let contact = resolve_contact(&file, f)?;
     let mut warnings = Vec::new();
+    let v_char = characteristic_velocity(&file, src, &mut warnings);
+    let contact = resolve_contact(&file, f, v_char)?;
     let dt = resolve_time_step(&file, f, contact.collision_time, &mut warnings)?;
     validate_reporting(&file, f)?;
     let mut hash = hash;

@@ -14,6 +14,7 @@
 
 pub mod builtin;
 pub mod dem;
+pub mod particles_file;
 pub mod shear;
 pub mod tfm;
 
