@@ -161,13 +161,13 @@ pub fn run_particles<M: ContactModel>(
         if s % 1000 == 0 || s == steps {
             sys.check_finite()
                 .with_context(|| format!("{} (native-dem)", case.source))?;
-            ui.update(crate::dem::silo::Progress {
-                phase: "run",
-                time: sys.time,
-                end_time: e.duration,
-                particles: sys.len(),
-                steps: s,
-            });
+            ui.update(crate::dem::silo::Progress::of_time(
+                "run",
+                sys.time,
+                e.duration,
+                sys.len(),
+                s,
+            ));
         }
     }
     ui.finish();

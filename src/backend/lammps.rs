@@ -233,13 +233,13 @@ pub fn run_shear_case(case: &Case, opts: &RunOptions, timeout: Duration) -> Resu
     let (_, total) = spec.steps(case.dt);
     let t0 = std::time::Instant::now();
     let text = run_deck(&bin, &input, timeout, &mut |step| {
-        ui.update(crate::dem::silo::Progress {
-            phase: "lammps",
-            time: step as f64 * case.dt * spec.shear_rate,
-            end_time: spec.strain,
-            particles: spec.particles,
-            steps: step,
-        })
+        ui.update(crate::dem::silo::Progress::of_time(
+            "lammps",
+            step as f64 * case.dt * spec.shear_rate,
+            spec.strain,
+            spec.particles,
+            step,
+        ))
     })?;
     ui.finish();
     let log = work.join("log.lammps");

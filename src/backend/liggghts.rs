@@ -897,13 +897,24 @@ fn run_silo(
                 .nth(1)
                 .and_then(|w| w.parse::<usize>().ok())
                 .unwrap_or(0);
-            ui.update(crate::dem::silo::Progress {
-                phase: "liggghts",
-                time: step * case.dt,
-                end_time: end_steps * case.dt,
-                particles: atoms,
-                steps: step as u64,
-            });
+            // the mass left (thermo column 3) against the stop mass, or the time
+            let mass = line
+                .split_whitespace()
+                .nth(2)
+                .and_then(|w| w.parse::<f64>().ok());
+            let mut p = crate::dem::silo::Progress::of_time(
+                "liggghts",
+                step * case.dt,
+                end_steps * case.dt,
+                atoms,
+                step as u64,
+            );
+            if let Some(m) = mass.filter(|m| m.is_finite()) {
+                p.done = p
+                    .done
+                    .max(((m0 - m) / (m0 - set.stop_mass).max(1e-300)).clamp(0.0, 1.0));
+            }
+            ui.update(p);
         }
     })?;
     let wall_discharge = t0.elapsed().as_secs_f64();

@@ -140,13 +140,13 @@ fn run_shear_case<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M) -> R
             samples.extend(shear_sample(f, strain, volume, |x| spec.streaming(x)));
         },
         &mut |p| {
-            ui.update(crate::dem::silo::Progress {
-                phase: "shear",
-                time: p.strain,
-                end_time: spec.strain,
-                particles: spec.particles,
-                steps: p.steps,
-            })
+            ui.update(crate::dem::silo::Progress::of_time(
+                "shear",
+                p.strain,
+                spec.strain,
+                spec.particles,
+                p.steps,
+            ))
         },
     )
     .with_context(|| format!("{} (native-dem)", case.source))?;

@@ -92,6 +92,33 @@ pub struct Progress {
     pub end_time: f64,
     pub particles: usize,
     pub steps: u64,
+    /// Fraction of the phase done, 0 to 1: of its time, or of the discharge's stopping
+    /// criterion when that comes first (`stop_fraction` of the mass out).
+    pub done: f64,
+}
+
+impl Progress {
+    /// The progress of a phase that runs from 0 to `end_time`.
+    pub fn of_time(
+        phase: &'static str,
+        time: f64,
+        end_time: f64,
+        particles: usize,
+        steps: u64,
+    ) -> Self {
+        Progress {
+            phase,
+            time,
+            end_time,
+            particles,
+            steps,
+            done: if end_time > 0.0 {
+                (time / end_time).clamp(0.0, 1.0)
+            } else {
+                0.0
+            },
+        }
+    }
 }
 
 /// Outcome of the fill.
@@ -272,13 +299,13 @@ pub fn fill<M: ContactModel>(
         if sys.steps % report_every == 0 {
             sys.check_finite()?;
             ke = sys.translational_kinetic_energy() / n;
-            progress(Progress {
-                phase: "fill",
-                time: sys.time,
-                end_time: fill.max_time,
-                particles: sys.len(),
-                steps: sys.steps,
-            });
+            progress(Progress::of_time(
+                "fill",
+                sys.time,
+                fill.max_time,
+                sys.len(),
+                sys.steps,
+            ));
             if sys.time >= fill.min_time && ke < fill.ke_tol {
                 settled = true;
                 break;
@@ -294,13 +321,13 @@ pub fn fill<M: ContactModel>(
         sys.step();
         if sys.steps % report_every == 0 {
             sys.check_finite()?;
-            progress(Progress {
-                phase: "relax",
-                time: sys.time,
-                end_time: t_relax_end,
-                particles: sys.len(),
-                steps: sys.steps,
-            });
+            progress(Progress::of_time(
+                "relax",
+                sys.time - settle_time,
+                fill.relax_time,
+                sys.len(),
+                sys.steps,
+            ));
         }
     }
     if ke.is_infinite() {
@@ -384,13 +411,12 @@ pub fn discharge<M: ContactModel>(
         }
         if sys.steps % 500 == 0 {
             sys.check_finite()?;
-            (hooks.on_progress)(Progress {
-                phase: "discharge",
-                time: sys.time,
-                end_time: dspec.max_time,
-                particles: sys.len(),
-                steps: sys.steps,
-            });
+            let by_mass =
+                removed_mass / (dspec.stop_fraction * initial_mass).max(f64::MIN_POSITIVE);
+            let mut p =
+                Progress::of_time("discharge", sys.time, dspec.max_time, sys.len(), sys.steps);
+            p.done = p.done.max(by_mass.min(1.0));
+            (hooks.on_progress)(p);
         }
         if sys.is_empty() {
             break EndReason::Empty;

@@ -130,17 +130,22 @@ impl ProgressUi {
             phase: "",
         }
     }
+    /// One report: the bar's position is the phase's fraction done, out of 1000, and
+    /// never moves back within a phase (a stray log line cannot reset it).
     pub fn update(&mut self, p: Progress) {
         if p.phase != self.phase {
             self.phase = p.phase;
             self.bar.reset();
-            self.bar.set_length((p.end_time * 100.0).max(1.0) as u64);
+            self.bar.set_length(1000);
         }
         self.bar.set_message(format!(
             "{} t={:.1} particles={}",
             p.phase, p.time, p.particles
         ));
-        self.bar.set_position((p.time * 100.0) as u64);
+        let pos = (p.done.clamp(0.0, 1.0) * 1000.0) as u64;
+        if pos >= self.bar.position {
+            self.bar.set_position(pos);
+        }
     }
     pub fn finish(&self) {
         self.bar.finish_and_clear();
