@@ -229,3 +229,53 @@ fn live_divergence_is_reported_and_leaves_no_result() {
     assert!(!dir.join("out/diverge/openfoam").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The written case reruns by hand as written: its `Allrun` (mesh, baffles, fields copied
+/// after createBaffles, setFields, solver) runs the reduced silo for a few steps.
+#[test]
+fn live_allrun_reruns_the_written_case_for_a_few_steps() {
+    if !have_openfoam() {
+        return;
+    }
+    let case = tfm("tfm-silo-quick");
+    let set = openfoam::settings_for(&case, None).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let work = dir.path().join("case");
+    openfoam::write_case(&case, &set, &work, 1).unwrap();
+    // a few steps: endTime at three initial time steps
+    let cd = std::fs::read_to_string(work.join("system/controlDict")).unwrap();
+    let dt: f64 = cd
+        .lines()
+        .find_map(|l| l.strip_prefix("deltaT "))
+        .and_then(|v| v.trim_end_matches(';').trim().parse().ok())
+        .unwrap();
+    let cd: String = cd
+        .lines()
+        .map(|l| {
+            if l.starts_with("endTime ") {
+                format!("endTime {};", 3.0 * dt)
+            } else if l.starts_with("writeInterval ") {
+                format!("writeInterval {};", 3.0 * dt)
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(work.join("system/controlDict"), cd).unwrap();
+    let out = std::process::Command::new("sh")
+        .arg(work.join("Allrun"))
+        .output()
+        .unwrap();
+    let log = std::fs::read_to_string(work.join("log.twoPhaseEulerFoam")).unwrap_or_default();
+    assert!(
+        out.status.success() && log.contains("End"),
+        "Allrun: {}{}\n{log}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(work.join("0/alpha.particles").is_file());
+    let steps = log.matches("\nTime = ").count();
+    assert!(steps >= 2, "{steps} solver steps:\n{log}");
+    eprintln!("Allrun: {steps} solver steps");
+}

@@ -718,6 +718,39 @@ fn decompose_par_dict(ranks: usize) -> String {
     s
 }
 
+/// `Allrun`: the case rerun by hand, in the order the driver runs it (the fields are
+/// written as `0.orig` and copied to `0` after createBaffles, which rewrites `0/`).
+fn allrun(case: &TfmCase, ranks: usize) -> String {
+    let solver = if ranks > 1 {
+        format!(
+            "decomposePar > log.decomposePar 2>&1\n\
+             mpirun --allow-run-as-root -np {ranks} twoPhaseEulerFoam -parallel > log.twoPhaseEulerFoam 2>&1\n\
+             reconstructPar > log.reconstructPar 2>&1\n"
+        )
+    } else {
+        "twoPhaseEulerFoam > log.twoPhaseEulerFoam 2>&1\n".to_string()
+    };
+    format!(
+        "#!/bin/sh\n\
+         # Reruns this OpenFOAM v1912 case (Debian package `openfoam`) by hand, in the order\n\
+         # silo-verify ran it: `sh Allrun` in this directory. The solver runs to endTime =\n\
+         # run.max_time = {max_time} s; silo-verify stopped it earlier, once run.stop_fraction =\n\
+         # {stop} of the silo mass had left (the analysed stop time is `simulated_seconds` in\n\
+         # the result's summary.json). Open case.foam in ParaView.\n\
+         set -e\n\
+         cd \"$(dirname \"$0\")\"\n\
+         export WM_PROJECT_DIR=\"${{WM_PROJECT_DIR:-/usr/share/openfoam}}\"\n\
+         blockMesh > log.blockMesh 2>&1\n\
+         topoSet > log.topoSet 2>&1\n\
+         createBaffles -overwrite > log.createBaffles 2>&1\n\
+         rm -rf 0 && cp -r 0.orig 0\n\
+         setFields > log.setFields 2>&1\n\
+         {solver}",
+        max_time = case.file.run.max_time,
+        stop = case.file.run.stop_fraction,
+    )
+}
+
 /// Writes the OpenFOAM case of `case` into `dir` (replaced if present). `0/` is written
 /// as `0.orig` and copied to `0` by the runner after createBaffles.
 pub fn write_case(case: &TfmCase, set: &FoamSettings, dir: &Path, ranks: usize) -> Result<()> {
@@ -781,6 +814,7 @@ pub fn write_case(case: &TfmCase, set: &FoamSettings, dir: &Path, ranks: usize) 
                 + &format!("dimensions [0 1 -2 0 0 0 0];\nvalue (0 0 {});\n", -g),
         ),
         ("case.foam".into(), String::new()),
+        ("Allrun".into(), allrun(case, ranks)),
     ];
     for (name, text) in files {
         std::fs::write(dir.join(&name), text).with_context(|| format!("writing {name}"))?;
