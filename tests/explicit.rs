@@ -171,3 +171,54 @@ fn the_hertzian_collision_time_comes_from_the_particle_speeds() {
         derived.warnings
     );
 }
+
+/// `output.contacts`: every contact of each trajectory row, with the overlap a_i + a_j − r
+/// and the force of the law (linear spring, no damping at e = 1: F = k_n δ).
+#[test]
+fn the_contact_dump_gives_ids_points_forces_and_overlaps() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("p.csv"),
+        "x,y,z,vx,vy,vz,wx,wy,wz,diameter,density\n1.5,2,2,0,0,0,0,0,0,1,1.909859317102744\n2.49,2,2,0,0,0,0,0,0,1,1.909859317102744\n",
+    )
+    .unwrap();
+    let case = std::fs::read_to_string("tests/data/periodic-collision.toml")
+        .unwrap()
+        .replace("two-spheres.csv", "p.csv")
+        .replace("restitution = 0.9", "restitution = 1.0")
+        .replace("duration = 1.0", "duration = 0.0001")
+        .replace("trajectory_interval = 0.1", "trajectory_interval = 0.0001")
+        + "\n[output]\ncontacts = true\n";
+    std::fs::write(dir.path().join("c.toml"), &case).unwrap();
+    let c = load_case(dir.path().join("c.toml").to_str().unwrap()).unwrap();
+    let opts = common::test_options(&dir.path().join("out"), 1);
+    let res = run_case(&c, &opts).unwrap();
+    let text = std::fs::read_to_string(res.join("contacts.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some(silo_verify::output::CONTACT_COLUMNS));
+    let first: Vec<f64> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    // t = 0: particles 0 and 1 (CSV rows), contact point halfway, overlap 0.01
+    assert_eq!((first[0], first[1], first[2]), (0.0, 0.0, 1.0));
+    assert!((first[3] - 1.995).abs() < 1e-12, "{first:?}");
+    assert!((first[9] - 0.01).abs() < 1e-12, "{first:?}");
+    // force on particle 0 (left) points to −x with magnitude k_n δ = 2e5 × 0.01
+    assert!((first[6] + 2.0e3).abs() < 1e-6 * 2.0e3, "{first:?}");
+    // without a trajectory interval the dump is refused with the key and the fix
+    std::fs::write(
+        dir.path().join("c.toml"),
+        case.replace("trajectory_interval = 0.0001\n", ""),
+    )
+    .unwrap();
+    let e = load_case(dir.path().join("c.toml").to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("output.contacts") && e.contains("trajectory_interval"),
+        "{e}"
+    );
+}

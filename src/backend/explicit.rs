@@ -146,8 +146,17 @@ pub fn run_particles<M: ContactModel>(
         }
         Ok(())
     };
+    let mut contacts = String::new();
+    let dump_contacts = |sys: &System<M>, out: &mut String| {
+        if case.file.output.contacts {
+            let mut f = ParticleFrame::from(sys);
+            f.contacts = Some(sys.contacts());
+            crate::output::contact_rows(&f, out);
+        }
+    };
     if every.is_some() {
         write_frame(&sys, &mut traj)?;
+        dump_contacts(&sys, &mut contacts);
     }
     let mut ui = crate::output::progress::ProgressUi::new(opts.quiet, &case.name);
     let steps = (e.duration / case.dt).round() as u64;
@@ -157,6 +166,7 @@ pub fn run_particles<M: ContactModel>(
         sys.step();
         if every.is_some_and(|k| s % k == 0) {
             write_frame(&sys, &mut traj)?;
+            dump_contacts(&sys, &mut contacts);
         }
         if s % 1000 == 0 || s == steps {
             sys.check_finite()
@@ -173,6 +183,12 @@ pub fn run_particles<M: ContactModel>(
     ui.finish();
     traj.flush()?;
     drop(traj);
+    if case.file.output.contacts {
+        dir.write(
+            "contacts.csv",
+            format!("{}\n{contacts}", crate::output::CONTACT_COLUMNS),
+        )?;
+    }
     dir.write("final.vtp", vtk::particles_vtp(&ParticleFrame::from(&sys)))?;
     let wall_seconds = t0.elapsed().as_secs_f64();
     let summary = serde_json::json!({

@@ -253,6 +253,10 @@ pub struct OutputSection {
     /// written at this interval).
     #[serde(default = "stress_every")]
     pub stress_every: u64,
+    /// Write every contact (ids, contact point, force, overlap) as `contacts.csv` at each
+    /// trajectory row of an explicit scene (needs `particles.trajectory_interval`).
+    #[serde(default)]
+    pub contacts: bool,
 }
 
 fn stress_every() -> u64 {
@@ -266,6 +270,7 @@ impl Default for OutputSection {
             profile_height: 2.0,
             profile_bin: 1.0,
             snapshots: snapshot_fractions(),
+            contacts: false,
             stress_every: stress_every(),
         }
     }
@@ -861,6 +866,14 @@ fn validate_particles_scene(file: &CaseFile, f: &str, src: &Source) -> Result<()
         positive(f, "particles.trajectory_interval", t, "sqrt(d/g)")?;
     }
     check_particle_file(f, &src.dir.join(&e.file))?;
+    if file.output.contacts && e.trajectory_interval.is_none() {
+        return Err(invalid(
+            f,
+            "output.contacts",
+            "the contact dump is written at the trajectory interval, and none is set",
+            "add `trajectory_interval = 0.1` under [particles] (sqrt(d/g))",
+        ));
+    }
     for ax in 0..3 {
         if e.domain_hi[ax] <= e.domain_lo[ax] {
             return Err(invalid(

@@ -156,3 +156,34 @@ fn tempfile_in(dir: &Path, path: &Path) -> std::io::Result<(PathBuf, std::fs::Fi
     let p = dir.join(name);
     Ok((p.clone(), std::fs::File::create(p)?))
 }
+
+/// The header of a contact dump (`contacts.csv`, `snapshots/contacts_*.csv`).
+pub const CONTACT_COLUMNS: &str = "time,id_i,id_j,xc,yc,zc,fx,fy,fz,overlap";
+
+/// Rows of a contact dump for one frame: particle ids (id_j = -1 for a wall), the contact
+/// point (d), the force on particle i (m g) and the normal overlap δ (d: a_i + a_j − r_ij
+/// for a pair, a_i − distance for a wall). Appended to `out`.
+pub fn contact_rows(frame: &crate::analysis::ParticleFrame, out: &mut String) {
+    use std::fmt::Write as _;
+    let Some(contacts) = &frame.contacts else {
+        return;
+    };
+    for c in contacts {
+        let i = c.i as usize;
+        let xc = frame.pos[i] + c.branch_i;
+        let (id_j, overlap) = match c.j {
+            Some(j) => {
+                let j = j as usize;
+                let r = (c.branch_i - c.branch_j).norm();
+                (frame.id[j] as i64, frame.radius[i] + frame.radius[j] - r)
+            }
+            None => (-1, frame.radius[i] - c.branch_i.norm()),
+        };
+        let f = c.force_on_i;
+        let _ = writeln!(
+            out,
+            "{},{},{id_j},{},{},{},{},{},{},{overlap}",
+            frame.time, frame.id[i], xc.x, xc.y, xc.z, f.x, f.y, f.z
+        );
+    }
+}
