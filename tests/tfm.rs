@@ -494,6 +494,7 @@ fn reduced_tfm_silo_writes_every_output_and_a_failed_fit_writes_none() {
         "midplane_stress.csv",
         "midplane.vti",
         "fields.h5",
+        "fields3d.vtr",
         "case.toml",
     ] {
         assert!(dir.join(f).is_file(), "missing {f}");

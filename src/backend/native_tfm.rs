@@ -232,6 +232,35 @@ fn run_with_model<F: FrictionalModel>(
             end_reason: end_reason.into(),
             warnings,
             details,
+            fields3d: Some(final_fields3d(&s, d, v_unit, t_unit)),
         },
     )
+}
+
+/// The solver's final state on its grid for `fields3d.vtr`: ν, the cell-centre solids
+/// velocity (sqrt(g d)), Θ (m²/s²) and the solids pressure (Pa).
+fn final_fields3d<F: FrictionalModel>(
+    s: &Solver<F>,
+    d: f64,
+    v_unit: f64,
+    t_unit: f64,
+) -> crate::result::continuum::Fields3d {
+    let g = &s.grid;
+    let edges = [0, 1, 2].map(|a| (0..=g.n[a]).map(|k| g.face_pos(a, k) / d).collect());
+    let vel: Vec<f64> = s
+        .fields
+        .velocity
+        .iter()
+        .flat_map(|v| v.map(|x| x / v_unit))
+        .collect();
+    crate::result::continuum::Fields3d {
+        edges,
+        time: s.state.time / t_unit,
+        arrays: vec![
+            ("solid_fraction".into(), 1, s.state.nu.clone()),
+            ("velocity".into(), 3, vel),
+            ("theta_m2_s2".into(), 1, s.state.theta.clone()),
+            ("pressure_pa".into(), 1, s.fields.pressure.clone()),
+        ],
+    }
 }

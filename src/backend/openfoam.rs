@@ -1326,6 +1326,7 @@ fn collect_result(
             end_reason: end_reason.into(),
             warnings,
             details,
+            fields3d: None,
         },
     )
 }

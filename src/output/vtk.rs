@@ -190,6 +190,31 @@ pub fn slab_field_vti_with(field: &SlabField, extra: &[(&str, &[f64])]) -> Vec<u
     v.finish("</ImageData>\n")
 }
 
+/// A 3D cell field on a rectilinear grid (`.vtr`): `edges` are the cell faces along x, y,
+/// z; each array is (name, components, values with x fastest, then y, then z).
+pub fn rectilinear_vtr(
+    edges: &[Vec<f64>; 3],
+    time: f64,
+    arrays: &[(String, usize, Vec<f64>)],
+) -> Vec<u8> {
+    let n = edges.each_ref().map(|e| e.len().saturating_sub(1));
+    let extent = format!("0 {} 0 {} 0 {}", n[0], n[1], n[2]);
+    let mut v = VtkXml::new("RectilinearGrid");
+    v.line(&format!(r#"<RectilinearGrid WholeExtent="{extent}">"#));
+    v.time(time);
+    v.line(&format!(r#"<Piece Extent="{extent}">"#));
+    v.line("<CellData>");
+    for (name, comps, data) in arrays {
+        v.f64s(name, *comps, data.iter().copied());
+    }
+    v.line("</CellData>\n<Coordinates>");
+    for (axis, e) in ["x", "y", "z"].iter().zip(edges) {
+        v.f64s(axis, 1, e.iter().copied());
+    }
+    v.line("</Coordinates>\n</Piece>");
+    v.finish("</RectilinearGrid>\n")
+}
+
 /// A ParaView collection of (time, file) pairs.
 pub fn pvd(entries: &[(f64, String)]) -> String {
     let mut s = String::from(

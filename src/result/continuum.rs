@@ -113,6 +113,17 @@ pub struct ContinuumRun {
     pub warnings: Vec<String>,
     /// Backend-specific summary entries (caps, step statistics, mapping, logs).
     pub details: serde_json::Map<String, serde_json::Value>,
+    /// The whole 3D field at the end of the run, written as `fields3d.vtr` (native TFM;
+    /// OpenFOAM's own case directory holds its fields: open `case.foam`).
+    pub fields3d: Option<Fields3d>,
+}
+
+/// A 3D cell field on a rectilinear grid: cell edges along x, y, z (d), the time
+/// (sqrt(d/g)) and named cell arrays (name, components, values x-fastest).
+pub struct Fields3d {
+    pub edges: [Vec<f64>; 3],
+    pub time: f64,
+    pub arrays: Vec<(String, usize, Vec<f64>)>,
 }
 
 /// The entries of a `json!({...})` object, for `ContinuumRun::details`.
@@ -173,6 +184,12 @@ pub fn write_continuum_result(
         },
     )?;
     write_rate_series(&dir, &curve, m_p, t_unit)?;
+    if let Some(f) = &run.fields3d {
+        dir.write(
+            "fields3d.vtr",
+            crate::output::vtk::rectilinear_vtr(&f.edges, f.time, &f.arrays),
+        )?;
+    }
     write_bin_columns_csv(&dir.path("midplane_stress.csv"), &avg.midplane.grid, &extra)?;
     // The published rate is shown only beside the backend that runs the paper's model.
     let paper = (run.backend == "native-tfm")

@@ -185,6 +185,15 @@ for snap in s.get("snapshots", []):
 if os.path.exists(os.path.join(d, "walls.vtp")):
     p = vtk.vtkXMLPolyDataReader(); p.SetFileName(os.path.join(d, "walls.vtp")); p.Update()
     assert p.GetOutput().GetNumberOfPolys() > 4
+if os.path.exists(os.path.join(d, "fields3d.vtr")):
+    r = vtk.vtkXMLRectilinearGridReader(); r.SetFileName(os.path.join(d, "fields3d.vtr")); r.Update()
+    g = r.GetOutput(); dims = g.GetDimensions()
+    assert g.GetNumberOfCells() == (dims[0] - 1) * (dims[1] - 1) * (dims[2] - 1) > 0, dims
+    nu3 = vtk_to_numpy(g.GetCellData().GetArray("solid_fraction"))
+    assert len(nu3) == g.GetNumberOfCells() and 0.0 <= nu3.min() and nu3.max() < 0.7, (nu3.min(), nu3.max())
+    assert g.GetCellData().GetArray("velocity").GetNumberOfComponents() == 3
+    assert g.GetFieldData().GetArray("TIME").GetValue(0) > 0
+    print("vtk read fields3d.vtr with", g.GetNumberOfCells(), "cells")
 print("vtk read midplane.vti and", n, "snapshots")
 "#;
     let Some(python) = python_with("vtk") else {
