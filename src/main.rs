@@ -420,6 +420,20 @@ fn check(target: &str) -> Result<()> {
                     c.dt,
                     &c.hash[..12]
                 );
+                if let Some(si) = c.si {
+                    println!(
+                        "    units = \"si\": d = {} m, m = {:.6e} kg, g = {} m/s², sqrt(d/g) = {:.6e} s; t_c = {:.6e} s, dt = {:.6e} s; the case in reduced units:",
+                        si.length_m,
+                        si.mass_kg,
+                        si.acceleration_m_s2,
+                        si.time_s(),
+                        c.contact.collision_time * si.time_s(),
+                        c.dt * si.time_s()
+                    );
+                    for line in toml::to_string(&c.file).unwrap_or_default().lines() {
+                        println!("      {line}");
+                    }
+                }
             }
         }
     }

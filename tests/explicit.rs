@@ -222,3 +222,97 @@ fn the_contact_dump_gives_ids_points_forces_and_overlaps() {
         "{e}"
     );
 }
+
+/// `units = "si"`: the periodic collision given in SI (1 mm glass-like spheres, kn in N/m,
+/// times in s, the particle file in m, m/s, kg/m³) is the reduced case after conversion:
+/// the same trajectory to round-off.
+#[test]
+fn an_si_case_runs_as_its_reduced_equivalent() {
+    let (d, rho, g): (f64, f64, f64) = (1.0e-3, 2500.0, 9.81);
+    let m = rho * std::f64::consts::PI / 6.0 * d * d * d;
+    let (t, v, k) = ((d / g).sqrt(), (g * d).sqrt(), m * g / d);
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("si.csv"),
+        format!(
+            "x,y,z,vx,vy,vz,wx,wy,wz,diameter,density\n{},{},{},{},0,0,0,0,0,{d},{rho}\n{},{},{},{},0,0,0,0,0,{d},{rho}\n",
+            0.6 * d, 2.0 * d, 2.0 * d, -v, 3.4 * d, 2.0 * d, 2.0 * d, v
+        ),
+    )
+    .unwrap();
+    let si_case = format!(
+        r#"scene = "particles"
+units = "si"
+[particle]
+diameter = {d}
+density = {rho}
+[contact]
+model = "linear"
+kn = {}
+restitution = 0.9
+friction = 0.0
+[wall]
+friction = 0.0
+[time]
+dt_over_tc = 0.002
+[particles]
+file = "si.csv"
+duration = {}
+gravity = [0.0, 0.0, 0.0]
+trajectory_interval = {}
+domain_lo = [0.0, 0.0, 0.0]
+domain_hi = [{}, {}, {}]
+periodic = [true, true, true]
+"#,
+        2.0e5 * k,
+        1.0 * t,
+        0.1 * t,
+        4.0 * d,
+        4.0 * d,
+        4.0 * d
+    );
+    std::fs::write(dir.path().join("si.toml"), si_case).unwrap();
+    let si = load_case(dir.path().join("si.toml").to_str().unwrap()).unwrap();
+    let reduced = load_case("tests/data/periodic-collision.toml").unwrap();
+    assert!(
+        (si.dt / reduced.dt - 1.0).abs() < 1e-12,
+        "{} {}",
+        si.dt,
+        reduced.dt
+    );
+    let o = common::test_options(&dir.path().join("out"), 1);
+    let a = std::fs::read_to_string(run_case(&si, &o).unwrap().join("trajectory.csv")).unwrap();
+    let b =
+        std::fs::read_to_string(run_case(&reduced, &o).unwrap().join("trajectory.csv")).unwrap();
+    let rows = |s: &str| -> Vec<Vec<f64>> {
+        s.lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect()
+    };
+    let (ra, rb) = (rows(&a), rows(&b));
+    assert_eq!(ra.len(), rb.len());
+    let worst = ra
+        .iter()
+        .zip(&rb)
+        .flat_map(|(x, y)| {
+            x.iter()
+                .zip(y)
+                .map(|(p, q)| (p - q).abs() / q.abs().max(1.0))
+        })
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-9, "largest difference {worst}");
+    // SI input elsewhere is refused with the key
+    std::fs::write(
+        dir.path().join("silo.toml"),
+        "base = \"silo-quick\"\nunits = \"si\"\n",
+    )
+    .unwrap();
+    let e = load_case(dir.path().join("silo.toml").to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("key `units`") && e.contains("explicit scenes"),
+        "{e}"
+    );
+}

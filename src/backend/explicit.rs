@@ -61,7 +61,7 @@ pub fn build_system<M: ContactModel>(case: &Case, pair: M, wall: M) -> Result<Sy
     } else {
         case.dir.join(&e.file)
     };
-    let particles = read_particles_csv(&path)
+    let particles = crate::case::particles_file::read_particles_csv_in(&path, case.si)
         .with_context(|| format!("{}: key `particles.file`", case.source))?;
     let walls: Vec<Wall> = e
         .planes
@@ -206,6 +206,8 @@ pub fn run_particles<M: ContactModel>(
         "wall_seconds": wall_seconds,
         "particle_steps_per_second": particle_steps as f64 / wall_seconds.max(1e-9),
         "kinetic_energy": sys.kinetic_energy(),
+        "units": "reduced: length d, mass m (a particle of diameter d), time sqrt(d/g)",
+        "si_input": case.si,
         "warnings": case.warnings,
     });
     dir.write("summary.json", serde_json::to_string_pretty(&summary)?)?;

@@ -393,6 +393,9 @@ pub struct Case {
     pub warnings: Vec<String>,
     /// Directory that relative paths in the case refer to.
     pub dir: PathBuf,
+    /// `units = "si"`: the SI values of the reduced units the case was converted into
+    /// (its particle file is read with them too).
+    pub si: Option<super::si::SiScale>,
 }
 
 impl Case {
@@ -426,7 +429,9 @@ pub fn load_case(name: &str) -> Result<Case, CaseError> {
             "use `silo-verify run` (which dispatches on the scene) or name a DEM case",
         ));
     }
-    let file: CaseFile = toml::Value::Table(merged.table)
+    let mut table = merged.table;
+    let si = super::si::convert(&merged.label, &mut table)?;
+    let file: CaseFile = toml::Value::Table(table)
         .try_into()
         .map_err(|e: toml::de::Error| super::schema_error(&merged.label, e))?;
     let src = Source {
@@ -435,7 +440,7 @@ pub fn load_case(name: &str) -> Result<Case, CaseError> {
         text: String::new(),
         stem: merged.stem,
     };
-    validate(file, &src, merged.hash)
+    validate(file, &src, merged.hash, si)
 }
 impl CaseFile {
     pub fn particle(&self) -> ParticleSection {
@@ -610,7 +615,12 @@ fn resolve_contact(f: &CaseFile, file: &str, v_char: f64) -> Result<ResolvedCont
 /// The impact speed of the Hertzian collision time, sqrt(g d): `contact.characteristic_
 /// velocity`, or for an explicit scene the fastest approach its particle file holds (noted
 /// in the warnings), or 1.
-fn characteristic_velocity(file: &CaseFile, src: &Source, warnings: &mut Vec<String>) -> f64 {
+fn characteristic_velocity(
+    file: &CaseFile,
+    src: &Source,
+    si: Option<super::si::SiScale>,
+    warnings: &mut Vec<String>,
+) -> f64 {
     if let Some(v) = file.contact.characteristic_velocity {
         return v;
     }
@@ -621,7 +631,7 @@ fn characteristic_velocity(file: &CaseFile, src: &Source, warnings: &mut Vec<Str
     else {
         return 1.0;
     };
-    let Ok(p) = super::particles_file::read_particles_csv(&src.dir.join(&e.file)) else {
+    let Ok(p) = super::particles_file::read_particles_csv_in(&src.dir.join(&e.file), si) else {
         return 1.0; // the file's own error comes from validate_particles_scene
     };
     let vmax = p.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
@@ -656,7 +666,12 @@ fn wall_material(f: &CaseFile, file: &str, y: f64, nu: f64) -> Result<(f64, f64)
     Ok((y_w, nu_w))
 }
 
-fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseError> {
+fn validate(
+    file: CaseFile,
+    src: &Source,
+    hash: String,
+    si: Option<super::si::SiScale>,
+) -> Result<Case, CaseError> {
     let f = &src.label;
     let p = file.particle();
     positive(f, "particle.diameter", p.diameter, "mean diameter, d")?;
@@ -671,7 +686,7 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
     )?;
     let name = result_name(f, file.name.as_deref(), &src.stem)?;
     let mut warnings = Vec::new();
-    let v_char = characteristic_velocity(&file, src, &mut warnings);
+    let v_char = characteristic_velocity(&file, src, si, &mut warnings);
     let contact = resolve_contact(&file, f, v_char)?;
     let dt = resolve_time_step(&file, f, contact.collision_time, &mut warnings)?;
     validate_reporting(&file, f)?;
@@ -704,6 +719,7 @@ fn validate(file: CaseFile, src: &Source, hash: String) -> Result<Case, CaseErro
         warnings,
         dir: src.dir.clone(),
         file,
+        si,
     })
 }
 

@@ -16,6 +16,7 @@ pub mod builtin;
 pub mod dem;
 pub mod particles_file;
 pub mod shear;
+pub mod si;
 pub mod tfm;
 
 pub use builtin::{BUILTIN_CASES, BUILTIN_SUITES, builtin_names};

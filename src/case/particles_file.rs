@@ -11,8 +11,14 @@ pub const PARTICLE_COLUMNS: [&str; 11] = [
     "x", "y", "z", "vx", "vy", "vz", "wx", "wy", "wz", "diameter", "density",
 ];
 
-/// Reads a particle CSV; errors name the file, the row and the column.
+/// Reads a particle CSV in reduced units; errors name the file, the row and the column.
 pub fn read_particles_csv(path: &Path) -> Result<Particles> {
+    read_particles_csv_in(path, None)
+}
+
+/// As [`read_particles_csv`], from SI columns (m, m/s, rad/s, m, kg/m³) when `si` is
+/// given, converted into the case's reduced units.
+pub fn read_particles_csv_in(path: &Path, si: Option<super::si::SiScale>) -> Result<Particles> {
     let mut rdr = csv::Reader::from_path(path)
         .with_context(|| format!("{}: cannot open particle file", path.display()))?;
     let headers = rdr
@@ -61,6 +67,19 @@ pub fn read_particles_csv(path: &Path) -> Result<Particles> {
                 path.display(),
                 row + 2
             );
+        }
+        if let Some(u) = si {
+            for x in &mut v[0..3] {
+                *x /= u.length_m;
+            }
+            for x in &mut v[3..6] {
+                *x /= u.velocity_m_s();
+            }
+            for x in &mut v[6..9] {
+                *x *= u.time_s();
+            }
+            v[9] /= u.length_m;
+            v[10] /= u.density_kg_m3();
         }
         let mass = v[10] * std::f64::consts::PI / 6.0 * v[9].powi(3);
         p.push(
