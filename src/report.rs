@@ -441,6 +441,7 @@ pub fn write_comparison(
     if let Some((e, sb)) = stress_errors(a, b) {
         write_stress_error(dir, &stem, c, &e, sb)?;
     }
+    write_speed_maps(dir, &stem, c, a, b)?;
     let mut page = Page::new(
         &format!("{}: {} vs {}", c.case, c.a, c.b),
         "Both results went through the same analysis code (silo-verify's observables).",
@@ -567,6 +568,71 @@ fn comparison_table(c: &Comparison, a: &BackendResult, b: &BackendResult) -> Tab
         }
     }
     t
+}
+
+/// The midplane speed of both results side by side on one colour scale, and their
+/// difference a − b on a symmetric scale (`<stem>-speed-{a,b,difference}.svg`), where both
+/// have the same midplane grid.
+fn write_speed_maps(
+    dir: &Path,
+    stem: &str,
+    c: &Comparison,
+    a: &BackendResult,
+    b: &BackendResult,
+) -> Result<()> {
+    let grid = |r: &BackendResult| {
+        read_csv_columns(&r.dir.join("midplane_velocity.csv"), &["x_d", "z_d"]).ok()
+    };
+    let (Some(ga), Some(gb)) = (grid(a), grid(b)) else {
+        return Ok(());
+    };
+    if ga != gb || a.midplane_speed.len() != ga[0].len() || b.midplane_speed.len() != ga[0].len() {
+        return Ok(());
+    }
+    let top = a
+        .midplane_speed
+        .iter()
+        .chain(&b.midplane_speed)
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
+    for (tag, name, r) in [("a", &c.a, a), ("b", &c.b, b)] {
+        if let Some(svg) = svg::heat_map_of_bins_on(
+            &format!("{}: midplane |v|, {name}", c.case),
+            "|v| / sqrt(g d)",
+            &ga[0],
+            &ga[1],
+            &r.midplane_speed,
+            Some((0.0, top.max(1e-12))),
+        ) {
+            write_atomic(&dir.join(format!("{stem}-speed-{tag}.svg")), svg.as_bytes())?;
+        }
+    }
+    let diff: Vec<f64> = a
+        .midplane_speed
+        .iter()
+        .zip(&b.midplane_speed)
+        .map(|(x, y)| x - y)
+        .collect();
+    let span = diff
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+        .max(1e-12);
+    if let Some(svg) = svg::heat_map_of_bins_on(
+        &format!("{}: midplane |v|, {} − {}", c.case, c.a, c.b),
+        "difference / sqrt(g d)",
+        &ga[0],
+        &ga[1],
+        &diff,
+        Some((-span, span)),
+    ) {
+        write_atomic(
+            &dir.join(format!("{stem}-speed-difference.svg")),
+            svg.as_bytes(),
+        )?;
+    }
+    Ok(())
 }
 
 /// The eq 28 error map as CSV and SVG heat map (`<stem>-stress-error.*`).
@@ -1056,6 +1122,15 @@ fn case_parameters(name: &str) -> Vec<(String, f64)> {
             }
             toml::Value::Float(f) => out.push((key, *f)),
             toml::Value::Integer(i) => out.push((key, *i as f64)),
+            // a numeric array (silo.width = [W, W]): its first entry stands for it
+            toml::Value::Array(a) => {
+                if let Some(x) = a
+                    .first()
+                    .and_then(|x| x.as_float().or(x.as_integer().map(|i| i as f64)))
+                {
+                    out.push((format!("{key}[0]"), x));
+                }
+            }
             _ => {}
         }
     }
@@ -1070,18 +1145,30 @@ fn case_parameters(name: &str) -> Vec<(String, f64)> {
 /// gate are not parameters.
 fn varied_parameter(cases: &[Vec<(String, f64)>]) -> Option<(String, Vec<f64>)> {
     let first = cases.first()?;
-    first
+    let values_of = |key: &str| -> Option<Vec<f64>> {
+        let xs: Option<Vec<f64>> = cases
+            .iter()
+            .map(|c| c.iter().find(|(k, _)| k == key).map(|(_, v)| *v))
+            .collect();
+        xs.filter(|xs| xs.windows(2).any(|w| w[0] != w[1]))
+    };
+    // the parameters of the paper's trend figures first (a box varies width, height and
+    // particle count together: the width is its name), then any other
+    const PREFERRED: [&str; 5] = [
+        "silo.width[0]",
+        "silo.orifice_size",
+        "contact.friction",
+        "wall.friction",
+        "contact.restitution",
+    ];
+    PREFERRED
         .iter()
-        .filter(|(k, _)| !k.starts_with("paper.") && !k.starts_with("gate."))
-        .find_map(|(key, _)| {
-            let xs: Option<Vec<f64>> = cases
+        .find_map(|k| values_of(k).map(|xs| (k.to_string(), xs)))
+        .or_else(|| {
+            first
                 .iter()
-                .map(|c| c.iter().find(|(k, _)| k == key).map(|(_, v)| *v))
-                .collect();
-            let xs = xs?;
-            xs.windows(2)
-                .any(|w| w[0] != w[1])
-                .then(|| (key.clone(), xs))
+                .filter(|(k, _)| !k.starts_with("paper.") && !k.starts_with("gate."))
+                .find_map(|(key, _)| values_of(key).map(|xs| (key.clone(), xs)))
         })
 }
 
@@ -1129,6 +1216,36 @@ mod pool_tests {
             discharge: (vec![], vec![]),
             stress: None,
         }
+    }
+
+    #[test]
+    fn a_suite_trend_is_plotted_against_the_parameter_its_cases_vary() {
+        let params = |names: &[&str]| -> Vec<Vec<(String, f64)>> {
+            names.iter().map(|n| case_parameters(n)).collect()
+        };
+        let domain = params(&[
+            "silo-domain-12",
+            "silo-domain-15",
+            "silo-domain-16",
+            "silo-domain-18",
+        ]);
+        assert_eq!(
+            varied_parameter(&domain),
+            Some(("silo.width[0]".into(), vec![12.0, 15.0, 16.0, 18.0]))
+        );
+        let friction = params(&[
+            "silo-reduced-mu-0.10",
+            "silo-reduced-mu-0.25",
+            "silo-reduced-mu-0.50",
+        ]);
+        assert_eq!(
+            varied_parameter(&friction),
+            Some(("contact.friction".into(), vec![0.1, 0.25, 0.5]))
+        );
+        assert_eq!(
+            varied_parameter(&params(&["silo-quick", "silo-quick"])),
+            None
+        );
     }
 
     #[test]

@@ -144,7 +144,14 @@ fn run_comparison_suite_and_index_pages_load_in_a_browser() {
     // the backends default from the case's scene: native-tfm against openfoam
     cli(&["compare", "tfm-silo-quick", "--out", runs_s]);
     let cmp = runs.join("tfm-silo-quick/comparison-native-tfm-vs-openfoam.html");
-    check_in_browser(&cmp, "native-tfm vs openfoam", 3, "comparison");
+    check_in_browser(&cmp, "native-tfm vs openfoam", 6, "comparison");
+    // side-by-side speed maps on one scale, and their difference
+    for tag in ["a", "b", "difference"] {
+        let f = runs.join(format!(
+            "tfm-silo-quick/comparison-native-tfm-vs-openfoam-speed-{tag}.svg"
+        ));
+        assert!(f.is_file(), "missing {}", f.display());
+    }
     // a suite page, regenerated from a stored campaign's suite JSON without running
     let campaign = runs.join("campaign");
     std::fs::create_dir_all(&campaign).unwrap();

@@ -21,6 +21,10 @@ fn silo_quick_runs_and_writes_every_output() {
         "midplane_speed.svg",
         "snapshots/particles_0500.vtp",
         "walls.vtp",
+        "figure3_0025.svg",
+        "figure3_0500.svg",
+        "figure3_0750.svg",
+        "report.html",
     ] {
         assert!(dir.join(f).is_file(), "missing {f}");
     }

@@ -631,7 +631,12 @@ fn characteristic_velocity(
     else {
         return 1.0;
     };
-    let Ok(p) = super::particles_file::read_particles_csv_in(&src.dir.join(&e.file), si) else {
+    let path = src.dir.join(&e.file);
+    // only a regular file of bounded size is read (not /dev/zero): its error comes later
+    if check_particle_file(&src.label, &path).is_err() {
+        return 1.0;
+    }
+    let Ok(p) = super::particles_file::read_particles_csv_in(&path, si) else {
         return 1.0; // the file's own error comes from validate_particles_scene
     };
     let vmax = p.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);

@@ -241,6 +241,19 @@ pub fn heat_map_of_bins(
     z: &[f64],
     values: &[f64],
 ) -> Option<String> {
+    heat_map_of_bins_on(title, label, x, z, values, None)
+}
+
+/// As [`heat_map_of_bins`] on a given colour range (maps to be read side by side share
+/// one scale); None: the values' own range.
+pub fn heat_map_of_bins_on(
+    title: &str,
+    label: &str,
+    x: &[f64],
+    z: &[f64],
+    values: &[f64],
+    colour_range: Option<(f64, f64)>,
+) -> Option<String> {
     let distinct = |v: &[f64]| {
         let mut v = v.to_vec();
         v.sort_by(f64::total_cmp);
@@ -252,15 +265,25 @@ pub fn heat_map_of_bins(
         return None;
     }
     let (hx, hz) = (0.5 * (xs[1] - xs[0]), 0.5 * (zs[1] - zs[0]));
-    Some(heat_map(
+    // each value to its bin of the regular grid (the centres may come in any order)
+    let bin = |v: f64, axis: &[f64], h: f64| ((v - axis[0]) / (2.0 * h)).round() as usize;
+    let mut grid = vec![f64::NAN; xs.len() * zs.len()];
+    for ((&xi, &zi), &v) in x.iter().zip(z).zip(values) {
+        let (i, k) = (bin(xi, &xs, hx), bin(zi, &zs, hz));
+        if i < xs.len() && k < zs.len() {
+            grid[k * xs.len() + i] = v;
+        }
+    }
+    Some(heat_map_on(
         title,
         label,
         xs.len(),
         zs.len(),
         (xs[0] - hx, xs[xs.len() - 1] + hx),
         (zs[0] - hz, zs[zs.len() - 1] + hz),
-        values,
+        &grid,
         None,
+        colour_range,
     ))
 }
 
@@ -278,7 +301,23 @@ pub fn heat_map(
     values: &[f64],
     orifice: Option<(f64, f64)>,
 ) -> String {
-    let vr = range(values.iter().copied());
+    heat_map_on(title, label, nx, nz, x, z, values, orifice, None)
+}
+
+/// As [`heat_map`] on a given colour range; None: the values' own range.
+#[allow(clippy::too_many_arguments)]
+pub fn heat_map_on(
+    title: &str,
+    label: &str,
+    nx: usize,
+    nz: usize,
+    x: (f64, f64),
+    z: (f64, f64),
+    values: &[f64],
+    orifice: Option<(f64, f64)>,
+    colour_range: Option<(f64, f64)>,
+) -> String {
+    let vr = colour_range.unwrap_or_else(|| range(values.iter().copied()));
     let mut s = header(title);
     // keep the aspect ratio of the domain
     let (pw0, ph0) = (W - ML - MR - 80.0, H - MT - MB);
@@ -330,7 +369,7 @@ pub fn heat_map(
         s,
         r#"<text x="{}" y="{}" text-anchor="middle">x / d</text><text x="20" y="{}" transform="rotate(-90 20 {})" text-anchor="middle">z / d</text>"#,
         ML + pw / 2.0,
-        MT + ph + 34.0,
+        MT + ph + 46.0,
         MT + ph / 2.0,
         MT + ph / 2.0
     );
@@ -385,7 +424,7 @@ pub fn heat_map(
             ML + (o0 - x.0) * scale,
             ML + (o1 - x.0) * scale,
             ML + (0.5 * (o0 + o1) - x.0) * scale,
-            y + 28.0
+            y + 30.0
         );
     }
     s.push_str("</svg>\n");

@@ -308,6 +308,14 @@ pub fn write_silo_result(
         discharge_time,
         &case.file.output.snapshots,
     )?;
+    write_figure3(
+        &dir,
+        case,
+        spec,
+        &midplane.grid,
+        &run.observables.snapshots,
+        &snapshots,
+    )?;
     let orifice = spec.orifice();
     dir.write(
         "walls.vtp",
@@ -493,6 +501,49 @@ fn particle_summary(
         ),
         extra: run.extra,
     }
+}
+
+/// Figure 3: the midplane speed of each snapshot (one frame, the 2 d slab binned on the
+/// midplane grid, bins with ν < 0.05 masked), one heat map per snapshot time,
+/// `figure3_<frac>.svg` (each on its own colour scale, as the paper's panels).
+fn write_figure3(
+    dir: &AtomicDir,
+    case: &Case,
+    spec: &SiloSpec,
+    grid: &SlabGrid,
+    frames: &[ParticleFrame],
+    snapshots: &[SnapshotInfo],
+) -> Result<()> {
+    for s in snapshots {
+        let Some(f) = frames.iter().find(|f| f.time == s.time) else {
+            continue;
+        };
+        let mut sums = SlabSums::new(*grid);
+        sums.accumulate(f);
+        let field = sums.field();
+        let g = &field.grid;
+        let svg = svg::heat_map(
+            &format!(
+                "{}: midplane |v| at t = {:.3} T_d (paper Fig. 3)",
+                case.name, s.fraction_of_discharge_time
+            ),
+            "|v| / sqrt(g d)",
+            g.nx,
+            g.nz,
+            (g.x0, g.x0 + g.nx as f64 * g.dx),
+            (g.z0, g.z0 + g.nz as f64 * g.dz),
+            &masked_speed(&field),
+            Some(orifice_x_range(spec)),
+        );
+        dir.write(
+            &format!(
+                "figure3_{:04}.svg",
+                (s.fraction_of_discharge_time * 1000.0).round() as u32
+            ),
+            svg,
+        )?;
+    }
+    Ok(())
 }
 
 fn write_snapshots(
