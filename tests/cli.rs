@@ -69,3 +69,25 @@ fn a_gate_runs_from_any_directory_and_a_misspelt_backend_gets_a_suggestion() {
     assert_eq!(o.status.code(), Some(2));
     assert!(err.contains("did you mean `liggghts`?"), "{err}");
 }
+
+#[test]
+fn a_suite_file_anywhere_is_recognised_by_its_contents() {
+    let dir = tempfile::tempdir().unwrap();
+    let suite = dir.path().join("my-study.toml");
+    std::fs::write(
+        &suite,
+        "description = \"two cases\"\ncases = [\"tfm-silo-quick\", \"silo-quick\"]\n",
+    )
+    .unwrap();
+    let o = Command::new(BIN)
+        .args(["check"])
+        .arg(&suite)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        out.contains("tfm-silo-quick") && out.contains("silo-quick"),
+        "{out}"
+    );
+}

@@ -559,8 +559,19 @@ pub struct SuiteFile {
 pub fn load_suite(name: &str) -> Result<Option<(String, SuiteFile)>, CaseError> {
     let bare = name.trim_end_matches(".toml");
     let path = Path::new(name);
-    let (label, text) = if path.is_file() && name.contains("suites") {
-        (name.to_string(), read_case_text(path)?)
+    // a file is a suite by its contents (a `cases` list, no `scene` or `base`), wherever
+    // it lies; a file that does not parse is left to the case loader's error
+    let file_suite = if path.is_file() {
+        let text = read_case_text(path)?;
+        let is_suite = text.parse::<toml::Table>().is_ok_and(|t| {
+            t.contains_key("cases") && !t.contains_key("scene") && !t.contains_key("base")
+        });
+        is_suite.then_some(text)
+    } else {
+        None
+    };
+    let (label, text) = if let Some(text) = file_suite {
+        (name.to_string(), text)
     } else if let Some(t) = builtin(bare, BUILTIN_SUITES) {
         let local = Path::new("cases/suites").join(format!("{bare}.toml"));
         match std::fs::read_to_string(&local) {

@@ -274,49 +274,48 @@ pub fn heat_map_of_bins_on(
             grid[k * xs.len() + i] = v;
         }
     }
-    Some(heat_map_on(
+    Some(heat_map(&HeatMap {
         title,
         label,
-        xs.len(),
-        zs.len(),
-        (xs[0] - hx, xs[xs.len() - 1] + hx),
-        (zs[0] - hz, zs[zs.len() - 1] + hz),
-        &grid,
-        None,
+        nx: xs.len(),
+        nz: zs.len(),
+        x: (xs[0] - hx, xs[xs.len() - 1] + hx),
+        z: (zs[0] - hz, zs[zs.len() - 1] + hz),
+        values: &grid,
+        orifice: None,
         colour_range,
-    ))
+    }))
 }
 
-/// A heat map of `values` (row-major, `nz` rows of `nx`) over `[x0, x1] × [z0, z1]` in
-/// viridis with a labelled, ticked colour bar; NaN bins are grey ("no data"), and the
-/// orifice (its x range at z = 0), when given, is marked on the plate.
-#[allow(clippy::too_many_arguments)]
-pub fn heat_map(
-    title: &str,
-    label: &str,
-    nx: usize,
-    nz: usize,
-    x: (f64, f64),
-    z: (f64, f64),
-    values: &[f64],
-    orifice: Option<(f64, f64)>,
-) -> String {
-    heat_map_on(title, label, nx, nz, x, z, values, orifice, None)
+/// A heat map's data and decorations: `values` row-major, `nz` rows of `nx`, over
+/// `[x0, x1] × [z0, z1]`; the orifice's x range at z = 0 (marked on the plate) and the
+/// colour range (maps read side by side share one; None: the values' own).
+pub struct HeatMap<'a> {
+    pub title: &'a str,
+    pub label: &'a str,
+    pub nx: usize,
+    pub nz: usize,
+    pub x: (f64, f64),
+    pub z: (f64, f64),
+    pub values: &'a [f64],
+    pub orifice: Option<(f64, f64)>,
+    pub colour_range: Option<(f64, f64)>,
 }
 
-/// As [`heat_map`] on a given colour range; None: the values' own range.
-#[allow(clippy::too_many_arguments)]
-pub fn heat_map_on(
-    title: &str,
-    label: &str,
-    nx: usize,
-    nz: usize,
-    x: (f64, f64),
-    z: (f64, f64),
-    values: &[f64],
-    orifice: Option<(f64, f64)>,
-    colour_range: Option<(f64, f64)>,
-) -> String {
+/// A heat map in viridis with a labelled, ticked colour bar; NaN bins are grey ("no
+/// data").
+pub fn heat_map(h: &HeatMap) -> String {
+    let HeatMap {
+        title,
+        label,
+        nx,
+        nz,
+        x,
+        z,
+        values,
+        orifice,
+        colour_range,
+    } = *h;
     let vr = colour_range.unwrap_or_else(|| range(values.iter().copied()));
     let mut s = header(title);
     // keep the aspect ratio of the domain

@@ -521,20 +521,15 @@ fn write_figure3(
         let mut sums = SlabSums::new(*grid);
         sums.accumulate(f);
         let field = sums.field();
-        let g = &field.grid;
-        let svg = svg::heat_map(
+        let svg = svg::heat_map(&speed_map(
             &format!(
                 "{}: midplane |v| at t = {:.3} T_d (paper Fig. 3)",
                 case.name, s.fraction_of_discharge_time
             ),
-            "|v| / sqrt(g d)",
-            g.nx,
-            g.nz,
-            (g.x0, g.x0 + g.nx as f64 * g.dx),
-            (g.z0, g.z0 + g.nz as f64 * g.dz),
             &masked_speed(&field),
-            Some(orifice_x_range(spec)),
-        );
+            &field,
+            spec,
+        ));
         dir.write(
             &format!(
                 "figure3_{:04}.svg",
@@ -577,6 +572,27 @@ fn write_snapshots(
     }
     dir.write("snapshots.pvd", vtk::pvd(&pvd))?;
     Ok(out)
+}
+
+/// A midplane speed map (Figure 3) of `values` on `field`'s grid with the orifice marked.
+fn speed_map<'a>(
+    title: &'a str,
+    values: &'a [f64],
+    field: &SlabField,
+    spec: &SiloSpec,
+) -> svg::HeatMap<'a> {
+    let g = &field.grid;
+    svg::HeatMap {
+        title,
+        label: "|v| / sqrt(g d)",
+        nx: g.nx,
+        nz: g.nz,
+        x: (g.x0, g.x0 + g.nx as f64 * g.dx),
+        z: (g.z0, g.z0 + g.nz as f64 * g.dz),
+        values,
+        orifice: Some(orifice_x_range(spec)),
+        colour_range: None,
+    }
 }
 
 /// The orifice's extent along x on the midplane, d.
@@ -664,22 +680,17 @@ fn write_plots(
             &series,
         ),
     )?;
-    let g = &midplane.grid;
     dir.write(
         "midplane_speed.svg",
-        svg::heat_map(
+        svg::heat_map(&speed_map(
             &format!(
                 "{}: midplane |v| during steady discharge (paper Fig. 3)",
                 case.name
             ),
-            "|v| / sqrt(g d)",
-            g.nx,
-            g.nz,
-            (g.x0, g.x0 + g.nx as f64 * g.dx),
-            (g.z0, g.z0 + g.nz as f64 * g.dz),
             &masked_speed(midplane),
-            Some(orifice_x_range(&silo_specs(case).0)),
-        ),
+            midplane,
+            &silo_specs(case).0,
+        )),
     )?;
     let px = profile.grid.x_centres();
     let pv: Vec<f64> = profile.vel.iter().map(|v| v[2]).collect();
