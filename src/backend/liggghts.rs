@@ -156,6 +156,7 @@ fn deck_preamble(
         &case.hash[..case.hash.len().min(12)]
     );
     s.push_str("# reduced units: d = 1, m = 1, g = 1, written with `units si` (LIGGGHTS needs a unit system; the numbers are the reduced ones)\n");
+    s.push_str("\n# --- particles, box and units\n");
     s.push_str("atom_style granular\natom_modify map array\n");
     let b = periodic.map(|p| if p { "p" } else { "f" });
     let _ = writeln!(s, "boundary {} {} {}", b[0], b[1], b[2]);
@@ -168,6 +169,7 @@ fn deck_preamble(
         s,
         "read_data {data}\nneighbor {skin} bin\nneigh_modify delay 0"
     );
+    s.push_str("\n# --- contact law (type 1 particles, type 2 walls) and time step\n");
     let model = contact_lines(case, friction, &mut s)?;
     let _ = writeln!(
         s,
@@ -462,6 +464,7 @@ pub fn write_silo_deck(
         spec.skin,
         friction,
     )?;
+    s.push_str("\n# --- gravity and walls (the plate with the orifice open)\n");
     if set.stress_every > 0 {
         s.push_str("fix grav all gravity 1.0 vector 0 0 -1\n");
         mesh_walls_lines(dir, &mut s, spec, model, (-spec.removal_depth, top))?;
@@ -470,6 +473,7 @@ pub fn write_silo_deck(
         write_plate(dir, spec, "plate", true)?;
         plate_lines(&mut s, model, "plate");
     }
+    s.push_str("\n# --- integration, then the discharge: thermo, dumps and the run loop\n");
     s.push_str("fix integr all nve/sphere\n");
     discharge_lines(&mut s, case, spec, top, set);
     Deck::write(dir, &s)
