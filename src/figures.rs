@@ -8,6 +8,7 @@
 
 use crate::output::{svg, write_atomic};
 use crate::page::{Cell, Page, Table};
+use crate::report::read_csv_columns;
 use anyhow::{Context, Result, bail};
 use serde::Deserialize;
 use serde_json::Value;
@@ -85,9 +86,7 @@ fn default_tolerance() -> f64 {
 }
 
 fn read_summary(dir: &Path) -> Result<Value> {
-    let p = dir.join("summary.json");
-    let text = std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing {}", p.display()))
+    crate::page::summary_json(dir)
 }
 
 fn quantity(s: &Value, key: &str) -> Option<(f64, f64)> {
@@ -109,27 +108,6 @@ fn rate_in(dir: &Path, unit: &str) -> Result<(f64, f64)> {
     quantity(&s, key).with_context(|| format!("{}: no {key}", dir.display()))
 }
 
-fn csv_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>)> {
-    let mut r =
-        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
-    let header: Vec<String> = r.headers()?.iter().map(str::to_owned).collect();
-    let mut cols = vec![Vec::new(); header.len()];
-    for row in r.records() {
-        let row = row.with_context(|| format!("reading {}", path.display()))?;
-        for (c, v) in cols.iter_mut().zip(row.iter()) {
-            c.push(v.trim().parse::<f64>().unwrap_or(f64::NAN));
-        }
-    }
-    Ok((header, cols))
-}
-
-fn column<'a>(h: &[String], cols: &'a [Vec<f64>], name: &str, path: &Path) -> Result<&'a [f64]> {
-    h.iter()
-        .position(|c| c == name)
-        .map(|i| cols[i].as_slice())
-        .with_context(|| format!("{}: no column {name}", path.display()))
-}
-
 /// Rate in g/s against time in s of a stored result: the continuum backends' own
 /// `discharge_rate.csv`, or, for a particle backend, the discharged count of
 /// `discharge.csv` differenced over 40 equal windows, in g/s through the summary's
@@ -137,11 +115,9 @@ fn column<'a>(h: &[String], cols: &'a [Vec<f64>], name: &str, path: &Path) -> Re
 fn rate_series(dir: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
     let direct = dir.join("discharge_rate.csv");
     if direct.is_file() {
-        let (h, c) = csv_columns(&direct)?;
-        return Ok((
-            column(&h, &c, "time_s", &direct)?.to_vec(),
-            column(&h, &c, "rate_g_s", &direct)?.to_vec(),
-        ));
+        let mut c = read_csv_columns(&direct, &["time_s", "rate_g_s"])?;
+        let rate = c.pop().unwrap_or_default();
+        return Ok((c.pop().unwrap_or_default(), rate));
     }
     let s = read_summary(dir)?;
     let (r, _) = quantity(&s, "discharge_rate").context("no discharge_rate")?;
@@ -152,9 +128,8 @@ fn rate_series(dir: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
     let p = &case.file.physical;
     let t_unit = (p.diameter_mm * 1e-3 / p.g_m_s2).sqrt();
     let path = dir.join("discharge.csv");
-    let (h, c) = csv_columns(&path)?;
-    let t = column(&h, &c, "time_sqrt_d_g", &path)?;
-    let n = column(&h, &c, "discharged_particles", &path)?;
+    let c = read_csv_columns(&path, &["time_sqrt_d_g", "discharged_particles"])?;
+    let (t, n) = (&c[0], &c[1]);
     let t_end = t.iter().copied().fold(0.0, f64::max);
     let windows = 40;
     let dt = t_end / windows as f64;
@@ -176,9 +151,9 @@ fn rate_series(dir: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
 /// ṁ / (ρ_b A) from its rate, initial solid fraction and the case's orifice.
 fn outlet_profile(dir: &Path) -> Result<(Vec<f64>, Vec<f64>, f64)> {
     let path = dir.join("outlet_profile.csv");
-    let (h, c) = csv_columns(&path)?;
-    let x = column(&h, &c, "x_d", &path)?.to_vec();
-    let vz = column(&h, &c, "vz", &path)?.to_vec();
+    let mut c = read_csv_columns(&path, &["x_d", "vz"])?;
+    let vz = c.pop().unwrap_or_default();
+    let x = c.pop().unwrap_or_default();
     let s = read_summary(dir)?;
     let case_name = s.get("case").and_then(Value::as_str).unwrap_or("");
     let v_ref = match crate::case::load_any_case(case_name)

@@ -214,14 +214,6 @@ fn report_pages(dirs: &[PathBuf]) -> Result<()> {
         {
             println!("{}", p.display());
         }
-        // stored campaigns one level down (reference/<campaign>/suite-*.json)
-        for sub in std::fs::read_dir(dir)?.filter_map(|e| e.ok()) {
-            if sub.file_type().is_ok_and(|t| t.is_dir()) {
-                for p in silo_verify::report::rewrite_suite_pages(&sub.path())? {
-                    println!("{}", p.display());
-                }
-            }
-        }
         if let Some(p) = silo_verify::figures::write_paper_figures(dir)? {
             println!("{}", p.display());
         }

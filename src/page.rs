@@ -240,31 +240,27 @@ fn html_text(
     if value.is_safe() {
         return out.write_str(&text).map_err(io);
     }
-    out.write_str(&escape_html(&text)).map_err(io)
-}
-
-/// `&`, `<`, `>`, `"` and `'` as HTML entities: text safe in element content and in
-/// double- or single-quoted attributes.
-fn escape_html(t: &str) -> String {
-    let mut s = String::with_capacity(t.len());
-    for c in t.chars() {
-        match c {
-            '&' => s.push_str("&amp;"),
-            '<' => s.push_str("&lt;"),
-            '>' => s.push_str("&gt;"),
-            '"' => s.push_str("&quot;"),
-            '\'' => s.push_str("&#39;"),
-            c => s.push(c),
-        }
-    }
-    s
+    out.write_str(&crate::output::escape_markup(&text))
+        .map_err(io)
 }
 
 fn sorted_files(dir: &Path) -> Result<Vec<String>> {
+    sorted_entries(dir, false)
+}
+
+fn sorted_dirs(dir: &Path) -> Vec<String> {
+    sorted_entries(dir, true).unwrap_or_default()
+}
+
+/// The names of the files (`dirs` false) or folders (`dirs` true) in `dir`, sorted.
+fn sorted_entries(dir: &Path, dirs: bool) -> Result<Vec<String>> {
     let mut v: Vec<String> = std::fs::read_dir(dir)
         .with_context(|| format!("listing {}", dir.display()))?
         .filter_map(|e| e.ok())
-        .filter(|e| e.file_type().map(|t| t.is_file()).unwrap_or(false))
+        .filter(|e| {
+            e.file_type()
+                .is_ok_and(|t| if dirs { t.is_dir() } else { t.is_file() })
+        })
         .filter_map(|e| e.file_name().into_string().ok())
         .collect();
     v.sort();
@@ -362,14 +358,19 @@ const PROVENANCE_KEYS: [&str; 10] = [
     "si_particle",
 ];
 
+/// A result directory's `summary.json` as JSON, whichever summary type wrote it.
+pub fn summary_json(dir: &Path) -> Result<Value> {
+    let path = dir.join("summary.json");
+    let text =
+        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
 /// The page of one result directory: its headline numbers, every other summary key, its
 /// plots, its provenance and links to its data files.
 pub fn run_page(dir: &Path) -> Result<Page> {
     let path = dir.join("summary.json");
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let s: Value =
-        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let s = summary_json(dir)?;
     let str_of = |k: &str| s.get(k).and_then(Value::as_str).unwrap_or("").to_string();
     let mut page = Page::new(
         &format!("{} — {}", str_of("case"), str_of("backend")),
@@ -482,8 +483,7 @@ pub fn write_pages_under(out: &Path) -> Result<Vec<PathBuf>> {
 
 /// One row of the index: a result directory's case, backend, rate and status.
 fn index_row(out: &Path, dir: &Path) -> Option<Vec<Cell>> {
-    let s: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).ok()?).ok()?;
+    let s = summary_json(dir).ok()?;
     let rel = dir.strip_prefix(out).ok()?.to_string_lossy().to_string();
     let page = if dir.join("report.html").is_file() {
         format!("{rel}/report.html")
@@ -499,11 +499,13 @@ fn index_row(out: &Path, dir: &Path) -> Option<Vec<Cell>> {
         .get("warnings")
         .and_then(Value::as_array)
         .map_or(0, Vec::len);
-    let status = if warnings == 0 {
-        Cell::status(true, "complete")
-    } else {
-        Cell::status(true, format!("complete, {warnings} warning(s)"))
-    };
+    let status = Cell::status(
+        true,
+        match warnings {
+            0 => "complete".to_string(),
+            n => format!("complete, {n} warning(s)"),
+        },
+    );
     Some(vec![
         Cell::link(s.get("case").and_then(Value::as_str).unwrap_or("?"), page),
         Cell::text(s.get("backend").and_then(Value::as_str).unwrap_or("?")),
@@ -565,19 +567,6 @@ pub fn write_index(out: &Path) -> Result<PathBuf> {
         page.table(others);
     }
     page.write(&out.join("index.html"))
-}
-
-fn sorted_dirs(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .map(|r| {
-            r.filter_map(|e| e.ok())
-                .filter(|e| e.file_type().map(|t| t.is_dir()).unwrap_or(false))
-                .filter_map(|e| e.file_name().into_string().ok())
-                .collect()
-        })
-        .unwrap_or_default();
-    v.sort();
-    v
 }
 
 #[cfg(test)]

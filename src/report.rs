@@ -906,8 +906,9 @@ pub fn write_suite_report(
             Cell::num(format!("{:.3}", s.beverloo_si.value)),
             Cell::num(format!("{:.3}", s.solid_fraction_initial)),
         ]);
-        case_files.push(case_parameters(&s.case));
-        if let Ok(c) = crate::case::load_case(&s.case)
+        let case = crate::case::load_any_case(&s.case).ok();
+        case_files.push(case.as_ref().map(case_parameters).unwrap_or_default());
+        if let Some(crate::case::AnyCase::Dem(c)) = &case
             && let Some(silo) = &c.file.silo
         {
             orifice.push(silo.orifice_size);
@@ -1029,8 +1030,9 @@ pub fn write_suite_report(
     Ok(md)
 }
 
-/// Rewrites the pages of every stored suite report (`suite-<name>.json`) in `dir` from
-/// the JSON alone (no case is run): the page, its trend plot, and the Markdown.
+/// Rewrites the pages of every stored suite report (`suite-<name>.json`) in `dir` and in
+/// the folders directly in it, from the JSON alone (no case is run): the page, its trend
+/// plot, and the Markdown.
 pub fn rewrite_suite_pages(dir: &Path) -> Result<Vec<PathBuf>> {
     #[derive(serde::Deserialize)]
     struct Stored {
@@ -1040,23 +1042,32 @@ pub fn rewrite_suite_pages(dir: &Path) -> Result<Vec<PathBuf>> {
         failures: Vec<SuiteFailure>,
     }
     let mut out = Vec::new();
-    let mut names: Vec<_> = std::fs::read_dir(dir)
-        .with_context(|| format!("listing {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
+    let listing = |d: &Path| -> Result<Vec<PathBuf>> {
+        Ok(std::fs::read_dir(d)
+            .with_context(|| format!("listing {}", d.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .collect())
+    };
+    // the directory and, for a tree of campaigns (`reference/`), each folder in it
+    let mut dirs = vec![dir.to_path_buf()];
+    dirs.extend(listing(dir)?.into_iter().filter(|p| p.is_dir()));
+    let mut names: Vec<PathBuf> = Vec::new();
+    for d in &dirs {
+        names.extend(listing(d)?.into_iter().filter(|p| {
             p.file_name()
                 .and_then(|n| n.to_str())
                 .is_some_and(|n| n.starts_with("suite-") && n.ends_with(".json"))
-        })
-        .collect();
+        }));
+    }
     names.sort();
     for path in names {
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("reading {}", path.display()))?;
         let s: Stored = serde_json::from_str(&text)
             .with_context(|| format!("{}: not a suite report", path.display()))?;
-        write_suite_report(dir, &s.suite, &s.runs, &s.failures)?;
-        out.push(dir.join(format!("suite-{}.html", s.suite)));
+        let here = path.parent().unwrap_or(dir);
+        write_suite_report(here, &s.suite, &s.runs, &s.failures)?;
+        out.push(here.join(format!("suite-{}.html", s.suite)));
     }
     Ok(out)
 }
@@ -1101,11 +1112,10 @@ fn paper_trend(key: &str, x: &[f64], y: &[f64]) -> Option<(String, Vec<f64>, Vec
 }
 
 /// A case's parameters as dotted keys (`silo.orifice_size`) with their numeric values.
-fn case_parameters(name: &str) -> Vec<(String, f64)> {
-    let value = match crate::case::load_any_case(name) {
-        Ok(crate::case::AnyCase::Dem(c)) => toml::Value::try_from(&c.file).ok(),
-        Ok(crate::case::AnyCase::Tfm(c)) => toml::Value::try_from(&c.file).ok(),
-        Err(_) => None,
+fn case_parameters(case: &crate::case::AnyCase) -> Vec<(String, f64)> {
+    let value = match case {
+        crate::case::AnyCase::Dem(c) => toml::Value::try_from(&c.file).ok(),
+        crate::case::AnyCase::Tfm(c) => toml::Value::try_from(&c.file).ok(),
     };
     let mut out = Vec::new();
     fn walk(v: &toml::Value, key: String, out: &mut Vec<(String, f64)>) {
@@ -1221,7 +1231,10 @@ mod pool_tests {
     #[test]
     fn a_suite_trend_is_plotted_against_the_parameter_its_cases_vary() {
         let params = |names: &[&str]| -> Vec<Vec<(String, f64)>> {
-            names.iter().map(|n| case_parameters(n)).collect()
+            names
+                .iter()
+                .map(|n| case_parameters(&crate::case::load_any_case(n).unwrap()))
+                .collect()
         };
         let domain = params(&[
             "silo-domain-12",

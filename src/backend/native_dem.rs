@@ -51,7 +51,7 @@ fn packing_key(case: &Case, spec: &SiloSpec, fill: &FillSpec) -> String {
     };
     use sha2::Digest;
     let h = sha2::Sha256::digest(serde_json::to_vec(&key).unwrap_or_default());
-    h.iter().take(8).map(|b| format!("{b:02x}")).collect()
+    crate::case::hex(&h[..8])
 }
 
 const PACKING_HEADER: &str = "id,x,y,z,vx,vy,vz,wx,wy,wz,radius,mass";
@@ -313,7 +313,7 @@ fn imported_packing(
         cache_file: String::new(),
         reused_from_cache: false,
         packing_file: Some(path.display().to_string()),
-        packing_sha256: Some(sha256_hex_bytes(&bytes)),
+        packing_sha256: Some(crate::case::sha256_hex(&bytes)),
     };
     Ok((packing, info))
 }
@@ -333,15 +333,7 @@ fn read_cache_record(path: &Path) -> Option<CacheRecord> {
 }
 
 fn sha256_hex(text: &str) -> String {
-    sha256_hex_bytes(text.as_bytes())
-}
-
-fn sha256_hex_bytes(bytes: &[u8]) -> String {
-    use sha2::Digest;
-    sha2::Sha256::digest(bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
+    crate::case::sha256_hex(text.as_bytes())
 }
 
 /// Temporary files of writers that died (`.<name>.tmp<pid>` with no such process) in the

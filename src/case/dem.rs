@@ -412,9 +412,7 @@ impl Case {
             silo.seed = seed;
         }
         c.name = format!("{}-seed{seed}", self.name);
-        use sha2::Digest;
-        let h = sha2::Sha256::digest(format!("{} seed {seed}", self.hash).as_bytes());
-        c.hash = h.iter().map(|b| format!("{b:02x}")).collect();
+        c.hash = super::sha256_hex(format!("{} seed {seed}", self.hash).as_bytes());
         c
     }
 }
@@ -633,7 +631,7 @@ fn characteristic_velocity(
     };
     let path = src.dir.join(&e.file);
     // only a regular file of bounded size is read (not /dev/zero): its error comes later
-    if check_particle_file(&src.label, &path).is_err() {
+    if check_input_file(&src.label, "particles.file", &path).is_err() {
         return 1.0;
     }
     let Ok(p) = super::particles_file::read_particles_csv_in(&path, si) else {
@@ -886,7 +884,7 @@ fn validate_particles_scene(file: &CaseFile, f: &str, src: &Source) -> Result<()
     if let Some(t) = e.trajectory_interval {
         positive(f, "particles.trajectory_interval", t, "sqrt(d/g)")?;
     }
-    check_particle_file(f, &src.dir.join(&e.file))?;
+    check_input_file(f, "particles.file", &src.dir.join(&e.file))?;
     if file.output.contacts && e.trajectory_interval.is_none() {
         return Err(invalid(
             f,
@@ -947,16 +945,12 @@ fn hash_with_input(
     h.update(hash.as_bytes());
     h.update(format!(" {key} ").as_bytes());
     h.update(sha2::Sha256::digest(&bytes));
-    Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+    Ok(super::hex(&h.finalize()))
 }
 
-/// `particles.file` exists and is a regular file of reasonable size (so `check` catches a
-/// missing file, a directory or `/dev/zero` before a run).
-fn check_particle_file(f: &str, path: &std::path::Path) -> Result<(), CaseError> {
-    check_input_file(f, "particles.file", path)
-}
-
-/// An input file the case names (`key`) exists and is a regular file of reasonable size.
+/// An input file the case names (`key`: `particles.file`, `silo.packing`) exists and is a
+/// regular file of reasonable size (so `check` catches a missing file, a directory or
+/// `/dev/zero` before a run, and nothing reads an unbounded file).
 fn check_input_file(f: &str, key: &str, path: &std::path::Path) -> Result<(), CaseError> {
     match std::fs::metadata(path) {
         Ok(m) if m.is_file() && m.len() <= MAX_PARTICLE_FILE_BYTES => Ok(()),

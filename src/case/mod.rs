@@ -454,6 +454,18 @@ fn load_table(src: &Source, depth: usize) -> Result<toml::Table, CaseError> {
     Ok(table)
 }
 
+/// The SHA-256 of `bytes` as lowercase hex: the case hash and every digest the project
+/// records (packing files, cache keys).
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    hex(&sha2::Sha256::digest(bytes))
+}
+
+/// Bytes as lowercase hex.
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
 /// A case file located and merged with its bases: where it came from, its directory, the
 /// merged table and the SHA-256 of the merged text.
 pub(crate) struct MergedCase {
@@ -472,9 +484,7 @@ pub(crate) fn load_merged(name: &str) -> Result<MergedCase, CaseError> {
     let mut hashed = table.clone();
     hashed.remove("paper");
     let text = toml::to_string(&hashed).unwrap_or_default();
-    use sha2::Digest;
-    let hash = sha2::Sha256::digest(text.as_bytes());
-    let hash = hash.iter().map(|b| format!("{b:02x}")).collect::<String>();
+    let hash = sha256_hex(text.as_bytes());
     Ok(MergedCase {
         label: src.label,
         dir: src.dir,

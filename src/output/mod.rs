@@ -187,3 +187,20 @@ pub fn contact_rows(frame: &crate::analysis::ParticleFrame, out: &mut String) {
         );
     }
 }
+
+/// `&`, `<`, `>`, `"` and `'` as entities: text safe in HTML and SVG element content and in
+/// double- or single-quoted attributes (the report pages and the plots).
+pub fn escape_markup(t: &str) -> String {
+    let mut s = String::with_capacity(t.len());
+    for c in t.chars() {
+        match c {
+            '&' => s.push_str("&amp;"),
+            '<' => s.push_str("&lt;"),
+            '>' => s.push_str("&gt;"),
+            '"' => s.push_str("&quot;"),
+            '\'' => s.push_str("&#39;"),
+            c => s.push(c),
+        }
+    }
+    s
+}

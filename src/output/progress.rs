@@ -24,13 +24,11 @@ struct LogLines {
 }
 
 /// A progress display with indicatif's interface where the code uses it: the position
-/// out of the length, a message, finish.
+/// out of the length, a message, finish. The bar keeps its state even when hidden; the log
+/// lines read it from there.
 pub struct RunProgress {
     bar: indicatif::ProgressBar,
     log: Option<LogLines>,
-    length: u64,
-    position: u64,
-    message: String,
 }
 
 pub fn progress_bar(quiet: bool, case: &str) -> RunProgress {
@@ -48,6 +46,7 @@ pub fn progress_bar(quiet: bool, case: &str) -> RunProgress {
         b
     };
     bar.set_prefix(case.to_string());
+    bar.set_length(1000); // positions are per mille unless set_length says otherwise
     RunProgress {
         bar,
         log: (!quiet && !terminal).then(|| LogLines {
@@ -56,28 +55,24 @@ pub fn progress_bar(quiet: bool, case: &str) -> RunProgress {
             start: Instant::now(),
             last: None,
         }),
-        length: 1000,
-        position: 0,
-        message: String::new(),
     }
 }
 
 impl RunProgress {
     pub fn set_length(&mut self, n: u64) {
-        self.length = n.max(1);
-        self.bar.set_length(self.length);
+        self.bar.set_length(n.max(1));
     }
     pub fn reset(&mut self) {
-        self.position = 0;
         self.bar.reset();
     }
+    pub fn position(&self) -> u64 {
+        self.bar.position()
+    }
     pub fn set_position(&mut self, p: u64) {
-        self.position = p;
         self.bar.set_position(p);
         self.log_line();
     }
     pub fn set_message(&mut self, m: String) {
-        self.message.clone_from(&m);
         self.bar.set_message(m);
     }
     pub fn finish_and_clear(&self) {
@@ -101,7 +96,8 @@ impl RunProgress {
             return;
         }
         l.last = Some(now);
-        let frac = (self.position as f64 / self.length as f64).clamp(0.0, 1.0);
+        let length = self.bar.length().unwrap_or(1).max(1);
+        let frac = (self.bar.position() as f64 / length as f64).clamp(0.0, 1.0);
         let elapsed = l.start.elapsed().as_secs_f64();
         let eta = if frac > 0.01 {
             format!(", eta {:.0} s", elapsed * (1.0 - frac) / frac)
@@ -112,7 +108,7 @@ impl RunProgress {
             "{}: {:.1} % {} (elapsed {elapsed:.0} s{eta})",
             l.case,
             100.0 * frac,
-            self.message
+            self.bar.message()
         );
     }
 }
@@ -143,7 +139,7 @@ impl ProgressUi {
             p.phase, p.time, p.particles
         ));
         let pos = (p.done.clamp(0.0, 1.0) * 1000.0) as u64;
-        if pos >= self.bar.position {
+        if pos >= self.bar.position() {
             self.bar.set_position(pos);
         }
     }

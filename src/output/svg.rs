@@ -1,6 +1,7 @@
 //! Minimal SVG plots for people to look at: line charts (discharge curves, profiles) and a
 //! heat map (midplane speed, the paper's Figure 3).
 
+use super::escape_markup;
 use std::fmt::Write;
 
 const W: f64 = 830.0;
@@ -53,15 +54,9 @@ fn header(title: &str) -> String {
         s,
         r#"<text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#,
         W / 2.0,
-        esc(title)
+        escape_markup(title)
     );
     s
-}
-
-fn esc(t: &str) -> String {
-    t.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
 }
 
 fn axes(s: &mut String, x: (f64, f64), y: (f64, f64), xlabel: &str, ylabel: &str) {
@@ -97,14 +92,14 @@ fn axes(s: &mut String, x: (f64, f64), y: (f64, f64), xlabel: &str, ylabel: &str
         r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
         ML + pw / 2.0,
         H - 12.0,
-        esc(xlabel)
+        escape_markup(xlabel)
     );
     let _ = writeln!(
         s,
         r#"<text x="16" y="{}" text-anchor="middle" transform="rotate(-90 16 {})">{}</text>"#,
         MT + ph / 2.0,
         MT + ph / 2.0,
-        esc(ylabel)
+        escape_markup(ylabel)
     );
 }
 
@@ -191,7 +186,7 @@ pub fn line_chart(title: &str, xlabel: &str, ylabel: &str, series: &[Series<'_>]
             lx + 24.0,
             lx + 30.0,
             ly + 4.0,
-            esc(se.label)
+            escape_markup(se.label)
         );
     }
     s.push_str("</svg>\n");
@@ -404,7 +399,7 @@ pub fn heat_map(h: &HeatMap) -> String {
         s,
         r#"<text x="{bx}" y="{}">{}</text>"#,
         MT - 8.0,
-        esc(label)
+        escape_markup(label)
     );
     if values.iter().any(|v| !v.is_finite()) {
         let _ = writeln!(

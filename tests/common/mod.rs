@@ -115,30 +115,51 @@ with h5py.File(path, "r") as f:
     assert "[" in f.attrs["case_toml"]
     print("h5py read", len(names), "datasets")
 "#;
-    let Some(python) = python_with("h5py") else {
+    let args = [
+        dir.join("fields.h5").display().to_string(),
+        dir.join("summary.json").display().to_string(),
+        stress_datasets.join(","),
+    ];
+    run_python_check("h5py", "python3-h5py", SCRIPT, &args, "h5py read", dir);
+}
+
+/// Runs a Python check `script` with `args` in the first Python that imports `module`:
+/// it must exit 0 and print `marker`. Without the module it is skipped with a note, except
+/// under CI (`CI` set), where `scripts/install-deps.sh` installs `package` and its absence
+/// fails.
+pub fn run_python_check(
+    module: &str,
+    package: &str,
+    script: &str,
+    args: &[String],
+    marker: &str,
+    dir: &std::path::Path,
+) {
+    let Some(python) = python_with(module) else {
         assert!(
             std::env::var_os("CI").is_none(),
-            "CI must have h5py (pip install h5py): .ci/run installs it"
+            "CI must have {package}: scripts/install-deps.sh installs it"
         );
-        eprintln!("note: h5py not installed, fields.h5 not read back with the C library");
+        eprintln!(
+            "note: {package} not installed, {} not read back with it",
+            dir.display()
+        );
         return;
     };
     let out = std::process::Command::new(python)
         .arg("-c")
-        .arg(SCRIPT)
-        .arg(dir.join("fields.h5"))
-        .arg(dir.join("summary.json"))
-        .arg(stress_datasets.join(","))
+        .arg(script)
+        .args(args)
         .output()
         .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
-        out.status.success() && String::from_utf8_lossy(&out.stdout).contains("h5py read"),
-        "h5py check of {}: {}{}",
+        out.status.success() && stdout.contains(marker),
+        "{module} check of {}: {stdout}{}",
         dir.display(),
-        String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    eprint!("{}", String::from_utf8_lossy(&out.stdout));
+    eprint!("{stdout}");
 }
 
 /// The first Python (`python3` on PATH, then Debian's `/usr/bin/python3`, where
@@ -196,27 +217,6 @@ if os.path.exists(os.path.join(d, "fields3d.vtr")):
     print("vtk read fields3d.vtr with", g.GetNumberOfCells(), "cells")
 print("vtk read midplane.vti and", n, "snapshots")
 "#;
-    let Some(python) = python_with("vtk") else {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must have python3-vtk9: scripts/install-deps.sh installs it"
-        );
-        eprintln!("note: VTK's Python module not installed, VTK files not read back");
-        return;
-    };
-    let out = std::process::Command::new(python)
-        .arg("-c")
-        .arg(SCRIPT)
-        .arg(dir)
-        .arg(want_cell_arrays.join(","))
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success() && stdout.contains("vtk read"),
-        "VTK check of {}: {stdout}{}",
-        dir.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    eprint!("{stdout}");
+    let args = [dir.display().to_string(), want_cell_arrays.join(",")];
+    run_python_check("vtk", "python3-vtk9", SCRIPT, &args, "vtk read", dir);
 }
