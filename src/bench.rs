@@ -97,16 +97,11 @@ fn bench_generic<M: ContactModel>(
     Ok(rows)
 }
 
-/// LIGGGHTS on the same settled packing and case for `steps` steps at each rank count;
-/// particle-steps per second from LIGGGHTS' own "Loop time of X on N procs for M steps with
-/// K atoms" line (set-up excluded, as in the native measurement).
-pub fn bench_liggghts(
+/// The case's settled packing at the opening (cached; filled natively once, not timed).
+fn bench_packing(
     case: &Case,
     opts: &RunOptions,
-    ranks: &[usize],
-    steps: u64,
-) -> Result<Vec<BenchRow>> {
-    use crate::backend::liggghts;
+) -> Result<(crate::dem::silo::SiloSpec, crate::analysis::ParticleFrame)> {
     if case.file.scene != Scene::Silo {
         bail!("{}: bench needs a silo case", case.source);
     }
@@ -123,7 +118,61 @@ pub fn bench_liggghts(
         )
     })?;
     ui.finish();
-    let frame = crate::analysis::ParticleFrame::from(&packing);
+    Ok((spec, crate::analysis::ParticleFrame::from(&packing)))
+}
+
+/// LAMMPS on the same settled packing for `steps` steps at each rank count, the plate
+/// closed (`backend::lammps::write_silo_bench_deck`); particle-steps per second from the
+/// `Loop time` line, as for LIGGGHTS.
+pub fn bench_lammps_silo(
+    case: &Case,
+    opts: &RunOptions,
+    ranks: &[usize],
+    steps: u64,
+) -> Result<Vec<BenchRow>> {
+    use crate::backend::lammps;
+    let (spec, frame) = bench_packing(case, opts)?;
+    let bin = lammps::find_binary()?;
+    let mut rows = Vec::new();
+    for &n in ranks {
+        let dir = opts.out.join(&case.name).join(format!("bench-lammps-{n}"));
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir)?;
+        }
+        let input = lammps::write_silo_bench_deck(case, &spec, &frame, &dir, steps)?;
+        let text = lammps::run_deck_ranks(
+            &bin,
+            &input,
+            std::time::Duration::from_secs(3600),
+            n,
+            &mut |_| {},
+        )?;
+        let (secs, m, k) = crate::backend::liggghts::loop_time(&text)
+            .with_context(|| format!("{}: no `Loop time` line", input.display()))?;
+        rows.push(BenchRow {
+            backend: "lammps",
+            threads: n,
+            particles: k as usize,
+            steps: m,
+            wall_seconds: secs,
+            particle_steps_per_second: (m * k) as f64 / secs,
+        });
+        std::fs::remove_dir_all(&dir)?;
+    }
+    Ok(rows)
+}
+
+/// LIGGGHTS on the same settled packing and case for `steps` steps at each rank count;
+/// particle-steps per second from LIGGGHTS' own "Loop time of X on N procs for M steps with
+/// K atoms" line (set-up excluded, as in the native measurement).
+pub fn bench_liggghts(
+    case: &Case,
+    opts: &RunOptions,
+    ranks: &[usize],
+    steps: u64,
+) -> Result<Vec<BenchRow>> {
+    use crate::backend::liggghts;
+    let (spec, frame) = bench_packing(case, opts)?;
     let obs = crate::result::particles::SiloObservables::new(case, &spec);
     let mut rows = Vec::new();
     for &n in ranks {

@@ -170,8 +170,8 @@ enum Command {
         out: PathBuf,
         #[arg(long)]
         quiet: bool,
-        /// Backends to measure side by side: native-dem, liggghts (threads = MPI ranks),
-        /// lammps (shear cases). `--backend` is the same option.
+        /// Backends to measure side by side: native-dem, liggghts and lammps (threads = MPI
+        /// ranks; lammps on a silo keeps the plate closed). `--backend` is the same option.
         #[arg(
             long,
             visible_alias = "backend",
@@ -836,8 +836,11 @@ fn bench(
             Backend::Liggghts => rows.extend(silo_verify::bench::bench_liggghts(
                 &c, opts, threads, steps,
             )?),
+            Backend::Lammps => rows.extend(silo_verify::bench::bench_lammps_silo(
+                &c, opts, threads, steps,
+            )?),
             other => bail!(
-                "backend `{other}` has no benchmark for this case (silo: native-dem, liggghts; shear: native-dem, lammps)"
+                "backend `{other}` has no benchmark for this case (silo: native-dem, liggghts, lammps; shear: native-dem, lammps)"
             ),
         }
     }

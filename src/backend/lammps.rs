@@ -161,9 +161,29 @@ pub fn run_deck(
     timeout: Duration,
     progress: &mut dyn FnMut(u64),
 ) -> Result<String> {
+    run_deck_ranks(bin, input, timeout, 1, progress)
+}
+
+/// [`run_deck`] on `ranks` MPI ranks (`mpirun -np N lmp ...` for `ranks > 1`).
+pub fn run_deck_ranks(
+    bin: &Path,
+    input: &Path,
+    timeout: Duration,
+    ranks: usize,
+    progress: &mut dyn FnMut(u64),
+) -> Result<String> {
     let dir = input.parent().context("the deck has no directory")?;
     let log = dir.join("log.lammps");
-    let mut cmd = std::process::Command::new(bin);
+    let mut cmd = if ranks > 1 {
+        let mut c = std::process::Command::new("mpirun");
+        if process::is_root() {
+            c.arg("--allow-run-as-root");
+        }
+        c.arg("-np").arg(ranks.to_string()).arg(bin);
+        c
+    } else {
+        std::process::Command::new(bin)
+    };
     cmd.arg("-in")
         .arg(input.file_name().unwrap_or_default())
         .arg("-log")
@@ -199,7 +219,10 @@ pub fn run_deck(
             log.display()
         );
     }
-    if !status.success() || !text.contains("silo-verify: shear finished") {
+    let finished = text
+        .lines()
+        .any(|l| l.starts_with("silo-verify: ") && l.ends_with(" finished"));
+    if !status.success() || !finished {
         bail!(
             "LAMMPS exited with {status} before the end of {} (log: {})",
             input.display(),
@@ -207,6 +230,69 @@ pub fn run_deck(
         );
     }
     Ok(text)
+}
+
+/// The settled silo packing `frame` on a closed plate for `steps` steps, for `bench`: the
+/// case's linear law as `pair_style gran/hooke/history`, the four side walls and the plate
+/// as `fix wall/gran hooke/history` planes (LAMMPS 2021's plane walls have no orifice, so
+/// the plate stays closed), gravity −z, the native skin. Writes `in.deck` and `silo.data`.
+pub fn write_silo_bench_deck(
+    case: &Case,
+    spec: &crate::dem::silo::SiloSpec,
+    frame: &ParticleFrame,
+    dir: &Path,
+    steps: u64,
+) -> Result<PathBuf> {
+    let (ContactLaw::Linear(l), ContactLaw::Linear(w)) = (case.contact.pair, case.contact.wall)
+    else {
+        bail!(
+            "{}: contact.model: the LAMMPS deck maps the linear law only (gran/hooke/history); use model = \"linear\" or another backend",
+            case.source
+        );
+    };
+    std::fs::create_dir_all(dir)?;
+    let top = frame.pos.iter().map(|p| p.z).fold(spec.height, f64::max) + 2.0;
+    std::fs::write(
+        dir.join("silo.data"),
+        super::lammps_format::data_file(
+            frame,
+            V3::new(0.0, 0.0, -1.0),
+            V3::new(spec.width[0], spec.width[1], top),
+        ),
+    )?;
+    let mut s = format!(
+        "# LAMMPS silo deck written by silo-verify {} for case {} (hash {}): bench only\n# reduced units: d = 1, m = 1, g = 1 (`units lj`)\n",
+        env!("CARGO_PKG_VERSION"),
+        crate::output::one_line(&case.name),
+        &case.hash[..case.hash.len().min(12)]
+    );
+    s.push_str("units lj\natom_style sphere\natom_modify map array\nboundary f f f\nnewton off\ncomm_modify vel yes\nread_data silo.data\n");
+    let _ = writeln!(
+        s,
+        "# contact law: linear spring-dashpot with tangential history (eqs A.5-A.6)\npair_style gran/hooke/history {:e} {:e} {:e} {:e} {} 1\npair_coeff * *",
+        l.kn, l.kt, l.gamma_n, l.gamma_t, case.file.contact.friction
+    );
+    let _ = writeln!(
+        s,
+        "neighbor {} bin\nneigh_modify delay 0 every 1 check yes\ntimestep {:e}",
+        spec.skin, case.dt
+    );
+    let law = format!(
+        "hooke/history {:e} {:e} {:e} {:e} {}",
+        w.kn, w.kt, w.gamma_n, w.gamma_t, case.file.wall.friction
+    );
+    let _ = writeln!(
+        s,
+        "# side walls and the closed plate\nfix wx all wall/gran {law} 1 xplane 0 {}\nfix wy all wall/gran {law} 1 yplane 0 {}\nfix wz all wall/gran {law} 1 zplane 0 NULL",
+        spec.width[0], spec.width[1]
+    );
+    let _ = writeln!(
+        s,
+        "fix grav all gravity 1.0 vector 0 0 -1\nfix integr all nve/sphere\nthermo {steps}\nrun {steps}\nprint \"silo-verify: bench finished\""
+    );
+    let input = dir.join("in.deck");
+    std::fs::write(&input, s)?;
+    Ok(input)
 }
 
 /// Runs a shear case in LAMMPS and commits `OUT/<case>/lammps/`.

@@ -221,21 +221,25 @@ pub fn contact_force<M: ContactModel>(
     u_t: &mut V3,
     dt: f64,
 ) -> ContactForce {
-    let vn = k.n * k.v_ij.dot(&k.n); // A.2
+    let vn_s = k.v_ij.dot(&k.n);
+    let vn = k.n * vn_s; // A.2
     let vt = k.v_ij - vn - k.spin_sum.cross(&k.n); // A.3
     let r2 = k.r_ij.norm_squared();
     // A.4: du/dt = v_t − (u·v_ij) r_ij / r_ij²
     *u_t += (vt - k.r_ij * (u_t.dot(&k.v_ij) / r2)) * dt;
     let c = model.coeffs(k.delta, k.d_ij, k.meff, k.reff);
-    let f_n = k.n * (c.kn * k.delta) - vn * c.cn; // A.5
-    let limit = mu * f_n.norm();
+    // A.5: F_n = (K_n δ − C_n v_n) n, so |F_n| is the scalar's magnitude (no square root)
+    let fn_s = c.kn * k.delta - c.cn * vn_s;
+    let f_n = k.n * fn_s;
+    let limit = mu * fn_s.abs();
+    // the Coulomb tests compare squares: a square root only for sliding contacts
     let f_t = match cap {
         TangentialCap::SpringAndDamping => {
             let mut f_t = -*u_t * c.kt - vt * c.ct; // A.6
-            let ft_mag = f_t.norm();
-            if ft_mag > limit {
+            let ft2 = f_t.norm_squared();
+            if ft2 > limit * limit {
                 // Coulomb yield: slide with |F_t| = μ|F_n|, and keep u_t consistent with it.
-                f_t *= if ft_mag > 0.0 { limit / ft_mag } else { 0.0 };
+                f_t *= limit / ft2.sqrt();
                 if c.kt > 0.0 {
                     *u_t = -(f_t + vt * c.ct) / c.kt;
                 }
@@ -244,10 +248,10 @@ pub fn contact_force<M: ContactModel>(
         }
         TangentialCap::Spring => {
             let spring = -*u_t * c.kt;
-            let s_mag = spring.norm();
-            if s_mag > limit {
+            let s2 = spring.norm_squared();
+            if s2 > limit * limit {
                 // sliding: the spring alone at μ|F_n|, no damping; u_t rescaled with it
-                let f_t = spring * if s_mag > 0.0 { limit / s_mag } else { 0.0 };
+                let f_t = spring * (limit / s2.sqrt());
                 if c.kt > 0.0 {
                     *u_t = -f_t / c.kt;
                 }

@@ -175,14 +175,25 @@ pub struct SystemConfig {
     pub tangential_cap: TangentialCap,
 }
 
+/// What the pair kernel writes for the second partner of a pair.
 #[derive(Clone, Copy, Debug, Default)]
-struct PairState {
-    /// Elastic tangential displacement u_t of eq A.4, oriented for (i, j), d.
-    hist: V3,
-    /// Force on i (minus force on j), m g.
+struct PairOut {
+    /// Force on i (minus force on j), m g; zero when the pair is not touching.
     force: V3,
     /// n × F_t; torque on each partner is −a (n × F_t).
     n_cross_ft: V3,
+}
+
+/// What the pair kernel reads of one particle, gathered once per force evaluation so that
+/// a partner is one contiguous 88-byte record instead of five arrays.
+#[derive(Clone, Copy, Debug, Default)]
+struct PairInput {
+    pos: V3,
+    vel: V3,
+    /// a ω (zero without rotation), sqrt(g d).
+    spin: V3,
+    radius: f64,
+    mass: f64,
 }
 
 /// Half neighbour list in CSR form over the particle order at the last rebuild.
@@ -190,7 +201,9 @@ struct PairState {
 struct NeighborList {
     pair_i: Vec<u32>,
     pair_j: Vec<u32>,
-    state: Vec<PairState>,
+    /// Elastic tangential displacement u_t of eq A.4 per pair, oriented for (i, j), d.
+    hist: Vec<V3>,
+    out: Vec<PairOut>,
     /// Pairs of particle i as first partner: row_start[i]..row_start[i+1].
     row_start: Vec<u32>,
     /// Pairs of particle j as second partner: rev_pair[rev_start[j]..rev_start[j+1]].
@@ -312,6 +325,9 @@ pub struct System<M: ContactModel> {
     /// (no other wall can be reached before the next rebuild).
     wall_near: Vec<u32>,
     nl: NeighborList,
+    /// Scratch of the pair kernel: per-particle inputs and per-row sums (force, n × F_t).
+    input: Vec<PairInput>,
+    row_force: Vec<[V3; 2]>,
     /// The Lees-Edwards offset at the last rebuild.
     offset_at_build: f64,
     grid: CellGrid,
@@ -393,6 +409,8 @@ impl<M: ContactModel> System<M> {
             wall_force: Vec::new(),
             wall_near: Vec::new(),
             nl: NeighborList::default(),
+            input: Vec::new(),
+            row_force: Vec::new(),
             offset_at_build: 0.0,
             grid,
         };
@@ -448,6 +466,7 @@ impl<M: ContactModel> System<M> {
             le.offset = (le.offset + le.shear_rate * d.y * dt).rem_euclid(d.x);
         }
         let domain = self.config.domain;
+        let wrap = domain.periodic != [false; 3];
         {
             let p = &mut self.particles;
             let (pos, vel, omega) = (&mut p.pos, &mut p.vel, &mut p.omega);
@@ -464,7 +483,9 @@ impl<M: ContactModel> System<M> {
                         *w += torque[i] * (0.5 * dt / inertia);
                     }
                     *x += *v * dt;
-                    domain.wrap(x, v);
+                    if wrap {
+                        domain.wrap(x, v);
+                    }
                 });
         }
         // positions are now those of t + dt: removals found by the rebuild carry that time
@@ -513,8 +534,9 @@ impl<M: ContactModel> System<M> {
         let zmin = self.config.removal_z.unwrap_or(f64::NEG_INFINITY);
         self.particles
             .pos
-            .iter()
+            .par_iter()
             .zip(&self.nl.pos_at_build)
+            .with_min_len(2048)
             .any(|(x, x0)| x.z < zmin || domain.min_image(x - x0).norm_squared() > half_skin2)
     }
 
@@ -589,7 +611,7 @@ impl<M: ContactModel> System<M> {
             row_start: Vec::with_capacity(n + 1),
             pair_i: Vec::with_capacity(old.pair_i.len()),
             pair_j: Vec::with_capacity(old.pair_i.len()),
-            state: Vec::with_capacity(old.pair_i.len()),
+            hist: Vec::with_capacity(old.pair_i.len()),
             ..Default::default()
         };
         let domain = self.config.domain;
@@ -614,10 +636,7 @@ impl<M: ContactModel> System<M> {
                         let hist = old.lookup(order[i], order[j]);
                         nl.pair_i.push(i as u32);
                         nl.pair_j.push(j as u32);
-                        nl.state.push(PairState {
-                            hist,
-                            ..Default::default()
-                        });
+                        nl.hist.push(hist);
                     }
                 }
             }
@@ -640,63 +659,132 @@ impl<M: ContactModel> System<M> {
         }
         nl.rev_start = rev_start;
         nl.rev_pair = rev_pair;
+        nl.out = vec![PairOut::default(); nl.pair_i.len()];
         nl.pos_at_build = self.particles.pos.clone();
         self.nl = nl;
     }
 
     /// Evaluates all forces and torques at the current positions and velocities.
     fn compute_forces(&mut self) {
+        if self.config.domain.periodic == [false; 3] {
+            self.pair_forces::<false>();
+        } else {
+            self.pair_forces::<true>();
+        }
+        self.sum_forces();
+    }
+
+    /// Pass 1: the force of every pair, one task per block of rows (particles as first
+    /// partner). Each particle's own row is summed in list order into `row_force` /
+    /// `row_torque`; each pair's force is also kept for its second partner (pass 2).
+    /// `PERIODIC` = false skips the minimum image (a silo).
+    fn pair_forces<const PERIODIC: bool>(&mut self) {
         let dt = self.config.dt;
         let model = self.model;
         let mu = self.friction;
         let cap = self.config.tangential_cap;
         let domain = self.config.domain;
         let rotation = self.config.rotation;
+        let p = &self.particles;
+        let n = p.len();
+        self.input.resize(n, PairInput::default());
+        self.input
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(|(i, q)| {
+                *q = PairInput {
+                    pos: p.pos[i],
+                    vel: p.vel[i],
+                    spin: if rotation {
+                        p.omega[i] * p.radius[i]
+                    } else {
+                        V3::zeros()
+                    },
+                    radius: p.radius[i],
+                    mass: p.mass[i],
+                }
+            });
+        self.row_force.resize(n, [V3::zeros(); 2]);
+        let input = &self.input[..];
+        let nl = &mut self.nl;
+        // blocks of ROWS particles: disjoint slices of the pair arrays
+        const ROWS: usize = 128;
+        let mut blocks = Vec::with_capacity(n / ROWS + 1);
+        let (mut hist, mut out) = (&mut nl.hist[..], &mut nl.out[..]);
+        let mut rows = &mut self.row_force[..];
+        for i0 in (0..n).step_by(ROWS) {
+            let i1 = (i0 + ROWS).min(n);
+            let len = (nl.row_start[i1] - nl.row_start[i0]) as usize;
+            let (h, h_rest) = std::mem::take(&mut hist).split_at_mut(len);
+            let (o, o_rest) = std::mem::take(&mut out).split_at_mut(len);
+            let (r, r_rest) = std::mem::take(&mut rows).split_at_mut(i1 - i0);
+            (hist, out, rows) = (h_rest, o_rest, r_rest);
+            blocks.push((i0, h, o, r));
+        }
+        let (row_start, pair_j) = (&nl.row_start[..], &nl.pair_j[..]);
+        blocks.into_par_iter().for_each(|(i0, hist, out, rows)| {
+            let base = row_start[i0] as usize;
+            for (di, row) in rows.iter_mut().enumerate() {
+                let i = i0 + di;
+                let pi = &input[i];
+                let (s, e) = (row_start[i] as usize, row_start[i + 1] as usize);
+                let mut f_sum = V3::zeros();
+                let mut nft_sum = V3::zeros();
+                for k in s..e {
+                    let pj = &input[pair_j[k] as usize];
+                    let (h, o) = (&mut hist[k - base], &mut out[k - base]);
+                    let (d, image_velocity) = if PERIODIC {
+                        domain.min_image_velocity(pi.pos - pj.pos)
+                    } else {
+                        (pi.pos - pj.pos, V3::zeros())
+                    };
+                    let r2 = d.norm_squared();
+                    let sum = pi.radius + pj.radius;
+                    if r2 >= sum * sum {
+                        *h = V3::zeros();
+                        *o = PairOut::default();
+                        continue;
+                    }
+                    let r = r2.sqrt();
+                    let k = ContactKinematics {
+                        delta: sum - r,
+                        d_ij: sum,
+                        meff: pi.mass * pj.mass / (pi.mass + pj.mass),
+                        reff: pi.radius * pj.radius / sum,
+                        n: d / r,
+                        r_ij: d,
+                        v_ij: pi.vel - pj.vel - image_velocity,
+                        spin_sum: pi.spin + pj.spin,
+                    };
+                    let cf = contact_force(&model, mu, cap, &k, h, dt);
+                    let nft = k.n.cross(&cf.tangential);
+                    *o = PairOut {
+                        force: cf.total,
+                        n_cross_ft: nft,
+                    };
+                    f_sum += cf.total;
+                    nft_sum += nft;
+                }
+                *row = [f_sum, nft_sum];
+            }
+        });
+    }
+
+    /// Pass 2: per particle, gravity + walls + its own row + the pairs in which it is the
+    /// second partner, in a fixed order.
+    fn sum_forces(&mut self) {
+        let dt = self.config.dt;
+        let cap = self.config.tangential_cap;
+        let rotation = self.config.rotation;
         let p = &mut self.particles;
         let (pos, vel, omega, radius, mass) = (&p.pos, &p.vel, &p.omega, &p.radius, &p.mass);
-        // Pass 1: one force per pair.
-        let nl = &mut self.nl;
-        nl.pair_i
-            .par_iter()
-            .zip(nl.pair_j.par_iter())
-            .zip(nl.state.par_iter_mut())
-            .with_min_len(1024)
-            .for_each(|((&i, &j), st)| {
-                let (i, j) = (i as usize, j as usize);
-                let (d, image_velocity) = domain.min_image_velocity(pos[i] - pos[j]);
-                let r2 = d.norm_squared();
-                let sum = radius[i] + radius[j];
-                if r2 >= sum * sum {
-                    *st = PairState::default();
-                    return;
-                }
-                let r = r2.sqrt();
-                let n = d / r;
-                let spin_sum = if rotation {
-                    omega[i] * radius[i] + omega[j] * radius[j]
-                } else {
-                    V3::zeros()
-                };
-                let k = ContactKinematics {
-                    delta: sum - r,
-                    d_ij: sum,
-                    meff: mass[i] * mass[j] / (mass[i] + mass[j]),
-                    reff: radius[i] * radius[j] / sum,
-                    n,
-                    r_ij: d,
-                    v_ij: vel[i] - vel[j] - image_velocity,
-                    spin_sum,
-                };
-                let cf = contact_force(&model, mu, cap, &k, &mut st.hist, dt);
-                st.force = cf.total;
-                st.n_cross_ft = n.cross(&cf.tangential);
-            });
-        // Pass 2: per particle, gravity + walls + its pairs, in a fixed order.
         let stride = self.walls.len().max(1);
         let walls = &self.walls;
         let wall_models = &self.wall_models;
         let gravity = self.config.gravity;
         let nl = &self.nl;
+        let row_force = &self.row_force;
         let wall_hist = &mut self.wall_hist;
         let wall_near = &self.wall_near;
         // only the slots in contact are written (and read by `contacts`)
@@ -716,19 +804,15 @@ impl<M: ContactModel> System<M> {
                 let a = radius[i];
                 let mut fi = gravity * mass[i];
                 let mut ti = V3::zeros();
-                let near = wall_near[i];
-                for (k, ((w, u), wfk)) in walls
-                    .iter()
-                    .zip(wh.iter_mut())
-                    .zip(wf.iter_mut())
-                    .enumerate()
-                {
-                    if near & (1 << k) == 0 {
-                        continue;
-                    }
+                // walls within reach at the last rebuild, lowest index first
+                let mut near = wall_near[i];
+                while near != 0 {
+                    let k = near.trailing_zeros() as usize;
+                    near &= near - 1;
+                    let (w, u) = (&walls[k], &mut wh[k]);
                     match w.shape.contact(&pos[i], a) {
                         Some(c) => {
-                            let k = ContactKinematics {
+                            let kin = ContactKinematics {
                                 delta: c.delta,
                                 d_ij: 2.0 * a,
                                 meff: mass[i],
@@ -739,26 +823,24 @@ impl<M: ContactModel> System<M> {
                                 spin_sum: if rotation { omega[i] * a } else { V3::zeros() },
                             };
                             let cf =
-                                contact_force(&wall_models[w.model], w.friction, cap, &k, u, dt);
-                            *wfk = cf.total;
+                                contact_force(&wall_models[w.model], w.friction, cap, &kin, u, dt);
+                            wf[k] = cf.total;
                             fi += cf.total;
                             ti -= c.n.cross(&cf.tangential) * a;
                         }
                         None => *u = V3::zeros(),
                     }
                 }
-                for k in nl.row_start[i]..nl.row_start[i + 1] {
-                    let st = &nl.state[k as usize];
-                    fi += st.force;
-                    ti -= st.n_cross_ft * a;
-                }
+                let [row_f, row_nft] = row_force[i];
+                fi += row_f;
+                let mut nft = row_nft;
                 for &k in &nl.rev_pair[nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize] {
-                    let st = &nl.state[k as usize];
-                    fi -= st.force;
-                    ti -= st.n_cross_ft * a;
+                    let o = &nl.out[k as usize];
+                    fi -= o.force;
+                    nft += o.n_cross_ft;
                 }
                 *f = fi;
-                *t = ti;
+                *t = ti - nft * a;
             });
     }
 
@@ -838,7 +920,7 @@ impl<M: ContactModel> System<M> {
     /// Number of touching pairs (contacts with positive overlap).
     pub fn contact_count(&self) -> usize {
         self.nl
-            .state
+            .out
             .iter()
             .filter(|s| s.force != V3::zeros())
             .count()
@@ -863,7 +945,7 @@ impl NeighborList {
         );
         for k in s..e {
             if self.pair_j[k] == hi {
-                return self.state[k].hist * sign;
+                return self.hist[k] * sign;
             }
         }
         V3::zeros()
@@ -880,7 +962,7 @@ impl<M: ContactModel> System<M> {
         let p = &self.particles;
         let nl = &self.nl;
         let mut out = Vec::new();
-        for (k, st) in nl.state.iter().enumerate() {
+        for (k, st) in nl.out.iter().enumerate() {
             if st.force == V3::zeros() {
                 continue;
             }
