@@ -16,7 +16,7 @@ fn main() {
         command: "cargo bench".into(),
     };
     let rows =
-        silo_verify::bench::bench_discharge(&case, &opts, &[1, 2], 2000, 210).expect("bench");
+        silo_verify::bench::bench_discharge(&case, &opts, &[1, 2], 2000, 210, 1).expect("bench");
     for r in &rows {
         println!(
             "discharge/{}/threads={}: {:.4e} particle-steps/s ({} particles, {} steps, {:.3} s)",

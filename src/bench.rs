@@ -20,22 +20,108 @@ pub struct BenchRow {
     pub steps: u64,
     pub wall_seconds: f64,
     pub particle_steps_per_second: f64,
+    /// Neighbour-list rebuilds during the timed steps (native only).
+    pub rebuilds: Option<u64>,
+    /// Peak resident memory of this process after the row (VmHWM), bytes per particle;
+    /// NaN where it cannot be read or for an external code.
+    pub peak_bytes_per_particle: f64,
+}
+
+/// The median row of each (backend, threads) over repeated rounds, in first-seen order
+/// (particle-steps per second and wall seconds are medians; the rest from the median row).
+pub fn median_rows(rows: &[BenchRow]) -> Vec<BenchRow> {
+    let mut keys: Vec<(&str, usize)> = Vec::new();
+    for r in rows {
+        if !keys.contains(&(r.backend, r.threads)) {
+            keys.push((r.backend, r.threads));
+        }
+    }
+    keys.iter()
+        .map(|&(b, t)| {
+            let mut same: Vec<&BenchRow> = rows
+                .iter()
+                .filter(|r| r.backend == b && r.threads == t)
+                .collect();
+            same.sort_by(|x, y| {
+                x.particle_steps_per_second
+                    .total_cmp(&y.particle_steps_per_second)
+            });
+            let mut median = same[same.len() / 2].clone();
+            if same.len() % 2 == 0 {
+                let (lo, hi) = (same[same.len() / 2 - 1], same[same.len() / 2]);
+                median.particle_steps_per_second =
+                    0.5 * (lo.particle_steps_per_second + hi.particle_steps_per_second);
+                median.wall_seconds = 0.5 * (lo.wall_seconds + hi.wall_seconds);
+            }
+            median
+        })
+        .collect()
+}
+
+/// Peak resident memory of this process (Linux `VmHWM`), bytes.
+pub fn peak_resident_bytes() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: f64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    Some(kb * 1024.0)
+}
+
+/// `tile` × `tile` copies of a settled packing side by side (ids renumbered), for the cost
+/// against size of a widened silo: copy (a, b) is shifted by (a w_x, b w_y). The copies'
+/// particles pressed against their inner side walls meet with overlaps of at most twice
+/// their wall overlap (a small transient), which the benchmark's warm-up absorbs.
+pub fn tile_packing(
+    packing: &crate::dem::Particles,
+    width: [f64; 2],
+    tile: usize,
+) -> crate::dem::Particles {
+    let mut out = crate::dem::Particles::default();
+    let mut id = 0u32;
+    for a in 0..tile {
+        for b in 0..tile {
+            let shift = crate::dem::V3::new(a as f64 * width[0], b as f64 * width[1], 0.0);
+            for i in 0..packing.len() {
+                out.push(
+                    id,
+                    packing.pos[i] + shift,
+                    packing.vel[i],
+                    packing.omega[i],
+                    packing.radius[i],
+                    packing.mass[i],
+                );
+                id += 1;
+            }
+        }
+    }
+    out
 }
 
 /// Discharges the case's settled packing for `steps` steps (after `warmup` steps) at each
-/// thread count. The packing comes from the cache (or is filled once, not timed).
+/// thread count. The packing comes from the cache (or is filled once, not timed); `tile`
+/// > 1 widens the silo to `tile` × `tile` copies of it ([`tile_packing`]), the orifice at
+/// the centre of the widened plate.
 pub fn bench_discharge(
     case: &Case,
     opts: &RunOptions,
     threads: &[usize],
     steps: u64,
     warmup: u64,
+    tile: usize,
 ) -> Result<Vec<BenchRow>> {
     if case.file.scene != Scene::Silo {
         bail!("{}: bench needs a silo case", case.source);
     }
+    if tile == 0 {
+        bail!("--tile must be at least 1");
+    }
     crate::with_contact_models!(case.contact, |pair, wall| bench_generic(
-        case, opts, pair, wall, threads, steps, warmup
+        case, opts, pair, wall, threads, steps, warmup, tile
     ))
 }
 
@@ -47,12 +133,18 @@ fn bench_generic<M: ContactModel>(
     threads: &[usize],
     steps: u64,
     warmup: u64,
+    tile: usize,
 ) -> Result<Vec<BenchRow>> {
-    let (spec, fill_spec, mut dspec, _) = silo_specs(case);
+    let (mut spec, fill_spec, mut dspec, _) = silo_specs(case);
     let mat = crate::case::materials(case, pair, wall);
     let mut ui = ProgressUi::new(opts.quiet, &case.name);
-    let (packing, _) = settled_packing(case, opts, &spec, &fill_spec, &mat, &mut ui)?;
+    let (mut packing, _) = settled_packing(case, opts, &spec, &fill_spec, &mat, &mut ui)?;
     ui.finish();
+    if tile > 1 {
+        packing = tile_packing(&packing, spec.width, tile);
+        spec.width = spec.width.map(|w| w * tile as f64);
+        spec.particles = packing.len();
+    }
     dspec.sample_interval = f64::INFINITY;
     dspec.snapshot_interval = f64::INFINITY;
     dspec.stop_fraction = 1.0;
@@ -78,7 +170,7 @@ fn bench_generic<M: ContactModel>(
                 )?;
                 Ok((r, t.elapsed().as_secs_f64()))
             };
-            let (_, t_warm) = run(warmup)?;
+            let (warm, t_warm) = run(warmup)?;
             let (r, t_all) = run(warmup + steps)?;
             // subtract the warm-up segment (set-up + first steps) measured separately
             let secs = (t_all - t_warm).max(1e-9);
@@ -90,6 +182,9 @@ fn bench_generic<M: ContactModel>(
                 steps,
                 wall_seconds: secs,
                 particle_steps_per_second: (r.particle_steps.saturating_sub(ps_warm)) as f64 / secs,
+                rebuilds: Some(r.rebuilds.saturating_sub(warm.rebuilds)),
+                peak_bytes_per_particle: peak_resident_bytes().unwrap_or(f64::NAN)
+                    / packing.len() as f64,
             })
         })?;
         rows.push(row);
@@ -101,11 +196,12 @@ fn bench_generic<M: ContactModel>(
 fn bench_packing(
     case: &Case,
     opts: &RunOptions,
+    tile: usize,
 ) -> Result<(crate::dem::silo::SiloSpec, crate::analysis::ParticleFrame)> {
     if case.file.scene != Scene::Silo {
         bail!("{}: bench needs a silo case", case.source);
     }
-    let (spec, fill_spec, _, _) = silo_specs(case);
+    let (mut spec, fill_spec, _, _) = silo_specs(case);
     let mut ui = ProgressUi::new(opts.quiet, &case.name);
     let (packing, _) = crate::with_contact_models!(case.contact, |pair, wall| {
         settled_packing(
@@ -118,6 +214,14 @@ fn bench_packing(
         )
     })?;
     ui.finish();
+    let packing = if tile > 1 {
+        let tiled = tile_packing(&packing, spec.width, tile);
+        spec.width = spec.width.map(|w| w * tile as f64);
+        spec.particles = tiled.len();
+        tiled
+    } else {
+        packing
+    };
     Ok((spec, crate::analysis::ParticleFrame::from(&packing)))
 }
 
@@ -129,9 +233,10 @@ pub fn bench_lammps_silo(
     opts: &RunOptions,
     ranks: &[usize],
     steps: u64,
+    tile: usize,
 ) -> Result<Vec<BenchRow>> {
     use crate::backend::lammps;
-    let (spec, frame) = bench_packing(case, opts)?;
+    let (spec, frame) = bench_packing(case, opts, tile)?;
     let bin = lammps::find_binary()?;
     let mut rows = Vec::new();
     for &n in ranks {
@@ -156,6 +261,8 @@ pub fn bench_lammps_silo(
             steps: m,
             wall_seconds: secs,
             particle_steps_per_second: (m * k) as f64 / secs,
+            rebuilds: None,
+            peak_bytes_per_particle: f64::NAN,
         });
         std::fs::remove_dir_all(&dir)?;
     }
@@ -170,9 +277,10 @@ pub fn bench_liggghts(
     opts: &RunOptions,
     ranks: &[usize],
     steps: u64,
+    tile: usize,
 ) -> Result<Vec<BenchRow>> {
     use crate::backend::liggghts;
-    let (spec, frame) = bench_packing(case, opts)?;
+    let (spec, frame) = bench_packing(case, opts, tile)?;
     let obs = crate::result::particles::SiloObservables::new(case, &spec);
     let mut rows = Vec::new();
     for &n in ranks {
@@ -204,6 +312,8 @@ pub fn bench_liggghts(
             steps: m,
             wall_seconds: secs,
             particle_steps_per_second: (m * k) as f64 / secs,
+            rebuilds: None,
+            peak_bytes_per_particle: f64::NAN,
         });
         std::fs::remove_dir_all(&dir)?;
     }
@@ -251,6 +361,9 @@ pub fn bench_shear(
             steps,
             wall_seconds: secs,
             particle_steps_per_second: (steps * spec.particles as u64) as f64 / secs,
+            rebuilds: None,
+            peak_bytes_per_particle: peak_resident_bytes().unwrap_or(f64::NAN)
+                / spec.particles as f64,
         });
     }
     Ok(rows)
@@ -297,5 +410,7 @@ pub fn bench_lammps_shear(case: &Case, opts: &RunOptions, steps: u64) -> Result<
         steps: n,
         wall_seconds: secs,
         particle_steps_per_second: (n * atoms) as f64 / secs,
+        rebuilds: None,
+        peak_bytes_per_particle: f64::NAN,
     }])
 }

@@ -179,6 +179,14 @@ enum Command {
             default_value = "native-dem"
         )]
         backends: Vec<String>,
+        /// Widen the silo to N × N copies of the settled packing side by side (cost against
+        /// size: 1 ≈ 1.2e4 particles for silo-paper, 3 ≈ 1.1e5, 9 ≈ 9.7e5).
+        #[arg(long, default_value_t = 1)]
+        tile: usize,
+        /// Repeat the whole set of backends this many times, interleaved, and report the
+        /// median of each row (wall times on a shared machine vary by ±20 %).
+        #[arg(long, default_value_t = 1)]
+        rounds: usize,
     },
 }
 
@@ -322,11 +330,14 @@ fn real_main() -> Result<bool> {
             out,
             quiet,
             backends,
+            tile,
+            rounds,
         } => bench(
             &case,
             &threads,
             steps,
             &backends,
+            (tile, rounds),
             &run_options(&out, Some(1), quiet, command_line),
         ),
     }?;
@@ -810,11 +821,42 @@ fn bench(
     threads: &[usize],
     steps: u64,
     backends: &[String],
+    (tile, rounds): (usize, usize),
     opts: &RunOptions,
 ) -> Result<()> {
     let c = load_case(case)?;
-    let mut rows = Vec::new();
     let shear = c.file.scene == silo_verify::case::Scene::Shear;
+    if shear && tile != 1 {
+        bail!("--tile widens a silo; {case} is a shear case");
+    }
+    if rounds == 0 {
+        bail!("--rounds must be at least 1");
+    }
+    let mut all: Vec<silo_verify::bench::BenchRow> = Vec::new();
+    for round in 0..rounds {
+        if rounds > 1 && !opts.quiet {
+            eprintln!("bench round {}/{rounds}", round + 1);
+        }
+        all.extend(bench_round(&c, threads, steps, backends, tile, opts)?);
+    }
+    let rows = silo_verify::bench::median_rows(&all);
+    print_bench_table(&c, &rows, steps, shear, rounds);
+    println!("{}", serde_json::to_string(&rows)?);
+    Ok(())
+}
+
+/// One round of `bench`: every backend once, at each thread count.
+fn bench_round(
+    c: &silo_verify::case::Case,
+    threads: &[usize],
+    steps: u64,
+    backends: &[String],
+    tile: usize,
+    opts: &RunOptions,
+) -> Result<Vec<silo_verify::bench::BenchRow>> {
+    let shear = c.file.scene == silo_verify::case::Scene::Shear;
+    let c = c.clone();
+    let mut rows = Vec::new();
     for b in backends {
         match b.parse::<Backend>()? {
             Backend::NativeDem if shear => rows.extend(silo_verify::bench::bench_shear(
@@ -832,44 +874,82 @@ fn bench(
                 threads,
                 steps,
                 steps / 10 + 10,
+                tile,
             )?),
             Backend::Liggghts => rows.extend(silo_verify::bench::bench_liggghts(
-                &c, opts, threads, steps,
+                &c, opts, threads, steps, tile,
             )?),
             Backend::Lammps => rows.extend(silo_verify::bench::bench_lammps_silo(
-                &c, opts, threads, steps,
+                &c, opts, threads, steps, tile,
             )?),
             other => bail!(
                 "backend `{other}` has no benchmark for this case (silo: native-dem, liggghts, lammps; shear: native-dem, lammps)"
             ),
         }
     }
+    Ok(rows)
+}
+
+fn print_bench_table(
+    c: &silo_verify::case::Case,
+    rows: &[silo_verify::bench::BenchRow],
+    steps: u64,
+    shear: bool,
+    rounds: usize,
+) {
     println!(
-        "{} benchmark, case {} ({} particles at the start), {steps} steps",
+        "{} benchmark, case {} ({} particles at the start), {steps} steps{}",
         if shear { "shear" } else { "discharge" },
         c.name,
-        rows.first().map(|r| r.particles).unwrap_or(0)
+        rows.first().map(|r| r.particles).unwrap_or(0),
+        if rounds > 1 {
+            format!(", median of {rounds} interleaved rounds")
+        } else {
+            String::new()
+        }
     );
     println!(
-        "{:>11} {:>8} {:>12} {:>22} {:>14}",
-        "backend", "cores", "wall s", "particle-steps/s", "vs 1st row"
+        "{:>11} {:>8} {:>12} {:>22} {:>14} {:>24} {:>12} {:>9}",
+        "backend",
+        "cores",
+        "wall s",
+        "particle-steps/s",
+        "vs 1st row",
+        "vs fastest other code",
+        "peak B/part",
+        "rebuilds"
     );
     let base = rows
         .first()
         .map(|r| r.particle_steps_per_second)
         .unwrap_or(1.0);
-    for r in &rows {
+    for r in rows {
+        // the fastest row of any other backend on the same number of cores
+        let other = rows
+            .iter()
+            .filter(|o| o.backend != r.backend && o.threads == r.threads)
+            .map(|o| o.particle_steps_per_second)
+            .fold(f64::NAN, f64::max);
         println!(
-            "{:>11} {:>8} {:>12.3} {:>22.4e} {:>14.2}",
+            "{:>11} {:>8} {:>12.3} {:>22.4e} {:>14.2} {:>24} {:>12} {:>9}",
             r.backend,
             r.threads,
             r.wall_seconds,
             r.particle_steps_per_second,
-            r.particle_steps_per_second / base
+            r.particle_steps_per_second / base,
+            if other.is_nan() {
+                "-".to_string()
+            } else {
+                format!("{:.2}", r.particle_steps_per_second / other)
+            },
+            if r.peak_bytes_per_particle.is_nan() {
+                "-".to_string()
+            } else {
+                format!("{:.0}", r.peak_bytes_per_particle)
+            },
+            r.rebuilds.map_or("-".to_string(), |n| n.to_string())
         );
     }
-    println!("{}", serde_json::to_string(&rows)?);
-    Ok(())
 }
 
 /// An existing complete result of the same case text and program version, if any.

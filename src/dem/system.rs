@@ -752,7 +752,7 @@ impl<M: ContactModel> System<M> {
                         d_ij: sum,
                         meff: pi.mass * pj.mass / (pi.mass + pj.mass),
                         reff: pi.radius * pj.radius / sum,
-                        n: d / r,
+                        n: d * (1.0 / r),
                         r_ij: d,
                         v_ij: pi.vel - pj.vel - image_velocity,
                         spin_sum: pi.spin + pj.spin,
