@@ -47,7 +47,7 @@ pub fn median_rows(rows: &[BenchRow]) -> Vec<BenchRow> {
                     .total_cmp(&y.particle_steps_per_second)
             });
             let mut median = same[same.len() / 2].clone();
-            if same.len() % 2 == 0 {
+            if same.len().is_multiple_of(2) {
                 let (lo, hi) = (same[same.len() / 2 - 1], same[same.len() / 2]);
                 median.particle_steps_per_second =
                     0.5 * (lo.particle_steps_per_second + hi.particle_steps_per_second);
@@ -103,9 +103,9 @@ pub fn tile_packing(
 }
 
 /// Discharges the case's settled packing for `steps` steps (after `warmup` steps) at each
-/// thread count. The packing comes from the cache (or is filled once, not timed); `tile`
-/// > 1 widens the silo to `tile` × `tile` copies of it ([`tile_packing`]), the orifice at
-/// the centre of the widened plate.
+/// thread count. The packing comes from the cache (or is filled once, not timed); a `tile`
+/// above 1 widens the silo to `tile` × `tile` copies of it ([`tile_packing`]), the orifice
+/// at the centre of the widened plate.
 pub fn bench_discharge(
     case: &Case,
     opts: &RunOptions,
@@ -125,6 +125,7 @@ pub fn bench_discharge(
     ))
 }
 
+#[allow(clippy::too_many_arguments)]
 fn bench_generic<M: ContactModel>(
     case: &Case,
     opts: &RunOptions,
