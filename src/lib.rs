@@ -26,4 +26,5 @@ pub mod page;
 pub mod regime_map;
 pub mod report;
 pub mod result;
+pub mod sweep;
 pub mod tfm;

@@ -158,6 +158,35 @@ enum Command {
         target: String,
     },
     /// Particle-steps per second during discharge, at several thread counts, side by side.
+    /// One case across the values of one setting (time step, stiffness, skin, grid, CFL,
+    /// tolerance, or a physics switch): per setting the cost and the error of the rate,
+    /// outlet profile and midplane stress against the finest setting and the stored
+    /// reference-code result; a Pareto plot, a table and the cheapest setting within the
+    /// tolerances (OUT/sweep-<case>-<key>/sweep.html).
+    Sweep {
+        case: String,
+        /// key=v1,v2,... e.g. `time.dt_over_tc=0.01,0.02,0.04` or `geometry.dx=0.5,1,2`.
+        #[arg(long)]
+        vary: String,
+        /// Backend (default: the scene's native solver).
+        #[arg(long, default_value = "native")]
+        backend: String,
+        /// Largest relative rate difference from the finest setting that is acceptable.
+        #[arg(long, default_value_t = 0.05)]
+        rate_tolerance: f64,
+        /// Largest outlet-profile relative L2 difference from the finest setting.
+        #[arg(long, default_value_t = 0.15)]
+        profile_tolerance: f64,
+        #[arg(long, default_value = "runs")]
+        out: PathBuf,
+        #[arg(long)]
+        threads: Option<usize>,
+        #[arg(long)]
+        quiet: bool,
+        /// Rerun settings that have an up-to-date result.
+        #[arg(long)]
+        force: bool,
+    },
     Bench {
         /// The case to time (e.g. `silo-quick`, `silo-paper`, `shear-quick`): the settled
         /// packing at the opening is timed for --steps steps.
@@ -278,6 +307,26 @@ fn real_main() -> Result<bool> {
             Ok(())
         }
         Command::Report { dirs } => report_pages(&dirs),
+        Command::Sweep {
+            case,
+            vary,
+            backend,
+            rate_tolerance,
+            profile_tolerance,
+            out,
+            threads,
+            quiet,
+            force,
+        } => {
+            let opts = run_options(&out, threads, quiet, command_line);
+            let tol = silo_verify::sweep::Tolerances {
+                rate: rate_tolerance,
+                profile: profile_tolerance,
+            };
+            sweep(&case, &vary.parse()?, &backend, tol, force, &opts)?;
+            write_index(&out);
+            Ok(())
+        }
         Command::Compare {
             case,
             out,
@@ -813,6 +862,68 @@ fn gate(target: &str, force: bool, opts: &RunOptions) -> Result<bool> {
         if all_pass { "passed" } else { "FAILED" }
     );
     Ok(all_pass)
+}
+
+/// `silo-verify sweep`: the settings' case files, their runs, the report.
+fn sweep(
+    case: &str,
+    vary: &silo_verify::sweep::Vary,
+    backend: &str,
+    tol: silo_verify::sweep::Tolerances,
+    force: bool,
+    opts: &RunOptions,
+) -> Result<()> {
+    use silo_verify::sweep;
+    if !(tol.rate > 0.0 && tol.rate.is_finite() && tol.profile > 0.0 && tol.profile.is_finite()) {
+        bail!("--rate-tolerance and --profile-tolerance must be positive numbers");
+    }
+    let base = load_any_case(case)?;
+    let b = Backend::for_case(backend, &base)?;
+    // a case given by path is inherited by its absolute path; a built-in one by name
+    let base_ref = if Path::new(case).is_file() {
+        std::fs::canonicalize(case)?.display().to_string()
+    } else {
+        case.trim_end_matches(".toml").to_string()
+    };
+    let dir = opts.out.join(sweep::sweep_dir_name(base.name(), &vary.key));
+    let files = sweep::write_setting_cases(base.name(), &base_ref, vary, &dir.join("cases"))?;
+    let refs = ReferenceOptions {
+        ranks: 1,
+        timeout: std::time::Duration::from_secs(172800),
+        reanalyse: false,
+    };
+    let mut results = Vec::new();
+    for (k, (value, file)) in files.iter().enumerate() {
+        let any = load_any_case(&file.display().to_string())
+            .with_context(|| format!("--vary {}={value}", vary.key))?;
+        if !opts.quiet {
+            eprintln!(
+                "sweep {}: setting {}/{} ({} = {value})",
+                base.name(),
+                k + 1,
+                files.len(),
+                vary.key
+            );
+        }
+        run_one(&any, b, force, opts, &refs)?;
+        results.push((value.clone(), opts.out.join(any.name()).join(b.name())));
+    }
+    let gate = match &base {
+        AnyCase::Dem(c) => c.file.gate.clone(),
+        AnyCase::Tfm(t) => t.file.gate.clone(),
+    };
+    let reference = gate.map(|g| silo_verify::report::reference_path(&g.reference));
+    let report = sweep::analyse(
+        base.name(),
+        vary,
+        &results,
+        reference.as_deref(),
+        tol,
+        &opts.command,
+    )?;
+    print!("{}", sweep::write_sweep_report(&dir, &report)?);
+    println!("-> {}", dir.join("sweep.html").display());
+    Ok(())
 }
 
 /// `silo-verify bench`: particle-steps per second of DEM backends side by side.
