@@ -19,6 +19,7 @@ pub mod backend;
 pub mod bench;
 pub mod case;
 pub mod dem;
+pub mod expect;
 pub mod figures;
 pub mod options;
 pub mod output;

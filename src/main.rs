@@ -539,6 +539,36 @@ fn run(
     let (suite, loaded) = resolve_each(target)?;
     let mut failures: Vec<report::SuiteFailure> = Vec::new();
     let mut cases = Vec::new();
+    // hard cases: a suite's cases with an [expect] table are judged by it, not by success
+    let mut expected = std::collections::HashMap::new();
+    if suite.is_some() {
+        for (name, c) in &loaded {
+            if let Ok(Some(x)) = silo_verify::case::expectation_of(name) {
+                if let Ok(c) = c {
+                    expected.insert(c.name().to_string(), x.clone());
+                }
+                expected.insert(name.clone(), x);
+            }
+        }
+    }
+    let mut expect_rows = Vec::new();
+    let mut judge = |name: &str, observed: silo_verify::expect::Observed| {
+        let x: &silo_verify::expect::ExpectSection = &expected[name];
+        let ok = silo_verify::expect::verdict(x, &observed);
+        eprintln!(
+            "{name}: {} ({}), expected {}: {}",
+            observed.outcome,
+            observed.detail,
+            x.outcome,
+            if ok { "as expected" } else { "NOT as expected" }
+        );
+        expect_rows.push(silo_verify::expect::ExpectRow {
+            case: name.to_string(),
+            expected: x.clone(),
+            observed,
+            as_expected: ok,
+        });
+    };
     for (name, c) in loaded {
         match c {
             Ok(mut c) => {
@@ -546,6 +576,9 @@ fn run(
                     **d = d.with_seed(s);
                 }
                 cases.push(c);
+            }
+            Err(e) if expected.contains_key(&name) => {
+                judge(&name, silo_verify::expect::observe_error(&e));
             }
             Err(e) if suite.is_some() => {
                 eprintln!("error: {e:#}");
@@ -573,7 +606,17 @@ fn run(
     let mut rows = Vec::new();
     for (any, backends) in cases.iter().zip(&plan) {
         for &b in backends {
+            let judged = b.is_native() && expected.contains_key(any.name());
             match run_one(any, b, force, opts, refs) {
+                Ok(summary) if judged => {
+                    let dir = opts.out.join(any.name()).join(b.name());
+                    let x = &expected[any.name()];
+                    judge(any.name(), silo_verify::expect::observe_result(&dir, x));
+                    rows.extend(summary);
+                }
+                Err(e) if judged && !silo_verify::backend::process::interrupted() => {
+                    judge(any.name(), silo_verify::expect::observe_error(&e));
+                }
                 Ok(Some(summary)) if b.is_native() => rows.push(summary),
                 Ok(_) => {}
                 // an interrupted run (Ctrl-C while a reference tool ran) ends the suite
@@ -600,6 +643,30 @@ fn run(
             let rb = report::load_result(&db)?;
             let cmp = report::compare(&ra, &rb);
             report::write_comparison(&opts.out.join(c), &cmp, &ra, &rb)?;
+        }
+    }
+    if let Some(name) = &suite
+        && !expect_rows.is_empty()
+    {
+        print!(
+            "{}",
+            silo_verify::expect::write_expectations(&opts.out, name, &expect_rows)?
+        );
+        let wrong: Vec<&str> = expect_rows
+            .iter()
+            .filter(|r| !r.as_expected)
+            .map(|r| r.case.as_str())
+            .collect();
+        if !wrong.is_empty() {
+            failures.extend(wrong.iter().map(|c| {
+                report::SuiteFailure::new(
+                    c,
+                    None,
+                    &anyhow::anyhow!(
+                        "outcome not as its [expect] table says (expectations-{name}.md)"
+                    ),
+                )
+            }));
         }
     }
     if let Some(name) = suite {

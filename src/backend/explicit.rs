@@ -114,6 +114,49 @@ pub fn build_system<M: ContactModel>(case: &Case, pair: M, wall: M) -> Result<Sy
     Ok(sys)
 }
 
+/// The mechanical energy (`System::mechanical_energy`) over a run, sampled: with damping
+/// and friction it can only fall, so its largest rise above the lowest value reached before
+/// is the integration error, reported relative to the energy dissipated over the run.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+struct EnergyBudget {
+    /// m g d.
+    initial: f64,
+    last: f64,
+    lowest: f64,
+    /// Largest E(t) − min_{s≤t} E(s), m g d.
+    max_gain: f64,
+    /// max_gain / (initial − lowest), or 0 for a run that dissipated nothing.
+    max_gain_relative: f64,
+    finite: bool,
+}
+
+impl EnergyBudget {
+    fn new(e: f64) -> Self {
+        EnergyBudget {
+            initial: e,
+            last: e,
+            lowest: e,
+            max_gain: 0.0,
+            max_gain_relative: 0.0,
+            finite: e.is_finite(),
+        }
+    }
+    fn sample(&mut self, e: f64) {
+        self.finite &= e.is_finite();
+        self.last = e;
+        self.max_gain = self.max_gain.max(e - self.lowest);
+        self.lowest = self.lowest.min(e);
+        let dissipated = self.initial - self.lowest;
+        self.max_gain_relative = if dissipated > 0.0 {
+            self.max_gain / dissipated
+        } else if self.max_gain > 0.0 {
+            f64::INFINITY
+        } else {
+            0.0
+        };
+    }
+}
+
 /// Runs an explicit-particles case: `trajectory.csv`, `final.vtp`, `summary.json`.
 pub fn run_particles<M: ContactModel>(
     case: &Case,
@@ -161,9 +204,16 @@ pub fn run_particles<M: ContactModel>(
     let mut ui = crate::output::progress::ProgressUi::new(opts.quiet, &case.name);
     let steps = (e.duration / case.dt).round() as u64;
     let mut particle_steps = 0u64;
+    let mut energy = EnergyBudget::new(sys.mechanical_energy());
+    let energy_every = (steps / 2000).max(1);
+    let mut worst_overlap = sys.max_relative_overlap().map_or(0.0, |w| w.2);
     for s in 1..=steps {
         particle_steps += sys.len() as u64;
         sys.step();
+        if s % energy_every == 0 || s == steps {
+            energy.sample(sys.mechanical_energy());
+            worst_overlap = worst_overlap.max(sys.max_relative_overlap().map_or(0.0, |w| w.2));
+        }
         if every.is_some_and(|k| s % k == 0) {
             write_frame(&sys, &mut traj)?;
             dump_contacts(&sys, &mut contacts);
@@ -206,6 +256,8 @@ pub fn run_particles<M: ContactModel>(
         "wall_seconds": wall_seconds,
         "particle_steps_per_second": particle_steps as f64 / wall_seconds.max(1e-9),
         "kinetic_energy": sys.kinetic_energy(),
+        "energy": energy,
+        "max_relative_overlap": worst_overlap,
         "units": "reduced: length d, mass m (a particle of diameter d), time sqrt(d/g)",
         "si_input": case.si,
         "warnings": case.warnings,

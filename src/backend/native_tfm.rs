@@ -16,18 +16,21 @@ use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// The initial volume fraction: `solid_fraction` in silo cells whose centre lies below the
-/// fill height, empty elsewhere.
+/// The initial volume fraction: `solid_fraction` times the part of each silo cell (above
+/// the plate) that lies below the fill height, so a free surface inside a cell leaves that
+/// cell partly filled (a fill height on a cell face, as in every paper case, fills whole
+/// cells).
 pub fn initial_fill(case: &TfmCase, grid: &Grid) -> Vec<f64> {
     let h = case.file.initial.fill_height * case.d;
     (0..grid.cells())
         .map(|c| {
-            let z = grid.centre(2, grid.cell_ijk(c)[2]);
-            if z > 0.0 && z < h {
-                case.file.initial.solid_fraction
-            } else {
-                0.0
+            let k = grid.cell_ijk(c)[2];
+            let (lo, hi) = (grid.face_pos(2, k), grid.face_pos(2, k + 1));
+            if grid.centre(2, k) <= 0.0 {
+                return 0.0;
             }
+            let filled = ((h - lo) / (hi - lo)).clamp(0.0, 1.0);
+            case.file.initial.solid_fraction * filled
         })
         .collect()
 }

@@ -754,6 +754,13 @@ fn allrun(case: &TfmCase, ranks: usize) -> String {
 /// Writes the OpenFOAM case of `case` into `dir` (replaced if present). `0/` is written
 /// as `0.orig` and copied to `0` by the runner after createBaffles.
 pub fn write_case(case: &TfmCase, set: &FoamSettings, dir: &Path, ranks: usize) -> Result<()> {
+    let (h, dz) = (case.file.initial.fill_height, case.file.geometry.dz);
+    if ((h / dz) - (h / dz).round()).abs() > 1e-9 {
+        anyhow::bail!(
+            "{}: key `initial.fill_height`: {h} d is not a whole number of {dz} d cells; the OpenFOAM case fills whole cells (setFields boxToCell), the native solver part of the top one: make it a multiple of geometry.dz to compare the two",
+            case.source
+        );
+    }
     if dir.exists() {
         std::fs::remove_dir_all(dir)?;
     }

@@ -302,6 +302,8 @@ pub struct CaseFile {
     pub output: OutputSection,
     /// CI gate against a stored reference result.
     pub gate: Option<GateSection>,
+    /// The expected outcome of a hard case (`expect::ExpectSection`).
+    pub expect: Option<crate::expect::ExpectSection>,
 }
 
 fn one() -> f64 {

@@ -483,6 +483,7 @@ pub(crate) fn load_merged(name: &str) -> Result<MergedCase, CaseError> {
     // The hash covers what defines the run, not the published figures beside it.
     let mut hashed = table.clone();
     hashed.remove("paper");
+    hashed.remove("expect");
     let text = toml::to_string(&hashed).unwrap_or_default();
     let hash = sha256_hex(text.as_bytes());
     Ok(MergedCase {
@@ -492,6 +493,22 @@ pub(crate) fn load_merged(name: &str) -> Result<MergedCase, CaseError> {
         table,
         hash,
     })
+}
+
+/// The `[expect]` table of a case (after `base` merging), read without validating the rest:
+/// a hard case may be expected to fail validation.
+pub fn expectation_of(name: &str) -> Result<Option<crate::expect::ExpectSection>, CaseError> {
+    let merged = load_merged(name)?;
+    let Some(v) = merged.table.get("expect") else {
+        return Ok(None);
+    };
+    v.clone()
+        .try_into()
+        .map(Some)
+        .map_err(|e: toml::de::Error| CaseError::Parse {
+            file: merged.label.clone(),
+            message: format!("[expect]: {}", e.to_string().trim_end()),
+        })
 }
 
 /// A DEM case or a two-fluid case, by its `scene`.

@@ -44,6 +44,8 @@ pub struct TfmCaseFile {
     pub paper: Option<super::PaperSection>,
     /// CI gate of the native solver against a stored reference (`silo-verify gate`).
     pub gate: Option<crate::case::GateSection>,
+    /// The expected outcome of a hard case (`expect::ExpectSection`).
+    pub expect: Option<crate::expect::ExpectSection>,
 }
 
 /// Table 1 of the paper.
@@ -539,12 +541,13 @@ fn validate_geometry(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
     whole_cells(fl, "geometry.width", g.width[0], g.dx, "cells across")?;
     whole_cells(fl, "geometry.width", g.width[1], g.dx, "cells across")?;
     whole_cells(fl, "geometry.height", g.height, g.dz, "silo layers")?;
-    whole_cells(
+    // a fill height inside a cell fills that cell in part (native solver); the OpenFOAM
+    // driver, whose setFields fills whole cells, refuses it
+    positive(
         fl,
         "initial.fill_height",
         ini.fill_height,
-        g.dz,
-        "filled layers",
+        "height of the fill, d",
     )?;
     whole_cells(
         fl,

@@ -901,6 +901,48 @@ impl<M: ContactModel> System<M> {
         e
     }
 
+    /// Energy held by the tangential springs (eq A.6's k_t u_t, ½ k_t |u_t|² at the current
+    /// overlap) of pairs and walls, m g d.
+    pub fn tangential_spring_energy(&self) -> f64 {
+        let p = &self.particles;
+        let mut e = 0.0;
+        for k in 0..self.nl.pair_i.len() {
+            let (i, j) = (self.nl.pair_i[k] as usize, self.nl.pair_j[k] as usize);
+            let d = self.config.domain.min_image(p.pos[i] - p.pos[j]);
+            let sum = p.radius[i] + p.radius[j];
+            let delta = sum - d.norm();
+            if delta > 0.0 {
+                let meff = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
+                let reff = p.radius[i] * p.radius[j] / sum;
+                let kt = self.model.coeffs(delta, sum, meff, reff).kt;
+                e += 0.5 * kt * self.nl.hist[k].norm_squared();
+            }
+        }
+        let stride = self.walls.len().max(1);
+        for i in 0..p.len() {
+            for (k, w) in self.walls.iter().enumerate() {
+                if let Some(c) = w.shape.contact(&p.pos[i], p.radius[i]) {
+                    let a = p.radius[i];
+                    let kt = self.wall_models[w.model]
+                        .coeffs(c.delta, 2.0 * a, p.mass[i], a)
+                        .kt;
+                    e += 0.5 * kt * self.wall_hist[i * stride + k].norm_squared();
+                }
+            }
+        }
+        e
+    }
+
+    /// Kinetic (translation and rotation), gravitational and elastic (normal and tangential
+    /// springs) energy, m g d: non-increasing in exact dynamics with damping and friction, so
+    /// its growth measures the integration error.
+    pub fn mechanical_energy(&self) -> f64 {
+        self.kinetic_energy()
+            + self.gravitational_energy()
+            + self.elastic_energy()
+            + self.tangential_spring_energy()
+    }
+
     /// The deepest pair overlap relative to the pair's contact diameter, with the stable
     /// ids of the two particles.
     pub fn max_relative_overlap(&self) -> Option<(u32, u32, f64)> {

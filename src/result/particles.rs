@@ -227,6 +227,24 @@ pub fn beverloo_reduced(case: &Case, spec: &SiloSpec) -> Option<f64> {
     )
     .map(|r| r / spec.reference_mass())
 }
+/// A discharge that stopped (nothing left the orifice for a whole `stall_time`: an arch
+/// over it) before the rate window was reached: an outcome with its time and discharged
+/// fraction, not a result with a rate.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "{case} ({backend}): the flow arrested at t = {time:.1} sqrt(d/g) with {:.1} % of the mass discharged (nothing left the orifice for a whole silo.discharge.stall_time: an arch over the orifice); no rate: {fit_error}",
+    100.0 * fraction
+)]
+pub struct FlowArrested {
+    pub case: String,
+    pub backend: String,
+    /// Time of the last discharged particle after the opening, sqrt(d/g).
+    pub time: f64,
+    /// Mass fraction discharged.
+    pub fraction: f64,
+    pub fit_error: String,
+}
+
 /// The shared analysis and writer of every particle backend: fits the rate, averages the
 /// fields over the rate window, and writes `OUT/<case>/<backend>/` atomically.
 pub fn write_silo_result(
@@ -243,15 +261,18 @@ pub fn write_silo_result(
     let initial_mass: f64 = packing.mass.iter().sum();
     let curve = DischargeCurve::from_events(run.events.iter().copied());
     let fit = fit_discharge_rate(&curve, initial_mass, rule).map_err(|e| {
-        let arrested = if run.end_reason == silo::EndReason::Stalled {
-            format!(
-                "; the flow arrested at t = {:.1} (nothing left for a whole stall_time: an arch over the orifice?)",
-                curve.time.last().copied().unwrap_or(0.0)
-            )
+        if run.end_reason == silo::EndReason::Stalled {
+            let discharged: f64 = run.events.iter().map(|e| e.1).sum();
+            anyhow::Error::new(FlowArrested {
+                case: case.source.clone(),
+                backend: run.backend.to_string(),
+                time: curve.time.last().copied().unwrap_or(0.0),
+                fraction: discharged / initial_mass,
+                fit_error: e.to_string(),
+            })
         } else {
-            String::new()
-        };
-        anyhow::anyhow!("{} ({}): {e}{arrested}", case.source, run.backend)
+            anyhow::anyhow!("{} ({}): {e}", case.source, run.backend)
+        }
     })?;
     let (midplane, profile) = run.observables.average(&fit);
     let si = Si::of(case);
