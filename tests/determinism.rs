@@ -17,6 +17,7 @@ fn short_silo_run() -> (Particles, Vec<RemovalEvent>) {
         seed: 7,
         removal_depth: 1.0,
         skin: 0.3,
+        rotation: true,
     };
     let kn = 2.0e4;
     let gn = gamma_n_for_restitution(kn, 0.5, 0.9);

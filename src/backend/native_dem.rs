@@ -28,6 +28,9 @@ fn packing_key(case: &Case, spec: &SiloSpec, fill: &FillSpec) -> String {
         density: f64,
         seed: u64,
         skin: f64,
+        /// only when off, so that the keys of existing packings stay as they were
+        #[serde(skip_serializing_if = "std::ops::Not::not")]
+        no_rotation: bool,
         fill: &'a FillSpec,
         friction: f64,
         wall_friction: f64,
@@ -43,6 +46,7 @@ fn packing_key(case: &Case, spec: &SiloSpec, fill: &FillSpec) -> String {
         density: spec.density,
         seed: spec.seed,
         skin: spec.skin,
+        no_rotation: !spec.rotation,
         fill,
         friction: case.file.contact.friction,
         wall_friction: case.file.wall.friction,

@@ -167,6 +167,14 @@ pub struct SiloSection {
     /// Particles are removed when their centre is this far below the plate, d.
     #[serde(default = "one")]
     pub removal_depth: f64,
+    /// Verlet skin of the neighbour list, d (default 0.3 d): a numerical setting, the
+    /// physics is the same for any value.
+    #[serde(default = "skin")]
+    pub skin: f64,
+    /// Integrate rotation (default true; false: a "model only what the scene needs"
+    /// experiment, spheres that translate only).
+    #[serde(default = "yes")]
+    pub rotation: bool,
     pub fill: Option<FillSection>,
     pub discharge: Option<DischargeSection>,
     /// A settled packing to discharge instead of filling one (path relative to the case
@@ -303,7 +311,7 @@ pub struct CaseFile {
     /// CI gate against a stored reference result.
     pub gate: Option<GateSection>,
     /// The expected outcome of a hard case (`expect::ExpectSection`).
-    pub expect: Option<crate::expect::ExpectSection>,
+    pub expect: Option<crate::case::expect::ExpectSection>,
 }
 
 fn one() -> f64 {
@@ -317,6 +325,9 @@ fn two() -> f64 {
 }
 fn half() -> f64 {
     0.5
+}
+fn skin() -> f64 {
+    0.3
 }
 fn yes() -> bool {
     true
@@ -1031,6 +1042,7 @@ fn validate_silo(file: &CaseFile, f: &str, p: &ParticleSection) -> Result<(), Ca
         s.removal_depth,
         "removal height below the plate, d",
     )?;
+    in_range(f, "silo.skin", s.skin, 0.01, 2.0, "Verlet skin, d")?;
     let fill = s.fill.clone().unwrap_or_else(default_fill);
     in_range(
         f,
@@ -1201,7 +1213,8 @@ pub fn silo_specs(case: &Case) -> (SiloSpec, FillSpec, DischargeSpec, RateWindow
         density: p.density,
         seed: s.seed,
         removal_depth: s.removal_depth,
-        skin: 0.3 * p.diameter,
+        skin: s.skin * p.diameter,
+        rotation: s.rotation,
     };
     let fill = FillSpec {
         friction: f.friction,

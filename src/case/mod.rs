@@ -14,6 +14,7 @@
 
 pub mod builtin;
 pub mod dem;
+pub mod expect;
 pub mod particles_file;
 pub mod shear;
 pub mod si;
@@ -497,7 +498,7 @@ pub(crate) fn load_merged(name: &str) -> Result<MergedCase, CaseError> {
 
 /// The `[expect]` table of a case (after `base` merging), read without validating the rest:
 /// a hard case may be expected to fail validation.
-pub fn expectation_of(name: &str) -> Result<Option<crate::expect::ExpectSection>, CaseError> {
+pub fn expectation_of(name: &str) -> Result<Option<expect::ExpectSection>, CaseError> {
     let merged = load_merged(name)?;
     let Some(v) = merged.table.get("expect") else {
         return Ok(None);

@@ -45,7 +45,7 @@ pub struct TfmCaseFile {
     /// CI gate of the native solver against a stored reference (`silo-verify gate`).
     pub gate: Option<crate::case::GateSection>,
     /// The expected outcome of a hard case (`expect::ExpectSection`).
-    pub expect: Option<crate::expect::ExpectSection>,
+    pub expect: Option<crate::case::expect::ExpectSection>,
 }
 
 /// Table 1 of the paper.

@@ -37,6 +37,8 @@ pub struct SiloSpec {
     pub removal_depth: f64,
     /// Verlet skin, d.
     pub skin: f64,
+    /// Integrate rotation (off: spheres translate only).
+    pub rotation: bool,
 }
 
 /// Fill and settle parameters.
@@ -261,7 +263,7 @@ fn system_config<M: ContactModel>(
         dt,
         gravity: V3::new(0.0, 0.0, -1.0),
         skin: spec.skin,
-        rotation: true,
+        rotation: spec.rotation,
         removal_z: removal.then_some(-spec.removal_depth),
         domain: silo_domain(spec, top),
         tangential_cap: mat.tangential_cap,
