@@ -406,13 +406,20 @@ pub fn write_sweep_report(dir: &Path, r: &SweepReport) -> Result<String> {
         x.first().copied().unwrap_or(0.0),
         x.last().copied().unwrap_or(1.0),
     ];
-    let mut series = vec![Series {
-        label: "|rate error| vs finest",
-        x: &x,
-        y: &e_fine,
-        dashed: false,
-        err: &err,
-    }];
+    // one point per setting, so that the legend names each
+    let labels: Vec<String> = by_cost
+        .iter()
+        .map(|row| format!("{} = {}", r.key, row.value))
+        .collect();
+    let mut series: Vec<Series> = (0..by_cost.len())
+        .map(|k| Series {
+            label: &labels[k],
+            x: &x[k..k + 1],
+            y: &e_fine[k..k + 1],
+            dashed: false,
+            err: &err[k..k + 1],
+        })
+        .collect();
     if r.reference.is_some() {
         series.push(Series {
             label: "|rate error| vs reference code",
@@ -432,7 +439,7 @@ pub fn write_sweep_report(dir: &Path, r: &SweepReport) -> Result<String> {
     let svg = line_chart(
         &format!("{}: cost against error over {}", r.case, r.key),
         "wall seconds of the run",
-        "|relative rate error| (%)",
+        "|rate error| vs finest setting (%)",
         &series,
     );
     write_atomic(&dir.join("sweep-pareto.svg"), svg.as_bytes())?;

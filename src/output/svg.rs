@@ -129,7 +129,14 @@ fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// A line chart of several series.
 pub fn line_chart(title: &str, xlabel: &str, ylabel: &str, series: &[Series<'_>]) -> String {
-    let xr = range(series.iter().flat_map(|s| s.x.iter().copied()));
+    let xr0 = range(series.iter().flat_map(|s| s.x.iter().copied()));
+    // points with error bars get a margin, so that no bar sits on the frame
+    let xpad = if series.iter().any(|s| !s.err.is_empty()) {
+        0.05 * (xr0.1 - xr0.0)
+    } else {
+        0.0
+    };
+    let xr = (xr0.0 - xpad, xr0.1 + xpad);
     let yr0 = range(series.iter().flat_map(|s| {
         s.y.iter().enumerate().flat_map(move |(i, &y)| {
             let e = s.err.get(i).copied().unwrap_or(0.0);
