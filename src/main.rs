@@ -972,8 +972,17 @@ fn sweep(
                 vary.key
             );
         }
-        run_one(&any, b, force, opts, &refs)?;
-        results.push((value.clone(), opts.out.join(any.name()).join(b.name())));
+        // a setting that ends without a result (an arrested flow, a failed solver) is a row
+        // of the report, not the end of the sweep
+        let run = match run_one(&any, b, force, opts, &refs) {
+            Ok(_) => Ok(opts.out.join(any.name()).join(b.name())),
+            Err(e) if !silo_verify::backend::process::interrupted() => {
+                eprintln!("error: {e:#}");
+                Err(silo_verify::expect::observe_error(&e).detail)
+            }
+            Err(e) => return Err(e),
+        };
+        results.push((value.clone(), run));
     }
     let gate = match &base {
         AnyCase::Dem(c) => c.file.gate.clone(),

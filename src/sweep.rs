@@ -192,6 +192,9 @@ pub struct SweepRow {
     pub value: String,
     pub case: String,
     pub result: String,
+    /// For a setting that ended without a result: what happened (e.g. the flow arrested,
+    /// the solver failed), in one line; None for a completed run.
+    pub outcome: Option<String>,
     /// Wall seconds of the whole run (fill and discharge for DEM).
     pub wall_seconds: f64,
     /// Particle-steps per second (DEM) or wall seconds per simulated second (continuum).
@@ -239,20 +242,25 @@ pub struct Tolerances {
     pub profile: f64,
 }
 
+/// What one setting's run gave: its result directory, or the outcome of a run that ended
+/// without one (an arrested flow, a solver that failed), in one line.
+pub type SettingRun = Result<PathBuf, String>;
+
 /// Compares every setting's result with the finest and with `reference`, and picks the
-/// recommendation. `results` are `(value, result directory)` in the order given.
+/// recommendation. `results` are `(value, run)` in the order given; a setting without a
+/// result is a row with its outcome (not recommended); the finest must have one.
 pub fn analyse(
     case: &str,
     vary: &Vary,
-    results: &[(String, PathBuf)],
+    results: &[(String, SettingRun)],
     reference: Option<&Path>,
     tol: Tolerances,
     command: &str,
 ) -> Result<SweepReport> {
     let (finest, finest_rule) = finest_index(vary);
-    let loaded: Vec<BackendResult> = results
+    let loaded: Vec<Option<BackendResult>> = results
         .iter()
-        .map(|(_, d)| load_result(d))
+        .map(|(_, run)| run.as_ref().ok().map(|d| load_result(d)).transpose())
         .collect::<Result<_>>()?;
     let reference_result = match reference {
         Some(r) => Some(
@@ -261,9 +269,38 @@ pub fn analyse(
         ),
         None => None,
     };
-    let fine = &loaded[finest];
+    let Some(fine) = &loaded[finest] else {
+        bail!(
+            "the finest setting {} = {} ({finest_rule}) has no result ({}): the sweep has nothing to measure errors against",
+            vary.key,
+            vary.values[finest],
+            results[finest].1.as_ref().err().map_or("", String::as_str)
+        );
+    };
     let mut rows = Vec::new();
-    for ((value, dir), r) in results.iter().zip(&loaded) {
+    for ((value, run), r) in results.iter().zip(&loaded) {
+        let Some(r) = r else {
+            rows.push(SweepRow {
+                value: value.clone(),
+                case: String::new(),
+                result: String::new(),
+                outcome: Some(run.as_ref().err().cloned().unwrap_or_default()),
+                wall_seconds: f64::NAN,
+                speed: f64::NAN,
+                speed_unit: "",
+                rate: f64::NAN,
+                rate_stderr: f64::NAN,
+                rate_error: f64::NAN,
+                rate_error_in_stderr: f64::NAN,
+                profile_l2: None,
+                stress_error: None,
+                rate_error_reference: None,
+                profile_l2_reference: None,
+                within_tolerance: false,
+            });
+            continue;
+        };
+        let dir = run.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?;
         let c = compare(r, fine);
         let cr = reference_result.as_ref().map(|b| compare(r, b));
         let (speed, speed_unit) = match r.summary.particle_steps_per_second() {
@@ -293,6 +330,7 @@ pub fn analyse(
             value: value.clone(),
             case: r.summary.case.clone(),
             result: dir.display().to_string(),
+            outcome: None,
             wall_seconds: r.summary.wall_seconds,
             speed,
             speed_unit,
@@ -367,6 +405,7 @@ pub fn write_sweep_report(dir: &Path, r: &SweepReport) -> Result<String> {
         "rate_error_vs_reference",
         "profile_l2_vs_reference",
         "within_tolerance",
+        "outcome",
     ])?;
     let o = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.6e}"));
     for row in &r.rows {
@@ -385,6 +424,7 @@ pub fn write_sweep_report(dir: &Path, r: &SweepReport) -> Result<String> {
             o(row.rate_error_reference),
             o(row.profile_l2_reference),
             row.within_tolerance.to_string(),
+            row.outcome.clone().unwrap_or_default(),
         ])?;
     }
     write_atomic(&dir.join("sweep.csv"), &w.into_inner()?)?;
@@ -464,6 +504,14 @@ pub fn write_sweep_report(dir: &Path, r: &SweepReport) -> Result<String> {
         ],
     );
     for row in &r.rows {
+        if let Some(outcome) = &row.outcome {
+            let mut cells = vec![Cell::text(row.value.clone())];
+            cells.push(Cell::text(format!("no result: {outcome}")));
+            cells.extend((0..8).map(|_| Cell::text("")));
+            cells.push(Cell::status(false, "no"));
+            t.rows.push(cells);
+            continue;
+        }
         t.rows.push(vec![
             Cell::text(row.value.clone()),
             Cell::num(format!("{:.1}", row.wall_seconds)),
