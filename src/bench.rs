@@ -72,6 +72,25 @@ pub fn peak_resident_bytes() -> Option<f64> {
     Some(kb * 1024.0)
 }
 
+/// The silo widened to `tile` × `tile` copies of `packing` ([`tile_packing`]); `tile` = 1
+/// leaves both as they are.
+fn widen_silo(
+    spec: &mut crate::dem::silo::SiloSpec,
+    packing: crate::dem::Particles,
+    tile: usize,
+) -> Result<crate::dem::Particles> {
+    if tile == 0 {
+        bail!("--tile must be at least 1");
+    }
+    if tile == 1 {
+        return Ok(packing);
+    }
+    let tiled = tile_packing(&packing, spec.width, tile);
+    spec.width = spec.width.map(|w| w * tile as f64);
+    spec.particles = tiled.len();
+    Ok(tiled)
+}
+
 /// `tile` × `tile` copies of a settled packing side by side (ids renumbered), for the cost
 /// against size of a widened silo: copy (a, b) is shifted by (a w_x, b w_y). The copies'
 /// particles pressed against their inner side walls meet with overlaps of at most twice
@@ -117,9 +136,6 @@ pub fn bench_discharge(
     if case.file.scene != Scene::Silo {
         bail!("{}: bench needs a silo case", case.source);
     }
-    if tile == 0 {
-        bail!("--tile must be at least 1");
-    }
     crate::with_contact_models!(case.contact, |pair, wall| bench_generic(
         case, opts, pair, wall, threads, steps, warmup, tile
     ))
@@ -139,13 +155,9 @@ fn bench_generic<M: ContactModel>(
     let (mut spec, fill_spec, mut dspec, _) = silo_specs(case);
     let mat = crate::case::materials(case, pair, wall);
     let mut ui = ProgressUi::new(opts.quiet, &case.name);
-    let (mut packing, _) = settled_packing(case, opts, &spec, &fill_spec, &mat, &mut ui)?;
+    let (packing, _) = settled_packing(case, opts, &spec, &fill_spec, &mat, &mut ui)?;
     ui.finish();
-    if tile > 1 {
-        packing = tile_packing(&packing, spec.width, tile);
-        spec.width = spec.width.map(|w| w * tile as f64);
-        spec.particles = packing.len();
-    }
+    let packing = widen_silo(&mut spec, packing, tile)?;
     dspec.sample_interval = f64::INFINITY;
     dspec.snapshot_interval = f64::INFINITY;
     dspec.stop_fraction = 1.0;
@@ -215,14 +227,7 @@ fn bench_packing(
         )
     })?;
     ui.finish();
-    let packing = if tile > 1 {
-        let tiled = tile_packing(&packing, spec.width, tile);
-        spec.width = spec.width.map(|w| w * tile as f64);
-        spec.particles = tiled.len();
-        tiled
-    } else {
-        packing
-    };
+    let packing = widen_silo(&mut spec, packing, tile)?;
     Ok((spec, crate::analysis::ParticleFrame::from(&packing)))
 }
 

@@ -12,6 +12,9 @@ use silo_verify::result::summary::{Provenance, SceneSummary};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+/// Limit of one reference-code run, seconds (`run --timeout`; two days).
+const REFERENCE_TIMEOUT_S: u64 = 172800;
+
 #[derive(Parser)]
 #[command(
     name = "silo-verify",
@@ -49,7 +52,7 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         ranks: usize,
         /// Timeout of a reference-code run, seconds.
-        #[arg(long, default_value_t = 172800)]
+        #[arg(long, default_value_t = REFERENCE_TIMEOUT_S)]
         timeout: u64,
         /// Directory of cached settled packings (default OUT/.packings).
         #[arg(long)]
@@ -956,7 +959,7 @@ fn sweep(
     let files = sweep::write_setting_cases(base.name(), &base_ref, vary, &dir.join("cases"))?;
     let refs = ReferenceOptions {
         ranks: 1,
-        timeout: std::time::Duration::from_secs(172800),
+        timeout: std::time::Duration::from_secs(REFERENCE_TIMEOUT_S),
         reanalyse: false,
     };
     let mut results = Vec::new();

@@ -561,3 +561,29 @@ fn a_failing_step_names_time_cell_and_quantity() {
         "{e}"
     );
 }
+
+/// The initial fill holds exactly ν₀ × (silo cross-section) × fill height of solids, also
+/// when the free surface lies inside a cell (`hard-tfm-surface`: 14.0002 d with 2 d cells,
+/// the top cell filled to 1e-4 of its volume); filling cells by their centre instead would
+/// miss a whole layer's worth.
+#[test]
+fn the_initial_fill_holds_the_volume_below_the_fill_height() {
+    for name in ["tfm-silo-quick", "hard-tfm-surface"] {
+        let AnyCase::Tfm(case) = load_any_case(name).unwrap() else {
+            panic!("{name} is a two-fluid case");
+        };
+        let grid = case.geometry().grid();
+        let nu = silo_verify::backend::native_tfm::initial_fill(&case, &grid);
+        let solids: f64 = (0..grid.cells())
+            .map(|c| nu[c] * grid.volume(grid.cell_ijk(c)))
+            .sum();
+        let ini = &case.file.initial;
+        let g = &case.file.geometry;
+        let d = case.d;
+        let expected = ini.solid_fraction * g.width[0] * g.width[1] * ini.fill_height * d.powi(3);
+        assert!(
+            (solids / expected - 1.0).abs() < 1e-12,
+            "{name}: {solids} against {expected}"
+        );
+    }
+}

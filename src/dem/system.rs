@@ -96,6 +96,10 @@ pub struct LeesEdwards {
 }
 
 impl Domain {
+    /// Whether any axis is periodic (a silo has none: no minimum image, no wrapping).
+    fn any_periodic(&self) -> bool {
+        self.periodic != [false; 3]
+    }
     fn length(&self) -> V3 {
         self.hi - self.lo
     }
@@ -108,7 +112,7 @@ impl Domain {
     /// to j's own (nonzero only across a Lees-Edwards boundary).
     #[inline(always)]
     fn min_image_velocity(&self, mut d: V3) -> (V3, V3) {
-        if self.periodic == [false; 3] {
+        if !self.any_periodic() {
             return (d, V3::zeros());
         }
         let mut dv = V3::zeros();
@@ -466,7 +470,8 @@ impl<M: ContactModel> System<M> {
             le.offset = (le.offset + le.shear_rate * d.y * dt).rem_euclid(d.x);
         }
         let domain = self.config.domain;
-        let wrap = domain.periodic != [false; 3];
+        // decided once per step: a per-particle test of the periodic axes costs ~1 % here
+        let wrap = domain.any_periodic();
         {
             let p = &mut self.particles;
             let (pos, vel, omega) = (&mut p.pos, &mut p.vel, &mut p.omega);
@@ -666,7 +671,7 @@ impl<M: ContactModel> System<M> {
 
     /// Evaluates all forces and torques at the current positions and velocities.
     fn compute_forces(&mut self) {
-        if self.config.domain.periodic == [false; 3] {
+        if !self.config.domain.any_periodic() {
             self.pair_forces::<false>();
         } else {
             self.pair_forces::<true>();
@@ -675,8 +680,8 @@ impl<M: ContactModel> System<M> {
     }
 
     /// Pass 1: the force of every pair, one task per block of rows (particles as first
-    /// partner). Each particle's own row is summed in list order into `row_force` /
-    /// `row_torque`; each pair's force is also kept for its second partner (pass 2).
+    /// partner). Each particle's own row is summed in list order into `row_force` (force,
+    /// n × F_t); each pair's force is also kept for its second partner (pass 2).
     /// `PERIODIC` = false skips the minimum image (a silo).
     fn pair_forces<const PERIODIC: bool>(&mut self) {
         let dt = self.config.dt;
@@ -875,37 +880,14 @@ impl<M: ContactModel> System<M> {
 
     /// Elastic energy in the normal springs of all contacts (pairs and walls), m g d.
     pub fn elastic_energy(&self) -> f64 {
-        let p = &self.particles;
-        let mut e = 0.0;
-        for k in 0..self.nl.pair_i.len() {
-            let (i, j) = (self.nl.pair_i[k] as usize, self.nl.pair_j[k] as usize);
-            let d = self.config.domain.min_image(p.pos[i] - p.pos[j]);
-            let sum = p.radius[i] + p.radius[j];
-            let delta = sum - d.norm();
-            if delta > 0.0 {
-                let reff = p.radius[i] * p.radius[j] / sum;
-                e += self.model.normal_potential(delta, sum, reff);
-            }
-        }
-        for i in 0..p.len() {
-            for w in &self.walls {
-                if let Some(c) = w.shape.contact(&p.pos[i], p.radius[i]) {
-                    e += self.wall_models[w.model].normal_potential(
-                        c.delta,
-                        2.0 * p.radius[i],
-                        p.radius[i],
-                    );
-                }
-            }
-        }
-        e
+        self.spring_energies().0
     }
 
-    /// Energy held by the tangential springs (eq A.6's k_t u_t, ½ k_t |u_t|² at the current
-    /// overlap) of pairs and walls, m g d.
-    pub fn tangential_spring_energy(&self) -> f64 {
+    /// Energy in the normal springs and in the tangential springs (eq A.6's k_t u_t:
+    /// ½ k_t |u_t|² at the current overlap) of every contact, pairs and walls, m g d.
+    fn spring_energies(&self) -> (f64, f64) {
         let p = &self.particles;
-        let mut e = 0.0;
+        let (mut normal, mut tangential) = (0.0, 0.0);
         for k in 0..self.nl.pair_i.len() {
             let (i, j) = (self.nl.pair_i[k] as usize, self.nl.pair_j[k] as usize);
             let d = self.config.domain.min_image(p.pos[i] - p.pos[j]);
@@ -914,33 +896,32 @@ impl<M: ContactModel> System<M> {
             if delta > 0.0 {
                 let meff = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
                 let reff = p.radius[i] * p.radius[j] / sum;
+                normal += self.model.normal_potential(delta, sum, reff);
                 let kt = self.model.coeffs(delta, sum, meff, reff).kt;
-                e += 0.5 * kt * self.nl.hist[k].norm_squared();
+                tangential += 0.5 * kt * self.nl.hist[k].norm_squared();
             }
         }
         let stride = self.walls.len().max(1);
         for i in 0..p.len() {
+            let a = p.radius[i];
             for (k, w) in self.walls.iter().enumerate() {
-                if let Some(c) = w.shape.contact(&p.pos[i], p.radius[i]) {
-                    let a = p.radius[i];
-                    let kt = self.wall_models[w.model]
-                        .coeffs(c.delta, 2.0 * a, p.mass[i], a)
-                        .kt;
-                    e += 0.5 * kt * self.wall_hist[i * stride + k].norm_squared();
+                if let Some(c) = w.shape.contact(&p.pos[i], a) {
+                    let m = &self.wall_models[w.model];
+                    normal += m.normal_potential(c.delta, 2.0 * a, a);
+                    let kt = m.coeffs(c.delta, 2.0 * a, p.mass[i], a).kt;
+                    tangential += 0.5 * kt * self.wall_hist[i * stride + k].norm_squared();
                 }
             }
         }
-        e
+        (normal, tangential)
     }
 
     /// Kinetic (translation and rotation), gravitational and elastic (normal and tangential
     /// springs) energy, m g d: non-increasing in exact dynamics with damping and friction, so
     /// its growth measures the integration error.
     pub fn mechanical_energy(&self) -> f64 {
-        self.kinetic_energy()
-            + self.gravitational_energy()
-            + self.elastic_energy()
-            + self.tangential_spring_energy()
+        let (normal, tangential) = self.spring_energies();
+        self.kinetic_energy() + self.gravitational_energy() + normal + tangential
     }
 
     /// The deepest pair overlap relative to the pair's contact diameter, with the stable
