@@ -26,10 +26,7 @@ pub struct Observed {
 
 /// What a finished run's `summary.json` (at `dir`) says, judged against `e`.
 pub fn observe_result(dir: &Path, e: &ExpectSection) -> Observed {
-    let summary: serde_json::Value = std::fs::read_to_string(dir.join("summary.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or_default();
+    let summary = crate::page::summary_json(dir).unwrap_or_default();
     let num = |path: &[&str]| {
         path.iter()
             .try_fold(&summary, |v, k| v.get(k))
