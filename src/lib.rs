@@ -21,6 +21,7 @@ pub mod case;
 pub mod dem;
 pub mod expect;
 pub mod figures;
+pub mod ladder;
 pub mod options;
 pub mod output;
 pub mod page;

@@ -609,6 +609,13 @@ fn run(
     let mut rows = Vec::new();
     for (any, backends) in cases.iter().zip(&plan) {
         for &b in backends {
+            // in a suite, a reference code whose driver cannot write this scene is skipped
+            if suite.is_some()
+                && let Some(why) = b.unsupported(any)
+            {
+                eprintln!("{} ({b}): skipped: {why}", any.name());
+                continue;
+            }
             let judged = b.is_native() && expected.contains_key(any.name());
             match run_one(any, b, force, opts, refs) {
                 Ok(summary) if judged => {
@@ -671,6 +678,19 @@ fn run(
                 )
             }));
         }
+    }
+    if suite.as_deref() == Some("tfm-ladder") {
+        let tfm: Vec<&silo_verify::case::TfmCase> = cases
+            .iter()
+            .filter_map(|c| match c {
+                AnyCase::Tfm(t) => Some(&**t),
+                AnyCase::Dem(_) => None,
+            })
+            .collect();
+        print!(
+            "{}",
+            silo_verify::ladder::write_ladder_table(&opts.out, &tfm)?
+        );
     }
     if let Some(name) = suite {
         print!(
@@ -741,6 +761,33 @@ fn run_one(
                 s.backend,
                 s.wall_seconds,
                 s.particle_steps_per_second,
+                dir.display()
+            );
+            Ok(None)
+        }
+        Err(_) if silo_verify::result::ladder::LadderSummary::read(&dir).is_ok() => {
+            let s = silo_verify::result::ladder::LadderSummary::read(&dir)?;
+            let q: Vec<String> = s
+                .quantities
+                .iter()
+                .map(|q| {
+                    format!(
+                        "{} = {:.5} (analytic {}, {:+.3e}{})",
+                        q.name,
+                        q.value,
+                        q.analytic,
+                        q.error,
+                        if q.pass { "" } else { ", FAIL" }
+                    )
+                })
+                .collect();
+            println!(
+                "{} ({}): rung {}: {}; {:.1} s wall -> {}",
+                s.case,
+                s.backend,
+                s.rung_number,
+                q.join("; "),
+                s.wall_seconds,
                 dir.display()
             );
             Ok(None)

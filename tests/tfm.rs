@@ -46,6 +46,7 @@ fn material() -> Material {
         e: 0.91,
         nu_max: 0.65,
         g0_cap_fraction: 0.999,
+        rdf: Default::default(),
     }
 }
 

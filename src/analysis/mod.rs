@@ -6,6 +6,7 @@
 pub mod compare;
 pub mod discharge;
 pub mod fields;
+pub mod ladder;
 pub mod particle_stress;
 pub mod regime;
 pub mod shear;

@@ -1,5 +1,6 @@
 //! Backends: one file per code that can run a case. Native solvers (`native_dem`,
-//! `explicit`, `native_tfm`) and reference-code drivers (`liggghts`, `openfoam`), which
+//! `explicit`, `native_tfm`) and reference-code drivers (`liggghts`, `lammps`, `openfoam`,
+//! `mfix`), which
 //! write the same case for an established code, run it as a child process (`process`) and
 //! parse its output into the types the native backends produce, so every result goes
 //! through the same pipeline in `result`.
@@ -8,6 +9,7 @@ pub mod explicit;
 pub mod lammps;
 pub mod lammps_format;
 pub mod liggghts;
+pub mod mfix;
 pub mod native_dem;
 pub mod native_tfm;
 pub mod openfoam;
@@ -39,6 +41,8 @@ pub enum Backend {
     OpenFoamInert,
     /// LAMMPS (29 Sep 2021, GRANULAR), the homogeneous-shear scene.
     Lammps,
+    /// MFIX 21.3 (the user's own `mfixsolver`), dry: the code the paper used.
+    Mfix,
 }
 
 /// Which kind of case a backend runs.
@@ -79,7 +83,7 @@ impl Default for ReferenceOptions {
 }
 
 impl Backend {
-    pub const ALL: [Backend; 7] = [
+    pub const ALL: [Backend; 8] = [
         Backend::NativeDem,
         Backend::NativeTfm,
         Backend::Liggghts,
@@ -87,6 +91,7 @@ impl Backend {
         Backend::OpenFoam,
         Backend::OpenFoamInert,
         Backend::Lammps,
+        Backend::Mfix,
     ];
 
     /// The result directory's name, as in `OUT/<case>/<name>/`.
@@ -99,6 +104,7 @@ impl Backend {
             Backend::OpenFoam => "openfoam",
             Backend::OpenFoamInert => "openfoam-inert",
             Backend::Lammps => "lammps",
+            Backend::Mfix => "mfix",
         }
     }
 
@@ -108,7 +114,23 @@ impl Backend {
             Backend::NativeDem | Backend::Liggghts | Backend::LiggghtsFill | Backend::Lammps => {
                 CaseKind::Dem
             }
-            Backend::NativeTfm | Backend::OpenFoam | Backend::OpenFoamInert => CaseKind::Tfm,
+            Backend::NativeTfm | Backend::OpenFoam | Backend::OpenFoamInert | Backend::Mfix => {
+                CaseKind::Tfm
+            }
+        }
+    }
+
+    /// Why this backend cannot run `case`'s scene, if it cannot (the OpenFOAM driver
+    /// writes silos only; `tfm-box` rungs run natively and in MFIX).
+    pub fn unsupported(self, case: &AnyCase) -> Option<String> {
+        match (self, case) {
+            (Backend::OpenFoam | Backend::OpenFoamInert, AnyCase::Tfm(t)) if t.is_box() => {
+                Some(format!(
+                    "{}: the OpenFOAM driver writes silos only, not the closed `tfm-box` of a ladder rung (run it with native-tfm or mfix)",
+                    t.name
+                ))
+            }
+            _ => None,
         }
     }
 
@@ -144,7 +166,7 @@ impl Backend {
         if b.runs() != kind {
             match kind {
                 CaseKind::Tfm => bail!(
-                    "{}: backend `{b}` does not run two-fluid cases (use native-tfm or openfoam)",
+                    "{}: backend `{b}` does not run two-fluid cases (use native-tfm, openfoam or mfix)",
                     case.name()
                 ),
                 CaseKind::Dem => bail!(
@@ -170,6 +192,9 @@ impl Backend {
                 opts.out.display()
             )
         })?;
+        if let Some(why) = self.unsupported(case) {
+            bail!("{why}");
+        }
         let _lock = crate::output::ResultLock::acquire(&opts.out.join(case.name()).join(b))?;
         match (self, case) {
             (Backend::NativeDem, AnyCase::Dem(c)) => native_dem::run_case(c, opts)
@@ -195,6 +220,8 @@ impl Backend {
                 openfoam::run_openfoam_case(t, opts, self, refs.ranks, refs.timeout)
                     .with_context(|| format!("case `{}` ({}), backend {b}", t.name, t.source))
             }
+            (Backend::Mfix, AnyCase::Tfm(t)) => mfix::run_mfix_case(t, opts, refs.timeout)
+                .with_context(|| format!("case `{}` ({}), backend {b}", t.name, t.source)),
             _ => bail!(
                 "{}: backend `{b}` does not run this kind of case",
                 case.name()

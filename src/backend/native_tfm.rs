@@ -2,6 +2,7 @@
 //! sampled frames to `result::continuum::write_continuum_result`.
 
 use crate::analysis::fields::CellSample;
+use crate::analysis::ladder::BoxSample;
 use crate::analysis::stress::total_stress;
 use crate::case::TfmCase;
 use crate::options::RunOptions;
@@ -103,7 +104,119 @@ struct MassBalance {
 
 /// Runs a TFM case with the native solver; a solver failure leaves no result directory.
 pub fn run_tfm_case(case: &TfmCase, opts: &RunOptions) -> Result<PathBuf> {
+    if case.is_box() {
+        return crate::with_frictional_model!(case.physics.friction, |m| run_box(case, opts, m));
+    }
     crate::with_frictional_model!(case.physics.friction, |m| run_with_model(case, opts, m))
+}
+
+/// Layers of a box's grid.
+fn s_layers(case: &TfmCase) -> usize {
+    (case.file.geometry.height / case.file.geometry.dz).round() as usize
+}
+
+/// The box sample of the solver's state (SI; `analysis::ladder::BoxSample`).
+/// `bed_top`: the top of the bed's interior (the fill height less one layer), m.
+fn box_sample<F: FrictionalModel>(s: &Solver<F>, bed_top: f64, mid: usize) -> BoxSample {
+    let g = &s.grid;
+    let (mut th, mut w) = (0.0, 0.0);
+    for c in 0..g.cells() {
+        let v = s.state.nu[c] * g.volume(g.cell_ijk(c));
+        th += v * s.state.theta[c];
+        w += v;
+    }
+    let layer = g.n[0] * g.n[1];
+    let bottom_pressure = s.fields.pressure[..layer].iter().sum::<f64>() / layer as f64;
+    let bottom_nu = s.state.nu[..layer].iter().sum::<f64>() / layer as f64;
+    let at = |k: usize| k * layer..(k + 1) * layer;
+    let mid_pressure = s.fields.pressure[at(mid)].iter().sum::<f64>() / layer as f64;
+    let mid_nu = s.state.nu[at(mid)].iter().sum::<f64>() / layer as f64;
+    let mass_between = s.state.nu[layer..mid * layer].iter().sum::<f64>()
+        * g.volume([0, 0, 1])
+        * s.physics.material.rho_s;
+    let max_speed = (0..g.cells())
+        .filter(|&c| g.face_pos(2, g.cell_ijk(c)[2] + 1) <= bed_top * (1.0 + 1e-12))
+        .map(|c| {
+            let v = s.fields.velocity[c];
+            (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+        })
+        .fold(0.0, f64::max);
+    BoxSample {
+        time: s.state.time,
+        theta_mean: if w > 0.0 { th / w } else { 0.0 },
+        bottom_pressure,
+        bottom_nu,
+        mid_pressure,
+        mid_nu,
+        mass_between,
+        max_speed,
+        mass: s.mass_inside(),
+    }
+}
+
+/// A `tfm-box` ladder rung: the box filled to `initial.fill_height` at
+/// `initial.solid_fraction`, run to `run.max_time`, sampled every `run.sample_interval`.
+fn run_box<F: FrictionalModel>(case: &TfmCase, opts: &RunOptions, model: F) -> Result<PathBuf> {
+    let t_start = Instant::now();
+    let grid = case.box_geometry().grid();
+    let fill = case.file.initial.fill_height * case.d;
+    let nu: Vec<f64> = (0..grid.cells())
+        .map(|c| {
+            if grid.centre(2, grid.cell_ijk(c)[2]) < fill {
+                case.file.initial.solid_fraction
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let dz = case.file.geometry.dz * case.d;
+    let bed_top = (fill - dz).max(dz);
+    let mid = crate::result::ladder::mid_layer(case).min(s_layers(case) - 1);
+    let mut s = Solver::new(
+        grid,
+        case.physics.with_model(model),
+        case.numerics,
+        nu,
+        crate::result::ladder::theta0_si(case),
+    );
+    let run = &case.file.run;
+    let mut bar = crate::output::progress::progress_bar(opts.quiet, &case.name);
+    let mut history = vec![box_sample(&s, bed_top, mid)];
+    let mut next = run.sample_interval;
+    while s.state.time < run.max_time * (1.0 - 1e-12) {
+        s.step()
+            .map_err(|e: SolverError| anyhow::anyhow!("{}: {e}", case.source))?;
+        if s.state.time >= next * (1.0 - 1e-12) {
+            next += run.sample_interval;
+            history.push(box_sample(&s, bed_top, mid));
+            bar.set_position((1000.0 * (s.state.time / run.max_time).min(1.0)) as u64);
+            bar.set_message(format!("t={:.4} s dt={:.1e}", s.state.time, s.dt));
+        }
+    }
+    if history.last().is_some_and(|h| h.time < s.state.time) {
+        history.push(box_sample(&s, bed_top, mid));
+    }
+    bar.finish_and_clear();
+    let details = json_object(serde_json::json!({
+        "stats": s.stats.clone(),
+        "numerics": case.numerics,
+        "physics": case.physics,
+    }));
+    crate::result::ladder::write_box_result(
+        case,
+        opts,
+        crate::result::ladder::BoxRun {
+            backend: "native-tfm".into(),
+            model: case.model_label(),
+            material: case.physics.material,
+            history,
+            wall_seconds: t_start.elapsed().as_secs_f64(),
+            cells: s.grid.cells(),
+            steps: s.stats.steps,
+            warnings: Vec::new(),
+            details,
+        },
+    )
 }
 
 fn run_with_model<F: FrictionalModel>(

@@ -16,7 +16,7 @@
 
 use super::Backend;
 use super::openfoam_closures as foam;
-use super::process::{self, Ended, Running, Tick};
+use super::process::{self, Ended, LogTail, Running, Tick};
 use crate::analysis::fields::CellSample;
 use crate::analysis::stress::total_stress;
 use crate::case::TfmCase;
@@ -929,29 +929,6 @@ pub fn log_failure(log: &str, nu_max: f64) -> Option<String> {
         }
     }
     None
-}
-
-/// The complete lines a growing text file (a log, function-object output) gained since
-/// the last call.
-struct LogTail {
-    path: PathBuf,
-    offset: u64,
-}
-
-impl LogTail {
-    fn read_new(&mut self) -> String {
-        use std::io::{Read, Seek, SeekFrom};
-        let Ok(mut f) = std::fs::File::open(&self.path) else {
-            return String::new();
-        };
-        let mut buf = Vec::new();
-        if f.seek(SeekFrom::Start(self.offset)).is_err() || f.read_to_end(&mut buf).is_err() {
-            return String::new();
-        }
-        let complete = buf.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
-        self.offset += complete as u64;
-        String::from_utf8_lossy(&buf[..complete]).into_owned()
-    }
 }
 
 /// The error of a solver log that [`log_failure`] flagged.

@@ -251,6 +251,29 @@ impl Drop for Running {
     }
 }
 
+/// The complete lines a growing text file (a log, function-object output) gained since
+/// the last call.
+pub struct LogTail {
+    pub path: PathBuf,
+    pub offset: u64,
+}
+
+impl LogTail {
+    pub fn read_new(&mut self) -> String {
+        use std::io::{Read, Seek, SeekFrom};
+        let Ok(mut f) = std::fs::File::open(&self.path) else {
+            return String::new();
+        };
+        let mut buf = Vec::new();
+        if f.seek(SeekFrom::Start(self.offset)).is_err() || f.read_to_end(&mut buf).is_err() {
+            return String::new();
+        }
+        let complete = buf.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        self.offset += complete as u64;
+        String::from_utf8_lossy(&buf[..complete]).into_owned()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -432,7 +432,10 @@ impl Case {
 /// Loads and validates a DEM case by path, `./cases` name or built-in name.
 pub fn load_case(name: &str) -> Result<Case, CaseError> {
     let merged = load_merged(name)?;
-    if merged.table.get("scene").and_then(|v| v.as_str()) == Some("tfm-silo") {
+    if matches!(
+        merged.table.get("scene").and_then(|v| v.as_str()),
+        Some("tfm-silo" | "tfm-box")
+    ) {
         return Err(invalid(
             &merged.label,
             "scene",

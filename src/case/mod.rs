@@ -534,10 +534,14 @@ impl AnyCase {
     }
 }
 
-/// Loads any case: `scene = "tfm-silo"` is a two-fluid case, anything else a DEM case.
+/// Loads any case: `scene = "tfm-silo"` or `"tfm-box"` is a two-fluid case, anything else
+/// a DEM case.
 pub fn load_any_case(name: &str) -> Result<AnyCase, CaseError> {
     let merged = load_merged(name)?;
-    if merged.table.get("scene").and_then(|v| v.as_str()) == Some("tfm-silo") {
+    if matches!(
+        merged.table.get("scene").and_then(|v| v.as_str()),
+        Some("tfm-silo" | "tfm-box")
+    ) {
         return tfm::validate_tfm(merged).map(|c| AnyCase::Tfm(Box::new(c)));
     }
     load_case(name).map(|c| AnyCase::Dem(Box::new(c)))

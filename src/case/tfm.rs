@@ -1,12 +1,18 @@
 //! The two-fluid case format (`scene = "tfm-silo"`): geometry in particle diameters like
 //! the DEM cases, material properties in SI units (the paper's Table 1), the frictional
 //! model and every numerical cap. Errors name the file, the key and the fix.
+//!
+//! `scene = "tfm-box"` is a closed box (no plate, no orifice, walls on every side but a
+//! free-slip top) for the verification ladder's rungs with analytic answers (`[ladder]`:
+//! homogeneous cooling against Haff's law, a column at rest against its weight); the same
+//! keys, with `geometry.orifice`, `below` and `dz_below` absent and `material.gravity`
+//! allowed to be 0.
 
 use super::{
     CaseError, MergedCase, check_gate, in_range, invalid, non_negative, positive, result_name,
 };
 use crate::analysis::discharge::RateWindow;
-use crate::tfm::closures::{JohnsonJackson, Material};
+use crate::tfm::closures::{JohnsonJackson, Material, RadialDistribution};
 use crate::tfm::friction::schaeffer::SCHAEFFER_PREFACTOR_PA;
 use crate::tfm::friction::{Css, Friction, Schaeffer, SrivastavaSundaresan};
 use crate::tfm::grid::SiloGeometry;
@@ -36,6 +42,8 @@ pub struct TfmCaseFile {
     pub output: TfmOutputSection,
     /// What only the OpenFOAM driver reads (gas, alphaMinFriction, time step).
     pub openfoam: Option<OpenFoamSection>,
+    /// What only the MFIX driver reads (the plate model).
+    pub mfix: Option<MfixSection>,
     /// Beverloo's c and k for the summary's correlation rate (defaults 0.58, 1.5; the bulk
     /// density is the initial fill's, `initial.solid_fraction`).
     #[serde(default)]
@@ -46,6 +54,35 @@ pub struct TfmCaseFile {
     pub gate: Option<crate::case::GateSection>,
     /// The expected outcome of a hard case (`expect::ExpectSection`).
     pub expect: Option<crate::case::expect::ExpectSection>,
+    /// The ladder rung a `tfm-box` case is (required there, refused in a silo).
+    pub ladder: Option<LadderSection>,
+}
+
+/// `[ladder]` of a `tfm-box` case: which analytic answer the box is checked against.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LadderSection {
+    pub rung: Rung,
+    /// The rung's number in the ladder's table (1: simplest).
+    pub number: u32,
+    /// Allowed relative error against the analytic answer (the target: 0.02).
+    #[serde(default = "two_percent")]
+    pub tolerance: f64,
+}
+
+/// A ladder rung with an analytic answer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Rung {
+    /// Uniform ν and Θ0 at rest, no gravity, adiabatic walls: Θ(t) against Haff's law.
+    HomogeneousCooling,
+    /// A column on a closed bottom under gravity: no creep, the bottom pressure equal to
+    /// the weight above the bottom cells' centres.
+    ColumnAtRest,
+}
+
+fn two_percent() -> f64 {
+    0.02
 }
 
 /// Table 1 of the paper.
@@ -85,8 +122,10 @@ pub struct GeometrySection {
     pub width: [f64; 2],
     pub height: f64,
     /// Side of the square orifice (= its hydraulic diameter).
+    #[serde(default)]
     pub orifice: f64,
     /// Height of the free-fall region below the plate.
+    #[serde(default)]
     pub below: f64,
     /// Empty cells above the fill, so the bed may dilate.
     #[serde(default = "four")]
@@ -96,6 +135,7 @@ pub struct GeometrySection {
     /// Cell height above the plate.
     pub dz: f64,
     /// Cell height below the plate.
+    #[serde(default)]
     pub dz_below: f64,
 }
 
@@ -124,6 +164,22 @@ pub struct ModelSection {
     pub friction: FrictionKind,
     /// `pde`, `algebraic` or `none` (CSS only).
     pub granular_energy: ThetaModel,
+    /// g0: `lun-savage` (default; OpenFOAM's SinclairJackson) or `carnahan-starling`
+    /// (MFIX 21.3's only monodisperse form but Ma-Ahmadi): `tfm::closures` gives both.
+    #[serde(default)]
+    pub radial_distribution: RadialDistribution,
+}
+
+impl ModelSection {
+    /// The frictional model's name in labels.
+    pub fn friction_label(&self) -> &'static str {
+        match self.friction {
+            FrictionKind::KineticOnly => "kinetic theory only",
+            FrictionKind::Schaeffer => "Schaeffer",
+            FrictionKind::SrivastavaSundaresan => "Srivastava-Sundaresan",
+            FrictionKind::Css => "CSS",
+        }
+    }
 }
 
 /// MFIX defaults (documented in `closures`).
@@ -193,6 +249,9 @@ pub struct NumericsSection {
     /// Floor of the slip speed in the linearised Coulomb wall friction, m/s.
     #[serde(default = "slip_floor")]
     pub slip_floor: f64,
+    /// Optional accuracy limit: dt at most this fraction of the local Haff cooling time
+    /// (off by default; the cooling rung uses it).
+    pub cooling_fraction: Option<f64>,
 }
 
 impl Default for NumericsSection {
@@ -316,6 +375,20 @@ pub struct TfmCase {
 }
 
 impl TfmCase {
+    /// A closed `tfm-box` (the ladder's rungs 1 and 3), not a silo.
+    pub fn is_box(&self) -> bool {
+        self.file.scene == "tfm-box"
+    }
+    /// The closed box of a `tfm-box` case (m).
+    pub fn box_geometry(&self) -> crate::tfm::grid::BoxGeometry {
+        let g = &self.file.geometry;
+        crate::tfm::grid::BoxGeometry {
+            width: g.width.map(|w| w * self.d),
+            height: g.height * self.d,
+            dx: g.dx * self.d,
+            dz: g.dz * self.d,
+        }
+    }
     pub fn geometry(&self) -> SiloGeometry {
         let g = &self.file.geometry;
         SiloGeometry {
@@ -346,14 +419,13 @@ impl TfmCase {
     }
     /// Which model label a result carries.
     pub fn model_label(&self) -> String {
-        let f = match self.file.model.friction {
-            FrictionKind::KineticOnly => "kinetic theory only",
-            FrictionKind::Schaeffer => "Schaeffer",
-            FrictionKind::SrivastavaSundaresan => "Srivastava-Sundaresan",
-            FrictionKind::Css => "CSS",
+        let f = self.file.model.friction_label();
+        let g0 = match self.file.model.radial_distribution {
+            RadialDistribution::LunSavage => "",
+            RadialDistribution::CarnahanStarling => ", g0 Carnahan-Starling",
         };
         format!(
-            "{f} (granular energy: {:?})",
+            "{f} (granular energy: {:?}{g0})",
             self.file.model.granular_energy
         )
     }
@@ -380,9 +452,22 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         .map_err(|e: toml::de::Error| super::schema_error(&label, e))?;
     let fl = label.as_str();
     let name = result_name(fl, f.name.as_deref(), &m.stem)?;
-    validate_material_and_walls(fl, &f)?;
-    validate_initial(fl, &f)?;
-    validate_geometry(fl, &f)?;
+    let is_box = f.scene == "tfm-box";
+    validate_material_and_walls(fl, &f, is_box)?;
+    validate_initial(fl, &f, is_box)?;
+    if is_box {
+        validate_box(fl, &f)?;
+    } else {
+        validate_geometry(fl, &f)?;
+        if f.ladder.is_some() {
+            return Err(invalid(
+                fl,
+                "ladder",
+                "a [ladder] table belongs to a `tfm-box` case",
+                "remove [ladder] or set scene = \"tfm-box\"",
+            ));
+        }
+    }
     let mat = &f.material;
     let d = mat.diameter_mm * 1e-3;
     let material = Material {
@@ -391,6 +476,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         e: mat.restitution,
         nu_max: mat.nu_max,
         g0_cap_fraction: f.numerics.g0_cap_fraction,
+        rdf: f.model.radial_distribution,
     };
     let friction = resolve_friction(fl, &f, d)?;
     check_granular_energy(fl, &f, &friction)?;
@@ -399,6 +485,19 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
     validate_output(fl, &f)?;
     if let Some(g) = &f.gate {
         check_gate(fl, g)?;
+    }
+    if let Some(dt) = f.mfix.as_ref().and_then(|m| m.dt_max) {
+        positive(fl, "mfix.dt_max", dt, "s")?;
+    }
+    if let Some(u) = f.mfix.as_ref().and_then(|m| m.theta_under_relaxation) {
+        in_range(
+            fl,
+            "mfix.theta_under_relaxation",
+            u,
+            0.01,
+            1.0,
+            "under-relaxation factor",
+        )?;
     }
     let physics = Physics {
         material,
@@ -425,11 +524,15 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
 }
 
 /// `[material]` and `[walls]`: positive SI properties, fractions and angles in range.
-fn validate_material_and_walls(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
+fn validate_material_and_walls(fl: &str, f: &TfmCaseFile, is_box: bool) -> Result<(), CaseError> {
     let mat = &f.material;
     positive(fl, "material.density", mat.density, "kg/m³")?;
     positive(fl, "material.diameter_mm", mat.diameter_mm, "mm")?;
-    positive(fl, "material.gravity", mat.gravity, "m/s²")?;
+    if is_box {
+        non_negative(fl, "material.gravity", mat.gravity, "m/s²")?;
+    } else {
+        positive(fl, "material.gravity", mat.gravity, "m/s²")?;
+    }
     in_range(
         fl,
         "material.restitution",
@@ -482,7 +585,7 @@ fn validate_material_and_walls(fl: &str, f: &TfmCaseFile) -> Result<(), CaseErro
 }
 
 /// `[initial]`: a fill below maximum packing, a positive Θ.
-fn validate_initial(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
+fn validate_initial(fl: &str, f: &TfmCaseFile, is_box: bool) -> Result<(), CaseError> {
     let mat = &f.material;
     let ini = &f.initial;
     in_range(
@@ -493,7 +596,20 @@ fn validate_initial(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
         1.0,
         "volume fraction",
     )?;
-    if ini.solid_fraction >= mat.nu_max {
+    // a box (the column rung) may start compacted a little past ν_max, where the
+    // frictional pressure holds it from the start
+    if is_box && ini.solid_fraction > mat.nu_max + 0.02 {
+        return Err(invalid(
+            fl,
+            "initial.solid_fraction",
+            format!(
+                "{} is more than 0.02 above material.nu_max = {}: the frictional pressure (~ (nu - nu_max)^10) would blow the box apart",
+                ini.solid_fraction, mat.nu_max
+            ),
+            "start at most 0.02 above nu_max (the column rung: 0.655)",
+        ));
+    }
+    if !is_box && ini.solid_fraction >= mat.nu_max {
         return Err(invalid(
             fl,
             "initial.solid_fraction",
@@ -505,6 +621,80 @@ fn validate_initial(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
         ));
     }
     positive(fl, "initial.theta", ini.theta, "units of d g")?;
+    Ok(())
+}
+
+/// A `tfm-box`'s geometry and `[ladder]`: whole cells, no orifice or region below, a fill
+/// inside the box.
+fn validate_box(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
+    let g = &f.geometry;
+    let Some(l) = &f.ladder else {
+        return Err(invalid(
+            fl,
+            "ladder",
+            "a `tfm-box` case needs a [ladder] table (which rung it is)",
+            "add [ladder] with rung = \"homogeneous-cooling\" or \"column-at-rest\" and number",
+        ));
+    };
+    in_range(
+        fl,
+        "ladder.tolerance",
+        l.tolerance,
+        1e-6,
+        1.0,
+        "relative error",
+    )?;
+    for (k, v) in [
+        ("geometry.width[0]", g.width[0]),
+        ("geometry.width[1]", g.width[1]),
+        ("geometry.height", g.height),
+        ("geometry.dx", g.dx),
+        ("geometry.dz", g.dz),
+    ] {
+        positive(fl, k, v, "particle diameters")?;
+    }
+    for (k, v) in [
+        ("geometry.orifice", g.orifice),
+        ("geometry.below", g.below),
+        ("geometry.dz_below", g.dz_below),
+    ] {
+        if v != 0.0 {
+            return Err(invalid(
+                fl,
+                k,
+                "a `tfm-box` is closed: it has no orifice and no region below a plate",
+                format!("remove `{k}`"),
+            ));
+        }
+    }
+    whole_cells(fl, "geometry.width", g.width[0], g.dx, "cells across")?;
+    whole_cells(fl, "geometry.width", g.width[1], g.dx, "cells across")?;
+    whole_cells(fl, "geometry.height", g.height, g.dz, "layers")?;
+    whole_cells(
+        fl,
+        "initial.fill_height",
+        f.initial.fill_height,
+        g.dz,
+        "filled layers",
+    )?;
+    if f.initial.fill_height > g.height + 1e-9 {
+        return Err(invalid(
+            fl,
+            "initial.fill_height",
+            "above geometry.height",
+            "fill at most to the box height",
+        ));
+    }
+    let cells =
+        (g.width[0] / g.dx).round() * (g.width[1] / g.dx).round() * (g.height / g.dz).round();
+    if cells > MAX_CELLS as f64 {
+        return Err(invalid(
+            fl,
+            "geometry.dx",
+            format!("the grid would have {cells:.3e} cells, more than the limit of {MAX_CELLS}"),
+            "use coarser cells",
+        ));
+    }
     Ok(())
 }
 
@@ -748,6 +938,16 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
             "make outer_accept at least outer_tol (defaults 1e-3 and 1e-5)",
         ));
     }
+    if let Some(c) = nm.cooling_fraction {
+        in_range(
+            fl,
+            "numerics.cooling_fraction",
+            c,
+            1e-6,
+            1.0,
+            "fraction of the cooling time",
+        )?;
+    }
     if nm.max_outer == 0 {
         return Err(invalid(
             fl,
@@ -766,6 +966,7 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
         max_outer: nm.max_outer,
         nu_void: nm.nu_void,
         slip_floor: nm.slip_floor,
+        cooling_fraction: nm.cooling_fraction,
         ..Numerics::default()
     })
 }
@@ -817,6 +1018,45 @@ fn validate_run(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
     )?;
     positive(fl, "run.sample_interval", f.run.sample_interval, "s")?;
     Ok(())
+}
+
+/// `[mfix]` of a `tfm-silo` case: what only the MFIX driver (`backend::mfix`) reads.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MfixSection {
+    /// How MFIX models the plate (the paper does not say how its plate was modelled).
+    #[serde(default)]
+    pub plate: MfixPlate,
+    /// MFIX's largest time step `DT_MAX`, s (default `numerics.dt_max`). MFIX sizes its
+    /// step by its iteration count only, so an accuracy test (the cooling rung) sets it.
+    pub dt_max: Option<f64>,
+    /// MFIX's under-relaxation of the granular energy `UR_FAC(8)` (MFIX's default 0.5).
+    /// With 0.5 and the one or two outer iterations MFIX takes per step in a bed at rest,
+    /// Θ is not converged within a step: the cooling rung then decays 22 % slower than
+    /// Haff's law; 1.0 follows it to 0.1 % (README: the continuum ladder).
+    pub theta_under_relaxation: Option<f64>,
+}
+
+/// The plate model of an MFIX run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MfixPlate {
+    /// One layer (`geometry.dz_below`) of wall cells under z = 0 with Johnson-Jackson
+    /// conditions on their faces; the orifice is a channel one layer long.
+    #[default]
+    Cells,
+    /// A zero-thickness impermeable internal surface at z = 0 (MFIX applies no
+    /// Johnson-Jackson friction on it).
+    Surface,
+}
+
+impl MfixPlate {
+    pub fn describe(self) -> &'static str {
+        match self {
+            MfixPlate::Cells => "one layer of Johnson-Jackson wall cells",
+            MfixPlate::Surface => "zero-thickness impermeable surface",
+        }
+    }
 }
 
 /// The gas OpenFOAM needs as the continuous phase.

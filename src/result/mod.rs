@@ -7,6 +7,7 @@
 //!   `write_continuum_result`.
 
 pub mod continuum;
+pub mod ladder;
 pub mod particles;
 pub mod shear;
 pub mod summary;

@@ -55,6 +55,7 @@ mod tests {
             e: 0.91,
             nu_max: 0.65,
             g0_cap_fraction: 0.999,
+            rdf: Default::default(),
         };
         let physics = Physics {
             material,

@@ -11,9 +11,14 @@
 //!   S), κ = 75 ρ d √(πΘ) / (48 η (41−33η)),
 //!   κ_s = κ/g0 [(1 + 12/5 η ν g0)(1 + 12/5 η²(4η−3) ν g0) + 64/(25π)(41−33η) η² ν² g0²],
 //!   dissipation γ = 48/√π η(1−η) ρ ν² g0 Θ^{3/2} / d (= ρ_s J_s of paper eq 6).
-//! * Radial distribution: g0 = 1 / (1 − (ν/ν_max)^{1/3}) (Lun & Savage, MFIX's choice for
-//!   LUN_1984), consistent with ν_max = 0.65. It diverges at ν_max; the solver evaluates it
-//!   at min(ν, `g0_cap_fraction` ν_max), a listed cap.
+//! * Radial distribution ([`RadialDistribution`], `model.radial_distribution`): the default
+//!   g0 = 1 / (1 − (ν/ν_max)^{1/3}) (Lun & Savage 1986; OpenFOAM's `SinclairJackson`),
+//!   consistent with ν_max = 0.65. It diverges at ν_max; the solver evaluates it at
+//!   min(ν, `g0_cap_fraction` ν_max), a listed cap. MFIX 21.3 does not offer this form for
+//!   one solids phase: its `RDF_TYPE` is `CARNAHAN_STARLING` (g0 = (1 − ν/2)/(1 − ν)³,
+//!   `model/rdf_mod.f`, the form older MFIX wrote as 1/ε_g + 3ν/(2ε_g²) + ν²/(2ε_g³)) or
+//!   `MA_AHMADI`; `carnahan-starling` is that form, uncapped like MFIX's (finite at ν_max).
+//!   At ν = 0.6 the two differ by a factor of 3.5 (37.9 against 10.9).
 //! * Schaeffer (paper eqs 12-13; MFIX `SCHAEFFER`): P_f = A (ν − ν_max)^10 for ν > ν_max,
 //!   A = 10^25 dyn/cm² = 10^24 Pa; μ_f = P_f sin φ / (2 √I2D) with I2D = S:S/2 (MFIX's
 //!   second invariant of the deviatoric strain rate; the paper's "I2D^{1/2} = (S:S)^{1/2}/2"
@@ -44,8 +49,21 @@ pub struct Material {
     pub e: f64,
     /// Maximum packing ν_max.
     pub nu_max: f64,
-    /// g0 is evaluated at min(ν, g0_cap_fraction ν_max) (listed cap).
+    /// g0 is evaluated at min(ν, g0_cap_fraction ν_max) (listed cap; Lun & Savage only).
     pub g0_cap_fraction: f64,
+    /// Which radial distribution at contact.
+    pub rdf: RadialDistribution,
+}
+
+/// The radial distribution function at contact g0(ν) (module docs give the sources).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RadialDistribution {
+    /// 1 / (1 − (ν/ν_max)^{1/3}), Lun & Savage (1986); OpenFOAM's SinclairJackson.
+    #[default]
+    LunSavage,
+    /// (1 − ν/2) / (1 − ν)³, Carnahan & Starling (1969); MFIX 21.3's for one solids phase.
+    CarnahanStarling,
 }
 
 impl Material {
@@ -54,10 +72,22 @@ impl Material {
     }
 }
 
-/// Radial distribution at contact, g0(ν) of Lun & Savage, with the listed cap.
+/// Radial distribution at contact g0(ν) of the material's choice (Lun & Savage with the
+/// listed cap, or Carnahan & Starling).
 pub fn radial_distribution(m: &Material, nu: f64) -> f64 {
-    let nu = nu.clamp(0.0, m.g0_cap_fraction * m.nu_max);
-    1.0 / (1.0 - (nu / m.nu_max).cbrt())
+    match m.rdf {
+        RadialDistribution::LunSavage => {
+            let nu = nu.clamp(0.0, m.g0_cap_fraction * m.nu_max);
+            1.0 / (1.0 - (nu / m.nu_max).cbrt())
+        }
+        RadialDistribution::CarnahanStarling => carnahan_starling(nu),
+    }
+}
+
+/// Carnahan & Starling's g0 = (1 − ν/2) / (1 − ν)³ (MFIX `rdf_mod.f`, `CARNAHAN_STARLING`).
+pub fn carnahan_starling(nu: f64) -> f64 {
+    let nu = nu.clamp(0.0, 0.99);
+    (1.0 - 0.5 * nu) / (1.0 - nu).powi(3)
 }
 
 /// The kinetic-collisional pressure alone, P_s = ρ ν Θ (1 + 4 η ν g0), Pa (what the

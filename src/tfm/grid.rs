@@ -240,3 +240,34 @@ impl SiloGeometry {
         }
     }
 }
+
+/// A closed box (the ladder's rungs): `width` × `width` × `height`, cells `dx` across and
+/// `dz` high, walls on the sides and the bottom, the free-slip no-flow top; no plate.
+pub struct BoxGeometry {
+    pub width: [f64; 2],
+    pub height: f64,
+    pub dx: f64,
+    pub dz: f64,
+}
+
+impl BoxGeometry {
+    pub fn grid(&self) -> Grid {
+        let n = [
+            (self.width[0] / self.dx).round() as usize,
+            (self.width[1] / self.dx).round() as usize,
+            (self.height / self.dz).round() as usize,
+        ];
+        let dz = vec![self.dz; n[2]];
+        let zf = (0..=n[2]).map(|k| k as f64 * self.dz).collect();
+        Grid {
+            n,
+            dx: self.dx,
+            dy: self.dx,
+            dz,
+            zf,
+            plate: None,
+            orifice: vec![false; n[0] * n[1]],
+            bottom: FaceKind::Wall,
+        }
+    }
+}

@@ -1,0 +1,211 @@
+//! The continuum verification ladder's table (`silo-verify run tfm-ladder`): every rung's
+//! gated quantities in the native solver, OpenFOAM and MFIX beside the analytic answer,
+//! with the gaps and a verdict. Each code's numbers come from its result directory (the
+//! run's, else the stored one in `reference/<case>/<backend>/`), all written by the same
+//! analysis (`analysis::ladder` for the boxes, the discharge pipeline for the silos).
+
+use crate::case::TfmCase;
+use crate::result::ladder::LadderSummary;
+use crate::result::summary::Summary;
+use anyhow::Result;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The codes of the table, by result-directory name.
+pub const CODES: [&str; 3] = ["native-tfm", "openfoam", "mfix"];
+
+/// Native against MFIX on a discharge rung: the issue's target.
+pub const RATE_TOLERANCE: f64 = 0.10;
+
+/// One row: a rung's quantity in each code.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct LadderRow {
+    pub rung: u32,
+    pub case: String,
+    pub quantity: String,
+    /// Per code (`CODES` order): value, or None where it has no result.
+    pub values: [Option<f64>; 3],
+    /// Where each value was read.
+    pub sources: [Option<String>; 3],
+    pub analytic: Option<f64>,
+    /// Per code: error against the analytic answer (boxes) or against MFIX (silos).
+    pub gaps: [Option<f64>; 3],
+    pub tolerance: f64,
+    pub verdict: String,
+}
+
+/// Where the ladder's stored results lie (`reference/tfm-ladder/<case>/<code>/`).
+pub const STORED: &str = "reference/tfm-ladder";
+
+/// The result directory of `case` for `code`: the run's under `out`, else the stored one
+/// (`reference/tfm-ladder/`, then a CI reference `reference/<case>/`).
+fn result_dir(out: &Path, case: &str, code: &str) -> Option<PathBuf> {
+    [
+        out.join(case).join(code),
+        Path::new(STORED).join(case).join(code),
+        Path::new("reference").join(case).join(code),
+    ]
+    .into_iter()
+    .find(|d| d.join("summary.json").is_file())
+}
+
+fn box_rows(out: &Path, case: &TfmCase) -> Vec<LadderRow> {
+    let results: Vec<Option<(LadderSummary, PathBuf)>> = CODES
+        .iter()
+        .map(|c| {
+            let d = result_dir(out, &case.name, c)?;
+            Some((LadderSummary::read(&d).ok()?, d))
+        })
+        .collect();
+    let number = case.file.ladder.as_ref().map_or(0, |l| l.number);
+    let names: Vec<String> = results
+        .iter()
+        .flatten()
+        .next()
+        .map(|(s, _)| s.quantities.iter().map(|q| q.name.clone()).collect())
+        .unwrap_or_default();
+    names
+        .iter()
+        .enumerate()
+        .map(|(k, name)| {
+            let q = |i: usize| results[i].as_ref().and_then(|(s, _)| s.quantities.get(k));
+            let values = [0, 1, 2].map(|i| q(i).map(|q| q.value));
+            let gaps = [0, 1, 2].map(|i| q(i).map(|q| q.error));
+            let sources =
+                [0, 1, 2].map(|i| results[i].as_ref().map(|(_, d)| d.display().to_string()));
+            let tolerance = (0..3).find_map(q).map_or(f64::NAN, |q| q.tolerance);
+            let verdict = CODES
+                .iter()
+                .enumerate()
+                .filter_map(|(i, c)| {
+                    q(i).map(|q| format!("{c} {}", if q.pass { "pass" } else { "FAIL" }))
+                })
+                .collect::<Vec<_>>()
+                .join(", ");
+            LadderRow {
+                rung: number,
+                case: case.name.clone(),
+                quantity: name.clone(),
+                values,
+                sources,
+                analytic: (0..3).find_map(q).map(|q| q.analytic),
+                gaps,
+                tolerance,
+                verdict,
+            }
+        })
+        .collect()
+}
+
+fn silo_row(out: &Path, case: &TfmCase, number: u32) -> LadderRow {
+    let results: Vec<Option<(Summary, PathBuf)>> = CODES
+        .iter()
+        .map(|c| {
+            let d = result_dir(out, &case.name, c)?;
+            Some((Summary::read(&d).ok()?, d))
+        })
+        .collect();
+    let values = [0, 1, 2].map(|i| results[i].as_ref().map(|(s, _)| s.discharge_rate_si.value));
+    let sources = [0, 1, 2].map(|i| results[i].as_ref().map(|(_, d)| d.display().to_string()));
+    let mfix = values[2];
+    let gaps = [0, 1, 2].map(|i| match (values[i], mfix) {
+        (Some(v), Some(m)) if i != 2 => Some((v - m) / m),
+        _ => None,
+    });
+    let verdict = match gaps[0] {
+        Some(g) if g.abs() <= RATE_TOLERANCE => {
+            format!("native within {:.0} % of MFIX", 100.0 * RATE_TOLERANCE)
+        }
+        Some(g) => format!(
+            "native {:+.1} % from MFIX: beyond {:.0} % (README: the continuum ladder attributes it)",
+            100.0 * g,
+            100.0 * RATE_TOLERANCE
+        ),
+        None => "no MFIX or native result".into(),
+    };
+    LadderRow {
+        rung: number,
+        case: case.name.clone(),
+        quantity: "discharge rate, g/s".into(),
+        values,
+        sources,
+        analytic: None,
+        gaps,
+        tolerance: RATE_TOLERANCE,
+        verdict,
+    }
+}
+
+/// The table's rows for a suite's cases, in order: a box's rung number is its
+/// `[ladder].number`; a silo takes the next number after the rungs before it.
+pub fn ladder_rows(out: &Path, cases: &[&TfmCase]) -> Vec<LadderRow> {
+    let mut rows = Vec::new();
+    let mut last = 0;
+    for c in cases {
+        if c.is_box() {
+            last = c.file.ladder.as_ref().map_or(last, |l| l.number);
+            rows.extend(box_rows(out, c));
+        } else {
+            last += 1;
+            rows.push(silo_row(out, c, last));
+        }
+    }
+    rows
+}
+
+fn cell(v: Option<f64>) -> String {
+    v.map_or("—".into(), |v| format!("{v:.4}"))
+}
+
+fn pct(v: Option<f64>) -> String {
+    v.map_or("—".into(), |v| format!("{:+.2} %", 100.0 * v))
+}
+
+/// Writes `OUT/ladder.md` and `OUT/ladder.json`; returns the Markdown.
+pub fn write_ladder_table(out: &Path, cases: &[&TfmCase]) -> Result<String> {
+    let rows = ladder_rows(out, cases);
+    let mut md = String::from(
+        "# Continuum verification ladder\n\n\
+         Boxes (rungs 1 and 3): each code against the analytic answer with its own closures \
+         (its g0); gaps are errors against the analytic value. Silos (rungs 4 and 5): the \
+         discharge rate, gaps against MFIX (the code the paper used). Values are read from \
+         each code's result directory (this run's, else `reference/tfm-ladder/<case>/<code>/`).\n\n\
+         | rung | case | quantity | native | OpenFOAM | MFIX | analytic | native gap | OpenFOAM gap | MFIX gap | tolerance | verdict |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in &rows {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            r.rung,
+            r.case,
+            r.quantity,
+            cell(r.values[0]),
+            cell(r.values[1]),
+            cell(r.values[2]),
+            cell(r.analytic),
+            pct(r.gaps[0]),
+            pct(r.gaps[1]),
+            pct(r.gaps[2]),
+            r.tolerance,
+            r.verdict
+        );
+    }
+    md.push_str("\nSources:\n\n");
+    for r in &rows {
+        for (c, s) in CODES.iter().zip(&r.sources) {
+            if let Some(s) = s {
+                let line = format!("- {} {c}: `{s}`\n", r.case);
+                if !md.contains(&line) {
+                    md.push_str(&line);
+                }
+            }
+        }
+    }
+    crate::output::write_atomic(&out.join("ladder.md"), md.as_bytes())?;
+    crate::output::write_atomic(
+        &out.join("ladder.json"),
+        (serde_json::to_string_pretty(&rows)? + "\n").as_bytes(),
+    )?;
+    Ok(md)
+}

@@ -1,0 +1,159 @@
+//! The result of a `tfm-box` ladder rung, from any continuum backend: the history through
+//! `analysis::ladder` against the analytic answer, written as `summary.json` (the rung's
+//! quantities, provenance) and `history.csv`, committed atomically like every result.
+
+use crate::analysis::ladder::{self, BoxSample, RungQuantity};
+use crate::case::TfmCase;
+use crate::case::tfm::Rung;
+use crate::options::RunOptions;
+use crate::output::AtomicDir;
+use crate::tfm::closures::Material;
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// What a backend hands to [`write_box_result`].
+pub struct BoxRun {
+    pub backend: String,
+    /// The model the backend ran (its g0 and closures named).
+    pub model: String,
+    /// The material as the backend evaluates it (its g0), for the analytic answer.
+    pub material: Material,
+    pub history: Vec<BoxSample>,
+    pub wall_seconds: f64,
+    pub cells: usize,
+    pub steps: u64,
+    pub warnings: Vec<String>,
+    pub details: serde_json::Map<String, serde_json::Value>,
+}
+
+/// `summary.json` of a ladder rung.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct LadderSummary {
+    pub case: String,
+    pub description: String,
+    pub backend: String,
+    pub program_version: String,
+    pub case_hash: String,
+    pub case_source: String,
+    pub command: String,
+    pub model: String,
+    pub rung: Rung,
+    pub rung_number: u32,
+    pub quantities: Vec<RungQuantity>,
+    /// Every quantity within its tolerance.
+    pub pass: bool,
+    pub simulated_seconds: f64,
+    pub wall_seconds: f64,
+    pub cells: usize,
+    pub steps: u64,
+    pub warnings: Vec<String>,
+    #[serde(default)]
+    pub details: serde_json::Map<String, serde_json::Value>,
+}
+
+impl LadderSummary {
+    pub fn read(dir: &Path) -> Result<LadderSummary> {
+        let p = dir.join("summary.json");
+        let t = std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?;
+        serde_json::from_str(&t).with_context(|| format!("{}: not a ladder summary", p.display()))
+    }
+}
+
+/// The rung's quantities for a case's history, with the backend's material.
+pub fn rung_quantities(case: &TfmCase, m: &Material, history: &[BoxSample]) -> Vec<RungQuantity> {
+    let l = case
+        .file
+        .ladder
+        .as_ref()
+        .expect("validated tfm-box has [ladder]");
+    let f = &case.file;
+    let d = case.d;
+    match l.rung {
+        Rung::HomogeneousCooling => ladder::homogeneous_cooling(
+            m,
+            f.initial.solid_fraction,
+            theta0_si(case),
+            history,
+            l.tolerance,
+        ),
+        Rung::ColumnAtRest => ladder::column_at_rest(
+            f.material.density,
+            f.material.gravity,
+            f.geometry.width[0] * f.geometry.width[1] * d * d,
+            f.geometry.dz * d,
+            history,
+            l.tolerance,
+            1e-4,
+        ),
+    }
+}
+
+/// The middle layer of a box's fill (`analysis::ladder::BoxSample::mid_pressure`).
+pub fn mid_layer(case: &TfmCase) -> usize {
+    let g = &case.file.geometry;
+    ((case.file.initial.fill_height / g.dz).round() as usize / 2).max(1)
+}
+
+/// Θ0 in m²/s² of a box: `initial.theta` is in units of d g, and without gravity in
+/// units of d × 1 m/s² (so a gravity-free box still reads Θ0 from the same key).
+pub fn theta0_si(case: &TfmCase) -> f64 {
+    let g = case.file.material.gravity;
+    case.file.initial.theta * case.d * if g > 0.0 { g } else { 1.0 }
+}
+
+/// Writes `OUT/<case>/<backend>/` for a rung: `summary.json`, `history.csv`, `case.toml`.
+pub fn write_box_result(case: &TfmCase, opts: &RunOptions, run: BoxRun) -> Result<PathBuf> {
+    let l = case
+        .file
+        .ladder
+        .as_ref()
+        .expect("validated tfm-box has [ladder]");
+    let quantities = rung_quantities(case, &run.material, &run.history);
+    let pass = quantities.iter().all(|q| q.pass);
+    let summary = LadderSummary {
+        case: case.name.clone(),
+        description: case.file.description.clone(),
+        backend: run.backend.clone(),
+        program_version: env!("CARGO_PKG_VERSION").into(),
+        case_hash: case.hash.clone(),
+        case_source: case.source.clone(),
+        command: opts.command.clone(),
+        model: run.model,
+        rung: l.rung,
+        rung_number: l.number,
+        quantities,
+        pass,
+        simulated_seconds: run.history.last().map_or(0.0, |s| s.time),
+        wall_seconds: run.wall_seconds,
+        cells: run.cells,
+        steps: run.steps,
+        warnings: run.warnings,
+        details: run.details,
+    };
+    let dir = AtomicDir::create(&opts.out.join(&case.name).join(&run.backend))?;
+    let mut csv = String::from(
+        "time_s,theta_mean_m2_s2,bottom_pressure_pa,bottom_nu,mid_pressure_pa,mid_nu,mass_between_kg,max_speed_m_s,mass_kg\n",
+    );
+    for s in &run.history {
+        csv += &format!(
+            "{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}\n",
+            s.time,
+            s.theta_mean,
+            s.bottom_pressure,
+            s.bottom_nu,
+            s.mid_pressure,
+            s.mid_nu,
+            s.mass_between,
+            s.max_speed,
+            s.mass
+        );
+    }
+    dir.write("history.csv", csv)?;
+    dir.write("case.toml", toml::to_string(&case.file).unwrap_or_default())?;
+    dir.write(
+        "summary.json",
+        serde_json::to_string_pretty(&summary)? + "\n",
+    )?;
+    Ok(dir.commit()?)
+}

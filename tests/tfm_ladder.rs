@@ -1,0 +1,246 @@
+//! The continuum ladder and the MFIX driver: the native solver on the analytic rungs (Haff's
+//! law, a column at rest), a rung that fails against a deliberately wrong closure, the
+//! `mfix.dat` the driver writes (MFIX's own rules: lines within column 160, monitor bounds
+//! on the first cell's top face), its refusals, the error when no `mfixsolver` is built, and
+//! the ladder table from the stored MFIX results. No MFIX run here (MFIX is the user's
+//! build, never CI's).
+use silo_verify::backend::mfix;
+use silo_verify::case::tfm::TfmCase;
+use silo_verify::case::{AnyCase, load_any_case};
+use silo_verify::options::RunOptions;
+use silo_verify::result::ladder::LadderSummary;
+use silo_verify::tfm::closures::RadialDistribution;
+
+const BIN: &str = env!("CARGO_BIN_EXE_silo-verify");
+
+fn tfm(name: &str) -> TfmCase {
+    match load_any_case(name).unwrap() {
+        AnyCase::Tfm(t) => *t,
+        AnyCase::Dem(_) => panic!("{name} is not a two-fluid case"),
+    }
+}
+
+fn opts(out: &std::path::Path) -> RunOptions {
+    RunOptions {
+        out: out.to_path_buf(),
+        threads: 1,
+        quiet: true,
+        packing_cache: out.join(".packings"),
+        command: "cargo test --test tfm_ladder".into(),
+    }
+}
+
+fn run_native(case: &str, out: &std::path::Path) -> LadderSummary {
+    let c = tfm(case);
+    let dir = silo_verify::backend::native_tfm::run_tfm_case(&c, &opts(out)).unwrap();
+    LadderSummary::read(&dir).unwrap()
+}
+
+#[test]
+fn native_rungs_meet_their_analytic_answers_within_two_percent() {
+    let out = tempfile::tempdir().unwrap();
+    for case in ["tfm-ladder-cooling", "tfm-ladder-column"] {
+        let s = run_native(case, out.path());
+        for q in &s.quantities {
+            eprintln!(
+                "{case}: {} = {:.6} (analytic {}, error {:+.2e})",
+                q.name, q.value, q.analytic, q.error
+            );
+        }
+        assert!(s.pass, "{case}: {:?}", s.quantities);
+        assert!(
+            out.path()
+                .join(case)
+                .join("native-tfm/history.csv")
+                .is_file()
+        );
+    }
+}
+
+/// The cooling rung tells the two radial distributions apart: the native history (Lun &
+/// Savage's g0, 4.40 at ν = 0.3) judged against Haff's law with Carnahan & Starling's g0
+/// (2.48) misses by far more than the 2 % tolerance.
+#[test]
+fn cooling_rung_fails_against_a_wrong_radial_distribution() {
+    let out = tempfile::tempdir().unwrap();
+    let c = tfm("tfm-ladder-cooling");
+    let s = run_native("tfm-ladder-cooling", out.path());
+    assert!(s.pass);
+    let text =
+        std::fs::read_to_string(out.path().join("tfm-ladder-cooling/native-tfm/history.csv"))
+            .unwrap();
+    let history: Vec<silo_verify::analysis::ladder::BoxSample> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            silo_verify::analysis::ladder::BoxSample {
+                time: v[0],
+                theta_mean: v[1],
+                bottom_pressure: v[2],
+                bottom_nu: v[3],
+                mid_pressure: v[4],
+                mid_nu: v[5],
+                mass_between: v[6],
+                max_speed: v[7],
+                mass: v[8],
+            }
+        })
+        .collect();
+    let mut wrong = c.physics.material;
+    wrong.rdf = RadialDistribution::CarnahanStarling;
+    let q = silo_verify::result::ladder::rung_quantities(&c, &wrong, &history);
+    assert!(!q[0].pass, "{q:?}");
+    // the native gas cools faster than Haff with the smaller g0 says: about −58 %
+    assert!(
+        q[0].error < -0.3,
+        "Θ/Θ_Haff error with the wrong g0: {}",
+        q[0].error
+    );
+}
+
+#[test]
+fn mfix_dat_keeps_mfix_rules() {
+    let c = tfm("tfm-silo-quick");
+    let set = mfix::settings_for(&c).unwrap();
+    let dat = mfix::mfix_dat(&c, &set).unwrap();
+    for (i, l) in dat.lines().enumerate() {
+        assert!(l.len() <= 160, "line {} is {} columns: {l}", i + 1, l.len());
+    }
+    for k in [
+        "RO_g0 = 0.0",
+        "KT_TYPE = 'LUN_1984'",
+        "FRICTION_MODEL = 'SCHAEFFER'",
+        "RDF_TYPE = 'CARNAHAN_STARLING'",
+        "UR_FAC(8) = 5e-1",
+        "EP_star = 3.5e-1",
+        "GRAVITY_Z = -9.81e0",
+        "BC_TYPE(10) = 'PO'",
+        // the silo-mass monitor starts on the first silo cell's top face (1 mm, 1 mm, 2 mm)
+        "MONITOR_X_w(1) = 1e-3",
+        "MONITOR_Z_b(1) = 2e-3",
+    ] {
+        assert!(dat.contains(k), "missing `{k}` in\n{dat}");
+    }
+    // the plate: four wall blocks around the orifice, one layer thick
+    assert_eq!(dat.matches("BC_Z_b(").count(), 10);
+    assert!(dat.contains("BC_Z_b(5) = -1e-3"), "{dat}");
+    // the zero-thickness plate instead: four internal surfaces
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("s.toml");
+    std::fs::write(
+        &p,
+        "base = \"tfm-silo-quick\"\n[mfix]\nplate = \"surface\"\n",
+    )
+    .unwrap();
+    let s = tfm(p.to_str().unwrap());
+    let dat = mfix::mfix_dat(&s, &mfix::settings_for(&s).unwrap()).unwrap();
+    assert_eq!(dat.matches("IS_TYPE(").count(), 4);
+    assert!(
+        !dat.contains("BC_TYPE(5) = 'PSW'\n  BC_Uw_s(5,1)") || dat.matches("'PSW'").count() == 4
+    );
+}
+
+#[test]
+fn mfix_refuses_what_mfix_cannot_run() {
+    let e = mfix::settings_for(&tfm("tfm-silo-css"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("model.friction") && e.contains("no CSS"), "{e}");
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("pre.toml");
+    std::fs::write(
+        &p,
+        "base = \"tfm-silo-quick\"\n[schaeffer]\nprefactor_pa = 1e20\n",
+    )
+    .unwrap();
+    let e = mfix::settings_for(&tfm(p.to_str().unwrap()))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("schaeffer.prefactor_pa"), "{e}");
+    let p = dir.path().join("fill.toml");
+    std::fs::write(
+        &p,
+        "base = \"tfm-silo-quick\"\n[initial]\nfill_height = 15.0\n",
+    )
+    .unwrap();
+    let c = tfm(p.to_str().unwrap());
+    let e = mfix::mfix_dat(&c, &mfix::settings_for(&c).unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("initial.fill_height") && e.contains("whole"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_missing_mfixsolver_names_the_build_steps_and_writes_nothing() {
+    let out = tempfile::tempdir().unwrap();
+    let o = std::process::Command::new(BIN)
+        .args([
+            "run",
+            "tfm-ladder-column",
+            "--backend",
+            "mfix",
+            "--quiet",
+            "--out",
+        ])
+        .arg(out.path())
+        .env(
+            "SILO_VERIFY_MFIXSOLVER",
+            out.path().join("no-such-mfixsolver"),
+        )
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("cmake") && err.contains("SILO_VERIFY_MFIXSOLVER"),
+        "{err}"
+    );
+    assert!(
+        !out.path()
+            .join("tfm-ladder-column/mfix/summary.json")
+            .exists()
+    );
+}
+
+#[test]
+fn openfoam_refuses_a_box_and_a_suite_skips_it() {
+    let e = silo_verify::backend::Backend::OpenFoam
+        .unsupported(&load_any_case("tfm-ladder-column").unwrap())
+        .unwrap();
+    assert!(e.contains("silos only"), "{e}");
+}
+
+/// The ladder table reads the stored MFIX results: every box rung has MFIX's numbers, and
+/// MFIX's failures (its default Θ under-relaxation, the free-surface half cell) show as such.
+#[test]
+fn ladder_table_reads_the_stored_mfix_results() {
+    let out = tempfile::tempdir().unwrap();
+    let cases: Vec<TfmCase> = [
+        "tfm-ladder-cooling",
+        "tfm-ladder-cooling-mfix-default",
+        "tfm-ladder-column",
+        "tfm-silo-quick",
+    ]
+    .iter()
+    .map(|c| tfm(c))
+    .collect();
+    let refs: Vec<&TfmCase> = cases.iter().collect();
+    let md = silo_verify::ladder::write_ladder_table(out.path(), &refs).unwrap();
+    let rows = silo_verify::ladder::ladder_rows(out.path(), &refs);
+    assert!(rows.iter().all(|r| r.values[2].is_some()), "{md}");
+    let default = rows
+        .iter()
+        .find(|r| r.case == "tfm-ladder-cooling-mfix-default")
+        .unwrap();
+    assert!(default.verdict.contains("mfix FAIL"), "{md}");
+    let cooling = rows
+        .iter()
+        .find(|r| r.case == "tfm-ladder-cooling")
+        .unwrap();
+    assert!(cooling.verdict.contains("mfix pass"), "{md}");
+    assert!(out.path().join("ladder.json").is_file());
+}
