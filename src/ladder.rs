@@ -101,7 +101,12 @@ fn silo_row(out: &Path, case: &TfmCase, number: u32) -> LadderRow {
     let results: Vec<Option<(Summary, PathBuf)>> = CODES
         .iter()
         .map(|c| {
-            let d = result_dir(out, &case.name, c)?;
+            // MFIX runs Carnahan-Starling whatever g0 a case names: a `-cs` variant's MFIX
+            // result is its base case's
+            let d = result_dir(out, &case.name, c).or_else(|| {
+                let base = case.name.strip_suffix("-cs")?;
+                (*c == "mfix").then(|| result_dir(out, base, c)).flatten()
+            })?;
             Some((Summary::read(&d).ok()?, d))
         })
         .collect();
@@ -137,7 +142,8 @@ fn silo_row(out: &Path, case: &TfmCase, number: u32) -> LadderRow {
 }
 
 /// The table's rows for a suite's cases, in order: a box's rung number is its
-/// `[ladder].number`; a silo takes the next number after the rungs before it.
+/// `[ladder].number`; a silo takes the next number after the rungs before it, and its
+/// `-cs` variant (the same silo with MFIX's g0) the same number.
 pub fn ladder_rows(out: &Path, cases: &[&TfmCase]) -> Vec<LadderRow> {
     let mut rows = Vec::new();
     let mut last = 0;
@@ -146,7 +152,10 @@ pub fn ladder_rows(out: &Path, cases: &[&TfmCase]) -> Vec<LadderRow> {
             last = c.file.ladder.as_ref().map_or(last, |l| l.number);
             rows.extend(box_rows(out, c));
         } else {
-            last += 1;
+            // a `-cs` variant is its base's rung with MFIX's g0
+            if !c.name.ends_with("-cs") {
+                last += 1;
+            }
             rows.push(silo_row(out, c, last));
         }
     }
