@@ -23,6 +23,9 @@ pub struct LadderRow {
     pub rung: u32,
     pub case: String,
     pub quantity: String,
+    /// The quantity's unit; a gap against an analytic 0 is in this unit, others relative.
+    pub unit: String,
+    pub gap_is_relative: bool,
     /// Per code (`CODES` order): value, or None where it has no result.
     pub values: [Option<f64>; 3],
     /// Where each value was read.
@@ -82,13 +85,16 @@ fn box_rows(out: &Path, case: &TfmCase) -> Vec<LadderRow> {
                 })
                 .collect::<Vec<_>>()
                 .join(", ");
+            let analytic = (0..3).find_map(q).map(|q| q.analytic);
             LadderRow {
                 rung: number,
                 case: case.name.clone(),
                 quantity: name.clone(),
+                unit: (0..3).find_map(q).map_or(String::new(), |q| q.unit.clone()),
+                gap_is_relative: analytic != Some(0.0),
                 values,
                 sources,
-                analytic: (0..3).find_map(q).map(|q| q.analytic),
+                analytic,
                 gaps,
                 tolerance,
                 verdict,
@@ -132,6 +138,8 @@ fn silo_row(out: &Path, case: &TfmCase, number: u32) -> LadderRow {
         rung: number,
         case: case.name.clone(),
         quantity: "discharge rate, g/s".into(),
+        unit: "g/s".into(),
+        gap_is_relative: true,
         values,
         sources,
         analytic: None,
@@ -163,11 +171,26 @@ pub fn ladder_rows(out: &Path, cases: &[&TfmCase]) -> Vec<LadderRow> {
 }
 
 fn cell(v: Option<f64>) -> String {
-    v.map_or("—".into(), |v| format!("{v:.4}"))
+    match v {
+        None => "—".into(),
+        Some(v) if v != 0.0 && v.abs() < 1e-3 => format!("{v:.2e}"),
+        Some(v) => format!("{v:.4}"),
+    }
 }
 
 fn pct(v: Option<f64>) -> String {
-    v.map_or("—".into(), |v| format!("{:+.2} %", 100.0 * v))
+    match v {
+        None => "—".into(),
+        Some(v) if v != 0.0 && v.abs() < 1e-4 => format!("{:+.2e} %", 100.0 * v),
+        Some(v) => format!("{:+.2} %", 100.0 * v),
+    }
+}
+
+fn gap(r: &LadderRow, i: usize) -> String {
+    match r.gaps[i] {
+        Some(g) if !r.gap_is_relative => format!("{g:+.2e} {}", r.unit),
+        g => pct(g),
+    }
 }
 
 /// Writes `OUT/ladder.md` and `OUT/ladder.json`; returns the Markdown.
@@ -193,9 +216,9 @@ pub fn write_ladder_table(out: &Path, cases: &[&TfmCase]) -> Result<String> {
             cell(r.values[1]),
             cell(r.values[2]),
             cell(r.analytic),
-            pct(r.gaps[0]),
-            pct(r.gaps[1]),
-            pct(r.gaps[2]),
+            gap(r, 0),
+            gap(r, 1),
+            gap(r, 2),
             r.tolerance,
             r.verdict
         );

@@ -449,7 +449,11 @@ fn check(target: &str) -> Result<()> {
     for a in &any {
         match a {
             AnyCase::Tfm(t) => {
-                let g = t.geometry().grid();
+                let g = if t.is_box() {
+                    t.box_geometry().grid()
+                } else {
+                    t.geometry().grid()
+                };
                 println!(
                     "ok  {:<16} two-fluid, {}, {} cells ({} x {} x {}), hash {}",
                     t.name,
@@ -460,9 +464,19 @@ fn check(target: &str) -> Result<()> {
                     g.n[2],
                     &t.hash[..12]
                 );
-                match silo_verify::backend::openfoam::settings_for(t, None) {
-                    Ok(set) => println!("    OpenFOAM would run: {}", set.label),
-                    Err(e) => println!("    OpenFOAM cannot run it: {e}"),
+                match (
+                    Backend::OpenFoam.unsupported(a),
+                    silo_verify::backend::openfoam::settings_for(t, None),
+                ) {
+                    (Some(why), _) => println!("    OpenFOAM cannot run it: {why}"),
+                    (None, Ok(set)) => println!("    OpenFOAM would run: {}", set.label),
+                    (None, Err(e)) => println!("    OpenFOAM cannot run it: {e}"),
+                }
+                let mfix = silo_verify::backend::mfix::settings_for(t)
+                    .and_then(|set| silo_verify::backend::mfix::mfix_dat(t, &set).map(|_| set));
+                match mfix {
+                    Ok(set) => println!("    MFIX would run: {}", set.label),
+                    Err(e) => println!("    MFIX cannot run it: {e}"),
                 }
             }
             AnyCase::Dem(c) => {

@@ -146,7 +146,10 @@ fn mfix_refuses_what_mfix_cannot_run() {
     let e = mfix::settings_for(&tfm("tfm-silo-css"))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("model.friction") && e.contains("no CSS"), "{e}");
+    assert!(
+        e.contains("model.friction") && e.contains("no CSS model (MFIX 21.3)"),
+        "{e}"
+    );
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("pre.toml");
     std::fs::write(

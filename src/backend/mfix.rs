@@ -130,7 +130,7 @@ pub fn settings_for(case: &TfmCase) -> Result<MfixSettings> {
             return Err(bad(
                 case,
                 "model.friction",
-                "MFIX 21.3 has no CSS model",
+                "there is no CSS model",
                 "compare a CSS case with the native solver only (README: the continuum ladder)",
             ));
         }
@@ -169,10 +169,14 @@ pub fn settings_for(case: &TfmCase) -> Result<MfixSettings> {
     let plate = mfix.plate;
     let dt_max = mfix.dt_max.unwrap_or(case.numerics.dt_max);
     let theta_under_relaxation = mfix.theta_under_relaxation.unwrap_or(0.5);
+    let plate_text = if case.is_box() {
+        "closed box".to_string()
+    } else {
+        format!("plate: {}", plate.describe())
+    };
     let label = format!(
-        "{} (MFIX 21.3, KT_TYPE {kt_type}, RDF Carnahan-Starling, dry RO_g0 = 0, UR_FAC(8) {theta_under_relaxation}, plate: {})",
+        "{} (MFIX 21.3, KT_TYPE {kt_type}, RDF Carnahan-Starling, dry RO_g0 = 0, UR_FAC(8) {theta_under_relaxation}, {plate_text})",
         f.model.friction_label(),
-        plate.describe()
     );
     Ok(MfixSettings {
         label,
@@ -1203,6 +1207,15 @@ mod tests {
     fn monitor_rows_skip_comments_and_garbage() {
         let t = "# \n# Run type: NEW\n# \"Time\",\"rop_s(1)\" \n    0.0000000    ,   1392000.0\n   0.1E-02,  1391000.0\nnonsense\n";
         assert_eq!(parse_monitor(t), vec![(0.0, 1392000.0), (0.001, 1391000.0)]);
+    }
+
+    #[test]
+    fn monitor_tables_are_read_by_column_name() {
+        let t = "# \n# Run type: NEW\n# \"Time\",\"p_star\",\"ep_s(1)\",\"p_s(1)\" \n    0.0000000    ,    0.0000000    ,   0.65500000    ,    7.8220254\n    0.1,  1.0, 0.6, NaN\n";
+        let (names, rows) = parse_monitor_table(t);
+        assert_eq!(names, ["time", "p_star", "ep_s(1)", "p_s(1)"]);
+        // a row with a non-finite value is dropped, not passed on
+        assert_eq!(rows, vec![vec![0.0, 0.0, 0.655, 7.8220254]]);
     }
 
     #[test]

@@ -22,6 +22,7 @@ use crate::analysis::stress::total_stress;
 use crate::case::TfmCase;
 use crate::case::tfm::{FrictionKind, Gas, KineticModel, OpenFoamSection};
 use crate::result::continuum::{ComparisonGrids, ContinuumRun, write_continuum_result};
+use crate::tfm::closures::RadialDistribution;
 use crate::tfm::solver::ThetaModel;
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
@@ -172,6 +173,10 @@ pub struct FoamSettings {
     pub equilibrium: bool,
     pub max_nut: f64,
     pub section: OpenFoamSection,
+    /// `radialModel`: `SinclairJackson` (the native default's form, capped at
+    /// alphaMinFriction) or `CarnahanStarling` (the case's `model.radial_distribution =
+    /// "carnahan-starling"`, MFIX's g0; OpenFOAM's `radialModel/CarnahanStarling`, uncapped).
+    pub radial_model: &'static str,
 }
 
 fn bad(case: &TfmCase, key: &str, what: &str, fix: &str) -> anyhow::Error {
@@ -270,7 +275,11 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
         friction_model,
         jj,
         label: format!(
-            "{label} (OpenFOAM kineticTheory{}, alphaMinFriction {amin}, Theta {}; gas {})",
+            "{label} (OpenFOAM kineticTheory{}{}, alphaMinFriction {amin}, Theta {}; gas {})",
+            match case.file.model.radial_distribution {
+                RadialDistribution::LunSavage => "",
+                RadialDistribution::CarnahanStarling => ", radialModel CarnahanStarling",
+            },
             match sec.kinetic_model {
                 KineticModel::Gidaspow => String::new(),
                 k => format!(" with {} viscosity and conductivity", k.name()),
@@ -285,6 +294,10 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
         equilibrium,
         max_nut: case.numerics.mu_max / case.file.material.density,
         section: sec,
+        radial_model: match case.file.model.radial_distribution {
+            RadialDistribution::LunSavage => "SinclairJackson",
+            RadialDistribution::CarnahanStarling => "CarnahanStarling",
+        },
     })
 }
 
@@ -635,7 +648,7 @@ fn turbulence_particles(case: &TfmCase, set: &FoamSettings) -> String {
         s,
         "simulationType RAS;\n\nRAS\n{{\n    RASModel kineticTheory;\n    turbulence on;\n    printCoeffs on;\n\n    kineticTheoryCoeffs\n    {{\n\
         equilibrium {};\n        e {};\n        alphaMax {};\n        alphaMinFriction {};\n        residualAlpha 1e-6;\n        maxNut {};\n\
-        viscosityModel {km};\n        conductivityModel {km};\n        granularPressureModel Lun;\n        frictionalStressModel {};\n        radialModel SinclairJackson;\n\
+        viscosityModel {km};\n        conductivityModel {km};\n        granularPressureModel Lun;\n        frictionalStressModel {};\n        radialModel {rm};\n\
         SchaefferCoeffs {{ phi {}; }}\n\
         JohnsonJacksonCoeffs {{ Fr {fr}; eta {eta}; p {p}; phi {}; alphaDeltaMin 0.05; }}\n\
         JohnsonJacksonSchaefferCoeffs {{ Fr {fr}; eta {eta}; p {p}; phi {}; alphaDeltaMin 0.05; }}\n\
@@ -650,6 +663,7 @@ fn turbulence_particles(case: &TfmCase, set: &FoamSettings) -> String {
         m.internal_friction_deg,
         m.internal_friction_deg,
         km = set.section.kinetic_model.name(),
+        rm = set.radial_model,
         // HrenyaSinclair's length scale: the silo width
         l = case.file.geometry.width[0] * case.d,
     );
@@ -1368,7 +1382,10 @@ fn read_time(
     let mut stress = vec![vec![0.0; n]; crate::result::continuum::STRESS_FIELDS.len()];
     for c in 0..n {
         let a = alpha[c].max(0.0);
-        let g0 = foam::radial_distribution(a, set.alpha_min_friction, m.nu_max);
+        let g0 = match set.radial_model {
+            "CarnahanStarling" => crate::tfm::closures::carnahan_starling(a),
+            _ => foam::radial_distribution(a, set.alpha_min_friction, m.nu_max),
+        };
         let p_kin = foam::lun_pressure(rho, a, theta[c], e, g0);
         let p_f = frictional_pressure(set, a, m.nu_max);
         let lambda_kin = foam::bulk_viscosity_kinematic(a, d, g0, e, theta[c]);
@@ -1697,6 +1714,7 @@ mod tests {
             equilibrium: false,
             max_nut: 1.0,
             section: OpenFoamSection::default(),
+            radial_model: "SinclairJackson",
         };
         assert!((frictional_pressure(&set, 0.61, 0.65) - 1e24 * 0.01f64.powi(10)).abs() < 1e-6);
         assert_eq!(frictional_pressure(&set, 0.59, 0.65), 0.0);

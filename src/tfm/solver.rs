@@ -167,7 +167,15 @@ pub struct StepStats {
     pub steps: u64,
     pub rejected_steps: u64,
     pub outer_iterations: u64,
+    /// Conjugate-gradient iterations of every linear solve, and split by system: the
+    /// three momentum components, the solids-pressure correction (one solve per Newton
+    /// iteration) and the granular energy (where the time of a step goes).
     pub linear_iterations: u64,
+    pub momentum_linear_iterations: u64,
+    pub pressure_linear_iterations: u64,
+    pub theta_linear_iterations: u64,
+    /// Newton iterations on P(ν), summed over outer iterations.
+    pub newton_iterations: u64,
     pub dt_min_used: f64,
     pub dt_max_used: f64,
     /// Largest volume fraction reached in any cell.
@@ -704,6 +712,7 @@ impl<F: FrictionalModel> Solver<F> {
                 let (u, iterations) = self.solve_momentum(&msys[a], a, &nu_n, &p_used, &vel);
                 vel[a] = u;
                 self.stats.linear_iterations += iterations as u64;
+                self.stats.momentum_linear_iterations += iterations as u64;
             }
             self.extrapolate_surface(&nu_n, &mut vel);
             self.apply_outflow(&mut vel);
@@ -731,6 +740,8 @@ impl<F: FrictionalModel> Solver<F> {
                 let mut pc = vec![0.0; n];
                 let s = pcg(&sys, &rhs, &mut pc, 1e-10, 1e-300, 2000);
                 self.stats.linear_iterations += s.iterations as u64;
+                self.stats.pressure_linear_iterations += s.iterations as u64;
+                self.stats.newton_iterations += 1;
                 for (ff, l, r) in self.correction_faces(&ap) {
                     let (a, f) = (ff.axis, ff.face);
                     vel[a][f] += ff.area / ap[a][f] * (pc[l] - pc[r]);
@@ -1258,6 +1269,7 @@ impl<F: FrictionalModel> Solver<F> {
                 let mut th = th_n.clone();
                 let s = pcg(&sys, &rhs, &mut th, 1e-10, 1e-300, 4000);
                 self.stats.linear_iterations += s.iterations as u64;
+                self.stats.theta_linear_iterations += s.iterations as u64;
                 let mut floored = 0;
                 for c in 0..n {
                     if !th[c].is_finite() {
