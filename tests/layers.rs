@@ -157,6 +157,16 @@ fn every_stored_reference_summary_reads_as_the_typed_summary() {
                 assert!(s.averages.shear_stress.value.is_finite(), "{}", p.display());
                 s.command
             }
+            // a ladder rung (`tfm-box`) has its own typed summary too
+            Err(_) if silo_verify::result::ladder::LadderSummary::read(dir).is_ok() => {
+                let s = silo_verify::result::ladder::LadderSummary::read(dir).unwrap();
+                assert!(
+                    s.quantities.iter().all(|q| q.value.is_finite()),
+                    "{}",
+                    p.display()
+                );
+                s.command
+            }
             Err(_) => {
                 let s = silo_verify::result::Summary::read(dir).unwrap_or_else(|e| panic!("{e:#}"));
                 assert!(s.discharge_rate.value.is_finite(), "{}", p.display());

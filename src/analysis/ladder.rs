@@ -5,16 +5,15 @@
 //! * Homogeneous cooling (rung 1): a resting, uniform granular gas cools by collisional
 //!   dissipation alone, 3/2 ρ ν dΘ/dt = −γ with γ = k Θ^{3/2} (paper eq 6 without
 //!   production, conduction or convection), so Θ(t) = Θ0 / (1 + t/τ)², 1/τ = k √Θ0 / (3 ρ ν)
-//!   (Haff 1983; `tfm::closures::haff_temperature`), with the k (and so the g0) of the code
-//!   that ran.
+//!   (Haff 1983), with the k (and so the g0) of the code that ran: the caller passes
+//!   Haff's Θ(t) (`tfm::closures::haff_temperature` with that code's material; this module
+//!   evaluates no closure, so the numerics layers import nothing from each other).
 //! * Column at rest (rung 3): a bed on a closed bottom with frictionless walls at rest
 //!   carries its weight in its normal stress: the pressure of the bottom cells equals
 //!   g (m/A − ρ ν_b Δz_b / 2), the weight per area above their centres, and the pressure
 //!   difference between the bottom and the middle layer equals the weight between their
 //!   centres (the interior balance, which does not depend on how a code loads its
 //!   free-surface cell).
-
-use crate::tfm::closures::{Material, haff_temperature};
 
 /// One sample of a box run's history, SI.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -70,16 +69,15 @@ fn quantity(name: &str, unit: &str, value: f64, analytic: f64, tolerance: f64) -
     }
 }
 
-/// Rung 1: Θ against Haff's law at the last sample and the worst sample, for a box filled
-/// uniformly at ν0 with Θ0 (m²/s²), in the material `m` of the code that ran (its g0).
+/// Rung 1: Θ against Haff's law at the last sample and the worst sample, for a box started
+/// at Θ0 (m²/s²); `haff(t)` is Haff's Θ at t s with the dissipation of the code that ran.
 pub fn homogeneous_cooling(
-    m: &Material,
-    nu0: f64,
+    haff: impl Fn(f64) -> f64,
     theta0: f64,
     history: &[BoxSample],
     tolerance: f64,
 ) -> Vec<RungQuantity> {
-    let ratio = |s: &BoxSample| s.theta_mean / haff_temperature(m, nu0, theta0, s.time);
+    let ratio = |s: &BoxSample| s.theta_mean / haff(s.time);
     let Some(last) = history.last() else {
         return vec![quantity(
             "Θ/Θ_Haff at the end",
@@ -109,7 +107,7 @@ pub fn homogeneous_cooling(
             "Θ_end/Θ0",
             "1",
             last.theta_mean / theta0,
-            haff_temperature(m, nu0, theta0, last.time) / theta0,
+            haff(last.time) / theta0,
             tolerance,
         ),
     ]
@@ -168,18 +166,6 @@ pub fn column_at_rest(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tfm::closures::RadialDistribution;
-
-    fn material(rdf: RadialDistribution) -> Material {
-        Material {
-            rho_s: 2900.0,
-            d: 1e-3,
-            e: 0.91,
-            nu_max: 0.65,
-            g0_cap_fraction: 0.999,
-            rdf,
-        }
-    }
 
     fn sample(time: f64, theta_mean: f64) -> BoxSample {
         BoxSample {
@@ -195,24 +181,27 @@ mod tests {
         }
     }
 
+    /// Haff's law Θ0 / (1 + t/τ)².
+    fn haff(tau: f64) -> impl Fn(f64) -> f64 {
+        move |t| 1e-3 / (1.0 + t / tau).powi(2)
+    }
+
     #[test]
-    fn haff_history_passes_and_a_wrong_g0_fails() {
-        let m = material(RadialDistribution::LunSavage);
+    fn haff_history_passes_and_a_wrong_cooling_time_fails() {
         let h: Vec<BoxSample> = (0..10)
             .map(|i| {
                 let t = 0.01 * i as f64;
-                sample(t, haff_temperature(&m, 0.3, 1e-3, t))
+                sample(t, haff(0.06)(t))
             })
             .collect();
         assert!(
-            homogeneous_cooling(&m, 0.3, 1e-3, &h, 0.02)
+            homogeneous_cooling(haff(0.06), 1e-3, &h, 0.02)
                 .iter()
                 .all(|q| q.pass)
         );
-        // the same history judged with Carnahan-Starling's g0 (2.0 against 3.5 at ν = 0.3)
-        let cs = material(RadialDistribution::CarnahanStarling);
+        // a dissipation 1.78 × smaller (Carnahan-Starling's g0 against Lun-Savage's at 0.3)
         assert!(
-            !homogeneous_cooling(&cs, 0.3, 1e-3, &h, 0.02)
+            !homogeneous_cooling(haff(0.06 * 1.78), 1e-3, &h, 0.02)
                 .iter()
                 .all(|q| q.pass)
         );
@@ -232,6 +221,6 @@ mod tests {
         let q = column_at_rest(2900.0, 9.81, 1e-4, 2e-3, &[s, s], 0.01, 1e-4);
         assert!(q.iter().all(|q| q.pass), "{q:?}");
         s.bottom_pressure = 1.05 * w;
-        assert!(!column_at_rest(2900.0, 9.81, 1e-4, 2e-3, &[s, s], 0.01, 1e-4)[0].pass);
+        assert!(!column_at_rest(2900.0, 9.81, 1e-4, 2e-3, &[s, s], 0.01, 1e-4)[1].pass);
     }
 }

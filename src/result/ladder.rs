@@ -70,13 +70,15 @@ pub fn rung_quantities(case: &TfmCase, m: &Material, history: &[BoxSample]) -> V
     let f = &case.file;
     let d = case.d;
     match l.rung {
-        Rung::HomogeneousCooling => ladder::homogeneous_cooling(
-            m,
-            f.initial.solid_fraction,
-            theta0_si(case),
-            history,
-            l.tolerance,
-        ),
+        Rung::HomogeneousCooling => {
+            let (nu0, theta0) = (f.initial.solid_fraction, theta0_si(case));
+            ladder::homogeneous_cooling(
+                |t| crate::tfm::closures::haff_temperature(m, nu0, theta0, t),
+                theta0,
+                history,
+                l.tolerance,
+            )
+        }
         Rung::ColumnAtRest => ladder::column_at_rest(
             f.material.density,
             f.material.gravity,
