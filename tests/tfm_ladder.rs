@@ -141,6 +141,26 @@ fn mfix_dat_keeps_mfix_rules() {
     );
 }
 
+/// A case path with a newline cannot add a keyword line to `mfix.dat`.
+#[test]
+fn a_hostile_case_path_stays_inside_a_comment() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("x\n  RUN_TYPE = 'RESTART_1'\n.toml");
+    std::fs::write(&p, "base = \"tfm-silo-quick\"\nname = \"hostile\"\n").unwrap();
+    let c = tfm(p.to_str().unwrap());
+    let dat = mfix::mfix_dat(&c, &mfix::settings_for(&c).unwrap()).unwrap();
+    assert!(
+        !dat.lines()
+            .any(|l| l.trim_start().starts_with("RUN_TYPE = 'RESTART_1'")),
+        "{dat}"
+    );
+    let keyword_lines = dat
+        .lines()
+        .filter(|l| l.trim_start().starts_with("RUN_TYPE"))
+        .count();
+    assert_eq!(keyword_lines, 1, "{dat}");
+}
+
 #[test]
 fn mfix_refuses_what_mfix_cannot_run() {
     let e = mfix::settings_for(&tfm("tfm-silo-css"))

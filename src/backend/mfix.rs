@@ -36,7 +36,7 @@ use crate::result::continuum::{
     ComparisonGrids, ContinuumRun, STRESS_FIELDS, write_continuum_result,
 };
 use crate::tfm::closures::RadialDistribution;
-use crate::tfm::friction::{FrictionalModel, StrainRate};
+use crate::tfm::friction::StrainRate;
 use crate::tfm::solver::{ThetaModel, cell_stress};
 use anyhow::{Context, Result, bail};
 use std::collections::HashMap;
@@ -269,8 +269,11 @@ pub fn mfix_dat(case: &TfmCase, set: &MfixSettings) -> Result<String> {
         env!("CARGO_PKG_VERSION"),
         case.name
     );
-    let _ = writeln!(w, "! case {} (sha256 {})", case.source, case.hash);
-    let _ = writeln!(w, "! {}", set.label);
+    // comments only, each on one line: a control character in a path cannot start a
+    // keyword line of its own
+    let one = crate::output::one_line;
+    let _ = writeln!(w, "! case {} (sha256 {})", one(&case.source), case.hash);
+    let _ = writeln!(w, "! {}", one(&set.label));
     let lines: Vec<String> = vec![
         format!("RUN_NAME = '{RUN_NAME}'"),
         "DESCRIPTION = 'silo-verify tfm-silo case'".into(),
@@ -1193,7 +1196,6 @@ fn cell_fields(case: &TfmCase, v: &VtuFrame) -> Result<(Vec<CellSample>, Vec<Vec
             stress[8][c] = theta;
             stress[9][c] = cs.viscosity;
             stress[10][c] = v.p_star[c];
-            let _ = model.label();
         }
     });
     Ok((cells, stress))
