@@ -1,5 +1,7 @@
 //! `silo-verify bench`: particle-steps per second of the native DEM during discharge of a
-//! settled silo, at several thread counts, measured side by side in one invocation.
+//! settled silo, at several thread counts, measured side by side in one invocation; for a
+//! two-fluid case, wall seconds per simulated second of each continuum code's whole run
+//! (native, OpenFOAM, MFIX), side by side.
 
 use crate::backend::native_dem::settled_packing;
 use crate::case::silo_specs;
@@ -419,4 +421,69 @@ pub fn bench_lammps_shear(case: &Case, opts: &RunOptions, steps: u64) -> Result<
         rebuilds: None,
         peak_bytes_per_particle: f64::NAN,
     }])
+}
+
+/// One continuum backend's timing on a two-fluid case (`bench <tfm-case>`): the whole run
+/// (to the case's stop fraction or `run.max_time`), as `silo-verify run` makes it.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct TfmBenchRow {
+    pub backend: String,
+    pub cells: usize,
+    pub steps: u64,
+    pub wall_seconds: f64,
+    pub simulated_seconds: f64,
+    /// Wall seconds per simulated second (the measure: each code takes its own
+    /// time steps).
+    pub wall_per_simulated: f64,
+    pub cell_steps_per_second: f64,
+    /// The fitted rate, g/s (to see that the timed run is the one compared).
+    pub rate_g_s: f64,
+}
+
+/// Runs `case` once on each backend (one core each: native single-threaded, reference
+/// codes on one rank) under `opts.out`, and reads each result's timing.
+pub fn bench_tfm_round(
+    case: &crate::case::AnyCase,
+    backends: &[crate::backend::Backend],
+    opts: &RunOptions,
+) -> Result<Vec<TfmBenchRow>> {
+    let refs = crate::backend::ReferenceOptions::default();
+    let mut rows = Vec::new();
+    for &b in backends {
+        let dir = b.run(case, opts, &refs)?;
+        let s = crate::result::Summary::read(&dir)?;
+        let (cells, sim) = match &s.scene {
+            crate::result::summary::SceneSummary::Continuum(c) => (c.cells, c.simulated_seconds),
+            _ => bail!("{}: not a continuum result", dir.display()),
+        };
+        rows.push(TfmBenchRow {
+            backend: b.name().to_string(),
+            cells,
+            steps: s.steps,
+            wall_seconds: s.wall_seconds,
+            simulated_seconds: sim,
+            wall_per_simulated: s.wall_seconds / sim,
+            cell_steps_per_second: cells as f64 * s.steps as f64 / s.wall_seconds,
+            rate_g_s: s.discharge_rate_si.value,
+        });
+    }
+    Ok(rows)
+}
+
+/// The median row of each backend over rounds (by wall seconds per simulated second).
+pub fn median_tfm_rows(rows: &[TfmBenchRow]) -> Vec<TfmBenchRow> {
+    let mut names: Vec<&str> = Vec::new();
+    for r in rows {
+        if !names.contains(&r.backend.as_str()) {
+            names.push(&r.backend);
+        }
+    }
+    names
+        .iter()
+        .map(|n| {
+            let mut same: Vec<&TfmBenchRow> = rows.iter().filter(|r| r.backend == *n).collect();
+            same.sort_by(|a, b| a.wall_per_simulated.total_cmp(&b.wall_per_simulated));
+            same[same.len() / 2].clone()
+        })
+        .collect()
 }

@@ -190,6 +190,10 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Time backends side by side in one invocation: a DEM case's discharge (particle-steps
+    /// per second at each thread count: native-dem, liggghts, lammps), or a two-fluid
+    /// case's whole run (wall seconds per simulated second: native-tfm, openfoam, mfix;
+    /// default native-tfm,openfoam)
     Bench {
         /// The case to time (e.g. `silo-quick`, `silo-paper`, `shear-quick`): the settled
         /// packing at the opening is timed for --steps steps.
@@ -1075,6 +1079,9 @@ fn bench(
     (tile, rounds): (usize, usize),
     opts: &RunOptions,
 ) -> Result<()> {
+    if let AnyCase::Tfm(t) = load_any_case(case)? {
+        return bench_tfm(&AnyCase::Tfm(t), backends, (tile, rounds), opts);
+    }
     let c = load_case(case)?;
     let shear = c.file.scene == silo_verify::case::Scene::Shear;
     if shear && tile != 1 {
@@ -1092,6 +1099,96 @@ fn bench(
     }
     let rows = silo_verify::bench::median_rows(&all);
     print_bench_table(&c, &rows, steps, shear, rounds);
+    println!("{}", serde_json::to_string(&rows)?);
+    Ok(())
+}
+
+/// `bench <tfm-case>`: each continuum backend's whole run, one core each, `rounds` times
+/// interleaved; the median wall seconds per simulated second and its ratio to the native.
+fn bench_tfm(
+    case: &AnyCase,
+    backends: &[String],
+    (tile, rounds): (usize, usize),
+    opts: &RunOptions,
+) -> Result<()> {
+    if tile != 1 {
+        bail!(
+            "--tile widens a DEM silo; {} is a two-fluid case",
+            case.name()
+        );
+    }
+    if let AnyCase::Tfm(t) = case
+        && t.is_box()
+    {
+        bail!(
+            "{}: bench times silo discharges; a `tfm-box` ladder rung is not benchmarked (run it with `silo-verify run`)",
+            t.name
+        );
+    }
+    if rounds == 0 {
+        bail!("--rounds must be at least 1");
+    }
+    let list: Vec<Backend> = if backends == ["native-dem"] {
+        vec![Backend::NativeTfm, Backend::OpenFoam]
+    } else {
+        backends
+            .iter()
+            .map(|b| Backend::for_case(b, case))
+            .collect::<Result<_>>()?
+    };
+    let mut all = Vec::new();
+    for round in 0..rounds {
+        if rounds > 1 && !opts.quiet {
+            eprintln!("bench round {}/{rounds}", round + 1);
+        }
+        let mut o = opts.clone();
+        o.out = opts
+            .out
+            .join("bench-tfm")
+            .join(format!("round-{}", round + 1));
+        all.extend(silo_verify::bench::bench_tfm_round(case, &list, &o)?);
+    }
+    let rows = silo_verify::bench::median_tfm_rows(&all);
+    println!(
+        "continuum benchmark, case {} ({} cells natively), whole runs, one core each{}",
+        case.name(),
+        rows.first().map_or(0, |r| r.cells),
+        if rounds > 1 {
+            format!(", median of {rounds} interleaved rounds")
+        } else {
+            String::new()
+        }
+    );
+    println!(
+        "{:>14} {:>7} {:>7} {:>9} {:>11} {:>20} {:>16} {:>12} {:>10}",
+        "backend",
+        "cells",
+        "steps",
+        "wall s",
+        "simulated s",
+        "wall s / simulated s",
+        "cell-steps/s",
+        "time / native",
+        "rate g/s"
+    );
+    let native = rows
+        .iter()
+        .find(|r| r.backend == "native-tfm")
+        .map(|r| r.wall_per_simulated);
+    for r in &rows {
+        println!(
+            "{:>14} {:>7} {:>7} {:>9.2} {:>11.4} {:>20.1} {:>16.3e} {:>12} {:>10.3}",
+            r.backend,
+            r.cells,
+            r.steps,
+            r.wall_seconds,
+            r.simulated_seconds,
+            r.wall_per_simulated,
+            r.cell_steps_per_second,
+            native.map_or("—".into(), |n| format!("{:.2}", r.wall_per_simulated / n)),
+            r.rate_g_s
+        );
+    }
     println!("{}", serde_json::to_string(&rows)?);
     Ok(())
 }

@@ -267,3 +267,52 @@ fn ladder_table_reads_the_stored_mfix_results() {
     assert!(cooling.verdict.contains("mfix pass"), "{md}");
     assert!(out.path().join("ladder.json").is_file());
 }
+
+/// `bench` on a two-fluid case times whole runs and prints wall seconds per simulated
+/// second with the ratio to the native solver; a box rung is refused with the reason.
+#[test]
+fn bench_times_a_continuum_case() {
+    let out = tempfile::tempdir().unwrap();
+    let o = std::process::Command::new(BIN)
+        .args([
+            "bench",
+            "tfm-silo-quick",
+            "--backends",
+            "native-tfm",
+            "--quiet",
+            "--out",
+        ])
+        .arg(out.path())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        text.contains("wall s / simulated s") && text.contains("native-tfm"),
+        "{text}"
+    );
+    let json = text.lines().last().unwrap();
+    let rows: serde_json::Value = serde_json::from_str(json).unwrap();
+    assert!(
+        rows[0]["wall_per_simulated"].as_f64().unwrap() > 0.0,
+        "{json}"
+    );
+    let o = std::process::Command::new(BIN)
+        .args([
+            "bench",
+            "tfm-ladder-column",
+            "--backends",
+            "native-tfm",
+            "--quiet",
+            "--out",
+        ])
+        .arg(out.path())
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not benchmarked"));
+}
