@@ -207,13 +207,10 @@ enum Command {
         #[arg(long)]
         quiet: bool,
         /// Backends to measure side by side: native-dem, liggghts and lammps (threads = MPI
-        /// ranks; lammps on a silo keeps the plate closed). `--backend` is the same option.
-        #[arg(
-            long,
-            visible_alias = "backend",
-            value_delimiter = ',',
-            default_value = "native-dem"
-        )]
+        /// ranks; lammps on a silo keeps the plate closed); native-tfm, openfoam and mfix for
+        /// a two-fluid case. Default: native-dem for a DEM case, native-tfm,openfoam for a
+        /// two-fluid one. `--backend` is the same option.
+        #[arg(long, visible_alias = "backend", value_delimiter = ',')]
         backends: Vec<String>,
         /// Widen the silo to N × N copies of the settled packing side by side (cost against
         /// size: 1 ≈ 1.2e4 particles for silo-paper, 3 ≈ 1.1e5, 9 ≈ 9.7e5).
@@ -1090,12 +1087,17 @@ fn bench(
     if rounds == 0 {
         bail!("--rounds must be at least 1");
     }
+    let dem_backends = if backends.is_empty() {
+        vec!["native-dem".to_string()]
+    } else {
+        backends.to_vec()
+    };
     let mut all: Vec<silo_verify::bench::BenchRow> = Vec::new();
     for round in 0..rounds {
         if rounds > 1 && !opts.quiet {
             eprintln!("bench round {}/{rounds}", round + 1);
         }
-        all.extend(bench_round(&c, threads, steps, backends, tile, opts)?);
+        all.extend(bench_round(&c, threads, steps, &dem_backends, tile, opts)?);
     }
     let rows = silo_verify::bench::median_rows(&all);
     print_bench_table(&c, &rows, steps, shear, rounds);
@@ -1128,7 +1130,7 @@ fn bench_tfm(
     if rounds == 0 {
         bail!("--rounds must be at least 1");
     }
-    let list: Vec<Backend> = if backends == ["native-dem"] {
+    let list: Vec<Backend> = if backends.is_empty() {
         vec![Backend::NativeTfm, Backend::OpenFoam]
     } else {
         backends

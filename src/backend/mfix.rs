@@ -29,7 +29,7 @@
 
 use super::process::{self, Ended, LogTail, Tick};
 use crate::analysis::fields::CellSample;
-use crate::analysis::stress::total_stress;
+use crate::analysis::stress::{strain_tensor, total_stress};
 use crate::case::TfmCase;
 use crate::case::tfm::{FrictionKind, MfixPlate};
 use crate::result::continuum::{
@@ -600,6 +600,27 @@ fn dz_list(dz: &[f64]) -> String {
         .join(" ")
 }
 
+/// The case's material as MFIX 21.3 evaluates it: Carnahan-Starling g0 whatever the case
+/// names (the analytic answer of a rung and the stresses parsed from MFIX's fields use it).
+fn mfix_material(case: &TfmCase) -> crate::tfm::closures::Material {
+    let mut m = case.physics.material;
+    m.rdf = RadialDistribution::CarnahanStarling;
+    m
+}
+
+/// What every MFIX result records from its run: the time steps (the log's `Time =` lines)
+/// and the warnings that say what MFIX ran and how it differs from the native model.
+fn run_facts(work: &Path, set: &MfixSettings) -> (u64, Vec<String>) {
+    let log = std::fs::read_to_string(work.join(LOG)).unwrap_or_default();
+    let steps = log
+        .lines()
+        .filter(|l| l.trim_start().starts_with("Time ="))
+        .count() as u64;
+    let mut warnings = vec![format!("MFIX runs {}", set.label)];
+    warnings.extend(set.differences.iter().cloned());
+    (steps, warnings)
+}
+
 /// Rows (t s, Σ ROP_s kg/m³) of the mass monitor's CSV.
 pub fn parse_monitor(text: &str) -> Vec<(f64, f64)> {
     text.lines()
@@ -824,15 +845,8 @@ fn collect_box_result(
             }
         })
         .collect();
-    let mut material = case.physics.material;
-    material.rdf = RadialDistribution::CarnahanStarling;
-    let log = std::fs::read_to_string(work.join(LOG)).unwrap_or_default();
-    let steps = log
-        .lines()
-        .filter(|l| l.trim_start().starts_with("Time ="))
-        .count() as u64;
-    let mut warnings = vec![format!("MFIX runs {}", set.label)];
-    warnings.extend(set.differences.iter().cloned());
+    let material = mfix_material(case);
+    let (steps, warnings) = run_facts(work, set);
     crate::result::ladder::write_box_result(
         case,
         opts,
@@ -932,13 +946,7 @@ pub fn collect_result(
         cells_n = cells.len();
         frames.push(grids.sample(v.time / t_unit, &cells, &stress));
     }
-    let log = std::fs::read_to_string(work.join(LOG)).unwrap_or_default();
-    let steps = log
-        .lines()
-        .filter(|l| l.trim_start().starts_with("Time ="))
-        .count() as u64;
-    let mut warnings = vec![format!("MFIX runs {}", set.label)];
-    warnings.extend(set.differences.iter().cloned());
+    let (steps, warnings) = run_facts(work, set);
     let details = crate::result::continuum::json_object(serde_json::json!({
         "mfix": {
             "version": "21.3.2 (user-built mfixsolver)",
@@ -1158,34 +1166,20 @@ fn cell_fields(case: &TfmCase, v: &VtuFrame) -> Result<(Vec<CellSample>, Vec<Vec
             vel: v.vel[c].map(|x| x / v_unit),
         })
         .collect();
-    let mut mat = case.physics.material;
-    mat.rdf = RadialDistribution::CarnahanStarling;
+    let mat = mfix_material(case);
     let grads = velocity_gradients(&v.boxes, &v.vel);
     let mut stress = vec![vec![0.0; n]; STRESS_FIELDS.len()];
     crate::with_frictional_model!(case.physics.friction, |model| {
         for c in 0..n {
             let nu = (1.0 - v.ep_g[c]).max(0.0);
-            let gr = &grads[c];
-            let mut dten = [0.0; 9];
-            for i in 0..3 {
-                for j in 0..3 {
-                    dten[3 * i + j] = 0.5 * (gr[3 * i + j] + gr[3 * j + i]);
-                }
-            }
-            let tr = dten[0] + dten[4] + dten[8];
-            let ss: f64 = (0..9)
-                .map(|k| {
-                    let dev = dten[k] - if k % 4 == 0 { tr / 3.0 } else { 0.0 };
-                    dev * dev
-                })
-                .sum();
+            let dten = strain_tensor(&grads[c]);
             let theta = v.theta[c].max(0.0);
             let cs = cell_stress(
                 &mat,
                 &model,
                 nu,
                 theta,
-                StrainRate { divergence: tr, ss },
+                StrainRate::of_strain_tensor(&dten),
                 100.0,
             );
             let p = cs.pressure - cs.frictional_pressure + v.p_star[c];

@@ -18,7 +18,7 @@ use super::Backend;
 use super::openfoam_closures as foam;
 use super::process::{self, Ended, LogTail, Running, Tick};
 use crate::analysis::fields::CellSample;
-use crate::analysis::stress::total_stress;
+use crate::analysis::stress::{strain_tensor, total_stress};
 use crate::case::TfmCase;
 use crate::case::tfm::{FrictionKind, Gas, KineticModel, OpenFoamSection};
 use crate::result::continuum::{ComparisonGrids, ContinuumRun, write_continuum_result};
@@ -1390,13 +1390,13 @@ fn read_time(
         let p_f = frictional_pressure(set, a, m.nu_max);
         let lambda_kin = foam::bulk_viscosity_kinematic(a, d, g0, e, theta[c]);
         // grad(U)_ij = ∂U_j/∂x_i; D = sym
-        let gr = &grad[c];
-        let mut dten = [0.0; 9];
-        for i in 0..3 {
-            for j in 0..3 {
-                dten[3 * i + j] = 0.5 * (gr[3 * i + j] + gr[3 * j + i]);
-            }
-        }
+        let gr: &[f64; 9] = grad[c].as_slice().try_into().with_context(|| {
+            format!(
+                "{}: grad(U.particles) row {c} is not 9 components",
+                tdir.display()
+            )
+        })?;
+        let dten = strain_tensor(gr);
         let mu = rho * nut[c];
         let sig = total_stress(p_kin + p_f, rho * lambda_kin - 2.0 / 3.0 * mu, mu, &dten);
         for (o, v) in stress.iter_mut().zip(sig) {

@@ -22,12 +22,7 @@ pub struct BinState {
 /// The model's σ (xx, yy, zz, xy, xz, yz, Pa; tension positive) at `s`.
 pub fn model_stress(physics: &Physics, mu_max: f64, s: &BinState) -> [f64; 6] {
     let d = &s.strain;
-    let tr = d[0] + d[4] + d[8];
-    let dd: f64 = d.iter().map(|x| x * x).sum();
-    let rate = StrainRate {
-        divergence: tr,
-        ss: (dd - tr * tr / 3.0).max(0.0),
-    };
+    let rate = StrainRate::of_strain_tensor(d);
     let cs = with_frictional_model!(physics.friction, |f| cell_stress(
         &physics.material,
         &f,

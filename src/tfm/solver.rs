@@ -500,14 +500,7 @@ impl<F: FrictionalModel> Solver<F> {
         };
         let mut capped = 0;
         for c in 0..n {
-            let d = &f.strain[c];
-            let tr = d[0] + d[4] + d[8];
-            let dd: f64 = d.iter().map(|x| x * x).sum();
-            let ss = dd - tr * tr / 3.0;
-            let rate = StrainRate {
-                divergence: tr,
-                ss: ss.max(0.0),
-            };
+            let rate = StrainRate::of_strain_tensor(&f.strain[c]);
             f.rate.push(rate);
             let nu = st.nu[c];
             let th = st.theta[c];

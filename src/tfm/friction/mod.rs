@@ -47,6 +47,19 @@ pub struct StrainRate {
     pub ss: f64,
 }
 
+impl StrainRate {
+    /// The invariants of a strain-rate tensor D (symmetric, row-major, 1/s): ∇·v = tr D and
+    /// S:S = D:D − (tr D)²/3 (floored at 0 against round-off).
+    pub fn of_strain_tensor(d: &[f64; 9]) -> StrainRate {
+        let tr = d[0] + d[4] + d[8];
+        let dd: f64 = d.iter().map(|x| x * x).sum();
+        StrainRate {
+            divergence: tr,
+            ss: (dd - tr * tr / 3.0).max(0.0),
+        }
+    }
+}
+
 /// Critical-state pressure of the stiff branch above ν_max, `A (ν − ν_max)^10`.
 pub fn stiff_pressure(prefactor: f64, nu: f64, nu_max: f64) -> f64 {
     if nu > nu_max {
