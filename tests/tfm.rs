@@ -588,3 +588,19 @@ fn the_initial_fill_holds_the_volume_below_the_fill_height() {
         );
     }
 }
+
+/// Carnahan & Starling's g0 (MFIX 21.3's `CARNAHAN_STARLING`, the `-cs` cases) against hand
+/// values: (1 − ν/2)/(1 − ν)³ = 0.7/0.064 = 10.9375 at ν = 0.6 and 0.85/0.343 at ν = 0.3,
+/// and the Lun-Savage default at 0.6: 1/(1 − (0.6/0.65)^{1/3}) = 37.98 (3.5× larger).
+#[test]
+fn radial_distributions_match_hand_values() {
+    use silo_verify::tfm::closures::{RadialDistribution, radial_distribution};
+    let mut m = material();
+    m.rdf = RadialDistribution::CarnahanStarling;
+    assert!((radial_distribution(&m, 0.6) - 10.9375).abs() < 1e-12);
+    assert!((radial_distribution(&m, 0.3) - 0.85 / 0.343).abs() < 1e-12);
+    m.rdf = RadialDistribution::LunSavage;
+    let ls = 1.0 / (1.0 - (0.6f64 / 0.65).cbrt());
+    assert!((radial_distribution(&m, 0.6) - ls).abs() < 1e-12);
+    assert!((ls - 37.98).abs() < 0.005, "{ls}");
+}

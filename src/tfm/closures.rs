@@ -18,7 +18,7 @@
 //!   one solids phase: its `RDF_TYPE` is `CARNAHAN_STARLING` (g0 = (1 − ν/2)/(1 − ν)³,
 //!   `model/rdf_mod.f`, the form older MFIX wrote as 1/ε_g + 3ν/(2ε_g²) + ν²/(2ε_g³)) or
 //!   `MA_AHMADI`; `carnahan-starling` is that form, uncapped like MFIX's (finite at ν_max).
-//!   At ν = 0.6 the two differ by a factor of 3.5 (37.9 against 10.9).
+//!   At ν = 0.6 the two differ by a factor of 3.5 (38.0 against 10.9).
 //! * Schaeffer (paper eqs 12-13; MFIX `SCHAEFFER`): P_f = A (ν − ν_max)^10 for ν > ν_max,
 //!   A = 10^25 dyn/cm² = 10^24 Pa; μ_f = P_f sin φ / (2 √I2D) with I2D = S:S/2 (MFIX's
 //!   second invariant of the deviatoric strain rate; the paper's "I2D^{1/2} = (S:S)^{1/2}/2"
