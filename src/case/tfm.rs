@@ -16,6 +16,7 @@ use crate::tfm::closures::{JohnsonJackson, Material, RadialDistribution};
 use crate::tfm::friction::schaeffer::SCHAEFFER_PREFACTOR_PA;
 use crate::tfm::friction::{Css, Friction, Schaeffer, SrivastavaSundaresan};
 use crate::tfm::grid::SiloGeometry;
+use crate::tfm::linsolve::Preconditioner;
 use crate::tfm::solver::{Numerics, Physics, ThetaModel};
 use serde::{Deserialize, Serialize};
 
@@ -252,6 +253,9 @@ pub struct NumericsSection {
     /// Optional accuracy limit: dt at most this fraction of the local Haff cooling time
     /// (off by default; the cooling rung uses it).
     pub cooling_fraction: Option<f64>,
+    /// Preconditioner of the linear solves: "dic" (default) or "jacobi".
+    #[serde(default = "preconditioner")]
+    pub preconditioner: Preconditioner,
 }
 
 impl Default for NumericsSection {
@@ -325,6 +329,9 @@ fn fr_pa() -> f64 {
 }
 fn dt_max() -> f64 {
     Numerics::default().dt_max
+}
+fn preconditioner() -> Preconditioner {
+    Numerics::default().preconditioner
 }
 fn cfl() -> f64 {
     Numerics::default().cfl
@@ -967,6 +974,7 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
         nu_void: nm.nu_void,
         slip_floor: nm.slip_floor,
         cooling_fraction: nm.cooling_fraction,
+        preconditioner: nm.preconditioner,
         ..Numerics::default()
     })
 }

@@ -57,6 +57,15 @@ impl Grid {
     pub fn cell(&self, ijk: [usize; 3]) -> usize {
         ijk[0] + self.n[0] * (ijk[1] + self.n[1] * ijk[2])
     }
+    /// Index steps between neighbouring cells along x, y and z.
+    pub fn cell_strides(&self) -> [usize; 3] {
+        [1, self.n[0], self.n[0] * self.n[1]]
+    }
+    /// Index steps between neighbouring faces normal to `axis` along x, y and z.
+    pub fn face_strides(&self, axis: usize) -> [usize; 3] {
+        let d = self.face_dims(axis);
+        [1, d[0], d[0] * d[1]]
+    }
     pub fn cell_ijk(&self, c: usize) -> [usize; 3] {
         let i = c % self.n[0];
         let j = (c / self.n[0]) % self.n[1];

@@ -1,35 +1,55 @@
-//! Jacobi-preconditioned conjugate gradients on a matrix-free 7-point stencil.
+//! Preconditioned conjugate gradients on a matrix-free 7-point stencil.
 //!
 //! Every system the TFM solver builds (momentum components with implicit viscous terms,
 //! the solids-pressure correction, the granular-energy diffusion) is symmetric positive
 //! definite with at most six neighbours per row, re-assembled every step. Storing it as
-//! fixed-width rows avoids building a general sparse matrix each step. A general sparse
-//! crate (faer) was not benchmarked against this; see the README.
-
-/// A symmetric matrix with at most six off-diagonal entries per row.
+//! fixed-width rows avoids building a general sparse matrix each step. Two
+//! preconditioners: Jacobi, and the diagonal incomplete Cholesky factorisation (DIC, the
+//! zero-fill IC(0) of a 7-point stencil, whose factor differs from A only on the
+//! diagonal; OpenFOAM's `DIC`, Meijerink & van der Vorst 1977). A general sparse crate
+//! (faer) was not adopted: its symbolic factorisation would have to be redone whenever the
+//! set of occupied cells changes, which is most steps during a discharge; see the README.
+/// A symmetric matrix, stored as bands at fixed offsets (the strides of a structured grid:
+/// A[i][i + s] for s in `strides`, at `band[k][i]`) plus a list of any other couplings
+/// (periodic links). Which band a coupling lands in is pure algebra (its column minus its
+/// row), so the storage is exact for any matrix; the bands make the product a few
+/// contiguous, vectorisable passes with no index arrays.
 #[derive(Clone, Debug, Default)]
 pub struct Stencil {
     pub diag: Vec<f64>,
-    /// Neighbour index per slot; an unused slot points at its own row with value 0, so the
-    /// product needs no branch.
-    pub nbr: Vec<[u32; 6]>,
-    /// Off-diagonal value A[row][nbr] per slot (negative for diffusion operators).
-    pub off: Vec<[f64; 6]>,
-    /// Used slots per row.
-    used: Vec<u8>,
+    strides: Vec<usize>,
+    band: Vec<Vec<f64>>,
+    /// Couplings off the bands: (row, column, value) with row < column, each standing for
+    /// A[row][column] and A[column][row].
+    extra: Vec<(u32, u32, f64)>,
 }
 
 impl Stencil {
+    /// An n × n matrix with every coupling in the off-band list (small or unstructured
+    /// systems).
     pub fn new(n: usize) -> Self {
+        Stencil::banded(n, &[])
+    }
+
+    /// An n × n matrix with bands at the given offsets (for the unknowns of a structured
+    /// grid numbered i + n0 (j + n1 k): 1, n0 and n0 n1).
+    pub fn banded(n: usize, strides: &[usize]) -> Self {
         assert!(
             n < u32::MAX as usize,
             "stencil too large for 32-bit indices"
         );
+        let mut uniq: Vec<usize> = strides
+            .iter()
+            .copied()
+            .filter(|&s| s > 0 && s < n)
+            .collect();
+        uniq.sort_unstable();
+        uniq.dedup();
         Stencil {
             diag: vec![0.0; n],
-            nbr: (0..n).map(|r| [r as u32; 6]).collect(),
-            off: vec![[0.0; 6]; n],
-            used: vec![0; n],
+            band: vec![vec![0.0; n]; uniq.len()],
+            strides: uniq,
+            extra: Vec::new(),
         }
     }
     pub fn len(&self) -> usize {
@@ -43,31 +63,309 @@ impl Stencil {
         self.diag[a] += c;
         self.diag[b] += c;
         self.add_off(a, b, -c);
-        self.add_off(b, a, -c);
     }
-    fn add_off(&mut self, row: usize, col: usize, v: f64) {
-        let used = self.used[row] as usize;
-        for s in 0..used {
-            if self.nbr[row][s] as usize == col {
-                self.off[row][s] += v;
-                return;
-            }
+    /// Adds v to A[a][b] and A[b][a].
+    fn add_off(&mut self, a: usize, b: usize, v: f64) {
+        let n = self.len();
+        assert!(
+            a < n && b < n,
+            "stencil coupling ({a}, {b}) outside the matrix"
+        );
+        assert!(a != b, "stencil coupling of row {a} with itself");
+        let (lo, hi) = (a.min(b), a.max(b));
+        match self.strides.iter().position(|&s| s == hi - lo) {
+            Some(k) => self.band[k][lo] += v,
+            None => self.extra.push((lo as u32, hi as u32, v)),
         }
-        assert!(used < 6, "stencil row {row} has more than six neighbours");
-        self.nbr[row][used] = col as u32;
-        self.off[row][used] = v;
-        self.used[row] += 1;
     }
+
+    /// y = A x.
     pub fn apply(&self, x: &[f64], y: &mut [f64]) {
-        for (r, yr) in y.iter_mut().enumerate() {
-            let (nb, off) = (&self.nbr[r], &self.off[r]);
-            let mut s = self.diag[r] * x[r];
-            for k in 0..6 {
-                s += off[k] * x[nb[k] as usize];
+        let n = self.len();
+        assert!(
+            x.len() == n && y.len() == n,
+            "stencil apply: vector lengths differ"
+        );
+        match self.strides[..] {
+            [s0, s1, s2] if n > 2 * s2 => {
+                // rows with all six band neighbours in one pass over contiguous streams
+                // (one read of y's row instead of seven); the first and last s2 rows by row
+                let (b0, b1, b2) = (&self.band[0], &self.band[1], &self.band[2]);
+                let m = n - 2 * s2;
+                let rows = s2..n - s2;
+                let yy = &mut y[rows.clone()];
+                let d = &self.diag[rows.clone()];
+                let xc = &x[rows.clone()];
+                let (u0, l0) = (&b0[s2..s2 + m], &b0[s2 - s0..s2 - s0 + m]);
+                let (u1, l1) = (&b1[s2..s2 + m], &b1[s2 - s1..s2 - s1 + m]);
+                let (u2, l2) = (&b2[s2..s2 + m], &b2[..m]);
+                let (xp0, xm0) = (&x[s2 + s0..s2 + s0 + m], &x[s2 - s0..s2 - s0 + m]);
+                let (xp1, xm1) = (&x[s2 + s1..s2 + s1 + m], &x[s2 - s1..s2 - s1 + m]);
+                let (xp2, xm2) = (&x[2 * s2..2 * s2 + m], &x[..m]);
+                for i in 0..m {
+                    yy[i] = d[i] * xc[i]
+                        + u0[i] * xp0[i]
+                        + l0[i] * xm0[i]
+                        + u1[i] * xp1[i]
+                        + l1[i] * xm1[i]
+                        + u2[i] * xp2[i]
+                        + l2[i] * xm2[i];
+                }
+                for i in (0..s2).chain(n - s2..n) {
+                    y[i] = self.banded_row(i, x);
+                }
             }
-            *yr = s;
+            _ => {
+                for ((y, d), x) in y.iter_mut().zip(&self.diag).zip(x) {
+                    *y = d * x;
+                }
+                for (&s, band) in self.strides.iter().zip(&self.band) {
+                    let b = &band[..n - s];
+                    // upper part: y[i] += A[i][i+s] x[i+s]
+                    for ((y, b), x) in y[..n - s].iter_mut().zip(b).zip(&x[s..]) {
+                        *y += b * x;
+                    }
+                    // lower part: y[i+s] += A[i+s][i] x[i]
+                    for ((y, b), x) in y[s..].iter_mut().zip(b).zip(&x[..n - s]) {
+                        *y += b * x;
+                    }
+                }
+            }
+        }
+        for &(lo, hi, v) in &self.extra {
+            let (lo, hi) = (lo as usize, hi as usize);
+            y[lo] += v * x[hi];
+            y[hi] += v * x[lo];
         }
     }
+
+    /// (A x)[i] over the diagonal and the bands (not the off-band couplings).
+    fn banded_row(&self, i: usize, x: &[f64]) -> f64 {
+        let n = self.len();
+        let mut v = self.diag[i] * x[i];
+        for (&s, b) in self.strides.iter().zip(&self.band) {
+            if i + s < n {
+                v += b[i] * x[i + s];
+            }
+            if i >= s {
+                v += b[i - s] * x[i - s];
+            }
+        }
+        v
+    }
+
+    /// q = A p; returns p·q.
+    pub fn apply_dot(&self, p: &[f64], q: &mut [f64]) -> f64 {
+        self.apply(p, q);
+        dot(p, q)
+    }
+
+    /// Each row's strictly lower and upper neighbours (column, value), non-zero only,
+    /// natural order: the rows the DIC factor is built from.
+    fn triangles(&self) -> (Triangle, Triangle) {
+        let n = self.len();
+        let (mut nlo, mut nup) = (vec![0u32; n + 1], vec![0u32; n + 1]);
+        let each = |f: &mut dyn FnMut(usize, usize, f64)| {
+            for (&s, band) in self.strides.iter().zip(&self.band) {
+                for (i, &v) in band[..n - s].iter().enumerate() {
+                    if v != 0.0 {
+                        f(i, i + s, v);
+                    }
+                }
+            }
+            for &(lo, hi, v) in &self.extra {
+                f(lo as usize, hi as usize, v);
+            }
+        };
+        each(&mut |lo, hi, _| {
+            nup[lo + 1] += 1;
+            nlo[hi + 1] += 1;
+        });
+        for i in 0..n {
+            nlo[i + 1] += nlo[i];
+            nup[i + 1] += nup[i];
+        }
+        let mut lower = Triangle {
+            col: vec![0; nlo[n] as usize],
+            val: vec![0.0; nlo[n] as usize],
+            start: nlo.clone(),
+        };
+        let mut upper = Triangle {
+            col: vec![0; nup[n] as usize],
+            val: vec![0.0; nup[n] as usize],
+            start: nup.clone(),
+        };
+        let (mut plo, mut pup) = (nlo, nup);
+        each(&mut |lo, hi, v| {
+            let k = pup[lo] as usize;
+            upper.col[k] = hi as u32;
+            upper.val[k] = v;
+            pup[lo] += 1;
+            let k = plo[hi] as usize;
+            lower.col[k] = lo as u32;
+            lower.val[k] = v;
+            plo[hi] += 1;
+        });
+        (lower, upper)
+    }
+
+    /// The DIC factor of A into `f`: 1/D with D_i = A_ii − Σ_{j<i} A_ij² / D_j over the
+    /// row's lower neighbours, and A's strictly lower and upper parts as compact rows in
+    /// sweep order. A non-positive pivot (A not positive definite enough for IC(0)) falls
+    /// back to A_ii for that row.
+    ///
+    /// The rows are visited in level order (level = 1 + the highest level of the row's
+    /// lower neighbours; on a structured grid the planes i + j + k = const): rows of one
+    /// level do not depend on each other, so the processor overlaps them instead of
+    /// waiting on the previous row, and every row still sees exactly the operands of the
+    /// natural-order sweep (the same factor and the same z, to the last bit).
+    fn dic_factor(&self, f: &mut Dic) {
+        let n = self.len();
+        let (lower, upper) = self.triangles();
+        let mut level = vec![0u32; n];
+        let mut levels = 0;
+        for r in 0..n {
+            let (a, b) = (lower.start[r] as usize, lower.start[r + 1] as usize);
+            let l = lower.col[a..b]
+                .iter()
+                .map(|&j| level[j as usize] + 1)
+                .max()
+                .unwrap_or(0);
+            level[r] = l;
+            levels = levels.max(l as usize + 1);
+        }
+        // counting sort of the rows by level, natural order within a level
+        let mut first = vec![0u32; levels + 1];
+        for &l in &level {
+            first[l as usize + 1] += 1;
+        }
+        for l in 0..levels {
+            first[l + 1] += first[l];
+        }
+        f.order.clear();
+        f.order.resize(n, 0);
+        for r in 0..n {
+            let l = level[r] as usize;
+            f.order[first[l] as usize] = r as u32;
+            first[l] += 1;
+        }
+        f.inv_d.clear();
+        f.inv_d.resize(n, 0.0);
+        for part in [&mut f.lower, &mut f.upper] {
+            part.start.clear();
+            part.start.push(0);
+            part.col.clear();
+            part.val.clear();
+        }
+        for &r in &f.order {
+            let r = r as usize;
+            let mut d = self.diag[r];
+            let (a, b) = (lower.start[r] as usize, lower.start[r + 1] as usize);
+            for (&j, &v) in lower.col[a..b].iter().zip(&lower.val[a..b]) {
+                d -= v * v * f.inv_d[j as usize];
+            }
+            f.lower.col.extend_from_slice(&lower.col[a..b]);
+            f.lower.val.extend_from_slice(&lower.val[a..b]);
+            let (a, b) = (upper.start[r] as usize, upper.start[r + 1] as usize);
+            f.upper.col.extend_from_slice(&upper.col[a..b]);
+            f.upper.val.extend_from_slice(&upper.val[a..b]);
+            f.lower.start.push(f.lower.col.len() as u32);
+            f.upper.start.push(f.upper.col.len() as u32);
+            if !(d > 0.0 && d.is_finite()) {
+                d = self.diag[r];
+            }
+            f.inv_d[r] = if d != 0.0 { 1.0 / d } else { 1.0 };
+        }
+    }
+}
+
+/// Compressed rows of one triangle of a stencil (column indices < the matrix size).
+#[derive(Clone, Debug, Default)]
+struct Triangle {
+    start: Vec<u32>,
+    col: Vec<u32>,
+    val: Vec<f64>,
+}
+
+impl Triangle {
+    /// Σ_k val[k] z[col[k]] over row i.
+    #[inline(always)]
+    fn row_times(&self, i: usize, z: &[f64]) -> f64 {
+        let (a, b) = (self.start[i] as usize, self.start[i + 1] as usize);
+        let mut s = 0.0;
+        for (&j, &v) in self.col[a..b].iter().zip(&self.val[a..b]) {
+            s += v * z[j as usize];
+        }
+        s
+    }
+}
+
+/// The diagonal incomplete Cholesky factor M = (D + L) D⁻¹ (D + Lᵀ), its triangles
+/// stored row by row in the sweep order.
+#[derive(Clone, Debug, Default)]
+struct Dic {
+    /// 1/D by row.
+    inv_d: Vec<f64>,
+    /// Rows in level order.
+    order: Vec<u32>,
+    /// Strictly lower and upper parts; row `pos` of each is row `order[pos]` of A.
+    lower: Triangle,
+    upper: Triangle,
+}
+
+impl Dic {
+    /// z = M⁻¹ r: (D + L) w = r forward, then (D + Lᵀ) z = D w backward.
+    fn solve(&self, r: &[f64], z: &mut [f64]) {
+        for (pos, &i) in self.order.iter().enumerate() {
+            let i = i as usize;
+            z[i] = (r[i] - self.lower.row_times(pos, z)) * self.inv_d[i];
+        }
+        for (pos, &i) in self.order.iter().enumerate().rev() {
+            let i = i as usize;
+            z[i] -= self.upper.row_times(pos, z) * self.inv_d[i];
+        }
+    }
+}
+
+/// Lanes of the dot products: independent partial sums, so that a sum is not one chain of
+/// dependent additions (4 cycles each) but eight that the processor runs side by side and
+/// the compiler can keep in vector registers. The order is fixed: results are
+/// deterministic, and differ from a left-to-right sum only in rounding.
+const LANES: usize = 8;
+
+/// a · b, in `LANES` partial sums.
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len(), "dot: lengths differ");
+    let mut acc = [0.0; LANES];
+    let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..LANES {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let mut s = 0.0;
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    acc.iter().sum::<f64>() + s
+}
+
+/// x += α p and r −= α q; returns r·r afterwards.
+fn update_solution_and_residual(
+    alpha: f64,
+    p: &[f64],
+    q: &[f64],
+    x: &mut [f64],
+    r: &mut [f64],
+) -> f64 {
+    let n = x.len();
+    assert!(p.len() == n && q.len() == n && r.len() == n);
+    for ((x, p), (r, q)) in x.iter_mut().zip(p).zip(r.iter_mut().zip(q)) {
+        *x += alpha * p;
+        *r -= alpha * q;
+    }
+    dot(r, r)
 }
 
 /// Outcome of a solve.
@@ -78,7 +376,47 @@ pub struct SolveStats {
     pub converged: bool,
 }
 
-/// Solves A x = b from the initial guess in `x`, to ‖r‖ ≤ tol ‖b‖ (or absolute `atol`).
+/// The preconditioner M ≈ A of a conjugate-gradient solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preconditioner {
+    /// M = diag(A).
+    #[default]
+    Jacobi,
+    /// M = (D + L) D⁻¹ (D + Lᵀ) with D chosen so that diag(M) = diag(A) (zero-fill
+    /// incomplete Cholesky; L the strictly lower part of A in row order).
+    Dic,
+}
+
+/// Scratch vectors of a solve, kept between solves to avoid re-allocating them.
+#[derive(Clone, Debug, Default)]
+pub struct Workspace {
+    r: Vec<f64>,
+    z: Vec<f64>,
+    p: Vec<f64>,
+    q: Vec<f64>,
+    /// 1 / diag(A) (Jacobi).
+    inv_d: Vec<f64>,
+    dic: Dic,
+}
+
+impl Workspace {
+    fn resize(&mut self, n: usize) {
+        for v in [
+            &mut self.r,
+            &mut self.z,
+            &mut self.p,
+            &mut self.q,
+            &mut self.inv_d,
+        ] {
+            v.clear();
+            v.resize(n, 0.0);
+        }
+    }
+}
+
+/// Solves A x = b from the initial guess in `x`, to ‖r‖ ≤ tol ‖b‖ (or absolute `atol`),
+/// Jacobi-preconditioned, with fresh scratch space.
 pub fn pcg(
     a: &Stencil,
     b: &[f64],
@@ -87,45 +425,109 @@ pub fn pcg(
     atol: f64,
     max_iter: usize,
 ) -> SolveStats {
+    let mut ws = Workspace::default();
+    pcg_with(
+        a,
+        b,
+        x,
+        Tolerance {
+            relative: tol,
+            absolute: atol,
+            max_iter,
+        },
+        Preconditioner::Jacobi,
+        &mut ws,
+    )
+}
+
+thread_local! {
+    /// Each thread's scratch space for [`solve`].
+    static WORKSPACE: std::cell::RefCell<Workspace> = std::cell::RefCell::new(Workspace::default());
+}
+
+/// [`pcg_with`] on this thread's kept scratch space.
+pub fn solve(
+    a: &Stencil,
+    b: &[f64],
+    x: &mut [f64],
+    tol: Tolerance,
+    pre: Preconditioner,
+) -> SolveStats {
+    WORKSPACE.with(|ws| pcg_with(a, b, x, tol, pre, &mut ws.borrow_mut()))
+}
+
+/// When a solve stops: ‖r‖ ≤ max(relative ‖b‖, absolute), or after `max_iter` iterations.
+#[derive(Clone, Copy, Debug)]
+pub struct Tolerance {
+    pub relative: f64,
+    pub absolute: f64,
+    pub max_iter: usize,
+}
+
+/// Solves A x = b from the initial guess in `x` with the given preconditioner, using (and
+/// keeping) the scratch space in `ws`.
+pub fn pcg_with(
+    a: &Stencil,
+    b: &[f64],
+    x: &mut [f64],
+    tol: Tolerance,
+    pre: Preconditioner,
+    ws: &mut Workspace,
+) -> SolveStats {
     let n = a.len();
-    let mut r = vec![0.0; n];
-    a.apply(x, &mut r);
-    for i in 0..n {
-        r[i] = b[i] - r[i];
+    assert!(
+        b.len() == n && x.len() == n,
+        "pcg: vector lengths differ from the matrix"
+    );
+    ws.resize(n);
+    match pre {
+        Preconditioner::Jacobi => {
+            for (d, &ad) in ws.inv_d.iter_mut().zip(&a.diag) {
+                *d = if ad != 0.0 { 1.0 / ad } else { 1.0 };
+            }
+        }
+        Preconditioner::Dic => a.dic_factor(&mut ws.dic),
     }
-    let bnorm = b.iter().map(|v| v * v).sum::<f64>().sqrt();
-    let target = (tol * bnorm).max(atol);
-    let inv_d: Vec<f64> = a
-        .diag
-        .iter()
-        .map(|&d| if d != 0.0 { 1.0 / d } else { 1.0 })
-        .collect();
-    let mut z: Vec<f64> = r.iter().zip(&inv_d).map(|(r, d)| r * d).collect();
-    let mut p = z.clone();
-    let mut rz: f64 = r.iter().zip(&z).map(|(a, b)| a * b).sum();
-    let mut q = vec![0.0; n];
-    let mut rnorm = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let Workspace {
+        r,
+        z,
+        p,
+        q,
+        inv_d,
+        dic,
+    } = ws;
+    a.apply(x, r);
+    for (r, b) in r.iter_mut().zip(b) {
+        *r = b - *r;
+    }
+    let bnorm = dot(b, b).sqrt();
+    let target = (tol.relative * bnorm).max(tol.absolute);
+    let precondition = |r: &[f64], z: &mut [f64]| match pre {
+        Preconditioner::Jacobi => {
+            for ((z, r), d) in z.iter_mut().zip(r).zip(inv_d.iter()) {
+                *z = r * d;
+            }
+        }
+        Preconditioner::Dic => dic.solve(r, z),
+    };
+    precondition(r, z);
+    p.copy_from_slice(z);
+    let mut rz = dot(r, z);
+    let mut rnorm = dot(r, r).sqrt();
     let mut it = 0;
-    while rnorm > target && it < max_iter {
-        a.apply(&p, &mut q);
-        let pq: f64 = p.iter().zip(&q).map(|(a, b)| a * b).sum();
+    while rnorm > target && it < tol.max_iter {
+        let pq = a.apply_dot(p, q);
         if pq <= 0.0 || !pq.is_finite() {
             break;
         }
         let alpha = rz / pq;
-        let (mut rr, mut rz_new) = (0.0, 0.0);
-        for i in 0..n {
-            x[i] += alpha * p[i];
-            r[i] -= alpha * q[i];
-            z[i] = r[i] * inv_d[i];
-            rr += r[i] * r[i];
-            rz_new += r[i] * z[i];
-        }
-        rnorm = rr.sqrt();
+        rnorm = update_solution_and_residual(alpha, p, q, x, r).sqrt();
+        precondition(r, z);
+        let rz_new = dot(r, z);
         let beta = rz_new / rz;
         rz = rz_new;
-        for i in 0..n {
-            p[i] = z[i] + beta * p[i];
+        for (p, z) in p.iter_mut().zip(z.iter()) {
+            *p = z + beta * *p;
         }
         it += 1;
     }
@@ -160,5 +562,129 @@ mod tests {
         for i in 0..n {
             assert!((y[i] - 1.0).abs() < 1e-9);
         }
+    }
+
+    /// A 3D grid operator with a periodic link along x (off the bands), a varying
+    /// diagonal and varying couplings, stored banded and unbanded.
+    fn periodic_box(n: [usize; 3], banded: bool) -> Stencil {
+        let cells = n[0] * n[1] * n[2];
+        let id = |i: usize, j: usize, k: usize| i + n[0] * (j + n[1] * k);
+        let mut a = if banded {
+            Stencil::banded(cells, &[1, n[0], n[0] * n[1]])
+        } else {
+            Stencil::new(cells)
+        };
+        for k in 0..n[2] {
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    let c = id(i, j, k);
+                    a.diag[c] += 0.01 * (1 + (c % 7)) as f64;
+                    a.couple(c, id((i + 1) % n[0], j, k), 1.0 + 0.1 * j as f64);
+                    if j + 1 < n[1] {
+                        a.couple(c, id(i, j + 1, k), 2.0);
+                    }
+                    if k + 1 < n[2] {
+                        a.couple(c, id(i, j, k + 1), 0.5 + 0.2 * i as f64);
+                    }
+                }
+            }
+        }
+        a
+    }
+
+    /// A dense copy of A, by applying it to the unit vectors.
+    fn dense(a: &Stencil) -> Vec<Vec<f64>> {
+        let n = a.len();
+        (0..n)
+            .map(|c| {
+                let mut e = vec![0.0; n];
+                e[c] = 1.0;
+                let mut col = vec![0.0; n];
+                a.apply(&e, &mut col);
+                col
+            })
+            .collect()
+    }
+
+    #[test]
+    fn banded_and_unbanded_storage_are_the_same_matrix() {
+        // 6 x 5 x 9 cells: more than 2 s2 rows, so the one-pass interior and the edge rows
+        // are both used; the x-periodic link lands off the bands
+        let n = [6, 5, 9];
+        let (a, b) = (periodic_box(n, true), periodic_box(n, false));
+        assert!(!a.extra.is_empty() && a.extra.len() < b.extra.len());
+        let (da, db) = (dense(&a), dense(&b));
+        for (ca, cb) in da.iter().zip(&db) {
+            for (x, y) in ca.iter().zip(cb) {
+                assert!((x - y).abs() <= 1e-14 * x.abs().max(1.0), "{x} != {y}");
+            }
+        }
+        // symmetric
+        for i in 0..a.len() {
+            for j in 0..a.len() {
+                assert!((da[i][j] - da[j][i]).abs() < 1e-14);
+            }
+        }
+    }
+
+    #[test]
+    fn both_preconditioners_solve_the_same_system_and_dic_needs_fewer_iterations() {
+        let n = [6, 5, 9];
+        let a = periodic_box(n, true);
+        let cells = a.len();
+        let b: Vec<f64> = (0..cells).map(|c| ((c * 37) % 11) as f64 - 5.0).collect();
+        let tol = Tolerance {
+            relative: 1e-12,
+            absolute: 0.0,
+            max_iter: 10_000,
+        };
+        let mut its = Vec::new();
+        for pre in [Preconditioner::Jacobi, Preconditioner::Dic] {
+            let mut x = vec![0.0; cells];
+            let s = solve(&a, &b, &mut x, tol, pre);
+            assert!(s.converged, "{pre:?}: {s:?}");
+            let mut y = vec![0.0; cells];
+            a.apply(&x, &mut y);
+            let err = y
+                .iter()
+                .zip(&b)
+                .map(|(y, b)| (y - b).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-9, "{pre:?}: residual {err}");
+            its.push(s.iterations);
+        }
+        assert!(
+            its[1] < its[0],
+            "DIC {} vs Jacobi {} iterations",
+            its[1],
+            its[0]
+        );
+    }
+
+    #[test]
+    fn the_dic_factor_reproduces_the_diagonal_of_a() {
+        // diag(M) = D + Σ_{j<i} L_ij² / D_j = A_ii (the defining property of DIC)
+        let a = periodic_box([4, 3, 5], true);
+        let mut f = Dic::default();
+        a.dic_factor(&mut f);
+        let (lower, _) = a.triangles();
+        for i in 0..a.len() {
+            let (s, e) = (lower.start[i] as usize, lower.start[i + 1] as usize);
+            let m_ii = 1.0 / f.inv_d[i]
+                + lower.col[s..e]
+                    .iter()
+                    .zip(&lower.val[s..e])
+                    .map(|(&j, &v)| v * v * f.inv_d[j as usize])
+                    .sum::<f64>();
+            assert!((m_ii - a.diag[i]).abs() < 1e-12 * a.diag[i], "row {i}");
+        }
+    }
+
+    #[test]
+    fn dot_products_match_a_plain_sum() {
+        let a: Vec<f64> = (0..1003).map(|i| (i as f64 * 0.37).sin()).collect();
+        let b: Vec<f64> = (0..1003).map(|i| (i as f64 * 0.11).cos()).collect();
+        let plain: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+        assert!((dot(&a, &b) - plain).abs() < 1e-12);
     }
 }

@@ -25,7 +25,7 @@
 use super::closures::{self, JohnsonJackson, Material, algebraic_temperature, kinetic};
 use super::friction::{Friction, FrictionalModel, StrainRate};
 use super::grid::{EdgeKind, FaceKind, Grid};
-use super::linsolve::{Stencil, pcg};
+use super::linsolve::{Preconditioner, Stencil, Tolerance, solve};
 
 /// How the granular temperature is obtained.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -72,6 +72,10 @@ pub struct Numerics {
     pub slip_floor: f64,
     /// Optional accuracy limit: dt ≤ this × the local Haff cooling time (None: off).
     pub cooling_fraction: Option<f64>,
+    /// Preconditioner of every conjugate-gradient solve. DIC by default: on the paper
+    /// silo it needs about half of Jacobi's iterations at about 1.5× the cost of one
+    /// (README: continuum speed).
+    pub preconditioner: Preconditioner,
 }
 
 impl Default for Numerics {
@@ -93,6 +97,7 @@ impl Default for Numerics {
             nu_reject: 0.75,
             slip_floor: 1e-5,
             cooling_fraction: None,
+            preconditioner: Preconditioner::Jacobi,
         }
     }
 }
@@ -289,6 +294,16 @@ struct MomentumSystem {
     p_area: Vec<f64>,
     /// Velocity-correction coefficient a_P per face (0 where fixed).
     ap: Vec<f64>,
+}
+
+/// A linear solve's stopping rule: relative residual `relative`, at most `max_iter`
+/// iterations (an absolute floor of 1e-300 only guards an exactly zero right-hand side).
+fn tolerance(relative: f64, max_iter: usize) -> Tolerance {
+    Tolerance {
+        relative,
+        absolute: 1e-300,
+        max_iter,
+    }
 }
 
 /// Adds a coupling between unknowns f0 and f1, or records a link to a fixed neighbour.
@@ -713,7 +728,7 @@ impl<F: FrictionalModel> Solver<F> {
             inner_ok = false;
             let mut nu_cur = self.advect_nu(&nu_n, &vel, dt);
             for _ in 0..self.numerics.max_inner {
-                let mut sys = Stencil::new(n);
+                let mut sys = Stencil::banded(n, &g.cell_strides());
                 let mut rhs = vec![0.0; n];
                 for c in 0..n {
                     let v = g.volume(g.cell_ijk(c));
@@ -734,7 +749,13 @@ impl<F: FrictionalModel> Solver<F> {
                 // relative tolerance 1e-8 (was 1e-10): the Newton loop and the outer
                 // iterations converge ν to 1e-5 anyway; rates unchanged to 0.001 g/s on the
                 // reduced and the paper silo, CG iterations −33 % (README: continuum speed)
-                let s = pcg(&sys, &rhs, &mut pc, 1e-8, 1e-300, 2000);
+                let s = solve(
+                    &sys,
+                    &rhs,
+                    &mut pc,
+                    tolerance(1e-8, 2000),
+                    self.numerics.preconditioner,
+                );
                 self.stats.linear_iterations += s.iterations as u64;
                 self.stats.pressure_linear_iterations += s.iterations as u64;
                 self.stats.newton_iterations += 1;
@@ -1051,7 +1072,7 @@ impl<F: FrictionalModel> Solver<F> {
         let u_old = &self.state.vel[a];
         // explicit terms (convection, cross terms, wall slip speed) use the old velocity
         let old = &self.state.vel;
-        let mut sys = Stencil::new(nf);
+        let mut sys = Stencil::banded(nf, &g.face_strides(a));
         let mut rhs = vec![0.0; nf];
         let mut fixed = vec![false; nf];
         let mut links = Vec::new();
@@ -1172,7 +1193,13 @@ impl<F: FrictionalModel> Solver<F> {
         }
         // relative tolerance 1e-7 (was 1e-10): a momentum solve inside outer iterations
         // that stop at a change of 1e-5 in ν needs no more (see the pressure solve)
-        let s = pcg(&m.sys, &rhs, &mut u, 1e-7, 1e-300, 4000);
+        let s = solve(
+            &m.sys,
+            &rhs,
+            &mut u,
+            tolerance(1e-7, 4000),
+            self.numerics.preconditioner,
+        );
         (u, s.iterations)
     }
 
@@ -1196,7 +1223,7 @@ impl<F: FrictionalModel> Solver<F> {
             ThetaModel::Pde => {
                 let rho = m.rho_s;
                 let eta = m.eta();
-                let mut sys = Stencil::new(n);
+                let mut sys = Stencil::banded(n, &g.cell_strides());
                 let mut rhs = vec![0.0; n];
                 let th_n = &self.state.theta;
                 for c in 0..n {
@@ -1265,7 +1292,13 @@ impl<F: FrictionalModel> Solver<F> {
                 let active: Vec<bool> = st.nu.iter().map(|&v| v >= self.numerics.nu_void).collect();
                 add_cell_diffusion(g, &fl.conductivity, &active, &mut sys);
                 let mut th = th_n.clone();
-                let s = pcg(&sys, &rhs, &mut th, 1e-10, 1e-300, 4000);
+                let s = solve(
+                    &sys,
+                    &rhs,
+                    &mut th,
+                    tolerance(1e-10, 4000),
+                    self.numerics.preconditioner,
+                );
                 self.stats.linear_iterations += s.iterations as u64;
                 self.stats.theta_linear_iterations += s.iterations as u64;
                 let mut floored = 0;
