@@ -604,3 +604,44 @@ fn radial_distributions_match_hand_values() {
     assert!((radial_distribution(&m, 0.6) - ls).abs() < 1e-12);
     assert!((ls - 37.98).abs() < 0.005, "{ls}");
 }
+
+/// The analytic ∂P_s/∂ν the solids-pressure Newton iteration uses agrees with a
+/// difference quotient of P_s itself, for both g0, from dilute to near the g0 cap
+/// (a wrong factor in ν² g0′ moves it by far more than the 1e-6 allowed).
+#[test]
+fn kinetic_pressure_slope_matches_a_difference_quotient() {
+    use silo_verify::tfm::closures::{
+        RadialDistribution, kinetic_pressure, kinetic_pressure_slope,
+    };
+    let mut m = material();
+    for rdf in [
+        RadialDistribution::LunSavage,
+        RadialDistribution::CarnahanStarling,
+    ] {
+        m.rdf = rdf;
+        for nu in [0.01, 0.1, 0.3, 0.5, 0.6, 0.64] {
+            let theta = 0.02;
+            let h = 1e-6;
+            let fd = (kinetic_pressure(&m, nu + h, theta) - kinetic_pressure(&m, nu - h, theta))
+                / (2.0 * h);
+            let k = kinetic_pressure_slope(&m, nu, theta);
+            assert!(
+                (k - fd).abs() < 1e-6 * fd.abs(),
+                "{rdf:?} nu {nu}: {k} vs {fd}"
+            );
+        }
+        // ν ≤ 0: the one-sided limit ρ Θ
+        assert_eq!(kinetic_pressure_slope(&m, 0.0, 0.02), m.rho_s * 0.02);
+    }
+}
+
+/// The pressure half of the combined evaluation is `kinetic_pressure` itself.
+#[test]
+fn kinetic_pressure_and_slope_returns_the_kinetic_pressure() {
+    use silo_verify::tfm::closures::{kinetic_pressure, kinetic_pressure_and_slope};
+    let m = material();
+    for nu in [0.0, 0.05, 0.4, 0.62] {
+        let (p, _) = kinetic_pressure_and_slope(&m, nu, 0.03);
+        assert!((p - kinetic_pressure(&m, nu, 0.03)).abs() <= 1e-12 * p.abs().max(1e-300));
+    }
+}

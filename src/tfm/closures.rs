@@ -97,6 +97,47 @@ pub fn kinetic_pressure(m: &Material, nu: f64, theta: f64) -> f64 {
     m.rho_s * nu * theta.max(0.0) * (1.0 + 4.0 * m.eta() * nu * radial_distribution(m, nu))
 }
 
+/// ∂P_s/∂ν at fixed Θ of [`kinetic_pressure`], Pa: ρ Θ (1 + 8 η ν g0 + 4 η ν² g0′), with
+/// g0′ of the material's g0 (zero where g0 is held at its cap); at ν ≤ 0 the one-sided
+/// limit ρ Θ.
+pub fn kinetic_pressure_slope(m: &Material, nu: f64, theta: f64) -> f64 {
+    kinetic_pressure_and_slope(m, nu, theta).1
+}
+
+/// [`kinetic_pressure`] and [`kinetic_pressure_slope`] from one evaluation of g0.
+pub fn kinetic_pressure_and_slope(m: &Material, nu: f64, theta: f64) -> (f64, f64) {
+    let theta = theta.max(0.0);
+    if nu <= 0.0 {
+        return (0.0, m.rho_s * theta);
+    }
+    let eta = m.eta();
+    let g0 = radial_distribution(m, nu);
+    // ν² g0′(ν)
+    let nu2_dg0 = match m.rdf {
+        RadialDistribution::LunSavage => {
+            if nu >= m.g0_cap_fraction * m.nu_max {
+                0.0
+            } else {
+                // g0 = 1/(1 − t), t = (ν/ν_max)^{1/3}: ν² g0′ = ν g0² t / 3
+                let t = 1.0 - 1.0 / g0;
+                nu * g0 * g0 * t / 3.0
+            }
+        }
+        RadialDistribution::CarnahanStarling => {
+            if nu >= 0.99 {
+                0.0
+            } else {
+                // g0′ = (5/2 − ν) / (1 − ν)⁴
+                nu * nu * (2.5 - nu) / (1.0 - nu).powi(4)
+            }
+        }
+    };
+    (
+        m.rho_s * nu * theta * (1.0 + 4.0 * eta * nu * g0),
+        m.rho_s * theta * (1.0 + 8.0 * eta * nu * g0 + 4.0 * eta * nu2_dg0),
+    )
+}
+
 /// Kinetic-collisional transport coefficients at (ν, Θ).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Kinetic {

@@ -423,30 +423,24 @@ impl<F: FrictionalModel> Solver<F> {
             * self.physics.material.rho_s
     }
 
-    fn cell_pressure(&self, nu: f64, theta: f64, rate: StrainRate) -> (f64, f64) {
-        let m = &self.physics.material;
-        let model = &self.physics.friction;
-        let pk = if model.is_whole_stress() {
-            0.0
-        } else {
-            closures::kinetic_pressure(m, nu, theta)
-        };
-        let pf = model
-            .stress_at(nu, theta, rate, self.numerics.mu_max)
-            .pressure;
-        (pk + pf, pf)
-    }
-
-    /// Pressure at ν with the cell's strain rate and Θ frozen, and dP/dν.
+    /// Pressure at ν with the cell's strain rate and Θ frozen, Pa, and dP/dν: the kinetic
+    /// part's slope analytic, the frictional part's by a central difference (h = 1e-7)
+    /// of the model's pressure alone.
     fn pressure_and_slope(&self, c: usize, nu: f64) -> (f64, f64) {
         let (th, rate) = (self.fields.theta[c], self.fields.rate[c]);
-        let p = self.cell_pressure(nu, th, rate).0;
+        let m = &self.physics.material;
+        let model = &self.physics.friction;
+        let (pk, kk) = if model.is_whole_stress() {
+            (0.0, 0.0)
+        } else {
+            closures::kinetic_pressure_and_slope(m, nu, th)
+        };
+        let pf = model.pressure_at(nu, th, rate);
         let h = 1e-7;
         let lo = (nu - h).max(0.0);
         let hi = nu + h;
-        let k =
-            (self.cell_pressure(hi, th, rate).0 - self.cell_pressure(lo, th, rate).0) / (hi - lo);
-        (p, k.max(0.0))
+        let kf = (model.pressure_at(hi, th, rate) - model.pressure_at(lo, th, rate)) / (hi - lo);
+        (pk + pf, (kk + kf).max(0.0))
     }
 
     /// Recomputes strain rates and closures from the state.

@@ -29,6 +29,12 @@ pub trait FrictionalModel: Copy + std::fmt::Debug + Send + Sync {
     /// Frictional pressure (Pa) and viscosity (Pa·s, at most `mu_max`) at volume fraction
     /// ν, granular temperature Θ (m²/s²) and the cell's strain-rate invariants.
     fn stress_at(&self, nu: f64, theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress;
+    /// The frictional pressure alone, Pa (what the solids-pressure correction evaluates
+    /// three times per cell and Newton iteration); a model overrides it where the
+    /// pressure is cheaper than the whole stress.
+    fn pressure_at(&self, nu: f64, theta: f64, rate: StrainRate) -> f64 {
+        self.stress_at(nu, theta, rate, f64::INFINITY).pressure
+    }
 }
 
 /// A frictional (or CSS total) stress contribution: τ_f = −P I + 2 μ S.

@@ -35,11 +35,12 @@ impl SrivastavaSundaresan {
         }
     }
 
-    /// Paper eqs 15-17 with n from MFIX (see module docs).
-    pub fn stress(&self, nu: f64, theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
+    /// What eqs 15-16's pressure and viscosity share at (ν, Θ, strain rate); None below
+    /// ν_min (no frictional stress).
+    fn dilatancy(&self, nu: f64, theta: f64, rate: StrainRate) -> Option<Dilatancy> {
         let pc = self.critical_pressure(nu);
         if pc == 0.0 {
-            return FrictionalStress::default();
+            return None;
         }
         let sin_phi = self.phi.sin();
         let zeta = (rate.ss + theta.max(0.0) / (self.d * self.d)).sqrt();
@@ -58,6 +59,33 @@ impl SrivastavaSundaresan {
         } else {
             (1.0 - x).powf(n - 1.0)
         };
+        Some(Dilatancy {
+            pc,
+            sin_phi,
+            zeta,
+            n,
+            ratio,
+        })
+    }
+
+    /// The frictional pressure P_f = P_c (1 − x)^{n−1} of eq 15, Pa.
+    pub fn pressure(&self, nu: f64, theta: f64, rate: StrainRate) -> f64 {
+        self.dilatancy(nu, theta, rate)
+            .map_or(0.0, |d| d.pc * d.ratio)
+    }
+
+    /// Paper eqs 15-17 with n from MFIX (see module docs).
+    pub fn stress(&self, nu: f64, theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
+        let Some(Dilatancy {
+            pc,
+            sin_phi,
+            zeta,
+            n,
+            ratio,
+        }) = self.dilatancy(nu, theta, rate)
+        else {
+            return FrictionalStress::default();
+        };
         let pf = pc * ratio;
         let chi = 2f64.sqrt() * pf * sin_phi * (n - (n - 1.0) * ratio.powf(1.0 / (n - 1.0)));
         let mu = if zeta > 0.0 {
@@ -72,11 +100,24 @@ impl SrivastavaSundaresan {
     }
 }
 
+/// The shared pieces of eqs 15-16: critical pressure P_c (Pa), sin φ, ζ (1/s), the
+/// exponent n and the ratio P_f / P_c.
+struct Dilatancy {
+    pc: f64,
+    sin_phi: f64,
+    zeta: f64,
+    n: f64,
+    ratio: f64,
+}
+
 impl FrictionalModel for SrivastavaSundaresan {
     fn label(&self) -> &'static str {
         "Srivastava-Sundaresan"
     }
     fn stress_at(&self, nu: f64, theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
         self.stress(nu, theta, rate, mu_max)
+    }
+    fn pressure_at(&self, nu: f64, theta: f64, rate: StrainRate) -> f64 {
+        self.pressure(nu, theta, rate)
     }
 }
