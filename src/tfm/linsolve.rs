@@ -401,6 +401,8 @@ pub struct Workspace {
 }
 
 impl Workspace {
+    /// Sizes the vectors for n unknowns. Their old values are left: every one is written in
+    /// full before it is read (r = b − A x, z = M⁻¹ r, p = z, q = A p, 1/D).
     fn resize(&mut self, n: usize) {
         for v in [
             &mut self.r,
@@ -409,7 +411,6 @@ impl Workspace {
             &mut self.q,
             &mut self.inv_d,
         ] {
-            v.clear();
             v.resize(n, 0.0);
         }
     }

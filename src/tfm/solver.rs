@@ -219,6 +219,8 @@ pub struct Solver<F: FrictionalModel> {
     pub dt: f64,
     /// Every face that can carry mass (interior and outflow), precomputed.
     flux_faces: Vec<FluxFace>,
+    /// Cell volumes, m³, by cell index.
+    cell_volume: Vec<f64>,
 }
 
 /// A face that can carry mass: its axis and index, the cells below and above it along the
@@ -278,6 +280,17 @@ fn others(a: usize) -> [usize; 2] {
         1 => [0, 2],
         _ => [0, 1],
     }
+}
+
+/// A face the pressure correction moves in this step: u += (A / a_P)(p'_l − p'_r).
+struct CorrectionFace {
+    axis: usize,
+    face: usize,
+    l: usize,
+    r: usize,
+    /// Face area, m².
+    area: f64,
+    area_over_ap: f64,
 }
 
 /// The momentum system of one velocity component for one step (see `assemble_momentum`).
@@ -378,6 +391,9 @@ impl<F: FrictionalModel> Solver<F> {
             n
         ];
         let vel = [0, 1, 2].map(|a| vec![0.0; grid.faces(a)]);
+        let cell_volume = (0..grid.cells())
+            .map(|c| grid.volume(grid.cell_ijk(c)))
+            .collect();
         let mut s = Solver {
             state: State {
                 time: 0.0,
@@ -393,6 +409,7 @@ impl<F: FrictionalModel> Solver<F> {
             numerics,
             fields: CellFields::default(),
             flux_faces: Vec::new(),
+            cell_volume,
             stats: StepStats {
                 dt_min_used: f64::INFINITY,
                 ..Default::default()
@@ -705,6 +722,18 @@ impl<F: FrictionalModel> Solver<F> {
         let mut nu_prev_outer: Option<Vec<f64>> = None;
         let msys = [0, 1, 2].map(|a| self.assemble_momentum(a, dt, &nu_n));
         let ap = [0, 1, 2].map(|a| msys[a].ap.clone());
+        // the faces the pressure correction moves, fixed for the step (a_P is)
+        let corr: Vec<CorrectionFace> = self
+            .correction_faces(&ap)
+            .map(|(ff, l, r)| CorrectionFace {
+                axis: ff.axis,
+                face: ff.face,
+                l,
+                r,
+                area: ff.area,
+                area_over_ap: ff.area / ap[ff.axis][ff.face],
+            })
+            .collect();
         let mut converged = false;
         let mut last_change = f64::INFINITY;
         let mut inner_ok = false;
@@ -725,18 +754,21 @@ impl<F: FrictionalModel> Solver<F> {
                 let mut sys = Stencil::banded(n, &g.cell_strides());
                 let mut rhs = vec![0.0; n];
                 for c in 0..n {
-                    let v = g.volume(g.cell_ijk(c));
+                    let v = self.cell_volume[c];
                     let (p, k) = self.pressure_and_slope(c, nu_cur[c]);
                     let d = v / (dt * k.max(1e-6));
                     sys.diag[c] = d;
                     rhs[c] = d * (p - p_used[c]);
                 }
-                for (ff, l, r) in self.correction_faces(&ap) {
-                    let (a, f) = (ff.axis, ff.face);
-                    let up = if vel[a][f] >= 0.0 { nu_n[l] } else { nu_n[r] };
-                    let cf = up * ff.area * ff.area / ap[a][f];
-                    if cf > 0.0 {
-                        sys.couple(l, r, cf);
+                for cf in &corr {
+                    let up = if vel[cf.axis][cf.face] >= 0.0 {
+                        nu_n[cf.l]
+                    } else {
+                        nu_n[cf.r]
+                    };
+                    let c = up * cf.area * cf.area_over_ap;
+                    if c > 0.0 {
+                        sys.couple(cf.l, cf.r, c);
                     }
                 }
                 let mut pc = vec![0.0; n];
@@ -753,9 +785,8 @@ impl<F: FrictionalModel> Solver<F> {
                 self.stats.linear_iterations += s.iterations as u64;
                 self.stats.pressure_linear_iterations += s.iterations as u64;
                 self.stats.newton_iterations += 1;
-                for (ff, l, r) in self.correction_faces(&ap) {
-                    let (a, f) = (ff.axis, ff.face);
-                    vel[a][f] += ff.area / ap[a][f] * (pc[l] - pc[r]);
+                for cf in &corr {
+                    vel[cf.axis][cf.face] += cf.area_over_ap * (pc[cf.l] - pc[cf.r]);
                 }
                 for c in 0..n {
                     p_used[c] += pc[c];
