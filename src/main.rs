@@ -160,7 +160,6 @@ enum Command {
         /// A case or suite name (`silo-verify list`) or a path to a TOML file.
         target: String,
     },
-    /// Particle-steps per second during discharge, at several thread counts, side by side.
     /// One case across the values of one setting (time step, stiffness, skin, grid, CFL,
     /// tolerance, or a physics switch): per setting the cost and the error of the rate,
     /// outlet profile and midplane stress against the finest setting and the stored

@@ -246,6 +246,7 @@ fn the_invalid_classes_once_accepted_are_refused() {
         ("name empty", dem("name = \"\"\n")),
         ("name packing cache", dem("name = \".packings\"\n")),
         ("tfm max_outer 0", tfm("[numerics]\nmax_outer = 0\n")),
+        ("tfm max_outer 1", tfm("[numerics]\nmax_outer = 1\n")),
         ("tfm headspace nan", tfm("[geometry]\nheadspace = nan\n")),
         ("tfm dz 5e-324", tfm("[geometry]\ndz = 5e-324\n")),
         ("tfm dz 1e-12", tfm("[geometry]\ndz = 1e-12\n")),

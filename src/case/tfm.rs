@@ -955,12 +955,15 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
             "fraction of the cooling time",
         )?;
     }
-    if nm.max_outer == 0 {
+    if nm.max_outer < 2 {
         return Err(invalid(
             fl,
             "numerics.max_outer",
-            "is zero: no momentum solve per step",
-            "use at least 1 (default 4)",
+            format!(
+                "is {}: a step's convergence is the change in ν between two outer iterations, so one outer iteration can never converge",
+                nm.max_outer
+            ),
+            "use at least 2 (the default)",
         ));
     }
     Ok(Numerics {

@@ -48,6 +48,9 @@ pub struct Numerics {
     /// Courant number of the convective step limit.
     pub cfl: f64,
     /// Outer iterations (momentum solves) per step at most, and their tolerance on ν.
+    /// Two by default (four until 2026-12-16): on the paper's Schaeffer silo 4 → 2 left
+    /// the rate at 70.304 particles/sqrt(d/g) (±2.18) for 1.36× less time, on
+    /// `tfm-silo-quick` it moved it by +0.23 % (0.1 σ) for 1.30× (README: continuum speed).
     pub max_outer: usize,
     pub outer_tol: f64,
     /// A step whose last outer change in ν is below this (but above outer_tol) is accepted
@@ -85,7 +88,7 @@ impl Default for Numerics {
             dt_min: 1e-8,
             dt_initial: 1e-5,
             cfl: 0.3,
-            max_outer: 4,
+            max_outer: 2,
             outer_tol: 1e-5,
             outer_accept: 1e-3,
             simplec: false,
@@ -235,6 +238,8 @@ struct FluxFace {
     inv_vol_lo: f64,
     inv_vol_hi: f64,
     interior: bool,
+    /// The face's (i, j, k) on its axis's face grid.
+    ijk: [usize; 3],
 }
 
 fn flux_faces(g: &Grid) -> Vec<FluxFace> {
@@ -258,6 +263,7 @@ fn flux_faces(g: &Grid) -> Vec<FluxFace> {
                 inv_vol_lo: inv(lo),
                 inv_vol_hi: inv(hi),
                 interior: kind == FaceKind::Interior,
+                ijk,
             });
         }
     }
@@ -895,7 +901,6 @@ impl<F: FrictionalModel> Solver<F> {
 
     /// Re-applies `surface_value` on every interior face after a correction.
     fn extrapolate_surface(&self, nu: &[f64], vel: &mut [Vec<f64>; 3]) {
-        let g = &self.grid;
         let void = self.numerics.nu_void;
         for ff in self.flux_faces.iter().filter(|ff| ff.interior) {
             let (Some(l), Some(r)) = (ff.lo, ff.hi) else {
@@ -904,8 +909,7 @@ impl<F: FrictionalModel> Solver<F> {
             if nu[l] >= void && nu[r] >= void {
                 continue; // both occupied: an unknown
             }
-            let ijk = g.face_ijk(ff.axis, ff.face);
-            if let Some(v) = self.surface_value(ff.axis, ijk, nu, vel) {
+            if let Some(v) = self.surface_value(ff.axis, ff.ijk, nu, vel) {
                 vel[ff.axis][ff.face] = v;
             }
         }
