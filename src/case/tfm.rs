@@ -253,7 +253,7 @@ pub struct NumericsSection {
     /// Optional accuracy limit: dt at most this fraction of the local Haff cooling time
     /// (off by default; the cooling rung uses it).
     pub cooling_fraction: Option<f64>,
-    /// Preconditioner of the linear solves: "dic" (default) or "jacobi".
+    /// Preconditioner of the linear solves: "jacobi" (default) or "dic".
     #[serde(default = "preconditioner")]
     pub preconditioner: Preconditioner,
 }

@@ -1,14 +1,16 @@
-//! Preconditioned conjugate gradients on a matrix-free 7-point stencil.
+//! Preconditioned conjugate gradients on banded 7-point stencils.
 //!
 //! Every system the TFM solver builds (momentum components with implicit viscous terms,
 //! the solids-pressure correction, the granular-energy diffusion) is symmetric positive
 //! definite with at most six neighbours per row, re-assembled every step. Storing it as
-//! fixed-width rows avoids building a general sparse matrix each step. Two
-//! preconditioners: Jacobi, and the diagonal incomplete Cholesky factorisation (DIC, the
-//! zero-fill IC(0) of a 7-point stencil, whose factor differs from A only on the
-//! diagonal; OpenFOAM's `DIC`, Meijerink & van der Vorst 1977). A general sparse crate
-//! (faer) was not adopted: its symbolic factorisation would have to be redone whenever the
-//! set of occupied cells changes, which is most steps during a discharge; see the README.
+//! bands at the grid's strides avoids building a general sparse matrix each step. Two
+//! preconditioners: Jacobi (the default), and the diagonal incomplete Cholesky
+//! factorisation (DIC, the zero-fill IC(0) of a 7-point stencil, whose factor differs from
+//! A only on the diagonal; OpenFOAM's `DIC`, Meijerink & van der Vorst 1977). A general
+//! sparse crate (faer) was not adopted: its symbolic factorisation would have to be redone
+//! whenever the set of occupied cells changes, which is most steps during a discharge; see
+//! the README. `cargo bench --bench linsolve` times both preconditioners.
+
 /// A symmetric matrix, stored as bands at fixed offsets (the strides of a structured grid:
 /// A[i][i + s] for s in `strides`, at `band[k][i]`) plus a list of any other couplings
 /// (periodic links). Which band a coupling lands in is pure algebra (its column minus its

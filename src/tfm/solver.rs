@@ -75,9 +75,9 @@ pub struct Numerics {
     pub slip_floor: f64,
     /// Optional accuracy limit: dt ≤ this × the local Haff cooling time (None: off).
     pub cooling_fraction: Option<f64>,
-    /// Preconditioner of every conjugate-gradient solve. DIC by default: on the paper
-    /// silo it needs about half of Jacobi's iterations at about 1.5× the cost of one
-    /// (README: continuum speed).
+    /// Preconditioner of every conjugate-gradient solve. Jacobi by default: DIC needs
+    /// 2.6-2.9× fewer iterations but each costs 3-5× more (its triangular sweeps are a
+    /// chain of dependent rows), and the runs were slower (README: continuum speed).
     pub preconditioner: Preconditioner,
 }
 
@@ -296,6 +296,7 @@ struct CorrectionFace {
     r: usize,
     /// Face area, m².
     area: f64,
+    /// A / a_P, m² s/kg (a_P: the momentum row's diagonal, kg/s).
     area_over_ap: f64,
 }
 
