@@ -1104,6 +1104,15 @@ fn bench(
     Ok(())
 }
 
+/// The bench headline's ", median of N interleaved rounds" (nothing for one round).
+fn rounds_note(rounds: usize) -> String {
+    if rounds > 1 {
+        format!(", median of {rounds} interleaved rounds")
+    } else {
+        String::new()
+    }
+}
+
 /// `bench <tfm-case>`: each continuum backend's whole run, one core each, `rounds` times
 /// interleaved; the median wall seconds per simulated second and its ratio to the native.
 fn bench_tfm(
@@ -1154,11 +1163,7 @@ fn bench_tfm(
         "continuum benchmark, case {} ({} cells natively), whole runs, one core each{}",
         case.name(),
         rows.first().map_or(0, |r| r.cells),
-        if rounds > 1 {
-            format!(", median of {rounds} interleaved rounds")
-        } else {
-            String::new()
-        }
+        rounds_note(rounds)
     );
     println!(
         "{:>14} {:>7} {:>7} {:>9} {:>11} {:>20} {:>16} {:>12} {:>10}",
@@ -1251,11 +1256,7 @@ fn print_bench_table(
         if shear { "shear" } else { "discharge" },
         c.name,
         rows.first().map(|r| r.particles).unwrap_or(0),
-        if rounds > 1 {
-            format!(", median of {rounds} interleaved rounds")
-        } else {
-            String::new()
-        }
+        rounds_note(rounds)
     );
     println!(
         "{:>11} {:>8} {:>12} {:>22} {:>14} {:>24} {:>12} {:>9}",

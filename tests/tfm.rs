@@ -611,7 +611,7 @@ fn radial_distributions_match_hand_values() {
 #[test]
 fn kinetic_pressure_slope_matches_a_difference_quotient() {
     use silo_verify::tfm::closures::{
-        RadialDistribution, kinetic_pressure, kinetic_pressure_slope,
+        RadialDistribution, kinetic_pressure, kinetic_pressure_and_slope,
     };
     let mut m = material();
     for rdf in [
@@ -624,14 +624,14 @@ fn kinetic_pressure_slope_matches_a_difference_quotient() {
             let h = 1e-6;
             let fd = (kinetic_pressure(&m, nu + h, theta) - kinetic_pressure(&m, nu - h, theta))
                 / (2.0 * h);
-            let k = kinetic_pressure_slope(&m, nu, theta);
+            let k = kinetic_pressure_and_slope(&m, nu, theta).1;
             assert!(
                 (k - fd).abs() < 1e-6 * fd.abs(),
                 "{rdf:?} nu {nu}: {k} vs {fd}"
             );
         }
         // ν ≤ 0: the one-sided limit ρ Θ
-        assert_eq!(kinetic_pressure_slope(&m, 0.0, 0.02), m.rho_s * 0.02);
+        assert_eq!(kinetic_pressure_and_slope(&m, 0.0, 0.02).1, m.rho_s * 0.02);
     }
 }
 

@@ -13,6 +13,13 @@ use silo_verify::tfm::closures::RadialDistribution;
 
 const BIN: &str = env!("CARGO_BIN_EXE_silo-verify");
 
+/// The CLI with `args`, quiet, writing under `out`.
+fn silo_verify(args: &[&str], out: &std::path::Path) -> std::process::Command {
+    let mut c = std::process::Command::new(BIN);
+    c.args(args).arg("--quiet").arg("--out").arg(out);
+    c
+}
+
 fn tfm(name: &str) -> TfmCase {
     match load_any_case(name).unwrap() {
         AnyCase::Tfm(t) => *t,
@@ -200,22 +207,16 @@ fn mfix_refuses_what_mfix_cannot_run() {
 #[test]
 fn a_missing_mfixsolver_names_the_build_steps_and_writes_nothing() {
     let out = tempfile::tempdir().unwrap();
-    let o = std::process::Command::new(BIN)
-        .args([
-            "run",
-            "tfm-ladder-column",
-            "--backend",
-            "mfix",
-            "--quiet",
-            "--out",
-        ])
-        .arg(out.path())
-        .env(
-            "SILO_VERIFY_MFIXSOLVER",
-            out.path().join("no-such-mfixsolver"),
-        )
-        .output()
-        .unwrap();
+    let o = silo_verify(
+        &["run", "tfm-ladder-column", "--backend", "mfix"],
+        out.path(),
+    )
+    .env(
+        "SILO_VERIFY_MFIXSOLVER",
+        out.path().join("no-such-mfixsolver"),
+    )
+    .output()
+    .unwrap();
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -273,18 +274,12 @@ fn ladder_table_reads_the_stored_mfix_results() {
 #[test]
 fn bench_times_a_continuum_case() {
     let out = tempfile::tempdir().unwrap();
-    let o = std::process::Command::new(BIN)
-        .args([
-            "bench",
-            "tfm-silo-quick",
-            "--backends",
-            "native-tfm",
-            "--quiet",
-            "--out",
-        ])
-        .arg(out.path())
-        .output()
-        .unwrap();
+    let o = silo_verify(
+        &["bench", "tfm-silo-quick", "--backends", "native-tfm"],
+        out.path(),
+    )
+    .output()
+    .unwrap();
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
         o.status.success(),
@@ -301,18 +296,12 @@ fn bench_times_a_continuum_case() {
         rows[0]["wall_per_simulated"].as_f64().unwrap() > 0.0,
         "{json}"
     );
-    let o = std::process::Command::new(BIN)
-        .args([
-            "bench",
-            "tfm-ladder-column",
-            "--backends",
-            "native-tfm",
-            "--quiet",
-            "--out",
-        ])
-        .arg(out.path())
-        .output()
-        .unwrap();
+    let o = silo_verify(
+        &["bench", "tfm-ladder-column", "--backends", "native-tfm"],
+        out.path(),
+    )
+    .output()
+    .unwrap();
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("not benchmarked"));
 }

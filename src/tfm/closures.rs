@@ -97,14 +97,9 @@ pub fn kinetic_pressure(m: &Material, nu: f64, theta: f64) -> f64 {
     m.rho_s * nu * theta.max(0.0) * (1.0 + 4.0 * m.eta() * nu * radial_distribution(m, nu))
 }
 
-/// ∂P_s/∂ν at fixed Θ of [`kinetic_pressure`], Pa: ρ Θ (1 + 8 η ν g0 + 4 η ν² g0′), with
-/// g0′ of the material's g0 (zero where g0 is held at its cap); at ν ≤ 0 the one-sided
-/// limit ρ Θ.
-pub fn kinetic_pressure_slope(m: &Material, nu: f64, theta: f64) -> f64 {
-    kinetic_pressure_and_slope(m, nu, theta).1
-}
-
-/// [`kinetic_pressure`] and [`kinetic_pressure_slope`] from one evaluation of g0.
+/// [`kinetic_pressure`] and its slope ∂P_s/∂ν at fixed Θ, Pa, from one evaluation of g0:
+/// ρ Θ (1 + 8 η ν g0 + 4 η ν² g0′), with g0′ of the material's g0 (zero where g0 is held at
+/// its cap); at ν ≤ 0 the one-sided limit ρ Θ.
 pub fn kinetic_pressure_and_slope(m: &Material, nu: f64, theta: f64) -> (f64, f64) {
     let theta = theta.max(0.0);
     if nu <= 0.0 {

@@ -25,7 +25,7 @@
 use super::closures::{self, JohnsonJackson, Material, algebraic_temperature, kinetic};
 use super::friction::{Friction, FrictionalModel, StrainRate};
 use super::grid::{EdgeKind, FaceKind, Grid};
-use super::linsolve::{Preconditioner, Stencil, Tolerance, solve};
+use super::linsolve::{Preconditioner, SolveStats, Stencil, Tolerance, solve};
 
 /// How the granular temperature is obtained.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -316,16 +316,6 @@ struct MomentumSystem {
     ap: Vec<f64>,
 }
 
-/// A linear solve's stopping rule: relative residual `relative`, at most `max_iter`
-/// iterations (an absolute floor of 1e-300 only guards an exactly zero right-hand side).
-fn tolerance(relative: f64, max_iter: usize) -> Tolerance {
-    Tolerance {
-        relative,
-        absolute: 1e-300,
-        max_iter,
-    }
-}
-
 /// Adds a coupling between unknowns f0 and f1, or records a link to a fixed neighbour.
 fn couple_or_link(
     sys: &mut Stencil,
@@ -465,6 +455,25 @@ impl<F: FrictionalModel> Solver<F> {
         let hi = nu + h;
         let kf = (model.pressure_at(hi, th, rate) - model.pressure_at(lo, th, rate)) / (hi - lo);
         (pk + pf, (kk + kf).max(0.0))
+    }
+
+    /// Solves A x = b with the case's preconditioner to relative residual `relative` in at
+    /// most `max_iter` iterations (an absolute floor of 1e-300 only guards an exactly zero
+    /// right-hand side).
+    fn linear_solve(
+        &self,
+        a: &Stencil,
+        b: &[f64],
+        x: &mut [f64],
+        relative: f64,
+        max_iter: usize,
+    ) -> SolveStats {
+        let tol = Tolerance {
+            relative,
+            absolute: 1e-300,
+            max_iter,
+        };
+        solve(a, b, x, tol, self.numerics.preconditioner)
     }
 
     /// Recomputes strain rates and closures from the state.
@@ -782,13 +791,7 @@ impl<F: FrictionalModel> Solver<F> {
                 // relative tolerance 1e-8 (was 1e-10): the Newton loop and the outer
                 // iterations converge ν to 1e-5 anyway; rates unchanged to 0.001 g/s on the
                 // reduced and the paper silo, CG iterations −33 % (README: continuum speed)
-                let s = solve(
-                    &sys,
-                    &rhs,
-                    &mut pc,
-                    tolerance(1e-8, 2000),
-                    self.numerics.preconditioner,
-                );
+                let s = self.linear_solve(&sys, &rhs, &mut pc, 1e-8, 2000);
                 self.stats.linear_iterations += s.iterations as u64;
                 self.stats.pressure_linear_iterations += s.iterations as u64;
                 self.stats.newton_iterations += 1;
@@ -1223,13 +1226,7 @@ impl<F: FrictionalModel> Solver<F> {
         }
         // relative tolerance 1e-7 (was 1e-10): a momentum solve inside outer iterations
         // that stop at a change of 1e-5 in ν needs no more (see the pressure solve)
-        let s = solve(
-            &m.sys,
-            &rhs,
-            &mut u,
-            tolerance(1e-7, 4000),
-            self.numerics.preconditioner,
-        );
+        let s = self.linear_solve(&m.sys, &rhs, &mut u, 1e-7, 4000);
         (u, s.iterations)
     }
 
@@ -1322,13 +1319,7 @@ impl<F: FrictionalModel> Solver<F> {
                 let active: Vec<bool> = st.nu.iter().map(|&v| v >= self.numerics.nu_void).collect();
                 add_cell_diffusion(g, &fl.conductivity, &active, &mut sys);
                 let mut th = th_n.clone();
-                let s = solve(
-                    &sys,
-                    &rhs,
-                    &mut th,
-                    tolerance(1e-10, 4000),
-                    self.numerics.preconditioner,
-                );
+                let s = self.linear_solve(&sys, &rhs, &mut th, 1e-10, 4000);
                 self.stats.linear_iterations += s.iterations as u64;
                 self.stats.theta_linear_iterations += s.iterations as u64;
                 let mut floored = 0;
