@@ -5,6 +5,22 @@ use silo_verify::dem::silo::*;
 use silo_verify::dem::*;
 
 fn short_silo_run() -> (Particles, Vec<RemovalEvent>) {
+    short_silo_run_with(Default::default(), linear)
+}
+
+fn linear(kn: f64, gn: f64) -> LinearSpringDashpot {
+    LinearSpringDashpot {
+        kn,
+        kt: 2.0 / 7.0 * kn,
+        gamma_n: gn,
+        gamma_t: 0.5 * gn,
+    }
+}
+
+fn short_silo_run_with<M: ContactModel>(
+    tangential_cap: TangentialCap,
+    law: impl Fn(f64, f64) -> M,
+) -> (Particles, Vec<RemovalEvent>) {
     let spec = SiloSpec {
         width: [8.0, 8.0],
         height: 10.0,
@@ -21,23 +37,15 @@ fn short_silo_run() -> (Particles, Vec<RemovalEvent>) {
     };
     let kn = 2.0e4;
     let gn = gamma_n_for_restitution(kn, 0.5, 0.9);
-    let pair = LinearSpringDashpot {
-        kn,
-        kt: 2.0 / 7.0 * kn,
-        gamma_n: gn,
-        gamma_t: 0.5 * gn,
-    };
-    let wall = LinearSpringDashpot {
-        gamma_n: gamma_n_for_restitution(kn, 1.0, 0.9),
-        ..pair
-    };
+    let pair = law(kn, gn);
+    let wall = law(kn, gamma_n_for_restitution(kn, 1.0, 0.9));
     let mat = Materials {
         pair,
         wall,
         friction: 0.5,
         wall_friction: 0.3,
         dt: linear_contact_time(kn, 0.5, gn) / 50.0,
-        tangential_cap: Default::default(),
+        tangential_cap,
     };
     let fill_spec = FillSpec {
         friction: 0.5,
@@ -90,6 +98,11 @@ fn silo_run_is_bitwise_identical_at_1_and_2_threads() {
     };
     let (a, ea) = run_with(1);
     let (b, eb) = run_with(2);
+    assert_bitwise_equal((a, ea), (b, eb));
+}
+
+fn assert_bitwise_equal(a: (Particles, Vec<RemovalEvent>), b: (Particles, Vec<RemovalEvent>)) {
+    let ((a, ea), (b, eb)) = (a, b);
     assert_eq!(ea, eb, "removal events differ");
     assert_eq!(a.id, b.id);
     let bits = |v: &[V3]| {
@@ -100,4 +113,46 @@ fn silo_run_is_bitwise_identical_at_1_and_2_threads() {
     assert!(bits(&a.pos) == bits(&b.pos), "positions differ");
     assert!(bits(&a.vel) == bits(&b.vel), "velocities differ");
     assert!(bits(&a.omega) == bits(&b.omega), "spins differ");
+}
+
+/// The AVX-512 pair kernel repeats the scalar kernel's operations lane by lane: a fill and
+/// discharge (sticking and sliding contacts, walls, removals) is bitwise the same with
+/// either, for the linear and the Hertzian law and both Coulomb caps, at 2 threads.
+#[test]
+fn avx512_and_scalar_pair_kernels_give_bitwise_identical_silo_runs() {
+    let probe = LinearSpringDashpot {
+        kn: 1.0,
+        kt: 1.0,
+        gamma_n: 0.0,
+        gamma_t: 0.0,
+    };
+    let silo_domain = Domain {
+        lo: V3::zeros(),
+        hi: V3::repeat(10.0),
+        periodic: [false; 3],
+        lees_edwards: None,
+    };
+    if !PairKernel::Avx512.available(&probe, &silo_domain) {
+        eprintln!("this CPU has no AVX-512: only the scalar kernel runs here");
+        return;
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let both = |run: &(dyn Fn() -> (Particles, Vec<RemovalEvent>) + Sync)| {
+        let scalar = pool.install(|| PairKernel::Scalar.with(run));
+        let vector = pool.install(|| PairKernel::Avx512.with(run));
+        assert_bitwise_equal(scalar, vector);
+    };
+    both(&short_silo_run);
+    both(&|| short_silo_run_with(TangentialCap::Spring, linear));
+    both(&|| {
+        short_silo_run_with(Default::default(), |kn, gn| HertzianSpringDashpot {
+            kn,
+            kt: 2.0 / 7.0 * kn,
+            gamma_n: gn,
+            gamma_t: 0.5 * gn,
+        })
+    });
 }

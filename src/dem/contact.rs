@@ -31,6 +31,46 @@ pub trait ContactModel: Copy + Send + Sync + std::fmt::Debug {
     fn coeffs(&self, delta: f64, d_ij: f64, meff: f64, reff: f64) -> ContactCoeffs;
     /// Elastic energy stored in the normal spring at overlap `delta`, m g d.
     fn normal_potential(&self, delta: f64, d_ij: f64, reff: f64) -> f64;
+    /// The law as the vector pair kernel evaluates it (`pair_kernel`), where it has that
+    /// form; `None` (the default) keeps the scalar kernel.
+    fn lane_law(&self) -> Option<LaneLaw> {
+        None
+    }
+}
+
+/// A law of the appendix's form for the vector pair kernel: eqs A.5-A.6 with
+/// `K_n = f k_n`, `C_n = f γ_n m_eff`, `K_t = f k_t`, `C_t = f γ_t m_eff`, where f = 1
+/// (linear) or f = (δ/d_ij)^(1/2) (Hertzian). Its coefficients equal `coeffs` bitwise
+/// (unit test below).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LaneLaw {
+    pub kn: f64,
+    pub kt: f64,
+    pub gamma_n: f64,
+    pub gamma_t: f64,
+    pub hertzian: bool,
+}
+
+impl LaneLaw {
+    /// The coefficients in the kernel's order of operations (one lane of it).
+    pub fn coeffs(&self, delta: f64, d_ij: f64, meff: f64) -> ContactCoeffs {
+        if self.hertzian {
+            let f = (delta / d_ij).sqrt();
+            ContactCoeffs {
+                kn: f * self.kn,
+                cn: f * self.gamma_n * meff,
+                kt: f * self.kt,
+                ct: f * self.gamma_t * meff,
+            }
+        } else {
+            ContactCoeffs {
+                kn: self.kn,
+                cn: self.gamma_n * meff,
+                kt: self.kt,
+                ct: self.gamma_t * meff,
+            }
+        }
+    }
 }
 
 /// Damping constant γ_n (per unit reduced mass, 1/sqrt(d/g)) that gives normal restitution
@@ -73,6 +113,15 @@ impl ContactModel for LinearSpringDashpot {
     fn normal_potential(&self, delta: f64, _d_ij: f64, _reff: f64) -> f64 {
         0.5 * self.kn * delta * delta
     }
+    fn lane_law(&self) -> Option<LaneLaw> {
+        Some(LaneLaw {
+            kn: self.kn,
+            kt: self.kt,
+            gamma_n: self.gamma_n,
+            gamma_t: self.gamma_t,
+            hertzian: false,
+        })
+    }
 }
 
 /// Hertzian spring-dashpot of the appendix: eqs A.5-A.6 multiplied by f = (δ/d)^(1/2),
@@ -98,6 +147,15 @@ impl ContactModel for HertzianSpringDashpot {
     }
     fn normal_potential(&self, delta: f64, d_ij: f64, _reff: f64) -> f64 {
         0.4 * self.kn / d_ij.sqrt() * delta.powf(2.5)
+    }
+    fn lane_law(&self) -> Option<LaneLaw> {
+        Some(LaneLaw {
+            kn: self.kn,
+            kt: self.kt,
+            gamma_n: self.gamma_n,
+            gamma_t: self.gamma_t,
+            hertzian: true,
+        })
     }
 }
 
@@ -334,6 +392,39 @@ mod tests {
     }
 
     use super::*;
+
+    #[test]
+    fn lane_laws_give_the_coefficients_of_their_laws_bitwise() {
+        let lin = LinearSpringDashpot {
+            kn: 2.0e5,
+            kt: 2.0e5 * 2.0 / 7.0,
+            gamma_n: 123.4,
+            gamma_t: 61.7,
+        };
+        let hz = HertzianSpringDashpot {
+            kn: 2.0e5,
+            kt: 5.7e4,
+            gamma_n: 99.1,
+            gamma_t: 12.3,
+        };
+        for (delta, d_ij, meff) in [(1e-3, 1.0, 0.5), (3.7e-2, 1.1, 0.47), (1e-9, 0.9, 0.31)] {
+            let reff = 0.25;
+            assert_eq!(
+                lin.lane_law().unwrap().coeffs(delta, d_ij, meff),
+                lin.coeffs(delta, d_ij, meff, reff)
+            );
+            assert_eq!(
+                hz.lane_law().unwrap().coeffs(delta, d_ij, meff),
+                hz.coeffs(delta, d_ij, meff, reff)
+            );
+        }
+        // Hertz-Mindlin's damping is not of this form: it keeps the scalar kernel
+        assert!(
+            HertzMindlin::from_material(1e6, 0.3, 0.9)
+                .lane_law()
+                .is_none()
+        );
+    }
 
     #[test]
     fn gamma_from_restitution_inverts_a7_a8() {

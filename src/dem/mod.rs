@@ -5,10 +5,12 @@
 //!
 //! * `contact`  — contact laws (linear, Hertzian, Hertz-Mindlin) behind one trait.
 //! * `walls`    — planes and the orifice plate.
+//! * `pair_kernel` — the pair forces, scalar and AVX-512 (bitwise equal).
 //! * `system`   — particles, neighbour list, the time step (one orchestrator).
 //! * `silo`     — the paper's fill-then-discharge scene.
 
 pub mod contact;
+pub mod pair_kernel;
 pub mod shear;
 pub mod silo;
 pub mod system;
@@ -20,5 +22,6 @@ pub type V3 = nalgebra::Vector3<f64>;
 pub use contact::{
     ContactModel, HertzMindlin, HertzianSpringDashpot, LinearSpringDashpot, TangentialCap,
 };
+pub use pair_kernel::PairKernel;
 pub use system::{Domain, LeesEdwards, Particles, RemovalEvent, System, SystemConfig};
 pub use walls::{Orifice, OrificeShape, Wall, WallShape};

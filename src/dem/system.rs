@@ -15,6 +15,7 @@
 
 use super::V3;
 use super::contact::{ContactKinematics, ContactModel, TangentialCap, contact_force};
+use super::pair_kernel::{PairBlock, PairKernel, PairOut, PairSlice};
 use super::walls::{Wall, WallShape};
 use rayon::prelude::*;
 
@@ -179,25 +180,46 @@ pub struct SystemConfig {
     pub tangential_cap: TangentialCap,
 }
 
-/// What the pair kernel writes for the second partner of a pair.
-#[derive(Clone, Copy, Debug, Default)]
-struct PairOut {
-    /// Force on i (minus force on j), m g; zero when the pair is not touching.
-    force: V3,
-    /// n × F_t; torque on each partner is −a (n × F_t).
-    n_cross_ft: V3,
+/// Three components per pair in three arrays (structure of arrays), so that the pair
+/// kernel loads and stores eight pairs' components at once.
+#[derive(Clone, Debug, Default)]
+pub(super) struct PairVectors {
+    pub(super) x: Vec<f64>,
+    pub(super) y: Vec<f64>,
+    pub(super) z: Vec<f64>,
+}
+
+impl PairVectors {
+    fn with_capacity(n: usize) -> Self {
+        PairVectors {
+            x: Vec::with_capacity(n),
+            y: Vec::with_capacity(n),
+            z: Vec::with_capacity(n),
+        }
+    }
+    #[inline(always)]
+    fn get(&self, k: usize) -> V3 {
+        V3::new(self.x[k], self.y[k], self.z[k])
+    }
+    fn push(&mut self, v: V3) {
+        self.x.push(v.x);
+        self.y.push(v.y);
+        self.z.push(v.z);
+    }
 }
 
 /// What the pair kernel reads of one particle, gathered once per force evaluation so that
-/// a partner is one contiguous 88-byte record instead of five arrays.
+/// a partner is one contiguous 88-byte record instead of five arrays (`repr(C)`: the
+/// vector kernel gathers its fields by offset, `pair_simd::FIELD_*`).
 #[derive(Clone, Copy, Debug, Default)]
-struct PairInput {
-    pos: V3,
-    vel: V3,
+#[repr(C)]
+pub(super) struct PairInput {
+    pub(super) pos: V3,
+    pub(super) vel: V3,
     /// a ω (zero without rotation), sqrt(g d).
-    spin: V3,
-    radius: f64,
-    mass: f64,
+    pub(super) spin: V3,
+    pub(super) radius: f64,
+    pub(super) mass: f64,
 }
 
 /// Half neighbour list in CSR form over the particle order at the last rebuild.
@@ -205,8 +227,13 @@ struct PairInput {
 struct NeighborList {
     pair_i: Vec<u32>,
     pair_j: Vec<u32>,
+    /// Per pair, constant between rebuilds: contact diameter a_i + a_j (d) and reduced mass
+    /// m_i m_j / (m_i + m_j) (m).
+    pair_diameter: Vec<f64>,
+    pair_meff: Vec<f64>,
     /// Elastic tangential displacement u_t of eq A.4 per pair, oriented for (i, j), d.
-    hist: Vec<V3>,
+    hist: PairVectors,
+    /// Force on i and n × F_t per pair at the last evaluation (zero when not touching).
     out: Vec<PairOut>,
     /// Pairs of particle i as first partner: row_start[i]..row_start[i+1].
     row_start: Vec<u32>,
@@ -329,9 +356,10 @@ pub struct System<M: ContactModel> {
     /// (no other wall can be reached before the next rebuild).
     wall_near: Vec<u32>,
     nl: NeighborList,
-    /// Scratch of the pair kernel: per-particle inputs and per-row sums (force, n × F_t).
+    /// Scratch of the pair kernel: per-particle inputs.
     input: Vec<PairInput>,
-    row_force: Vec<[V3; 2]>,
+    /// Which pair kernel evaluates the pair forces (chosen at construction).
+    kernel: PairKernel,
     /// The Lees-Edwards offset at the last rebuild.
     offset_at_build: f64,
     grid: CellGrid,
@@ -414,10 +442,11 @@ impl<M: ContactModel> System<M> {
             wall_near: Vec::new(),
             nl: NeighborList::default(),
             input: Vec::new(),
-            row_force: Vec::new(),
+            kernel: PairKernel::Scalar,
             offset_at_build: 0.0,
             grid,
         };
+        sys.kernel = PairKernel::fastest(&sys.model, &sys.config.domain);
         sys.rebuild();
         sys.compute_forces();
         Ok(sys)
@@ -430,6 +459,21 @@ impl<M: ContactModel> System<M> {
     pub fn is_empty(&self) -> bool {
         self.particles.is_empty()
     }
+    /// The implementation that evaluates the pair forces (`pair_kernel`).
+    pub fn pair_kernel(&self) -> PairKernel {
+        self.kernel
+    }
+
+    /// Chooses the pair kernel; false (and no change) where this machine, the contact law
+    /// or the domain does not allow it. Results are bitwise the same with either.
+    pub fn set_pair_kernel(&mut self, kernel: PairKernel) -> bool {
+        let ok = kernel.available(&self.model, &self.config.domain);
+        if ok {
+            self.kernel = kernel;
+        }
+        ok
+    }
+
     /// Number of particle pairs in the neighbour list.
     pub fn pair_count(&self) -> usize {
         self.nl.pair_i.len()
@@ -616,7 +660,9 @@ impl<M: ContactModel> System<M> {
             row_start: Vec::with_capacity(n + 1),
             pair_i: Vec::with_capacity(old.pair_i.len()),
             pair_j: Vec::with_capacity(old.pair_i.len()),
-            hist: Vec::with_capacity(old.pair_i.len()),
+            pair_diameter: Vec::with_capacity(old.pair_i.len()),
+            pair_meff: Vec::with_capacity(old.pair_i.len()),
+            hist: PairVectors::with_capacity(old.pair_i.len()),
             ..Default::default()
         };
         let domain = self.config.domain;
@@ -641,6 +687,9 @@ impl<M: ContactModel> System<M> {
                         let hist = old.lookup(order[i], order[j]);
                         nl.pair_i.push(i as u32);
                         nl.pair_j.push(j as u32);
+                        nl.pair_diameter.push(p.radius[i] + p.radius[j]);
+                        nl.pair_meff
+                            .push(p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]));
                         nl.hist.push(hist);
                     }
                 }
@@ -680,8 +729,7 @@ impl<M: ContactModel> System<M> {
     }
 
     /// Pass 1: the force of every pair, one task per block of rows (particles as first
-    /// partner). Each particle's own row is summed in list order into `row_force` (force,
-    /// n × F_t); each pair's force is also kept for its second partner (pass 2).
+    /// partner), written per pair (force on i and n × F_t) for pass 2 to sum.
     /// `PERIODIC` = false skips the minimum image (a silo).
     fn pair_forces<const PERIODIC: bool>(&mut self) {
         let dt = self.config.dt;
@@ -710,74 +758,79 @@ impl<M: ContactModel> System<M> {
                     mass: p.mass[i],
                 }
             });
-        self.row_force.resize(n, [V3::zeros(); 2]);
         let input = &self.input[..];
         let nl = &mut self.nl;
-        // blocks of ROWS particles: disjoint slices of the pair arrays
+        // blocks of ROWS particles: disjoint slices of the per-pair arrays
         const ROWS: usize = 128;
         let mut blocks = Vec::with_capacity(n / ROWS + 1);
-        let (mut hist, mut out) = (&mut nl.hist[..], &mut nl.out[..]);
-        let mut rows = &mut self.row_force[..];
+        let mut rest: [&mut [f64]; 3] =
+            [&mut nl.hist.x[..], &mut nl.hist.y[..], &mut nl.hist.z[..]];
+        let mut rest_out = &mut nl.out[..];
         for i0 in (0..n).step_by(ROWS) {
             let i1 = (i0 + ROWS).min(n);
             let len = (nl.row_start[i1] - nl.row_start[i0]) as usize;
-            let (h, h_rest) = std::mem::take(&mut hist).split_at_mut(len);
-            let (o, o_rest) = std::mem::take(&mut out).split_at_mut(len);
-            let (r, r_rest) = std::mem::take(&mut rows).split_at_mut(i1 - i0);
-            (hist, out, rows) = (h_rest, o_rest, r_rest);
-            blocks.push((i0, h, o, r));
+            let hist = rest.each_mut().map(|r| {
+                let (head, tail) = std::mem::take(r).split_at_mut(len);
+                *r = tail;
+                head
+            });
+            let (out, tail) = std::mem::take(&mut rest_out).split_at_mut(len);
+            rest_out = tail;
+            blocks.push((i0, i1, PairBlock::new(hist, out)));
         }
-        let (row_start, pair_j) = (&nl.row_start[..], &nl.pair_j[..]);
-        blocks.into_par_iter().for_each(|(i0, hist, out, rows)| {
-            let base = row_start[i0] as usize;
-            for (di, row) in rows.iter_mut().enumerate() {
-                let i = i0 + di;
+        let (row_start, pair_i, pair_j) = (&nl.row_start[..], &nl.pair_i[..], &nl.pair_j[..]);
+        let (pair_diameter, pair_meff) = (&nl.pair_diameter[..], &nl.pair_meff[..]);
+        let kernel = self.kernel;
+        blocks.into_par_iter().for_each(|(i0, i1, mut out)| {
+            let (s, e) = (row_start[i0] as usize, row_start[i1] as usize);
+            let pairs = PairSlice {
+                i: &pair_i[s..e],
+                j: &pair_j[s..e],
+                diameter: &pair_diameter[s..e],
+                meff: &pair_meff[s..e],
+            };
+            if !PERIODIC && kernel.run(&model, mu, cap, dt, input, &pairs, &mut out) {
+                return;
+            }
+            for i in i0..i1 {
                 let pi = &input[i];
-                let (s, e) = (row_start[i] as usize, row_start[i + 1] as usize);
-                let mut f_sum = V3::zeros();
-                let mut nft_sum = V3::zeros();
-                for k in s..e {
+                for k in row_start[i] as usize..row_start[i + 1] as usize {
                     let pj = &input[pair_j[k] as usize];
-                    let (h, o) = (&mut hist[k - base], &mut out[k - base]);
+                    let o = k - s;
                     let (d, image_velocity) = if PERIODIC {
                         domain.min_image_velocity(pi.pos - pj.pos)
                     } else {
                         (pi.pos - pj.pos, V3::zeros())
                     };
                     let r2 = d.norm_squared();
-                    let sum = pi.radius + pj.radius;
+                    let sum = pair_diameter[k];
                     if r2 >= sum * sum {
-                        *h = V3::zeros();
-                        *o = PairOut::default();
+                        out.set_hist(o, V3::zeros());
+                        out.set_out(o, PairOut::default());
                         continue;
                     }
                     let r = r2.sqrt();
                     let k = ContactKinematics {
                         delta: sum - r,
                         d_ij: sum,
-                        meff: pi.mass * pj.mass / (pi.mass + pj.mass),
+                        meff: pair_meff[k],
                         reff: pi.radius * pj.radius / sum,
                         n: d * (1.0 / r),
                         r_ij: d,
                         v_ij: pi.vel - pj.vel - image_velocity,
                         spin_sum: pi.spin + pj.spin,
                     };
-                    let cf = contact_force(&model, mu, cap, &k, h, dt);
-                    let nft = k.n.cross(&cf.tangential);
-                    *o = PairOut {
-                        force: cf.total,
-                        n_cross_ft: nft,
-                    };
-                    f_sum += cf.total;
-                    nft_sum += nft;
+                    let mut h = out.hist(o);
+                    let cf = contact_force(&model, mu, cap, &k, &mut h, dt);
+                    out.set_hist(o, h);
+                    out.set_out(o, PairOut::new(cf.total, k.n.cross(&cf.tangential)));
                 }
-                *row = [f_sum, nft_sum];
             }
         });
     }
 
-    /// Pass 2: per particle, gravity + walls + its own row + the pairs in which it is the
-    /// second partner, in a fixed order.
+    /// Pass 2: per particle, gravity + walls + the pairs of its own row (summed from zero in
+    /// list order) + the pairs in which it is the second partner, in a fixed order.
     fn sum_forces(&mut self) {
         let dt = self.config.dt;
         let cap = self.config.tangential_cap;
@@ -789,7 +842,6 @@ impl<M: ContactModel> System<M> {
         let wall_models = &self.wall_models;
         let gravity = self.config.gravity;
         let nl = &self.nl;
-        let row_force = &self.row_force;
         let wall_hist = &mut self.wall_hist;
         let wall_near = &self.wall_near;
         // only the slots in contact are written (and read by `contacts`)
@@ -836,13 +888,16 @@ impl<M: ContactModel> System<M> {
                         None => *u = V3::zeros(),
                     }
                 }
-                let [row_f, row_nft] = row_force[i];
+                let (mut row_f, mut nft) = (V3::zeros(), V3::zeros());
+                for o in &nl.out[nl.row_start[i] as usize..nl.row_start[i + 1] as usize] {
+                    row_f += o.force();
+                    nft += o.n_cross_ft();
+                }
                 fi += row_f;
-                let mut nft = row_nft;
                 for &k in &nl.rev_pair[nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize] {
                     let o = &nl.out[k as usize];
-                    fi -= o.force;
-                    nft += o.n_cross_ft;
+                    fi -= o.force();
+                    nft += o.n_cross_ft();
                 }
                 *f = fi;
                 *t = ti - nft * a;
@@ -898,7 +953,7 @@ impl<M: ContactModel> System<M> {
                 let reff = p.radius[i] * p.radius[j] / sum;
                 normal += self.model.normal_potential(delta, sum, reff);
                 let kt = self.model.coeffs(delta, sum, meff, reff).kt;
-                tangential += 0.5 * kt * self.nl.hist[k].norm_squared();
+                tangential += 0.5 * kt * self.nl.hist.get(k).norm_squared();
             }
         }
         let stride = self.walls.len().max(1);
@@ -942,10 +997,8 @@ impl<M: ContactModel> System<M> {
 
     /// Number of touching pairs (contacts with positive overlap).
     pub fn contact_count(&self) -> usize {
-        self.nl
-            .out
-            .iter()
-            .filter(|s| s.force != V3::zeros())
+        (0..self.nl.pair_i.len())
+            .filter(|&k| self.nl.out[k].force() != V3::zeros())
             .count()
     }
 
@@ -968,7 +1021,7 @@ impl NeighborList {
         );
         for k in s..e {
             if self.pair_j[k] == hi {
-                return self.hist[k] * sign;
+                return self.hist.get(k) * sign;
             }
         }
         V3::zeros()
@@ -985,8 +1038,9 @@ impl<M: ContactModel> System<M> {
         let p = &self.particles;
         let nl = &self.nl;
         let mut out = Vec::new();
-        for (k, st) in nl.out.iter().enumerate() {
-            if st.force == V3::zeros() {
+        for k in 0..nl.pair_i.len() {
+            let force_on_i = nl.out[k].force();
+            if force_on_i == V3::zeros() {
                 continue;
             }
             let (i, j) = (nl.pair_i[k] as usize, nl.pair_j[k] as usize);
@@ -997,7 +1051,7 @@ impl<M: ContactModel> System<M> {
                 j: Some(j as u32),
                 branch_i: -r_ij * (p.radius[i] / s),
                 branch_j: r_ij * (p.radius[j] / s),
-                force_on_i: st.force,
+                force_on_i,
             });
         }
         let stride = self.walls.len().max(1);
