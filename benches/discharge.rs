@@ -15,8 +15,8 @@ fn main() {
         quiet: false,
         command: "cargo bench".into(),
     };
-    let rows =
-        silo_verify::bench::bench_discharge(&case, &opts, &[1, 2], 2000, 210, 1).expect("bench");
+    let rows = silo_verify::bench::bench_discharge(&case, &opts, &[1, 2], 2000, 210, 1, None)
+        .expect("bench");
     for r in &rows {
         println!(
             "discharge/{}/threads={}: {:.4e} particle-steps/s ({} particles, {} steps, {:.3} s)",

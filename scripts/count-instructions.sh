@@ -3,6 +3,8 @@
 # callgrind (repeatable on a shared machine, unlike wall time): the difference of two
 # `silo-verify bench` runs of 100 and 300 steps at one thread (240 more timed steps, as each
 # run also does steps/10 + 10 warm-up steps twice).
+# Valgrind has no AVX-512: under it the native DEM detects none and runs its scalar pair
+# kernel, so these counts are the scalar kernel's (`bench --backends native-dem-scalar`).
 # Usage: scripts/count-instructions.sh [case] [binary]   (default silo-paper, target/release)
 set -euo pipefail
 case="${1:-silo-paper}"

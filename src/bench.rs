@@ -24,6 +24,8 @@ pub struct BenchRow {
     pub particle_steps_per_second: f64,
     /// Neighbour-list rebuilds during the timed steps (native only).
     pub rebuilds: Option<u64>,
+    /// The native DEM's pair kernel (scalar or AVX-512; native silo rows only).
+    pub pair_kernel: Option<crate::dem::PairKernel>,
     /// Peak resident memory of this process after the row (VmHWM), bytes per particle;
     /// NaN where it cannot be read or for an external code.
     pub peak_bytes_per_particle: f64,
@@ -124,7 +126,8 @@ pub fn tile_packing(
 }
 
 /// Discharges the case's settled packing for `steps` steps (after `warmup` steps) at each
-/// thread count. The packing comes from the cache (or is filled once, not timed); a `tile`
+/// thread count, with the pair kernel `kernel` (None: the fastest this machine has; the row's
+/// backend is `native-dem-scalar` for the scalar kernel asked for by name). The packing comes from the cache (or is filled once, not timed); a `tile`
 /// above 1 widens the silo to `tile` × `tile` copies of it ([`tile_packing`]), the orifice
 /// at the centre of the widened plate.
 pub fn bench_discharge(
@@ -134,12 +137,13 @@ pub fn bench_discharge(
     steps: u64,
     warmup: u64,
     tile: usize,
+    kernel: Option<crate::dem::PairKernel>,
 ) -> Result<Vec<BenchRow>> {
     if case.file.scene != Scene::Silo {
         bail!("{}: bench needs a silo case", case.source);
     }
     crate::with_contact_models!(case.contact, |pair, wall| bench_generic(
-        case, opts, pair, wall, threads, steps, warmup, tile
+        case, opts, pair, wall, threads, steps, warmup, tile, kernel
     ))
 }
 
@@ -153,6 +157,7 @@ fn bench_generic<M: ContactModel>(
     steps: u64,
     warmup: u64,
     tile: usize,
+    kernel: Option<crate::dem::PairKernel>,
 ) -> Result<Vec<BenchRow>> {
     let (mut spec, fill_spec, mut dspec, _) = silo_specs(case);
     let mat = crate::case::materials(case, pair, wall);
@@ -172,17 +177,23 @@ fn bench_generic<M: ContactModel>(
                 let mut d = dspec.clone();
                 d.max_time = nsteps as f64 * case.dt;
                 let t = std::time::Instant::now();
-                let r = silo::discharge(
-                    &spec,
-                    &d,
-                    &packing,
-                    &mat,
-                    DischargeHooks {
-                        on_sample: &mut |_| {},
-                        on_snapshot: &mut |_| {},
-                        on_progress: &mut |_| {},
-                    },
-                )?;
+                let discharge = || {
+                    silo::discharge(
+                        &spec,
+                        &d,
+                        &packing,
+                        &mat,
+                        DischargeHooks {
+                            on_sample: &mut |_| {},
+                            on_snapshot: &mut |_| {},
+                            on_progress: &mut |_| {},
+                        },
+                    )
+                };
+                let r = match kernel {
+                    Some(k) => k.with(discharge),
+                    None => discharge(),
+                }?;
                 Ok((r, t.elapsed().as_secs_f64()))
             };
             let (warm, t_warm) = run(warmup)?;
@@ -190,8 +201,18 @@ fn bench_generic<M: ContactModel>(
             // subtract the warm-up segment (set-up + first steps) measured separately
             let secs = (t_all - t_warm).max(1e-9);
             let ps_warm = packing.len() as u64 * warmup;
+            if let Some(k) = kernel
+                && r.pair_kernel != k
+            {
+                bail!("the {k:?} pair kernel is not available on this machine for this case");
+            }
             Ok(BenchRow {
-                backend: "native-dem",
+                backend: if kernel == Some(crate::dem::PairKernel::Scalar) {
+                    "native-dem-scalar"
+                } else {
+                    "native-dem"
+                },
+                pair_kernel: Some(r.pair_kernel),
                 threads: n,
                 particles: packing.len(),
                 steps,
@@ -270,6 +291,7 @@ pub fn bench_lammps_silo(
             wall_seconds: secs,
             particle_steps_per_second: (m * k) as f64 / secs,
             rebuilds: None,
+            pair_kernel: None,
             peak_bytes_per_particle: f64::NAN,
         });
         std::fs::remove_dir_all(&dir)?;
@@ -321,6 +343,7 @@ pub fn bench_liggghts(
             wall_seconds: secs,
             particle_steps_per_second: (m * k) as f64 / secs,
             rebuilds: None,
+            pair_kernel: None,
             peak_bytes_per_particle: f64::NAN,
         });
         std::fs::remove_dir_all(&dir)?;
@@ -370,6 +393,7 @@ pub fn bench_shear(
             wall_seconds: secs,
             particle_steps_per_second: (steps * spec.particles as u64) as f64 / secs,
             rebuilds: None,
+            pair_kernel: None,
             peak_bytes_per_particle: peak_resident_bytes().unwrap_or(f64::NAN)
                 / spec.particles as f64,
         });
@@ -419,6 +443,7 @@ pub fn bench_lammps_shear(case: &Case, opts: &RunOptions, steps: u64) -> Result<
         wall_seconds: secs,
         particle_steps_per_second: (n * atoms) as f64 / secs,
         rebuilds: None,
+        pair_kernel: None,
         peak_bytes_per_particle: f64::NAN,
     }])
 }

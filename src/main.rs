@@ -206,7 +206,8 @@ enum Command {
         #[arg(long)]
         quiet: bool,
         /// Backends to measure side by side: native-dem, liggghts and lammps (threads = MPI
-        /// ranks; lammps on a silo keeps the plate closed); native-tfm, openfoam and mfix for
+        /// ranks; lammps on a silo keeps the plate closed), native-dem-scalar (the native
+        /// DEM with its scalar pair kernel instead of AVX-512, same results bitwise); native-tfm, openfoam and mfix for
         /// a two-fluid case. Default: native-dem for a DEM case, native-tfm,openfoam for a
         /// two-fluid one. `--backend` is the same option.
         #[arg(long, visible_alias = "backend", value_delimiter = ',')]
@@ -1212,6 +1213,18 @@ fn bench_round(
     let c = c.clone();
     let mut rows = Vec::new();
     for b in backends {
+        if b == "native-dem-scalar" && !shear {
+            rows.extend(silo_verify::bench::bench_discharge(
+                &c,
+                opts,
+                threads,
+                steps,
+                steps / 10 + 10,
+                tile,
+                Some(silo_verify::dem::PairKernel::Scalar),
+            )?);
+            continue;
+        }
         match b.parse::<Backend>()? {
             Backend::NativeDem if shear => rows.extend(silo_verify::bench::bench_shear(
                 &c,
@@ -1229,6 +1242,7 @@ fn bench_round(
                 steps,
                 steps / 10 + 10,
                 tile,
+                None,
             )?),
             Backend::Liggghts => rows.extend(silo_verify::bench::bench_liggghts(
                 &c, opts, threads, steps, tile,
@@ -1237,7 +1251,7 @@ fn bench_round(
                 &c, opts, threads, steps, tile,
             )?),
             other => bail!(
-                "backend `{other}` has no benchmark for this case (silo: native-dem, liggghts, lammps; shear: native-dem, lammps)"
+                "backend `{other}` has no benchmark for this case (silo: native-dem, native-dem-scalar, liggghts, lammps; shear: native-dem, lammps)"
             ),
         }
     }
@@ -1259,7 +1273,7 @@ fn print_bench_table(
         rounds_note(rounds)
     );
     println!(
-        "{:>11} {:>8} {:>12} {:>22} {:>14} {:>24} {:>12} {:>9}",
+        "{:>17} {:>8} {:>12} {:>22} {:>14} {:>24} {:>12} {:>9}",
         "backend",
         "cores",
         "wall s",
@@ -1274,14 +1288,20 @@ fn print_bench_table(
         .map(|r| r.particle_steps_per_second)
         .unwrap_or(1.0);
     for r in rows {
-        // the fastest row of any other backend on the same number of cores
+        // the fastest row of any other code on the same number of cores (the native
+        // DEM's two pair kernels are one code)
+        let native = |b: &str| b.starts_with("native-dem");
         let other = rows
             .iter()
-            .filter(|o| o.backend != r.backend && o.threads == r.threads)
+            .filter(|o| {
+                o.backend != r.backend
+                    && !(native(o.backend) && native(r.backend))
+                    && o.threads == r.threads
+            })
             .map(|o| o.particle_steps_per_second)
             .fold(f64::NAN, f64::max);
         println!(
-            "{:>11} {:>8} {:>12.3} {:>22.4e} {:>14.2} {:>24} {:>12} {:>9}",
+            "{:>17} {:>8} {:>12.3} {:>22.4e} {:>14.2} {:>24} {:>12} {:>9}",
             r.backend,
             r.threads,
             r.wall_seconds,

@@ -140,6 +140,42 @@ fn silo_quick_runs_and_writes_every_output() {
             && e.contains("set silo.particles = 1199"),
         "{e}"
     );
+    // `bench` from the cached packing: the scalar kernel asked for by name, and the
+    // default (the fastest this CPU has: AVX-512 where detected)
+    let scalar = silo_verify::bench::bench_discharge(
+        &case,
+        &opts,
+        &[1],
+        50,
+        10,
+        1,
+        Some(silo_verify::dem::PairKernel::Scalar),
+    )
+    .unwrap();
+    assert_eq!(scalar[0].backend, "native-dem-scalar");
+    assert_eq!(
+        scalar[0].pair_kernel,
+        Some(silo_verify::dem::PairKernel::Scalar)
+    );
+    assert!(scalar[0].particle_steps_per_second > 0.0);
+    let default = silo_verify::bench::bench_discharge(&case, &opts, &[1], 50, 10, 1, None).unwrap();
+    assert_eq!(default[0].backend, "native-dem");
+    let law = silo_verify::dem::LinearSpringDashpot {
+        kn: 1.0,
+        kt: 1.0,
+        gamma_n: 0.0,
+        gamma_t: 0.0,
+    };
+    let silo = silo_verify::dem::Domain {
+        lo: silo_verify::dem::V3::zeros(),
+        hi: silo_verify::dem::V3::repeat(1.0),
+        periodic: [false; 3],
+        lees_edwards: None,
+    };
+    assert_eq!(
+        default[0].pair_kernel,
+        Some(silo_verify::dem::PairKernel::fastest(&law, &silo))
+    );
 }
 
 #[test]

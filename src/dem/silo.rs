@@ -157,6 +157,8 @@ pub struct DischargeResult {
     /// Σ over steps of the particles in the system (for particle-steps per second).
     pub particle_steps: u64,
     pub rebuilds: u64,
+    /// The pair kernel that evaluated the forces (`dem::pair_kernel`).
+    pub pair_kernel: super::PairKernel,
 }
 
 /// Domain of the neighbour grid for a silo (covers the fill lattice and the removal zone).
@@ -442,5 +444,6 @@ pub fn discharge<M: ContactModel>(
         steps: sys.steps,
         particle_steps,
         rebuilds: sys.rebuilds,
+        pair_kernel: sys.pair_kernel(),
     })
 }
