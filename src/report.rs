@@ -571,7 +571,8 @@ fn comparison_table(c: &Comparison, a: &BackendResult, b: &BackendResult) -> Tab
 }
 
 /// The midplane speed of both results side by side on one colour scale, and their
-/// difference a − b on a symmetric scale (`<stem>-speed-{a,b,difference}.svg`), where both
+/// difference a − b in blue – white – red on a symmetric scale
+/// (`<stem>-speed-{a,b,difference}.svg`), where both
 /// have the same midplane grid.
 fn write_speed_maps(
     dir: &Path,
@@ -614,18 +615,12 @@ fn write_speed_maps(
         .zip(&b.midplane_speed)
         .map(|(x, y)| x - y)
         .collect();
-    let span = diff
-        .iter()
-        .filter(|v| v.is_finite())
-        .fold(0.0f64, |m, v| m.max(v.abs()))
-        .max(1e-12);
-    if let Some(svg) = svg::heat_map_of_bins_on(
+    if let Some(svg) = svg::heat_map_of_differences(
         &format!("{}: midplane |v|, {} − {}", c.case, c.a, c.b),
         "difference / sqrt(g d)",
         &ga[0],
         &ga[1],
         &diff,
-        Some((-span, span)),
     ) {
         write_atomic(
             &dir.join(format!("{stem}-speed-difference.svg")),

@@ -200,33 +200,62 @@ pub fn line_chart(title: &str, xlabel: &str, ylabel: &str, series: &[Series<'_>]
     s
 }
 
-/// Viridis (perceptually uniform, readable in grey and by colour-blind readers): the
-/// matplotlib map sampled at nine points (`matplotlib.cm.viridis`, 0, 1/8, ..., 1),
-/// linearly interpolated between them.
-fn colour_map(t: f64) -> String {
-    const VIRIDIS: [[f64; 3]; 9] = [
-        [68.0, 1.0, 84.0],
-        [71.0, 44.0, 122.0],
-        [59.0, 81.0, 139.0],
-        [44.0, 113.0, 142.0],
-        [33.0, 144.0, 141.0],
-        [39.0, 173.0, 129.0],
-        [92.0, 200.0, 99.0],
-        [170.0, 220.0, 50.0],
-        [253.0, 231.0, 37.0],
-    ];
-    let t = if t.is_finite() {
-        t.clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let f = t * 8.0;
-    let k = (f.floor() as usize).min(7);
-    let w = f - k as f64;
-    let c: Vec<u8> = (0..3)
-        .map(|i| (VIRIDIS[k][i] + w * (VIRIDIS[k + 1][i] - VIRIDIS[k][i])).round() as u8)
-        .collect();
-    format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2])
+/// The colour map of a heat map.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ColourMap {
+    /// Viridis (perceptually uniform, readable in grey and by colour-blind readers), for a
+    /// quantity that is only large or small: the matplotlib map sampled at nine points
+    /// (`matplotlib.cm.viridis`, 0, 1/8, ..., 1).
+    #[default]
+    Viridis,
+    /// Blue – white – red, for a signed difference on a range symmetric about zero (white
+    /// at zero): ColorBrewer's 9-class RdBu (Brewer, colorbrewer2.org), reversed so that
+    /// negative is blue.
+    Diverging,
+}
+
+impl ColourMap {
+    /// The colour at `t` in [0, 1] (clamped; NaN as 0), linear between the nine samples.
+    fn at(self, t: f64) -> String {
+        const VIRIDIS: [[f64; 3]; 9] = [
+            [68.0, 1.0, 84.0],
+            [71.0, 44.0, 122.0],
+            [59.0, 81.0, 139.0],
+            [44.0, 113.0, 142.0],
+            [33.0, 144.0, 141.0],
+            [39.0, 173.0, 129.0],
+            [92.0, 200.0, 99.0],
+            [170.0, 220.0, 50.0],
+            [253.0, 231.0, 37.0],
+        ];
+        const BLUE_WHITE_RED: [[f64; 3]; 9] = [
+            [33.0, 102.0, 172.0],
+            [67.0, 147.0, 195.0],
+            [146.0, 197.0, 222.0],
+            [209.0, 229.0, 240.0],
+            [247.0, 247.0, 247.0],
+            [253.0, 219.0, 199.0],
+            [244.0, 165.0, 130.0],
+            [214.0, 96.0, 77.0],
+            [178.0, 24.0, 43.0],
+        ];
+        let samples = match self {
+            ColourMap::Viridis => &VIRIDIS,
+            ColourMap::Diverging => &BLUE_WHITE_RED,
+        };
+        let t = if t.is_finite() {
+            t.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let f = t * 8.0;
+        let k = (f.floor() as usize).min(7);
+        let w = f - k as f64;
+        let c: Vec<u8> = (0..3)
+            .map(|i| (samples[k][i] + w * (samples[k + 1][i] - samples[k][i])).round() as u8)
+            .collect();
+        format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2])
+    }
 }
 
 /// Fill of a bin without data (empty, or masked for too few particles): light grey,
@@ -246,6 +275,30 @@ pub fn heat_map_of_bins(
     heat_map_of_bins_on(title, label, x, z, values, None)
 }
 
+/// [`heat_map_of_bins`] of a signed difference: the blue – white – red map on a range
+/// symmetric about zero (± the largest |value|), so that white is "no difference".
+pub fn heat_map_of_differences(
+    title: &str,
+    label: &str,
+    x: &[f64],
+    z: &[f64],
+    values: &[f64],
+) -> Option<String> {
+    let span = values
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+        .max(1e-12);
+    heat_map_of_bins_with(
+        title,
+        label,
+        (x, z),
+        values,
+        Some((-span, span)),
+        ColourMap::Diverging,
+    )
+}
+
 /// As [`heat_map_of_bins`] on a given colour range (maps to be read side by side share
 /// one scale); None: the values' own range.
 pub fn heat_map_of_bins_on(
@@ -255,6 +308,24 @@ pub fn heat_map_of_bins_on(
     z: &[f64],
     values: &[f64],
     colour_range: Option<(f64, f64)>,
+) -> Option<String> {
+    heat_map_of_bins_with(
+        title,
+        label,
+        (x, z),
+        values,
+        colour_range,
+        ColourMap::Viridis,
+    )
+}
+
+fn heat_map_of_bins_with(
+    title: &str,
+    label: &str,
+    (x, z): (&[f64], &[f64]),
+    values: &[f64],
+    colour_range: Option<(f64, f64)>,
+    colour_map: ColourMap,
 ) -> Option<String> {
     let distinct = |v: &[f64]| {
         let mut v = v.to_vec();
@@ -286,6 +357,7 @@ pub fn heat_map_of_bins_on(
         values: &grid,
         orifice: None,
         colour_range,
+        colour_map,
     }))
 }
 
@@ -302,10 +374,11 @@ pub struct HeatMap<'a> {
     pub values: &'a [f64],
     pub orifice: Option<(f64, f64)>,
     pub colour_range: Option<(f64, f64)>,
+    pub colour_map: ColourMap,
 }
 
-/// A heat map in viridis with a labelled, ticked colour bar; NaN bins are grey ("no
-/// data").
+/// A heat map in its colour map (viridis, or blue – white – red for a difference) with a
+/// labelled, ticked colour bar; NaN bins are grey ("no data").
 pub fn heat_map(h: &HeatMap) -> String {
     let HeatMap {
         title,
@@ -317,6 +390,7 @@ pub fn heat_map(h: &HeatMap) -> String {
         values,
         orifice,
         colour_range,
+        colour_map,
     } = *h;
     let vr = colour_range.unwrap_or_else(|| range(values.iter().copied()));
     let mut s = header(title);
@@ -329,7 +403,7 @@ pub fn heat_map(h: &HeatMap) -> String {
         for i in 0..nx {
             let v = values[k * nx + i];
             let c = if v.is_finite() {
-                colour_map((v - vr.0) / (vr.1 - vr.0))
+                colour_map.at((v - vr.0) / (vr.1 - vr.0))
             } else {
                 NO_DATA.to_string()
             };
@@ -383,7 +457,7 @@ pub fn heat_map(h: &HeatMap) -> String {
             r#"<rect x="{bx}" y="{:.2}" width="16" height="{:.2}" fill="{}"/>"#,
             MT + ph - (j + 1) as f64 * ph / 50.0,
             ph / 50.0 + 0.3,
-            colour_map(t)
+            colour_map.at(t)
         );
     }
     let _ = writeln!(
@@ -430,4 +504,28 @@ pub fn heat_map(h: &HeatMap) -> String {
     }
     s.push_str("</svg>\n");
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_difference_map_is_white_at_zero_blue_below_and_red_above_on_a_symmetric_bar() {
+        assert_eq!(ColourMap::Diverging.at(0.5), "#f7f7f7");
+        assert_eq!(ColourMap::Diverging.at(0.0), "#2166ac");
+        assert_eq!(ColourMap::Diverging.at(1.0), "#b2182b");
+        assert_eq!(ColourMap::Viridis.at(0.0), "#440154");
+        let (x, z) = ([0.5, 1.5, 0.5, 1.5], [0.5, 0.5, 1.5, 1.5]);
+        let svg =
+            heat_map_of_differences("d", "a − b", &x, &z, &[-2.0, 0.0, 1.0, f64::NAN]).unwrap();
+        // bins: −2 at the blue end, 0 white, +1 three quarters up; the NaN bin grey
+        assert!(svg.contains(r##"fill="#2166ac""##), "{svg}");
+        assert!(svg.contains(r##"fill="#f7f7f7""##));
+        assert!(svg.contains(&format!(r#"fill="{}""#, ColourMap::Diverging.at(0.75))));
+        assert!(svg.contains(NO_DATA));
+        // the colour bar runs from −2 to +2
+        assert!(svg.contains(">-2<"), "{svg}");
+        assert!(svg.contains(">2<"));
+    }
 }

@@ -613,6 +613,7 @@ fn speed_map<'a>(
         values,
         orifice: Some(orifice_x_range(spec)),
         colour_range: None,
+        colour_map: svg::ColourMap::Viridis,
     }
 }
 
