@@ -20,7 +20,19 @@ struct LogLines {
     case: String,
     every: Duration,
     start: Instant,
+    /// Start of the current phase (fill, relax, discharge, ...): the ETA extrapolates the
+    /// phase's own pace, not the whole run's.
+    phase_start: Instant,
     last: Option<Instant>,
+}
+
+impl LogLines {
+    /// Seconds left in the phase at fraction `frac` done, at the phase's pace so far; None
+    /// before 1 % (no pace yet).
+    fn eta_seconds(&self, frac: f64, now: Instant) -> Option<f64> {
+        let phase = now.duration_since(self.phase_start).as_secs_f64();
+        (frac > 0.01).then(|| phase * (1.0 - frac) / frac)
+    }
 }
 
 /// A progress display with indicatif's interface where the code uses it: the position
@@ -53,6 +65,7 @@ pub fn progress_bar(quiet: bool, case: &str) -> RunProgress {
             case: case.to_string(),
             every: log_interval(),
             start: Instant::now(),
+            phase_start: Instant::now(),
             last: None,
         }),
     }
@@ -62,8 +75,12 @@ impl RunProgress {
     pub fn set_length(&mut self, n: u64) {
         self.bar.set_length(n.max(1));
     }
+    /// A new phase: the bar (and its ETA) and the log's phase clock start again.
     pub fn reset(&mut self) {
         self.bar.reset();
+        if let Some(l) = self.log.as_mut() {
+            l.phase_start = Instant::now();
+        }
     }
     pub fn position(&self) -> u64 {
         self.bar.position()
@@ -99,11 +116,9 @@ impl RunProgress {
         let length = self.bar.length().unwrap_or(1).max(1);
         let frac = (self.bar.position() as f64 / length as f64).clamp(0.0, 1.0);
         let elapsed = l.start.elapsed().as_secs_f64();
-        let eta = if frac > 0.01 {
-            format!(", eta {:.0} s", elapsed * (1.0 - frac) / frac)
-        } else {
-            String::new()
-        };
+        let eta = l
+            .eta_seconds(frac, now)
+            .map_or(String::new(), |s| format!(", phase eta {s:.0} s"));
         eprintln!(
             "{}: {:.1} % {} (elapsed {elapsed:.0} s{eta})",
             l.case,
@@ -145,5 +160,26 @@ impl ProgressUi {
     }
     pub fn finish(&self) {
         self.bar.finish_and_clear();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_log_eta_follows_the_current_phase_not_the_whole_run() {
+        let now = Instant::now();
+        let ago = |s| now.checked_sub(Duration::from_secs(s)).unwrap_or(now);
+        let l = LogLines {
+            case: "c".into(),
+            every: Duration::ZERO,
+            start: ago(100), // a 90 s fill, then 10 s of discharge half done
+            phase_start: ago(10),
+            last: None,
+        };
+        let eta = l.eta_seconds(0.5, now).unwrap();
+        assert!((eta - 10.0).abs() < 0.5, "{eta}");
+        assert!(l.eta_seconds(0.005, now).is_none());
     }
 }
