@@ -135,8 +135,8 @@ impl PairKernel {
         }
     }
 
-    /// Evaluates the block's pairs (`pair_i`, `pair_j`: the block's slice of the list) if
-    /// this kernel is a vector one; returns false for `Scalar` (the caller's loop does it).
+    /// Evaluates the block's pairs (`pairs`: the block's slice of the list) if this kernel
+    /// is a vector one for `model`; returns false otherwise (the caller's loop does it).
     #[allow(clippy::too_many_arguments)]
     #[inline]
     pub(super) fn run<M: ContactModel>(
@@ -162,7 +162,10 @@ impl PairKernel {
                         pairs.j.len(),
                         pairs.diameter.len(),
                         pairs.meff.len(),
-                        out.hist[0].len()
+                        out.hist[0].len(),
+                        out.hist[1].len(),
+                        out.hist[2].len(),
+                        out.out.len(),
                     ]
                     .iter()
                     .all(|&l| l == n)
