@@ -1213,19 +1213,14 @@ fn bench_round(
     let c = c.clone();
     let mut rows = Vec::new();
     for b in backends {
-        if b == "native-dem-scalar" && !shear {
-            rows.extend(silo_verify::bench::bench_discharge(
-                &c,
-                opts,
-                threads,
-                steps,
-                steps / 10 + 10,
-                tile,
-                Some(silo_verify::dem::PairKernel::Scalar),
-            )?);
-            continue;
-        }
-        match b.parse::<Backend>()? {
+        // the native DEM with its scalar pair kernel (a silo only; shear always has it)
+        let (name, kernel) = match b.as_str() {
+            "native-dem-scalar" if !shear => {
+                ("native-dem", Some(silo_verify::dem::PairKernel::Scalar))
+            }
+            other => (other, None),
+        };
+        match name.parse::<Backend>()? {
             Backend::NativeDem if shear => rows.extend(silo_verify::bench::bench_shear(
                 &c,
                 threads,
@@ -1242,7 +1237,7 @@ fn bench_round(
                 steps,
                 steps / 10 + 10,
                 tile,
-                None,
+                kernel,
             )?),
             Backend::Liggghts => rows.extend(silo_verify::bench::bench_liggghts(
                 &c, opts, threads, steps, tile,

@@ -40,8 +40,8 @@ pub trait ContactModel: Copy + Send + Sync + std::fmt::Debug {
 
 /// A law of the appendix's form for the vector pair kernel: eqs A.5-A.6 with
 /// `K_n = f k_n`, `C_n = f γ_n m_eff`, `K_t = f k_t`, `C_t = f γ_t m_eff`, where f = 1
-/// (linear) or f = (δ/d_ij)^(1/2) (Hertzian). Its coefficients equal `coeffs` bitwise
-/// (unit test below).
+/// (linear) or f = (δ/d_ij)^(1/2) (Hertzian). The scalar `coeffs` of both laws is
+/// `LaneLaw::coeffs`, and the vector kernel repeats its operations lane by lane.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LaneLaw {
     pub kn: f64,
@@ -52,7 +52,9 @@ pub struct LaneLaw {
 }
 
 impl LaneLaw {
-    /// The coefficients in the kernel's order of operations (one lane of it).
+    /// The coefficients in the vector kernel's order of operations (one lane of it); the
+    /// two laws' `ContactModel::coeffs` are this.
+    #[inline(always)]
     pub fn coeffs(&self, delta: f64, d_ij: f64, meff: f64) -> ContactCoeffs {
         if self.hertzian {
             let f = (delta / d_ij).sqrt();
@@ -100,27 +102,30 @@ pub struct LinearSpringDashpot {
     pub gamma_t: f64,
 }
 
-impl ContactModel for LinearSpringDashpot {
+impl LinearSpringDashpot {
+    /// The law's coefficients (f = 1), shared by both pair kernels.
     #[inline(always)]
-    fn coeffs(&self, _delta: f64, _d_ij: f64, meff: f64, _reff: f64) -> ContactCoeffs {
-        ContactCoeffs {
-            kn: self.kn,
-            cn: self.gamma_n * meff,
-            kt: self.kt,
-            ct: self.gamma_t * meff,
-        }
-    }
-    fn normal_potential(&self, delta: f64, _d_ij: f64, _reff: f64) -> f64 {
-        0.5 * self.kn * delta * delta
-    }
-    fn lane_law(&self) -> Option<LaneLaw> {
-        Some(LaneLaw {
+    fn lane(&self) -> LaneLaw {
+        LaneLaw {
             kn: self.kn,
             kt: self.kt,
             gamma_n: self.gamma_n,
             gamma_t: self.gamma_t,
             hertzian: false,
-        })
+        }
+    }
+}
+
+impl ContactModel for LinearSpringDashpot {
+    #[inline(always)]
+    fn coeffs(&self, delta: f64, d_ij: f64, meff: f64, _reff: f64) -> ContactCoeffs {
+        self.lane().coeffs(delta, d_ij, meff)
+    }
+    fn normal_potential(&self, delta: f64, _d_ij: f64, _reff: f64) -> f64 {
+        0.5 * self.kn * delta * delta
+    }
+    fn lane_law(&self) -> Option<LaneLaw> {
+        Some(self.lane())
     }
 }
 
@@ -134,28 +139,30 @@ pub struct HertzianSpringDashpot {
     pub gamma_t: f64,
 }
 
-impl ContactModel for HertzianSpringDashpot {
+impl HertzianSpringDashpot {
+    /// The law's coefficients (f = (δ/d_ij)^(1/2)), shared by both pair kernels.
     #[inline(always)]
-    fn coeffs(&self, delta: f64, d_ij: f64, meff: f64, _reff: f64) -> ContactCoeffs {
-        let f = (delta / d_ij).sqrt();
-        ContactCoeffs {
-            kn: f * self.kn,
-            cn: f * self.gamma_n * meff,
-            kt: f * self.kt,
-            ct: f * self.gamma_t * meff,
-        }
-    }
-    fn normal_potential(&self, delta: f64, d_ij: f64, _reff: f64) -> f64 {
-        0.4 * self.kn / d_ij.sqrt() * delta.powf(2.5)
-    }
-    fn lane_law(&self) -> Option<LaneLaw> {
-        Some(LaneLaw {
+    fn lane(&self) -> LaneLaw {
+        LaneLaw {
             kn: self.kn,
             kt: self.kt,
             gamma_n: self.gamma_n,
             gamma_t: self.gamma_t,
             hertzian: true,
-        })
+        }
+    }
+}
+
+impl ContactModel for HertzianSpringDashpot {
+    #[inline(always)]
+    fn coeffs(&self, delta: f64, d_ij: f64, meff: f64, _reff: f64) -> ContactCoeffs {
+        self.lane().coeffs(delta, d_ij, meff)
+    }
+    fn normal_potential(&self, delta: f64, d_ij: f64, _reff: f64) -> f64 {
+        0.4 * self.kn / d_ij.sqrt() * delta.powf(2.5)
+    }
+    fn lane_law(&self) -> Option<LaneLaw> {
+        Some(self.lane())
     }
 }
 

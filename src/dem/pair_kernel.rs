@@ -170,8 +170,8 @@ impl PairKernel {
                     .iter()
                     .all(|&l| l == n)
                 );
-                // SAFETY: `available` checked the CPU features (the only constructor of
-                // `Avx512` is `fastest` or a caller that checked `available`); every index
+                // SAFETY: `available` checked the CPU features (a system's kernel comes
+                // from `fastest`, which checks it); every index
                 // of the list is < input.len() (checked below, once per block: a block is
                 // ~800 pairs, the check ~1 % of its cost).
                 assert!(

@@ -464,16 +464,6 @@ impl<M: ContactModel> System<M> {
         self.kernel
     }
 
-    /// Chooses the pair kernel; false (and no change) where this machine, the contact law
-    /// or the domain does not allow it. Results are bitwise the same with either.
-    pub fn set_pair_kernel(&mut self, kernel: PairKernel) -> bool {
-        let ok = kernel.available(&self.model, &self.config.domain);
-        if ok {
-            self.kernel = kernel;
-        }
-        ok
-    }
-
     /// Number of particle pairs in the neighbour list.
     pub fn pair_count(&self) -> usize {
         self.nl.pair_i.len()
