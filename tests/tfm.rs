@@ -36,6 +36,7 @@ fn box_grid(n: [usize; 3], h: [f64; 3], stretched: bool) -> Grid {
         plate: None,
         orifice: vec![false; n[0] * n[1]],
         bottom: FaceKind::Wall,
+        periodic: [false; 2],
     }
 }
 
@@ -138,6 +139,7 @@ fn strain_rate_of_a_linear_velocity_field_is_exact() {
         theta_model: ThetaModel::Pde,
         walls: walls(0.0, 1.0, 0.0),
         gravity: [0.0; 3],
+        moving_walls: None,
     };
     let mut s = Solver::new(
         g.clone(),
@@ -189,6 +191,7 @@ fn homogeneous_cooling_follows_haffs_law_within_one_percent() {
         // adiabatic walls: no specular slip production, elastic wall collisions
         walls: walls(0.0, 1.0, 0.0),
         gravity: [0.0; 3],
+        moving_walls: None,
     };
     let numerics = Numerics {
         cooling_fraction: Some(0.002),
@@ -245,6 +248,7 @@ fn column_at_rest_carries_its_weight() {
         theta_model: ThetaModel::Pde,
         walls: walls(0.0, 0.91, 0.0),
         gravity: [0.0, 0.0, -9.81],
+        moving_walls: None,
     };
     let mut nu = vec![0.0; g.cells()];
     for c in 0..g.cells() {
@@ -541,6 +545,7 @@ fn a_failing_step_names_time_cell_and_quantity() {
         theta_model: ThetaModel::Pde,
         walls: walls(0.0, 0.91, 0.0),
         gravity: [0.0, 0.0, -9.81],
+        moving_walls: None,
     };
     let numerics = Numerics {
         nu_reject: 0.61,

@@ -46,7 +46,12 @@ fn run_native(case: &str, out: &std::path::Path) -> LadderSummary {
 #[test]
 fn native_rungs_meet_their_analytic_answers_within_two_percent() {
     let out = tempfile::tempdir().unwrap();
-    for case in ["tfm-ladder-cooling", "tfm-ladder-column"] {
+    for case in [
+        "tfm-ladder-cooling",
+        "tfm-ladder-column",
+        "tfm-ladder-couette",
+        "tfm-ladder-couette-ss",
+    ] {
         let s = run_native(case, out.path());
         for q in &s.quantities {
             eprintln!(
@@ -91,6 +96,7 @@ fn cooling_rung_fails_against_a_wrong_radial_distribution() {
                 mass_between: v[6],
                 max_speed: v[7],
                 mass: v[8],
+                couette: None,
             }
         })
         .collect();
@@ -228,6 +234,103 @@ fn a_missing_mfixsolver_names_the_build_steps_and_writes_nothing() {
             .join("tfm-ladder-column/mfix/summary.json")
             .exists()
     );
+}
+
+/// The Couette rung tells closures apart too: the native run (Lun & Savage's g0, 6.69 at
+/// ν = 0.40) judged against local equilibrium with Carnahan & Starling's g0 (3.70) misses
+/// Θ by −8.5 %, the shear stress by +58 % and the pressure by +54 % (tolerance 2 %); its
+/// kinematics do not depend on the closure: the core's shear rate is the walls' 2U/W.
+#[test]
+fn couette_rung_fails_against_a_wrong_radial_distribution() {
+    let out = tempfile::tempdir().unwrap();
+    let c = tfm("tfm-ladder-couette");
+    let s = run_native("tfm-ladder-couette", out.path());
+    assert!(s.pass, "{:?}", s.quantities);
+    let text =
+        std::fs::read_to_string(out.path().join("tfm-ladder-couette/native-tfm/history.csv"))
+            .unwrap();
+    assert!(text.lines().next().unwrap().ends_with("core_pressure_pa"));
+    let history: Vec<silo_verify::analysis::ladder::BoxSample> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            silo_verify::analysis::ladder::BoxSample {
+                time: v[0],
+                theta_mean: v[1],
+                bottom_pressure: v[2],
+                bottom_nu: v[3],
+                mid_pressure: v[4],
+                mid_nu: v[5],
+                mass_between: v[6],
+                max_speed: v[7],
+                mass: v[8],
+                couette: Some(silo_verify::analysis::ladder::CouetteCore {
+                    nu: v[9],
+                    shear_rate: v[10],
+                    theta: v[11],
+                    shear_stress: v[12],
+                    pressure: v[13],
+                }),
+            }
+        })
+        .collect();
+    let right = silo_verify::result::ladder::rung_quantities(&c, &c.physics.material, &history);
+    assert!(right.iter().all(|q| q.pass), "{right:?}");
+    let mut wrong = c.physics.material;
+    wrong.rdf = RadialDistribution::CarnahanStarling;
+    let q = silo_verify::result::ladder::rung_quantities(&c, &wrong, &history);
+    // shear rate and ν do not depend on the closure; Θ, τ_xy and P do
+    assert!(q[0].pass && q[1].pass, "{q:?}");
+    for w in &q[2..5] {
+        eprintln!("wrong g0: {} error {:+.3}", w.name, w.error);
+        assert!(!w.pass, "{}: {}", w.name, w.error);
+    }
+}
+
+/// A `[couette]` table goes only with the plane-couette rung of a gravity-free, full box
+/// periodic over at least three cells; MFIX's deck writer refuses the rung.
+#[test]
+fn couette_cases_refuse_what_the_rung_cannot_be() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string("cases/tfm-ladder-couette.toml").unwrap();
+    for (edit, key) in [
+        (("gravity = 0.0 ", "gravity = 9.81 "), "material.gravity"),
+        (
+            ("fill_height = 1.0", "fill_height = 0.5"),
+            "initial.fill_height",
+        ),
+        (
+            ("width = [4.0, 16.0]", "width = [2.0, 16.0]"),
+            "geometry.width",
+        ),
+        (
+            ("wall_speed = 0.08", "wall_speed = -0.08"),
+            "couette.wall_speed",
+        ),
+        (
+            ("rung = \"plane-couette\"", "rung = \"column-at-rest\""),
+            "couette",
+        ),
+        (
+            (
+                "[couette]\nwall_speed = 0.08",
+                "[unused]\nwall_speed = 0.08",
+            ),
+            "unused",
+        ),
+    ] {
+        let text = base.replace(edit.0, edit.1);
+        assert_ne!(text, base, "{edit:?} did not apply");
+        let p = dir.path().join("bad.toml");
+        std::fs::write(&p, text).unwrap();
+        let e = format!("{:#}", load_any_case(p.to_str().unwrap()).unwrap_err());
+        assert!(e.contains(key), "{edit:?}: {e}");
+    }
+    let e = silo_verify::backend::Backend::Mfix
+        .unsupported(&load_any_case("tfm-ladder-couette").unwrap())
+        .unwrap();
+    assert!(e.contains("Couette"), "{e}");
 }
 
 #[test]

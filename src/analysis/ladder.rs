@@ -14,6 +14,13 @@
 //!   difference between the bottom and the middle layer equals the weight between their
 //!   centres (the interior balance, which does not depend on how a code loads its
 //!   free-surface cell).
+//! * Plane Couette (rung 2): without gravity, between no-slip adiabatic walls sliding at
+//!   ∓U a distance W apart, uniform ν and Θ with u = γ̇ (y − W/2), γ̇ = 2U/W, solve the
+//!   two-fluid equations exactly (uniform shear stress and pressure satisfy the momentum
+//!   balance; no Θ gradient, so no conduction) when the production 2 μ_s S:S equals the
+//!   dissipation γ: Θ is the local-equilibrium one. The core's (middle half of the gap)
+//!   Θ, τ_xy = μ γ̇ and P are checked against that equilibrium at the core's own ν and γ̇
+//!   (the caller evaluates it with the code's closures), the core's γ̇ against 2U/W.
 
 /// One sample of a box run's history, SI.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -37,6 +44,36 @@ pub struct BoxSample {
     pub max_speed: f64,
     /// Solids mass in the box, kg.
     pub mass: f64,
+    /// The core of a plane Couette box (rung 2 only).
+    #[serde(default)]
+    pub couette: Option<CouetteCore>,
+}
+
+/// Means over the core of a plane Couette box (the cells whose centres lie in the middle
+/// half of the gap between the walls), SI.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CouetteCore {
+    /// Mean volume fraction.
+    pub nu: f64,
+    /// Mean shear rate ∂u/∂y, 1/s.
+    pub shear_rate: f64,
+    /// Solids-volume-weighted mean Θ, m²/s².
+    pub theta: f64,
+    /// Mean shear stress τ_xy = μ (∂u/∂y + ∂v/∂x), kinetic + frictional, Pa.
+    pub shear_stress: f64,
+    /// Mean solids pressure (kinetic + frictional), Pa.
+    pub pressure: f64,
+}
+
+/// The local-equilibrium state of simple shear at a (ν, γ̇), with a code's closures.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShearEquilibrium {
+    /// m²/s².
+    pub theta: f64,
+    /// τ_xy, Pa.
+    pub shear_stress: f64,
+    /// Pa.
+    pub pressure: f64,
 }
 
 /// One gated quantity of a rung against its analytic value.
@@ -163,6 +200,77 @@ pub fn column_at_rest(
     ]
 }
 
+/// Rung 2: the core at the last sample against local equilibrium at its own ν and γ̇
+/// (`equilibrium(ν, γ̇)`), its γ̇ against the walls' `nominal_shear_rate` (1/s) and ν against
+/// the fill's `nu0`, Θ steady over the last quarter of the run, and the mass change.
+pub fn plane_couette(
+    equilibrium: impl Fn(f64, f64) -> ShearEquilibrium,
+    nominal_shear_rate: f64,
+    nu0: f64,
+    history: &[BoxSample],
+    tolerance: f64,
+) -> Vec<RungQuantity> {
+    let cores: Vec<(f64, CouetteCore)> = history
+        .iter()
+        .filter_map(|s| s.couette.map(|c| (s.time, c)))
+        .collect();
+    let (Some(first), Some(&(t_end, core))) = (history.first(), cores.last()) else {
+        return vec![quantity(
+            "core Θ / local-equilibrium Θ",
+            "1",
+            f64::NAN,
+            1.0,
+            tolerance,
+        )];
+    };
+    let last = history.last().unwrap_or(first);
+    let eq = equilibrium(core.nu, core.shear_rate);
+    // Θ three quarters of the way through the run: the state must have stopped moving
+    let theta_at_3_4 = cores
+        .iter()
+        .find(|(t, _)| *t >= 0.75 * t_end)
+        .map_or(f64::NAN, |(_, c)| c.theta);
+    vec![
+        quantity(
+            "core shear rate ∂u/∂y (analytic 2U/W)",
+            "1/s",
+            core.shear_rate,
+            nominal_shear_rate,
+            tolerance,
+        ),
+        quantity("core ν", "1", core.nu, nu0, tolerance),
+        quantity(
+            "core Θ (analytic: local equilibrium at the core's ν, γ̇)",
+            "m²/s²",
+            core.theta,
+            eq.theta,
+            tolerance,
+        ),
+        quantity(
+            "core shear stress τ_xy (local equilibrium)",
+            "Pa",
+            core.shear_stress,
+            eq.shear_stress,
+            tolerance,
+        ),
+        quantity(
+            "core pressure (local equilibrium)",
+            "Pa",
+            core.pressure,
+            eq.pressure,
+            tolerance,
+        ),
+        quantity(
+            &format!("core Θ at t = {t_end:.3e} s / at 3/4 of it (steady)"),
+            "1",
+            core.theta / theta_at_3_4,
+            1.0,
+            tolerance,
+        ),
+        quantity("mass change", "1", last.mass / first.mass, 1.0, 1e-6),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -178,6 +286,7 @@ mod tests {
             mass_between: 0.0,
             max_speed: 0.0,
             mass: 1.0,
+            couette: None,
         }
     }
 

@@ -842,6 +842,7 @@ fn collect_box_result(
                 mass_between: between[k].1 * cell_volume,
                 max_speed: speed,
                 mass: mass[k].1 * cell_volume,
+                couette: None,
             }
         })
         .collect();

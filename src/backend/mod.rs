@@ -130,6 +130,10 @@ impl Backend {
                     t.name
                 ))
             }
+            (Backend::Mfix, AnyCase::Tfm(t)) if t.file.couette.is_some() => Some(format!(
+                "{}: the MFIX deck writer has no cyclic x or sliding walls yet, so it cannot write the plane Couette rung (run it with native-tfm)",
+                t.name
+            )),
             _ => None,
         }
     }

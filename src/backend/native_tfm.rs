@@ -2,9 +2,10 @@
 //! sampled frames to `result::continuum::write_continuum_result`.
 
 use crate::analysis::fields::CellSample;
-use crate::analysis::ladder::BoxSample;
+use crate::analysis::ladder::{BoxSample, CouetteCore};
 use crate::analysis::stress::total_stress;
 use crate::case::TfmCase;
+use crate::case::tfm::CouetteStart;
 use crate::options::RunOptions;
 use crate::result::continuum::{
     ComparisonGrids, ContinuumRun, STRESS_FIELDS, json_object, write_continuum_result,
@@ -131,8 +132,13 @@ fn box_sample<F: FrictionalModel>(s: &Solver<F>, bed_top: f64, mid: usize) -> Bo
     let at = |k: usize| k * layer..(k + 1) * layer;
     let mid_pressure = s.fields.pressure[at(mid)].iter().sum::<f64>() / layer as f64;
     let mid_nu = s.state.nu[at(mid)].iter().sum::<f64>() / layer as f64;
-    let mass_between = s.state.nu[layer..mid * layer].iter().sum::<f64>()
-        * g.volume([0, 0, 1])
+    // (none in a one-layer box: the Couette rung)
+    let mass_between = s
+        .state
+        .nu
+        .get(layer..mid * layer)
+        .map_or(0.0, |v| v.iter().sum::<f64>())
+        * g.volume([0, 0, 0])
         * s.physics.material.rho_s;
     let max_speed = (0..g.cells())
         .filter(|&c| g.face_pos(2, g.cell_ijk(c)[2] + 1) <= bed_top * (1.0 + 1e-12))
@@ -151,7 +157,54 @@ fn box_sample<F: FrictionalModel>(s: &Solver<F>, bed_top: f64, mid: usize) -> Bo
         mass_between,
         max_speed,
         mass: s.mass_inside(),
+        couette: couette_core(s),
     }
+}
+
+/// The core of a plane Couette box: means over the cells whose centres lie in the middle
+/// half of the gap (`analysis::ladder::CouetteCore`); None without sliding walls.
+fn couette_core<F: FrictionalModel>(s: &Solver<F>) -> Option<CouetteCore> {
+    s.physics.moving_walls?;
+    let g = &s.grid;
+    let w = g.n[1] as f64 * g.dy;
+    let core: Vec<usize> = (0..g.cells())
+        .filter(|&c| {
+            let y = g.centre(1, g.cell_ijk(c)[1]);
+            (0.25 * w..=0.75 * w).contains(&y)
+        })
+        .collect();
+    let k = core.len() as f64;
+    let mean = |f: &dyn Fn(usize) -> f64| core.iter().map(|&c| f(c)).sum::<f64>() / k;
+    let (nu, fl) = (&s.state.nu, &s.fields);
+    // ∂u/∂y + ∂v/∂x = 2 D_xy
+    let rate = |c: usize| 2.0 * fl.strain[c][1];
+    Some(CouetteCore {
+        nu: mean(&|c| nu[c]),
+        shear_rate: mean(&rate),
+        theta: mean(&|c| nu[c] * s.state.theta[c]) / mean(&|c| nu[c]),
+        shear_stress: mean(&|c| fl.viscosity[c] * rate(c)),
+        pressure: mean(&|c| fl.pressure[c]),
+    })
+}
+
+/// The plane Couette start: u = γ̇ (y − W/2) on every x-face, γ̇ = 2U/W (the walls slide at
+/// ∓U), so the run starts on the steady velocity profile and only Θ has to settle
+/// (`couette.start = "linear"`); from rest (`"rest"`) the walls drag the bed up to it.
+fn start_couette_profile<F: FrictionalModel>(s: &mut Solver<F>, start: CouetteStart) {
+    let Some(mw) = s.physics.moving_walls else {
+        return;
+    };
+    if start == CouetteStart::Rest {
+        return;
+    }
+    let g = &s.grid;
+    let w = g.n[1] as f64 * g.dy;
+    let rate = 2.0 * mw.speed / w;
+    for f in 0..g.faces(0) {
+        let y = g.centre(1, g.face_ijk(0, f)[1]);
+        s.state.vel[0][f] = rate * (y - 0.5 * w);
+    }
+    s.update_fields();
 }
 
 /// A `tfm-box` ladder rung: the box filled to `initial.fill_height` at
@@ -179,6 +232,9 @@ fn run_box<F: FrictionalModel>(case: &TfmCase, opts: &RunOptions, model: F) -> R
         nu,
         crate::result::ladder::theta0_si(case),
     );
+    if let Some(c) = &case.file.couette {
+        start_couette_profile(&mut s, c.start);
+    }
     let run = &case.file.run;
     let mut bar = crate::output::progress::progress_bar(opts.quiet, &case.name);
     let mut history = vec![box_sample(&s, bed_top, mid)];

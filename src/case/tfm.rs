@@ -17,7 +17,7 @@ use crate::tfm::friction::schaeffer::SCHAEFFER_PREFACTOR_PA;
 use crate::tfm::friction::{Css, Friction, Schaeffer, SrivastavaSundaresan};
 use crate::tfm::grid::SiloGeometry;
 use crate::tfm::linsolve::Preconditioner;
-use crate::tfm::solver::{Numerics, Physics, ThetaModel};
+use crate::tfm::solver::{MovingWalls, Numerics, Physics, ThetaModel};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -57,6 +57,34 @@ pub struct TfmCaseFile {
     pub expect: Option<crate::case::expect::ExpectSection>,
     /// The ladder rung a `tfm-box` case is (required there, refused in a silo).
     pub ladder: Option<LadderSection>,
+    /// Plane Couette (rung 2): the box is periodic in x and its y walls slide.
+    pub couette: Option<CouetteSection>,
+}
+
+/// `[couette]` of the plane Couette rung (`ladder.rung = "plane-couette"`): x periodic, the
+/// walls at y = 0 and y = W slide along x at −U and +U (no slip, adiabatic), the floor and
+/// the top free slip, no gravity, the box full. The initial velocity is the linear profile
+/// u = γ̇ (y − W/2) with γ̇ = 2U/W.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CouetteSection {
+    /// U, m/s.
+    pub wall_speed: f64,
+    /// The start: the steady linear profile, or the bed at rest (the walls then drag it
+    /// up to the profile by the solids viscosity).
+    #[serde(default)]
+    pub start: CouetteStart,
+}
+
+/// How a plane Couette box starts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CouetteStart {
+    /// u = γ̇ (y − W/2).
+    #[default]
+    Linear,
+    /// u = 0.
+    Rest,
 }
 
 /// `[ladder]` of a `tfm-box` case: which analytic answer the box is checked against.
@@ -80,6 +108,9 @@ pub enum Rung {
     /// A column on a closed bottom under gravity: no creep, the bottom pressure equal to
     /// the weight above the bottom cells' centres.
     ColumnAtRest,
+    /// Plane Couette flow without gravity between sliding no-slip, adiabatic walls: the
+    /// core's Θ, shear stress and pressure against local equilibrium at its ν and γ̇.
+    PlaneCouette,
 }
 
 fn two_percent() -> f64 {
@@ -394,6 +425,7 @@ impl TfmCase {
             height: g.height * self.d,
             dx: g.dx * self.d,
             dz: g.dz * self.d,
+            couette: self.file.couette.is_some(),
         }
     }
     pub fn geometry(&self) -> SiloGeometry {
@@ -474,6 +506,14 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
                 "remove [ladder] or set scene = \"tfm-box\"",
             ));
         }
+        if f.couette.is_some() {
+            return Err(invalid(
+                fl,
+                "couette",
+                "a [couette] table belongs to a `tfm-box` plane-couette rung",
+                "remove [couette] or set scene = \"tfm-box\"",
+            ));
+        }
     }
     let mat = &f.material;
     let d = mat.diameter_mm * 1e-3;
@@ -517,6 +557,9 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
             nu_max: mat.nu_max,
         },
         gravity: [0.0, 0.0, -mat.gravity],
+        moving_walls: f.couette.as_ref().map(|c| MovingWalls {
+            speed: c.wall_speed,
+        }),
     };
     Ok(TfmCase {
         name,
@@ -692,6 +735,7 @@ fn validate_box(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
             "fill at most to the box height",
         ));
     }
+    validate_couette(fl, f, l)?;
     let cells =
         (g.width[0] / g.dx).round() * (g.width[1] / g.dx).round() * (g.height / g.dz).round();
     if cells > MAX_CELLS as f64 {
@@ -700,6 +744,68 @@ fn validate_box(fl: &str, f: &TfmCaseFile) -> Result<(), CaseError> {
             "geometry.dx",
             format!("the grid would have {cells:.3e} cells, more than the limit of {MAX_CELLS}"),
             "use coarser cells",
+        ));
+    }
+    Ok(())
+}
+
+/// `[couette]` goes with `ladder.rung = "plane-couette"` and back; the Couette box is full,
+/// without gravity, at least three cells long in its periodic x.
+fn validate_couette(fl: &str, f: &TfmCaseFile, l: &LadderSection) -> Result<(), CaseError> {
+    let g = &f.geometry;
+    let Some(c) = &f.couette else {
+        if l.rung == Rung::PlaneCouette {
+            return Err(invalid(
+                fl,
+                "couette",
+                "the plane-couette rung needs a [couette] table (the walls' speed)",
+                "add [couette] with wall_speed = <m/s>",
+            ));
+        }
+        return Ok(());
+    };
+    if l.rung != Rung::PlaneCouette {
+        return Err(invalid(
+            fl,
+            "couette",
+            format!(
+                "[couette] makes the box periodic with sliding walls, which is the plane-couette rung, not {:?}",
+                l.rung
+            ),
+            "remove [couette] or set ladder.rung = \"plane-couette\"",
+        ));
+    }
+    positive(fl, "couette.wall_speed", c.wall_speed, "m/s")?;
+    if c.wall_speed > 100.0 {
+        return Err(invalid(
+            fl,
+            "couette.wall_speed",
+            format!("{} m/s is not a granular shear flow", c.wall_speed),
+            "give the walls' speed in m/s (e.g. 0.08)",
+        ));
+    }
+    if f.material.gravity != 0.0 {
+        return Err(invalid(
+            fl,
+            "material.gravity",
+            "plane Couette is gravity-free here (a uniform bed is the analytic answer)",
+            "set material.gravity = 0.0",
+        ));
+    }
+    if (f.initial.fill_height - g.height).abs() > 1e-9 {
+        return Err(invalid(
+            fl,
+            "initial.fill_height",
+            "the Couette box must be full (no free surface)",
+            format!("set initial.fill_height = geometry.height = {}", g.height),
+        ));
+    }
+    if (g.width[0] / g.dx).round() < 3.0 {
+        return Err(invalid(
+            fl,
+            "geometry.width",
+            "the periodic x of a Couette box needs at least 3 cells",
+            "make geometry.width[0] at least 3 × geometry.dx",
         ));
     }
     Ok(())

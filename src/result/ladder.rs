@@ -79,6 +79,20 @@ pub fn rung_quantities(case: &TfmCase, m: &Material, history: &[BoxSample]) -> V
                 l.tolerance,
             )
         }
+        Rung::PlaneCouette => {
+            let c = f
+                .couette
+                .as_ref()
+                .expect("validated plane-couette has [couette]");
+            let nominal = 2.0 * c.wall_speed / (f.geometry.width[1] * d);
+            ladder::plane_couette(
+                |nu, rate| shear_equilibrium(case, m, nu, rate),
+                nominal,
+                f.initial.solid_fraction,
+                history,
+                l.tolerance,
+            )
+        }
         Rung::ColumnAtRest => ladder::column_at_rest(
             f.material.density,
             f.material.gravity,
@@ -88,6 +102,39 @@ pub fn rung_quantities(case: &TfmCase, m: &Material, history: &[BoxSample]) -> V
             l.tolerance,
             1e-4,
         ),
+    }
+}
+
+/// Local equilibrium of simple shear u = γ̇ y at (ν, γ̇ 1/s) with the case's model and the
+/// backend's material: Θ from production = dissipation (`closures::algebraic_temperature`,
+/// which is the transport equation's balance when ∇·v = 0; Θ = 0 for a model without
+/// granular energy), then τ_xy = μ γ̇ and P from the cell stress the solver assembles.
+pub fn shear_equilibrium(
+    case: &TfmCase,
+    m: &Material,
+    nu: f64,
+    rate: f64,
+) -> ladder::ShearEquilibrium {
+    use crate::tfm::friction::StrainRate;
+    use crate::tfm::solver::{ThetaModel, cell_stress};
+    // D = (∇v + ∇vᵀ)/2 of u = γ̇ y: D_xy = D_yx = γ̇/2
+    let mut strain = [0.0; 9];
+    strain[1] = 0.5 * rate;
+    strain[3] = 0.5 * rate;
+    let dd: f64 = strain.iter().map(|x| x * x).sum();
+    let theta = match case.physics.theta_model {
+        ThetaModel::None => 0.0,
+        _ => crate::tfm::closures::algebraic_temperature(m, nu, 0.0, dd),
+    };
+    let mu_max = case.numerics.mu_max;
+    let rate_inv = StrainRate::of_strain_tensor(&strain);
+    let cs = crate::with_frictional_model!(case.physics.friction, |f| cell_stress(
+        m, &f, nu, theta, rate_inv, mu_max
+    ));
+    ladder::ShearEquilibrium {
+        theta,
+        shear_stress: cs.viscosity * rate,
+        pressure: cs.pressure,
     }
 }
 
@@ -150,6 +197,23 @@ pub fn write_box_result(case: &TfmCase, opts: &RunOptions, run: BoxRun) -> Resul
             s.max_speed,
             s.mass
         );
+    }
+    // the Couette rung's core, in further columns (absent from the other rungs' files)
+    if run.history.iter().any(|s| s.couette.is_some()) {
+        let mut lines: Vec<String> = csv.lines().map(str::to_string).collect();
+        lines[0] +=
+            ",core_nu,core_shear_rate_1_s,core_theta_m2_s2,core_shear_stress_pa,core_pressure_pa";
+        for (line, s) in lines[1..].iter_mut().zip(&run.history) {
+            if let Some(c) = s.couette {
+                *line += &format!(
+                    ",{:e},{:e},{:e},{:e},{:e}",
+                    c.nu, c.shear_rate, c.theta, c.shear_stress, c.pressure
+                );
+            } else {
+                *line += ",,,,,";
+            }
+        }
+        csv = lines.join("\n") + "\n";
     }
     dir.write("history.csv", csv)?;
     dir.write("case.toml", toml::to_string(&case.file).unwrap_or_default())?;

@@ -63,6 +63,7 @@ mod tests {
                 nu_max: 0.65,
             },
             gravity: [0.0, 0.0, -9.81],
+            moving_walls: None,
         };
         let s = BinState {
             nu: 0.55,

@@ -46,8 +46,12 @@ pub struct Grid {
     pub plate: Option<usize>,
     /// Per (i, j) column: the plate face is open (the orifice).
     pub orifice: Vec<bool>,
-    /// The bottom face of the domain: `Outflow` (silo) or `Wall` (closed column).
+    /// The bottom face of the domain: `Outflow` (silo), `Wall` (closed column) or `Top`
+    /// (free slip, no flow: the plane Couette rung's floor).
     pub bottom: FaceKind,
+    /// Periodic axes among x and y (z never is): the faces at index 0 and n of such an
+    /// axis are one face, stored at index 0, so its face arrays hold n faces, not n + 1.
+    pub periodic: [bool; 2],
 }
 
 impl Grid {
@@ -102,11 +106,81 @@ impl Grid {
     pub fn centre_distance(&self, axis: usize, idx: usize) -> f64 {
         0.5 * (self.size(axis, idx - 1) + self.size(axis, idx))
     }
-    /// Dimensions of the face array of `axis`.
+    /// Whether `axis` is periodic.
+    pub fn is_periodic(&self, axis: usize) -> bool {
+        axis < 2 && self.periodic[axis]
+    }
+    /// Dimensions of the face array of `axis` (n + 1 along it; n if it is periodic).
     pub fn face_dims(&self, axis: usize) -> [usize; 3] {
         let mut d = self.n;
-        d[axis] += 1;
+        if !self.is_periodic(axis) {
+            d[axis] += 1;
+        }
         d
+    }
+    /// Index `idx ± 1` along `axis` in an array `len` long (cells: n; faces: `face_dims`),
+    /// wrapped on a periodic axis; None past a non-periodic end.
+    fn step_index(&self, axis: usize, idx: usize, len: usize, side: i32) -> Option<usize> {
+        if side < 0 {
+            if idx > 0 {
+                Some(idx - 1)
+            } else {
+                self.is_periodic(axis).then(|| len - 1)
+            }
+        } else if idx + 1 < len {
+            Some(idx + 1)
+        } else {
+            self.is_periodic(axis).then_some(0)
+        }
+    }
+    /// The cell next to cell `ijk` along `axis` on `side` (−1 or +1), wrapped on a
+    /// periodic axis; None outside the domain.
+    pub fn cell_neighbour(&self, ijk: [usize; 3], axis: usize, side: i32) -> Option<[usize; 3]> {
+        let mut q = ijk;
+        q[axis] = self.step_index(axis, ijk[axis], self.n[axis], side)?;
+        Some(q)
+    }
+    /// The face of component `a` next to face `ijk` along `b` on `side`, wrapped on a
+    /// periodic axis; None outside the face array.
+    pub fn face_neighbour(
+        &self,
+        a: usize,
+        ijk: [usize; 3],
+        b: usize,
+        side: i32,
+    ) -> Option<[usize; 3]> {
+        let mut q = ijk;
+        q[b] = self.step_index(b, ijk[b], self.face_dims(a)[b], side)?;
+        Some(q)
+    }
+    /// The cell on the low side of face `ijk` normal to `axis` (the cell behind face 0 of a
+    /// periodic axis is the last one); None outside the domain.
+    pub fn face_lo_cell(&self, axis: usize, ijk: [usize; 3]) -> Option<[usize; 3]> {
+        self.cell_neighbour(ijk, axis, -1)
+    }
+    /// The cell on the high side of face `ijk` normal to `axis`; None outside the domain.
+    pub fn face_hi_cell(&self, axis: usize, ijk: [usize; 3]) -> Option<[usize; 3]> {
+        (ijk[axis] < self.n[axis]).then_some(ijk)
+    }
+    /// The face normal to `axis` on the high side of cell `ijk` (wrapped on a periodic
+    /// axis); the low face has the cell's own index.
+    pub fn cell_hi_face(&self, axis: usize, ijk: [usize; 3]) -> [usize; 3] {
+        let mut q = ijk;
+        q[axis] += 1;
+        if self.is_periodic(axis) && q[axis] == self.n[axis] {
+            q[axis] = 0;
+        }
+        q
+    }
+    /// Distance from the centre of cell `lo` to that of cell `hi` along `axis` going up
+    /// (across the periodic boundary where `hi` < `lo`), m.
+    pub fn centre_span(&self, axis: usize, lo: usize, hi: usize) -> f64 {
+        let d = self.centre(axis, hi) - self.centre(axis, lo);
+        if hi < lo {
+            d + self.n[axis] as f64 * self.size(axis, 0)
+        } else {
+            d
+        }
     }
     pub fn faces(&self, axis: usize) -> usize {
         let d = self.face_dims(axis);
@@ -136,6 +210,7 @@ impl Grid {
     pub fn face_kind(&self, axis: usize, ijk: [usize; 3]) -> FaceKind {
         let idx = ijk[axis];
         match axis {
+            0 | 1 if self.is_periodic(axis) => FaceKind::Interior,
             0 | 1 => {
                 if idx == 0 || idx == self.n[axis] {
                     FaceKind::Wall
@@ -165,6 +240,12 @@ impl Grid {
         } else {
             idx + 1 == self.n[b]
         };
+        if at_boundary && self.is_periodic(b) {
+            let q = self
+                .face_neighbour(a, ijk, b, side)
+                .expect("a periodic axis has a neighbour");
+            return EdgeKind::Interior(self.face(a, q));
+        }
         if at_boundary {
             return match (b, side) {
                 (2, -1) if self.bottom == FaceKind::Wall => EdgeKind::Wall,
@@ -246,17 +327,21 @@ impl SiloGeometry {
             plate: if nb > 0 { Some(nb) } else { None },
             orifice,
             bottom: FaceKind::Outflow,
+            periodic: [false; 2],
         }
     }
 }
 
 /// A closed box (the ladder's rungs): `width` × `width` × `height`, cells `dx` across and
 /// `dz` high, walls on the sides and the bottom, the free-slip no-flow top; no plate.
+/// `couette`: plane Couette instead: x periodic, walls only at y = 0 and y = W (they move,
+/// `solver::MovingWalls`), the bottom free slip and no flow like the top.
 pub struct BoxGeometry {
     pub width: [f64; 2],
     pub height: f64,
     pub dx: f64,
     pub dz: f64,
+    pub couette: bool,
 }
 
 impl BoxGeometry {
@@ -276,7 +361,78 @@ impl BoxGeometry {
             zf,
             plate: None,
             orifice: vec![false; n[0] * n[1]],
-            bottom: FaceKind::Wall,
+            bottom: if self.couette {
+                FaceKind::Top
+            } else {
+                FaceKind::Wall
+            },
+            periodic: [self.couette, false],
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn couette_grid() -> Grid {
+        BoxGeometry {
+            width: [4.0, 3.0],
+            height: 1.0,
+            dx: 1.0,
+            dz: 1.0,
+            couette: true,
+        }
+        .grid()
+    }
+
+    /// x wraps (one face array entry per cell, face 0 between the last and the first cell,
+    /// the centre distance across the boundary one cell); y keeps its walls.
+    #[test]
+    fn a_periodic_axis_wraps_cells_faces_and_distances() {
+        let g = couette_grid();
+        assert_eq!(g.face_dims(0), [4, 3, 1]);
+        assert_eq!(g.face_dims(1), [4, 4, 1]);
+        assert_eq!(g.face_lo_cell(0, [0, 1, 0]), Some([3, 1, 0]));
+        assert_eq!(g.face_hi_cell(0, [0, 1, 0]), Some([0, 1, 0]));
+        assert_eq!(g.cell_hi_face(0, [3, 1, 0]), [0, 1, 0]);
+        assert_eq!(g.cell_neighbour([3, 1, 0], 0, 1), Some([0, 1, 0]));
+        assert_eq!(g.cell_neighbour([0, 1, 0], 0, -1), Some([3, 1, 0]));
+        assert_eq!(g.cell_neighbour([0, 0, 0], 1, -1), None);
+        assert_eq!(g.face_lo_cell(1, [0, 0, 0]), None);
+        assert_eq!(g.face_kind(0, [0, 2, 0]), FaceKind::Interior);
+        assert_eq!(g.face_kind(1, [0, 0, 0]), FaceKind::Wall);
+        assert_eq!(g.face_kind(1, [0, 3, 0]), FaceKind::Wall);
+        // the floor is free slip like the top: neither is a wall
+        assert_eq!(g.face_kind(2, [0, 0, 0]), FaceKind::Top);
+        assert!((g.centre_span(0, 3, 0) - 1.0).abs() < 1e-15);
+        assert!((g.centre_span(0, 3, 1) - 2.0).abs() < 1e-15);
+        assert_eq!(g.centre_span(0, 1, 2), g.centre(0, 2) - g.centre(0, 1));
+        // u-faces: the edge across x = 0 couples face 3 to face 0; y ends at the walls
+        assert_eq!(
+            g.edge(1, [3, 2, 0], 0, 1),
+            EdgeKind::Interior(g.face(1, [0, 2, 0]))
+        );
+        assert_eq!(g.edge(0, [0, 0, 0], 1, -1), EdgeKind::Wall);
+        assert_eq!(g.edge(0, [1, 0, 0], 2, -1), EdgeKind::Free);
+    }
+
+    /// Without a periodic axis nothing wraps (the silo and the closed boxes).
+    #[test]
+    fn a_closed_axis_does_not_wrap() {
+        let g = BoxGeometry {
+            width: [4.0, 3.0],
+            height: 2.0,
+            dx: 1.0,
+            dz: 1.0,
+            couette: false,
+        }
+        .grid();
+        assert_eq!(g.face_dims(0), [5, 3, 2]);
+        assert_eq!(g.face_lo_cell(0, [0, 1, 0]), None);
+        assert_eq!(g.cell_neighbour([3, 1, 0], 0, 1), None);
+        assert_eq!(g.cell_hi_face(0, [3, 1, 0]), [4, 1, 0]);
+        assert_eq!(g.face_kind(0, [0, 1, 0]), FaceKind::Wall);
+        assert_eq!(g.edge(0, [1, 0, 0], 2, -1), EdgeKind::Wall);
     }
 }

@@ -116,6 +116,30 @@ pub struct Physics<F = Friction> {
     pub walls: JohnsonJackson,
     /// Gravity vector, m/s².
     pub gravity: [f64; 3],
+    /// Walls that slide in their plane (the plane Couette rung), replacing Johnson-Jackson.
+    pub moving_walls: Option<MovingWalls>,
+}
+
+/// The walls of plane Couette flow: the wall at y = 0 slides at −`speed` along x, the wall
+/// at y = W at +`speed`. Both are no-slip (the solids velocity at the wall is the wall's)
+/// and adiabatic (no granular-energy flux through them): then uniform ν and Θ with the
+/// linear velocity u = γ̇ (y − W/2), γ̇ = 2 speed / W, solve the equations exactly when Θ
+/// is the local-equilibrium one (production = dissipation), which is rung 2's answer.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct MovingWalls {
+    /// m/s.
+    pub speed: f64,
+}
+
+impl MovingWalls {
+    /// Velocity component `a` (m/s) of the wall normal to `b` on `side` (−1: the wall at 0).
+    pub fn velocity(&self, a: usize, b: usize, side: i32) -> f64 {
+        if a == 0 && b == 1 {
+            f64::from(side) * self.speed
+        } else {
+            0.0
+        }
+    }
 }
 
 /// Solver state.
@@ -207,6 +231,7 @@ impl Physics<Friction> {
             theta_model: self.theta_model,
             walls: self.walls,
             gravity: self.gravity,
+            moving_walls: self.moving_walls,
         }
     }
 }
@@ -251,8 +276,8 @@ fn flux_faces(g: &Grid) -> Vec<FluxFace> {
             if kind != FaceKind::Interior && kind != FaceKind::Outflow {
                 continue;
             }
-            let lo = (ijk[a] > 0).then(|| g.cell(sub(ijk, a)));
-            let hi = (ijk[a] < g.n[a]).then(|| g.cell(ijk));
+            let lo = g.face_lo_cell(a, ijk).map(|q| g.cell(q));
+            let hi = g.face_hi_cell(a, ijk).map(|q| g.cell(q));
             let inv = |c: Option<usize>| c.map(|c| 1.0 / g.volume(g.cell_ijk(c))).unwrap_or(0.0);
             out.push(FluxFace {
                 axis: a,
@@ -270,16 +295,6 @@ fn flux_faces(g: &Grid) -> Vec<FluxFace> {
     out
 }
 
-fn add(ijk: [usize; 3], axis: usize) -> [usize; 3] {
-    let mut r = ijk;
-    r[axis] += 1;
-    r
-}
-fn sub(ijk: [usize; 3], axis: usize) -> [usize; 3] {
-    let mut r = ijk;
-    r[axis] -= 1;
-    r
-}
 fn others(a: usize) -> [usize; 2] {
     match a {
         0 => [1, 2],
@@ -350,11 +365,10 @@ pub fn add_cell_diffusion(g: &Grid, kappa: &[f64], active: &[bool], sys: &mut St
     for c in 0..g.cells() {
         let ijk = g.cell_ijk(c);
         for b in 0..3 {
-            if ijk[b] + 1 >= g.n[b] {
+            let Some(q) = g.cell_neighbour(ijk, b, 1) else {
                 continue;
-            }
-            let q = add(ijk, b);
-            if g.face_kind(b, q) != FaceKind::Interior {
+            };
+            if g.face_kind(b, g.cell_hi_face(b, ijk)) != FaceKind::Interior {
                 continue;
             }
             let cq = g.cell(q);
@@ -363,7 +377,7 @@ pub fn add_cell_diffusion(g: &Grid, kappa: &[f64], active: &[bool], sys: &mut St
             }
             let kf = 0.5 * (kappa[c] + kappa[cq]);
             let area = g.face_area(b, ijk[2]);
-            let dist = g.centre(b, q[b]) - g.centre(b, ijk[b]);
+            let dist = g.centre_span(b, ijk[b], q[b]);
             sys.couple(c, cq, kf * area / dist);
         }
     }
@@ -485,8 +499,8 @@ impl<F: FrictionalModel> Solver<F> {
         for c in 0..n {
             let ijk = g.cell_ijk(c);
             for a in 0..3 {
-                velocity[c][a] =
-                    0.5 * (st.vel[a][g.face(a, ijk)] + st.vel[a][g.face(a, add(ijk, a))]);
+                velocity[c][a] = 0.5
+                    * (st.vel[a][g.face(a, ijk)] + st.vel[a][g.face(a, g.cell_hi_face(a, ijk))]);
             }
         }
         let mut strain = vec![[0.0; 9]; n];
@@ -494,25 +508,18 @@ impl<F: FrictionalModel> Solver<F> {
             let ijk = g.cell_ijk(c);
             let mut grad = [[0.0; 3]; 3]; // grad[a][b] = ∂v_a/∂x_b
             for a in 0..3 {
-                grad[a][a] = (st.vel[a][g.face(a, add(ijk, a))] - st.vel[a][g.face(a, ijk)])
+                grad[a][a] = (st.vel[a][g.face(a, g.cell_hi_face(a, ijk))]
+                    - st.vel[a][g.face(a, ijk)])
                     / g.size(a, ijk[a]);
                 for b in others(a) {
-                    let has_lo = ijk[b] > 0;
-                    let has_hi = ijk[b] + 1 < g.n[b];
                     let val = |q: [usize; 3]| velocity[g.cell(q)][a];
-                    grad[a][b] = match (has_lo, has_hi) {
-                        (true, true) => {
-                            (val(add(ijk, b)) - val(sub(ijk, b)))
-                                / (g.centre(b, ijk[b] + 1) - g.centre(b, ijk[b] - 1))
+                    // central inside, one-sided at a wall, wrapped across a periodic axis
+                    grad[a][b] = match (g.cell_neighbour(ijk, b, -1), g.cell_neighbour(ijk, b, 1)) {
+                        (Some(lo), Some(hi)) => {
+                            (val(hi) - val(lo)) / g.centre_span(b, lo[b], hi[b])
                         }
-                        (false, true) => {
-                            (val(add(ijk, b)) - val(ijk))
-                                / (g.centre(b, ijk[b] + 1) - g.centre(b, ijk[b]))
-                        }
-                        (true, false) => {
-                            (val(ijk) - val(sub(ijk, b)))
-                                / (g.centre(b, ijk[b]) - g.centre(b, ijk[b] - 1))
-                        }
+                        (None, Some(hi)) => (val(hi) - val(ijk)) / g.centre_span(b, ijk[b], hi[b]),
+                        (Some(lo), None) => (val(ijk) - val(lo)) / g.centre_span(b, lo[b], ijk[b]),
                         _ => 0.0,
                     };
                 }
@@ -581,10 +588,11 @@ impl<F: FrictionalModel> Solver<F> {
                 }
                 let ijk = g.face_ijk(a, f);
                 let donor = if u > 0.0 {
-                    (ijk[a] > 0).then(|| g.cell(sub(ijk, a)))
+                    g.face_lo_cell(a, ijk)
                 } else {
-                    (ijk[a] < g.n[a]).then(|| g.cell(ijk))
-                };
+                    g.face_hi_cell(a, ijk)
+                }
+                .map(|q| g.cell(q));
                 let Some(donor) = donor else { continue };
                 if self.state.nu[donor] < self.numerics.nu_void {
                     continue;
@@ -690,7 +698,7 @@ impl<F: FrictionalModel> Solver<F> {
             for a in 0..3 {
                 let area = g.face_area(a, ijk[2]);
                 out += (-vel[a][g.face(a, ijk)]).max(0.0) * area;
-                out += vel[a][g.face(a, add(ijk, a))].max(0.0) * area;
+                out += vel[a][g.face(a, g.cell_hi_face(a, ijk))].max(0.0) * area;
             }
             if out * dt / vol > 1.0 {
                 return Err((c, "outflow Courant number above 1".into()));
@@ -881,25 +889,19 @@ impl<F: FrictionalModel> Solver<F> {
     ) -> Option<f64> {
         let g = &self.grid;
         let void = self.numerics.nu_void;
-        let (l, r) = (sub(ijk, a), ijk);
+        let (l, r) = (g.face_lo_cell(a, ijk)?, ijk);
         let (el, er) = (nu[g.cell(l)] < void, nu[g.cell(r)] < void);
+        // the next face inside the occupied cell, if it is an unknown
+        let inner = |side: i32| {
+            g.face_neighbour(a, ijk, a, side)
+                .filter(|&q| g.face_kind(a, q) == FaceKind::Interior)
+                .map_or(0.0, |q| vel[a][g.face(a, q)])
+        };
         match (el, er) {
             (false, false) => None,
             (true, true) => Some(0.0),
-            (true, false) => {
-                let q = add(ijk, a);
-                let inner = g.face(a, q);
-                (g.face_kind(a, q) == FaceKind::Interior)
-                    .then_some(vel[a][inner])
-                    .or(Some(0.0))
-            }
-            (false, true) => {
-                let q = sub(ijk, a);
-                let inner = g.face(a, q);
-                (g.face_kind(a, q) == FaceKind::Interior)
-                    .then_some(vel[a][inner])
-                    .or(Some(0.0))
-            }
+            (true, false) => Some(inner(1)),
+            (false, true) => Some(inner(-1)),
         }
     }
 
@@ -986,21 +988,19 @@ impl<F: FrictionalModel> Solver<F> {
             let ub = if b == a {
                 old[a][f]
             } else {
-                let lo_l = g.face(b, sub(ijk, a));
-                let hi_l = g.face(b, add(sub(ijk, a), b));
+                let l = g
+                    .face_lo_cell(a, ijk)
+                    .expect("an unknown face has cells both sides");
+                let lo_l = g.face(b, l);
+                let hi_l = g.face(b, g.cell_hi_face(b, l));
                 let lo_r = g.face(b, ijk);
-                let hi_r = g.face(b, add(ijk, b));
+                let hi_r = g.face(b, g.cell_hi_face(b, ijk));
                 0.25 * (old[b][lo_l] + old[b][hi_l] + old[b][lo_r] + old[b][hi_r])
             };
             if ub == 0.0 {
                 continue;
             }
-            let dims = g.face_dims(a);
-            let up_idx = if ub > 0.0 {
-                (ijk[b] > 0).then(|| sub(ijk, b))
-            } else {
-                (ijk[b] + 1 < dims[b]).then(|| add(ijk, b))
-            };
+            let up_idx = g.face_neighbour(a, ijk, b, if ub > 0.0 { -1 } else { 1 });
             if let Some(q) = up_idx {
                 let dist = if b == 2 {
                     let (k0, k1) = (ijk[2].min(q[2]), ijk[2].max(q[2]));
@@ -1031,7 +1031,7 @@ impl<F: FrictionalModel> Solver<F> {
         let fl = &self.fields;
         for c in 0..g.cells() {
             let ijk = g.cell_ijk(c);
-            let (f0, f1) = (g.face(a, ijk), g.face(a, add(ijk, a)));
+            let (f0, f1) = (g.face(a, ijk), g.face(a, g.cell_hi_face(a, ijk)));
             let area = g.face_area(a, ijk[2]);
             let coef = 2.0 * fl.viscosity[c] * area / g.size(a, ijk[a]);
             couple_or_link(sys, links, fixed, f0, f1, coef);
@@ -1055,7 +1055,7 @@ impl<F: FrictionalModel> Solver<F> {
         let [b1, b2] = others(a);
         for f in 0..nf {
             let ijk = g.face_ijk(a, f);
-            if ijk[a] == 0 || ijk[a] == g.n[a] {
+            if !g.is_periodic(a) && (ijk[a] == 0 || ijk[a] == g.n[a]) {
                 continue;
             }
             for b in [b1, b2] {
@@ -1076,13 +1076,17 @@ impl<F: FrictionalModel> Solver<F> {
                 } else {
                     g.size(b, 0)
                 };
-                let (l, r) = (sub(ijk, a), ijk);
-                let cells = [l, r, add(l, b), add(r, b)].map(|q| g.cell(q));
+                let (l, r) = (g.face_lo_cell(a, ijk).expect("not a boundary face"), ijk);
+                let across = |q: [usize; 3]| {
+                    g.cell_neighbour(q, b, 1)
+                        .expect("an interior edge has cells beyond it")
+                };
+                let cells = [l, r, across(l), across(r)].map(|q| g.cell(q));
                 let mu_e = cells.iter().map(|&c| fl.viscosity[c]).sum::<f64>() / 4.0;
                 couple_or_link(sys, links, fixed, f, gf, mu_e * edge_area / dist);
                 // cross term μ_e ∂u_b/∂x_a at the edge
-                let ub_r = old[b][g.face(b, add(r, b))];
-                let ub_l = old[b][g.face(b, add(l, b))];
+                let ub_r = old[b][g.face(b, g.cell_hi_face(b, r))];
+                let ub_l = old[b][g.face(b, g.cell_hi_face(b, l))];
                 let tau = mu_e * (ub_r - ub_l) / ha * edge_area;
                 if !fixed[f] {
                     rhs[f] += tau;
@@ -1117,7 +1121,8 @@ impl<F: FrictionalModel> Solver<F> {
         for f in 0..nf {
             let ijk = g.face_ijk(a, f);
             fixed[f] = g.face_kind(a, ijk) != FaceKind::Interior
-                || nu_n[g.cell(sub(ijk, a))] < void
+                || g.face_lo_cell(a, ijk)
+                    .is_none_or(|l| nu_n[g.cell(l)] < void)
                 || nu_n[g.cell(ijk)] < void;
         }
         let [b1, b2] = others(a);
@@ -1127,7 +1132,10 @@ impl<F: FrictionalModel> Solver<F> {
                 continue;
             }
             let ijk = g.face_ijk(a, f);
-            let (l, r) = (g.cell(sub(ijk, a)), g.cell(ijk));
+            let l = g
+                .face_lo_cell(a, ijk)
+                .expect("an unknown face has cells both sides");
+            let (l, r) = (g.cell(l), g.cell(ijk));
             lr[f] = (l, r);
             let lz = ijk[2].min(g.n[2] - 1);
             let ha = if a == 2 {
@@ -1161,9 +1169,17 @@ impl<F: FrictionalModel> Solver<F> {
                 for side in [-1, 1] {
                     if g.edge(a, ijk, b, side) == EdgeKind::Wall {
                         let h2 = 0.5 * ext(b);
-                        let cw = self.wall_coefficient(&[l, r], old[a][f], h2);
-                        sys.diag[f] += cw * edge_area;
-                        ap_c[f] += cw * edge_area;
+                        if let Some(mw) = self.physics.moving_walls {
+                            // no slip: μ (u − U_wall) / h2 through the half cell
+                            let cw = 0.5 * (fl.viscosity[l] + fl.viscosity[r]) / h2;
+                            sys.diag[f] += cw * edge_area;
+                            ap_c[f] += cw * edge_area;
+                            rhs[f] += cw * edge_area * mw.velocity(a, b, side);
+                        } else {
+                            let cw = self.wall_coefficient(&[l, r], old[a][f], h2);
+                            sys.diag[f] += cw * edge_area;
+                            ap_c[f] += cw * edge_area;
+                        }
                     }
                 }
             }
@@ -1272,13 +1288,13 @@ impl<F: FrictionalModel> Solver<F> {
                         if v[b] == 0.0 {
                             continue;
                         }
-                        let q = if v[b] > 0.0 {
-                            (ijk[b] > 0).then(|| sub(ijk, b))
-                        } else {
-                            (ijk[b] + 1 < g.n[b]).then(|| add(ijk, b))
-                        };
+                        let q = g.cell_neighbour(ijk, b, if v[b] > 0.0 { -1 } else { 1 });
                         if let Some(q) = q {
-                            let dist = (g.centre(b, ijk[b]) - g.centre(b, q[b])).abs();
+                            let dist = if v[b] > 0.0 {
+                                g.centre_span(b, q[b], ijk[b])
+                            } else {
+                                g.centre_span(b, ijk[b], q[b])
+                            };
                             adv += v[b].abs() * (th_n[c] - th_n[g.cell(q)]) / dist;
                         }
                     }
@@ -1301,9 +1317,15 @@ impl<F: FrictionalModel> Solver<F> {
                     // Johnson-Jackson wall flux (eq 11) on wall faces of this cell
                     for b in 0..3 {
                         for side in [0usize, 1] {
-                            let fijk = if side == 0 { ijk } else { add(ijk, b) };
-                            if g.face_kind(b, fijk) != FaceKind::Wall {
-                                continue;
+                            let fijk = if side == 0 {
+                                ijk
+                            } else {
+                                g.cell_hi_face(b, ijk)
+                            };
+                            if g.face_kind(b, fijk) != FaceKind::Wall
+                                || self.physics.moving_walls.is_some()
+                            {
+                                continue; // moving walls are adiabatic
                             }
                             let area = g.face_area(b, ijk[2]);
                             let slip2: f64 = (0..3).filter(|&t| t != b).map(|t| v[t] * v[t]).sum();
