@@ -195,10 +195,16 @@ fn gap(r: &LadderRow, i: usize) -> String {
 
 /// Writes `OUT/ladder.md` and `OUT/ladder.json`; returns the Markdown.
 pub fn write_ladder_table(out: &Path, cases: &[&TfmCase]) -> Result<String> {
+    write_ladder_table_in(out, out, cases)
+}
+
+/// [`write_ladder_table`] reading results under `out` and writing `ladder.{md,json}` into
+/// `dest` (a box rung run with two backends: `OUT/<case>/`).
+pub fn write_ladder_table_in(out: &Path, dest: &Path, cases: &[&TfmCase]) -> Result<String> {
     let rows = ladder_rows(out, cases);
     let mut md = String::from(
         "# Continuum verification ladder\n\n\
-         Boxes (rungs 1 and 3): each code against the analytic answer with its own closures \
+         Boxes (rungs 1-3): each code against the analytic answer with its own closures \
          (its g0); gaps are errors against the analytic value. Silos (rungs 4 and 5): the \
          discharge rate, gaps against MFIX (the code the paper used). Values are read from \
          each code's result directory (this run's, else `reference/tfm-ladder/<case>/<code>/`).\n\n\
@@ -234,9 +240,9 @@ pub fn write_ladder_table(out: &Path, cases: &[&TfmCase]) -> Result<String> {
             }
         }
     }
-    crate::output::write_atomic(&out.join("ladder.md"), md.as_bytes())?;
+    crate::output::write_atomic(&dest.join("ladder.md"), md.as_bytes())?;
     crate::output::write_atomic(
-        &out.join("ladder.json"),
+        &dest.join("ladder.json"),
         (serde_json::to_string_pretty(&rows)? + "\n").as_bytes(),
     )?;
     Ok(md)

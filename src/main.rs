@@ -661,7 +661,14 @@ fn run(
             opts.out.join(c).join(a.name()),
             opts.out.join(c).join(b.name()),
         );
-        if let (Ok(sa), Ok(sb)) = (ShearSummary::read(&da), ShearSummary::read(&db)) {
+        if let AnyCase::Tfm(t) = &cases[0]
+            && t.is_box()
+        {
+            // a ladder rung: both codes against the analytic answer, side by side
+            let dest = opts.out.join(c);
+            silo_verify::ladder::write_ladder_table_in(&opts.out, &dest, &[t.as_ref()])?;
+            println!("{c}: both codes in {}", dest.join("ladder.md").display());
+        } else if let (Ok(sa), Ok(sb)) = (ShearSummary::read(&da), ShearSummary::read(&db)) {
             report::write_shear_comparison(&opts.out.join(c), &report::compare_shear(&sa, &sb))?;
         } else {
             let ra = report::load_result(&da)?;

@@ -279,3 +279,53 @@ fn live_allrun_reruns_the_written_case_for_a_few_steps() {
     assert!(steps >= 2, "{steps} solver steps:\n{log}");
     eprintln!("Allrun: {steps} solver steps");
 }
+
+/// The cooling box in OpenFOAM (about 20 s): Θ(t) follows OpenFOAM's own cooling law, Haff's
+/// with the gas drag term 3 K Θ of its granular-energy equation, within 2 %; judged against
+/// Haff's law without the drag (the native answer) the same history fails (about −12 % at
+/// 4 τ with air), so the drag term is what the analytic answer must carry.
+#[test]
+fn live_cooling_box_follows_openfoams_cooling_law() {
+    if !have_openfoam() {
+        return;
+    }
+    let case = tfm("tfm-ladder-cooling");
+    let dir = tempfile::tempdir().unwrap();
+    let opts = common::test_options(dir.path(), 1);
+    let res = silo_verify::backend::openfoam_box::run_openfoam_box(
+        &case,
+        &opts,
+        silo_verify::backend::Backend::OpenFoam,
+        Duration::from_secs(600),
+    )
+    .unwrap();
+    let s = silo_verify::result::ladder::LadderSummary::read(&res).unwrap();
+    assert!(s.pass, "{:?}", s.quantities);
+    assert!(res.join("history.csv").is_file());
+    assert!(
+        dir.path()
+            .join("tfm-ladder-cooling/openfoam.work/Allrun")
+            .is_file()
+    );
+    let history = silo_verify::result::ladder::read_history(&res.join("history.csv")).unwrap();
+    let no_drag =
+        silo_verify::result::ladder::rung_quantities(&case, &case.physics.material, &history);
+    assert!(!no_drag[0].pass && no_drag[0].error < -0.05, "{no_drag:?}");
+}
+
+/// OpenFOAM writes the cooling and Couette boxes, not the column (it starts above alphaMax).
+#[test]
+fn openfoam_refuses_the_column_box_with_the_reason() {
+    let e = silo_verify::backend::Backend::OpenFoam
+        .unsupported(&load_any_case("tfm-ladder-column").unwrap())
+        .unwrap();
+    assert!(e.contains("alphaMax"), "{e}");
+    for ok in ["tfm-ladder-cooling", "tfm-ladder-couette"] {
+        assert!(
+            silo_verify::backend::Backend::OpenFoam
+                .unsupported(&load_any_case(ok).unwrap())
+                .is_none(),
+            "{ok}"
+        );
+    }
+}

@@ -78,28 +78,8 @@ fn cooling_rung_fails_against_a_wrong_radial_distribution() {
     let c = tfm("tfm-ladder-cooling");
     let s = run_native("tfm-ladder-cooling", out.path());
     assert!(s.pass);
-    let text =
-        std::fs::read_to_string(out.path().join("tfm-ladder-cooling/native-tfm/history.csv"))
-            .unwrap();
-    let history: Vec<silo_verify::analysis::ladder::BoxSample> = text
-        .lines()
-        .skip(1)
-        .map(|l| {
-            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
-            silo_verify::analysis::ladder::BoxSample {
-                time: v[0],
-                theta_mean: v[1],
-                bottom_pressure: v[2],
-                bottom_nu: v[3],
-                mid_pressure: v[4],
-                mid_nu: v[5],
-                mass_between: v[6],
-                max_speed: v[7],
-                mass: v[8],
-                couette: None,
-            }
-        })
-        .collect();
+    let path = out.path().join("tfm-ladder-cooling/native-tfm/history.csv");
+    let history = silo_verify::result::ladder::read_history(&path).unwrap();
     let mut wrong = c.physics.material;
     wrong.rdf = RadialDistribution::CarnahanStarling;
     let q = silo_verify::result::ladder::rung_quantities(&c, &wrong, &history);
@@ -246,50 +226,28 @@ fn couette_rung_fails_against_a_wrong_radial_distribution() {
     let c = tfm("tfm-ladder-couette");
     let s = run_native("tfm-ladder-couette", out.path());
     assert!(s.pass, "{:?}", s.quantities);
-    let text =
-        std::fs::read_to_string(out.path().join("tfm-ladder-couette/native-tfm/history.csv"))
-            .unwrap();
+    let path = out.path().join("tfm-ladder-couette/native-tfm/history.csv");
+    let text = std::fs::read_to_string(&path).unwrap();
     assert!(text.lines().next().unwrap().ends_with("core_pressure_pa"));
-    let history: Vec<silo_verify::analysis::ladder::BoxSample> = text
-        .lines()
-        .skip(1)
-        .map(|l| {
-            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
-            silo_verify::analysis::ladder::BoxSample {
-                time: v[0],
-                theta_mean: v[1],
-                bottom_pressure: v[2],
-                bottom_nu: v[3],
-                mid_pressure: v[4],
-                mid_nu: v[5],
-                mass_between: v[6],
-                max_speed: v[7],
-                mass: v[8],
-                couette: Some(silo_verify::analysis::ladder::CouetteCore {
-                    nu: v[9],
-                    shear_rate: v[10],
-                    theta: v[11],
-                    shear_stress: v[12],
-                    pressure: v[13],
-                }),
-            }
-        })
-        .collect();
+    let history = silo_verify::result::ladder::read_history(&path).unwrap();
+    assert!(history.iter().all(|s| s.couette.is_some()));
     let right = silo_verify::result::ladder::rung_quantities(&c, &c.physics.material, &history);
     assert!(right.iter().all(|q| q.pass), "{right:?}");
     let mut wrong = c.physics.material;
     wrong.rdf = RadialDistribution::CarnahanStarling;
     let q = silo_verify::result::ladder::rung_quantities(&c, &wrong, &history);
-    // shear rate and ν do not depend on the closure; Θ, τ_xy and P do
+    // shear rate and ν do not depend on the closure; Θ, P and τ_xy (the last) do
     assert!(q[0].pass && q[1].pass, "{q:?}");
-    for w in &q[2..5] {
+    assert!(q[6].name.contains("shear stress"), "{q:?}");
+    for w in [&q[2], &q[3], &q[6]] {
         eprintln!("wrong g0: {} error {:+.3}", w.name, w.error);
         assert!(!w.pass, "{}: {}", w.name, w.error);
     }
 }
 
 /// A `[couette]` table goes only with the plane-couette rung of a gravity-free, full box
-/// periodic over at least three cells; MFIX's deck writer refuses the rung.
+/// periodic over at least three cells; MFIX's deck has the rung's keywords and refuses a
+/// linear start.
 #[test]
 fn couette_cases_refuse_what_the_rung_cannot_be() {
     let dir = tempfile::tempdir().unwrap();
@@ -327,18 +285,36 @@ fn couette_cases_refuse_what_the_rung_cannot_be() {
         let e = format!("{:#}", load_any_case(p.to_str().unwrap()).unwrap_err());
         assert!(e.contains(key), "{edit:?}: {e}");
     }
-    let e = silo_verify::backend::Backend::Mfix
-        .unsupported(&load_any_case("tfm-ladder-couette").unwrap())
-        .unwrap();
-    assert!(e.contains("Couette"), "{e}");
+    // MFIX writes the Couette box (cyclic x, sliding no-slip walls, adiabatic Θ) from rest
+    // only: its initial-condition regions are uniform
+    let c = tfm("tfm-ladder-couette");
+    let dat = mfix::mfix_dat(&c, &mfix::settings_for(&c).unwrap()).unwrap();
+    for key in [
+        "CYCLIC_X = .TRUE.",
+        "BC_TYPE(1) = 'PSW'",
+        "BC_Uw_s(1,1) = -8e-2",
+        "BC_Uw_s(2,1) = 8e-2",
+        "BC_JJ_PS(1) = 0",
+        "BC_HW_Theta_M(1,1) = 0.0",
+        "MONITOR_NAME(5) = 'CORE_LO'",
+    ] {
+        assert!(dat.contains(key), "{key} not in\n{dat}");
+    }
+    let p = dir.path().join("linear.toml");
+    std::fs::write(&p, base.replace("start = \"rest\"", "start = \"linear\"")).unwrap();
+    let c = tfm(p.to_str().unwrap());
+    let e = mfix::mfix_dat(&c, &mfix::settings_for(&c).unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("couette.start"), "{e}");
 }
 
 #[test]
-fn openfoam_refuses_a_box_and_a_suite_skips_it() {
+fn openfoam_refuses_the_column_box_and_a_suite_skips_it() {
     let e = silo_verify::backend::Backend::OpenFoam
         .unsupported(&load_any_case("tfm-ladder-column").unwrap())
         .unwrap();
-    assert!(e.contains("silos only"), "{e}");
+    assert!(e.contains("cooling and Couette boxes only"), "{e}");
 }
 
 /// The ladder table reads the stored MFIX results: every box rung has MFIX's numbers, and

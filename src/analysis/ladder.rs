@@ -59,8 +59,9 @@ pub struct CouetteCore {
     pub shear_rate: f64,
     /// Solids-volume-weighted mean Θ, m²/s².
     pub theta: f64,
-    /// Mean shear stress τ_xy = μ (∂u/∂y + ∂v/∂x), kinetic + frictional, Pa.
-    pub shear_stress: f64,
+    /// Mean shear stress τ_xy = μ (∂u/∂y + ∂v/∂x), kinetic + frictional, Pa (None where a
+    /// code does not write its viscosity: MFIX's monitors).
+    pub shear_stress: Option<f64>,
     /// Mean solids pressure (kinetic + frictional), Pa.
     pub pressure: f64,
 }
@@ -230,7 +231,7 @@ pub fn plane_couette(
         .iter()
         .find(|(t, _)| *t >= 0.75 * t_end)
         .map_or(f64::NAN, |(_, c)| c.theta);
-    vec![
+    let mut q = vec![
         quantity(
             "core shear rate ∂u/∂y (analytic 2U/W)",
             "1/s",
@@ -244,13 +245,6 @@ pub fn plane_couette(
             "m²/s²",
             core.theta,
             eq.theta,
-            tolerance,
-        ),
-        quantity(
-            "core shear stress τ_xy (local equilibrium)",
-            "Pa",
-            core.shear_stress,
-            eq.shear_stress,
             tolerance,
         ),
         quantity(
@@ -268,7 +262,19 @@ pub fn plane_couette(
             tolerance,
         ),
         quantity("mass change", "1", last.mass / first.mass, 1.0, 1e-6),
-    ]
+    ];
+    // last, so that the quantities of a code without it (MFIX) keep their places in the
+    // ladder table's rows
+    if let Some(tau) = core.shear_stress {
+        q.push(quantity(
+            "core shear stress τ_xy (local equilibrium)",
+            "Pa",
+            tau,
+            eq.shear_stress,
+            tolerance,
+        ));
+    }
+    q
 }
 
 #[cfg(test)]

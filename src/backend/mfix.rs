@@ -297,6 +297,14 @@ pub fn mfix_dat(case: &TfmCase, set: &MfixSettings) -> Result<String> {
         format!("GRAVITY_Z = {}", num(-m.gravity)),
         "COORDINATES = 'CARTESIAN'".into(),
         format!(
+            "CYCLIC_X = {}",
+            if f.couette.is_some() {
+                ".TRUE."
+            } else {
+                ".FALSE."
+            }
+        ),
+        format!(
             "X_MIN = 0.0  X_MAX = {}  IMAX = {}",
             num(l.w[0]),
             (f.geometry.width[0] / f.geometry.dx).round()
@@ -367,17 +375,7 @@ pub fn mfix_dat(case: &TfmCase, set: &MfixSettings) -> Result<String> {
     let mut bc = 0;
     let mut wall = |w: &mut String, lo: [f64; 3], hi: [f64; 3], kind: &str, jj: bool| {
         bc += 1;
-        let _ = writeln!(
-            w,
-            "  BC_X_w({bc}) = {}  BC_X_e({bc}) = {}  BC_Y_s({bc}) = {}  BC_Y_n({bc}) = {}  BC_Z_b({bc}) = {}  BC_Z_t({bc}) = {}",
-            num(lo[0]),
-            num(hi[0]),
-            num(lo[1]),
-            num(hi[1]),
-            num(lo[2]),
-            num(hi[2])
-        );
-        let _ = writeln!(w, "  BC_TYPE({bc}) = '{kind}'");
+        bc_region(w, bc, lo, hi, kind);
         if kind != "PO" {
             let _ = writeln!(
                 w,
@@ -391,6 +389,20 @@ pub fn mfix_dat(case: &TfmCase, set: &MfixSettings) -> Result<String> {
         }
     };
     let (wx, wy, zb, zt) = (l.w[0], l.w[1], l.z_min, l.top);
+    if let Some(c) = &f.couette {
+        if c.start != crate::case::tfm::CouetteStart::Rest {
+            return Err(bad(
+                case,
+                "couette.start",
+                "MFIX's initial-condition regions are uniform, so it starts the Couette box at rest only",
+                "set couette.start = \"rest\" for an MFIX run",
+            ));
+        }
+        couette_walls(w, case, [wx, wy, zt], c.wall_speed);
+        return Ok(one_keyword_per_line(
+            &(s + &output_keywords(f.run.sample_interval)),
+        ));
+    }
     wall(w, [0.0, 0.0, zb], [0.0, wy, zt], "PSW", true);
     wall(w, [wx, 0.0, zb], [wx, wy, zt], "PSW", true);
     wall(w, [0.0, 0.0, zb], [wx, 0.0, zt], "PSW", true);
@@ -454,6 +466,99 @@ pub fn mfix_dat(case: &TfmCase, set: &MfixSettings) -> Result<String> {
     ))
 }
 
+/// The plane Couette box's boundaries and monitors: the y walls partial-slip walls with
+/// MFIX's no-slip limit (`BC_HW_s` undefined: the ghost velocity is 2 U_w − u, so the
+/// solids move with the wall, `source_u_s.f`) sliding at ∓U, adiabatic for Θ
+/// (`BC_HW_Theta_M = 0`, `BC_C_Theta_M = 0`); floor and top free slip, also adiabatic; x
+/// cyclic (`CYCLIC_X`). Monitors: the box's mass and Θ, the core's (the middle half of the
+/// gap) ε_s, P_s, P* (arithmetic means), Θ (solids-weighted), and u_s in the core's lower
+/// and upper halves (their difference over half the core's width is its shear rate).
+fn couette_walls(w: &mut String, case: &TfmCase, hi: [f64; 3], speed: f64) {
+    let [wx, wy, zt] = hi;
+    let mut bc = 0;
+    let mut wall = |w: &mut String, lo: [f64; 3], hi: [f64; 3], kind: &str, u: f64| {
+        bc += 1;
+        bc_region(w, bc, lo, hi, kind);
+        let _ = writeln!(
+            w,
+            "  BC_Uw_s({bc},1) = {}  BC_Vw_s({bc},1) = 0.0  BC_Ww_s({bc},1) = 0.0  BC_Uw_g({bc}) = 0.0  BC_Vw_g({bc}) = 0.0  BC_Ww_g({bc}) = 0.0",
+            num(u)
+        );
+        // BC_JJ_PS defaults to 1 (Johnson-Jackson) whenever Θ is solved
+        // (`check_bc_walls.f`): 0 for these walls
+        let _ = writeln!(
+            w,
+            "  BC_JJ_PS({bc}) = 0  BC_HW_Theta_M({bc},1) = 0.0  BC_C_Theta_M({bc},1) = 0.0"
+        );
+    };
+    wall(w, [0.0, 0.0, 0.0], [wx, 0.0, zt], "PSW", -speed);
+    wall(w, [0.0, wy, 0.0], [wx, wy, zt], "PSW", speed);
+    wall(w, [0.0, 0.0, 0.0], [wx, wy, 0.0], "FSW", 0.0);
+    wall(w, [0.0, 0.0, zt], [wx, wy, zt], "FSW", 0.0);
+    let d = case.d;
+    let (dx, dz) = (case.file.geometry.dx * d, case.file.geometry.dz * d);
+    // a steady state is the answer: one row per sample interval
+    let dt = case.file.run.sample_interval;
+    let (y0, y1, ym) = (0.25 * wy, 0.75 * wy, 0.5 * wy);
+    let monitors: [(&str, u32, [f64; 2], &[&str]); 6] = [
+        ("MASS", 1, [0.0, wy], &["MONITOR_ROP_s({i},1)"]),
+        ("THETA", 12, [0.0, wy], &["MONITOR_Theta_m({i},1)"]),
+        (
+            "CORE",
+            4,
+            [y0, y1],
+            &[
+                "MONITOR_EP_s({i},1)",
+                "MONITOR_P_s({i},1)",
+                "MONITOR_P_star({i})",
+            ],
+        ),
+        ("CORE_THETA", 12, [y0, y1], &["MONITOR_Theta_m({i},1)"]),
+        ("CORE_LO", 4, [y0, ym], &["MONITOR_U_s({i},1)"]),
+        ("CORE_HI", 4, [ym, y1], &["MONITOR_U_s({i},1)"]),
+    ];
+    for (k, (name, ty, [ylo, yhi], vars)) in monitors.iter().enumerate() {
+        let region = ([0.0, *ylo, 0.0], [wx, *yhi, zt]);
+        write_monitor(w, k + 1, (name, *ty, dt), region, [dx, dx, dz], vars);
+    }
+}
+
+/// Monitor `i`: its name, MFIX type and interval (s), its region (m, faces; see
+/// [`monitor_region`] for `cell`) and the variables it records (`{i}` for its index).
+fn write_monitor(
+    w: &mut String,
+    i: usize,
+    (name, ty, dt): (&str, u32, f64),
+    (lo, hi): ([f64; 3], [f64; 3]),
+    cell: [f64; 3],
+    vars: &[&str],
+) {
+    let _ = writeln!(
+        w,
+        "  MONITOR_NAME({i}) = '{name}'  MONITOR_TYPE({i}) = {ty}  MONITOR_DT({i}) = {}",
+        num(dt)
+    );
+    monitor_region(w, i, lo, hi, cell);
+    for v in vars {
+        let _ = writeln!(w, "  {} = .TRUE.", v.replace("{i}", &i.to_string()));
+    }
+}
+
+/// BC `bc`'s region (m) and type.
+fn bc_region(w: &mut String, bc: usize, lo: [f64; 3], hi: [f64; 3], kind: &str) {
+    let _ = writeln!(
+        w,
+        "  BC_X_w({bc}) = {}  BC_X_e({bc}) = {}  BC_Y_s({bc}) = {}  BC_Y_n({bc}) = {}  BC_Z_b({bc}) = {}  BC_Z_t({bc}) = {}",
+        num(lo[0]),
+        num(hi[0]),
+        num(lo[1]),
+        num(hi[1]),
+        num(lo[2]),
+        num(hi[2])
+    );
+    let _ = writeln!(w, "  BC_TYPE({bc}) = '{kind}'");
+}
+
 /// The monitors of a box: mass (type 1, Σ ROP_s), solids-weighted mean Θ (type 12), the
 /// bottom layer's mean ε_s, P_s and P* (type 4), the largest and smallest solids velocity
 /// components below the top layer of the fill (types 3 and 2).
@@ -512,18 +617,10 @@ fn box_monitors(w: &mut String, case: &TfmCase, hi: [f64; 3]) {
             ],
         ),
     ];
+    let dx = case.file.geometry.dx * d;
     for (k, (name, ty, z0, z1, vars)) in monitors.iter().enumerate() {
-        let i = k + 1;
-        let _ = writeln!(
-            w,
-            "  MONITOR_NAME({i}) = '{name}'  MONITOR_TYPE({i}) = {ty}  MONITOR_DT({i}) = {}",
-            num(dt)
-        );
-        let dx = case.file.geometry.dx * d;
-        monitor_region(w, i, [0.0, 0.0, *z0], [hi[0], hi[1], *z1], [dx, dx, dz]);
-        for v in *vars {
-            let _ = writeln!(w, "  {} = .TRUE.", v.replace("{i}", &i.to_string()));
-        }
+        let region = ([0.0, 0.0, *z0], [hi[0], hi[1], *z1]);
+        write_monitor(w, k + 1, (name, *ty, dt), region, [dx, dx, dz], vars);
     }
 }
 
@@ -791,6 +888,10 @@ fn collect_box_result(
     let cell_volume = (g.dx * d) * (g.dx * d) * (g.dz * d);
     let mass = monitor_column(work, "MASS.csv", "rop_s(1)")?;
     let theta = monitor_column(work, "THETA.csv", "theta_m(1)")?;
+    if case.file.couette.is_some() {
+        let history = couette_history(case, work, &mass, &theta, cell_volume)?;
+        return write_mfix_box(case, opts, set, work, wall, history);
+    }
     let ep_s = monitor_column(work, "BOTTOM.csv", "ep_s(1)")?;
     let p_s = monitor_column(work, "BOTTOM.csv", "p_s(1)")?;
     let p_star = monitor_column(work, "BOTTOM.csv", "p_star")?;
@@ -846,6 +947,76 @@ fn collect_box_result(
             }
         })
         .collect();
+    write_mfix_box(case, opts, set, work, wall, history)
+}
+
+/// The Couette box's history from MFIX's monitors (see `couette_walls`): the core's shear
+/// rate from the mean u_s of its two halves, whose centres lie a quarter of the gap apart;
+/// no shear stress (MFIX has no viscosity monitor).
+fn couette_history(
+    case: &TfmCase,
+    work: &Path,
+    mass: &[(f64, f64)],
+    theta: &[(f64, f64)],
+    cell_volume: f64,
+) -> Result<Vec<crate::analysis::ladder::BoxSample>> {
+    let ep_s = monitor_column(work, "CORE.csv", "ep_s(1)")?;
+    let p_s = monitor_column(work, "CORE.csv", "p_s(1)")?;
+    let p_star = monitor_column(work, "CORE.csv", "p_star")?;
+    let core_theta = monitor_column(work, "CORE_THETA.csv", "theta_m(1)")?;
+    let u_lo = monitor_column(work, "CORE_LO.csv", "u_s(1)")?;
+    let u_hi = monitor_column(work, "CORE_HI.csv", "u_s(1)")?;
+    let n = [
+        mass.len(),
+        theta.len(),
+        ep_s.len(),
+        core_theta.len(),
+        u_lo.len(),
+        u_hi.len(),
+    ]
+    .into_iter()
+    .min()
+    .unwrap_or(0);
+    if n < 2 {
+        bail!(
+            "{}: MFIX's monitors have {n} complete rows; the run did not start (log: {})",
+            case.source,
+            work.join(LOG).display()
+        );
+    }
+    let quarter = 0.25 * case.file.geometry.width[1] * case.d;
+    Ok((0..n)
+        .map(|k| crate::analysis::ladder::BoxSample {
+            time: mass[k].0,
+            theta_mean: theta[k].1,
+            bottom_pressure: p_s[k].1 + p_star[k].1,
+            bottom_nu: ep_s[k].1,
+            mid_pressure: p_s[k].1 + p_star[k].1,
+            mid_nu: ep_s[k].1,
+            mass_between: 0.0,
+            max_speed: 0.0,
+            mass: mass[k].1 * cell_volume,
+            couette: Some(crate::analysis::ladder::CouetteCore {
+                nu: ep_s[k].1,
+                shear_rate: (u_hi[k].1 - u_lo[k].1) / quarter,
+                theta: core_theta[k].1,
+                shear_stress: None,
+                pressure: p_s[k].1 + p_star[k].1,
+            }),
+        })
+        .collect())
+}
+
+/// Writes an MFIX box result (the ladder's analysis with MFIX's g0).
+fn write_mfix_box(
+    case: &TfmCase,
+    opts: &crate::options::RunOptions,
+    set: &MfixSettings,
+    work: &Path,
+    wall: f64,
+    history: Vec<crate::analysis::ladder::BoxSample>,
+) -> Result<PathBuf> {
+    let g = &case.file.geometry;
     let material = mfix_material(case);
     let (steps, warnings) = run_facts(work, set);
     crate::result::ladder::write_box_result(
@@ -868,6 +1039,7 @@ fn collect_box_result(
                     "speed_note": "largest |u|, |v|, |w| of MFIX's max/min monitors below the fill's top layer, combined",
                 },
             })),
+            analytic: Default::default(),
         },
     )
 }

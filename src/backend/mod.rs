@@ -13,6 +13,7 @@ pub mod mfix;
 pub mod native_dem;
 pub mod native_tfm;
 pub mod openfoam;
+pub mod openfoam_box;
 pub mod openfoam_closures;
 pub mod process;
 
@@ -121,19 +122,12 @@ impl Backend {
     }
 
     /// Why this backend cannot run `case`'s scene, if it cannot (the OpenFOAM driver
-    /// writes silos only; `tfm-box` rungs run natively and in MFIX).
+    /// writes silos and the cooling and Couette boxes, not the column).
     pub fn unsupported(self, case: &AnyCase) -> Option<String> {
         match (self, case) {
             (Backend::OpenFoam | Backend::OpenFoamInert, AnyCase::Tfm(t)) if t.is_box() => {
-                Some(format!(
-                    "{}: the OpenFOAM driver writes silos only, not the closed `tfm-box` of a ladder rung (run it with native-tfm or mfix)",
-                    t.name
-                ))
+                openfoam_box::unsupported(t)
             }
-            (Backend::Mfix, AnyCase::Tfm(t)) if t.file.couette.is_some() => Some(format!(
-                "{}: the MFIX deck writer has no cyclic x or sliding walls yet, so it cannot write the plane Couette rung (run it with native-tfm)",
-                t.name
-            )),
             _ => None,
         }
     }
@@ -216,6 +210,10 @@ impl Backend {
                 .with_context(|| format!("case `{}` ({}), backend {b}", c.name, c.source)),
             (Backend::NativeTfm, AnyCase::Tfm(t)) => native_tfm::run_tfm_case(t, opts)
                 .with_context(|| format!("case `{}` ({}), backend {b}", t.name, t.source)),
+            (Backend::OpenFoam | Backend::OpenFoamInert, AnyCase::Tfm(t)) if t.is_box() => {
+                openfoam_box::run_openfoam_box(t, opts, self, refs.timeout)
+                    .with_context(|| format!("case `{}` ({}), backend {b}", t.name, t.source))
+            }
             (Backend::OpenFoam | Backend::OpenFoamInert, AnyCase::Tfm(t)) if refs.reanalyse => {
                 openfoam::reanalyse_openfoam_case(t, opts, self)
                     .with_context(|| format!("case `{}` ({}), re-analysing {b}", t.name, t.source))

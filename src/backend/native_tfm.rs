@@ -182,7 +182,7 @@ fn couette_core<F: FrictionalModel>(s: &Solver<F>) -> Option<CouetteCore> {
         nu: mean(&|c| nu[c]),
         shear_rate: mean(&rate),
         theta: mean(&|c| nu[c] * s.state.theta[c]) / mean(&|c| nu[c]),
-        shear_stress: mean(&|c| fl.viscosity[c] * rate(c)),
+        shear_stress: Some(mean(&|c| fl.viscosity[c] * rate(c))),
         pressure: mean(&|c| fl.pressure[c]),
     })
 }
@@ -271,6 +271,7 @@ fn run_box<F: FrictionalModel>(case: &TfmCase, opts: &RunOptions, model: F) -> R
             steps: s.stats.steps,
             warnings: Vec::new(),
             details,
+            analytic: Default::default(),
         },
     )
 }

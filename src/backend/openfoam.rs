@@ -238,6 +238,14 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
             (0.05, 2.0, 5.0),
             "JohnsonJacksonSchaeffer on kinetic theory (OpenFOAM has no CSS model)",
         ),
+        // a ladder box of kinetic theory alone: Schaeffer above an alphaMinFriction the bed
+        // never reaches (0.6, above the boxes' 0.3-0.4; g0 is capped there too)
+        FrictionKind::KineticOnly if case.is_box() => (
+            "Schaeffer",
+            0.6f64.max(case.file.initial.solid_fraction + 0.05),
+            (0.05, 2.0, 5.0),
+            "kinetic theory only (Schaeffer friction above alphaMinFriction, not reached)",
+        ),
         FrictionKind::KineticOnly => {
             return Err(bad(
                 case,
@@ -301,7 +309,7 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
     })
 }
 
-fn header(class: &str, location: &str, object: &str) -> String {
+pub(super) fn header(class: &str, location: &str, object: &str) -> String {
     format!(
         "FoamFile\n{{\n    version 2.0;\n    format ascii;\n    class {class};\n    location \"{location}\";\n    object {object};\n}}\n// written by silo-verify {}\n\n",
         env!("CARGO_PKG_VERSION")
@@ -428,7 +436,7 @@ fn set_fields_dict(case: &TfmCase) -> String {
 }
 
 /// A `0/` field: internal value and one entry per patch group.
-fn field(
+pub(super) fn field(
     class: &str,
     name: &str,
     dims: &str,
@@ -615,7 +623,7 @@ fn zero_fields(case: &TfmCase, p_top: f64, p_out: f64) -> Vec<(String, String)> 
     out
 }
 
-fn phase_properties(case: &TfmCase) -> String {
+pub(super) fn phase_properties(case: &TfmCase) -> String {
     let mut s = header("dictionary", "constant", "phaseProperties");
     let _ = write!(
         s,
@@ -630,7 +638,7 @@ lift ();\n\nwallLubrication ();\n\nturbulentDispersion ();\n\npMin 10000;\n",
     s
 }
 
-fn thermo(object: &str, rho: f64, mu: f64, cp: f64, mol_weight: f64) -> String {
+pub(super) fn thermo(object: &str, rho: f64, mu: f64, cp: f64, mol_weight: f64) -> String {
     let mut s = header("dictionary", "constant", object);
     let _ = write!(
         s,
@@ -640,7 +648,7 @@ mixture\n{{\n    specie {{ molWeight {mol_weight}; }}\n    equationOfState {{ rh
     s
 }
 
-fn turbulence_particles(case: &TfmCase, set: &FoamSettings) -> String {
+pub(super) fn turbulence_particles(case: &TfmCase, set: &FoamSettings) -> String {
     let m = &case.file.material;
     let (fr, eta, p) = set.jj;
     let mut s = header("dictionary", "constant", "turbulenceProperties.particles");
@@ -670,7 +678,22 @@ fn turbulence_particles(case: &TfmCase, set: &FoamSettings) -> String {
     s
 }
 
+/// The silo's function objects: the silo cells' solids volume, the orifice's solids mass
+/// flux (every step) and the velocity gradient at write times.
+const SILO_FUNCTIONS: &str = "\
+    siloMass\n    {\n        type volFieldValue;\n        libs (fieldFunctionObjects);\n        writeControl timeStep;\n        writeInterval 1;\n        log false;\n        writeFields false;\n        regionType cellZone;\n        name silo;\n        operation volIntegrate;\n        fields (alpha.particles);\n    }\n\
+    orificeFlow\n    {\n        type surfaceFieldValue;\n        libs (fieldFunctionObjects);\n        writeControl timeStep;\n        writeInterval 1;\n        log false;\n        writeFields false;\n        regionType faceZone;\n        name orifice;\n        operation sum;\n        fields (alphaRhoPhi.particles);\n    }\n";
+
+/// The velocity-gradient function object (written at write times, read by the parsers).
+pub(super) const GRAD_U_FUNCTION: &str = "\
+    gradU\n    {\n        type grad;\n        libs (fieldFunctionObjects);\n        field U.particles;\n        executeControl writeTime;\n        writeControl writeTime;\n        log false;\n    }\n";
+
 fn control_dict(case: &TfmCase, set: &FoamSettings) -> String {
+    control_dict_with(case, set, &format!("{SILO_FUNCTIONS}{GRAD_U_FUNCTION}"))
+}
+
+/// `controlDict` with the given function objects.
+pub(super) fn control_dict_with(case: &TfmCase, set: &FoamSettings, functions: &str) -> String {
     let r = &case.file.run;
     let mut s = header("dictionary", "system", "controlDict");
     let _ = write!(
@@ -678,20 +701,17 @@ fn control_dict(case: &TfmCase, set: &FoamSettings) -> String {
         "application twoPhaseEulerFoam;\nstartFrom startTime;\nstartTime 0;\nstopAt endTime;\nendTime {};\n\
 deltaT {};\nwriteControl adjustableRunTime;\nwriteInterval {};\npurgeWrite 0;\nwriteFormat ascii;\nwritePrecision 8;\n\
 writeCompression off;\ntimeFormat general;\ntimePrecision 8;\nrunTimeModifiable on;\nadjustTimeStep yes;\nmaxCo {};\nmaxDeltaT {};\n\n\
-functions\n{{\n\
-    siloMass\n    {{\n        type volFieldValue;\n        libs (fieldFunctionObjects);\n        writeControl timeStep;\n        writeInterval 1;\n        log false;\n        writeFields false;\n        regionType cellZone;\n        name silo;\n        operation volIntegrate;\n        fields (alpha.particles);\n    }}\n\
-    orificeFlow\n    {{\n        type surfaceFieldValue;\n        libs (fieldFunctionObjects);\n        writeControl timeStep;\n        writeInterval 1;\n        log false;\n        writeFields false;\n        regionType faceZone;\n        name orifice;\n        operation sum;\n        fields (alphaRhoPhi.particles);\n    }}\n\
-    gradU\n    {{\n        type grad;\n        libs (fieldFunctionObjects);\n        field U.particles;\n        executeControl writeTime;\n        writeControl writeTime;\n        log false;\n    }}\n}}\n",
+functions\n{{\n{functions}}}\n",
         r.max_time,
         set.section.dt_initial,
         r.sample_interval,
         set.section.max_courant,
-        case.numerics.dt_max,
+        set.section.dt_max.unwrap_or(case.numerics.dt_max),
     );
     s
 }
 
-fn fv_schemes() -> String {
+pub(super) fn fv_schemes() -> String {
     let mut s = header("dictionary", "system", "fvSchemes");
     s.push_str(
         "ddtSchemes { default Euler; }\n\ngradSchemes { default Gauss linear; }\n\n\
@@ -706,24 +726,31 @@ interpolationSchemes { default linear; }\n\nsnGradSchemes { default uncorrected;
 }
 
 fn fv_solution(set: &FoamSettings) -> String {
+    fv_solution_with(set, "solver GAMG;\n        smoother DIC;", "")
+}
+
+/// `fvSolution` with the pressure solver `p_solver` (its `solver` and smoother or
+/// preconditioner lines) and `pimple_extra` added to the PIMPLE dictionary (a closed box's
+/// pressure reference).
+pub(super) fn fv_solution_with(set: &FoamSettings, p_solver: &str, pimple_extra: &str) -> String {
     let mut s = header("dictionary", "system", "fvSolution");
     let _ = write!(
         s,
         "solvers\n{{\n\
     \"alpha.*\"\n    {{\n        nAlphaCorr 1;\n        nAlphaSubCycles 2;\n        smoothLimiter 0.1;\n        implicitPhasePressure yes;\n        solver smoothSolver;\n        smoother symGaussSeidel;\n        tolerance 1e-9;\n        relTol 0;\n        minIter 1;\n    }}\n\
-    p_rgh\n    {{\n        solver GAMG;\n        smoother DIC;\n        tolerance 1e-8;\n        relTol 0;\n    }}\n\
+    p_rgh\n    {{\n        {p_solver}\n        tolerance 1e-8;\n        relTol 0;\n    }}\n\
     p_rghFinal\n    {{\n        $p_rgh;\n        relTol 0;\n    }}\n\
     \"U.*\"\n    {{\n        solver smoothSolver;\n        smoother symGaussSeidel;\n        tolerance 1e-5;\n        relTol 0;\n        minIter 1;\n    }}\n\
     \"(h|e).*\"\n    {{\n        solver smoothSolver;\n        smoother symGaussSeidel;\n        tolerance 1e-6;\n        relTol 0;\n        minIter 1;\n        maxIter {};\n    }}\n\
     \"Theta.*\"\n    {{\n        solver smoothSolver;\n        smoother symGaussSeidel;\n        tolerance 1e-6;\n        relTol 0;\n        minIter 1;\n    }}\n}}\n\n\
-PIMPLE\n{{\n    nOuterCorrectors 3;\n    nCorrectors 1;\n    nNonOrthogonalCorrectors 0;\n    nEnergyCorrectors 1;\n}}\n\n\
+PIMPLE\n{{\n    nOuterCorrectors 3;\n    nCorrectors 1;\n    nNonOrthogonalCorrectors 0;\n    nEnergyCorrectors 1;\n{pimple_extra}}}\n\n\
 relaxationFactors {{ equations {{ \".*\" 1; }} }}\n",
         set.section.energy_max_iter
     );
     s
 }
 
-fn decompose_par_dict(ranks: usize) -> String {
+pub(super) fn decompose_par_dict(ranks: usize) -> String {
     let mut s = header("dictionary", "system", "decomposeParDict");
     let _ = write!(
         s,
@@ -765,39 +792,12 @@ fn allrun(case: &TfmCase, ranks: usize) -> String {
     )
 }
 
-/// Writes the OpenFOAM case of `case` into `dir` (replaced if present). `0/` is written
-/// as `0.orig` and copied to `0` by the runner after createBaffles.
-pub fn write_case(case: &TfmCase, set: &FoamSettings, dir: &Path, ranks: usize) -> Result<()> {
-    let (h, dz) = (case.file.initial.fill_height, case.file.geometry.dz);
-    if ((h / dz) - (h / dz).round()).abs() > 1e-9 {
-        anyhow::bail!(
-            "{}: key `initial.fill_height`: {h} d is not a whole number of {dz} d cells; the OpenFOAM case fills whole cells (setFields boxToCell), the native solver part of the top one: make it a multiple of geometry.dz to compare the two",
-            case.source
-        );
-    }
-    if dir.exists() {
-        std::fs::remove_dir_all(dir)?;
-    }
-    for sub in ["0.orig", "constant", "system"] {
-        std::fs::create_dir_all(dir.join(sub))?;
-    }
-    let e = extents(case);
+/// The `constant/` files of a case (silo or box): the phases, both thermophysical
+/// models, both turbulence models (kinetic theory for the particles) and gravity.
+pub(super) fn constant_files(case: &TfmCase, set: &FoamSettings) -> Vec<(String, String)> {
     let g = case.file.material.gravity;
     let (rho_g, mu_g) = set.gas.properties();
-    let p_top = 1e5;
-    let p_out = p_top + rho_g * g * (e.top + e.below) * case.d;
-    let files: Vec<(String, String)> = vec![
-        ("system/blockMeshDict".into(), block_mesh_dict(case, &e)),
-        ("system/topoSetDict".into(), topo_set_dict(case, &e)),
-        ("system/createBafflesDict".into(), create_baffles_dict()),
-        ("system/setFieldsDict".into(), set_fields_dict(case)),
-        ("system/controlDict".into(), control_dict(case, set)),
-        ("system/fvSchemes".into(), fv_schemes()),
-        ("system/fvSolution".into(), fv_solution(set)),
-        (
-            "system/decomposeParDict".into(),
-            decompose_par_dict(ranks.max(1)),
-        ),
+    vec![
         ("constant/phaseProperties".into(), phase_properties(case)),
         (
             "constant/thermophysicalProperties.particles".into(),
@@ -834,9 +834,46 @@ pub fn write_case(case: &TfmCase, set: &FoamSettings, dir: &Path, ranks: usize) 
             header("uniformDimensionedVectorField", "constant", "g")
                 + &format!("dimensions [0 1 -2 0 0 0 0];\nvalue (0 0 {});\n", -g),
         ),
+    ]
+}
+
+/// Writes the OpenFOAM case of `case` into `dir` (replaced if present). `0/` is written
+/// as `0.orig` and copied to `0` by the runner after createBaffles.
+pub fn write_case(case: &TfmCase, set: &FoamSettings, dir: &Path, ranks: usize) -> Result<()> {
+    let (h, dz) = (case.file.initial.fill_height, case.file.geometry.dz);
+    if ((h / dz) - (h / dz).round()).abs() > 1e-9 {
+        anyhow::bail!(
+            "{}: key `initial.fill_height`: {h} d is not a whole number of {dz} d cells; the OpenFOAM case fills whole cells (setFields boxToCell), the native solver part of the top one: make it a multiple of geometry.dz to compare the two",
+            case.source
+        );
+    }
+    if dir.exists() {
+        std::fs::remove_dir_all(dir)?;
+    }
+    for sub in ["0.orig", "constant", "system"] {
+        std::fs::create_dir_all(dir.join(sub))?;
+    }
+    let e = extents(case);
+    let g = case.file.material.gravity;
+    let (rho_g, _) = set.gas.properties();
+    let p_top = 1e5;
+    let p_out = p_top + rho_g * g * (e.top + e.below) * case.d;
+    let files: Vec<(String, String)> = vec![
+        ("system/blockMeshDict".into(), block_mesh_dict(case, &e)),
+        ("system/topoSetDict".into(), topo_set_dict(case, &e)),
+        ("system/createBafflesDict".into(), create_baffles_dict()),
+        ("system/setFieldsDict".into(), set_fields_dict(case)),
+        ("system/controlDict".into(), control_dict(case, set)),
+        ("system/fvSchemes".into(), fv_schemes()),
+        ("system/fvSolution".into(), fv_solution(set)),
+        (
+            "system/decomposeParDict".into(),
+            decompose_par_dict(ranks.max(1)),
+        ),
         ("case.foam".into(), String::new()),
         ("Allrun".into(), allrun(case, ranks)),
     ];
+    let files = [files, constant_files(case, set)].concat();
     for (name, text) in files {
         std::fs::write(dir.join(&name), text).with_context(|| format!("writing {name}"))?;
     }
@@ -885,7 +922,7 @@ pub fn check_installation_in(path: std::ffi::OsString, ranks: usize) -> Result<(
 }
 
 /// A failure of an OpenFOAM run: the tool, the simulated time reached and the log line.
-fn failure(tool: &str, log: &Path, text: &str, what: &str) -> anyhow::Error {
+pub(super) fn failure(tool: &str, log: &Path, text: &str, what: &str) -> anyhow::Error {
     let time = last_time(text).map_or("before the first step".into(), |t| format!("at t = {t} s"));
     let line = text
         .lines()
@@ -946,7 +983,7 @@ pub fn log_failure(log: &str, nu_max: f64) -> Option<String> {
 }
 
 /// The error of a solver log that [`log_failure`] flagged.
-fn diverged(text: &str, line: &str, log: &Path) -> anyhow::Error {
+pub(super) fn diverged(text: &str, line: &str, log: &Path) -> anyhow::Error {
     anyhow::anyhow!(
         "OpenFOAM twoPhaseEulerFoam diverged at t = {} s: `{line}` (log: {}); no result written",
         last_time(text).unwrap_or(0.0),
@@ -955,7 +992,7 @@ fn diverged(text: &str, line: &str, log: &Path) -> anyhow::Error {
 }
 
 /// Runs one OpenFOAM tool in the case directory with a log `log.<tool>`.
-fn run_tool(dir: &Path, tool: &str, args: &[&str], timeout: Duration) -> Result<()> {
+pub(super) fn run_tool(dir: &Path, tool: &str, args: &[&str], timeout: Duration) -> Result<()> {
     let log = dir.join(format!("log.{tool}"));
     let mut child = command(dir, tool, args, &log)?;
     let ended = child.supervise(Instant::now(), timeout, Duration::from_millis(50), || {
@@ -971,7 +1008,7 @@ fn run_tool(dir: &Path, tool: &str, args: &[&str], timeout: Duration) -> Result<
     Ok(())
 }
 
-fn command(dir: &Path, tool: &str, args: &[&str], log: &Path) -> Result<Running> {
+pub(super) fn command(dir: &Path, tool: &str, args: &[&str], log: &Path) -> Result<Running> {
     let mut cmd = std::process::Command::new(tool);
     cmd.args(args).current_dir(dir);
     if std::env::var_os("WM_PROJECT_DIR").is_none() {
@@ -981,7 +1018,7 @@ fn command(dir: &Path, tool: &str, args: &[&str], log: &Path) -> Result<Running>
         .with_context(|| format!("in {}", dir.display()))
 }
 
-fn copy_dir(from: &Path, to: &Path) -> Result<()> {
+pub(super) fn copy_dir(from: &Path, to: &Path) -> Result<()> {
     std::fs::create_dir_all(to)?;
     for e in std::fs::read_dir(from)? {
         let e = e?;
@@ -1330,7 +1367,7 @@ fn collect_result(
 }
 
 /// Time directories (t > 0) of a case, sorted.
-fn time_dirs(work: &Path) -> Result<Vec<(f64, PathBuf)>> {
+pub(super) fn time_dirs(work: &Path) -> Result<Vec<(f64, PathBuf)>> {
     let mut out: Vec<(f64, PathBuf)> = std::fs::read_dir(work)?
         .filter_map(|e| e.ok())
         .filter_map(|e| {
@@ -1429,7 +1466,7 @@ pub struct Mesh {
     pub boxes: Vec<([f64; 3], [f64; 3])>,
 }
 
-fn volume(b: &([f64; 3], [f64; 3])) -> f64 {
+pub(super) fn volume(b: &([f64; 3], [f64; 3])) -> f64 {
     (b.1[0] - b.0[0]) * (b.1[1] - b.0[1]) * (b.1[2] - b.0[2])
 }
 

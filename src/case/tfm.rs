@@ -1216,6 +1216,9 @@ pub struct OpenFoamSection {
     /// `maxCo` of the adaptive time step.
     #[serde(default = "max_co")]
     pub max_courant: f64,
+    /// `maxDeltaT`, s (default: `numerics.dt_max`): a bed at rest has no Courant limit, so
+    /// the cooling rung bounds the step here, as `[mfix] dt_max` does for MFIX.
+    pub dt_max: Option<f64>,
     /// `maxIter` of the gas/solids energy solves (uncapped they dominate the run time).
     #[serde(default = "energy_iters")]
     pub energy_max_iter: usize,

@@ -25,6 +25,23 @@ pub struct BoxRun {
     pub steps: u64,
     pub warnings: Vec<String>,
     pub details: serde_json::Map<String, serde_json::Value>,
+    /// Analytic answers with terms of the backend's own model that the native closures do
+    /// not have (default: the native closures with `material`).
+    pub analytic: BackendAnalytic,
+}
+
+/// A backend's local equilibrium of simple shear at (ν, γ̇).
+pub type ShearEquilibriumFn = Box<dyn Fn(f64, f64) -> ladder::ShearEquilibrium>;
+
+/// A backend's own analytic answers, where its model differs from the native closures
+/// evaluated with its material (OpenFOAM: the gas drag on Θ, its viscosity model).
+#[derive(Default)]
+pub struct BackendAnalytic {
+    /// Θ(t) of the cooling rung, m²/s² (None: Haff's law with `material`).
+    pub cooling: Option<Box<dyn Fn(f64) -> f64>>,
+    /// The Couette rung's local equilibrium, (ν, γ̇ 1/s) → Θ, τ_xy, P (None:
+    /// [`shear_equilibrium`] with `material`).
+    pub shear: Option<ShearEquilibriumFn>,
 }
 
 /// `summary.json` of a ladder rung.
@@ -62,6 +79,16 @@ impl LadderSummary {
 
 /// The rung's quantities for a case's history, with the backend's material.
 pub fn rung_quantities(case: &TfmCase, m: &Material, history: &[BoxSample]) -> Vec<RungQuantity> {
+    rung_quantities_with(case, m, history, &BackendAnalytic::default())
+}
+
+/// [`rung_quantities`] with a backend's own analytic answers where it has them.
+pub fn rung_quantities_with(
+    case: &TfmCase,
+    m: &Material,
+    history: &[BoxSample],
+    analytic: &BackendAnalytic,
+) -> Vec<RungQuantity> {
     let l = case
         .file
         .ladder
@@ -73,7 +100,10 @@ pub fn rung_quantities(case: &TfmCase, m: &Material, history: &[BoxSample]) -> V
         Rung::HomogeneousCooling => {
             let (nu0, theta0) = (f.initial.solid_fraction, theta0_si(case));
             ladder::homogeneous_cooling(
-                |t| crate::tfm::closures::haff_temperature(m, nu0, theta0, t),
+                |t| match &analytic.cooling {
+                    Some(theta) => theta(t),
+                    None => crate::tfm::closures::haff_temperature(m, nu0, theta0, t),
+                },
                 theta0,
                 history,
                 l.tolerance,
@@ -86,7 +116,10 @@ pub fn rung_quantities(case: &TfmCase, m: &Material, history: &[BoxSample]) -> V
                 .expect("validated plane-couette has [couette]");
             let nominal = 2.0 * c.wall_speed / (f.geometry.width[1] * d);
             ladder::plane_couette(
-                |nu, rate| shear_equilibrium(case, m, nu, rate),
+                |nu, rate| match &analytic.shear {
+                    Some(eq) => eq(nu, rate),
+                    None => shear_equilibrium(case, m, nu, rate),
+                },
                 nominal,
                 f.initial.solid_fraction,
                 history,
@@ -151,6 +184,54 @@ pub fn theta0_si(case: &TfmCase) -> f64 {
     case.file.initial.theta * case.d * if g > 0.0 { g } else { 1.0 }
 }
 
+/// Reads a rung's `history.csv` back (the columns `write_box_result` writes; the Couette
+/// core's when present, its shear stress empty where the code has none).
+pub fn read_history(path: &Path) -> Result<Vec<BoxSample>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut lines = text.lines();
+    let couette = lines
+        .next()
+        .is_some_and(|h| h.contains("core_shear_rate_1_s"));
+    lines
+        .enumerate()
+        .map(|(i, line)| {
+            let v: Vec<Option<f64>> = line.split(',').map(|x| x.parse().ok()).collect();
+            let at = |k: usize| -> Result<f64> {
+                v.get(k).copied().flatten().with_context(|| {
+                    format!(
+                        "{}: row {}, column {}: not a number",
+                        path.display(),
+                        i + 2,
+                        k + 1
+                    )
+                })
+            };
+            Ok(BoxSample {
+                time: at(0)?,
+                theta_mean: at(1)?,
+                bottom_pressure: at(2)?,
+                bottom_nu: at(3)?,
+                mid_pressure: at(4)?,
+                mid_nu: at(5)?,
+                mass_between: at(6)?,
+                max_speed: at(7)?,
+                mass: at(8)?,
+                couette: match (couette, at(9)) {
+                    (true, Ok(nu)) => Some(ladder::CouetteCore {
+                        nu,
+                        shear_rate: at(10)?,
+                        theta: at(11)?,
+                        shear_stress: v.get(12).copied().flatten(),
+                        pressure: at(13)?,
+                    }),
+                    _ => None,
+                },
+            })
+        })
+        .collect()
+}
+
 /// Writes `OUT/<case>/<backend>/` for a rung: `summary.json`, `history.csv`, `case.toml`.
 pub fn write_box_result(case: &TfmCase, opts: &RunOptions, run: BoxRun) -> Result<PathBuf> {
     let l = case
@@ -158,7 +239,7 @@ pub fn write_box_result(case: &TfmCase, opts: &RunOptions, run: BoxRun) -> Resul
         .ladder
         .as_ref()
         .expect("validated tfm-box has [ladder]");
-    let quantities = rung_quantities(case, &run.material, &run.history);
+    let quantities = rung_quantities_with(case, &run.material, &run.history, &run.analytic);
     let pass = quantities.iter().all(|q| q.pass);
     let summary = LadderSummary {
         case: case.name.clone(),
@@ -205,9 +286,10 @@ pub fn write_box_result(case: &TfmCase, opts: &RunOptions, run: BoxRun) -> Resul
             ",core_nu,core_shear_rate_1_s,core_theta_m2_s2,core_shear_stress_pa,core_pressure_pa";
         for (line, s) in lines[1..].iter_mut().zip(&run.history) {
             if let Some(c) = s.couette {
+                let tau = c.shear_stress.map_or(String::new(), |t| format!("{t:e}"));
                 *line += &format!(
-                    ",{:e},{:e},{:e},{:e},{:e}",
-                    c.nu, c.shear_rate, c.theta, c.shear_stress, c.pressure
+                    ",{:e},{:e},{:e},{tau},{:e}",
+                    c.nu, c.shear_rate, c.theta, c.pressure
                 );
             } else {
                 *line += ",,,,,";
