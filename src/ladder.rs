@@ -52,11 +52,22 @@ fn result_dir(out: &Path, case: &str, code: &str) -> Option<PathBuf> {
     .find(|d| d.join("summary.json").is_file())
 }
 
+/// The result directory of `case` for `code`; MFIX runs Carnahan-Starling whatever g0 a
+/// case names, so a `-cs` variant's MFIX result is its base case's.
+fn code_result_dir(out: &Path, case: &str, code: &str) -> Option<PathBuf> {
+    result_dir(out, case, code).or_else(|| {
+        let base = case.strip_suffix("-cs")?;
+        (code == "mfix")
+            .then(|| result_dir(out, base, code))
+            .flatten()
+    })
+}
+
 fn box_rows(out: &Path, case: &TfmCase) -> Vec<LadderRow> {
     let results: Vec<Option<(LadderSummary, PathBuf)>> = CODES
         .iter()
         .map(|c| {
-            let d = result_dir(out, &case.name, c)?;
+            let d = code_result_dir(out, &case.name, c)?;
             Some((LadderSummary::read(&d).ok()?, d))
         })
         .collect();
@@ -107,12 +118,7 @@ fn silo_row(out: &Path, case: &TfmCase, number: u32) -> LadderRow {
     let results: Vec<Option<(Summary, PathBuf)>> = CODES
         .iter()
         .map(|c| {
-            // MFIX runs Carnahan-Starling whatever g0 a case names: a `-cs` variant's MFIX
-            // result is its base case's
-            let d = result_dir(out, &case.name, c).or_else(|| {
-                let base = case.name.strip_suffix("-cs")?;
-                (*c == "mfix").then(|| result_dir(out, base, c)).flatten()
-            })?;
+            let d = code_result_dir(out, &case.name, c)?;
             Some((Summary::read(&d).ok()?, d))
         })
         .collect();
