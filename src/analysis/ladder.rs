@@ -49,6 +49,14 @@ pub struct BoxSample {
     pub couette: Option<CouetteCore>,
 }
 
+/// The core of a plane Couette box as fractions of the gap W: the middle half.
+pub const COUETTE_CORE: [f64; 2] = [0.25, 0.75];
+
+/// Whether a cell centred at y (m) lies in the core of a Couette gap W (m).
+pub fn in_couette_core(y: f64, w: f64) -> bool {
+    (COUETTE_CORE[0] * w..=COUETTE_CORE[1] * w).contains(&y)
+}
+
 /// Means over the core of a plane Couette box (the cells whose centres lie in the middle
 /// half of the gap between the walls), SI.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

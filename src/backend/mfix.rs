@@ -499,7 +499,8 @@ fn couette_walls(w: &mut String, case: &TfmCase, hi: [f64; 3], speed: f64) {
     let (dx, dz) = (case.file.geometry.dx * d, case.file.geometry.dz * d);
     // a steady state is the answer: one row per sample interval
     let dt = case.file.run.sample_interval;
-    let (y0, y1, ym) = (0.25 * wy, 0.75 * wy, 0.5 * wy);
+    let [y0, y1] = crate::analysis::ladder::COUETTE_CORE.map(|f| f * wy);
+    let ym = 0.5 * wy;
     let monitors: [(&str, u32, [f64; 2], &[&str]); 6] = [
         ("MASS", 1, [0.0, wy], &["MONITOR_ROP_s({i},1)"]),
         ("THETA", 12, [0.0, wy], &["MONITOR_Theta_m({i},1)"]),

@@ -2,7 +2,7 @@
 //! sampled frames to `result::continuum::write_continuum_result`.
 
 use crate::analysis::fields::CellSample;
-use crate::analysis::ladder::{BoxSample, CouetteCore};
+use crate::analysis::ladder::{BoxSample, CouetteCore, in_couette_core};
 use crate::analysis::stress::total_stress;
 use crate::case::TfmCase;
 use crate::case::tfm::CouetteStart;
@@ -168,10 +168,7 @@ fn couette_core<F: FrictionalModel>(s: &Solver<F>) -> Option<CouetteCore> {
     let g = &s.grid;
     let w = g.n[1] as f64 * g.dy;
     let core: Vec<usize> = (0..g.cells())
-        .filter(|&c| {
-            let y = g.centre(1, g.cell_ijk(c)[1]);
-            (0.25 * w..=0.75 * w).contains(&y)
-        })
+        .filter(|&c| in_couette_core(g.centre(1, g.cell_ijk(c)[1]), w))
         .collect();
     let k = core.len() as f64;
     let mean = |f: &dyn Fn(usize) -> f64| core.iter().map(|&c| f(c)).sum::<f64>() / k;

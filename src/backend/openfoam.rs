@@ -1419,10 +1419,7 @@ fn read_time(
     let mut stress = vec![vec![0.0; n]; crate::result::continuum::STRESS_FIELDS.len()];
     for c in 0..n {
         let a = alpha[c].max(0.0);
-        let g0 = match set.radial_model {
-            "CarnahanStarling" => crate::tfm::closures::carnahan_starling(a),
-            _ => foam::radial_distribution(a, set.alpha_min_friction, m.nu_max),
-        };
+        let g0 = set.radial_distribution(a, m.nu_max);
         let p_kin = foam::lun_pressure(rho, a, theta[c], e, g0);
         let p_f = frictional_pressure(set, a, m.nu_max);
         let lambda_kin = foam::bulk_viscosity_kinematic(a, d, g0, e, theta[c]);
@@ -1444,6 +1441,16 @@ fn read_time(
         stress[10][c] = p_f;
     }
     Ok(Some((cells, stress)))
+}
+
+impl FoamSettings {
+    /// g0 of the `radialModel` the driver writes, at α with alphaMax `alpha_max`.
+    pub fn radial_distribution(&self, alpha: f64, alpha_max: f64) -> f64 {
+        match self.radial_model {
+            "CarnahanStarling" => crate::tfm::closures::carnahan_starling(alpha),
+            _ => foam::radial_distribution(alpha, self.alpha_min_friction, alpha_max),
+        }
+    }
 }
 
 /// OpenFOAM's frictional pressure of the model it runs, Pa.

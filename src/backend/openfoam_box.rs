@@ -29,7 +29,7 @@ use super::openfoam::{
 };
 use super::openfoam_closures as foam;
 use super::process::{Ended, LogTail, Tick};
-use crate::analysis::ladder::{BoxSample, CouetteCore, ShearEquilibrium};
+use crate::analysis::ladder::{BoxSample, CouetteCore, ShearEquilibrium, in_couette_core};
 use crate::case::TfmCase;
 use crate::case::tfm::{CouetteStart, Rung};
 use crate::result::ladder::{BackendAnalytic, BoxRun, write_box_result};
@@ -128,17 +128,9 @@ fn zero_slip_drag(case: &TfmCase, set: &FoamSettings, alpha: f64) -> f64 {
 /// OpenFOAM's dissipation coefficient k of γ = k Θ^{3/2}: 12 (1 − e²) α² ρ g0 / (d √π).
 fn dissipation_coefficient(case: &TfmCase, set: &FoamSettings, alpha: f64) -> f64 {
     let m = &case.file.material;
-    let g0 = foam_g0(case, set, alpha);
+    let g0 = set.radial_distribution(alpha, m.nu_max);
     12.0 * (1.0 - m.restitution * m.restitution) * alpha * alpha * m.density * g0
         / (case.d * std::f64::consts::PI.sqrt())
-}
-
-/// OpenFOAM's g0 with the case's mapping.
-fn foam_g0(case: &TfmCase, set: &FoamSettings, alpha: f64) -> f64 {
-    match set.radial_model {
-        "CarnahanStarling" => crate::tfm::closures::carnahan_starling(alpha),
-        _ => foam::radial_distribution(alpha, set.alpha_min_friction, case.file.material.nu_max),
-    }
 }
 
 /// Θ(t) of OpenFOAM's homogeneous cooling, m²/s²: 3/2 α ρ dΘ/dt = −k Θ^{3/2} − 3 K Θ
@@ -166,7 +158,7 @@ pub fn foam_shear_equilibrium(
 ) -> ShearEquilibrium {
     let m = &case.file.material;
     let (rho, e, d) = (m.density, m.restitution, case.d);
-    let g0 = foam_g0(case, set, alpha);
+    let g0 = set.radial_distribution(alpha, m.nu_max);
     let f = foam::gidaspow_viscosity_coefficient(alpha, g0, e);
     // production ρ ν_kin γ̇² = ρ d f √Θ γ̇² against k Θ^{3/2} + 3 K Θ: with x = √Θ,
     // k x² + 3K x − ρ d f γ̇² = 0
@@ -251,14 +243,9 @@ fn write_box_case(case: &TfmCase, set: &FoamSettings, dir: &Path) -> Result<()> 
     Ok(())
 }
 
-/// Cells along x, y, z.
+/// Cells along x, y, z: the native solver's grid of the box, so both codes mesh it alike.
 fn cells(case: &TfmCase) -> [usize; 3] {
-    let g = &case.file.geometry;
-    [
-        (g.width[0] / g.dx).round() as usize,
-        (g.width[1] / g.dx).round() as usize,
-        (g.height / g.dz).round() as usize,
-    ]
+    case.box_geometry().grid().n
 }
 
 /// One hex block over the box; the closed box has `walls` (sides and floor), the Couette
@@ -676,10 +663,7 @@ fn box_sample(
     let (rho, e) = (m.density, m.restitution);
     let pressure = |c: usize| {
         let a = alpha[c].max(0.0);
-        let g0 = match set.radial_model {
-            "CarnahanStarling" => crate::tfm::closures::carnahan_starling(a),
-            _ => foam::radial_distribution(a, set.alpha_min_friction, m.nu_max),
-        };
+        let g0 = set.radial_distribution(a, m.nu_max);
         foam::lun_pressure(rho, a, theta[c], e, g0)
             + openfoam::frictional_pressure(set, a, m.nu_max)
     };
@@ -741,10 +725,7 @@ fn couette_core(
     };
     let w = case.file.geometry.width[1] * case.d;
     let core: Vec<usize> = (0..n)
-        .filter(|&c| {
-            let y = 0.5 * (mesh.boxes[c].0[1] + mesh.boxes[c].1[1]);
-            (0.25 * w..=0.75 * w).contains(&y)
-        })
+        .filter(|&c| in_couette_core(0.5 * (mesh.boxes[c].0[1] + mesh.boxes[c].1[1]), w))
         .collect();
     let k = core.len() as f64;
     let mean = |f: &dyn Fn(usize) -> f64| core.iter().map(|&c| f(c)).sum::<f64>() / k;
