@@ -59,6 +59,9 @@ fn unmappable_parameters_are_refused_with_the_key() {
     let c = variant(&dir, "amin", "[openfoam]\nalpha_min_friction = 0.66\n");
     let e = openfoam::settings_for(&c, None).unwrap_err().to_string();
     assert!(e.contains("openfoam.alpha_min_friction"), "{e}");
+    let c = variant(&dir, "dtmax", "[openfoam]\ndt_max = -1e-4\n");
+    let e = openfoam::settings_for(&c, None).unwrap_err().to_string();
+    assert!(e.contains("openfoam.dt_max"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

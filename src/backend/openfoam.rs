@@ -272,6 +272,16 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
             "use e.g. dt_initial = 1e-4, max_courant = 0.2",
         ));
     }
+    if let Some(dt) = sec.dt_max
+        && !(dt.is_finite() && dt > 0.0)
+    {
+        return Err(bad(
+            case,
+            "openfoam.dt_max",
+            &format!("{dt} is not a positive time step"),
+            "give maxDeltaT in seconds, e.g. dt_max = 1e-4, or remove the key",
+        ));
+    }
     let equilibrium = match case.file.model.granular_energy {
         ThetaModel::Pde => false,
         ThetaModel::Algebraic => true,
