@@ -1338,6 +1338,11 @@ fn up_to_date(out: &Path, c: &AnyCase, backend: Backend) -> Option<PathBuf> {
 /// One line per result: the rate in both units beside Beverloo (and the paper, for a
 /// continuum run), and the speed.
 fn print_result(s: &Summary, dir: &Path) {
+    // a result the analysis marks unphysical is said on the rate's line's heels, even
+    // with --quiet
+    for w in s.warnings.iter().filter(|w| w.starts_with("UNPHYSICAL")) {
+        eprintln!("warning: {}: {w}", s.case);
+    }
     let r = &s.discharge_rate;
     let r_si = &s.discharge_rate_si;
     let se = |q: &silo_verify::result::Quantity| q.stderr.unwrap_or(f64::NAN);

@@ -243,6 +243,7 @@ fn dilute_elastic_shear_agrees_with_lun_kinetic_theory() {
         e: 0.9,
         nu_max: 0.64,
         g0_cap_fraction: 0.999,
+        transport: Default::default(),
         rdf: Default::default(),
     };
     let nu = 0.15;

@@ -47,6 +47,7 @@ fn material() -> Material {
         e: 0.91,
         nu_max: 0.65,
         g0_cap_fraction: 0.999,
+        transport: Default::default(),
         rdf: Default::default(),
     }
 }
@@ -140,6 +141,7 @@ fn strain_rate_of_a_linear_velocity_field_is_exact() {
         walls: walls(0.0, 1.0, 0.0),
         gravity: [0.0; 3],
         moving_walls: None,
+        pressure_force: Default::default(),
     };
     let mut s = Solver::new(
         g.clone(),
@@ -192,6 +194,7 @@ fn homogeneous_cooling_follows_haffs_law_within_one_percent() {
         walls: walls(0.0, 1.0, 0.0),
         gravity: [0.0; 3],
         moving_walls: None,
+        pressure_force: Default::default(),
     };
     let numerics = Numerics {
         cooling_fraction: Some(0.002),
@@ -249,6 +252,7 @@ fn column_at_rest_carries_its_weight() {
         walls: walls(0.0, 0.91, 0.0),
         gravity: [0.0, 0.0, -9.81],
         moving_walls: None,
+        pressure_force: Default::default(),
     };
     let mut nu = vec![0.0; g.cells()];
     for c in 0..g.cells() {
@@ -546,6 +550,7 @@ fn a_failing_step_names_time_cell_and_quantity() {
         walls: walls(0.0, 0.91, 0.0),
         gravity: [0.0, 0.0, -9.81],
         moving_walls: None,
+        pressure_force: Default::default(),
     };
     let numerics = Numerics {
         nu_reject: 0.61,
@@ -649,4 +654,92 @@ fn kinetic_pressure_and_slope_returns_the_kinetic_pressure() {
         let (p, _) = kinetic_pressure_and_slope(&m, nu, 0.03);
         assert!((p - kinetic_pressure(&m, nu, 0.03)).abs() <= 1e-12 * p.abs().max(1e-300));
     }
+}
+
+/// A closed, gravity-free box at uniform ν = 0.4 whose left half is hotter than its right
+/// half: after one step, the velocity on the faces between the halves.
+fn hot_cold_interface_velocity(force: PressureForce) -> f64 {
+    let g = box_grid([4, 1, 1], [1e-3, 1e-3, 1e-3], false);
+    let physics = Physics {
+        material: material(),
+        friction: KineticOnly,
+        theta_model: ThetaModel::Pde,
+        walls: walls(0.0, 1.0, 0.0),
+        gravity: [0.0; 3],
+        moving_walls: None,
+        pressure_force: force,
+    };
+    let numerics = Numerics {
+        dt_max: 1e-5,
+        ..Numerics::default()
+    };
+    let mut s = Solver::new(g.clone(), physics, numerics, vec![0.4; g.cells()], 1e-4);
+    for i in 0..2 {
+        s.state.theta[g.cell([i, 0, 0])] = 4e-4;
+    }
+    s.update_fields();
+    s.step().unwrap();
+    s.state.vel[0][g.face(0, [2, 0, 0])]
+}
+
+#[test]
+fn openfoam_pressure_force_leaves_out_the_granular_temperature_gradient() {
+    // −∇P_s with P_s = C(ν) Θ pushes the hot half into the cold one (+x); OpenFOAM's
+    // pPrime ∇α form has no force at uniform ν (twoPhaseEulerFoam's phiP flux)
+    let full = hot_cold_interface_velocity(PressureForce::Gradient);
+    let foam = hot_cold_interface_velocity(PressureForce::OpenfoamAlphaGradient);
+    // the impulse of the Θ step over one dt: C ΔΘ dt / (ρ ν h), at most (viscosity and the
+    // pressure correction take some back)
+    let m = material();
+    let c = kinetic_pressure(&m, 0.4, 1.0);
+    let bound = c * 3e-4 * 1e-5 / (m.rho_s * 0.4 * 1e-3);
+    eprintln!(
+        "interface velocity: gradient {full:.3e} m/s, OpenFOAM form {foam:.3e}, bound {bound:.3e}"
+    );
+    assert!(
+        full > 0.1 * bound && full <= bound * 1.0001,
+        "{full} vs {bound}"
+    );
+    assert!(foam.abs() < 1e-6 * full, "{foam}");
+}
+
+#[test]
+fn openfoam_gidaspow_transport_matches_hand_computed_coefficients() {
+    // ν = 0.5, g0 = 2, e = 0.9: 4/5 · 0.25 · 2 · 1.9/√π + √π · 2 · 1.9 · 0.25/15 + √π 0.5/6
+    // + 10√π/(96 · 1.9 · 2)
+    let sp = PI.sqrt();
+    let f = 0.8 * 0.25 * 2.0 * 1.9 / sp
+        + sp * 2.0 * 1.9 * 0.25 / 15.0
+        + sp * 0.5 / 6.0
+        + 10.0 * sp / (96.0 * 1.9 * 2.0);
+    assert!((gidaspow_viscosity_coefficient(0.5, 2.0, 0.9) - f).abs() < 1e-14);
+    let k = 2.0 * 0.25 * 2.0 * 1.9 / sp
+        + 9.0 / 16.0 * sp * 2.0 * 1.9 * 0.25
+        + 15.0 / 16.0 * sp * 0.5
+        + 25.0 * sp / (64.0 * 1.9 * 2.0);
+    assert!((gidaspow_conductivity_coefficient(0.5, 2.0, 0.9) - k).abs() < 1e-14);
+    // the solver's kinetic() takes them with the case's g0, scaled by ρ d √Θ; pressure,
+    // λ and dissipation stay the Lun forms (OpenFOAM's are the same)
+    let lun = material();
+    let foam = Material {
+        transport: KineticTransport::OpenfoamGidaspow,
+        ..lun
+    };
+    let (nu, th) = (0.55, 2e-4);
+    let (a, b) = (kinetic(&lun, nu, th), kinetic(&foam, nu, th));
+    let scale = foam.rho_s * foam.d * th.sqrt();
+    assert!(
+        (b.shear_viscosity - scale * gidaspow_viscosity_coefficient(nu, b.g0, foam.e)).abs()
+            < 1e-12 * b.shear_viscosity
+    );
+    assert!(
+        (b.conductivity - scale * gidaspow_conductivity_coefficient(nu, b.g0, foam.e)).abs()
+            < 1e-12 * b.conductivity
+    );
+    assert_eq!(
+        (a.pressure, a.lambda + 2.0 / 3.0 * a.shear_viscosity),
+        (b.pressure, b.lambda + 2.0 / 3.0 * b.shear_viscosity)
+    );
+    assert_eq!(a.dissipation_coeff, b.dissipation_coeff);
+    assert_ne!(a.shear_viscosity, b.shear_viscosity);
 }

@@ -147,6 +147,26 @@ impl SlabField {
             .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
             .collect()
     }
+
+    /// The fastest bin holding solids (ν > `nu_min`) whose mean speed exceeds `factor`
+    /// times the free-fall speed √(2 h) over the drop `drop_d` (lengths in d, speeds in
+    /// √(g d)): (bin, speed, √(2 h)). Gravity alone cannot make a dissipative bed move
+    /// faster than free fall from its top to the bottom of the domain; a bin that does
+    /// marks energy put in by the numerics (a runaway), not physics.
+    pub fn faster_than_free_fall(
+        &self,
+        drop_d: f64,
+        factor: f64,
+        nu_min: f64,
+    ) -> Option<(usize, f64, f64)> {
+        let v_ff = (2.0 * drop_d.max(0.0)).sqrt();
+        self.speed()
+            .into_iter()
+            .enumerate()
+            .filter(|&(i, v)| self.solid_fraction[i] > nu_min && v > factor * v_ff)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, v)| (i, v, v_ff))
+    }
 }
 
 /// One finite-volume cell of a continuum field, in reduced units (lengths d, velocity
@@ -238,6 +258,22 @@ pub fn box_solid_fraction(frame: &ParticleFrame, lo: [f64; 3], hi: [f64; 3]) -> 
 mod tests {
     use super::*;
     use crate::analysis::V3;
+
+    #[test]
+    fn a_bin_faster_than_free_fall_is_found_and_a_dilute_one_is_not() {
+        let grid = SlabGrid::covering((0.0, 6.0), 2.0, (0.0, 2.0), 2.0, (0.0, 2.0));
+        // drop 8 d: free fall √16 = 4 √(g d); factor 2 → 8
+        let field = SlabField {
+            grid,
+            frames: 1,
+            vel: vec![[0.0, 0.0, -7.9], [6.0, 0.0, -6.0], [0.0, 0.0, -20.0]],
+            solid_fraction: vec![0.55, 0.5, 0.05],
+        };
+        let (bin, v, v_ff) = field.faster_than_free_fall(8.0, 2.0, 0.1).unwrap();
+        assert_eq!((bin, v_ff), (1, 4.0));
+        assert!((v - 72f64.sqrt()).abs() < 1e-12);
+        assert!(field.faster_than_free_fall(8.0, 2.2, 0.1).is_none());
+    }
 
     #[test]
     fn mass_weighted_velocity_and_fraction() {

@@ -35,9 +35,9 @@ use crate::case::tfm::{FrictionKind, MfixPlate};
 use crate::result::continuum::{
     ComparisonGrids, ContinuumRun, STRESS_FIELDS, write_continuum_result,
 };
-use crate::tfm::closures::RadialDistribution;
+use crate::tfm::closures::{KineticTransport, RadialDistribution};
 use crate::tfm::friction::StrainRate;
-use crate::tfm::solver::{ThetaModel, cell_stress};
+use crate::tfm::solver::{PressureForce, ThetaModel, cell_stress};
 use anyhow::{Context, Result, bail};
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -99,6 +99,22 @@ pub struct MfixSettings {
 pub fn settings_for(case: &TfmCase) -> Result<MfixSettings> {
     let f = &case.file;
     let mut differences = Vec::new();
+    if f.model.pressure_force != PressureForce::Gradient {
+        return Err(bad(
+            case,
+            "model.pressure_force",
+            "MFIX's solids momentum has the full −∇P_s (the mirror is OpenFOAM's form)",
+            "remove the key for an MFIX run",
+        ));
+    }
+    if f.model.kinetic_transport != KineticTransport::Lun {
+        return Err(bad(
+            case,
+            "model.kinetic_transport",
+            "the OpenFOAM Gidaspow mirror is not an MFIX KT_TYPE",
+            "remove the key (MFIX runs Lun et al., KT_TYPE = 'LUN_1984')",
+        ));
+    }
     let friction_model = match f.model.friction {
         FrictionKind::Schaeffer => {
             let pre = f.schaeffer.as_ref().map_or(1e24, |s| s.prefactor_pa);
@@ -108,6 +124,14 @@ pub fn settings_for(case: &TfmCase) -> Result<MfixSettings> {
                     "schaeffer.prefactor_pa",
                     "MFIX hard-codes 1e25 dyn/cm2 = 1e24 Pa",
                     "use 1e24 for an MFIX run",
+                ));
+            }
+            if f.schaeffer.as_ref().and_then(|s| s.onset).is_some() {
+                return Err(bad(
+                    case,
+                    "schaeffer.onset",
+                    "MFIX's Schaeffer pressure starts at its packed-bed fraction 1 − EP_star = material.nu_max",
+                    "remove the key for an MFIX run (it mirrors OpenFOAM's alphaMinFriction)",
                 ));
             }
             "SCHAEFFER"

@@ -22,7 +22,7 @@ use crate::analysis::stress::{strain_tensor, total_stress};
 use crate::case::TfmCase;
 use crate::case::tfm::{FrictionKind, Gas, KineticModel, OpenFoamSection};
 use crate::result::continuum::{ComparisonGrids, ContinuumRun, write_continuum_result};
-use crate::tfm::closures::RadialDistribution;
+use crate::tfm::closures::{KineticTransport, RadialDistribution};
 use crate::tfm::solver::ThetaModel;
 use anyhow::{Context, Result, bail};
 use serde::Serialize;
@@ -255,6 +255,26 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
             ));
         }
     };
+    // a native Schaeffer onset (OpenFOAM's alphaMinFriction mirrored) is OpenFOAM's default
+    let default_min = match case.file.schaeffer.as_ref().and_then(|s| s.onset) {
+        Some(o)
+            if friction_model == "Schaeffer"
+                && case.file.model.friction == FrictionKind::Schaeffer =>
+        {
+            o
+        }
+        _ => default_min,
+    };
+    if case.file.model.kinetic_transport == KineticTransport::OpenfoamGidaspow
+        && sec.kinetic_model != KineticModel::Gidaspow
+    {
+        return Err(bad(
+            case,
+            "openfoam.kinetic_model",
+            "the native side mirrors OpenFOAM's Gidaspow models (model.kinetic_transport) but OpenFOAM is set to another",
+            "remove openfoam.kinetic_model, or model.kinetic_transport",
+        ));
+    }
     let amin = sec.alpha_min_friction.unwrap_or(default_min);
     if !(0.3..nu_max).contains(&amin) {
         return Err(bad(

@@ -49,15 +49,9 @@ pub fn frictional_pressure(
     }
 }
 
-/// OpenFOAM's `Gidaspow` kinetic viscosity over d √Θ (so ν = d √Θ × this, m²/s):
-/// 4/5 α² g0 (1+e)/√π + √π g0 (1+e) α²/15 + √π α/6 + 10 √π/(96 (1+e) g0).
-pub fn gidaspow_viscosity_coefficient(alpha: f64, g0: f64, e: f64) -> f64 {
-    let sp = PI.sqrt();
-    0.8 * alpha * alpha * g0 * (1.0 + e) / sp
-        + sp * g0 * (1.0 + e) * alpha * alpha / 15.0
-        + sp * alpha / 6.0
-        + 10.0 * sp / (96.0 * (1.0 + e) * g0)
-}
+/// OpenFOAM's `Gidaspow` kinetic viscosity over d √Θ (so ν = d √Θ × this, m²/s): the one
+/// home of the form is the native closures' mirror of it.
+pub use crate::tfm::closures::gidaspow_viscosity_coefficient;
 
 /// The frictional kinematic viscosity of OpenFOAM's `model` in simple shear at rate
 /// `rate` (1/s), m²/s, from P_f/ρ (`pf_over_rho`, m²/s²) and φ (rad): `JohnsonJackson`

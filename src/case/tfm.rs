@@ -12,12 +12,12 @@ use super::{
     CaseError, MergedCase, check_gate, in_range, invalid, non_negative, positive, result_name,
 };
 use crate::analysis::discharge::RateWindow;
-use crate::tfm::closures::{JohnsonJackson, Material, RadialDistribution};
+use crate::tfm::closures::{JohnsonJackson, KineticTransport, Material, RadialDistribution};
 use crate::tfm::friction::schaeffer::SCHAEFFER_PREFACTOR_PA;
 use crate::tfm::friction::{Css, Friction, Schaeffer, SrivastavaSundaresan};
 use crate::tfm::grid::SiloGeometry;
 use crate::tfm::linsolve::Preconditioner;
-use crate::tfm::solver::{MovingWalls, Numerics, Physics, ThetaModel};
+use crate::tfm::solver::{MovingWalls, Numerics, Physics, PressureForce, ThetaModel};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -200,6 +200,16 @@ pub struct ModelSection {
     /// (MFIX 21.3's only monodisperse form but Ma-Ahmadi): `tfm::closures` gives both.
     #[serde(default)]
     pub radial_distribution: RadialDistribution,
+    /// Kinetic-theory shear viscosity and conductivity: `lun` (default, the paper's and
+    /// MFIX's) or `openfoam-gidaspow` (OpenFOAM's Gidaspow models, a mirror for controlled
+    /// comparisons: `tfm::closures`).
+    #[serde(default)]
+    pub kinetic_transport: KineticTransport,
+    /// The solids-pressure force: `gradient` (default, −∇P_s) or `openfoam-alpha-gradient`
+    /// (OpenFOAM's pPrime ∇α form, a mirror for controlled comparisons:
+    /// `tfm::solver::PressureForce`).
+    #[serde(default)]
+    pub pressure_force: PressureForce,
 }
 
 impl ModelSection {
@@ -220,6 +230,10 @@ impl ModelSection {
 pub struct SchaefferSection {
     #[serde(default = "stiff_prefactor")]
     pub prefactor_pa: f64,
+    /// Volume fraction where the frictional pressure A (ν − onset)^10 starts (default
+    /// `material.nu_max`, the paper's eq 12 and MFIX's; OpenFOAM's `alphaMinFriction` is
+    /// the mirror, and an OpenFOAM run of the case takes it as its alphaMinFriction).
+    pub onset: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -463,8 +477,26 @@ impl TfmCase {
             RadialDistribution::LunSavage => "",
             RadialDistribution::CarnahanStarling => ", g0 Carnahan-Starling",
         };
+        let transport = match self.file.model.kinetic_transport {
+            KineticTransport::Lun => "",
+            KineticTransport::OpenfoamGidaspow => {
+                ", OpenFOAM's Gidaspow viscosity and conductivity"
+            }
+        };
+        let onset = match self.file.schaeffer.as_ref().and_then(|s| s.onset) {
+            Some(o) if self.file.model.friction == FrictionKind::Schaeffer => {
+                format!(", frictional onset {o}")
+            }
+            _ => String::new(),
+        };
+        let force = match self.file.model.pressure_force {
+            PressureForce::Gradient => "",
+            PressureForce::OpenfoamAlphaGradient => {
+                ", OpenFOAM's pPrime grad(alpha) pressure force"
+            }
+        };
         format!(
-            "{f} (granular energy: {:?}{g0})",
+            "{f} (granular energy: {:?}{g0}{transport}{onset}{force})",
             self.file.model.granular_energy
         )
     }
@@ -524,6 +556,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         nu_max: mat.nu_max,
         g0_cap_fraction: f.numerics.g0_cap_fraction,
         rdf: f.model.radial_distribution,
+        transport: f.model.kinetic_transport,
     };
     let friction = resolve_friction(fl, &f, d)?;
     check_granular_energy(fl, &f, &friction)?;
@@ -560,6 +593,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         moving_walls: f.couette.as_ref().map(|c| MovingWalls {
             speed: c.wall_speed,
         }),
+        pressure_force: f.model.pressure_force,
     };
     Ok(TfmCase {
         name,
@@ -928,12 +962,22 @@ fn resolve_friction(fl: &str, f: &TfmCaseFile, d: f64) -> Result<Friction, CaseE
         FrictionKind::Schaeffer => {
             let s = f.schaeffer.clone().unwrap_or(SchaefferSection {
                 prefactor_pa: SCHAEFFER_PREFACTOR_PA,
+                onset: None,
             });
             positive(fl, "schaeffer.prefactor_pa", s.prefactor_pa, "Pa")?;
+            let onset = s.onset.unwrap_or(mat.nu_max);
+            in_range(
+                fl,
+                "schaeffer.onset",
+                onset,
+                0.3,
+                mat.nu_max,
+                "volume fraction where the frictional pressure starts (at most material.nu_max)",
+            )?;
             Friction::Schaeffer(Schaeffer {
                 phi,
                 prefactor: s.prefactor_pa,
-                nu_max: mat.nu_max,
+                nu_max: onset,
             })
         }
         FrictionKind::SrivastavaSundaresan => {

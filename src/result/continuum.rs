@@ -91,6 +91,11 @@ impl ComparisonGrids {
 }
 
 /// The initial volume fraction: `solid_fraction` in silo cells whose centre lies below the
+/// A window-averaged solids speed above this many free-fall speeds marks a runaway.
+pub const FREE_FALL_FACTOR: f64 = 2.0;
+/// Bins below this solid fraction are not checked against free fall (dilute spray).
+pub const RUNAWAY_MIN_FRACTION: f64 = 0.1;
+
 /// What any continuum backend hands to [`write_continuum_result`]: the discharge events
 /// and the sampled frames, in reduced units, and the run's bookkeeping.
 pub struct ContinuumRun {
@@ -157,6 +162,19 @@ pub fn write_continuum_result(
             "run ended at run.max_time = {} s with {:.3} of the mass discharged",
             case.file.run.max_time,
             curve.total() / m0_p
+        ));
+    }
+    // the bed's top (fill height above the plate) to the bottom of the domain, in d
+    let drop_d = case.file.initial.fill_height + case.file.geometry.below;
+    if let Some((bin, speed, v_ff)) =
+        avg.midplane
+            .faster_than_free_fall(drop_d, FREE_FALL_FACTOR, RUNAWAY_MIN_FRACTION)
+    {
+        let gr = &avg.midplane.grid;
+        let x = gr.x0 + ((bin % gr.nx) as f64 + 0.5) * gr.dx;
+        let z = gr.z0 + ((bin / gr.nx) as f64 + 0.5) * gr.dz;
+        warnings.push(format!(
+            "UNPHYSICAL: the solids at x = {x} d, z = {z} d (midplane, window average) move at {speed:.2} sqrt(g d), more than {FREE_FALL_FACTOR} times the free-fall speed {v_ff:.2} from the top of the bed to the bottom of the domain: the solver put energy in (a runaway), the rate is not a physical result"
         ));
     }
     let dir = AtomicDir::create(&opts.out.join(&case.name).join(&run.backend))?;

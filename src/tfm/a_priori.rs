@@ -50,6 +50,7 @@ mod tests {
             e: 0.91,
             nu_max: 0.65,
             g0_cap_fraction: 0.999,
+            transport: Default::default(),
             rdf: Default::default(),
         };
         let physics = Physics {
@@ -64,6 +65,7 @@ mod tests {
             },
             gravity: [0.0, 0.0, -9.81],
             moving_walls: None,
+            pressure_force: Default::default(),
         };
         let s = BinState {
             nu: 0.55,

@@ -19,6 +19,16 @@
 //!   `model/rdf_mod.f`, the form older MFIX wrote as 1/ε_g + 3ν/(2ε_g²) + ν²/(2ε_g³)) or
 //!   `MA_AHMADI`; `carnahan-starling` is that form, uncapped like MFIX's (finite at ν_max).
 //!   At ν = 0.6 the two differ by a factor of 3.5 (38.0 against 10.9).
+//! * Transport coefficients ([`KineticTransport`], `model.kinetic_transport`): the default
+//!   is the Lun et al. forms above; `openfoam-gidaspow` mirrors OpenFOAM v1912's
+//!   `viscosityModel Gidaspow` and `conductivityModel Gidaspow`
+//!   (`kineticTheoryModels/{viscosityModel,conductivityModel}/Gidaspow/*.C`, read, not
+//!   copied): μ_s = ρ d √Θ [4/5 ν² g0 (1+e)/√π + √π g0 (1+e) ν²/15 + √π ν/6 + 10√π/(96 (1+e) g0)],
+//!   κ_s = ρ d √Θ [2 ν² g0 (1+e)/√π + 9/16 √π g0 (1+e) ν² + 15/16 √π ν + 25√π/(64 (1+e) g0)].
+//!   OpenFOAM's pressure (`Lun`), bulk viscosity λ = 4/3 ν² d g0 (1+e) √(Θ/π) (kinematic) and
+//!   dissipation 12 (1−e²) ν² ρ g0 Θ^{3/2}/(d √π) (`kineticTheoryModel.C`) equal the native
+//!   forms, so only μ_s and κ_s change. A controlled-experiment option for the continuum
+//!   cross-check, not a model of the paper's.
 //! * Schaeffer (paper eqs 12-13; MFIX `SCHAEFFER`): P_f = A (ν − ν_max)^10 for ν > ν_max,
 //!   A = 10^25 dyn/cm² = 10^24 Pa; μ_f = P_f sin φ / (2 √I2D) with I2D = S:S/2 (MFIX's
 //!   second invariant of the deviatoric strain rate; the paper's "I2D^{1/2} = (S:S)^{1/2}/2"
@@ -53,6 +63,20 @@ pub struct Material {
     pub g0_cap_fraction: f64,
     /// Which radial distribution at contact.
     pub rdf: RadialDistribution,
+    /// Which shear viscosity and conductivity.
+    pub transport: KineticTransport,
+}
+
+/// The kinetic-theory shear viscosity and conductivity (module docs give the sources).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum KineticTransport {
+    /// Lun et al. (1984) as MFIX implements them (the paper's model).
+    #[default]
+    Lun,
+    /// OpenFOAM v1912's `Gidaspow` viscosity and conductivity models (a mirror of
+    /// OpenFOAM's closure set for controlled comparisons).
+    OpenfoamGidaspow,
 }
 
 /// The radial distribution function at contact g0(ν) (module docs give the sources).
@@ -163,15 +187,27 @@ pub fn kinetic(m: &Material, nu: f64, theta: f64) -> Kinetic {
     let mu = 5.0 / 96.0 * m.rho_s * m.d * sqrt_pi_theta;
     let mu_b = 256.0 * mu * nu * nu * g0 / (5.0 * PI);
     let ng = nu * g0;
-    let mu_s = (2.0 + alpha) / 3.0
-        * (mu / (eta * (2.0 - eta) * g0)
-            * (1.0 + 1.6 * eta * ng)
-            * (1.0 + 1.6 * eta * (3.0 * eta - 2.0) * ng)
-            + 0.6 * mu_b * eta);
-    let kappa0 = 75.0 * m.rho_s * m.d * sqrt_pi_theta / (48.0 * eta * (41.0 - 33.0 * eta));
-    let kappa = kappa0 / g0
-        * ((1.0 + 2.4 * eta * ng) * (1.0 + 2.4 * eta * eta * (4.0 * eta - 3.0) * ng)
-            + 64.0 / (25.0 * PI) * (41.0 - 33.0 * eta) * eta * eta * ng * ng);
+    let (mu_s, kappa) = match m.transport {
+        KineticTransport::Lun => {
+            let mu_s = (2.0 + alpha) / 3.0
+                * (mu / (eta * (2.0 - eta) * g0)
+                    * (1.0 + 1.6 * eta * ng)
+                    * (1.0 + 1.6 * eta * (3.0 * eta - 2.0) * ng)
+                    + 0.6 * mu_b * eta);
+            let kappa0 = 75.0 * m.rho_s * m.d * sqrt_pi_theta / (48.0 * eta * (41.0 - 33.0 * eta));
+            let kappa = kappa0 / g0
+                * ((1.0 + 2.4 * eta * ng) * (1.0 + 2.4 * eta * eta * (4.0 * eta - 3.0) * ng)
+                    + 64.0 / (25.0 * PI) * (41.0 - 33.0 * eta) * eta * eta * ng * ng);
+            (mu_s, kappa)
+        }
+        KineticTransport::OpenfoamGidaspow => {
+            let scale = m.rho_s * m.d * theta.sqrt();
+            (
+                scale * gidaspow_viscosity_coefficient(nu, g0, m.e),
+                scale * gidaspow_conductivity_coefficient(nu, g0, m.e),
+            )
+        }
+    };
     Kinetic {
         pressure: m.rho_s * nu * theta * (1.0 + 4.0 * eta * ng),
         shear_viscosity: mu_s,
@@ -181,6 +217,27 @@ pub fn kinetic(m: &Material, nu: f64, theta: f64) -> Kinetic {
         dissipation_coeff: 48.0 / PI.sqrt() * eta * (1.0 - eta) * m.rho_s * nu * nu * g0 / m.d,
         g0,
     }
+}
+
+/// OpenFOAM's `Gidaspow` viscosity over ρ d √Θ (dimensionless; `viscosityModel/Gidaspow`):
+/// 4/5 ν² g0 (1+e)/√π + √π g0 (1+e) ν²/15 + √π ν/6 + 10 √π/(96 (1+e) g0).
+pub fn gidaspow_viscosity_coefficient(nu: f64, g0: f64, e: f64) -> f64 {
+    let sp = PI.sqrt();
+    0.8 * nu * nu * g0 * (1.0 + e) / sp
+        + sp * g0 * (1.0 + e) * nu * nu / 15.0
+        + sp * nu / 6.0
+        + 10.0 * sp / (96.0 * (1.0 + e) * g0)
+}
+
+/// OpenFOAM's `Gidaspow` conductivity over ρ d √Θ (dimensionless;
+/// `conductivityModel/Gidaspow`): 2 ν² g0 (1+e)/√π + 9/16 √π g0 (1+e) ν² + 15/16 √π ν
+/// + 25 √π/(64 (1+e) g0).
+pub fn gidaspow_conductivity_coefficient(nu: f64, g0: f64, e: f64) -> f64 {
+    let sp = PI.sqrt();
+    2.0 * nu * nu * g0 * (1.0 + e) / sp
+        + 9.0 / 16.0 * sp * g0 * (1.0 + e) * nu * nu
+        + 15.0 / 16.0 * sp * nu
+        + 25.0 * sp / (64.0 * (1.0 + e) * g0)
 }
 
 /// Haff's law for a homogeneous, resting granular gas cooling by J_s:

@@ -118,6 +118,24 @@ pub struct Physics<F = Friction> {
     pub gravity: [f64; 3],
     /// Walls that slide in their plane (the plane Couette rung), replacing Johnson-Jackson.
     pub moving_walls: Option<MovingWalls>,
+    /// How the solids pressure enters the momentum equation.
+    pub pressure_force: PressureForce,
+}
+
+/// The solids-pressure force in the momentum equation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PressureForce {
+    /// −∇P_s, P_s = P(ν, Θ) (the paper's eq 4; MFIX).
+    #[default]
+    Gradient,
+    /// OpenFOAM's form, a mirror for controlled comparisons: twoPhaseEulerFoam moves the
+    /// solids by `pPrime` ∇α (`kineticTheoryModel::pPrime`: Θ ∂PsCoeff/∂α + ∂P_f/∂α, the
+    /// `phiP` flux of its pU/UEqns), i.e. −∇P_s + PsCoeff ∇Θ with P_s = PsCoeff(α) Θ + P_f:
+    /// the force of a granular-temperature gradient at fixed α is left out. Here the
+    /// native −∇P_s gets + C_f ∇Θ at each face, C = ρ ν (1 + 4 η ν g0) at the face's mean,
+    /// explicit with the step's Θ (which P_s uses too).
+    OpenfoamAlphaGradient,
 }
 
 /// The walls of plane Couette flow: the wall at y = 0 slides at −`speed` along x, the wall
@@ -232,6 +250,7 @@ impl Physics<Friction> {
             walls: self.walls,
             gravity: self.gravity,
             moving_walls: self.moving_walls,
+            pressure_force: self.pressure_force,
         }
     }
 }
@@ -1159,6 +1178,13 @@ impl<F: FrictionalModel> Solver<F> {
                 d[0] + d[4] + d[8]
             };
             rhs[f] += (fl.lambda[r] * trd(r) - fl.lambda[l] * trd(l)) * area;
+            if self.physics.pressure_force == PressureForce::OpenfoamAlphaGradient
+                && !self.physics.friction.is_whole_stress()
+            {
+                rhs[f] += self.theta_gradient_force_coefficient(l, r, nu_n)
+                    * (fl.theta[r] - fl.theta[l])
+                    * area;
+            }
             // convection, explicit first-order upwind: −ρ ν_f V (U·∇) u
             let conv = self.upwind_convection(a, f, ijk);
             rhs[f] -= rho * nu_f * vol * conv;
@@ -1206,6 +1232,15 @@ impl<F: FrictionalModel> Solver<F> {
             p_area,
             ap,
         }
+    }
+
+    /// The coefficient C_f of P_s = C(ν) Θ + P_f at the face between cells `l` and `r`,
+    /// C = ρ ν (1 + 4 η ν g0) at the face's mean ν, kg/m³ (the Θ-gradient force that
+    /// OpenFOAM's pPrime form leaves out is C_f ∇Θ: [`PressureForce`]).
+    fn theta_gradient_force_coefficient(&self, l: usize, r: usize, nu_n: &[f64]) -> f64 {
+        let m = &self.physics.material;
+        let nu_f = 0.5 * (nu_n[l] + nu_n[r]);
+        closures::kinetic_pressure(m, nu_f, 1.0)
     }
 
     /// Solves the momentum system of component `a` with the pressure `p_used` and the
