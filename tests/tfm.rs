@@ -743,3 +743,105 @@ fn openfoam_gidaspow_transport_matches_hand_computed_coefficients() {
     assert_eq!(a.dissipation_coeff, b.dissipation_coeff);
     assert_ne!(a.shear_viscosity, b.shear_viscosity);
 }
+
+/// The state mirrored in x (x → W − x): cells and faces swap, u_x changes sign.
+fn mirror_x(g: &Grid, st: &State) -> State {
+    let n = g.n;
+    let mut out = st.clone();
+    for c in 0..g.cells() {
+        let [i, j, k] = g.cell_ijk(c);
+        let q = g.cell([n[0] - 1 - i, j, k]);
+        out.nu[c] = st.nu[q];
+        out.theta[c] = st.theta[q];
+    }
+    for a in 0..3 {
+        for f in 0..g.faces(a) {
+            let ijk = g.face_ijk(a, f);
+            let mut q = ijk;
+            q[0] = if a == 0 {
+                n[0] - ijk[0]
+            } else {
+                n[0] - 1 - ijk[0]
+            };
+            let sign = if a == 0 { -1.0 } else { 1.0 };
+            out.vel[a][f] = sign * st.vel[a][g.face(a, q)];
+        }
+    }
+    out
+}
+
+#[test]
+fn a_silo_step_is_mirror_equivariant() {
+    // One step of the reduced silo (symmetric in x) from an asymmetric state S, and from
+    // its mirror image M S: step(M S) must be M step(S) to round-off. It was not while the
+    // upwind convection had the wrong sign for negative velocities (a defect of the size
+    // of S's asymmetry, 1e-3 here, which grew a round-off asymmetry ×4 per step).
+    let AnyCase::Tfm(case) = load_any_case("tfm-silo-quick").unwrap() else {
+        panic!("tfm-silo-quick is a two-fluid case")
+    };
+    let Friction::Schaeffer(model) = case.physics.friction else {
+        panic!("tfm-silo-quick uses Schaeffer")
+    };
+    let mut s = silo_verify::backend::native_tfm::solver_for(&case, model);
+    for _ in 0..20 {
+        s.step().unwrap();
+    }
+    let g = s.grid.clone();
+    // an asymmetric state: a tilt in ν and a lateral drift, where there are solids
+    for c in 0..g.cells() {
+        let [i, _, k] = g.cell_ijk(c);
+        if s.state.nu[c] > 0.1 {
+            s.state.nu[c] *= 1.0 + 2e-3 * (i as f64 / g.n[0] as f64 - 0.5);
+            s.state.theta[c] *= 1.0 + 0.05 * (k as f64 / g.n[2] as f64);
+        }
+    }
+    for f in 0..g.faces(0) {
+        s.state.vel[0][f] += 1e-3 * (f % 7) as f64 / 7.0;
+    }
+    s.update_fields();
+    let st0 = s.state.clone();
+    let mut m = silo_verify::backend::native_tfm::solver_for(&case, model);
+    m.state = mirror_x(&g, &st0);
+    m.dt = s.dt;
+    m.update_fields();
+    s.step().unwrap();
+    m.step().unwrap();
+    let ms = mirror_x(&g, &s.state);
+    let m0 = mirror_x(&g, &st0);
+    let asym = (0..3)
+        .flat_map(|a| {
+            st0.vel[a]
+                .iter()
+                .zip(&m0.vel[a])
+                .map(|(x, y)| (x - y).abs())
+        })
+        .fold(0.0, f64::max);
+    let dv = (0..3)
+        .flat_map(|a| {
+            ms.vel[a]
+                .iter()
+                .zip(&m.state.vel[a])
+                .map(|(x, y)| (x - y).abs())
+        })
+        .fold(0.0, f64::max);
+    let dn = ms
+        .nu
+        .iter()
+        .zip(&m.state.nu)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    let dt = ms
+        .theta
+        .iter()
+        .zip(&m.state.theta)
+        .map(|(x, y)| (x - y).abs() / x.abs().max(1e-30))
+        .fold(0.0, f64::max);
+    eprintln!(
+        "asymmetry of S {asym:.2e} m/s; |M step(S) − step(M S)|: velocity {dv:.2e} m/s, ν {dn:.2e}, Θ relative {dt:.2e}"
+    );
+    assert!(asym > 1e-4, "the test state must be asymmetric");
+    assert!(
+        dv < 1e-10 && dn < 1e-12 && dt < 1e-10,
+        "velocity {dv:e}, ν {dn:e}, Θ {dt:e}"
+    );
+}

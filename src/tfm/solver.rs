@@ -897,8 +897,13 @@ impl<F: FrictionalModel> Solver<F> {
 
     /// A face with an empty cell on one side (the free surface, the front of the jet) takes
     /// the velocity of the next face inside the occupied cell (zero gradient): material can
-    /// move into empty cells, and no spurious shear appears at the surface. Both sides
-    /// empty: 0. Otherwise None (an unknown of the momentum equation).
+    /// move into empty cells, and no spurious shear appears at the surface. An occupied
+    /// cell with empty cells on both sides along the axis (a lone cell: one cell thick)
+    /// has two such faces that would each take the other's value; both take their mean, so
+    /// the rule does not depend on which face is visited first (it did: a sweep that set
+    /// one face from the other broke the silo's mirror symmetry, README "mirror
+    /// symmetry"). Both sides empty: 0. Otherwise None (an unknown of the momentum
+    /// equation). Reads `vel` only: callers apply the values after computing all of them.
     fn surface_value(
         &self,
         a: usize,
@@ -910,11 +915,24 @@ impl<F: FrictionalModel> Solver<F> {
         let void = self.numerics.nu_void;
         let (l, r) = (g.face_lo_cell(a, ijk)?, ijk);
         let (el, er) = (nu[g.cell(l)] < void, nu[g.cell(r)] < void);
-        // the next face inside the occupied cell, if it is an unknown
+        let own = vel[a][g.face(a, ijk)];
+        // the next face inside the occupied cell (0 at a wall or outflow face); the mean of
+        // the two where the cell beyond it is empty too (a lone cell)
         let inner = |side: i32| {
             g.face_neighbour(a, ijk, a, side)
                 .filter(|&q| g.face_kind(a, q) == FaceKind::Interior)
-                .map_or(0.0, |q| vel[a][g.face(a, q)])
+                .map_or(0.0, |q| {
+                    let beyond = if side > 0 {
+                        g.face_hi_cell(a, q)
+                    } else {
+                        g.face_lo_cell(a, q)
+                    };
+                    let v = vel[a][g.face(a, q)];
+                    match beyond {
+                        Some(c) if nu[g.cell(c)] < void => 0.5 * (v + own),
+                        _ => v,
+                    }
+                })
         };
         match (el, er) {
             (false, false) => None,
@@ -924,19 +942,25 @@ impl<F: FrictionalModel> Solver<F> {
         }
     }
 
-    /// Re-applies `surface_value` on every interior face after a correction.
+    /// Re-applies `surface_value` on every interior face after a correction: every value
+    /// from the velocities before the sweep, then all applied (order-independent).
     fn extrapolate_surface(&self, nu: &[f64], vel: &mut [Vec<f64>; 3]) {
         let void = self.numerics.nu_void;
-        for ff in self.flux_faces.iter().filter(|ff| ff.interior) {
-            let (Some(l), Some(r)) = (ff.lo, ff.hi) else {
-                continue;
-            };
-            if nu[l] >= void && nu[r] >= void {
-                continue; // both occupied: an unknown
-            }
-            if let Some(v) = self.surface_value(ff.axis, ff.ijk, nu, vel) {
-                vel[ff.axis][ff.face] = v;
-            }
+        let updates: Vec<(usize, usize, f64)> = self
+            .flux_faces
+            .iter()
+            .filter(|ff| ff.interior)
+            .filter_map(|ff| {
+                let (l, r) = (ff.lo?, ff.hi?);
+                if nu[l] >= void && nu[r] >= void {
+                    return None; // both occupied: an unknown
+                }
+                let v = self.surface_value(ff.axis, ff.ijk, nu, vel)?;
+                Some((ff.axis, ff.face, v))
+            })
+            .collect();
+        for (a, f, v) in updates {
+            vel[a][f] = v;
         }
     }
 
@@ -1031,8 +1055,13 @@ impl<F: FrictionalModel> Solver<F> {
                 } else {
                     g.size(b, 0)
                 };
-                let grad = (old[a][f] - old[a][g.face(a, q)]) / dist * ub.signum();
-                conv += ub.abs() * grad;
+                // u_b ∂u_a/∂x_b upwind: |u_b| (u_f − u_up) / dist for either sign of u_b
+                // (the upwind face q lies against the flow). Until 2026-12-17 this was
+                // multiplied by sign(u_b), which reversed the term wherever u_b < 0 (the
+                // silo's downward flow, the left half's inward flow): the step was not
+                // mirror-equivariant and a round-off asymmetry grew ×4 per step (README:
+                // "mirror symmetry"; tests/tfm.rs `a_silo_step_is_mirror_equivariant`).
+                conv += ub.abs() * (old[a][f] - old[a][g.face(a, q)]) / dist;
             }
         }
         conv
