@@ -1,9 +1,12 @@
 //! Coarse-grained fields on a regular x-z grid within a slab in y (the paper's midplane
 //! slice of thickness 2 d, binned at 2 d × 2 d; eq 28 uses the same grid).
 //!
-//! Binning rule: a particle contributes its whole mass and volume to the bin that holds its
-//! centre. Velocity is mass-weighted, `v = Σ m v / Σ m`, over all accumulated frames;
-//! solid fraction is `Σ V_p / (V_bin × frames)`.
+//! Binning rule: a particle contributes its whole mass and momentum to the bin that holds
+//! its centre; velocity is mass-weighted, `v = Σ m v / Σ m`, over all accumulated frames.
+//! Its volume is shared by volume overlap: solid fraction is `Σ V(sphere ∩ bin) / (V_bin ×
+//! frames)` ([`sphere_box_overlap`], exact to about 1e-12 of the sphere's volume), so a
+//! bin's ν does not jump as centres cross its faces (the 2 d bins of the paper hold a few
+//! particle diameters: centre binning made ν uncertain to several 10⁻², issue 12).
 
 use super::ParticleFrame;
 
@@ -70,6 +73,148 @@ impl SlabGrid {
     fn bin_volume(&self) -> f64 {
         self.dx * self.dz * (self.y_hi - self.y_lo)
     }
+
+    /// Adds the volume of the sphere (centre `c`, radius `r`) inside each bin to `volume`.
+    fn add_sphere_volume(&self, c: [f64; 3], r: f64, volume: &mut [f64]) {
+        if c[1] + r <= self.y_lo || c[1] - r >= self.y_hi {
+            return;
+        }
+        let index = |v: f64, v0: f64, h: f64, n: usize| -> Option<usize> {
+            let i = ((v - v0) / h).floor();
+            (i >= 0.0).then_some((i as usize).min(n - 1))
+        };
+        let lo_i = index((c[0] - r).max(self.x0), self.x0, self.dx, self.nx);
+        let hi_i = index(c[0] + r, self.x0, self.dx, self.nx);
+        let lo_k = index((c[2] - r).max(self.z0), self.z0, self.dz, self.nz);
+        let hi_k = index(c[2] + r, self.z0, self.dz, self.nz);
+        let (Some(i0), Some(i1), Some(k0), Some(k1)) = (lo_i, hi_i, lo_k, hi_k) else {
+            return;
+        };
+        for k in k0..=k1 {
+            for i in i0..=i1 {
+                let lo = [
+                    self.x0 + i as f64 * self.dx,
+                    self.y_lo,
+                    self.z0 + k as f64 * self.dz,
+                ];
+                let hi = [lo[0] + self.dx, self.y_hi, lo[2] + self.dz];
+                volume[k * self.nx + i] += sphere_box_overlap(c, r, lo, hi);
+            }
+        }
+    }
+}
+
+/// Gauss-Legendre nodes and weights on [−1, 1], 12 points.
+const GAUSS_12: [(f64, f64); 6] = [
+    (0.125_233_408_511_468_9, 0.249_147_045_813_402_8),
+    (0.367_831_498_998_180_2, 0.233_492_536_538_354_8),
+    (0.587_317_954_286_617_4, 0.203_167_426_723_065_9),
+    (0.769_902_674_194_304_7, 0.160_078_328_543_346_2),
+    (0.904_117_256_370_474_9, 0.106_939_325_995_318_4),
+    (0.981_560_634_246_719_3, 0.047_175_336_386_511_8),
+];
+
+/// Volume of the sphere (centre `c`, radius `r`) inside the box `[lo, hi]`: the exact
+/// disc-rectangle area of each slice ([`disc_rectangle_area`]) integrated over z with
+/// z = c_z + r sin θ (no square-root end singularity) and 12-point Gauss-Legendre on each
+/// interval between the slice radii where the disc meets an edge or a corner of the box,
+/// through a map that removes the (θ − θ_cut)^{3/2} behaviour at the cuts: about 1e-13
+/// relative (tests).
+pub fn sphere_box_overlap(c: [f64; 3], r: f64, lo: [f64; 3], hi: [f64; 3]) -> f64 {
+    let full = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    if (0..3).any(|a| c[a] + r <= lo[a] || c[a] - r >= hi[a]) || r <= 0.0 {
+        return 0.0;
+    }
+    if (0..3).all(|a| c[a] - r >= lo[a] && c[a] + r <= hi[a]) {
+        return full;
+    }
+    let (x0, x1, y0, y1) = (lo[0] - c[0], hi[0] - c[0], lo[1] - c[1], hi[1] - c[1]);
+    let s = |z: f64| (z / r).clamp(-1.0, 1.0).asin();
+    let (ta, tb) = (s(lo[2] - c[2]), s(hi[2] - c[2]));
+    // slice radii ρ = r cos θ where the disc meets an edge line or a corner
+    let mut cuts = vec![ta, tb];
+    let edges = [x0, x1, y0, y1];
+    let mut dists: Vec<f64> = edges.iter().map(|e| e.abs()).collect();
+    for &ex in &[x0, x1] {
+        for &ey in &[y0, y1] {
+            dists.push(ex.hypot(ey));
+        }
+    }
+    for d in dists {
+        if d < r {
+            let t = (d / r).acos();
+            for t in [t, -t] {
+                if t > ta && t < tb {
+                    cuts.push(t);
+                }
+            }
+        }
+    }
+    cuts.sort_by(f64::total_cmp);
+    // Each interval is split at its middle and each half mapped by t = end ∓ h u², u ∈
+    // [0, 1], towards its outer end: the slice area behaves like (t − t_cut)^{3/2} next to a
+    // cut, which the map makes a polynomial in u (a plain rule on t is off by 6e-7).
+    let slice = |t: f64| r * t.cos() * disc_rectangle_area(r * t.cos(), x0, x1, y0, y1);
+    let mut v = 0.0;
+    for w in cuts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let h = 0.5 * (b - a);
+        for &(x, wt) in &GAUSS_12 {
+            for u in [0.5 - 0.5 * x, 0.5 + 0.5 * x] {
+                let jac = 0.5 * wt * h * 2.0 * u;
+                v += jac * (slice(a + h * u * u) + slice(b - h * u * u));
+            }
+        }
+    }
+    v.clamp(0.0, full)
+}
+
+/// Area of the disc x² + y² ≤ ρ² inside the rectangle [x0, x1] × [y0, y1], exact: the
+/// chord length min(√(ρ²−x²), y1) − max(−√(ρ²−x²), y0) integrated in closed form between
+/// the x where the circle crosses y = y0 or y = y1.
+pub fn disc_rectangle_area(rho: f64, x0: f64, x1: f64, y0: f64, y1: f64) -> f64 {
+    let (a, b) = (x0.max(-rho), x1.min(rho));
+    if a >= b || rho <= 0.0 {
+        return 0.0;
+    }
+    let mut pts = vec![a, b];
+    for y in [y0, y1] {
+        if y.abs() < rho {
+            let w = (rho * rho - y * y).sqrt();
+            for x in [-w, w] {
+                if x > a && x < b {
+                    pts.push(x);
+                }
+            }
+        }
+    }
+    pts.sort_by(f64::total_cmp);
+    // ∫ √(ρ² − x²) dx
+    let arc = |x: f64| {
+        let x = x.clamp(-rho, rho);
+        0.5 * (x * (rho * rho - x * x).max(0.0).sqrt() + rho * rho * (x / rho).asin())
+    };
+    let mut area = 0.0;
+    for w in pts.windows(2) {
+        let (p, q) = (w[0], w[1]);
+        let m = 0.5 * (p + q);
+        let sm = (rho * rho - m * m).max(0.0).sqrt();
+        if sm.min(y1) - (-sm).max(y0) <= 0.0 {
+            continue;
+        }
+        let upper = if sm < y1 {
+            arc(q) - arc(p)
+        } else {
+            y1 * (q - p)
+        };
+        let lower = if -sm > y0 {
+            -(arc(q) - arc(p))
+        } else {
+            y0 * (q - p)
+        };
+        area += upper - lower;
+    }
+    area.max(0.0)
 }
 
 /// Running sums of one grid over many frames.
@@ -104,8 +249,9 @@ impl SlabSums {
                 for ax in 0..3 {
                     self.momentum[b][ax] += m * frame.vel[p][ax];
                 }
-                self.volume[b] += std::f64::consts::PI / 6.0 * (2.0 * frame.radius[p]).powi(3);
             }
+            self.grid
+                .add_sphere_volume([x.x, x.y, x.z], frame.radius[p], &mut self.volume);
         }
         self.frames += 1;
     }
@@ -258,6 +404,86 @@ pub fn box_solid_fraction(frame: &ParticleFrame, lo: [f64; 3], hi: [f64; 3]) -> 
 mod tests {
     use super::*;
     use crate::analysis::V3;
+
+    #[test]
+    fn sphere_box_overlap_matches_exact_volumes() {
+        use std::f64::consts::PI;
+        let r: f64 = 0.5;
+        let full = 4.0 / 3.0 * PI * r.powi(3);
+        let rel = |v: f64, e: f64| ((v - e) / e).abs();
+        let big = 10.0;
+        // inside, outside
+        assert_eq!(sphere_box_overlap([0.0; 3], r, [-1.0; 3], [1.0; 3]), full);
+        assert_eq!(
+            sphere_box_overlap([3.0, 0.0, 0.0], r, [-1.0; 3], [1.0; 3]),
+            0.0
+        );
+        // half spaces through the centre along each axis, and an octant
+        for a in 0..3 {
+            let mut hi = [big; 3];
+            hi[a] = 0.0;
+            assert!(rel(sphere_box_overlap([0.0; 3], r, [-big; 3], hi), full / 2.0) < 1e-12);
+        }
+        assert!(
+            rel(
+                sphere_box_overlap([0.0; 3], r, [0.0; 3], [big; 3]),
+                full / 8.0
+            ) < 1e-12
+        );
+        // a cap beyond a plane at distance h from the centre: π (r − h)² (2r + h) / 3
+        for h in [0.1, 0.3, 0.45] {
+            let cap = PI * (r - h).powi(2) * (2.0 * r + h) / 3.0;
+            for a in 0..3 {
+                let mut lo = [-big; 3];
+                lo[a] = h;
+                assert!(
+                    rel(sphere_box_overlap([0.0; 3], r, lo, [big; 3]), cap) < 1e-11,
+                    "h {h} axis {a}"
+                );
+            }
+        }
+        // a lens cut by two perpendicular planes: the quarter of a sphere
+        let q = sphere_box_overlap([0.0; 3], r, [-big, 0.0, 0.0], [big, big, big]);
+        assert!(rel(q, full / 4.0) < 1e-12);
+        // a partition of space into 0.4-wide boxes shares the whole volume, any position
+        for c in [[0.13, 0.71, 0.37], [0.2, 0.2, 0.2], [0.0, 0.4, 0.8]] {
+            let mut sum = 0.0;
+            for i in -3..4 {
+                for j in -3..4 {
+                    for k in -3..4 {
+                        let lo = [i as f64 * 0.4, j as f64 * 0.4, k as f64 * 0.4];
+                        let hi = [lo[0] + 0.4, lo[1] + 0.4, lo[2] + 0.4];
+                        sum += sphere_box_overlap(c, r, lo, hi);
+                    }
+                }
+            }
+            assert!(rel(sum, full) < 1e-11, "{c:?}: {sum} vs {full}");
+        }
+    }
+
+    #[test]
+    fn solid_fraction_shares_a_particle_between_the_bins_it_overlaps() {
+        // one sphere of diameter 1 on the face between two 2 d bins, inside the slab in y:
+        // half its volume in each (by centre binning all of it was in one)
+        let grid = SlabGrid::covering((0.0, 4.0), 2.0, (0.0, 2.0), 2.0, (-1.0, 1.0));
+        let mut s = SlabSums::new(grid);
+        let f = ParticleFrame {
+            time: 0.0,
+            id: vec![0],
+            pos: vec![V3::new(2.0, 0.0, 1.0)],
+            vel: vec![V3::new(1.0, 0.0, 0.0)],
+            omega: vec![V3::zeros()],
+            radius: vec![0.5],
+            mass: vec![1.0],
+            contacts: None,
+        };
+        s.accumulate(&f);
+        let fld = s.field();
+        let vp = std::f64::consts::PI / 6.0;
+        for b in 0..2 {
+            assert!((fld.solid_fraction[b] - 0.5 * vp / 8.0).abs() < 1e-12);
+        }
+    }
 
     #[test]
     fn a_bin_faster_than_free_fall_is_found_and_a_dilute_one_is_not() {
