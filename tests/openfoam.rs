@@ -62,6 +62,23 @@ fn unmappable_parameters_are_refused_with_the_key() {
     let c = variant(&dir, "dtmax", "[openfoam]\ndt_max = -1e-4\n");
     let e = openfoam::settings_for(&c, None).unwrap_err().to_string();
     assert!(e.contains("openfoam.dt_max"), "{e}");
+    // the native mirrors: a Schaeffer onset at nu_max cannot be OpenFOAM's
+    // alphaMinFriction, and the Gidaspow mirror needs OpenFOAM's Gidaspow models
+    let c = variant(&dir, "onset", "[schaeffer]\nonset = 0.65\n");
+    let e = openfoam::settings_for(&c, None).unwrap_err().to_string();
+    assert!(e.contains("schaeffer.onset"), "{e}");
+    let c = variant(&dir, "onset-ok", "[schaeffer]\nonset = 0.62\n");
+    assert_eq!(
+        openfoam::settings_for(&c, None).unwrap().alpha_min_friction,
+        0.62
+    );
+    let c = variant(
+        &dir,
+        "transport",
+        "[model]\nfriction = \"schaeffer\"\ngranular_energy = \"pde\"\nkinetic_transport = \"openfoam-gidaspow\"\n[openfoam]\nkinetic_model = \"Syamlal\"\n",
+    );
+    let e = openfoam::settings_for(&c, None).unwrap_err().to_string();
+    assert!(e.contains("openfoam.kinetic_model"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

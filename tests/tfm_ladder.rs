@@ -174,6 +174,15 @@ fn mfix_refuses_what_mfix_cannot_run() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("schaeffer.prefactor_pa"), "{e}");
+    // the OpenFOAM mirrors are not MFIX options
+    for (case, key) in [
+        ("tfm-silo-quick-foam-transport", "model.kinetic_transport"),
+        ("tfm-silo-quick-foam-onset", "schaeffer.onset"),
+        ("tfm-silo-quick-foam-force", "model.pressure_force"),
+    ] {
+        let e = mfix::settings_for(&tfm(case)).unwrap_err().to_string();
+        assert!(e.contains(key), "{case}: {e}");
+    }
     let p = dir.path().join("fill.toml");
     std::fs::write(
         &p,

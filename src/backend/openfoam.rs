@@ -276,6 +276,16 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
         ));
     }
     let amin = sec.alpha_min_friction.unwrap_or(default_min);
+    if sec.alpha_min_friction.is_none() && amin >= nu_max {
+        return Err(bad(
+            case,
+            "schaeffer.onset",
+            &format!(
+                "{amin} is OpenFOAM's alphaMinFriction here and must lie below material.nu_max = {nu_max} (OpenFOAM caps g0 there)"
+            ),
+            "set schaeffer.onset below nu_max, or openfoam.alpha_min_friction",
+        ));
+    }
     if !(0.3..nu_max).contains(&amin) {
         return Err(bad(
             case,
