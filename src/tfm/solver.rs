@@ -900,10 +900,11 @@ impl<F: FrictionalModel> Solver<F> {
     /// move into empty cells, and no spurious shear appears at the surface. An occupied
     /// cell with empty cells on both sides along the axis (a lone cell: one cell thick)
     /// has two such faces that would each take the other's value; both take their mean, so
-    /// the rule does not depend on which face is visited first (it did: a sweep that set
-    /// one face from the other broke the silo's mirror symmetry, README "mirror
-    /// symmetry"). Both sides empty: 0. Otherwise None (an unknown of the momentum
-    /// equation). Reads `vel` only: callers apply the values after computing all of them.
+    /// the rule does not depend on which face is visited first (the in-place sweep before
+    /// 2026-12-17 did; it was not what broke the silo's mirror symmetry, which was the
+    /// convection sign, and changing it left `tfm-silo-quick` byte-identical). Both sides
+    /// empty: 0. Otherwise None (an unknown of the momentum equation). Reads `vel` only:
+    /// callers apply the values after computing all of them.
     fn surface_value(
         &self,
         a: usize,
@@ -1060,7 +1061,8 @@ impl<F: FrictionalModel> Solver<F> {
                 // multiplied by sign(u_b), which reversed the term wherever u_b < 0 (the
                 // silo's downward flow, the left half's inward flow): the step was not
                 // mirror-equivariant and a round-off asymmetry grew ×4 per step (README:
-                // "mirror symmetry"; tests/tfm.rs `a_silo_step_is_mirror_equivariant`).
+                // "The convection fix of 2026-12-17"; tests/tfm.rs
+                // `a_silo_step_is_mirror_equivariant`).
                 conv += ub.abs() * (old[a][f] - old[a][g.face(a, q)]) / dist;
             }
         }
