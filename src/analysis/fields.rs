@@ -118,8 +118,8 @@ const GAUSS_12: [(f64, f64); 6] = [
 /// disc-rectangle area of each slice ([`disc_rectangle_area`]) integrated over z with
 /// z = c_z + r sin θ (no square-root end singularity) and 12-point Gauss-Legendre on each
 /// interval between the slice radii where the disc meets an edge or a corner of the box,
-/// through a map that removes the (θ − θ_cut)^{3/2} behaviour at the cuts: about 1e-13
-/// relative (tests).
+/// through a map that removes the (θ − θ_cut)^{3/2} behaviour at the cuts: about 1e-12
+/// relative (the tests bound it at 1e-11).
 pub fn sphere_box_overlap(c: [f64; 3], r: f64, lo: [f64; 3], hi: [f64; 3]) -> f64 {
     let full = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
     if (0..3).any(|a| c[a] + r <= lo[a] || c[a] - r >= hi[a]) || r <= 0.0 {

@@ -209,12 +209,27 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
                     "use 1e24 or run native-tfm only",
                 ));
             }
-            // Frictional stress from the initial fill fraction on: friction exactly at
-            // nu_max would leave OpenFOAM's bed to g0 alone, which it caps at
+            // Frictional stress from the native onset (`schaeffer.onset`, the mirror of
+            // alphaMinFriction) or else from the initial fill fraction on: friction exactly
+            // at nu_max would leave OpenFOAM's bed to g0 alone, which it caps at
             // alphaMinFriction (see the module docs and the README).
+            let onset = case.file.schaeffer.as_ref().and_then(|s| s.onset);
+            if let Some(o) = onset
+                && o >= nu_max
+                && sec.alpha_min_friction.is_none()
+            {
+                return Err(bad(
+                    case,
+                    "schaeffer.onset",
+                    &format!(
+                        "{o} is OpenFOAM's alphaMinFriction here and must lie below material.nu_max = {nu_max} (OpenFOAM caps g0 there)"
+                    ),
+                    "set schaeffer.onset below nu_max, or openfoam.alpha_min_friction",
+                ));
+            }
             (
                 "Schaeffer",
-                case.file.initial.solid_fraction,
+                onset.unwrap_or(case.file.initial.solid_fraction),
                 (0.05, 2.0, 5.0),
                 "Schaeffer",
             )
@@ -255,16 +270,6 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
             ));
         }
     };
-    // a native Schaeffer onset (OpenFOAM's alphaMinFriction mirrored) is OpenFOAM's default
-    let default_min = match case.file.schaeffer.as_ref().and_then(|s| s.onset) {
-        Some(o)
-            if friction_model == "Schaeffer"
-                && case.file.model.friction == FrictionKind::Schaeffer =>
-        {
-            o
-        }
-        _ => default_min,
-    };
     if case.file.model.kinetic_transport == KineticTransport::OpenfoamGidaspow
         && sec.kinetic_model != KineticModel::Gidaspow
     {
@@ -276,16 +281,6 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
         ));
     }
     let amin = sec.alpha_min_friction.unwrap_or(default_min);
-    if sec.alpha_min_friction.is_none() && amin >= nu_max {
-        return Err(bad(
-            case,
-            "schaeffer.onset",
-            &format!(
-                "{amin} is OpenFOAM's alphaMinFriction here and must lie below material.nu_max = {nu_max} (OpenFOAM caps g0 there)"
-            ),
-            "set schaeffer.onset below nu_max, or openfoam.alpha_min_friction",
-        ));
-    }
     if !(0.3..nu_max).contains(&amin) {
         return Err(bad(
             case,

@@ -90,7 +90,6 @@ impl ComparisonGrids {
     }
 }
 
-/// The initial volume fraction: `solid_fraction` in silo cells whose centre lies below the
 /// A window-averaged solids speed above this many free-fall speeds marks a runaway.
 pub const FREE_FALL_FACTOR: f64 = 2.0;
 /// Bins below this solid fraction are not checked against free fall (dilute spray).
@@ -171,8 +170,7 @@ pub fn write_continuum_result(
             .faster_than_free_fall(drop_d, FREE_FALL_FACTOR, RUNAWAY_MIN_FRACTION)
     {
         let gr = &avg.midplane.grid;
-        let x = gr.x0 + ((bin % gr.nx) as f64 + 0.5) * gr.dx;
-        let z = gr.z0 + ((bin / gr.nx) as f64 + 0.5) * gr.dz;
+        let (x, z) = (gr.x_centres()[bin % gr.nx], gr.z_centres()[bin / gr.nx]);
         warnings.push(format!(
             "UNPHYSICAL: the solids at x = {x} d, z = {z} d (midplane, window average) move at {speed:.2} sqrt(g d), more than {FREE_FALL_FACTOR} times the free-fall speed {v_ff:.2} from the top of the bed to the bottom of the domain: the solver put energy in (a runaway), the rate is not a physical result"
         ));
