@@ -1,8 +1,8 @@
-//! Minimal SVG plots for people to look at: line charts (discharge curves, profiles) and a
-//! heat map (midplane speed, the paper's Figure 3).
-
-use super::escape_markup;
-use std::fmt::Write;
+//! SVG plots for people to look at: line charts (discharge curves, profiles) and heat maps
+//! (midplane speed, the paper's Figure 3; difference maps), drawn with the `plotters`
+//! crate's SVG backend (text is left to the browser: no font library). This module holds
+//! the layout (legend right of the data, aspect ratio of the domain, colour bar) and the
+//! colour maps (viridis; blue – white – red), which plotters 0.3 does not provide.
 
 const W: f64 = 830.0;
 const H: f64 = 420.0;
@@ -10,7 +10,6 @@ const ML: f64 = 70.0;
 /// Right margin: the legend sits there, off the data.
 const MR: f64 = 210.0;
 const MT: f64 = 40.0;
-const MB: f64 = 55.0;
 const COLOURS: [&str; 6] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf",
 ];
@@ -23,84 +22,6 @@ pub struct Series<'a> {
     pub y: &'a [f64],
     pub dashed: bool,
     pub err: &'a [f64],
-}
-
-fn nice_ticks(lo: f64, hi: f64) -> Vec<f64> {
-    let span = (hi - lo).abs().max(1e-12);
-    let raw = span / 5.0;
-    let mag = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 5.0, 10.0]
-        .iter()
-        .map(|m| m * mag)
-        .find(|s| span / s <= 6.0)
-        .unwrap_or(mag * 10.0);
-    let mut t = (lo / step).ceil() * step;
-    let mut out = Vec::new();
-    while t <= hi + 1e-9 * span {
-        out.push(if t.abs() < 1e-12 * span { 0.0 } else { t });
-        t += step;
-    }
-    out
-}
-
-fn header(title: &str) -> String {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif" font-size="12">"#
-    );
-    let _ = writeln!(s, r#"<rect width="{W}" height="{H}" fill="white"/>"#);
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="22" text-anchor="middle" font-size="14">{}</text>"#,
-        W / 2.0,
-        escape_markup(title)
-    );
-    s
-}
-
-fn axes(s: &mut String, x: (f64, f64), y: (f64, f64), xlabel: &str, ylabel: &str) {
-    let (pw, ph) = (W - ML - MR, H - MT - MB);
-    let _ = writeln!(
-        s,
-        r#"<rect x="{ML}" y="{MT}" width="{pw}" height="{ph}" fill="none" stroke="black"/>"#
-    );
-    for t in nice_ticks(x.0, x.1) {
-        let px = ML + (t - x.0) / (x.1 - x.0) * pw;
-        let _ = writeln!(
-            s,
-            r#"<line x1="{px}" y1="{}" x2="{px}" y2="{}" stroke="black"/><text x="{px}" y="{}" text-anchor="middle">{}</text>"#,
-            MT + ph,
-            MT + ph + 5.0,
-            MT + ph + 18.0,
-            fmt_tick(t)
-        );
-    }
-    for t in nice_ticks(y.0, y.1) {
-        let py = MT + ph - (t - y.0) / (y.1 - y.0) * ph;
-        let _ = writeln!(
-            s,
-            r#"<line x1="{}" y1="{py}" x2="{ML}" y2="{py}" stroke="black"/><text x="{}" y="{}" text-anchor="end">{}</text>"#,
-            ML - 5.0,
-            ML - 8.0,
-            py + 4.0,
-            fmt_tick(t)
-        );
-    }
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
-        ML + pw / 2.0,
-        H - 12.0,
-        escape_markup(xlabel)
-    );
-    let _ = writeln!(
-        s,
-        r#"<text x="16" y="{}" text-anchor="middle" transform="rotate(-90 16 {})">{}</text>"#,
-        MT + ph / 2.0,
-        MT + ph / 2.0,
-        escape_markup(ylabel)
-    );
 }
 
 fn fmt_tick(t: f64) -> String {
@@ -127,7 +48,20 @@ fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo, hi)
 }
 
-/// A line chart of several series.
+/// Font size for `plotters`, which writes `font-size` as 1/1.24 of the size asked for.
+fn pt(px: f64) -> (&'static str, f64) {
+    ("sans-serif", 1.24 * px)
+}
+
+/// `#rrggbb` as a plotters colour.
+fn rgb(hex: &str) -> plotters::style::RGBColor {
+    let c = |k: usize| u8::from_str_radix(&hex[k..k + 2], 16).unwrap_or(0);
+    plotters::style::RGBColor(c(1), c(3), c(5))
+}
+
+/// A line chart of several series, drawn with `plotters` (SVG backend): axes with ticks and
+/// labels, the legend in a column right of the plot (off the data), dashed reference
+/// curves, error bars with a marker where a series has them. Non-finite points are skipped.
 pub fn line_chart(title: &str, xlabel: &str, ylabel: &str, series: &[Series<'_>]) -> String {
     let xr0 = range(series.iter().flat_map(|s| s.x.iter().copied()));
     // points with error bars get a margin, so that no bar sits on the frame
@@ -145,59 +79,94 @@ pub fn line_chart(title: &str, xlabel: &str, ylabel: &str, series: &[Series<'_>]
     }));
     let pad = 0.05 * (yr0.1 - yr0.0);
     let yr = (yr0.0 - pad, yr0.1 + pad);
-    let mut s = header(title);
-    axes(&mut s, xr, yr, xlabel, ylabel);
-    let (pw, ph) = (W - ML - MR, H - MT - MB);
+    let mut out = String::new();
+    // drawing into a String cannot fail but for a malformed range, which `range` excludes
+    let _ = draw_line_chart(&mut out, title, xlabel, ylabel, series, xr, yr);
+    out.push('\n');
+    out
+}
+
+type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+fn draw_line_chart(
+    out: &mut String,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[Series<'_>],
+    xr: (f64, f64),
+    yr: (f64, f64),
+) -> DrawResult {
+    use plotters::prelude::*;
+    let root = SVGBackend::with_string(out, (W as u32, H as u32)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (plot, legend) = root.split_horizontally((W - MR) as u32);
+    let mut chart = ChartBuilder::on(&plot)
+        .caption(title, pt(14.0))
+        .margin_top(8)
+        .margin_right(12)
+        .x_label_area_size(40)
+        .y_label_area_size(ML as u32)
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)?;
+    chart
+        .configure_mesh()
+        .light_line_style(TRANSPARENT)
+        .bold_line_style(BLACK.mix(0.08))
+        .x_labels(7)
+        .y_labels(7)
+        .x_label_formatter(&|v| fmt_tick(*v))
+        .y_label_formatter(&|v| fmt_tick(*v))
+        .label_style(pt(11.0))
+        .axis_desc_style(pt(12.0))
+        .x_desc(xlabel)
+        .y_desc(ylabel)
+        .draw()?;
+    // the frame of the plot area
+    chart.draw_series(std::iter::once(Rectangle::new(
+        [(xr.0, yr.0), (xr.1, yr.1)],
+        BLACK.stroke_width(1),
+    )))?;
     for (k, se) in series.iter().enumerate() {
-        let c = COLOURS[k % COLOURS.len()];
-        let mut pts = String::new();
-        for (x, y) in se.x.iter().zip(se.y) {
-            if x.is_finite() && y.is_finite() {
-                let _ = write!(
-                    pts,
-                    "{:.2},{:.2} ",
-                    ML + (x - xr.0) / (xr.1 - xr.0) * pw,
-                    MT + ph - (y - yr.0) / (yr.1 - yr.0) * ph
-                );
-            }
-        }
-        let dash = if se.dashed {
-            r#" stroke-dasharray="6 4""#
+        let c = rgb(COLOURS[k % COLOURS.len()]);
+        let pts: Vec<(f64, f64)> =
+            se.x.iter()
+                .zip(se.y)
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .map(|(&x, &y)| (x, y))
+                .collect();
+        let style = c.stroke_width(2);
+        if se.dashed {
+            chart.draw_series(DashedLineSeries::new(pts, 6, 4, style))?;
         } else {
-            ""
-        };
-        let _ = writeln!(
-            s,
-            r#"<polyline points="{pts}" fill="none" stroke="{c}" stroke-width="1.8"{dash}/>"#
-        );
-        let px = |x: f64| ML + (x - xr.0) / (xr.1 - xr.0) * pw;
-        let py = |y: f64| MT + ph - (y - yr.0) / (yr.1 - yr.0) * ph;
-        for ((&x, &y), &e) in se.x.iter().zip(se.y).zip(se.err) {
-            if x.is_finite() && y.is_finite() && e.is_finite() {
-                let _ = writeln!(
-                    s,
-                    r#"<line x1="{0:.2}" y1="{1:.2}" x2="{0:.2}" y2="{2:.2}" stroke="{c}" stroke-width="1.5"/><circle cx="{0:.2}" cy="{3:.2}" r="3.5" fill="{c}"/>"#,
-                    px(x),
-                    py(y - e),
-                    py(y + e),
-                    py(y)
-                );
-            }
+            chart.draw_series(LineSeries::new(pts, style))?;
         }
-        let ly = MT + 10.0 + 18.0 * k as f64;
-        let lx = W - MR + 12.0;
-        let _ = writeln!(
-            s,
-            r#"<line x1="{}" y1="{ly}" x2="{}" y2="{ly}" stroke="{c}" stroke-width="2"{dash}/><text x="{}" y="{}" font-size="11">{}</text>"#,
-            lx,
-            lx + 24.0,
-            lx + 30.0,
-            ly + 4.0,
-            escape_markup(se.label)
-        );
+        let bars =
+            se.x.iter()
+                .zip(se.y)
+                .zip(se.err)
+                .filter(|((x, y), e)| x.is_finite() && y.is_finite() && e.is_finite());
+        chart.draw_series(bars.clone().map(|((&x, &y), &e)| {
+            ErrorBar::new_vertical(x, y - e, y, y + e, c.stroke_width(2), 6)
+        }))?;
+        chart.draw_series(bars.map(|((&x, &y), _)| Circle::new((x, y), 3.5, c.filled())))?;
+        // legend entry: a line sample (dashed for a reference curve) and the label
+        let ly = (MT + 10.0 + 18.0 * k as f64) as i32;
+        let sample = if se.dashed {
+            vec![(12, ly), (18, ly), (22, ly), (28, ly), (32, ly), (36, ly)]
+        } else {
+            vec![(12, ly), (36, ly)]
+        };
+        for seg in sample.chunks(2) {
+            legend.draw(&PathElement::new(seg.to_vec(), c.stroke_width(2)))?;
+        }
+        legend.draw(&Text::new(
+            se.label.to_string(),
+            (42, ly - 6),
+            pt(11.0).into_font().color(&BLACK),
+        ))?;
     }
-    s.push_str("</svg>\n");
-    s
+    root.present()?;
+    Ok(())
 }
 
 /// The colour map of a heat map.
@@ -378,8 +347,18 @@ pub struct HeatMap<'a> {
 }
 
 /// A heat map in its colour map (viridis, or blue – white – red for a difference) with a
-/// labelled, ticked colour bar; NaN bins are grey ("no data").
+/// labelled, ticked colour bar; NaN bins are grey ("no data"). Drawn with `plotters` (SVG
+/// backend) at the domain's aspect ratio.
 pub fn heat_map(h: &HeatMap) -> String {
+    let mut out = String::new();
+    // drawing into a String cannot fail for finite ranges (`range` gives finite ones)
+    let _ = draw_heat_map(&mut out, h);
+    out.push('\n');
+    out
+}
+
+fn draw_heat_map(out: &mut String, h: &HeatMap) -> DrawResult {
+    use plotters::prelude::*;
     let HeatMap {
         title,
         label,
@@ -393,117 +372,138 @@ pub fn heat_map(h: &HeatMap) -> String {
         colour_map,
     } = *h;
     let vr = colour_range.unwrap_or_else(|| range(values.iter().copied()));
-    let mut s = header(title);
+    let vr = if vr.1 > vr.0 {
+        vr
+    } else {
+        (vr.0 - 0.5, vr.0 + 0.5)
+    };
     // keep the aspect ratio of the domain
-    let (pw0, ph0) = (W - ML - MR - 80.0, H - MT - MB);
+    // room under the plate for the tick labels, the orifice's label and the axis label
+    let x_area = 56.0;
+    let (pw0, ph0) = (W - ML - MR - 80.0, H - MT - x_area - 12.0);
     let scale = (pw0 / (x.1 - x.0)).min(ph0 / (z.1 - z.0));
     let (pw, ph) = ((x.1 - x.0) * scale, (z.1 - z.0) * scale);
-    let (bw, bh) = (pw / nx as f64, ph / nz as f64);
-    for k in 0..nz {
-        for i in 0..nx {
-            let v = values[k * nx + i];
-            let c = if v.is_finite() {
-                colour_map.at((v - vr.0) / (vr.1 - vr.0))
-            } else {
-                NO_DATA.to_string()
-            };
-            let _ = writeln!(
-                s,
-                r#"<rect x="{:.2}" y="{:.2}" width="{:.2}" height="{:.2}" fill="{c}"/>"#,
-                ML + i as f64 * bw,
-                MT + ph - (k + 1) as f64 * bh,
-                bw + 0.3,
-                bh + 0.3
-            );
-        }
-    }
-    let _ = writeln!(
-        s,
-        r#"<rect x="{ML}" y="{MT}" width="{pw}" height="{ph}" fill="none" stroke="black"/>"#
+    let root = SVGBackend::with_string(out, (W as u32, H as u32)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let centre = TextStyle::from(pt(14.0).into_font()).pos(plotters::style::text_anchor::Pos::new(
+        plotters::style::text_anchor::HPos::Center,
+        plotters::style::text_anchor::VPos::Top,
+    ));
+    root.draw(&Text::new(
+        title.to_string(),
+        ((W / 2.0) as i32, 10),
+        centre,
+    ))?;
+    let region = root.clone().shrink(
+        (0, 0),
+        ((ML + pw) as u32 + 1, (MT + ph + x_area) as u32 + 1),
     );
-    for t in nice_ticks(x.0, x.1) {
-        let px = ML + (t - x.0) * scale;
-        let _ = writeln!(
-            s,
-            r#"<text x="{px}" y="{}" text-anchor="middle">{}</text>"#,
-            MT + ph + 16.0,
-            fmt_tick(t)
-        );
-    }
-    for t in nice_ticks(z.0, z.1) {
-        let py = MT + ph - (t - z.0) * scale;
-        let _ = writeln!(
-            s,
-            r#"<text x="{}" y="{}" text-anchor="end">{}</text>"#,
-            ML - 6.0,
-            py + 4.0,
-            fmt_tick(t)
-        );
-    }
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="{}" text-anchor="middle">x / d</text><text x="20" y="{}" transform="rotate(-90 20 {})" text-anchor="middle">z / d</text>"#,
-        ML + pw / 2.0,
-        MT + ph + 46.0,
-        MT + ph / 2.0,
-        MT + ph / 2.0
-    );
-    // colour bar
-    let bx = ML + pw + 30.0;
-    for j in 0..50 {
-        let t = j as f64 / 49.0;
-        let _ = writeln!(
-            s,
-            r#"<rect x="{bx}" y="{:.2}" width="16" height="{:.2}" fill="{}"/>"#,
-            MT + ph - (j + 1) as f64 * ph / 50.0,
-            ph / 50.0 + 0.3,
-            colour_map.at(t)
-        );
-    }
-    let _ = writeln!(
-        s,
-        r#"<rect x="{bx}" y="{MT}" width="16" height="{ph}" fill="none" stroke="black" stroke-width="0.5"/>"#
-    );
-    for t in nice_ticks(vr.0, vr.1) {
-        let py = MT + ph - (t - vr.0) / (vr.1 - vr.0) * ph;
-        let _ = writeln!(
-            s,
-            r#"<line x1="{}" y1="{py:.2}" x2="{}" y2="{py:.2}" stroke="black"/><text x="{}" y="{:.2}">{}</text>"#,
-            bx + 16.0,
-            bx + 20.0,
-            bx + 23.0,
-            py + 4.0,
-            fmt_tick(t)
-        );
-    }
-    let _ = writeln!(
-        s,
-        r#"<text x="{bx}" y="{}">{}</text>"#,
-        MT - 8.0,
-        escape_markup(label)
-    );
-    if values.iter().any(|v| !v.is_finite()) {
-        let _ = writeln!(
-            s,
-            r#"<rect x="{bx}" y="{}" width="16" height="10" fill="{NO_DATA}" stroke="black" stroke-width="0.5"/><text x="{}" y="{}">no data</text>"#,
-            MT + ph + 12.0,
-            bx + 20.0,
-            MT + ph + 21.0
-        );
-    }
+    let mut chart = ChartBuilder::on(&region)
+        .margin_top(MT as u32)
+        .x_label_area_size(x_area as u32)
+        .y_label_area_size(ML as u32)
+        .build_cartesian_2d(x.0..x.1, z.0..z.1)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_label_formatter(&|v| fmt_tick(*v))
+        .y_label_formatter(&|v| fmt_tick(*v))
+        .label_style(pt(11.0))
+        .axis_desc_style(pt(12.0))
+        .x_desc("x / d")
+        .y_desc("z / d")
+        .draw()?;
+    let (bw, bh) = ((x.1 - x.0) / nx as f64, (z.1 - z.0) / nz as f64);
+    let bins = (0..nz).flat_map(|k| (0..nx).map(move |i| (i, k)));
+    chart.draw_series(bins.map(|(i, k)| {
+        let v = values[k * nx + i];
+        let c = if v.is_finite() {
+            colour_map.at((v - vr.0) / (vr.1 - vr.0))
+        } else {
+            NO_DATA.to_string()
+        };
+        let (x0, z0) = (x.0 + i as f64 * bw, z.0 + k as f64 * bh);
+        Rectangle::new([(x0, z0), (x0 + bw, z0 + bh)], rgb(&c).filled())
+    }))?;
+    chart.draw_series(std::iter::once(Rectangle::new(
+        [(x.0, z.0), (x.1, z.1)],
+        BLACK.stroke_width(1),
+    )))?;
     if let Some((o0, o1)) = orifice {
-        let y = MT + ph - (0.0 - z.0) * scale;
-        let _ = writeln!(
-            s,
-            r##"<line x1="{:.2}" y1="{y:.2}" x2="{:.2}" y2="{y:.2}" stroke="#e8000b" stroke-width="4"/><text x="{:.2}" y="{:.2}" text-anchor="middle" fill="#e8000b">orifice</text>"##,
-            ML + (o0 - x.0) * scale,
-            ML + (o1 - x.0) * scale,
-            ML + (0.5 * (o0 + o1) - x.0) * scale,
-            y + 30.0
-        );
+        let red = rgb("#e8000b");
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![(o0, 0.0), (o1, 0.0)],
+            red.stroke_width(4),
+        )))?;
+        let below = pt(12.0)
+            .into_font()
+            .color(&red)
+            .pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Top,
+            ));
+        let (px, py) = chart.backend_coord(&(0.5 * (o0 + o1), 0.0));
+        root.draw(&Text::new("orifice", (px, py + 20), below))?;
     }
-    s.push_str("</svg>\n");
-    s
+    // colour bar: 50 steps of the map on the value axis, ticks on its right
+    let bx = (ML + pw + 30.0) as i32;
+    let bar = root
+        .clone()
+        .shrink((bx, 0), (90, (MT + ph + x_area) as u32 + 1));
+    let mut cb = ChartBuilder::on(&bar)
+        .margin_top(MT as u32)
+        .x_label_area_size(x_area as u32)
+        .right_y_label_area_size(60)
+        .build_cartesian_2d(0.0..1.0, vr.0..vr.1)?;
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_labels(6)
+        .y_label_formatter(&|v| fmt_tick(*v))
+        .label_style(pt(11.0))
+        .draw()?;
+    let step = (vr.1 - vr.0) / 50.0;
+    cb.draw_series((0..50).map(|j| {
+        let c = colour_map.at(j as f64 / 49.0);
+        let v0 = vr.0 + j as f64 * step;
+        Rectangle::new([(0.0, v0), (1.0, v0 + step)], rgb(&c).filled())
+    }))?;
+    cb.draw_series(std::iter::once(Rectangle::new(
+        [(0.0, vr.0), (1.0, vr.1)],
+        BLACK.stroke_width(1),
+    )))?;
+    // the bar's label runs up beside its tick labels
+    let up = pt(12.0)
+        .into_font()
+        .transform(FontTransform::Rotate270)
+        .color(&BLACK)
+        .pos(plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Center,
+            plotters::style::text_anchor::VPos::Top,
+        ));
+    root.draw(&Text::new(
+        label.to_string(),
+        (bx + 16 + 62, (MT + 0.5 * ph) as i32),
+        up,
+    ))?;
+    if values.iter().any(|v| !v.is_finite()) {
+        let y = (MT + ph + 12.0) as i32;
+        root.draw(&Rectangle::new(
+            [(bx, y), (bx + 16, y + 10)],
+            rgb(NO_DATA).filled(),
+        ))?;
+        root.draw(&Rectangle::new(
+            [(bx, y), (bx + 16, y + 10)],
+            BLACK.stroke_width(1),
+        ))?;
+        root.draw(&Text::new(
+            "no data",
+            (bx + 20, y - 1),
+            pt(11.0).into_font().color(&BLACK),
+        ))?;
+    }
+    root.present()?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -520,12 +520,14 @@ mod tests {
         let svg =
             heat_map_of_differences("d", "a − b", &x, &z, &[-2.0, 0.0, 1.0, f64::NAN]).unwrap();
         // bins: −2 at the blue end, 0 white, +1 three quarters up; the NaN bin grey
-        assert!(svg.contains(r##"fill="#2166ac""##), "{svg}");
-        assert!(svg.contains(r##"fill="#f7f7f7""##));
-        assert!(svg.contains(&format!(r#"fill="{}""#, ColourMap::Diverging.at(0.75))));
-        assert!(svg.contains(NO_DATA));
+        let svg = svg.to_lowercase();
+        let fill = |c: &str| format!(r#"fill="{c}""#);
+        assert!(svg.contains(&fill("#2166ac")), "{svg}");
+        assert!(svg.contains(&fill("#f7f7f7")));
+        assert!(svg.contains(&fill(&ColourMap::Diverging.at(0.75))));
+        assert!(svg.contains(&fill(NO_DATA)) && svg.contains("no data"));
         // the colour bar runs from −2 to +2
-        assert!(svg.contains(">-2<"), "{svg}");
-        assert!(svg.contains(">2<"));
+        assert!(svg.contains(">\n-2\n<"), "{svg}");
+        assert!(svg.contains(">\n2\n<"));
     }
 }
