@@ -61,9 +61,10 @@ pub struct Published {
     pub source: String,
 }
 
-/// A row of the gap table: a quantity, the paper's value, ours, and the experiment that
-/// moves it with its result. The verdict is computed: "explained" when the experiment's
-/// value is within `tolerance` (relative) of the paper's.
+/// A row of the gap table: a quantity, the paper's value, ours, and the controlled
+/// experiments that move it, each with its result. The verdict of each experiment is
+/// computed: it explains the gap when its value is within `tolerance` (relative) of the
+/// paper's; the row is explained when one of its experiments is.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GapRow {
@@ -73,12 +74,22 @@ pub struct GapRow {
     /// `particles/sqrt(d/g)` (the summary's `discharge_rate`) or `g/s` (`discharge_rate_si`).
     pub unit: String,
     pub ours: String,
-    #[serde(default)]
-    pub experiment: String,
-    /// The experiment's result directory; none: no experiment yet.
-    pub experiment_result: Option<String>,
+    /// `[[gap.experiment]]` tables, in the order the page lists them.
+    #[serde(default, rename = "experiment")]
+    pub experiments: Vec<GapExperiment>,
     #[serde(default = "default_tolerance")]
     pub tolerance: f64,
+}
+
+/// One controlled experiment of a gap row.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GapExperiment {
+    /// What the experiment changes, and in which code.
+    pub what: String,
+    /// Its result directory (holding summary.json), relative to the figures file; none: a
+    /// described experiment whose result is not stored (never counted as explaining).
+    pub result: Option<String>,
 }
 
 fn default_tolerance() -> f64 {
@@ -243,7 +254,8 @@ fn write_figure(dir: &Path, f: &FigureSpec) -> Result<Vec<String>> {
     Ok(notes)
 }
 
-/// The gap table: paper, ours, the experiment and its verdict.
+/// The gap table: paper, ours, each experiment and its verdict (one line per experiment,
+/// the quantity on the first), and a closing line per quantity when none explains it.
 fn gap_table(dir: &Path, gaps: &[GapRow]) -> Result<Table> {
     let mut t = Table::new(
         "gap",
@@ -261,33 +273,7 @@ fn gap_table(dir: &Path, gaps: &[GapRow]) -> Result<Table> {
     for g in gaps {
         let (ours, ours_se) = rate_in(&dir.join(&g.ours), &g.unit)
             .with_context(|| format!("gap row {:?}", g.quantity))?;
-        let (result, verdict) = match &g.experiment_result {
-            Some(r) => {
-                let (v, se) = rate_in(&dir.join(r), &g.unit)
-                    .with_context(|| format!("gap row {:?}: experiment", g.quantity))?;
-                let off = (v - g.paper) / g.paper;
-                let explained = off.abs() <= g.tolerance;
-                (
-                    Cell::link(
-                        format!("{v:.3} ± {se:.3} ({:+.1} % from the paper)", 100.0 * off),
-                        format!("{r}/report.html"),
-                    ),
-                    Cell::status(
-                        explained,
-                        if explained {
-                            format!("explained (within {:.0} %)", 100.0 * g.tolerance)
-                        } else {
-                            format!("not explained (beyond {:.0} %)", 100.0 * g.tolerance)
-                        },
-                    ),
-                )
-            }
-            None => (
-                Cell::text("no experiment stored yet"),
-                Cell::status(false, "not explained"),
-            ),
-        };
-        t.rows.push(vec![
+        let mut head = vec![
             Cell::text(&g.quantity),
             Cell::num(format!("{} {} ({})", g.paper, g.unit, g.paper_source)),
             Cell::link(
@@ -295,10 +281,65 @@ fn gap_table(dir: &Path, gaps: &[GapRow]) -> Result<Table> {
                 format!("{}/report.html", g.ours),
             ),
             Cell::num(format!("{:+.1} %", 100.0 * (ours - g.paper) / g.paper)),
-            Cell::text(&g.experiment),
-            result,
-            verdict,
-        ]);
+        ];
+        let blank = || vec![Cell::text(""); 4];
+        if g.experiments.is_empty() {
+            head.extend([
+                Cell::text("none stored yet"),
+                Cell::text("no experiment stored yet"),
+                Cell::status(false, "not explained"),
+            ]);
+            t.rows.push(head);
+            continue;
+        }
+        let mut explained = false;
+        for (k, e) in g.experiments.iter().enumerate() {
+            let (result, verdict) = match &e.result {
+                Some(r) => {
+                    let (v, se) = rate_in(&dir.join(r), &g.unit).with_context(|| {
+                        format!("gap row {:?}: experiment {:?}", g.quantity, e.what)
+                    })?;
+                    let off = (v - g.paper) / g.paper;
+                    let explains = off.abs() <= g.tolerance;
+                    explained |= explains;
+                    let tol = 100.0 * g.tolerance;
+                    (
+                        Cell::link(
+                            format!("{v:.3} ± {se:.3} ({:+.1} % from the paper)", 100.0 * off),
+                            format!("{r}/report.html"),
+                        ),
+                        Cell::status(
+                            explains,
+                            if explains {
+                                format!("explained (within {tol:.0} %)")
+                            } else {
+                                format!("not explained (beyond {tol:.0} %)")
+                            },
+                        ),
+                    )
+                }
+                None => (
+                    Cell::text("not stored"),
+                    Cell::status(false, "not explained"),
+                ),
+            };
+            let mut row = if k == 0 {
+                std::mem::take(&mut head)
+            } else {
+                blank()
+            };
+            row.extend([Cell::text(&e.what), result, verdict]);
+            t.rows.push(row);
+        }
+        if !explained && g.experiments.len() > 1 {
+            let mut row = blank();
+            row.extend([
+                Cell::text(format!("none of the {} experiments", g.experiments.len())),
+                Cell::text(""),
+                Cell::status(false, "not explained"),
+            ]);
+            t.rows.push(row);
+        }
     }
     Ok(t)
 }
@@ -331,4 +372,115 @@ pub fn write_paper_figures(dir: &Path) -> Result<Option<PathBuf>> {
     page.provenance("figures file", spec_path.display().to_string());
     write_atomic(&dir.join("paper-figures.md"), md.as_bytes())?;
     page.write(&dir.join("paper-figures.html")).map(Some)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn result(dir: &Path, name: &str, g_s: f64) {
+        let d = dir.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        let s = serde_json::json!({ "discharge_rate_si": { "value": g_s, "stderr": 0.01, "unit": "g/s" } });
+        std::fs::write(d.join("summary.json"), s.to_string()).unwrap();
+    }
+
+    fn rows(toml_text: &str, dir: &Path) -> Vec<Vec<String>> {
+        let spec: FiguresFile = toml::from_str(toml_text).unwrap();
+        let t = gap_table(dir, &spec.gaps).unwrap();
+        t.rows
+            .iter()
+            .map(|r| r.iter().map(|c| c.text.clone()).collect())
+            .collect()
+    }
+
+    #[test]
+    fn each_experiment_of_a_gap_row_gets_its_own_verdict() {
+        let dir = tempfile::tempdir().unwrap();
+        result(dir.path(), "ours", 6.0);
+        result(dir.path(), "far", 9.0);
+        result(dir.path(), "near", 7.8);
+        let spec = r#"
+            [[gap]]
+            quantity = "rate"
+            paper = 7.75
+            paper_source = "sec. 3.3"
+            unit = "g/s"
+            ours = "ours"
+            [[gap.experiment]]
+            what = "far off"
+            result = "far"
+            [[gap.experiment]]
+            what = "close"
+            result = "near"
+        "#;
+        let r = rows(spec, dir.path());
+        assert_eq!(
+            r.len(),
+            2,
+            "one line per experiment, no closing line when explained"
+        );
+        assert_eq!(r[0][0], "rate");
+        assert_eq!(r[0][3], "-22.6 %");
+        assert_eq!(r[0][5], "9.000 ± 0.010 (+16.1 % from the paper)");
+        assert_eq!(r[0][6], "not explained (beyond 2 %)");
+        assert_eq!(r[1][0], "", "the quantity is named once");
+        assert_eq!(r[1][6], "explained (within 2 %)");
+    }
+
+    #[test]
+    fn a_gap_row_none_of_whose_experiments_explains_it_says_so() {
+        let dir = tempfile::tempdir().unwrap();
+        result(dir.path(), "ours", 6.0);
+        result(dir.path(), "far", 9.0);
+        let spec = r#"
+            [[gap]]
+            quantity = "rate"
+            paper = 7.75
+            paper_source = "sec. 3.3"
+            unit = "g/s"
+            ours = "ours"
+            [[gap.experiment]]
+            what = "far off"
+            result = "far"
+            [[gap.experiment]]
+            what = "described only"
+            [[gap]]
+            quantity = "no experiment"
+            paper = 7.75
+            paper_source = "sec. 3.3"
+            unit = "g/s"
+            ours = "ours"
+        "#;
+        let r = rows(spec, dir.path());
+        assert_eq!(r.len(), 4);
+        assert_eq!(r[1][5], "not stored");
+        assert_eq!(r[1][6], "not explained");
+        assert_eq!(r[2][4], "none of the 2 experiments");
+        assert_eq!(r[2][6], "not explained");
+        assert_eq!(r[3][5], "no experiment stored yet");
+    }
+
+    #[test]
+    fn a_gap_experiment_whose_result_is_missing_names_the_row() {
+        let dir = tempfile::tempdir().unwrap();
+        result(dir.path(), "ours", 6.0);
+        let spec: FiguresFile = toml::from_str(
+            r#"
+            [[gap]]
+            quantity = "rate"
+            paper = 7.75
+            paper_source = "sec. 3.3"
+            unit = "g/s"
+            ours = "ours"
+            [[gap.experiment]]
+            what = "gone"
+            result = "missing"
+        "#,
+        )
+        .unwrap();
+        let e = format!("{:#}", gap_table(dir.path(), &spec.gaps).unwrap_err());
+        assert!(e.contains("gap row \"rate\": experiment \"gone\""), "{e}");
+        assert!(e.contains("missing"), "{e}");
+    }
 }
