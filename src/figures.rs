@@ -160,11 +160,16 @@ fn rate_series(dir: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
 /// The outlet profile (x / d, v_z / sqrt(g d)) of a stored result and its v_ref in
 /// sqrt(g d): the continuum summary's `v_ref` (m/s) or, for a particle result,
 /// ṁ / (ρ_b A) from its rate, initial solid fraction and the case's orifice.
-fn outlet_profile(dir: &Path) -> Result<(Vec<f64>, Vec<f64>, f64)> {
+fn outlet_profile(dir: &Path) -> Result<StoredProfile> {
     let path = dir.join("outlet_profile.csv");
     let mut c = read_csv_columns(&path, &["x_d", "vz"])?;
     let vz = c.pop().unwrap_or_default();
     let x = c.pop().unwrap_or_default();
+    // results written before the profile carried its error have no `vz_stderr`: no bars
+    let err = read_csv_columns(&path, &["vz_stderr"])
+        .ok()
+        .and_then(|mut c| c.pop())
+        .unwrap_or_default();
     let s = read_summary(dir)?;
     let case_name = s.get("case").and_then(Value::as_str).unwrap_or("");
     let v_ref = match crate::case::load_any_case(case_name)
@@ -185,19 +190,31 @@ fn outlet_profile(dir: &Path) -> Result<(Vec<f64>, Vec<f64>, f64)> {
             rate * spec.reference_mass() / (nu0 * spec.density * spec.orifice().area())
         }
     };
-    Ok((x, vz, v_ref))
+    Ok(StoredProfile { x, vz, err, v_ref })
 }
+
+/// A stored outlet profile: bin centres (d), v_z and its error (sqrt(g d); empty: none
+/// stored) and v_ref (sqrt(g d)).
+struct StoredProfile {
+    x: Vec<f64>,
+    vz: Vec<f64>,
+    err: Vec<f64>,
+    v_ref: f64,
+}
+
+/// One line of a figure: label, x, y and the error of y (empty: none).
+type Line = (String, Vec<f64>, Vec<f64>, Vec<f64>);
 
 /// Writes `<id>.svg` for one figure; returns the notes for the page.
 fn write_figure(dir: &Path, f: &FigureSpec) -> Result<Vec<String>> {
-    let mut data: Vec<(String, Vec<f64>, Vec<f64>)> = Vec::new();
+    let mut data: Vec<Line> = Vec::new();
     let mut notes = Vec::new();
     let (xlabel, ylabel) = match f.kind.as_str() {
         "rate_series" => {
             for s in &f.series {
                 let (x, y) = rate_series(&dir.join(&s.result))
                     .with_context(|| format!("figure {}: series {:?}", f.id, s.label))?;
-                data.push((s.label.clone(), x, y));
+                data.push((s.label.clone(), x, y, Vec::new()));
             }
             let t_max = data
                 .iter()
@@ -208,6 +225,7 @@ fn write_figure(dir: &Path, f: &FigureSpec) -> Result<Vec<String>> {
                     format!("{} ({})", p.label, p.source),
                     vec![0.0, t_max],
                     vec![p.value; 2],
+                    Vec::new(),
                 ));
             }
             ("t, s", "discharge rate, g/s")
@@ -215,15 +233,24 @@ fn write_figure(dir: &Path, f: &FigureSpec) -> Result<Vec<String>> {
         "outlet_profile" | "outlet_profile_normalised" => {
             let normalised = f.kind == "outlet_profile_normalised";
             for s in &f.series {
-                let (x, vz, v_ref) = outlet_profile(&dir.join(&s.result))
+                let StoredProfile { x, vz, err, v_ref } = outlet_profile(&dir.join(&s.result))
                     .with_context(|| format!("figure {}: series {:?}", f.id, s.label))?;
-                let y = if normalised {
+                if err.is_empty() {
+                    notes.push(format!(
+                        "{}: no per-bin error stored (a result written before outlet_profile.csv had vz_stderr)",
+                        s.label
+                    ));
+                }
+                let (y, err) = if normalised {
                     notes.push(format!("{}: v_ref = {v_ref:.3} sqrt(g d)", s.label));
-                    vz.iter().map(|v| v / v_ref).collect()
+                    (
+                        vz.iter().map(|v| v / v_ref).collect(),
+                        err.iter().map(|e| e / v_ref).collect(),
+                    )
                 } else {
-                    vz
+                    (vz, err)
                 };
-                data.push((s.label.clone(), x, y));
+                data.push((s.label.clone(), x, y, err));
             }
             if normalised {
                 ("x / d", "v_z / v_ref")
@@ -241,12 +268,12 @@ fn write_figure(dir: &Path, f: &FigureSpec) -> Result<Vec<String>> {
     let series: Vec<svg::Series> = data
         .iter()
         .enumerate()
-        .map(|(k, (label, x, y))| svg::Series {
+        .map(|(k, (label, x, y, err))| svg::Series {
             label,
             x,
             y,
             dashed: k >= published_from,
-            err: &[],
+            err,
         })
         .collect();
     let chart = svg::line_chart(&f.title, xlabel, ylabel, &series);

@@ -53,6 +53,27 @@ fn silo_quick_runs_and_writes_every_output() {
         .collect();
     assert!((last[1] - s["discharged_fraction"].as_f64().unwrap()).abs() < 1e-12);
     assert!(last[1] >= 0.7, "stop_fraction 0.7 not reached: {}", last[1]);
+    // Figure 7b's error bars: the bins over the orifice have a finite, positive batch-means
+    // error of v_z, smaller than |v_z| there
+    let prof = std::fs::read_to_string(dir.join("outlet_profile.csv")).unwrap();
+    let head: Vec<&str> = prof.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let (ix, ivz, ie) = (col("x_d"), col("vz"), col("vz_stderr"));
+    let centre: Vec<(f64, f64)> = prof
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse::<f64>().unwrap())
+                .collect::<Vec<_>>()
+        })
+        .filter(|r| (r[ix] - 5.0).abs() < 1.0)
+        .map(|r| (r[ivz], r[ie]))
+        .collect();
+    assert!(!centre.is_empty());
+    for (vz, e) in centre {
+        assert!(e.is_finite() && e > 0.0 && e < vz.abs(), "v_z {vz} ± {e}");
+    }
     common::check_fields_h5_with_h5py(&dir, &["sigma_zz", "sigma_zz_stderr", "k_star"]);
     common::check_vtk_files_with_vtk(&dir, &["velocity", "speed", "sigma_zz", "k_star"]);
 

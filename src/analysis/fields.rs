@@ -277,6 +277,42 @@ impl SlabSums {
     }
 }
 
+/// Batch-means standard error of the mass-weighted mean v_z of every bin over `frames`
+/// (consecutive frames of the rate window): the frames are cut into `blocks` consecutive
+/// batches, v_z = Σ m v_z / Σ m per bin and batch, and the error is that of the batch
+/// means ([`super::batch_mean_stderr`], the rate's estimate), sqrt(g d). NaN in a bin empty
+/// in some batch, and everywhere with fewer than two batches of at least one frame.
+pub fn batch_stderr_of_vz(frames: &[&SlabSums], blocks: usize) -> Vec<f64> {
+    let n = frames.first().map_or(0, |f| f.mass.len());
+    let blocks = blocks.min(frames.len());
+    if blocks < 2 {
+        return vec![f64::NAN; n];
+    }
+    let per = frames.len() / blocks;
+    let batch_vz = |batch: &[&SlabSums]| -> Vec<f64> {
+        (0..n)
+            .map(|b| {
+                let m: f64 = batch.iter().map(|f| f.mass[b]).sum();
+                let p: f64 = batch.iter().map(|f| f.momentum[b][2]).sum();
+                if m > 0.0 { p / m } else { f64::NAN }
+            })
+            .collect()
+    };
+    let means: Vec<Vec<f64>> = (0..blocks)
+        .map(|i| batch_vz(&frames[i * per..(i + 1) * per]))
+        .collect();
+    (0..n)
+        .map(|b| {
+            let m: Vec<f64> = means.iter().map(|v| v[b]).collect();
+            if m.iter().all(|x| x.is_finite()) {
+                super::batch_mean_stderr(&m).1
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
+}
+
 /// Time-averaged field on a slab grid; `vel` is NaN in bins no particle visited.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct SlabField {
@@ -403,6 +439,39 @@ pub fn box_solid_fraction(frame: &ParticleFrame, lo: [f64; 3], hi: [f64; 3]) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// One bin's sums with mass m and v_z = v in every frame.
+    fn frame_with_vz(grid: SlabGrid, m: f64, v: f64) -> SlabSums {
+        let mut s = SlabSums::new(grid);
+        s.mass[0] = m;
+        s.momentum[0][2] = m * v;
+        s.frames = 1;
+        s
+    }
+
+    #[test]
+    fn the_profile_error_is_the_batch_means_error_of_mass_weighted_vz() {
+        let grid = SlabGrid::covering((0.0, 2.0), 1.0, (0.0, 2.0), 2.0, (0.0, 2.0));
+        // four frames, two batches: batch 1 v_z = (1·1 + 3·2)/(1 + 3) = 1.75, batch 2
+        // v_z = (2·3 + 2·5)/4 = 4; mean 2.875, s² = (1.125² · 2)/1, error sqrt(s²/2) = 1.125
+        let frames = [
+            frame_with_vz(grid, 1.0, 1.0),
+            frame_with_vz(grid, 3.0, 2.0),
+            frame_with_vz(grid, 2.0, 3.0),
+            frame_with_vz(grid, 2.0, 5.0),
+        ];
+        let refs: Vec<&SlabSums> = frames.iter().collect();
+        let e = batch_stderr_of_vz(&refs, 2);
+        assert_eq!(e.len(), 2);
+        assert!((e[0] - 1.125).abs() < 1e-12, "{}", e[0]);
+        assert!(e[1].is_nan(), "a bin empty in every batch has no error");
+        // fewer than two batches: no error anywhere
+        assert!(batch_stderr_of_vz(&refs[..1], 8)[0].is_nan());
+        // constant v_z: zero error
+        let still = [frame_with_vz(grid, 1.0, 2.0), frame_with_vz(grid, 4.0, 2.0)];
+        let refs: Vec<&SlabSums> = still.iter().collect();
+        assert_eq!(batch_stderr_of_vz(&refs, 2)[0], 0.0);
+    }
     use crate::analysis::V3;
 
     #[test]

@@ -189,6 +189,7 @@ pub fn write_continuum_result(
             initial_mass: m0_p,
             midplane: &avg.midplane,
             profile: &avg.profile,
+            profile_vz_stderr: &avg.profile_vz_stderr,
             midplane_extra: &extra,
             fit: &fit,
             case_toml: &case_toml,
@@ -221,6 +222,7 @@ pub fn write_continuum_result(
         m_p,
         t_unit,
         &avg.profile,
+        &avg.profile_vz_stderr,
         v_ref / v_unit,
     )?;
     let discharged = curve.total() / m0_p;
@@ -232,6 +234,8 @@ pub fn write_continuum_result(
 struct WindowAverages {
     midplane: SlabField,
     profile: SlabField,
+    /// Batch-means standard error of the profile's v_z per bin, sqrt(g d).
+    profile_vz_stderr: Vec<f64>,
     /// `STRESS_FIELDS` per midplane bin; NaN where no frame had a finite value.
     stress: Vec<Vec<f64>>,
 }
@@ -285,9 +289,19 @@ fn average_over_window(
                 .collect()
         })
         .collect();
+    let window_profiles: Vec<&SlabSums> = run
+        .frames
+        .iter()
+        .filter(|f| f.time >= fit.t_start && f.time <= fit.t_end)
+        .map(|f| &f.profile)
+        .collect();
     Ok(WindowAverages {
         midplane: mid_sum.field(),
         profile: prof_sum.field(),
+        profile_vz_stderr: crate::analysis::fields::batch_stderr_of_vz(
+            &window_profiles,
+            case.rate_window().blocks,
+        ),
         stress,
     })
 }
@@ -400,6 +414,7 @@ fn write_plots(
     m_p: f64,
     t_unit: f64,
     profile: &crate::analysis::fields::SlabField,
+    profile_vz_stderr: &[f64],
     v_ref_reduced: f64,
 ) -> Result<()> {
     let series = rate_series(curve, m_p, t_unit);
@@ -434,31 +449,43 @@ fn write_plots(
     let x = profile.grid.x_centres();
     let vz: Vec<f64> = profile.vel.iter().map(|v| v[2]).collect();
     let vn: Vec<f64> = vz.iter().map(|v| v / v_ref_reduced).collect();
+    let vn_err: Vec<f64> = profile_vz_stderr
+        .iter()
+        .map(|e| e / v_ref_reduced)
+        .collect();
+    // one quantity per y axis: Figure 7b's v_z and Figure 7c's v_z / v_ref apart
+    let label = format!("{backend} (± 1 stderr, batch means)");
     dir.write(
         "outlet_profile.svg",
         svg::line_chart(
+            &format!("{}: v_z 2 d above the orifice (Figure 7b)", case.name),
+            "x (d)",
+            "v_z (sqrt(g d))",
+            &[svg::Series {
+                label: &label,
+                x: &x,
+                y: &vz,
+                dashed: false,
+                err: profile_vz_stderr,
+            }],
+        ),
+    )?;
+    dir.write(
+        "outlet_profile_normalised.svg",
+        svg::line_chart(
             &format!(
-                "{}: v_z 2 d above the orifice (Figure 7b) and v_z / v_ref (Figure 7c)",
+                "{}: v_z / v_ref 2 d above the orifice (Figure 7c), v_ref = rate / (rho_b A)",
                 case.name
             ),
             "x (d)",
-            "v_z (sqrt(g d)); v_z / v_ref",
-            &[
-                svg::Series {
-                    label: "v_z",
-                    x: &x,
-                    y: &vz,
-                    dashed: false,
-                    err: &[],
-                },
-                svg::Series {
-                    label: "v_z / v_ref",
-                    x: &x,
-                    y: &vn,
-                    dashed: true,
-                    err: &[],
-                },
-            ],
+            "v_z / v_ref",
+            &[svg::Series {
+                label: &label,
+                x: &x,
+                y: &vn,
+                dashed: false,
+                err: &vn_err,
+            }],
         ),
     )?;
     Ok(())

@@ -92,17 +92,35 @@ pub(crate) fn write_discharge_csv(path: &Path, curve: &DischargeCurve, m0: f64) 
 }
 
 pub(crate) fn write_field_csv(path: &Path, f: &SlabField) -> Result<()> {
+    write_field_csv_with(path, f, None)
+}
+
+/// `outlet_profile.csv`: [`write_field_csv`]'s columns and `vz_stderr` (sqrt(g d), the
+/// batch-means standard error of v_z over the rate window; Figure 7b's error bars).
+pub(crate) fn write_profile_csv(path: &Path, f: &SlabField, vz_stderr: &[f64]) -> Result<()> {
+    write_field_csv_with(path, f, Some(vz_stderr))
+}
+
+fn write_field_csv_with(path: &Path, f: &SlabField, vz_stderr: Option<&[f64]>) -> Result<()> {
     let mut w =
         csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
-    w.write_record(["x_d", "z_d", "vx", "vy", "vz", "speed", "solid_fraction"])?;
+    let mut head = vec!["x_d", "z_d", "vx", "vy", "vz", "speed", "solid_fraction"];
+    if vz_stderr.is_some() {
+        head.push("vz_stderr");
+    }
+    w.write_record(&head)?;
     let (xs, zs, sp) = (f.grid.x_centres(), f.grid.z_centres(), f.speed());
     for (k, z) in zs.iter().enumerate() {
         for (i, x) in xs.iter().enumerate() {
             let b = k * f.grid.nx + i;
             let v = f.vel[b];
-            w.write_record(
-                [x, z, &v[0], &v[1], &v[2], &sp[b], &f.solid_fraction[b]].map(|x| x.to_string()),
-            )?;
+            let mut row: Vec<String> = [x, z, &v[0], &v[1], &v[2], &sp[b], &f.solid_fraction[b]]
+                .map(|x| x.to_string())
+                .to_vec();
+            if let Some(e) = vz_stderr {
+                row.push(e.get(b).copied().unwrap_or(f64::NAN).to_string());
+            }
+            w.write_record(&row)?;
         }
     }
     w.flush()?;
@@ -161,6 +179,8 @@ pub(crate) struct DischargeFiles<'a> {
     pub initial_mass: f64,
     pub midplane: &'a SlabField,
     pub profile: &'a SlabField,
+    /// Batch-means standard error of the profile's v_z per bin (`vz_stderr` column).
+    pub profile_vz_stderr: &'a [f64],
     /// Extra midplane cell scalars (stresses, SI), written into `midplane.vti` and as the
     /// HDF5 group `midplane_stress`, each with the unit [`column_unit`] gives its name.
     pub midplane_extra: &'a [(&'a str, &'a [f64])],
@@ -193,7 +213,11 @@ pub(crate) fn column_unit(name: &str) -> &'static str {
 pub(crate) fn write_discharge_files(dir: &AtomicDir, f: &DischargeFiles) -> Result<()> {
     write_discharge_csv(&dir.path("discharge.csv"), f.curve, f.initial_mass)?;
     write_field_csv(&dir.path("midplane_velocity.csv"), f.midplane)?;
-    write_field_csv(&dir.path("outlet_profile.csv"), f.profile)?;
+    write_profile_csv(
+        &dir.path("outlet_profile.csv"),
+        f.profile,
+        f.profile_vz_stderr,
+    )?;
     dir.write(
         "midplane.vti",
         vtk::slab_field_vti_with(f.midplane, f.midplane_extra),

@@ -172,6 +172,12 @@ impl SiloObservables {
         }
         (mid_sum.field(), prof_sum.field())
     }
+    /// The batch-means standard error of the outlet profile's v_z per bin over the rate
+    /// window (`blocks` batches), sqrt(g d).
+    pub fn profile_vz_stderr(&self, fit: &RateFit, blocks: usize) -> Vec<f64> {
+        let frames: Vec<&SlabSums> = self.in_window(fit).map(|s| &s.profile).collect();
+        crate::analysis::fields::batch_stderr_of_vz(&frames, blocks)
+    }
     /// The mean strain rate of the midplane field averaged over the rate window.
     /// `midplane` is the window's midplane field ([`Self::average`]).
     pub fn average_strain_rate(&self, fit: &RateFit, midplane: &SlabField) -> StrainRateField {
@@ -275,6 +281,7 @@ pub fn write_silo_result(
         }
     })?;
     let (midplane, profile) = run.observables.average(&fit);
+    let profile_vz_stderr = run.observables.profile_vz_stderr(&fit, rule.blocks);
     let si = Si::of(case);
     let strain = run.observables.average_strain_rate(&fit, &midplane);
     let kn = match case.contact.pair {
@@ -306,6 +313,7 @@ pub fn write_silo_result(
             initial_mass,
             midplane: &midplane,
             profile: &profile,
+            profile_vz_stderr: &profile_vz_stderr,
             midplane_extra: &stress.as_ref().map(|s| s.columns()).unwrap_or_default(),
             fit: &fit,
             case_toml: &case_toml,
@@ -356,6 +364,7 @@ pub fn write_silo_result(
         m_ref,
         &midplane,
         &profile,
+        &profile_vz_stderr,
     )?;
     for f in &run.keep {
         if let Some(name) = f.file_name() {
@@ -654,6 +663,7 @@ fn write_plots(
     m_ref: f64,
     midplane: &SlabField,
     profile: &SlabField,
+    profile_vz_stderr: &[f64],
 ) -> Result<()> {
     let frac: Vec<f64> = curve.mass.iter().map(|m| m / m0).collect();
     let fit_x = [fit.t_start, fit.t_end];
@@ -726,11 +736,11 @@ fn write_plots(
             "x / d",
             "v_z / sqrt(g d)",
             &[svg::Series {
-                label: backend,
+                label: &format!("{backend} (± 1 stderr, batch means)"),
                 x: &px,
                 y: &pv,
                 dashed: false,
-                err: &[],
+                err: profile_vz_stderr,
             }],
         ),
     )?;
