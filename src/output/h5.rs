@@ -33,6 +33,9 @@ pub struct Fields<'a> {
     pub initial_mass: f64,
     pub midplane: &'a SlabField,
     pub profile: &'a SlabField,
+    /// `/profile/vz_stderr`: the batch-means standard error of the profile's v_z per bin
+    /// (written when not empty).
+    pub profile_vz_stderr: &'a [f64],
     pub attrs: &'a [(&'a str, Attr)],
     /// Written as the group `midplane_stress` when not empty.
     pub stress: &'a [Column<'a>],
@@ -54,8 +57,9 @@ fn dataset<'b>(
         .set_attr("unit", text(unit))
 }
 
-/// `/midplane` or `/profile`: bin centres and the averaged velocity and solid fraction.
-fn slab_group(b: &mut FileBuilder, name: &str, fld: &SlabField) {
+/// `/midplane` or `/profile`: bin centres and the averaged velocity and solid fraction
+/// (the caller may add datasets, then adds the group).
+fn slab_group(b: &mut FileBuilder, name: &str, fld: &SlabField) -> GroupBuilder {
     let mut g: GroupBuilder = b.create_group(name);
     let (nx, nz) = (fld.grid.nx, fld.grid.nz);
     dataset(g.create_dataset("x"), &[nx], &fld.grid.x_centres(), "d");
@@ -82,11 +86,12 @@ fn slab_group(b: &mut FileBuilder, name: &str, fld: &SlabField) {
         text(&format!("[{}, {}) d", fld.grid.y_lo, fld.grid.y_hi)),
     );
     g.set_attr("layout", text("(nz, nx): row k is z[k], column i is x[i]"));
-    b.add_group(g.finish());
+    g
 }
 
 /// The bytes of `fields.h5`: `/discharge/{time, mass_fraction}`, `/midplane/{x, z, vx, vy,
-/// vz, speed, solid_fraction}` (arrays shaped (nz, nx)), `/profile/{...}` and, when given,
+/// vz, speed, solid_fraction}` (arrays shaped (nz, nx)), `/profile/{...}` (with
+/// `vz_stderr` when given) and, when given,
 /// `/midplane_stress/*` (SI, each with its own unit).
 pub fn fields_file(f: &Fields) -> Result<Vec<u8>, hdf5_pure::Error> {
     let mut b = FileBuilder::new();
@@ -111,8 +116,19 @@ pub fn fields_file(f: &Fields) -> Result<Vec<u8>, hdf5_pure::Error> {
     let frac: Vec<f64> = curve.mass.iter().map(|m| m / f.initial_mass).collect();
     dataset(g.create_dataset("mass_fraction"), &[frac.len()], &frac, "1");
     b.add_group(g.finish());
-    slab_group(&mut b, "midplane", f.midplane);
-    slab_group(&mut b, "profile", f.profile);
+    let g = slab_group(&mut b, "midplane", f.midplane);
+    b.add_group(g.finish());
+    let mut g = slab_group(&mut b, "profile", f.profile);
+    if !f.profile_vz_stderr.is_empty() {
+        let (nx, nz) = (f.profile.grid.nx, f.profile.grid.nz);
+        dataset(
+            g.create_dataset("vz_stderr"),
+            &[nz, nx],
+            f.profile_vz_stderr,
+            "sqrt(g d)",
+        );
+    }
+    b.add_group(g.finish());
     if !f.stress.is_empty() {
         let grid = &f.midplane.grid;
         let mut g = b.create_group("midplane_stress");
@@ -157,6 +173,7 @@ mod tests {
             initial_mass: 6.0,
             midplane: &fld,
             profile: &fld,
+            profile_vz_stderr: &[0.25, f64::NAN],
             attrs: &[
                 ("case", Attr::Text("c".into())),
                 ("discharge_rate", Attr::Number(2.5)),
@@ -170,6 +187,9 @@ mod tests {
         let ds = file.dataset("midplane/solid_fraction").unwrap();
         assert_eq!(ds.shape().unwrap(), vec![1, 2]);
         assert_eq!(ds.read_f64().unwrap(), vec![0.0, 0.5]);
+        let ds = file.dataset("profile/vz_stderr").unwrap();
+        assert_eq!(ds.shape().unwrap(), vec![1, 2]);
+        assert_eq!(ds.read_f64().unwrap()[0], 0.25);
         let ds = file.dataset("midplane_stress/pressure").unwrap();
         assert_eq!(ds.attrs().unwrap()["unit"], text("Pa"));
         let root = file.root().attrs().unwrap();

@@ -249,6 +249,7 @@ pub(crate) fn write_discharge_files(dir: &AtomicDir, f: &DischargeFiles) -> Resu
         initial_mass: f.initial_mass,
         midplane: f.midplane,
         profile: f.profile,
+        profile_vz_stderr: f.profile_vz_stderr,
         attrs: &attrs,
         stress: &stress,
     })
