@@ -14,7 +14,8 @@ const COLOURS: [&str; 6] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf",
 ];
 
-/// One line of a chart; `dashed` lines are reference curves (e.g. Beverloo). With `err`
+/// One line of a chart; `dashed` lines are reference curves (e.g. Beverloo); a `\n` in the
+/// label breaks its legend entry into lines. With `err`
 /// (one standard error per point; empty for none) the points are marked with error bars.
 pub struct Series<'a> {
     pub label: &'a str,
@@ -126,6 +127,7 @@ fn draw_line_chart(
         [(xr.0, yr.0), (xr.1, yr.1)],
         BLACK.stroke_width(1),
     )))?;
+    let mut legend_y = (MT + 10.0) as i32;
     for (k, se) in series.iter().enumerate() {
         let c = rgb(COLOURS[k % COLOURS.len()]);
         let pts: Vec<(f64, f64)> =
@@ -149,8 +151,10 @@ fn draw_line_chart(
             ErrorBar::new_vertical(x, y - e, y, y + e, c.stroke_width(2), 6)
         }))?;
         chart.draw_series(bars.map(|((&x, &y), _)| Circle::new((x, y), 3.5, c.filled())))?;
-        // legend entry: a line sample (dashed for a reference curve) and the label
-        let ly = (MT + 10.0 + 18.0 * k as f64) as i32;
+        // legend entry: a line sample (dashed for a reference curve) and the label, one
+        // text line per '\n' of it
+        let ly = legend_y;
+        legend_y += 18 + 13 * se.label.matches('\n').count() as i32;
         let sample = if se.dashed {
             vec![(12, ly), (18, ly), (22, ly), (28, ly), (32, ly), (36, ly)]
         } else {
@@ -159,11 +163,13 @@ fn draw_line_chart(
         for seg in sample.chunks(2) {
             legend.draw(&PathElement::new(seg.to_vec(), c.stroke_width(2)))?;
         }
-        legend.draw(&Text::new(
-            se.label.to_string(),
-            (42, ly - 6),
-            pt(11.0).into_font().color(&BLACK),
-        ))?;
+        for (n, line) in se.label.split('\n').enumerate() {
+            legend.draw(&Text::new(
+                line.to_string(),
+                (42, ly - 6 + 13 * n as i32),
+                pt(11.0).into_font().color(&BLACK),
+            ))?;
+        }
     }
     root.present()?;
     Ok(())

@@ -219,6 +219,7 @@ pub fn write_continuum_result(
         &run.model,
         paper,
         &curve,
+        &fit,
         m_p,
         t_unit,
         &avg.profile,
@@ -411,6 +412,7 @@ fn write_plots(
     model: &str,
     paper: Option<f64>,
     curve: &DischargeCurve,
+    fit: &RateFit,
     m_p: f64,
     t_unit: f64,
     profile: &crate::analysis::fields::SlabField,
@@ -426,6 +428,24 @@ fn write_plots(
         dashed: false,
         err: &[],
     }];
+    // the fitted rate over its window, its value and error in the legend
+    let g_s = |r: f64| r * m_p * 1e3 / t_unit;
+    let fit_label = format!(
+        "fit {:.3} ± {:.3} g/s (window)",
+        g_s(fit.value),
+        g_s(fit.stderr)
+    );
+    let (fit_t, fit_r) = (
+        [fit.t_start * t_unit, fit.t_end * t_unit],
+        [g_s(fit.value); 2],
+    );
+    lines.push(svg::Series {
+        label: &fit_label,
+        x: &fit_t,
+        y: &fit_r,
+        dashed: true,
+        err: &[],
+    });
     let paper = paper.map(|p| [p, p]);
     let px = [0.0, t.last().copied().unwrap_or(1.0)];
     if let Some(p) = &paper {
@@ -454,7 +474,7 @@ fn write_plots(
         .map(|e| e / v_ref_reduced)
         .collect();
     // one quantity per y axis: Figure 7b's v_z and Figure 7c's v_z / v_ref apart
-    let label = format!("{backend} (± 1 stderr, batch means)");
+    let label = format!("{backend}\n(± 1 stderr, batch means)");
     dir.write(
         "outlet_profile.svg",
         svg::line_chart(

@@ -353,10 +353,18 @@ pub fn write_silo_result(
             &stl::SILO_WALL_NAMES,
         ),
     )?;
+    let fit_label = format!(
+        "fit {:.3} ± {:.3} g/s\n({:.3} ± {:.3} particles/sqrt(d/g))",
+        si.rate(fit.value / m_ref),
+        si.rate(fit.stderr / m_ref),
+        fit.value / m_ref,
+        fit.stderr / m_ref
+    );
     write_plots(
         &dir,
         case,
         run.backend,
+        &fit_label,
         &curve,
         initial_mass,
         &fit,
@@ -656,6 +664,7 @@ fn write_plots(
     dir: &AtomicDir,
     case: &Case,
     backend: &str,
+    fit_label: &str,
     curve: &DischargeCurve,
     m0: f64,
     fit: &RateFit,
@@ -687,7 +696,7 @@ fn write_plots(
             err: &[],
         },
         svg::Series {
-            label: "fitted rate (window)",
+            label: fit_label,
             x: &fit_x,
             y: &fit_y,
             dashed: true,
@@ -736,7 +745,7 @@ fn write_plots(
             "x / d",
             "v_z / sqrt(g d)",
             &[svg::Series {
-                label: &format!("{backend} (± 1 stderr, batch means)"),
+                label: &format!("{backend}\n(± 1 stderr, batch means)"),
                 x: &px,
                 y: &pv,
                 dashed: false,
