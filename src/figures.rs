@@ -33,8 +33,9 @@ pub struct FigureSpec {
     pub id: String,
     pub title: String,
     /// `rate_series` (Figure 7a: rate in g/s against time in s), `outlet_profile`
-    /// (Figure 7b: v_z against x at the profile height) or `outlet_profile_normalised`
-    /// (Figure 7c: the same divided by v_ref = ṁ / (ρ_b A)).
+    /// (Figure 7b: v_z against x at the profile height), `outlet_profile_normalised`
+    /// (Figure 7c: the same divided by v_ref = ṁ / (ρ_b A)) or `snapshot_maps` (Figure 3:
+    /// the `figure3_*.svg` speed maps a particle run wrote, shown as they are).
     pub kind: String,
     #[serde(default)]
     pub series: Vec<SeriesSpec>,
@@ -387,14 +388,28 @@ pub fn write_paper_figures(dir: &Path) -> Result<Option<PathBuf>> {
     let mut md = format!("# Gap to the paper\n\n{}", gap.markdown());
     page.table(gap);
     for f in &spec.figures {
-        for n in write_figure(dir, f)? {
-            page.note(format!("{}: {n}", f.id));
+        if f.kind == "snapshot_maps" {
+            for s in &f.series {
+                let n = page.figure_count();
+                page.figures_from_under(dir, &s.result, "figure3_")?;
+                if page.figure_count() == n {
+                    bail!(
+                        "figure {}: {} has no figure3_*.svg (a particle run with output.snapshots writes them)",
+                        f.id,
+                        dir.join(&s.result).display()
+                    );
+                }
+            }
+        } else {
+            for n in write_figure(dir, f)? {
+                page.note(format!("{}: {n}", f.id));
+            }
+            page.figures_from(dir, &format!("{}.svg", f.id))?;
         }
         if !f.note.is_empty() {
             page.note(format!("{}: {}", f.id, f.note));
             md += &format!("\n{}: {}\n", f.id, f.note);
         }
-        page.figures_from(dir, &format!("{}.svg", f.id))?;
     }
     page.provenance("figures file", spec_path.display().to_string());
     write_atomic(&dir.join("paper-figures.md"), md.as_bytes())?;
@@ -509,5 +524,39 @@ mod tests {
         let e = format!("{:#}", gap_table(dir.path(), &spec.gaps).unwrap_err());
         assert!(e.contains("gap row \"rate\": experiment \"gone\""), "{e}");
         assert!(e.contains("missing"), "{e}");
+    }
+
+    #[test]
+    fn snapshot_maps_embed_a_runs_figure3_files_with_links_into_its_directory() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("campaign/silo-paper");
+        std::fs::create_dir_all(&run).unwrap();
+        for f in ["figure3_0025.svg", "figure3_0500.svg"] {
+            std::fs::write(
+                run.join(f),
+                r#"<svg xmlns="http://www.w3.org/2000/svg"></svg>"#,
+            )
+            .unwrap();
+        }
+        let spec = r#"
+            [[figure]]
+            id = "figure3"
+            title = "Figure 3"
+            kind = "snapshot_maps"
+            series = [{ label = "DEM", result = "campaign/silo-paper" }]
+        "#;
+        std::fs::write(dir.path().join("paper-figures.toml"), spec).unwrap();
+        let page = write_paper_figures(dir.path()).unwrap().unwrap();
+        let html = std::fs::read_to_string(page).unwrap();
+        assert!(
+            html.contains("campaign/silo-paper/figure3_0025.svg"),
+            "{html}"
+        );
+        assert!(html.contains("campaign/silo-paper/figure3_0500.svg"));
+        // a run without the maps is an error naming the directory
+        std::fs::remove_file(run.join("figure3_0025.svg")).unwrap();
+        std::fs::remove_file(run.join("figure3_0500.svg")).unwrap();
+        let e = format!("{:#}", write_paper_figures(dir.path()).unwrap_err());
+        assert!(e.contains("figure3") && e.contains("silo-paper"), "{e}");
     }
 }

@@ -158,6 +158,25 @@ impl Page {
 
     /// Inlines the SVG plots of `dir` whose names start with `prefix` (sorted by name).
     pub fn figures_from(&mut self, dir: &Path, prefix: &str) -> Result<&mut Self> {
+        self.figures_from_under(dir, "", prefix)
+    }
+
+    /// The number of figures on the page so far.
+    pub fn figure_count(&self) -> usize {
+        self.figures.len()
+    }
+
+    /// [`Self::figures_from`] for the SVGs of `dir/rel` on a page written in `dir`: each
+    /// figure links to `rel/<file>`. [`Self::figure_count`] tells how many were found.
+    pub fn figures_from_under(&mut self, dir: &Path, rel: &str, prefix: &str) -> Result<&mut Self> {
+        let link = |name: &str| {
+            if rel.is_empty() {
+                name.to_string()
+            } else {
+                format!("{rel}/{name}")
+            }
+        };
+        let dir = &dir.join(rel);
         for name in sorted_files(dir)? {
             if !(name.starts_with(prefix) && name.ends_with(".svg")) {
                 continue;
@@ -170,9 +189,9 @@ impl Page {
             };
             let stem = name.trim_end_matches(".svg");
             self.figures.push(Figure {
-                id: stem.replace(|c: char| !c.is_ascii_alphanumeric(), "-"),
+                id: link(stem).replace(|c: char| !c.is_ascii_alphanumeric(), "-"),
                 caption: stem.replace(['_', '-'], " "),
-                file: name.clone(),
+                file: link(&name),
                 svg,
             });
         }
