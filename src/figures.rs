@@ -60,6 +60,9 @@ pub struct Published {
     pub label: String,
     pub value: f64,
     pub source: String,
+    /// Index (0-based) of the series this value belongs to: drawn in its colour.
+    #[serde(default)]
+    pub series: Option<usize>,
 }
 
 /// A row of the gap table: a quantity, the paper's value, ours, and the controlled
@@ -277,7 +280,18 @@ fn write_figure(dir: &Path, f: &FigureSpec) -> Result<Vec<String>> {
             err,
         })
         .collect();
-    let chart = svg::line_chart(&f.title, xlabel, ylabel, &series);
+    // a published value in the colour of the series it belongs to; others after them
+    let mut spare = data.len() - f.published.len().min(data.len());
+    let colours: Vec<usize> = (0..data.len())
+        .map(|k| match k.checked_sub(published_from) {
+            None => k,
+            Some(p) => f.published[p].series.unwrap_or_else(|| {
+                spare += 1;
+                spare - 1
+            }),
+        })
+        .collect();
+    let chart = svg::line_chart_coloured(&f.title, xlabel, ylabel, &series, &colours);
     write_atomic(&dir.join(format!("{}.svg", f.id)), chart.as_bytes())?;
     Ok(notes)
 }

@@ -64,6 +64,19 @@ fn rgb(hex: &str) -> plotters::style::RGBColor {
 /// labels, the legend in a column right of the plot (off the data), dashed reference
 /// curves, error bars with a marker where a series has them. Non-finite points are skipped.
 pub fn line_chart(title: &str, xlabel: &str, ylabel: &str, series: &[Series<'_>]) -> String {
+    let colours: Vec<usize> = (0..series.len()).collect();
+    line_chart_coloured(title, xlabel, ylabel, series, &colours)
+}
+
+/// [`line_chart`] with series k drawn in palette colour `colours[k]` (e.g. a published value
+/// in the colour of the run it belongs to).
+pub fn line_chart_coloured(
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[Series<'_>],
+    colours: &[usize],
+) -> String {
     let xr0 = range(series.iter().flat_map(|s| s.x.iter().copied()));
     // points with error bars get a margin, so that no bar sits on the frame
     let xpad = if series.iter().any(|s| !s.err.is_empty()) {
@@ -82,7 +95,7 @@ pub fn line_chart(title: &str, xlabel: &str, ylabel: &str, series: &[Series<'_>]
     let yr = (yr0.0 - pad, yr0.1 + pad);
     let mut out = String::new();
     // drawing into a String cannot fail but for a malformed range, which `range` excludes
-    let _ = draw_line_chart(&mut out, title, xlabel, ylabel, series, xr, yr);
+    let _ = draw_line_chart(&mut out, (title, xlabel, ylabel), series, colours, xr, yr);
     out.push('\n');
     out
 }
@@ -91,10 +104,9 @@ type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
 fn draw_line_chart(
     out: &mut String,
-    title: &str,
-    xlabel: &str,
-    ylabel: &str,
+    (title, xlabel, ylabel): (&str, &str, &str),
     series: &[Series<'_>],
+    colours: &[usize],
     xr: (f64, f64),
     yr: (f64, f64),
 ) -> DrawResult {
@@ -129,7 +141,7 @@ fn draw_line_chart(
     )))?;
     let mut legend_y = (MT + 10.0) as i32;
     for (k, se) in series.iter().enumerate() {
-        let c = rgb(COLOURS[k % COLOURS.len()]);
+        let c = rgb(COLOURS[colours.get(k).copied().unwrap_or(k) % COLOURS.len()]);
         let pts: Vec<(f64, f64)> =
             se.x.iter()
                 .zip(se.y)
