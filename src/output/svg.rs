@@ -56,7 +56,11 @@ fn pt(px: f64) -> (&'static str, f64) {
 
 /// `#rrggbb` as a plotters colour.
 fn rgb(hex: &str) -> plotters::style::RGBColor {
-    let c = |k: usize| u8::from_str_radix(&hex[k..k + 2], 16).unwrap_or(0);
+    let c = |k: usize| {
+        hex.get(k..k + 2)
+            .and_then(|h| u8::from_str_radix(h, 16).ok())
+            .unwrap_or(0)
+    };
     plotters::style::RGBColor(c(1), c(3), c(5))
 }
 
@@ -94,10 +98,21 @@ pub fn line_chart_coloured(
     let pad = 0.05 * (yr0.1 - yr0.0);
     let yr = (yr0.0 - pad, yr0.1 + pad);
     let mut out = String::new();
-    // drawing into a String cannot fail but for a malformed range, which `range` excludes
-    let _ = draw_line_chart(&mut out, (title, xlabel, ylabel), series, colours, xr, yr);
+    if let Err(e) = draw_line_chart(&mut out, (title, xlabel, ylabel), series, colours, xr, yr) {
+        return failed_plot(title, &e.to_string());
+    }
     out.push('\n');
     out
+}
+
+/// What a plot shows when plotters could not draw it (never expected: the ranges are
+/// finite and non-empty): its title and the reason, not a half-drawn figure.
+fn failed_plot(title: &str, why: &str) -> String {
+    format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"80\"><text x=\"10\" y=\"30\">{}: plot failed: {}</text></svg>\n",
+        super::escape_markup(title),
+        super::escape_markup(why)
+    )
 }
 
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
@@ -369,8 +384,9 @@ pub struct HeatMap<'a> {
 /// backend) at the domain's aspect ratio.
 pub fn heat_map(h: &HeatMap) -> String {
     let mut out = String::new();
-    // drawing into a String cannot fail for finite ranges (`range` gives finite ones)
-    let _ = draw_heat_map(&mut out, h);
+    if let Err(e) = draw_heat_map(&mut out, h) {
+        return failed_plot(h.title, &e.to_string());
+    }
     out.push('\n');
     out
 }
