@@ -252,12 +252,13 @@ fn average_over_window(
     let nb = grids.midplane.nx * grids.midplane.nz;
     let mut stress_sum = vec![vec![0.0; nb]; STRESS_FIELDS.len()];
     let mut stress_n = vec![vec![0usize; nb]; STRESS_FIELDS.len()];
-    let mut frames_in = 0usize;
-    for f in run
+    let window: Vec<&Frame> = run
         .frames
         .iter()
         .filter(|f| f.time >= fit.t_start && f.time <= fit.t_end)
-    {
+        .collect();
+    let mut frames_in = 0usize;
+    for f in &window {
         add_sums(&mut mid_sum, &f.midplane);
         add_sums(&mut prof_sum, &f.profile);
         for ((acc, n), v) in stress_sum.iter_mut().zip(&mut stress_n).zip(&f.stress) {
@@ -290,12 +291,7 @@ fn average_over_window(
                 .collect()
         })
         .collect();
-    let window_profiles: Vec<&SlabSums> = run
-        .frames
-        .iter()
-        .filter(|f| f.time >= fit.t_start && f.time <= fit.t_end)
-        .map(|f| &f.profile)
-        .collect();
+    let window_profiles: Vec<&SlabSums> = window.iter().map(|f| &f.profile).collect();
     Ok(WindowAverages {
         midplane: mid_sum.field(),
         profile: prof_sum.field(),
