@@ -329,3 +329,52 @@ normal = [0.0, 0.0, 1.0]
         "tangential speed {spring:?} {l:?}"
     );
 }
+
+/// A LIGGGHTS result directory reruns by hand as written: the discharge deck (from a small
+/// lattice of resting spheres over the plate of `silo-quick`) and its `Allrun` run for two
+/// steps, logging to `log.liggghts.rerun`.
+#[test]
+fn live_allrun_reruns_the_written_liggghts_deck_for_a_few_steps() {
+    use silo_verify::analysis::{ParticleFrame, V3};
+    use silo_verify::case::silo_specs;
+    if !have_liggghts() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let case = load_case("silo-quick").unwrap();
+    let (spec, _, _, _) = silo_specs(&case);
+    let mut frame = ParticleFrame::default();
+    for k in 0..32u32 {
+        let (i, j, l) = (k % 4, (k / 4) % 4, k / 16);
+        frame.id.push(k + 1);
+        frame.pos.push(V3::new(
+            2.0 + 1.5 * i as f64,
+            2.0 + 1.5 * j as f64,
+            1.0 + 1.5 * l as f64,
+        ));
+        frame.vel.push(V3::zeros());
+        frame.omega.push(V3::zeros());
+        frame.radius.push(0.5);
+        frame.mass.push(1.0);
+    }
+    let mut set = common::silo_deck_settings(1);
+    set.max_time = 2.0 * case.dt;
+    set.chunk_steps = 1;
+    set.snapshot_every = 0;
+    let work = dir.path().join("liggghts");
+    let deck = liggghts::write_silo_deck(&case, &spec, &frame, &work, &set).unwrap();
+    let allrun = liggghts::write_allrun(&work, &deck, 1).unwrap();
+    let out = std::process::Command::new("sh")
+        .arg(&allrun)
+        .output()
+        .unwrap();
+    let log = std::fs::read_to_string(work.join("log.liggghts.rerun")).unwrap_or_default();
+    assert!(
+        out.status.success() && log.contains("Loop time"),
+        "Allrun: {}{}\n{log}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (_, steps, _) = liggghts::loop_time(&log).expect("a loop time line");
+    assert!(steps >= 1, "{steps} steps:\n{log}");
+}

@@ -294,7 +294,7 @@ pub fn tangential_cap_warning(case: &Case) -> Option<String> {
 /// `Allrun` beside the deck: the command silo-verify ran, to rerun it by hand in the
 /// result directory (which keeps the deck, its data file and its STL meshes); its log goes
 /// to `log.liggghts.rerun`, leaving the analysed `log.liggghts` as it was.
-fn write_allrun(dir: &Path, deck: &Deck, ranks: usize) -> Result<PathBuf> {
+pub fn write_allrun(dir: &Path, deck: &Deck, ranks: usize) -> Result<PathBuf> {
     let input = deck
         .input
         .file_name()
