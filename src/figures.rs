@@ -143,7 +143,10 @@ fn rate_series(dir: &Path) -> Result<(Vec<f64>, Vec<f64>)> {
     let p = &case.file.physical;
     let t_unit = (p.diameter_mm * 1e-3 / p.g_m_s2).sqrt();
     let path = dir.join("discharge.csv");
-    let c = read_csv_columns(&path, &["time_sqrt_d_g", "discharged_particles"])?;
+    // discharged mass in reference-particle masses m; results written before 888c929 have
+    // the particle count, the same number for the one-size silos they hold
+    let c = read_csv_columns(&path, &["time_sqrt_d_g", "discharged_mass_m"])
+        .or_else(|_| read_csv_columns(&path, &["time_sqrt_d_g", "discharged_particles"]))?;
     let (t, n) = (&c[0], &c[1]);
     let t_end = t.iter().copied().fold(0.0, f64::max);
     let windows = 40;

@@ -25,6 +25,12 @@ pub struct Series<'a> {
     pub err: &'a [f64],
 }
 
+/// A tick value within 10⁻⁹ of the axis span of zero is zero (plotters' tick arithmetic
+/// leaves round-off such as −2.2e-16 there).
+fn snap(t: f64, span: f64) -> f64 {
+    if t.abs() <= 1e-9 * span.abs() { 0.0 } else { t }
+}
+
 fn fmt_tick(t: f64) -> String {
     if t == 0.0 || (t.abs() >= 0.01 && t.abs() < 1e4) {
         let s = format!("{t:.3}");
@@ -142,8 +148,8 @@ fn draw_line_chart(
         .bold_line_style(BLACK.mix(0.08))
         .x_labels(7)
         .y_labels(7)
-        .x_label_formatter(&|v| fmt_tick(*v))
-        .y_label_formatter(&|v| fmt_tick(*v))
+        .x_label_formatter(&|v| fmt_tick(snap(*v, xr.1 - xr.0)))
+        .y_label_formatter(&|v| fmt_tick(snap(*v, yr.1 - yr.0)))
         .label_style(pt(11.0))
         .axis_desc_style(pt(12.0))
         .x_desc(xlabel)
@@ -440,8 +446,8 @@ fn draw_heat_map(out: &mut String, h: &HeatMap) -> DrawResult {
     chart
         .configure_mesh()
         .disable_mesh()
-        .x_label_formatter(&|v| fmt_tick(*v))
-        .y_label_formatter(&|v| fmt_tick(*v))
+        .x_label_formatter(&|v| fmt_tick(snap(*v, x.1 - x.0)))
+        .y_label_formatter(&|v| fmt_tick(snap(*v, z.1 - z.0)))
         .label_style(pt(11.0))
         .axis_desc_style(pt(12.0))
         .x_desc("x / d")
@@ -493,7 +499,7 @@ fn draw_heat_map(out: &mut String, h: &HeatMap) -> DrawResult {
         .disable_mesh()
         .disable_x_axis()
         .y_labels(6)
-        .y_label_formatter(&|v| fmt_tick(*v))
+        .y_label_formatter(&|v| fmt_tick(snap(*v, vr.1 - vr.0)))
         .label_style(pt(11.0))
         .draw()?;
     let step = (vr.1 - vr.0) / 50.0;
