@@ -284,11 +284,9 @@ impl SlabSums {
 /// in some batch, and everywhere with fewer than two batches of at least one frame.
 pub fn batch_stderr_of_vz(frames: &[&SlabSums], blocks: usize) -> Vec<f64> {
     let n = frames.first().map_or(0, |f| f.mass.len());
-    let blocks = blocks.min(frames.len());
-    if blocks < 2 {
+    let Some(batches) = super::consecutive_batches(frames.len(), blocks.min(frames.len())) else {
         return vec![f64::NAN; n];
-    }
-    let per = frames.len() / blocks;
+    };
     let batch_vz = |batch: &[&SlabSums]| -> Vec<f64> {
         (0..n)
             .map(|b| {
@@ -298,9 +296,7 @@ pub fn batch_stderr_of_vz(frames: &[&SlabSums], blocks: usize) -> Vec<f64> {
             })
             .collect()
     };
-    let means: Vec<Vec<f64>> = (0..blocks)
-        .map(|i| batch_vz(&frames[i * per..(i + 1) * per]))
-        .collect();
+    let means: Vec<Vec<f64>> = batches.into_iter().map(|r| batch_vz(&frames[r])).collect();
     (0..n)
         .map(|b| {
             let m: Vec<f64> = means.iter().map(|v| v[b]).collect();

@@ -23,6 +23,15 @@ pub fn batch_mean_stderr(means: &[f64]) -> (f64, f64) {
     (mu, (var / n).sqrt())
 }
 
+/// The index ranges of `blocks` consecutive batches of `n` samples, each `n / blocks` long
+/// (a trailing remainder shorter than a batch is left out): the batches of every
+/// batch-means error over frames or samples. None with fewer than two batches or an empty
+/// one (no error can be estimated).
+pub fn consecutive_batches(n: usize, blocks: usize) -> Option<Vec<std::ops::Range<usize>>> {
+    let per = n / blocks.max(1);
+    (blocks >= 2 && per > 0).then(|| (0..blocks).map(|b| b * per..(b + 1) * per).collect())
+}
+
 /// 3-vector in reduced units (the same type as `dem::V3`).
 pub type V3 = nalgebra::Vector3<f64>;
 

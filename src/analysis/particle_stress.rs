@@ -283,16 +283,16 @@ pub fn average_stress(frames: &[&StressFrame], nb: usize, blocks: usize) -> Stre
     let sigma = (0..nb)
         .map(|b| std::array::from_fn(|k| mean_of(frames, &sigma_k(k), b)))
         .collect();
-    let blocks = blocks.max(1).min(frames.len().max(1));
-    let per = frames.len() / blocks;
+    let batches = super::consecutive_batches(frames.len(), blocks.min(frames.len()));
     let sigma_stderr = (0..nb)
         .map(|b| {
             std::array::from_fn(|k| {
-                if blocks < 2 || per == 0 {
+                let Some(batches) = &batches else {
                     return f64::NAN;
-                }
-                let means: Vec<f64> = (0..blocks)
-                    .map(|i| mean_of(&frames[i * per..(i + 1) * per], &sigma_k(k), b))
+                };
+                let means: Vec<f64> = batches
+                    .iter()
+                    .map(|r| mean_of(&frames[r.clone()], &sigma_k(k), b))
                     .collect();
                 if means.iter().any(|m| !m.is_finite()) {
                     return f64::NAN;

@@ -56,15 +56,15 @@ fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> 
 pub fn block_estimate(v: &[f64], blocks: usize) -> Estimate {
     let n = v.len();
     let mean = v.iter().sum::<f64>() / n.max(1) as f64;
-    let per = n / blocks.max(1);
-    if blocks < 2 || per == 0 {
+    let Some(batches) = super::consecutive_batches(n, blocks) else {
         return Estimate {
             value: mean,
             stderr: f64::NAN,
         };
-    }
-    let means: Vec<f64> = (0..blocks)
-        .map(|b| v[b * per..(b + 1) * per].iter().sum::<f64>() / per as f64)
+    };
+    let means: Vec<f64> = batches
+        .into_iter()
+        .map(|r| v[r.clone()].iter().sum::<f64>() / r.len() as f64)
         .collect();
     Estimate {
         value: mean,

@@ -60,6 +60,12 @@ fn pt(px: f64) -> (&'static str, f64) {
     ("sans-serif", 1.24 * px)
 }
 
+/// Text anchored at the middle of its top edge (titles, labels under a mark).
+fn top_centre() -> plotters::style::text_anchor::Pos {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    Pos::new(HPos::Center, VPos::Top)
+}
+
 /// `#rrggbb` as a plotters colour.
 fn rgb(hex: &str) -> plotters::style::RGBColor {
     let c = |k: usize| {
@@ -425,10 +431,7 @@ fn draw_heat_map(out: &mut String, h: &HeatMap) -> DrawResult {
     let (pw, ph) = ((x.1 - x.0) * scale, (z.1 - z.0) * scale);
     let root = SVGBackend::with_string(out, (W as u32, H as u32)).into_drawing_area();
     root.fill(&WHITE)?;
-    let centre = TextStyle::from(pt(14.0).into_font()).pos(plotters::style::text_anchor::Pos::new(
-        plotters::style::text_anchor::HPos::Center,
-        plotters::style::text_anchor::VPos::Top,
-    ));
+    let centre = TextStyle::from(pt(14.0).into_font()).pos(top_centre());
     root.draw(&Text::new(
         title.to_string(),
         ((W / 2.0) as i32, 10),
@@ -475,13 +478,7 @@ fn draw_heat_map(out: &mut String, h: &HeatMap) -> DrawResult {
             vec![(o0, 0.0), (o1, 0.0)],
             red.stroke_width(4),
         )))?;
-        let below = pt(12.0)
-            .into_font()
-            .color(&red)
-            .pos(plotters::style::text_anchor::Pos::new(
-                plotters::style::text_anchor::HPos::Center,
-                plotters::style::text_anchor::VPos::Top,
-            ));
+        let below = pt(12.0).into_font().color(&red).pos(top_centre());
         let (px, py) = chart.backend_coord(&(0.5 * (o0 + o1), 0.0));
         root.draw(&Text::new("orifice", (px, py + 20), below))?;
     }
@@ -517,10 +514,7 @@ fn draw_heat_map(out: &mut String, h: &HeatMap) -> DrawResult {
         .into_font()
         .transform(FontTransform::Rotate270)
         .color(&BLACK)
-        .pos(plotters::style::text_anchor::Pos::new(
-            plotters::style::text_anchor::HPos::Center,
-            plotters::style::text_anchor::VPos::Top,
-        ));
+        .pos(top_centre());
     root.draw(&Text::new(
         label.to_string(),
         (bx + 16 + 62, (MT + 0.5 * ph) as i32),
