@@ -845,3 +845,37 @@ fn a_silo_step_is_mirror_equivariant() {
         "velocity {dv:e}, ν {dn:e}, Θ {dt:e}"
     );
 }
+
+/// `numerics.outer_retry`: a step whose outer change is still above `outer_accept` after
+/// `max_outer` iterations takes up to `outer_retry` more before it is rejected at half the
+/// step. On the paper's S&S silo the first 0.03 s has steps just above the threshold
+/// (changes of 1.03e-3 at t = 1.4 and 2.4 ms, 1.006e-3 at 24.7 ms): without retries they are
+/// rejected, with two they are accepted after a third outer iteration.
+#[test]
+fn outer_retries_accept_steps_that_would_be_rejected() {
+    let AnyCase::Tfm(case) = load_any_case("tfm-silo-ss").unwrap() else {
+        panic!("tfm-silo-ss is a TFM case");
+    };
+    let Friction::SrivastavaSundaresan(model) = case.physics.friction else {
+        panic!("tfm-silo-ss runs Srivastava-Sundaresan");
+    };
+    let run = |retry: usize| {
+        let mut c = case.clone();
+        c.numerics.outer_retry = retry;
+        let mut s = silo_verify::backend::native_tfm::solver_for(&c, model);
+        while s.state.time < 0.03 {
+            s.step().unwrap();
+        }
+        eprintln!(
+            "outer_retry {retry}: {} steps, {} rejected, {} retries",
+            s.stats.steps, s.stats.rejected_steps, s.stats.outer_retries
+        );
+        s.stats
+    };
+    let (none, two) = (run(0), run(2));
+    assert_eq!(none.outer_retries, 0);
+    assert!(none.rejected_steps >= 2, "{none:?}");
+    assert!(two.outer_retries > 0, "{two:?}");
+    assert!(two.rejected_steps < none.rejected_steps, "{two:?}");
+    assert!(two.steps < none.steps, "{two:?}");
+}

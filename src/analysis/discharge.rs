@@ -90,7 +90,7 @@ pub struct RateFit {
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum FitError {
     #[error(
-        "only {discharged:.3} of the initial mass was discharged; the rate window needs at least {need:.3} (run longer: raise discharge.max_time or discharge.stop_fraction)"
+        "only {discharged:.3} of the initial mass was discharged; the rate window needs at least {need:.3} (run longer: raise max_time or stop_fraction, `silo.discharge.*` in a DEM silo case, `run.*` in a two-fluid one)"
     )]
     TooLittle { discharged: f64, need: f64 },
     #[error("initial mass must be positive")]

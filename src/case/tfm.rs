@@ -289,6 +289,10 @@ pub struct NumericsSection {
     pub outer_accept: f64,
     #[serde(default = "max_outer")]
     pub max_outer: usize,
+    /// Outer iterations a step may add after max_outer, while its change is still above
+    /// outer_accept, before it is rejected at half the step.
+    #[serde(default = "outer_retry")]
+    pub outer_retry: usize,
     /// Cells and faces with ν below this are empty.
     #[serde(default = "nu_void")]
     pub nu_void: f64,
@@ -398,6 +402,9 @@ fn outer_accept() -> f64 {
 }
 fn max_outer() -> usize {
     Numerics::default().max_outer
+}
+fn outer_retry() -> usize {
+    Numerics::default().outer_retry
 }
 fn nu_void() -> f64 {
     Numerics::default().nu_void
@@ -1124,6 +1131,7 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
         outer_tol: nm.outer_tol,
         outer_accept: nm.outer_accept,
         max_outer: nm.max_outer,
+        outer_retry: nm.outer_retry,
         nu_void: nm.nu_void,
         slip_floor: nm.slip_floor,
         cooling_fraction: nm.cooling_fraction,

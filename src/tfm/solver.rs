@@ -56,6 +56,9 @@ pub struct Numerics {
     /// A step whose last outer change in ν is below this (but above outer_tol) is accepted
     /// and counted in `outer_unconverged_steps`.
     pub outer_accept: f64,
+    /// Further outer iterations a step may take after `max_outer` when its change is
+    /// still above `outer_accept`, before it is rejected and retried at half the step.
+    pub outer_retry: usize,
     /// Velocity-correction coefficient: SIMPLEC (a_P − Σ a_nb) when true, SIMPLE (a_P).
     /// SIMPLE is the default: on the paper silo SIMPLEC made the correction equation stiff
     /// and needed about 4x more linear iterations.
@@ -91,6 +94,7 @@ impl Default for Numerics {
             max_outer: 2,
             outer_tol: 1e-5,
             outer_accept: 1e-3,
+            outer_retry: 2,
             simplec: false,
             max_inner: 30,
             inner_tol: 1e-7,
@@ -236,6 +240,8 @@ pub struct StepStats {
     pub theta_floored_cells: usize,
     /// Accepted steps whose outer iterations ended between outer_tol and outer_accept.
     pub outer_unconverged_steps: u64,
+    /// Outer iterations taken beyond `max_outer` (`Numerics::outer_retry`).
+    pub outer_retries: u64,
     /// Why the last rejected step was rejected.
     pub last_rejection: String,
 }
@@ -268,6 +274,9 @@ pub struct Solver<F: FrictionalModel> {
     flux_faces: Vec<FluxFace>,
     /// Cell volumes, m³, by cell index.
     cell_volume: Vec<f64>,
+    /// Each cell's frictional-pressure factors at its Θ and strain rate
+    /// (`FrictionalModel::freeze`), set with the fields and fixed through a step.
+    frozen: Vec<F::Frozen>,
 }
 
 /// A face that can carry mass: its axis and index, the cells below and above it along the
@@ -440,6 +449,7 @@ impl<F: FrictionalModel> Solver<F> {
             fields: CellFields::default(),
             flux_faces: Vec::new(),
             cell_volume,
+            frozen: Vec::new(),
             stats: StepStats {
                 dt_min_used: f64::INFINITY,
                 ..Default::default()
@@ -470,11 +480,11 @@ impl<F: FrictionalModel> Solver<F> {
             * self.physics.material.rho_s
     }
 
-    /// Pressure at ν with the cell's strain rate and Θ frozen, Pa, and dP/dν: the kinetic
-    /// part's slope analytic, the frictional part's by a central difference (h = 1e-7)
-    /// of the model's pressure alone.
+    /// Pressure at ν with the cell's strain rate and Θ frozen, Pa, and dP/dν: both parts'
+    /// slopes analytic (the frictional part's `FrictionalModel::frozen_pressure_and_slope`
+    /// from the factors `update_fields` froze).
     fn pressure_and_slope(&self, c: usize, nu: f64) -> (f64, f64) {
-        let (th, rate) = (self.fields.theta[c], self.fields.rate[c]);
+        let th = self.fields.theta[c];
         let m = &self.physics.material;
         let model = &self.physics.friction;
         let (pk, kk) = if model.is_whole_stress() {
@@ -482,11 +492,7 @@ impl<F: FrictionalModel> Solver<F> {
         } else {
             closures::kinetic_pressure_and_slope(m, nu, th)
         };
-        let pf = model.pressure_at(nu, th, rate);
-        let h = 1e-7;
-        let lo = (nu - h).max(0.0);
-        let hi = nu + h;
-        let kf = (model.pressure_at(hi, th, rate) - model.pressure_at(lo, th, rate)) / (hi - lo);
+        let (pf, kf) = model.frozen_pressure_and_slope(nu, &self.frozen[c]);
         (pk + pf, (kk + kf).max(0.0))
     }
 
@@ -592,6 +598,10 @@ impl<F: FrictionalModel> Solver<F> {
             f.lambda[c] = cs.lambda;
         }
         self.stats.mu_capped_cells = capped;
+        let model = &self.physics.friction;
+        self.frozen = (0..n)
+            .map(|c| model.freeze(f.theta[c], f.rate[c]))
+            .collect();
         self.fields = f;
     }
 
@@ -779,9 +789,22 @@ impl<F: FrictionalModel> Solver<F> {
             .collect();
         let mut converged = false;
         let mut last_change = f64::INFINITY;
+        let mut previous_change = f64::INFINITY;
         let mut inner_ok = false;
-        for _ in 0..self.numerics.max_outer {
+        let nm = self.numerics;
+        for outer in 0..nm.max_outer + nm.outer_retry {
+            // retries only for a step that would otherwise be rejected, only while its
+            // Newton iterations converge and its outer iterations contract (CSS's often
+            // do not: README, continuum speed)
+            let worth_retrying =
+                inner_ok && last_change >= nm.outer_accept && last_change < previous_change;
+            if outer >= nm.max_outer && !worth_retrying {
+                break;
+            }
             self.stats.outer_iterations += 1;
+            if outer >= nm.max_outer {
+                self.stats.outer_retries += 1;
+            }
             for a in 0..3 {
                 let (u, iterations) = self.solve_momentum(&msys[a], a, &nu_n, &p_used, &vel);
                 vel[a] = u;
@@ -844,6 +867,7 @@ impl<F: FrictionalModel> Solver<F> {
                 let change = (0..n)
                     .map(|c| (nu_new[c] - prev[c]).abs())
                     .fold(0.0, f64::max);
+                previous_change = last_change;
                 last_change = change;
                 if change < self.numerics.outer_tol {
                     converged = true;

@@ -14,6 +14,14 @@ pub struct Css {
     pub d: f64,
 }
 
+/// The ν-independent part of CSS's pressure at a cell's shear rate: γ* (eq 26) and the
+/// intermediate pressure p_int (eq 22), Pa.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CssFrozen {
+    pub gamma_star: f64,
+    pub p_int: f64,
+}
+
 /// The three regime asymptotes of CSS, in Pa at (ν, γ̇).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CssRegimes {
@@ -31,15 +39,32 @@ impl Css {
         gamma_dot * (self.rho_s * self.d.powi(3) / self.kn).sqrt()
     }
 
+    /// The stress scale k_n/d of eqs 20-25, Pa.
+    fn stress_scale(&self) -> f64 {
+        self.kn / self.d
+    }
+    /// Quasi-static pressure, eq 20, at |ν − ν_c| = `dnu`, Pa.
+    fn p_qs(&self, dnu: f64) -> f64 {
+        self.stress_scale() * 0.676 * dnu
+    }
+    /// Intermediate pressure, eq 22, at γ* = `g`, Pa.
+    fn p_int(&self, g: f64) -> f64 {
+        self.stress_scale() * 0.15 * g.powf(2.0 / 3.0)
+    }
+    /// Inertial pressure, eq 24, at γ* = `g` and |ν − ν_c| = `dnu`, Pa.
+    fn p_inert(&self, g: f64, dnu: f64) -> f64 {
+        self.stress_scale() * 0.0185 * g * g / (dnu * dnu)
+    }
+
     /// Eqs 20-25 with Table 2.
     pub fn regimes(&self, nu: f64, gamma_dot: f64) -> CssRegimes {
-        let s = self.kn / self.d;
+        let s = self.stress_scale();
         let g = self.gamma_star(gamma_dot.abs());
         let dnu = (nu - self.nu_c).abs();
         CssRegimes {
-            p_qs: s * 0.676 * dnu,
-            p_int: s * 0.15 * g.powf(2.0 / 3.0),
-            p_inert: s * 0.0185 * g * g / (dnu * dnu),
+            p_qs: self.p_qs(dnu),
+            p_int: self.p_int(g),
+            p_inert: self.p_inert(g, dnu),
             tau_qs: s * 0.260 * dnu,
             tau_int: s * 0.0854 * g.powf(5.0 / 7.0),
             tau_inert: s * 0.0217 * g * g / dnu.powf(9.0 / 5.0),
@@ -63,6 +88,15 @@ impl Css {
                 harmonic(r.p_inert, r.p_int),
                 harmonic(r.tau_inert, r.tau_int),
             )
+        }
+    }
+
+    /// γ* and p_int at γ̇ (the ν-independent part of eq 18).
+    fn freeze_shear(&self, gamma_dot: f64) -> CssFrozen {
+        let g = self.gamma_star(gamma_dot.abs());
+        CssFrozen {
+            gamma_star: g,
+            p_int: self.p_int(g),
         }
     }
 
@@ -93,5 +127,31 @@ impl FrictionalModel for Css {
     }
     fn stress_at(&self, nu: f64, _theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
         self.stress(nu, rate, mu_max)
+    }
+    fn pressure_at(&self, nu: f64, theta: f64, rate: StrainRate) -> f64 {
+        self.pressure_and_slope_at(nu, theta, rate).0
+    }
+    type Frozen = CssFrozen;
+    fn freeze(&self, _theta: f64, rate: StrainRate) -> CssFrozen {
+        self.freeze_shear((2.0 * rate.ss).sqrt())
+    }
+    /// The pressure of eq 18 and its slope ∂p/∂ν at fixed γ̇, (Pa, Pa): above ν_c
+    /// 0.676 k_n/d (the quasi-static term; p_int does not depend on ν); below it, with
+    /// p = a b/(a + b), a = p_inert ∝ (ν_c − ν)⁻², b = p_int:
+    /// ∂p/∂ν = b²/(a + b)² · 2a/(ν_c − ν).
+    fn frozen_pressure_and_slope(&self, nu: f64, f: &CssFrozen) -> (f64, f64) {
+        let nu = nu.max(0.0);
+        let dnu = (nu - self.nu_c).abs();
+        if nu >= self.nu_c {
+            (self.p_qs(dnu) + f.p_int, self.p_qs(1.0))
+        } else {
+            let (a, b) = (self.p_inert(f.gamma_star, dnu), f.p_int);
+            if a > 0.0 && b > 0.0 {
+                let sum = a + b;
+                (a * b / sum, b * b / (sum * sum) * 2.0 * a / dnu)
+            } else {
+                (0.0, 0.0)
+            }
+        }
     }
 }

@@ -19,4 +19,9 @@ impl FrictionalModel for KineticOnly {
     ) -> FrictionalStress {
         FrictionalStress::default()
     }
+    type Frozen = ();
+    fn freeze(&self, _theta: f64, _rate: StrainRate) {}
+    fn frozen_pressure_and_slope(&self, _nu: f64, _frozen: &()) -> (f64, f64) {
+        (0.0, 0.0)
+    }
 }

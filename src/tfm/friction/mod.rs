@@ -35,6 +35,31 @@ pub trait FrictionalModel: Copy + std::fmt::Debug + Send + Sync {
     fn pressure_at(&self, nu: f64, theta: f64, rate: StrainRate) -> f64 {
         self.stress_at(nu, theta, rate, f64::INFINITY).pressure
     }
+    /// What the frictional pressure needs of a cell's Θ and strain rate, which stay fixed
+    /// through a step's Newton iterations on P(ν) (e.g. S&S's dilatancy factor): computed
+    /// once per cell and step by [`FrictionalModel::freeze`].
+    type Frozen: Copy + Default + std::fmt::Debug + Send + Sync;
+    /// The ν-independent part of the pressure at granular temperature Θ (m²/s²) and the
+    /// cell's strain-rate invariants.
+    fn freeze(&self, theta: f64, rate: StrainRate) -> Self::Frozen;
+    /// The frictional pressure and its analytic slope ∂P/∂ν at a frozen Θ and strain rate,
+    /// (Pa, Pa): what the solids-pressure correction's Newton iteration evaluates for every
+    /// cell in every iteration. The pressure equals [`FrictionalModel::pressure_at`]'s
+    /// to the bit, the slope its central difference to 10⁻⁵ (this module's tests).
+    fn frozen_pressure_and_slope(&self, nu: f64, frozen: &Self::Frozen) -> (f64, f64);
+    /// [`FrictionalModel::frozen_pressure_and_slope`] at (Θ, strain rate).
+    fn pressure_and_slope_at(&self, nu: f64, theta: f64, rate: StrainRate) -> (f64, f64) {
+        self.frozen_pressure_and_slope(nu, &self.freeze(theta, rate))
+    }
+}
+
+/// (f(ν), df/dν) with df/dν by the central difference of step h = 10⁻⁷ (one-sided where
+/// ν − h < 0).
+pub fn central_difference_slope(f: impl Fn(f64) -> f64, nu: f64) -> (f64, f64) {
+    let h = 1e-7;
+    let lo = (nu - h).max(0.0);
+    let hi = nu + h;
+    (f(nu), (f(hi) - f(lo)) / (hi - lo))
 }
 
 /// A frictional (or CSS total) stress contribution: τ_f = −P I + 2 μ S.
@@ -70,6 +95,15 @@ impl StrainRate {
 pub fn stiff_pressure(prefactor: f64, nu: f64, nu_max: f64) -> f64 {
     if nu > nu_max {
         prefactor * (nu - nu_max).powi(10)
+    } else {
+        0.0
+    }
+}
+
+/// The slope of [`stiff_pressure`], `10 A (ν − ν_max)^9`, Pa.
+pub fn stiff_pressure_slope(prefactor: f64, nu: f64, nu_max: f64) -> f64 {
+    if nu > nu_max {
+        10.0 * prefactor * (nu - nu_max).powi(9)
     } else {
         0.0
     }
@@ -114,3 +148,79 @@ macro_rules! with_frictional_model {
     };
 }
 pub use with_frictional_model;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each model's analytic ∂P/∂ν against the central difference of its own pressure at
+    /// states on every branch (below, between and above the thresholds), to a relative
+    /// 10⁻⁵ (the difference's truncation error is O(h² P'''), h = 10⁻⁷, far below that).
+    fn slopes_match_the_difference<F: FrictionalModel>(model: F, states: &[(f64, f64, f64)]) {
+        for &(nu, theta, ss) in states {
+            let rate = StrainRate {
+                divergence: -0.3,
+                ss,
+            };
+            let (p, k) = model.pressure_and_slope_at(nu, theta, rate);
+            let (pd, kd) = central_difference_slope(|x| model.pressure_at(x, theta, rate), nu);
+            assert_eq!(p, pd, "{}: pressure at ν = {nu}", model.label());
+            let scale = k.abs().max(kd.abs()).max(1e-300);
+            assert!(
+                (k - kd).abs() <= 1e-5 * scale,
+                "{}: slope at ν = {nu}, Θ = {theta}, S:S = {ss}: analytic {k:e}, difference {kd:e}",
+                model.label()
+            );
+        }
+    }
+
+    #[test]
+    fn analytic_pressure_slopes_match_central_differences() {
+        let schaeffer = Schaeffer {
+            phi: 26.56f64.to_radians(),
+            prefactor: 1e24,
+            nu_max: 0.65,
+        };
+        slopes_match_the_difference(
+            schaeffer,
+            &[(0.60, 1e-4, 4.0), (0.6502, 1e-4, 4.0), (0.66, 0.0, 0.0)],
+        );
+        let ss = SrivastavaSundaresan {
+            phi: 26.56f64.to_radians(),
+            fr: 0.05,
+            r: 2.0,
+            s: 5.0,
+            nu_min: 0.5,
+            nu_max: 0.65,
+            prefactor: 1e24,
+            n_compaction: 1.03,
+            d: 1e-3,
+        };
+        slopes_match_the_difference(
+            ss,
+            &[
+                (0.45, 1e-4, 4.0),
+                (0.52, 1e-4, 4.0),
+                (0.60, 1e-3, 100.0),
+                (0.649, 1e-5, 0.01),
+                (0.6505, 1e-4, 4.0),
+            ],
+        );
+        let css = Css {
+            nu_c: 0.587,
+            kn: 2e5 * 2900.0 * 1e-9 * 9.81 / 1e-3,
+            rho_s: 2900.0,
+            d: 1e-3,
+        };
+        slopes_match_the_difference(
+            css,
+            &[
+                (0.40, 0.0, 0.5),
+                (0.55, 0.0, 20.0),
+                (0.586, 0.0, 4.0),
+                (0.60, 0.0, 4.0),
+                (0.30, 0.0, 0.0),
+            ],
+        );
+    }
+}

@@ -1,7 +1,7 @@
 //! Schaeffer's frictional model (paper eqs 12-13; MFIX `SCHAEFFER`): P_f = A (ν − ν_max)^10
 //! above ν_max, μ_f = P_f sin φ / (2 √I2D), capped. On top of kinetic theory.
 
-use super::{FrictionalModel, FrictionalStress, StrainRate, stiff_pressure};
+use super::{FrictionalModel, FrictionalStress, StrainRate, stiff_pressure, stiff_pressure_slope};
 
 /// Schaeffer's prefactor A of A (ν − ν_max)^10, Pa: 10^25 dyn/cm² (paper eq 12, MFIX's
 /// value), the default of `schaeffer.prefactor_pa`.
@@ -46,5 +46,13 @@ impl FrictionalModel for Schaeffer {
     }
     fn pressure_at(&self, nu: f64, _theta: f64, _rate: StrainRate) -> f64 {
         stiff_pressure(self.prefactor, nu, self.nu_max)
+    }
+    type Frozen = ();
+    fn freeze(&self, _theta: f64, _rate: StrainRate) {}
+    fn frozen_pressure_and_slope(&self, nu: f64, _frozen: &()) -> (f64, f64) {
+        (
+            stiff_pressure(self.prefactor, nu, self.nu_max),
+            stiff_pressure_slope(self.prefactor, nu, self.nu_max),
+        )
     }
 }

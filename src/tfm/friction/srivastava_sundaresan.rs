@@ -2,7 +2,7 @@
 //! `SAVAGE = 2`): critical-state pressure, dilatancy through n, Θ in the strain-rate
 //! scale ζ. On top of kinetic theory.
 
-use super::{FrictionalModel, FrictionalStress, StrainRate, stiff_pressure};
+use super::{FrictionalModel, FrictionalStress, StrainRate, stiff_pressure, stiff_pressure_slope};
 
 /// Srivastava & Sundaresan's model (paper eqs 14-17).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -35,6 +35,20 @@ impl SrivastavaSundaresan {
         }
     }
 
+    /// dP_c/dν at ν where P_c(ν) = `pc`, Pa: P_c (r/(ν − ν_min) + s/(ν_max − ν)) between
+    /// ν_min and ν_max (with eq 14's 10⁻¹⁵), the stiff branch's slope above ν_max, 0
+    /// below ν_min.
+    fn critical_pressure_slope(&self, nu: f64, pc: f64) -> f64 {
+        if nu > self.nu_max {
+            stiff_pressure_slope(self.prefactor, nu, self.nu_max)
+        } else if nu > self.nu_min {
+            let gap = self.nu_max - nu + 1e-15;
+            pc * (self.r / (nu - self.nu_min) + self.s / gap)
+        } else {
+            0.0
+        }
+    }
+
     /// What eqs 15-16's pressure and viscosity share at (ν, Θ, strain rate); None below
     /// ν_min (no frictional stress).
     fn dilatancy(&self, nu: f64, theta: f64, rate: StrainRate) -> Option<Dilatancy> {
@@ -42,6 +56,24 @@ impl SrivastavaSundaresan {
         if pc == 0.0 {
             return None;
         }
+        let DilatancyRatio {
+            sin_phi,
+            zeta,
+            n,
+            ratio,
+        } = self.dilatancy_ratio(theta, rate);
+        Some(Dilatancy {
+            pc,
+            sin_phi,
+            zeta,
+            n,
+            ratio,
+        })
+    }
+
+    /// The part of eqs 15-16 that does not depend on ν: sin φ, ζ, n and the ratio
+    /// P_f / P_c = (1 − x)^{n−1}.
+    fn dilatancy_ratio(&self, theta: f64, rate: StrainRate) -> DilatancyRatio {
         let sin_phi = self.phi.sin();
         let zeta = (rate.ss + theta.max(0.0) / (self.d * self.d)).sqrt();
         let n = if rate.divergence >= 0.0 {
@@ -59,13 +91,12 @@ impl SrivastavaSundaresan {
         } else {
             (1.0 - x).powf(n - 1.0)
         };
-        Some(Dilatancy {
-            pc,
+        DilatancyRatio {
             sin_phi,
             zeta,
             n,
             ratio,
-        })
+        }
     }
 
     /// The frictional pressure P_f = P_c (1 − x)^{n−1} of eq 15, Pa.
@@ -100,6 +131,14 @@ impl SrivastavaSundaresan {
     }
 }
 
+/// The ν-independent pieces of eqs 15-16: sin φ, ζ (1/s), n and P_f / P_c.
+struct DilatancyRatio {
+    sin_phi: f64,
+    zeta: f64,
+    n: f64,
+    ratio: f64,
+}
+
 /// The shared pieces of eqs 15-16: critical pressure P_c (Pa), sin φ, ζ (1/s), the
 /// exponent n and the ratio P_f / P_c.
 struct Dilatancy {
@@ -119,5 +158,18 @@ impl FrictionalModel for SrivastavaSundaresan {
     }
     fn pressure_at(&self, nu: f64, theta: f64, rate: StrainRate) -> f64 {
         self.pressure(nu, theta, rate)
+    }
+    /// P_f = P_c(ν) (1 − x)^{n−1} where x and n depend on Θ and the strain rate only: the
+    /// frozen part is the ratio (1 − x)^{n−1}, and ∂P_f/∂ν = (dP_c/dν) (1 − x)^{n−1}.
+    type Frozen = f64;
+    fn freeze(&self, theta: f64, rate: StrainRate) -> f64 {
+        self.dilatancy_ratio(theta, rate).ratio
+    }
+    fn frozen_pressure_and_slope(&self, nu: f64, ratio: &f64) -> (f64, f64) {
+        let pc = self.critical_pressure(nu);
+        if pc == 0.0 {
+            return (0.0, 0.0);
+        }
+        (pc * ratio, self.critical_pressure_slope(nu, pc) * ratio)
     }
 }
