@@ -507,7 +507,8 @@ fn comparison_table(c: &Comparison, a: &BackendResult, b: &BackendResult) -> Tab
         a.summary.particle_steps_per_second().unwrap_or(f64::NAN),
         b.summary.particle_steps_per_second().unwrap_or(f64::NAN),
     );
-    if psa.is_finite() || psb.is_finite() {
+    // a continuum result has no particle-steps: the row (and its ratio) needs both
+    if psa.is_finite() && psb.is_finite() {
         row(
             "particle-steps/s",
             format!("{psa:.3e} ({} threads)", c.threads_a),
