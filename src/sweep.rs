@@ -141,8 +141,8 @@ pub fn write_setting_cases(
 }
 
 /// The index of the finest setting and the rule that chose it: smallest time step,
-/// stiffest contact, smallest skin, cell, Courant number or tolerance; otherwise the first
-/// value listed (said so in the report).
+/// stiffest contact, smallest skin, cell, Courant number or tolerance, most outer or inner
+/// iterations; otherwise the first value listed (said so in the report).
 pub fn finest_index(vary: &Vary) -> (usize, String) {
     let leaf = vary.key.rsplit('.').next().unwrap_or(&vary.key);
     let nums: Option<Vec<f64>> = vary
@@ -177,6 +177,12 @@ pub fn finest_index(vary: &Vary) -> (usize, String) {
             return (
                 pick(|a, b| a > b),
                 format!("the largest {leaf} (the stiffest contact)"),
+            );
+        }
+        if ["max_outer", "outer_retry", "max_inner"].contains(&leaf) {
+            return (
+                pick(|a, b| a > b),
+                format!("the largest {leaf} (the most iterations)"),
             );
         }
     }
@@ -598,6 +604,8 @@ mod tests {
         assert_eq!(finest_index(&v).0, 2);
         let v: Vary = "particles.rotation=true,false".parse().unwrap();
         assert_eq!(finest_index(&v).0, 0);
+        let v: Vary = "numerics.outer_retry=0,2".parse().unwrap();
+        assert_eq!(finest_index(&v).0, 1);
     }
 
     #[test]
