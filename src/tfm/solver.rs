@@ -57,7 +57,10 @@ pub struct Numerics {
     /// and counted in `outer_unconverged_steps`.
     pub outer_accept: f64,
     /// Further outer iterations a step may take after `max_outer` when its change is
-    /// still above `outer_accept`, before it is rejected and retried at half the step.
+    /// still above `outer_accept`, only while its Newton iterations converge and its outer
+    /// changes shrink, before it is rejected and retried at half the step. Two by default:
+    /// on the paper's S&S silo 2,729 rejections → 33 and 2.35× less time, rate +1.27 %
+    /// without (0.6 σ; README: continuum speed, third pass).
     pub outer_retry: usize,
     /// Velocity-correction coefficient: SIMPLEC (a_P − Σ a_nb) when true, SIMPLE (a_P).
     /// SIMPLE is the default: on the paper silo SIMPLEC made the correction equation stiff
