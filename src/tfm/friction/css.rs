@@ -71,24 +71,17 @@ impl Css {
         }
     }
 
-    /// Pressure and shear stress (Pa), eqs 18-19.
+    /// Pressure and shear stress (Pa), eqs 18-19 (the pressure from
+    /// [`FrictionalModel::frozen_pressure_and_slope`], its one home).
     pub fn pressure_and_shear(&self, nu: f64, gamma_dot: f64) -> (f64, f64) {
+        let (p, _) = self.frozen_pressure_and_slope(nu, &self.freeze_shear(gamma_dot));
         let r = self.regimes(nu, gamma_dot);
-        let harmonic = |a: f64, b: f64| {
-            if a > 0.0 && b > 0.0 {
-                a * b / (a + b)
-            } else {
-                0.0
-            }
-        };
-        if nu >= self.nu_c {
-            (r.p_qs + r.p_int, r.tau_qs + r.tau_int)
+        let tau = if nu >= self.nu_c {
+            r.tau_qs + r.tau_int
         } else {
-            (
-                harmonic(r.p_inert, r.p_int),
-                harmonic(r.tau_inert, r.tau_int),
-            )
-        }
+            harmonic_mean(r.tau_inert, r.tau_int)
+        };
+        (p, tau)
     }
 
     /// γ* and p_int at γ̇ (the ν-independent part of eq 18).
@@ -128,9 +121,6 @@ impl FrictionalModel for Css {
     fn stress_at(&self, nu: f64, _theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
         self.stress(nu, rate, mu_max)
     }
-    fn pressure_at(&self, nu: f64, theta: f64, rate: StrainRate) -> f64 {
-        self.pressure_and_slope_at(nu, theta, rate).0
-    }
     type Frozen = CssFrozen;
     fn freeze(&self, _theta: f64, rate: StrainRate) -> CssFrozen {
         self.freeze_shear((2.0 * rate.ss).sqrt())
@@ -148,10 +138,20 @@ impl FrictionalModel for Css {
             let (a, b) = (self.p_inert(f.gamma_star, dnu), f.p_int);
             if a > 0.0 && b > 0.0 {
                 let sum = a + b;
-                (a * b / sum, b * b / (sum * sum) * 2.0 * a / dnu)
+                (harmonic_mean(a, b), b * b / (sum * sum) * 2.0 * a / dnu)
             } else {
                 (0.0, 0.0)
             }
         }
+    }
+}
+
+/// a b / (a + b) of eqs 18-19's inertial and intermediate asymptotes (0 unless both are
+/// positive).
+fn harmonic_mean(a: f64, b: f64) -> f64 {
+    if a > 0.0 && b > 0.0 {
+        a * b / (a + b)
+    } else {
+        0.0
     }
 }

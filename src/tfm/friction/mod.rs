@@ -29,12 +29,6 @@ pub trait FrictionalModel: Copy + std::fmt::Debug + Send + Sync {
     /// Frictional pressure (Pa) and viscosity (Pa·s, at most `mu_max`) at volume fraction
     /// ν, granular temperature Θ (m²/s²) and the cell's strain-rate invariants.
     fn stress_at(&self, nu: f64, theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress;
-    /// The frictional pressure alone, Pa (what the solids-pressure correction evaluates
-    /// three times per cell and Newton iteration); a model overrides it where the
-    /// pressure is cheaper than the whole stress.
-    fn pressure_at(&self, nu: f64, theta: f64, rate: StrainRate) -> f64 {
-        self.stress_at(nu, theta, rate, f64::INFINITY).pressure
-    }
     /// What the frictional pressure needs of a cell's Θ and strain rate, which stay fixed
     /// through a step's Newton iterations on P(ν) (e.g. S&S's dilatancy factor): computed
     /// once per cell and step by [`FrictionalModel::freeze`].
@@ -44,22 +38,13 @@ pub trait FrictionalModel: Copy + std::fmt::Debug + Send + Sync {
     fn freeze(&self, theta: f64, rate: StrainRate) -> Self::Frozen;
     /// The frictional pressure and its analytic slope ∂P/∂ν at a frozen Θ and strain rate,
     /// (Pa, Pa): what the solids-pressure correction's Newton iteration evaluates for every
-    /// cell in every iteration. The pressure equals [`FrictionalModel::pressure_at`]'s
-    /// to the bit, the slope its central difference to 10⁻⁵ (this module's tests).
+    /// cell in every iteration. The pressure equals [`FrictionalModel::stress_at`]'s to
+    /// the bit, the slope its central difference to 10⁻⁵ (this module's tests).
     fn frozen_pressure_and_slope(&self, nu: f64, frozen: &Self::Frozen) -> (f64, f64);
     /// [`FrictionalModel::frozen_pressure_and_slope`] at (Θ, strain rate).
     fn pressure_and_slope_at(&self, nu: f64, theta: f64, rate: StrainRate) -> (f64, f64) {
         self.frozen_pressure_and_slope(nu, &self.freeze(theta, rate))
     }
-}
-
-/// (f(ν), df/dν) with df/dν by the central difference of step h = 10⁻⁷ (one-sided where
-/// ν − h < 0).
-pub fn central_difference_slope(f: impl Fn(f64) -> f64, nu: f64) -> (f64, f64) {
-    let h = 1e-7;
-    let lo = (nu - h).max(0.0);
-    let hi = nu + h;
-    (f(nu), (f(hi) - f(lo)) / (hi - lo))
 }
 
 /// A frictional (or CSS total) stress contribution: τ_f = −P I + 2 μ S.
@@ -153,7 +138,17 @@ pub use with_frictional_model;
 mod tests {
     use super::*;
 
-    /// Each model's analytic ∂P/∂ν against the central difference of its own pressure at
+    /// (f(ν), df/dν) with df/dν by the central difference of step h = 10⁻⁷ (one-sided where
+    /// ν − h < 0): the solver's slope before the analytic ones.
+    fn central_difference_slope(f: impl Fn(f64) -> f64, nu: f64) -> (f64, f64) {
+        let h = 1e-7;
+        let lo = (nu - h).max(0.0);
+        let hi = nu + h;
+        (f(nu), (f(hi) - f(lo)) / (hi - lo))
+    }
+
+    /// Each model's analytic ∂P/∂ν against the central difference of the pressure of its
+    /// whole stress (`stress_at`, what the fields and the momentum equation use) at
     /// states on every branch (below, between and above the thresholds), to a relative
     /// 10⁻⁵ (the difference's truncation error is O(h² P'''), h = 10⁻⁷, far below that).
     fn slopes_match_the_difference<F: FrictionalModel>(model: F, states: &[(f64, f64, f64)]) {
@@ -163,7 +158,8 @@ mod tests {
                 ss,
             };
             let (p, k) = model.pressure_and_slope_at(nu, theta, rate);
-            let (pd, kd) = central_difference_slope(|x| model.pressure_at(x, theta, rate), nu);
+            let pressure = |x| model.stress_at(x, theta, rate, f64::INFINITY).pressure;
+            let (pd, kd) = central_difference_slope(pressure, nu);
             assert_eq!(p, pd, "{}: pressure at ν = {nu}", model.label());
             let scale = k.abs().max(kd.abs()).max(1e-300);
             assert!(

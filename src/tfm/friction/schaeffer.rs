@@ -44,9 +44,6 @@ impl FrictionalModel for Schaeffer {
     fn stress_at(&self, nu: f64, _theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
         self.stress(nu, rate, mu_max)
     }
-    fn pressure_at(&self, nu: f64, _theta: f64, _rate: StrainRate) -> f64 {
-        stiff_pressure(self.prefactor, nu, self.nu_max)
-    }
     type Frozen = ();
     fn freeze(&self, _theta: f64, _rate: StrainRate) {}
     fn frozen_pressure_and_slope(&self, nu: f64, _frozen: &()) -> (f64, f64) {

@@ -49,26 +49,12 @@ impl SrivastavaSundaresan {
         }
     }
 
-    /// What eqs 15-16's pressure and viscosity share at (ν, Θ, strain rate); None below
-    /// ν_min (no frictional stress).
-    fn dilatancy(&self, nu: f64, theta: f64, rate: StrainRate) -> Option<Dilatancy> {
+    /// What eqs 15-16's pressure and viscosity share at (ν, Θ, strain rate): the critical
+    /// pressure P_c (Pa) and the ν-independent pieces; None below ν_min (no frictional
+    /// stress).
+    fn dilatancy(&self, nu: f64, theta: f64, rate: StrainRate) -> Option<(f64, DilatancyRatio)> {
         let pc = self.critical_pressure(nu);
-        if pc == 0.0 {
-            return None;
-        }
-        let DilatancyRatio {
-            sin_phi,
-            zeta,
-            n,
-            ratio,
-        } = self.dilatancy_ratio(theta, rate);
-        Some(Dilatancy {
-            pc,
-            sin_phi,
-            zeta,
-            n,
-            ratio,
-        })
+        (pc != 0.0).then(|| (pc, self.dilatancy_ratio(theta, rate)))
     }
 
     /// The part of eqs 15-16 that does not depend on ν: sin φ, ζ, n and the ratio
@@ -99,21 +85,17 @@ impl SrivastavaSundaresan {
         }
     }
 
-    /// The frictional pressure P_f = P_c (1 − x)^{n−1} of eq 15, Pa.
-    pub fn pressure(&self, nu: f64, theta: f64, rate: StrainRate) -> f64 {
-        self.dilatancy(nu, theta, rate)
-            .map_or(0.0, |d| d.pc * d.ratio)
-    }
-
     /// Paper eqs 15-17 with n from MFIX (see module docs).
     pub fn stress(&self, nu: f64, theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
-        let Some(Dilatancy {
+        let Some((
             pc,
-            sin_phi,
-            zeta,
-            n,
-            ratio,
-        }) = self.dilatancy(nu, theta, rate)
+            DilatancyRatio {
+                sin_phi,
+                zeta,
+                n,
+                ratio,
+            },
+        )) = self.dilatancy(nu, theta, rate)
         else {
             return FrictionalStress::default();
         };
@@ -139,25 +121,12 @@ struct DilatancyRatio {
     ratio: f64,
 }
 
-/// The shared pieces of eqs 15-16: critical pressure P_c (Pa), sin φ, ζ (1/s), the
-/// exponent n and the ratio P_f / P_c.
-struct Dilatancy {
-    pc: f64,
-    sin_phi: f64,
-    zeta: f64,
-    n: f64,
-    ratio: f64,
-}
-
 impl FrictionalModel for SrivastavaSundaresan {
     fn label(&self) -> &'static str {
         "Srivastava-Sundaresan"
     }
     fn stress_at(&self, nu: f64, theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
         self.stress(nu, theta, rate, mu_max)
-    }
-    fn pressure_at(&self, nu: f64, theta: f64, rate: StrainRate) -> f64 {
-        self.pressure(nu, theta, rate)
     }
     /// P_f = P_c(ν) (1 − x)^{n−1} where x and n depend on Θ and the strain rate only: the
     /// frozen part is the ratio (1 − x)^{n−1}, and ∂P_f/∂ν = (dP_c/dν) (1 − x)^{n−1}.
