@@ -482,6 +482,12 @@ fn bad_tfm_input_names_the_key_and_the_fix() {
         "base = \"tfm-silo-schaeffer\"\n[geometry]\nwidth = [18.0, 18.0]\nheight = 36.0\norifice = 6.0\nbelow = 0.0\ndx = 1.0\ndz = 2.0\ndz_below = 1.0\n",
     );
     assert!(e.contains("geometry.below") && e.contains("plate"), "{e}");
+    // a retry count beyond any use is refused, not silently run
+    let e = case_error("base = \"tfm-silo-schaeffer\"\n[numerics]\nouter_retry = 1000\n");
+    assert!(
+        e.contains("numerics.outer_retry") && e.contains("100"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -1123,6 +1123,15 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
             "use at least 2 (the default)",
         ));
     }
+    // a bound on the retries so that a typo (1000 for 10) is an error, not a silent cost
+    in_range(
+        fl,
+        "numerics.outer_retry",
+        nm.outer_retry as f64,
+        0.0,
+        100.0,
+        "further outer iterations before a step is rejected",
+    )?;
     Ok(Numerics {
         dt_max: nm.dt_max,
         cfl: nm.cfl,
