@@ -110,6 +110,12 @@ enum Command {
         /// (Figure 9), into `DIR/regime-map-<map>/figure9.*`.
         #[arg(long, value_delimiter = ',')]
         models: Vec<String>,
+        /// Figure 8d: these continuum cases' a-posteriori stress error against the --silo
+        /// result (each from `silo-verify compare <model> --a native-tfm --b native-dem
+        /// --b-case <silo>`), grouped by the silo's regime field, into
+        /// `DIR/<silo>/regime/figure8d.*`.
+        #[arg(long, value_delimiter = ',', requires = "silo")]
+        errors_of: Vec<String>,
     },
     /// Compare two backends' results of a case through the same analysis (defaults from
     /// the case's scene): DIR/<case>/comparison-<a>-vs-<b>.{md,json,html}.
@@ -349,11 +355,12 @@ fn real_main() -> Result<bool> {
             silo,
             stored,
             models,
+            errors_of,
         } => regime_map(
             &map,
             &out,
             threads,
-            silo.as_deref(),
+            (silo.as_deref(), &errors_of),
             stored.as_deref(),
             &models,
         ),
@@ -827,7 +834,7 @@ fn regime_map(
     map: &str,
     out: &Path,
     threads: Option<usize>,
-    silo: Option<&str>,
+    (silo, errors_of): (Option<&str>, &[String]),
     stored: Option<&Path>,
     models: &[String],
 ) -> Result<()> {
@@ -859,12 +866,28 @@ fn regime_map(
         let AnyCase::Dem(c) = load_any_case(s)? else {
             bail!("--silo {s}: a DEM silo case is needed");
         };
-        silo_verify::regime_map::silo_regime_field(
+        let dem_dir = out.join(&c.name).join("native-dem");
+        let regime_dir = out.join(&c.name).join("regime");
+        let field = silo_verify::regime_map::silo_regime_field(
             &points,
-            &out.join(&c.name).join("native-dem"),
+            &dem_dir,
             c.file.contact.friction,
-            &out.join(&c.name).join("regime"),
+            &regime_dir,
         )?;
+        if !errors_of.is_empty() {
+            let b = format!("{}-{}", c.name, Backend::NativeDem.name());
+            let errors: Vec<(String, PathBuf)> = errors_of
+                .iter()
+                .map(|m| {
+                    let name = load_any_case(m)?.name().to_string();
+                    let stem = report::comparison_stem(Backend::NativeTfm.name(), &b);
+                    let csv = out.join(&name).join(format!("{stem}-stress-error.csv"));
+                    Ok((name, csv))
+                })
+                .collect::<Result<_>>()?;
+            let path = silo_verify::regime_map::figure8d(&field, &errors, &regime_dir)?;
+            println!("-> {}", path.display());
+        }
     }
     Ok(())
 }

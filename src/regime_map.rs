@@ -6,7 +6,7 @@
 //! the map's base case, so it reruns alone with `silo-verify run <that file>`) and run on
 //! the native solver; a point whose result has the same case hash is reused.
 
-use crate::analysis::regime::{MapPoint, Regime, classify_map, regime_at};
+use crate::analysis::regime::{Labelled, MapPoint, Regime, classify_map, regime_of_bin};
 use crate::backend::{Backend, ReferenceOptions};
 use crate::case::builtin::{BUILTIN_MAPS, builtin};
 use crate::case::{AnyCase, load_any_case};
@@ -169,57 +169,188 @@ pub fn read_map(path: &Path) -> Result<Vec<MapPoint>> {
     serde_json::from_str(&text).with_context(|| format!("{}: not a regime map", path.display()))
 }
 
+/// A regime label's letter on a map of bins (Figure 8d).
+fn regime_letter(r: Regime) -> &'static str {
+    match r {
+        Regime::QuasiStatic => "Q",
+        Regime::Intermediate => "I",
+        Regime::Inertial => "R",
+    }
+}
+
+/// The regime of every midplane bin of a DEM result (`midplane_stress.csv`: ν and k* per
+/// bin) at the case's μ_p, by [`regime_of_bin`]'s rules; with the bins' centres.
+pub struct RegimeField {
+    pub x_d: Vec<f64>,
+    pub z_d: Vec<f64>,
+    pub solid_fraction: Vec<f64>,
+    pub k_star: Vec<f64>,
+    pub labels: Vec<Option<(Regime, Labelled)>>,
+}
+
+pub fn regime_field(map: &[MapPoint], dem_dir: &Path, mu_p: f64) -> Result<RegimeField> {
+    let p = dem_dir.join("midplane_stress.csv");
+    let c = crate::report::read_csv_columns(&p, &["x_d", "z_d", "solid_fraction", "k_star"])?;
+    let labels = (0..c[0].len())
+        .map(|b| regime_of_bin(map, c[2][b], mu_p, c[3][b]))
+        .collect();
+    let [x_d, z_d, solid_fraction, k_star]: [Vec<f64>; 4] = c
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("{}: columns missing", p.display()))?;
+    Ok(RegimeField {
+        x_d,
+        z_d,
+        solid_fraction,
+        k_star,
+        labels,
+    })
+}
+
+impl RegimeField {
+    /// The area fraction of each regime (quasi-static, intermediate, inertial) among the
+    /// labelled bins (all bins are of equal area).
+    pub fn area_fractions(&self) -> [f64; 3] {
+        let labelled = self.labels.iter().flatten().count().max(1) as f64;
+        [Regime::QuasiStatic, Regime::Intermediate, Regime::Inertial]
+            .map(|r| self.labels.iter().flatten().filter(|l| l.0 == r).count() as f64 / labelled)
+    }
+
+    fn count(&self, how: Labelled) -> usize {
+        self.labels.iter().flatten().filter(|l| l.1 == how).count()
+    }
+
+    /// The label of the bin centred at (x, z), d.
+    fn at(&self, x: f64, z: f64) -> Option<Regime> {
+        let b = (0..self.x_d.len())
+            .find(|&b| (self.x_d[b] - x).abs() < 1e-6 && (self.z_d[b] - z).abs() < 1e-6)?;
+        self.labels[b].map(|l| l.0)
+    }
+}
+
 /// Figure 6: the regime of every midplane bin of a DEM silo result from its ν and k*
 /// (`midplane_stress.csv`) and the case's μ_p; writes `regime-field.{csv,svg,md}` into
-/// `out` and returns the area fraction of each regime among the labelled bins.
+/// `out` and returns the field (its area fractions: [`RegimeField::area_fractions`]).
 pub fn silo_regime_field(
     map: &[MapPoint],
     dem_dir: &Path,
     mu_p: f64,
     out: &Path,
-) -> Result<[f64; 3]> {
-    let p = dem_dir.join("midplane_stress.csv");
-    let c = crate::report::read_csv_columns(&p, &["x_d", "z_d", "solid_fraction", "k_star"])?;
-    let labels: Vec<Option<Regime>> = (0..c[0].len())
-        .map(|b| regime_at(map, c[2][b], mu_p, c[3][b]))
-        .collect();
-    let values: Vec<f64> = labels
+) -> Result<RegimeField> {
+    let field = regime_field(map, dem_dir, mu_p)?;
+    let values: Vec<f64> = field
+        .labels
         .iter()
-        .map(|l| l.map_or(f64::NAN, Regime::value))
+        .map(|l| l.map_or(f64::NAN, |l| l.0.value()))
         .collect();
     std::fs::create_dir_all(out)?;
-    let mut csv = String::from("x_d,z_d,solid_fraction,k_star,regime\n");
-    for b in 0..values.len() {
+    let mut csv = String::from("x_d,z_d,solid_fraction,k_star,regime,labelled\n");
+    for (b, value) in values.iter().enumerate() {
+        let how = field.labels[b].map_or("none".to_string(), |l| format!("{:?}", l.1));
         csv.push_str(&format!(
-            "{},{},{},{},{}\n",
-            c[0][b], c[1][b], c[2][b], c[3][b], values[b]
+            "{},{},{},{},{},{how}\n",
+            field.x_d[b], field.z_d[b], field.solid_fraction[b], field.k_star[b], value
         ));
     }
     crate::output::write_atomic(&out.join("regime-field.csv"), csv.as_bytes())?;
     if let Some(svg) = crate::output::svg::heat_map_of_bins(
         &format!("regime (0 quasi-static, 1 intermediate, 2 inertial), mu_p = {mu_p}"),
         "regime",
-        &c[0],
-        &c[1],
+        &field.x_d,
+        &field.z_d,
         &values,
     ) {
         crate::output::write_atomic(&out.join("regime-field.svg"), svg.as_bytes())?;
     }
-    let labelled = labels.iter().flatten().count().max(1) as f64;
-    let frac = [Regime::QuasiStatic, Regime::Intermediate, Regime::Inertial]
-        .map(|r| labels.iter().filter(|l| **l == Some(r)).count() as f64 / labelled);
+    let frac = field.area_fractions();
+    let labelled = field.labels.iter().flatten().count();
     let md = format!(
-        "# Regime field of `{}` (Figure 6)\n\n{} of {} midplane bins labelled (the others have no solids, no strain rate or lie outside the map).\n\n| regime | area fraction |\n|---|---|\n| quasi-static | {:.3} |\n| intermediate | {:.3} |\n| inertial | {:.3} |\n",
+        "# Regime field of `{}` (Figure 6)\n\n{labelled} of {} midplane bins labelled (the others have no solids or no strain rate, or no rule of `analysis::regime::regime_of_bin` applies): {} inside the map, {} read at the map's largest k* (rigid limit), {} more dilute than an inertial edge, {} denser than a quasi-static edge.\n\n| regime | area fraction |\n|---|---|\n| quasi-static | {:.3} |\n| intermediate | {:.3} |\n| inertial | {:.3} |\n",
         dem_dir.display(),
-        labels.iter().flatten().count(),
-        labels.len(),
+        field.labels.len(),
+        field.count(Labelled::Inside),
+        field.count(Labelled::RigidLimit),
+        field.count(Labelled::DiluteSide),
+        field.count(Labelled::DenseSide),
         frac[0],
         frac[1],
         frac[2]
     );
     crate::output::write_atomic(&out.join("regime-field.md"), md.as_bytes())?;
     print!("{md}");
-    Ok(frac)
+    Ok(field)
+}
+
+/// The eq 28 error of one model by regime: (regime, bins, median, mean, max, where the
+/// max is (x, z) in d).
+pub type ErrorByRegime = (Regime, usize, f64, f64, f64, (f64, f64));
+
+/// A model's a-posteriori stress error field (a comparison's `*-stress-error.csv`: x_d,
+/// z_d, stress_error) over the DEM silo's regime field: the error's statistics per regime
+/// (Figure 8d; the paper's claim to test: the largest errors lie where the flow is
+/// intermediate).
+pub fn error_by_regime(field: &RegimeField, error_csv: &Path) -> Result<Vec<ErrorByRegime>> {
+    let e = crate::report::read_csv_columns(error_csv, &["x_d", "z_d", "stress_error"])?;
+    let mut out = Vec::new();
+    for r in [Regime::QuasiStatic, Regime::Intermediate, Regime::Inertial] {
+        let mut errs: Vec<(f64, (f64, f64))> = (0..e[0].len())
+            .filter(|&b| e[2][b].is_finite() && field.at(e[0][b], e[1][b]) == Some(r))
+            .map(|b| (e[2][b], (e[0][b], e[1][b])))
+            .collect();
+        if errs.is_empty() {
+            out.push((r, 0, f64::NAN, f64::NAN, f64::NAN, (f64::NAN, f64::NAN)));
+            continue;
+        }
+        errs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let n = errs.len();
+        let median = if n % 2 == 1 {
+            errs[n / 2].0
+        } else {
+            0.5 * (errs[n / 2 - 1].0 + errs[n / 2].0)
+        };
+        let mean = errs.iter().map(|e| e.0).sum::<f64>() / n as f64;
+        let (max, at) = errs[n - 1];
+        out.push((r, n, median, mean, max, at));
+    }
+    Ok(out)
+}
+
+/// Writes Figure 8d for each (model, error csv) into `out`: `figure8d-<model>.svg` and one
+/// `figure8d.md` table of the error by regime.
+pub fn figure8d(field: &RegimeField, errors: &[(String, PathBuf)], out: &Path) -> Result<PathBuf> {
+    std::fs::create_dir_all(out)?;
+    let mut md = String::from(
+        "# Figure 8d: the a-posteriori stress error (eq 28) by regime\n\nEach bin's error against the DEM stress, grouped by the bin's regime (Figure 6 rules). Q quasi-static, I intermediate, R inertial on the maps.\n\n| model | regime | bins | median | mean | max | max at (x, z) / d |\n|---|---|---|---|---|---|---|\n",
+    );
+    for (model, csv) in errors {
+        let rows = error_by_regime(field, csv)
+            .with_context(|| format!("--errors-of {model}: run `silo-verify compare {model} --a native-tfm --b native-dem --b-case <the --silo case>` first"))?;
+        for (r, n, median, mean, max, at) in &rows {
+            md.push_str(&format!(
+                "| {model} | {r:?} | {n} | {median:.3} | {mean:.3} | {max:.3} | ({}, {}) |\n",
+                at.0, at.1
+            ));
+        }
+        let e = crate::report::read_csv_columns(csv, &["x_d", "z_d", "stress_error"])?;
+        let letters: Vec<&str> = (0..e[0].len())
+            .map(|b| field.at(e[0][b], e[1][b]).map_or("", regime_letter))
+            .collect();
+        if let Some(svg) = crate::output::svg::heat_map_of_bins_labelled(
+            &format!("{model}: stress error (eq 28), regime Q / I / R"),
+            "eq 28 error",
+            (&e[0], &e[1]),
+            &e[2],
+            &letters,
+        ) {
+            crate::output::write_atomic(
+                &out.join(format!("figure8d-{model}.svg")),
+                svg.as_bytes(),
+            )?;
+        }
+    }
+    let path = out.join("figure8d.md");
+    crate::output::write_atomic(&path, md.as_bytes())?;
+    print!("{md}");
+    Ok(path)
 }
 
 /// Figure 9: σ_xy against γ̇ of the map's shear DEM points beside each continuum model's
@@ -340,4 +471,46 @@ pub fn figure9(
     crate::output::write_atomic(&path, md.as_bytes())?;
     print!("{md}");
     Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Three bins, one per regime, and a fourth without a label: the error statistics per
+    /// regime are the hand-computed ones and the unlabelled bin is in none.
+    #[test]
+    fn errors_are_grouped_by_the_bins_regime() {
+        let field = RegimeField {
+            x_d: vec![1.0, 3.0, 5.0, 7.0, 1.0],
+            z_d: vec![1.0, 1.0, 1.0, 1.0, 3.0],
+            solid_fraction: vec![0.6; 5],
+            k_star: vec![1e5; 5],
+            labels: vec![
+                Some((Regime::QuasiStatic, Labelled::Inside)),
+                Some((Regime::Intermediate, Labelled::Inside)),
+                Some((Regime::Inertial, Labelled::RigidLimit)),
+                None,
+                Some((Regime::Intermediate, Labelled::Inside)),
+            ],
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("e.csv");
+        std::fs::write(
+            &csv,
+            "x_d,z_d,stress_error\n1,1,0.1\n3,1,0.5\n5,1,0.2\n7,1,9.0\n1,3,0.3\n",
+        )
+        .unwrap();
+        let rows = error_by_regime(&field, &csv).unwrap();
+        assert_eq!(rows[0].1, 1);
+        assert_eq!(rows[0].4, 0.1);
+        let (r, n, median, mean, max, at) = rows[1];
+        assert_eq!((r, n), (Regime::Intermediate, 2));
+        assert!((median - 0.4).abs() < 1e-12 && (mean - 0.4).abs() < 1e-12);
+        assert_eq!((max, at), (0.5, (3.0, 1.0)));
+        assert_eq!((rows[2].1, rows[2].4), (1, 0.2));
+        // 9.0 sits in the unlabelled bin: no regime's maximum
+        assert!(rows.iter().all(|r| r.4 < 1.0));
+        assert_eq!(field.area_fractions(), [0.25, 0.5, 0.25]);
+    }
 }

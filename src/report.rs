@@ -360,6 +360,12 @@ fn opt(v: Option<f64>) -> String {
     v.map_or("n/a".into(), |x| format!("{x:.4}"))
 }
 
+/// The file stem of a comparison of result `a` with result `b` (their labels: a backend
+/// name, or `<case>-<backend>` for a result of another case).
+pub fn comparison_stem(a: &str, b: &str) -> String {
+    format!("comparison-{a}-vs-{b}")
+}
+
 /// Writes `comparison-<a>-vs-<b>.{md,json,svg}` into `dir`.
 pub fn write_comparison(
     dir: &Path,
@@ -367,7 +373,7 @@ pub fn write_comparison(
     a: &BackendResult,
     b: &BackendResult,
 ) -> Result<PathBuf> {
-    let stem = format!("comparison-{}-vs-{}", c.a, c.b);
+    let stem = comparison_stem(&c.a, &c.b);
     let table = comparison_table(c, a, b);
     let mut notes = String::new();
     for (name, r) in [(&c.a, a), (&c.b, b)] {
@@ -1404,7 +1410,7 @@ pub fn compare_shear(
 /// `comparison-<a>-vs-<b>.{md,json}` of two shear results in `dir`; returns the Markdown
 /// path.
 pub fn write_shear_comparison(dir: &Path, c: &ShearComparison) -> Result<PathBuf> {
-    let stem = format!("comparison-{}-vs-{}", c.a, c.b);
+    let stem = comparison_stem(&c.a, &c.b);
     let mut md = format!(
         "# {}: {} vs {} (homogeneous shear)\n\n| quantity | {} | {} | difference |\n|---|---|---|---|\n",
         c.case, c.a, c.b, c.a, c.b

@@ -91,43 +91,118 @@ pub fn classify_map(points: &mut [MapPoint]) {
     }
 }
 
+/// The classified points of the map at its μ_p nearest `mu_p`, with their extent in ν and
+/// log10 k*.
+struct MapSlice<'a> {
+    points: Vec<&'a MapPoint>,
+    nu: (f64, f64),
+    log_k: (f64, f64),
+}
+
+fn slice_at_mu(map: &[MapPoint], mu_p: f64) -> Option<MapSlice<'_>> {
+    let mu = map
+        .iter()
+        .filter(|p| p.regime.is_some())
+        .map(|p| p.mu_p)
+        .min_by(|a, b| (a - mu_p).abs().total_cmp(&(b - mu_p).abs()))?;
+    let points: Vec<&MapPoint> = map
+        .iter()
+        .filter(|p| p.regime.is_some() && p.mu_p == mu)
+        .collect();
+    let span = |f: &dyn Fn(&MapPoint) -> f64| {
+        points
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(f(p)), b.max(f(p)))
+            })
+    };
+    let nu = span(&|p| p.nu);
+    let log_k = span(&|p| p.k_star.log10());
+    Some(MapSlice { points, nu, log_k })
+}
+
+impl MapSlice<'_> {
+    /// The nearest point's label, None outside the slice's ν range by more than 0.02 or
+    /// its k* range by more than one decade.
+    fn nearest(&self, nu: f64, lk: f64) -> Option<Regime> {
+        if !(nu.is_finite() && lk.is_finite())
+            || nu < self.nu.0 - 0.02
+            || nu > self.nu.1 + 0.02
+            || lk < self.log_k.0 - 1.0
+            || lk > self.log_k.1 + 1.0
+        {
+            return None;
+        }
+        self.points
+            .iter()
+            .min_by(|a, b| {
+                let d =
+                    |p: &MapPoint| ((p.nu - nu) / 0.01).powi(2) + (p.k_star.log10() - lk).powi(2);
+                d(a).total_cmp(&d(b))
+            })
+            .and_then(|p| p.regime)
+    }
+}
+
 /// The label of a state (ν, μ_p, k*): the nearest classified map point at the map's μ_p
 /// nearest `mu_p`, distance √((Δν / 0.01)² + (Δ log10 k*)²) (one decade of k* weighs as
 /// 0.01 of ν); None outside the map's ν range by more than 0.02 or its k* range by more than
 /// one decade.
 pub fn regime_at(map: &[MapPoint], nu: f64, mu_p: f64, k_star: f64) -> Option<Regime> {
-    let classified: Vec<&MapPoint> = map.iter().filter(|p| p.regime.is_some()).collect();
-    let mu = classified
-        .iter()
-        .map(|p| p.mu_p)
-        .min_by(|a, b| (a - mu_p).abs().total_cmp(&(b - mu_p).abs()))?;
-    let at_mu: Vec<&&MapPoint> = classified.iter().filter(|p| p.mu_p == mu).collect();
-    let (nu_lo, nu_hi) = at_mu
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p.nu), b.max(p.nu))
-        });
-    let (k_lo, k_hi) = at_mu
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p.k_star.log10()), b.max(p.k_star.log10()))
-        });
-    let lk = k_star.log10();
-    if !(nu.is_finite() && lk.is_finite())
-        || nu < nu_lo - 0.02
-        || nu > nu_hi + 0.02
-        || lk < k_lo - 1.0
-        || lk > k_hi + 1.0
-    {
+    slice_at_mu(map, mu_p)?.nearest(nu, k_star.log10())
+}
+
+/// How a silo bin got its label (Figure 6): inside the map, or by one of the stated
+/// extrapolations of [`regime_of_bin`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Labelled {
+    /// Within the map's range (the nearest-point rule of [`regime_at`]).
+    Inside,
+    /// k* above the map's largest: labelled at the map's largest k*.
+    RigidLimit,
+    /// ν below the map's smallest, where the smallest ν is inertial.
+    DiluteSide,
+    /// ν above the map's largest, where the largest ν is quasi-static.
+    DenseSide,
+}
+
+/// The label of a silo bin: [`regime_at`] inside the map, and beyond it three stated
+/// extrapolations (ours; the paper does not say how it treated bins outside its map):
+/// - k* above the map's largest by more than a decade is read at the map's largest k*: an
+///   assumption of the rigid limit, in which the regime at a given (ν, μ_p) stops depending
+///   on k* (k* → ∞ is the hard-sphere limit; the paper's eq 26 measures softness by
+///   γ̂ = k*^(-1/2)). It keeps the intermediate band as wide as it is at the map's largest
+///   k*; a map reaching higher k* would narrow it, if the rigid-limit band is narrower;
+/// - ν below the map's smallest by more than 0.02 is inertial when the map's smallest ν is
+///   inertial at that k* (a more dilute assembly at the same k* is further from jamming);
+/// - ν above the map's largest is quasi-static when the map's largest ν is quasi-static.
+///
+/// None: no strain rate or k* (NaN), or no rule applies.
+pub fn regime_of_bin(
+    map: &[MapPoint],
+    nu: f64,
+    mu_p: f64,
+    k_star: f64,
+) -> Option<(Regime, Labelled)> {
+    let slice = slice_at_mu(map, mu_p)?;
+    let mut lk = k_star.log10();
+    if !(nu.is_finite() && lk.is_finite()) {
         return None;
     }
-    at_mu
-        .iter()
-        .min_by(|a, b| {
-            let d = |p: &MapPoint| ((p.nu - nu) / 0.01).powi(2) + (p.k_star.log10() - lk).powi(2);
-            d(a).total_cmp(&d(b))
-        })
-        .and_then(|p| p.regime)
+    let mut how = Labelled::Inside;
+    if lk > slice.log_k.1 + 1.0 {
+        lk = slice.log_k.1;
+        how = Labelled::RigidLimit;
+    }
+    if nu < slice.nu.0 - 0.02 {
+        let edge = slice.nearest(slice.nu.0, lk)?;
+        return (edge == Regime::Inertial).then_some((edge, Labelled::DiluteSide));
+    }
+    if nu > slice.nu.1 + 0.02 {
+        let edge = slice.nearest(slice.nu.1, lk)?;
+        return (edge == Regime::QuasiStatic).then_some((edge, Labelled::DenseSide));
+    }
+    slice.nearest(nu, lk).map(|r| (r, how))
 }
 
 #[cfg(test)]
@@ -175,5 +250,42 @@ mod tests {
         );
         assert_eq!(regime_at(&m, 0.639, 0.25, 50.0), Some(Regime::QuasiStatic));
         assert_eq!(regime_at(&m, 0.70, 0.5, 50.0), None);
+    }
+
+    #[test]
+    fn bins_outside_the_map_follow_the_stated_extrapolations() {
+        let mut m = vec![];
+        for g in [0.1, 0.2, 0.4] {
+            m.push(point(0.50, g, 3.0 * g * g)); // inertial
+            m.push(point(0.58, g, 3.0 * g)); // intermediate
+            m.push(point(0.64, g, 3.0)); // quasi-static
+        }
+        classify_map(&mut m);
+        let inside = regime_of_bin(&m, 0.58, 0.5, 50.0);
+        assert_eq!(inside, Some((Regime::Intermediate, Labelled::Inside)));
+        // k* 1e6, four decades above the map's largest (100): read at the largest
+        assert_eq!(regime_at(&m, 0.58, 0.5, 1e6), None);
+        assert_eq!(
+            regime_of_bin(&m, 0.58, 0.5, 1e6),
+            Some((Regime::Intermediate, Labelled::RigidLimit))
+        );
+        // more dilute than an inertial edge: inertial; denser than a quasi-static edge
+        assert_eq!(
+            regime_of_bin(&m, 0.35, 0.5, 1e6),
+            Some((Regime::Inertial, Labelled::DiluteSide))
+        );
+        assert_eq!(
+            regime_of_bin(&m, 0.70, 0.5, 50.0),
+            Some((Regime::QuasiStatic, Labelled::DenseSide))
+        );
+        // an edge of another regime gives no label, nor does a bin without k*
+        let mut flipped = m.clone();
+        for p in &mut flipped {
+            p.nu = 1.14 - p.nu; // inertial now at 0.64, quasi-static at 0.50
+        }
+        classify_map(&mut flipped);
+        assert_eq!(regime_of_bin(&flipped, 0.35, 0.5, 50.0), None);
+        assert_eq!(regime_of_bin(&flipped, 0.70, 0.5, 50.0), None);
+        assert_eq!(regime_of_bin(&m, 0.58, 0.5, f64::NAN), None);
     }
 }

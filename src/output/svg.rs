@@ -66,6 +66,11 @@ fn top_centre() -> plotters::style::text_anchor::Pos {
     Pos::new(HPos::Center, VPos::Top)
 }
 
+fn centred() -> plotters::style::text_anchor::Pos {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    Pos::new(HPos::Center, VPos::Center)
+}
+
 /// `#rrggbb` as a plotters colour.
 fn rgb(hex: &str) -> plotters::style::RGBColor {
     let c = |k: usize| {
@@ -333,6 +338,26 @@ pub fn heat_map_of_bins_on(
     )
 }
 
+/// [`heat_map_of_bins`] with a short text at the centre of each bin (`labels[b]` for the
+/// bin at `(x[b], z[b])`), e.g. the regime of each bin over an error map (Figure 8d).
+pub fn heat_map_of_bins_labelled(
+    title: &str,
+    label: &str,
+    (x, z): (&[f64], &[f64]),
+    values: &[f64],
+    labels: &[&str],
+) -> Option<String> {
+    heat_map_of_bins_full(
+        title,
+        label,
+        (x, z),
+        values,
+        None,
+        ColourMap::Viridis,
+        Some(labels),
+    )
+}
+
 fn heat_map_of_bins_with(
     title: &str,
     label: &str,
@@ -340,6 +365,18 @@ fn heat_map_of_bins_with(
     values: &[f64],
     colour_range: Option<(f64, f64)>,
     colour_map: ColourMap,
+) -> Option<String> {
+    heat_map_of_bins_full(title, label, (x, z), values, colour_range, colour_map, None)
+}
+
+fn heat_map_of_bins_full(
+    title: &str,
+    label: &str,
+    (x, z): (&[f64], &[f64]),
+    values: &[f64],
+    colour_range: Option<(f64, f64)>,
+    colour_map: ColourMap,
+    labels: Option<&[&str]>,
 ) -> Option<String> {
     let distinct = |v: &[f64]| {
         let mut v = v.to_vec();
@@ -355,10 +392,14 @@ fn heat_map_of_bins_with(
     // each value to its bin of the regular grid (the centres may come in any order)
     let bin = |v: f64, axis: &[f64], h: f64| ((v - axis[0]) / (2.0 * h)).round() as usize;
     let mut grid = vec![f64::NAN; xs.len() * zs.len()];
-    for ((&xi, &zi), &v) in x.iter().zip(z).zip(values) {
+    let mut grid_labels = vec![""; xs.len() * zs.len()];
+    for (b, ((&xi, &zi), &v)) in x.iter().zip(z).zip(values).enumerate() {
         let (i, k) = (bin(xi, &xs, hx), bin(zi, &zs, hz));
         if i < xs.len() && k < zs.len() {
             grid[k * xs.len() + i] = v;
+            if let Some(l) = labels.and_then(|l| l.get(b)) {
+                grid_labels[k * xs.len() + i] = l;
+            }
         }
     }
     Some(heat_map(&HeatMap {
@@ -372,6 +413,7 @@ fn heat_map_of_bins_with(
         orifice: None,
         colour_range,
         colour_map,
+        bin_labels: labels.map(|_| &grid_labels[..]),
     }))
 }
 
@@ -389,6 +431,8 @@ pub struct HeatMap<'a> {
     pub orifice: Option<(f64, f64)>,
     pub colour_range: Option<(f64, f64)>,
     pub colour_map: ColourMap,
+    /// A short text drawn at the centre of each bin (row-major like `values`; "" for none).
+    pub bin_labels: Option<&'a [&'a str]>,
 }
 
 /// A heat map in its colour map (viridis, or blue – white – red for a difference) with a
@@ -416,6 +460,7 @@ fn draw_heat_map(out: &mut String, h: &HeatMap) -> DrawResult {
         orifice,
         colour_range,
         colour_map,
+        bin_labels,
     } = *h;
     let vr = colour_range.unwrap_or_else(|| range(values.iter().copied()));
     let vr = if vr.1 > vr.0 {
@@ -468,6 +513,21 @@ fn draw_heat_map(out: &mut String, h: &HeatMap) -> DrawResult {
         let (x0, z0) = (x.0 + i as f64 * bw, z.0 + k as f64 * bh);
         Rectangle::new([(x0, z0), (x0 + bw, z0 + bh)], rgb(&c).filled())
     }))?;
+    if let Some(labels) = bin_labels {
+        // white on the dark half of the colour map, black on the light half and on "no data"
+        for (b, l) in labels.iter().enumerate().filter(|(_, l)| !l.is_empty()) {
+            let (i, k) = (b % nx, b / nx);
+            let t = (values[b] - vr.0) / (vr.1 - vr.0);
+            let ink = if t.is_finite() && t < 0.5 {
+                WHITE
+            } else {
+                BLACK
+            };
+            let style = pt(10.0).into_font().color(&ink).pos(centred());
+            let centre = (x.0 + (i as f64 + 0.5) * bw, z.0 + (k as f64 + 0.5) * bh);
+            chart.draw_series(std::iter::once(Text::new(l.to_string(), centre, style)))?;
+        }
+    }
     chart.draw_series(std::iter::once(Rectangle::new(
         [(x.0, z.0), (x.1, z.1)],
         BLACK.stroke_width(1),

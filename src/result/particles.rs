@@ -631,6 +631,7 @@ fn speed_map<'a>(
         orifice: Some(orifice_x_range(spec)),
         colour_range: None,
         colour_map: svg::ColourMap::Viridis,
+        bin_labels: None,
     }
 }
 
