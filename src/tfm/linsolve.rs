@@ -54,6 +54,14 @@ impl Stencil {
             extra: Vec::new(),
         }
     }
+    /// Zeroes every coupling off the diagonal (bands and the off-band list), keeping the
+    /// allocation: a system re-assembled on the same pattern.
+    pub fn clear_off_diagonal(&mut self) {
+        for b in &mut self.band {
+            b.fill(0.0);
+        }
+        self.extra.clear();
+    }
     pub fn len(&self) -> usize {
         self.diag.len()
     }

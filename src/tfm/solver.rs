@@ -282,6 +282,42 @@ pub struct Solver<F: FrictionalModel> {
     frozen: Vec<F::Frozen>,
 }
 
+/// Where a face with an empty cell beside it takes its velocity from
+/// ([`Solver::surface_value`]): 0, another face of the same axis, or the mean of another
+/// face and its own.
+#[derive(Clone, Copy, Debug)]
+enum SurfaceRule {
+    Zero,
+    Take(usize),
+    MeanWithOwn(usize),
+}
+
+impl SurfaceRule {
+    /// The face's value from the axis's velocities `u` (`own`: the face's index).
+    fn value(self, u: &[f64], own: usize) -> f64 {
+        match self {
+            SurfaceRule::Zero => 0.0,
+            SurfaceRule::Take(q) => u[q],
+            SurfaceRule::MeanWithOwn(q) => 0.5 * (u[q] + u[own]),
+        }
+    }
+}
+
+/// The buffers of a step's Newton iterations on P(ν), allocated once per step.
+struct NewtonScratch {
+    sys: Stencil,
+    rhs: Vec<f64>,
+    correction: Vec<f64>,
+    upwind_coupling: Vec<[f64; 2]>,
+}
+
+/// A face of a step's [`Solver::surface_plan`].
+struct SurfaceFace {
+    axis: usize,
+    face: usize,
+    rule: SurfaceRule,
+}
+
 /// A face that can carry mass: its axis and index, the cells below and above it along the
 /// axis (None outside the domain), its area and whether it is an interior unknown.
 #[derive(Clone, Copy, Debug)]
@@ -790,6 +826,23 @@ impl<F: FrictionalModel> Solver<F> {
                 area_over_ap: ff.area / ap[ff.axis][ff.face],
             })
             .collect();
+        let surface = self.surface_plan(&nu_n);
+        let mut newton = NewtonScratch {
+            sys: Stencil::banded(n, &g.cell_strides()),
+            rhs: vec![0.0; n],
+            correction: vec![0.0; n],
+            // the upwind ν^n A²/a_P of each correction face for either sign of its velocity
+            upwind_coupling: corr
+                .iter()
+                .map(|cf| {
+                    [
+                        nu_n[cf.l] * cf.area * cf.area_over_ap,
+                        nu_n[cf.r] * cf.area * cf.area_over_ap,
+                    ]
+                })
+                .collect(),
+        };
+        let mut surface_values = Vec::with_capacity(surface.len());
         let mut converged = false;
         let mut last_change = f64::INFINITY;
         let mut previous_change = f64::INFINITY;
@@ -814,37 +867,36 @@ impl<F: FrictionalModel> Solver<F> {
                 self.stats.linear_iterations += iterations as u64;
                 self.stats.momentum_linear_iterations += iterations as u64;
             }
-            self.extrapolate_surface(&nu_n, &mut vel);
+            Self::extrapolate_surface(&surface, &mut vel, &mut surface_values);
             self.apply_outflow(&mut vel);
             // Newton iterations on the stiff P(ν) with the momentum coefficients fixed
             inner_ok = false;
             let mut nu_cur = self.advect_nu(&nu_n, &vel, dt);
             for _ in 0..self.numerics.max_inner {
-                let mut sys = Stencil::banded(n, &g.cell_strides());
-                let mut rhs = vec![0.0; n];
+                newton.sys.clear_off_diagonal();
                 for c in 0..n {
                     let v = self.cell_volume[c];
                     let (p, k) = self.pressure_and_slope(c, nu_cur[c]);
                     let d = v / (dt * k.max(1e-6));
-                    sys.diag[c] = d;
-                    rhs[c] = d * (p - p_used[c]);
+                    newton.sys.diag[c] = d;
+                    newton.rhs[c] = d * (p - p_used[c]);
                 }
-                for cf in &corr {
-                    let up = if vel[cf.axis][cf.face] >= 0.0 {
-                        nu_n[cf.l]
+                for (cf, &[c_lo, c_hi]) in corr.iter().zip(&newton.upwind_coupling) {
+                    let c = if vel[cf.axis][cf.face] >= 0.0 {
+                        c_lo
                     } else {
-                        nu_n[cf.r]
+                        c_hi
                     };
-                    let c = up * cf.area * cf.area_over_ap;
                     if c > 0.0 {
-                        sys.couple(cf.l, cf.r, c);
+                        newton.sys.couple(cf.l, cf.r, c);
                     }
                 }
-                let mut pc = vec![0.0; n];
+                let pc = &mut newton.correction;
+                pc.fill(0.0);
                 // relative tolerance 1e-8 (was 1e-10): the Newton loop and the outer
                 // iterations converge ν to 1e-5 anyway; rates unchanged to 0.001 g/s on the
                 // reduced and the paper silo, CG iterations −33 % (README: continuum speed)
-                let s = self.linear_solve(&sys, &rhs, &mut pc, 1e-8, 2000);
+                let s = self.linear_solve(&newton.sys, &newton.rhs, pc, 1e-8, 2000);
                 self.stats.linear_iterations += s.iterations as u64;
                 self.stats.pressure_linear_iterations += s.iterations as u64;
                 self.stats.newton_iterations += 1;
@@ -854,9 +906,9 @@ impl<F: FrictionalModel> Solver<F> {
                 for c in 0..n {
                     p_used[c] += pc[c];
                 }
-                self.extrapolate_surface(&nu_n, &mut vel);
+                Self::extrapolate_surface(&surface, &mut vel, &mut surface_values);
                 self.apply_outflow(&mut vel);
-                nu_new = self.advect_nu(&nu_n, &vel, dt);
+                self.advect_nu_into(&nu_n, &vel, dt, &mut nu_new);
                 let change = (0..n)
                     .map(|c| (nu_new[c] - nu_cur[c]).abs())
                     .fold(0.0, f64::max);
@@ -939,43 +991,48 @@ impl<F: FrictionalModel> Solver<F> {
         nu: &[f64],
         vel: &[Vec<f64>; 3],
     ) -> Option<f64> {
+        let rule = self.surface_rule(a, ijk, nu)?;
+        Some(rule.value(&vel[a], self.grid.face(a, ijk)))
+    }
+
+    /// The rule of [`Self::surface_value`] at one face for a given ν: which velocities it
+    /// reads. It depends on ν only, so a step lists it once ([`Self::surface_plan`]).
+    fn surface_rule(&self, a: usize, ijk: [usize; 3], nu: &[f64]) -> Option<SurfaceRule> {
         let g = &self.grid;
         let void = self.numerics.nu_void;
         let (l, r) = (g.face_lo_cell(a, ijk)?, ijk);
         let (el, er) = (nu[g.cell(l)] < void, nu[g.cell(r)] < void);
-        let own = vel[a][g.face(a, ijk)];
         // the next face inside the occupied cell (0 at a wall or outflow face); the mean of
         // the two where the cell beyond it is empty too (a lone cell)
         let inner = |side: i32| {
             g.face_neighbour(a, ijk, a, side)
                 .filter(|&q| g.face_kind(a, q) == FaceKind::Interior)
-                .map_or(0.0, |q| {
+                .map_or(SurfaceRule::Zero, |q| {
                     let beyond = if side > 0 {
                         g.face_hi_cell(a, q)
                     } else {
                         g.face_lo_cell(a, q)
                     };
-                    let v = vel[a][g.face(a, q)];
                     match beyond {
-                        Some(c) if nu[g.cell(c)] < void => 0.5 * (v + own),
-                        _ => v,
+                        Some(c) if nu[g.cell(c)] < void => SurfaceRule::MeanWithOwn(g.face(a, q)),
+                        _ => SurfaceRule::Take(g.face(a, q)),
                     }
                 })
         };
         match (el, er) {
             (false, false) => None,
-            (true, true) => Some(0.0),
+            (true, true) => Some(SurfaceRule::Zero),
             (true, false) => Some(inner(1)),
             (false, true) => Some(inner(-1)),
         }
     }
 
-    /// Re-applies `surface_value` on every interior face after a correction: every value
-    /// from the velocities before the sweep, then all applied (order-independent).
-    fn extrapolate_surface(&self, nu: &[f64], vel: &mut [Vec<f64>; 3]) {
+    /// The interior faces with an empty cell on either side at ν (the step's ν^n) and
+    /// their [`SurfaceRule`]s: listed once per step instead of testing every face at each
+    /// of the step's re-extrapolations (7 % of the samples on the paper S&S silo).
+    fn surface_plan(&self, nu: &[f64]) -> Vec<SurfaceFace> {
         let void = self.numerics.nu_void;
-        let updates: Vec<(usize, usize, f64)> = self
-            .flux_faces
+        self.flux_faces
             .iter()
             .filter(|ff| ff.interior)
             .filter_map(|ff| {
@@ -983,12 +1040,23 @@ impl<F: FrictionalModel> Solver<F> {
                 if nu[l] >= void && nu[r] >= void {
                     return None; // both occupied: an unknown
                 }
-                let v = self.surface_value(ff.axis, ff.ijk, nu, vel)?;
-                Some((ff.axis, ff.face, v))
+                let rule = self.surface_rule(ff.axis, ff.ijk, nu)?;
+                Some(SurfaceFace {
+                    axis: ff.axis,
+                    face: ff.face,
+                    rule,
+                })
             })
-            .collect();
-        for (a, f, v) in updates {
-            vel[a][f] = v;
+            .collect()
+    }
+
+    /// Re-applies [`Self::surface_value`] on the faces of `plan` after a correction: every
+    /// value from the velocities before the sweep, then all applied (order-independent).
+    fn extrapolate_surface(plan: &[SurfaceFace], vel: &mut [Vec<f64>; 3], values: &mut Vec<f64>) {
+        values.clear();
+        values.extend(plan.iter().map(|s| s.rule.value(&vel[s.axis], s.face)));
+        for (s, &v) in plan.iter().zip(values.iter()) {
+            vel[s.axis][s.face] = v;
         }
     }
 
@@ -1008,7 +1076,15 @@ impl<F: FrictionalModel> Solver<F> {
 
     /// ν^{n+1} = ν^n − dt/V Σ ν_up u·n A (eq 4, upwind ν^n): conservative by construction.
     fn advect_nu(&self, nu_n: &[f64], vel: &[Vec<f64>; 3], dt: f64) -> Vec<f64> {
-        let mut nu = nu_n.to_vec();
+        let mut nu = Vec::with_capacity(nu_n.len());
+        self.advect_nu_into(nu_n, vel, dt, &mut nu);
+        nu
+    }
+
+    /// [`Self::advect_nu`] into `nu` (its allocation reused).
+    fn advect_nu_into(&self, nu_n: &[f64], vel: &[Vec<f64>; 3], dt: f64, nu: &mut Vec<f64>) {
+        nu.clear();
+        nu.extend_from_slice(nu_n);
         for ff in &self.flux_faces {
             let u = vel[ff.axis][ff.face];
             if u == 0.0 {
@@ -1025,7 +1101,6 @@ impl<F: FrictionalModel> Solver<F> {
                 nu[h] += flux * ff.inv_vol_hi;
             }
         }
-        nu
     }
 
     /// Wall shear coefficient c such that the wall force is −c A u_P (Johnson-Jackson
