@@ -868,10 +868,23 @@ fn regime_map(
         };
         let dem_dir = out.join(&c.name).join("native-dem");
         let regime_dir = out.join(&c.name).join("regime");
+        let summary = Summary::read(&dem_dir)?;
+        let full_below = match (&summary.scene, &c.file.silo) {
+            (SceneSummary::Particles(p), Some(s)) => {
+                Some(silo_verify::regime_map::bed_height_at_window_end(
+                    p.particles_initial,
+                    summary.rate_fit.fraction_end,
+                    summary.solid_fraction_initial,
+                    s.width,
+                ))
+            }
+            _ => None,
+        };
         let field = silo_verify::regime_map::silo_regime_field(
             &points,
             &dem_dir,
             c.file.contact.friction,
+            full_below,
             &regime_dir,
         )?;
         if !errors_of.is_empty() {

@@ -186,9 +186,33 @@ pub struct RegimeField {
     pub solid_fraction: Vec<f64>,
     pub k_star: Vec<f64>,
     pub labels: Vec<Option<(Regime, Labelled)>>,
+    /// The height (d) below which the bed stays full through the whole averaging window
+    /// ([`bed_height_at_window_end`]); bins above it are time averages over a descending
+    /// free surface, whose low mean ν reads as dilute (inertial) flow. None: not known.
+    pub full_below: Option<f64>,
 }
 
-pub fn regime_field(map: &[MapPoint], dem_dir: &Path, mu_p: f64) -> Result<RegimeField> {
+/// The mean bed height at the end of the rate window, d: the particles left,
+/// (1 − f_end) N π d³/6, spread at the fill's mean solid fraction ν₀ over the box's cross
+/// section w_x w_y, a flat free surface assumed (the crater over the orifice lies lower,
+/// the bed at the walls higher). Bins whose top is below it are full through the window.
+pub fn bed_height_at_window_end(
+    particles: usize,
+    fraction_end: f64,
+    solid_fraction: f64,
+    width: [f64; 2],
+) -> f64 {
+    (1.0 - fraction_end) * particles as f64 * std::f64::consts::PI
+        / 6.0
+        / (solid_fraction * width[0] * width[1])
+}
+
+pub fn regime_field(
+    map: &[MapPoint],
+    dem_dir: &Path,
+    mu_p: f64,
+    full_below: Option<f64>,
+) -> Result<RegimeField> {
     let p = dem_dir.join("midplane_stress.csv");
     let c = crate::report::read_csv_columns(&p, &["x_d", "z_d", "solid_fraction", "k_star"])?;
     let labels = (0..c[0].len())
@@ -203,6 +227,7 @@ pub fn regime_field(map: &[MapPoint], dem_dir: &Path, mu_p: f64) -> Result<Regim
         solid_fraction,
         k_star,
         labels,
+        full_below,
     })
 }
 
@@ -210,9 +235,40 @@ impl RegimeField {
     /// The area fraction of each regime (quasi-static, intermediate, inertial) among the
     /// labelled bins (all bins are of equal area).
     pub fn area_fractions(&self) -> [f64; 3] {
-        let labelled = self.labels.iter().flatten().count().max(1) as f64;
-        [Regime::QuasiStatic, Regime::Intermediate, Regime::Inertial]
-            .map(|r| self.labels.iter().flatten().filter(|l| l.0 == r).count() as f64 / labelled)
+        self.area_fractions_where(|_| true).0
+    }
+
+    /// Whether bin b lies wholly below the full-bed height (false when it is not known).
+    pub fn in_full_bed(&self, b: usize) -> bool {
+        self.below_full_bed(self.z_d[b])
+    }
+
+    /// Whether a bin centred at height z (d) lies wholly below the full-bed height.
+    fn below_full_bed(&self, z: f64) -> bool {
+        let dz = self.bin_height();
+        self.full_below.is_some_and(|h| z + 0.5 * dz <= h)
+    }
+
+    /// The bins' height, d (the smallest spacing of their centres).
+    fn bin_height(&self) -> f64 {
+        let mut z = self.z_d.clone();
+        z.sort_by(f64::total_cmp);
+        z.dedup();
+        z.windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The area fractions among the labelled bins `keep` accepts, and how many those are.
+    pub fn area_fractions_where(&self, keep: impl Fn(usize) -> bool) -> ([f64; 3], usize) {
+        let kept: Vec<Regime> = (0..self.labels.len())
+            .filter(|&b| keep(b))
+            .filter_map(|b| self.labels[b].map(|l| l.0))
+            .collect();
+        let n = kept.len().max(1) as f64;
+        let frac = [Regime::QuasiStatic, Regime::Intermediate, Regime::Inertial]
+            .map(|r| kept.iter().filter(|&&k| k == r).count() as f64 / n);
+        (frac, kept.len())
     }
 
     fn count(&self, how: Labelled) -> usize {
@@ -234,9 +290,10 @@ pub fn silo_regime_field(
     map: &[MapPoint],
     dem_dir: &Path,
     mu_p: f64,
+    full_below: Option<f64>,
     out: &Path,
 ) -> Result<RegimeField> {
-    let field = regime_field(map, dem_dir, mu_p)?;
+    let field = regime_field(map, dem_dir, mu_p, full_below)?;
     let values: Vec<f64> = field
         .labels
         .iter()
@@ -263,18 +320,40 @@ pub fn silo_regime_field(
     }
     let frac = field.area_fractions();
     let labelled = field.labels.iter().flatten().count();
-    let md = format!(
-        "# Regime field of `{}` (Figure 6)\n\n{labelled} of {} midplane bins labelled (the others have no solids or no strain rate, or no rule of `analysis::regime::regime_of_bin` applies): {} inside the map, {} read at the map's largest k* (rigid limit), {} more dilute than an inertial edge, {} denser than a quasi-static edge.\n\n| regime | area fraction |\n|---|---|\n| quasi-static | {:.3} |\n| intermediate | {:.3} |\n| inertial | {:.3} |\n",
+    let mut md = format!(
+        "# Regime field of `{}` (Figure 6)\n\n{labelled} of {} midplane bins labelled (the others have no solids or no strain rate, or no rule of `analysis::regime::regime_of_bin` applies): {} inside the map, {} read at the map's largest k* (rigid limit), {} more dilute than an inertial edge, {} denser than a quasi-static edge.\n\n| regime | area fraction, labelled bins |",
         dem_dir.display(),
         field.labels.len(),
         field.count(Labelled::Inside),
         field.count(Labelled::RigidLimit),
         field.count(Labelled::DiluteSide),
         field.count(Labelled::DenseSide),
-        frac[0],
-        frac[1],
-        frac[2]
     );
+    let full = field
+        .full_below
+        .map(|h| (h, field.area_fractions_where(|b| field.in_full_bed(b))));
+    if let Some((h, (_, n))) = full {
+        md.push_str(&format!(
+            " bins below z = {h:.1} d ({n}) |\n|---|---|---|\n"
+        ));
+    } else {
+        md.push_str("\n|---|---|\n");
+    }
+    for (i, name) in ["quasi-static", "intermediate", "inertial"]
+        .iter()
+        .enumerate()
+    {
+        md.push_str(&format!("| {name} | {:.3} |", frac[i]));
+        if let Some((_, (f, _))) = full {
+            md.push_str(&format!(" {:.3} |", f[i]));
+        }
+        md.push('\n');
+    }
+    if let Some((h, _)) = full {
+        md.push_str(&format!(
+            "\nz = {h:.1} d is the mean bed height at the end of the rate window (`regime_map::bed_height_at_window_end`: flat surface assumed). Above it the bins are time averages over the descending free surface: their low mean ν reads as dilute, inertial flow, which they were not while full.\n"
+        ));
+    }
     crate::output::write_atomic(&out.join("regime-field.md"), md.as_bytes())?;
     print!("{md}");
     Ok(field)
@@ -288,12 +367,18 @@ pub type ErrorByRegime = (Regime, usize, f64, f64, f64, (f64, f64));
 /// z_d, stress_error) over the DEM silo's regime field: the error's statistics per regime
 /// (Figure 8d; the paper's claim to test: the largest errors lie where the flow is
 /// intermediate).
-pub fn error_by_regime(field: &RegimeField, error_csv: &Path) -> Result<Vec<ErrorByRegime>> {
+/// `full_bed_only`: only the bins below the field's full-bed height.
+pub fn error_by_regime(
+    field: &RegimeField,
+    error_csv: &Path,
+    full_bed_only: bool,
+) -> Result<Vec<ErrorByRegime>> {
     let e = crate::report::read_csv_columns(error_csv, &["x_d", "z_d", "stress_error"])?;
     let mut out = Vec::new();
     for r in [Regime::QuasiStatic, Regime::Intermediate, Regime::Inertial] {
         let mut errs: Vec<(f64, (f64, f64))> = (0..e[0].len())
             .filter(|&b| e[2][b].is_finite() && field.at(e[0][b], e[1][b]) == Some(r))
+            .filter(|&b| !full_bed_only || field.below_full_bed(e[1][b]))
             .map(|b| (e[2][b], (e[0][b], e[1][b])))
             .collect();
         if errs.is_empty() {
@@ -319,16 +404,25 @@ pub fn error_by_regime(field: &RegimeField, error_csv: &Path) -> Result<Vec<Erro
 pub fn figure8d(field: &RegimeField, errors: &[(String, PathBuf)], out: &Path) -> Result<PathBuf> {
     std::fs::create_dir_all(out)?;
     let mut md = String::from(
-        "# Figure 8d: the a-posteriori stress error (eq 28) by regime\n\nEach bin's error against the DEM stress, grouped by the bin's regime (Figure 6 rules). Q quasi-static, I intermediate, R inertial on the maps.\n\n| model | regime | bins | median | mean | max | max at (x, z) / d |\n|---|---|---|---|---|---|---|\n",
+        "# Figure 8d: the a-posteriori stress error (eq 28) by regime\n\nEach bin's error against the DEM stress, grouped by the bin's regime (Figure 6 rules), over all labelled bins and over those below the full-bed height (see `regime-field.md`). Q quasi-static, I intermediate, R inertial on the maps.\n\n| model | bins | regime | bins | median | mean | max | max at (x, z) / d |\n|---|---|---|---|---|---|---|---|\n",
     );
+    let sets: Vec<(bool, String)> = std::iter::once((false, "all".to_string()))
+        .chain(
+            field
+                .full_below
+                .map(|h| (true, format!("below z = {h:.1} d"))),
+        )
+        .collect();
     for (model, csv) in errors {
-        let rows = error_by_regime(field, csv)
-            .with_context(|| format!("--errors-of {model}: run `silo-verify compare {model} --a native-tfm --b native-dem --b-case <the --silo case>` first"))?;
-        for (r, n, median, mean, max, at) in &rows {
-            md.push_str(&format!(
-                "| {model} | {r:?} | {n} | {median:.3} | {mean:.3} | {max:.3} | ({}, {}) |\n",
-                at.0, at.1
-            ));
+        for (full_only, set) in &sets {
+            let rows = error_by_regime(field, csv, *full_only)
+                .with_context(|| format!("--errors-of {model}: run `silo-verify compare {model} --a native-tfm --b native-dem --b-case <the --silo case>` first"))?;
+            for (r, n, median, mean, max, at) in &rows {
+                md.push_str(&format!(
+                    "| {model} | {set} | {r:?} | {n} | {median:.3} | {mean:.3} | {max:.3} | ({}, {}) |\n",
+                    at.0, at.1
+                ));
+            }
         }
         let e = crate::report::read_csv_columns(csv, &["x_d", "z_d", "stress_error"])?;
         let letters: Vec<&str> = (0..e[0].len())
@@ -493,6 +587,7 @@ mod tests {
                 None,
                 Some((Regime::Intermediate, Labelled::Inside)),
             ],
+            full_below: Some(2.0),
         };
         let dir = tempfile::tempdir().unwrap();
         let csv = dir.path().join("e.csv");
@@ -501,7 +596,7 @@ mod tests {
             "x_d,z_d,stress_error\n1,1,0.1\n3,1,0.5\n5,1,0.2\n7,1,9.0\n1,3,0.3\n",
         )
         .unwrap();
-        let rows = error_by_regime(&field, &csv).unwrap();
+        let rows = error_by_regime(&field, &csv, false).unwrap();
         assert_eq!(rows[0].1, 1);
         assert_eq!(rows[0].4, 0.1);
         let (r, n, median, mean, max, at) = rows[1];
@@ -512,5 +607,10 @@ mod tests {
         // 9.0 sits in the unlabelled bin: no regime's maximum
         assert!(rows.iter().all(|r| r.4 < 1.0));
         assert_eq!(field.area_fractions(), [0.25, 0.5, 0.25]);
+        // below z = 2 d: the z = 1 row only (its top at 2 d); the z = 3 bin drops out
+        let low = error_by_regime(&field, &csv, true).unwrap();
+        assert_eq!((low[1].1, low[1].4), (1, 0.5));
+        let (frac, n) = field.area_fractions_where(|b| field.in_full_bed(b));
+        assert_eq!((frac, n), ([1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0], 3));
     }
 }
