@@ -26,6 +26,8 @@ pub struct MapFile {
     pub solid_fraction: Vec<f64>,
     pub friction: Vec<f64>,
     pub k_star: Vec<f64>,
+    /// Override of the base's contact restitution (the silo's e, for Figure 6).
+    pub restitution: Option<f64>,
     /// Overrides of the base's [shear] strain and transient strain.
     pub strain: Option<f64>,
     pub transient_strain: Option<f64>,
@@ -56,14 +58,21 @@ pub fn load_map(name: &str) -> Result<(String, MapFile)> {
             bail!("{label}: `{key}` must be a non-empty list of finite, non-negative numbers");
         }
     }
+    if let Some(e) = map.restitution
+        && !(e > 0.0 && e <= 1.0)
+    {
+        bail!("{label}: `restitution` = {e} must be in (0, 1]");
+    }
     Ok((bare.rsplit('/').next().unwrap_or(bare).to_string(), map))
 }
 
 /// The case text of one point.
 fn point_case(map: &MapFile, nu: f64, mu: f64, k: f64) -> String {
     let mut s = format!(
-        "# a regime-map point written by silo-verify regime-map\nbase = {:?}\ndescription = \"regime map point: nu = {nu}, mu_p = {mu}, k* = {k:e}\"\n\n[contact]\nfriction = {mu:?}\n\n[shear]\nsolid_fraction = {nu:?}\nk_star = {k:?}\n",
-        map.base
+        "# a regime-map point written by silo-verify regime-map\nbase = {:?}\ndescription = \"regime map point: nu = {nu}, mu_p = {mu}, k* = {k:e}\"\n\n[contact]\nfriction = {mu:?}\n{}\n[shear]\nsolid_fraction = {nu:?}\nk_star = {k:?}\n",
+        map.base,
+        map.restitution
+            .map_or(String::new(), |e| format!("restitution = {e:?}\n"))
     );
     if let Some(x) = map.strain {
         s.push_str(&format!("strain = {x:?}\n"));
@@ -570,6 +579,25 @@ pub fn figure9(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A map's restitution reaches every point's case text; one outside (0, 1] is refused
+    /// with the key.
+    #[test]
+    fn a_maps_restitution_is_written_into_its_points_and_checked() {
+        let (_, map) = load_map("silo-e0.88").unwrap();
+        assert!(point_case(&map, 0.6, 0.5, 1e5).contains("restitution = 0.88\n"));
+        let (_, plain) = load_map("ci").unwrap();
+        assert!(!point_case(&plain, 0.6, 0.5, 1e5).contains("restitution"));
+        let dir = tempfile::tempdir().unwrap();
+        let bad = dir.path().join("bad.toml");
+        std::fs::write(
+            &bad,
+            "base = \"shear-quick\"\nrestitution = 1.5\nsolid_fraction = [0.6]\nfriction = [0.5]\nk_star = [1e5]\n",
+        )
+        .unwrap();
+        let e = load_map(bad.to_str().unwrap()).unwrap_err().to_string();
+        assert!(e.contains("`restitution` = 1.5"), "{e}");
+    }
 
     /// Three bins, one per regime, and a fourth without a label: the error statistics per
     /// regime are the hand-computed ones and the unlabelled bin is in none.
