@@ -488,6 +488,10 @@ fn bad_tfm_input_names_the_key_and_the_fix() {
         e.contains("numerics.outer_retry") && e.contains("100"),
         "{e}"
     );
+    let e = case_error("base = \"tfm-silo-schaeffer\"\n[numerics]\nrejection_ceiling = 0.0\n");
+    assert!(e.contains("numerics.rejection_ceiling"), "{e}");
+    let e = case_error("base = \"tfm-silo-schaeffer\"\n[numerics]\nceiling_relax = 0.5\n");
+    assert!(e.contains("numerics.ceiling_relax"), "{e}");
 }
 
 #[test]
@@ -850,6 +854,59 @@ fn a_silo_step_is_mirror_equivariant() {
         dv < 1e-10 && dn < 1e-12 && dt < 1e-10,
         "velocity {dv:e}, ν {dn:e}, Θ {dt:e}"
     );
+}
+
+/// `numerics.rejection_ceiling`: after a rejected step the later ones stay below that
+/// fraction of the rejected dt (with `ceiling_relax` = 1 for the rest of the run), so the
+/// step no longer grows back into the size just rejected. Off (1, 1) by default.
+#[test]
+fn a_rejection_ceiling_keeps_later_steps_below_the_rejected_one() {
+    let AnyCase::Tfm(case) = load_any_case("tfm-silo-ss").unwrap() else {
+        panic!("tfm-silo-ss is a TFM case");
+    };
+    let Friction::SrivastavaSundaresan(model) = case.physics.friction else {
+        panic!("tfm-silo-ss runs Srivastava-Sundaresan");
+    };
+    let run = |ceiling: f64| {
+        let mut c = case.clone();
+        c.numerics.outer_retry = 0; // rejections in the first 0.03 s (see below)
+        c.numerics.rejection_ceiling = ceiling;
+        c.numerics.ceiling_relax = 1.0;
+        let mut s = silo_verify::backend::native_tfm::solver_for(&c, model);
+        // (dt taken, the last rejected attempt's dt) for every step after the first rejection
+        let mut after = Vec::new();
+        let mut rejected_dt: Option<f64> = None;
+        while s.state.time < 0.03 {
+            let rejected_before = s.stats.rejected_steps;
+            let dt = s.step().unwrap();
+            let halvings = s.stats.rejected_steps - rejected_before;
+            if halvings > 0 {
+                // the step was retried at half dt per rejection: the last rejected attempt
+                // was twice the dt taken
+                rejected_dt = Some(2.0 * dt);
+            }
+            if let Some(r) = rejected_dt {
+                after.push((dt, r));
+            }
+        }
+        (s.stats, after)
+    };
+    let (off, off_after) = run(1.0);
+    let (on, on_after) = run(0.8);
+    assert!(off.rejected_steps >= 2, "{off:?}");
+    // without the ceiling the step grows back past 0.8 of the size just rejected
+    assert!(
+        off_after.iter().any(|&(dt, r)| dt > 0.8 * r),
+        "{off_after:?}"
+    );
+    assert!(!on_after.is_empty());
+    assert!(
+        on_after
+            .iter()
+            .all(|&(dt, r)| dt <= 0.8 * r * (1.0 + 1e-12)),
+        "{on_after:?}"
+    );
+    assert!(on.rejected_steps < off.rejected_steps, "{on:?} {off:?}");
 }
 
 /// `numerics.outer_retry`: a step whose outer change is still above `outer_accept` after

@@ -293,6 +293,12 @@ pub struct NumericsSection {
     /// outer_accept, before it is rejected at half the step.
     #[serde(default = "outer_retry")]
     pub outer_retry: usize,
+    /// After a rejection at dt, steps stay below this × dt, a ceiling that rises by
+    /// ceiling_relax per accepted step (1 and 1: off, the default).
+    #[serde(default = "rejection_ceiling")]
+    pub rejection_ceiling: f64,
+    #[serde(default = "ceiling_relax")]
+    pub ceiling_relax: f64,
     /// Cells and faces with ν below this are empty.
     #[serde(default = "nu_void")]
     pub nu_void: f64,
@@ -405,6 +411,12 @@ fn max_outer() -> usize {
 }
 fn outer_retry() -> usize {
     Numerics::default().outer_retry
+}
+fn rejection_ceiling() -> f64 {
+    Numerics::default().rejection_ceiling
+}
+fn ceiling_relax() -> f64 {
+    Numerics::default().ceiling_relax
 }
 fn nu_void() -> f64 {
     Numerics::default().nu_void
@@ -1132,6 +1144,22 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
         100.0,
         "further outer iterations before a step is rejected",
     )?;
+    in_range(
+        fl,
+        "numerics.rejection_ceiling",
+        nm.rejection_ceiling,
+        0.1,
+        1.0,
+        "the fraction of a rejected step that later steps stay below (1: off)",
+    )?;
+    in_range(
+        fl,
+        "numerics.ceiling_relax",
+        nm.ceiling_relax,
+        1.0,
+        2.0,
+        "the factor the ceiling rises by per accepted step (1 with a ceiling below 1 keeps it for the run)",
+    )?;
     Ok(Numerics {
         dt_max: nm.dt_max,
         cfl: nm.cfl,
@@ -1141,6 +1169,8 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
         outer_accept: nm.outer_accept,
         max_outer: nm.max_outer,
         outer_retry: nm.outer_retry,
+        rejection_ceiling: nm.rejection_ceiling,
+        ceiling_relax: nm.ceiling_relax,
         nu_void: nm.nu_void,
         slip_floor: nm.slip_floor,
         cooling_fraction: nm.cooling_fraction,

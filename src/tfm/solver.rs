@@ -62,6 +62,14 @@ pub struct Numerics {
     /// on the paper's S&S silo 2,729 rejections → 33 and 2.35× less time, rate +1.27 %
     /// without (0.6 σ; README: continuum speed, third pass).
     pub outer_retry: usize,
+    /// After a step is rejected at dt, later steps stay below this fraction of dt, a
+    /// ceiling that rises by `ceiling_relax` per accepted step back to `dt_max`. Off by
+    /// default (1 and 1: the step grows back ×1.25 per step to the size just rejected).
+    /// At 0.8 and 1.02 on the paper grid (README: continuum speed, fourth pass): CSS
+    /// 2,132 → 612 rejections and −25 % CG iterations, Schaeffer 480 → 247 and −14 %,
+    /// but S&S +40 % (more outer iterations per step): a per-case choice.
+    pub rejection_ceiling: f64,
+    pub ceiling_relax: f64,
     /// Velocity-correction coefficient: SIMPLEC (a_P − Σ a_nb) when true, SIMPLE (a_P).
     /// SIMPLE is the default: on the paper silo SIMPLEC made the correction equation stiff
     /// and needed about 4x more linear iterations.
@@ -98,6 +106,8 @@ impl Default for Numerics {
             outer_tol: 1e-5,
             outer_accept: 1e-3,
             outer_retry: 2,
+            rejection_ceiling: 1.0,
+            ceiling_relax: 1.0,
             simplec: false,
             max_inner: 30,
             inner_tol: 1e-7,
@@ -273,6 +283,8 @@ pub struct Solver<F: FrictionalModel> {
     pub fields: CellFields,
     pub stats: StepStats,
     pub dt: f64,
+    /// The step ceiling after rejections ([`Numerics::rejection_ceiling`]), s.
+    dt_ceiling: f64,
     /// Every face that can carry mass (interior and outflow), precomputed.
     flux_faces: Vec<FluxFace>,
     /// Cell volumes, m³, by cell index.
@@ -482,6 +494,7 @@ impl<F: FrictionalModel> Solver<F> {
                 mass_out: 0.0,
             },
             dt: numerics.dt_initial,
+            dt_ceiling: numerics.dt_max,
             grid,
             physics,
             numerics,
@@ -679,7 +692,8 @@ impl<F: FrictionalModel> Solver<F> {
             .numerics
             .dt_max
             .min(self.convective_dt())
-            .min(1.25 * self.dt);
+            .min(1.25 * self.dt)
+            .min(self.dt_ceiling);
         if let Some(frac) = self.numerics.cooling_fraction {
             dt = dt.min(frac * self.cooling_time());
         }
@@ -688,6 +702,8 @@ impl<F: FrictionalModel> Solver<F> {
                 Ok(new_state) => {
                     self.state = new_state;
                     self.dt = dt;
+                    self.dt_ceiling =
+                        (self.dt_ceiling * self.numerics.ceiling_relax).min(self.numerics.dt_max);
                     self.stats.steps += 1;
                     self.stats.dt_min_used = self.stats.dt_min_used.min(dt);
                     self.stats.dt_max_used = self.stats.dt_max_used.max(dt);
@@ -701,6 +717,7 @@ impl<F: FrictionalModel> Solver<F> {
                 }
                 Err((cell, quantity)) => {
                     self.stats.rejected_steps += 1;
+                    self.dt_ceiling = self.numerics.rejection_ceiling * dt;
                     self.stats.last_rejection = format!(
                         "{quantity} in cell {:?} at dt {dt:.2e}",
                         self.grid.cell_ijk(cell)
