@@ -204,7 +204,8 @@ pub struct RegimeField {
 /// The mean bed height at the end of the rate window, d: the particles left,
 /// (1 − f_end) N π d³/6, spread at the fill's mean solid fraction ν₀ over the box's cross
 /// section w_x w_y, a flat free surface assumed (the crater over the orifice lies lower,
-/// the bed at the walls higher). Bins whose top is below it are full through the window.
+/// the bed at the walls higher; spheres of the mean diameter). Bins whose top is below it
+/// are full through the window.
 pub fn bed_height_at_window_end(
     particles: usize,
     fraction_end: f64,
@@ -216,6 +217,7 @@ pub fn bed_height_at_window_end(
         / (solid_fraction * width[0] * width[1])
 }
 
+/// Reads a DEM result's midplane bins and labels each by [`regime_of_bin`].
 pub fn regime_field(
     map: &[MapPoint],
     dem_dir: &Path,
