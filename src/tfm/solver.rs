@@ -64,7 +64,8 @@ pub struct Numerics {
     pub outer_retry: usize,
     /// After a step is rejected at dt, later steps stay below this fraction of dt, a
     /// ceiling that rises by `ceiling_relax` per accepted step back to `dt_max`. Off by
-    /// default (1 and 1: the step grows back ×1.25 per step to the size just rejected).
+    /// default (a ceiling of 1 is no ceiling: the step grows back ×1.25 per step to the
+    /// size just rejected, as before 2026-12-17).
     /// At 0.8 and 1.02 on the paper grid (README: continuum speed, fourth pass): CSS
     /// 2,132 → 612 rejections and −25 % CG iterations, Schaeffer 480 → 247 and −14 %,
     /// but S&S +40 % (more outer iterations per step): a per-case choice.
@@ -717,7 +718,9 @@ impl<F: FrictionalModel> Solver<F> {
                 }
                 Err((cell, quantity)) => {
                     self.stats.rejected_steps += 1;
-                    self.dt_ceiling = self.numerics.rejection_ceiling * dt;
+                    if self.numerics.rejection_ceiling < 1.0 {
+                        self.dt_ceiling = self.numerics.rejection_ceiling * dt;
+                    }
                     self.stats.last_rejection = format!(
                         "{quantity} in cell {:?} at dt {dt:.2e}",
                         self.grid.cell_ijk(cell)
