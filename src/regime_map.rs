@@ -320,12 +320,14 @@ pub fn silo_regime_field(
         ));
     }
     crate::output::write_atomic(&out.join("regime-field.csv"), csv.as_bytes())?;
-    if let Some(svg) = crate::output::svg::heat_map_of_bins(
+    // one colour scale for every field (0-2), so maps with a regime absent read alike
+    if let Some(svg) = crate::output::svg::heat_map_of_bins_on(
         &format!("regime (0 quasi-static, 1 intermediate, 2 inertial), mu_p = {mu_p}"),
         "regime",
         &field.x_d,
         &field.z_d,
         &values,
+        Some((0.0, 2.0)),
     ) {
         crate::output::write_atomic(&out.join("regime-field.svg"), svg.as_bytes())?;
     }
