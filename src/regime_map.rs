@@ -376,17 +376,20 @@ pub fn silo_regime_field(
 /// max is (x, z) in d).
 pub type ErrorByRegime = (Regime, usize, f64, f64, f64, (f64, f64));
 
-/// A model's a-posteriori stress error field (a comparison's `*-stress-error.csv`: x_d,
-/// z_d, stress_error) over the DEM silo's regime field: the error's statistics per regime
-/// (Figure 8d; the paper's claim to test: the largest errors lie where the flow is
-/// intermediate).
+/// The columns of a comparison's `*-stress-error.csv`: x_d, z_d, stress_error.
+fn read_error_field(error_csv: &Path) -> Result<Vec<Vec<f64>>> {
+    crate::report::read_csv_columns(error_csv, &["x_d", "z_d", "stress_error"])
+}
+
+/// A model's a-posteriori stress error field (`e`: [`read_error_field`]'s columns) over
+/// the DEM silo's regime field: the error's statistics per regime (Figure 8d; the paper's
+/// claim to test: the largest errors lie where the flow is intermediate).
 /// `full_bed_only`: only the bins below the field's full-bed height.
 pub fn error_by_regime(
     field: &RegimeField,
-    error_csv: &Path,
+    e: &[Vec<f64>],
     full_bed_only: bool,
-) -> Result<Vec<ErrorByRegime>> {
-    let e = crate::report::read_csv_columns(error_csv, &["x_d", "z_d", "stress_error"])?;
+) -> Vec<ErrorByRegime> {
     let mut out = Vec::new();
     for r in [Regime::QuasiStatic, Regime::Intermediate, Regime::Inertial] {
         let mut errs: Vec<(f64, (f64, f64))> = (0..e[0].len())
@@ -409,7 +412,7 @@ pub fn error_by_regime(
         let (max, at) = errs[n - 1];
         out.push((r, n, median, mean, max, at));
     }
-    Ok(out)
+    out
 }
 
 /// Writes Figure 8d for each (model, error csv) into `out`: `figure8d-<model>.svg` and one
@@ -427,17 +430,16 @@ pub fn figure8d(field: &RegimeField, errors: &[(String, PathBuf)], out: &Path) -
         )
         .collect();
     for (model, csv) in errors {
+        let e = read_error_field(csv)
+            .with_context(|| format!("--errors-of {model}: run `silo-verify compare {model} --a native-tfm --b native-dem --b-case <the --silo case>` first"))?;
         for (full_only, set) in &sets {
-            let rows = error_by_regime(field, csv, *full_only)
-                .with_context(|| format!("--errors-of {model}: run `silo-verify compare {model} --a native-tfm --b native-dem --b-case <the --silo case>` first"))?;
-            for (r, n, median, mean, max, at) in &rows {
+            for (r, n, median, mean, max, at) in &error_by_regime(field, &e, *full_only) {
                 md.push_str(&format!(
                     "| {model} | {set} | {r:?} | {n} | {median:.3} | {mean:.3} | {max:.3} | ({}, {}) |\n",
                     at.0, at.1
                 ));
             }
         }
-        let e = crate::report::read_csv_columns(csv, &["x_d", "z_d", "stress_error"])?;
         let letters: Vec<&str> = (0..e[0].len())
             .map(|b| field.at(e[0][b], e[1][b]).map_or("", regime_letter))
             .collect();
@@ -628,7 +630,8 @@ mod tests {
             "x_d,z_d,stress_error\n1,1,0.1\n3,1,0.5\n5,1,0.2\n7,1,9.0\n1,3,0.3\n",
         )
         .unwrap();
-        let rows = error_by_regime(&field, &csv, false).unwrap();
+        let e = read_error_field(&csv).unwrap();
+        let rows = error_by_regime(&field, &e, false);
         assert_eq!(rows[0].1, 1);
         assert_eq!(rows[0].4, 0.1);
         let (r, n, median, mean, max, at) = rows[1];
@@ -640,7 +643,7 @@ mod tests {
         assert!(rows.iter().all(|r| r.4 < 1.0));
         assert_eq!(field.area_fractions(), [0.25, 0.5, 0.25]);
         // below z = 2 d: the z = 1 row only (its top at 2 d); the z = 3 bin drops out
-        let low = error_by_regime(&field, &csv, true).unwrap();
+        let low = error_by_regime(&field, &e, true);
         assert_eq!((low[1].1, low[1].4), (1, 0.5));
         let (frac, n) = field.area_fractions_where(|b| field.in_full_bed(b));
         assert_eq!((frac, n), ([1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0], 3));

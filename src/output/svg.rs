@@ -315,6 +315,7 @@ pub fn heat_map_of_differences(
         values,
         Some((-span, span)),
         ColourMap::Diverging,
+        None,
     )
 }
 
@@ -335,6 +336,7 @@ pub fn heat_map_of_bins_on(
         values,
         colour_range,
         ColourMap::Viridis,
+        None,
     )
 }
 
@@ -347,7 +349,7 @@ pub fn heat_map_of_bins_labelled(
     values: &[f64],
     labels: &[&str],
 ) -> Option<String> {
-    heat_map_of_bins_full(
+    heat_map_of_bins_with(
         title,
         label,
         (x, z),
@@ -358,18 +360,8 @@ pub fn heat_map_of_bins_labelled(
     )
 }
 
+/// The bins on a regular grid, drawn in `colour_map`, with an optional text per bin.
 fn heat_map_of_bins_with(
-    title: &str,
-    label: &str,
-    (x, z): (&[f64], &[f64]),
-    values: &[f64],
-    colour_range: Option<(f64, f64)>,
-    colour_map: ColourMap,
-) -> Option<String> {
-    heat_map_of_bins_full(title, label, (x, z), values, colour_range, colour_map, None)
-}
-
-fn heat_map_of_bins_full(
     title: &str,
     label: &str,
     (x, z): (&[f64], &[f64]),
