@@ -24,7 +24,7 @@ pub struct BenchRow {
     pub particle_steps_per_second: f64,
     /// Neighbour-list rebuilds during the timed steps (native only).
     pub rebuilds: Option<u64>,
-    /// The native DEM's pair kernel (scalar or AVX-512; native silo rows only).
+    /// The native DEM's pair kernel (scalar, AVX2 or AVX-512; native rows only).
     pub pair_kernel: Option<crate::dem::PairKernel>,
     /// Peak resident memory of this process after the row (VmHWM), bytes per particle;
     /// NaN where it cannot be read or for an external code.
@@ -352,12 +352,13 @@ pub fn bench_liggghts(
 }
 
 /// The shear scene for `steps` steps from its FCC start (after `warmup` steps) at each
-/// thread count, natively.
+/// thread count, natively (`kernel`: a pair kernel asked for by name, as for a discharge).
 pub fn bench_shear(
     case: &Case,
     threads: &[usize],
     steps: u64,
     warmup: u64,
+    kernel: Option<crate::dem::PairKernel>,
 ) -> Result<Vec<BenchRow>> {
     let spec = case
         .shear_spec()
@@ -365,14 +366,25 @@ pub fn bench_shear(
     let mut rows = Vec::new();
     for &t in threads {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
-        let secs = pool.install(|| {
+        let (secs, used) = pool.install(|| {
             crate::with_contact_models!(case.contact, |pair, _wall| {
-                let mut sys = crate::dem::shear::shear_system(
-                    &spec,
-                    pair,
-                    case.file.contact.friction,
-                    case.dt,
-                )?;
+                let build = || {
+                    crate::dem::shear::shear_system(
+                        &spec,
+                        pair,
+                        case.file.contact.friction,
+                        case.dt,
+                    )
+                };
+                let mut sys = match kernel {
+                    Some(k) => k.with(build),
+                    None => build(),
+                }?;
+                if let Some(k) = kernel
+                    && sys.pair_kernel() != k
+                {
+                    bail!("the {k:?} pair kernel is not available on this machine for this case");
+                }
                 for _ in 0..warmup {
                     sys.step();
                 }
@@ -382,18 +394,22 @@ pub fn bench_shear(
                 }
                 let secs = t0.elapsed().as_secs_f64();
                 sys.check_finite()?;
-                Ok::<f64, anyhow::Error>(secs)
+                Ok::<_, anyhow::Error>((secs, sys.pair_kernel()))
             })
         })?;
         rows.push(BenchRow {
-            backend: "native-dem",
+            backend: if kernel == Some(crate::dem::PairKernel::Scalar) {
+                "native-dem-scalar"
+            } else {
+                "native-dem"
+            },
             threads: t,
             particles: spec.particles,
             steps,
             wall_seconds: secs,
             particle_steps_per_second: (steps * spec.particles as u64) as f64 / secs,
             rebuilds: None,
-            pair_kernel: None,
+            pair_kernel: Some(used),
             peak_bytes_per_particle: peak_resident_bytes().unwrap_or(f64::NAN)
                 / spec.particles as f64,
         });

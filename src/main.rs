@@ -213,8 +213,8 @@ enum Command {
         quiet: bool,
         /// Backends to measure side by side: native-dem, liggghts and lammps (threads = MPI
         /// ranks; lammps on a silo keeps the plate closed), native-dem-scalar (the native
-        /// DEM with its scalar pair kernel instead of AVX-512, same results bitwise); native-tfm, openfoam and mfix for
-        /// a two-fluid case. Default: native-dem for a DEM case, native-tfm,openfoam for a
+        /// DEM with its scalar pair kernel instead of the AVX2 or AVX-512 one, same results
+        /// bitwise); native-tfm, openfoam and mfix for a two-fluid case. Default: native-dem for a DEM case, native-tfm,openfoam for a
         /// two-fluid one. `--backend` is the same option.
         #[arg(long, visible_alias = "backend", value_delimiter = ',')]
         backends: Vec<String>,
@@ -1256,11 +1256,9 @@ fn bench_round(
     let c = c.clone();
     let mut rows = Vec::new();
     for b in backends {
-        // the native DEM with its scalar pair kernel (a silo only; shear always has it)
+        // the native DEM with its scalar pair kernel asked for by name
         let (name, kernel) = match b.as_str() {
-            "native-dem-scalar" if !shear => {
-                ("native-dem", Some(silo_verify::dem::PairKernel::Scalar))
-            }
+            "native-dem-scalar" => ("native-dem", Some(silo_verify::dem::PairKernel::Scalar)),
             other => (other, None),
         };
         match name.parse::<Backend>()? {
@@ -1269,6 +1267,7 @@ fn bench_round(
                 threads,
                 steps,
                 steps / 10 + 10,
+                kernel,
             )?),
             Backend::Lammps if shear => {
                 rows.extend(silo_verify::bench::bench_lammps_shear(&c, opts, steps)?)
@@ -1289,7 +1288,7 @@ fn bench_round(
                 &c, opts, threads, steps, tile,
             )?),
             other => bail!(
-                "backend `{other}` has no benchmark for this case (silo: native-dem, native-dem-scalar, liggghts, lammps; shear: native-dem, lammps)"
+                "backend `{other}` has no benchmark for this case (silo: native-dem, native-dem-scalar, liggghts, lammps; shear: native-dem, native-dem-scalar, lammps)"
             ),
         }
     }

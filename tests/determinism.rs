@@ -115,11 +115,13 @@ fn assert_bitwise_equal(a: (Particles, Vec<RemovalEvent>), b: (Particles, Vec<Re
     assert!(bits(&a.omega) == bits(&b.omega), "spins differ");
 }
 
-/// The AVX-512 pair kernel repeats the scalar kernel's operations lane by lane: a fill and
-/// discharge (sticking and sliding contacts, walls, removals) is bitwise the same with
-/// either, for the linear and the Hertzian law and both Coulomb caps, at 2 threads.
+/// The vector pair kernels (AVX2, AVX-512) repeat the scalar kernel's operations lane by
+/// lane: a fill and discharge (sticking and sliding contacts, walls, removals) is bitwise the
+/// same with each, for the linear and the Hertzian law and both Coulomb caps, at 2 threads.
+/// A kernel this CPU lacks is skipped (named on stderr); the test fails if none runs here
+/// on x86-64 with AVX2 (the CI machines).
 #[test]
-fn avx512_and_scalar_pair_kernels_give_bitwise_identical_silo_runs() {
+fn vector_and_scalar_pair_kernels_give_bitwise_identical_silo_runs() {
     let probe = LinearSpringDashpot {
         kn: 1.0,
         kt: 1.0,
@@ -132,9 +134,19 @@ fn avx512_and_scalar_pair_kernels_give_bitwise_identical_silo_runs() {
         periodic: [false; 3],
         lees_edwards: None,
     };
-    if !PairKernel::Avx512.available(&probe, &silo_domain) {
-        eprintln!("this CPU has no AVX-512: only the scalar kernel runs here");
-        return;
+    let kernels: Vec<PairKernel> = [PairKernel::Avx2, PairKernel::Avx512]
+        .into_iter()
+        .filter(|k| {
+            let here = k.available(&probe, &silo_domain);
+            if !here {
+                eprintln!("this CPU has no {k:?}: that kernel is not compared here");
+            }
+            here
+        })
+        .collect();
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        assert!(kernels.contains(&PairKernel::Avx2));
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
@@ -142,8 +154,10 @@ fn avx512_and_scalar_pair_kernels_give_bitwise_identical_silo_runs() {
         .unwrap();
     let both = |run: &(dyn Fn() -> (Particles, Vec<RemovalEvent>) + Sync)| {
         let scalar = pool.install(|| PairKernel::Scalar.with(run));
-        let vector = pool.install(|| PairKernel::Avx512.with(run));
-        assert_bitwise_equal(scalar, vector);
+        for &k in &kernels {
+            let vector = pool.install(|| k.with(run));
+            assert_bitwise_equal(scalar.clone(), vector);
+        }
     };
     both(&short_silo_run);
     both(&|| short_silo_run_with(TangentialCap::Spring, linear));

@@ -289,3 +289,81 @@ fn dilute_elastic_shear_agrees_with_lun_kinetic_theory() {
         th.stderr
     );
 }
+
+/// The vector pair kernels take the minimum image lane by lane (Lees-Edwards shift and
+/// image velocity included): a dense frictional shear run to strain 0.5 (many contacts
+/// across the sheared boundary, sticking and sliding) is bitwise the same with each kernel
+/// this CPU has as with the scalar kernel, for the linear and the Hertzian law, at 2 threads.
+#[test]
+fn vector_and_scalar_pair_kernels_give_bitwise_identical_shear_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let case = shear_case(
+        dir.path(),
+        "kernels",
+        "particles = 256\nsolid_fraction = 0.60\nk_star = 1.0e4\nstrain = 0.5\ntransient_strain = 0.1\nsample_strain = 0.05\nblocks = 4",
+    );
+    let spec = case.shear_spec().unwrap();
+    let kernels: Vec<PairKernel> = [PairKernel::Avx2, PairKernel::Avx512]
+        .into_iter()
+        .filter(|k| {
+            let sys = k.with(|| {
+                shear::shear_system(&spec, common::linear(2e5, 0.7, 0.5), 0.5, case.dt).unwrap()
+            });
+            let here = sys.pair_kernel() == *k;
+            if !here {
+                eprintln!("this CPU has no {k:?}: that kernel is not compared here");
+            }
+            here
+        })
+        .collect();
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        assert!(kernels.contains(&PairKernel::Avx2));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    fn run<M: ContactModel>(spec: &shear::ShearSpec, m: M, dt: f64, k: PairKernel) -> Particles {
+        let mut sys = k.with(|| shear::shear_system(spec, m, 0.5, dt).unwrap());
+        assert_eq!(sys.pair_kernel(), k);
+        let steps = (spec.strain / (spec.shear_rate * dt)).ceil() as u64;
+        for _ in 0..steps {
+            sys.step();
+        }
+        sys.particles.clone()
+    }
+    let bits = |p: &Particles| -> Vec<u64> {
+        p.pos
+            .iter()
+            .chain(&p.vel)
+            .chain(&p.omega)
+            .chain(&p.force)
+            .flat_map(|v| v.iter().map(|c| c.to_bits()).collect::<Vec<_>>())
+            .collect()
+    };
+    let lin = common::linear(2e5, 0.7, 0.5);
+    let hertz = HertzianSpringDashpot {
+        kn: 2e5,
+        kt: 2.0 / 7.0 * 2e5,
+        gamma_n: lin.gamma_n,
+        gamma_t: 0.5 * lin.gamma_n,
+    };
+    let scalar = pool.install(|| {
+        (
+            run(&spec, lin, case.dt, PairKernel::Scalar),
+            run(&spec, hertz, case.dt, PairKernel::Scalar),
+        )
+    });
+    for &k in &kernels {
+        let (a, b) = pool.install(|| (run(&spec, lin, case.dt, k), run(&spec, hertz, case.dt, k)));
+        assert!(
+            bits(&scalar.0) == bits(&a),
+            "{k:?} and scalar differ (linear)"
+        );
+        assert!(
+            bits(&scalar.1) == bits(&b),
+            "{k:?} and scalar differ (Hertzian)"
+        );
+    }
+}

@@ -5,7 +5,7 @@
 //!
 //! * `contact`  — contact laws (linear, Hertzian, Hertz-Mindlin) behind one trait.
 //! * `walls`    — planes and the orifice plate.
-//! * `pair_kernel` — the pair forces, scalar and AVX-512 (bitwise equal).
+//! * `pair_kernel` — the pair forces, scalar, AVX2 and AVX-512 (bitwise equal).
 //! * `system`   — particles, neighbour list, the time step (one orchestrator).
 //! * `silo`     — the paper's fill-then-discharge scene.
 

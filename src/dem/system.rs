@@ -15,7 +15,7 @@
 
 use super::V3;
 use super::contact::{ContactKinematics, ContactModel, TangentialCap, contact_force};
-use super::pair_kernel::{PairBlock, PairKernel, PairOut, PairSlice};
+use super::pair_kernel::{Images, PairBlock, PairKernel, PairOut, PairSlice};
 use super::walls::{Wall, WallShape};
 use rayon::prelude::*;
 
@@ -119,7 +119,8 @@ impl Domain {
         let mut dv = V3::zeros();
         if let Some(le) = self.lees_edwards {
             let ly = self.hi.y - self.lo.y;
-            let images = (d.y / ly).round();
+            // ties to even, as the vector kernels' rounding instruction does
+            let images = (d.y / ly).round_ties_even();
             d.y -= images * ly;
             d.x -= images * le.offset;
             dv.x = images * le.shear_rate * ly;
@@ -127,7 +128,7 @@ impl Domain {
         for ax in 0..3 {
             if self.periodic[ax] {
                 let l = self.hi[ax] - self.lo[ax];
-                d[ax] -= l * (d[ax] / l).round();
+                d[ax] -= l * (d[ax] / l).round_ties_even();
             }
         }
         (d, dv)
@@ -771,6 +772,7 @@ impl<M: ContactModel> System<M> {
         let (row_start, pair_i, pair_j) = (&nl.row_start[..], &nl.pair_i[..], &nl.pair_j[..]);
         let (pair_diameter, pair_meff) = (&nl.pair_diameter[..], &nl.pair_meff[..]);
         let kernel = self.kernel;
+        let images = Images::of(&domain);
         blocks.into_par_iter().for_each(|(i0, i1, mut out)| {
             let (s, e) = (row_start[i0] as usize, row_start[i1] as usize);
             let pairs = PairSlice {
@@ -779,7 +781,7 @@ impl<M: ContactModel> System<M> {
                 diameter: &pair_diameter[s..e],
                 meff: &pair_meff[s..e],
             };
-            if !PERIODIC && kernel.run(&model, mu, cap, dt, input, &pairs, &mut out) {
+            if kernel.run(&model, mu, cap, dt, &images, input, &pairs, &mut out) {
                 return;
             }
             for i in i0..i1 {

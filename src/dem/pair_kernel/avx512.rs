@@ -1,0 +1,151 @@
+//! Eight lanes with AVX-512 F/VL: the lane operations of `lanes::pairs`, one intrinsic
+//! each (masks are `__mmask8`).
+
+use super::lanes::{self, Lanes, STRIDE};
+use super::{Images, LaneLaw, PairBlock, PairInput, PairOut, PairSlice, TangentialCap};
+use std::arch::x86_64::*;
+
+pub(super) struct Avx512;
+
+impl Lanes for Avx512 {
+    const N: usize = 8;
+    type F = __m512d;
+    type M = __mmask8;
+    type I = __m256i;
+
+    #[inline(always)]
+    unsafe fn splat(x: f64) -> __m512d {
+        unsafe { _mm512_set1_pd(x) }
+    }
+    #[inline(always)]
+    unsafe fn add(a: __m512d, b: __m512d) -> __m512d {
+        unsafe { _mm512_add_pd(a, b) }
+    }
+    #[inline(always)]
+    unsafe fn sub(a: __m512d, b: __m512d) -> __m512d {
+        unsafe { _mm512_sub_pd(a, b) }
+    }
+    #[inline(always)]
+    unsafe fn mul(a: __m512d, b: __m512d) -> __m512d {
+        unsafe { _mm512_mul_pd(a, b) }
+    }
+    #[inline(always)]
+    unsafe fn div(a: __m512d, b: __m512d) -> __m512d {
+        unsafe { _mm512_div_pd(a, b) }
+    }
+    #[inline(always)]
+    unsafe fn sqrt(a: __m512d) -> __m512d {
+        unsafe { _mm512_sqrt_pd(a) }
+    }
+    #[inline(always)]
+    unsafe fn abs(a: __m512d) -> __m512d {
+        unsafe { _mm512_abs_pd(a) }
+    }
+    #[inline(always)]
+    unsafe fn round(a: __m512d) -> __m512d {
+        unsafe { _mm512_roundscale_pd::<{ _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC }>(a) }
+    }
+    #[inline(always)]
+    unsafe fn lt(m: __mmask8, a: __m512d, b: __m512d) -> __mmask8 {
+        unsafe { _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(m, a, b) }
+    }
+    #[inline(always)]
+    unsafe fn gt(m: __mmask8, a: __m512d, b: __m512d) -> __mmask8 {
+        unsafe { _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(m, a, b) }
+    }
+    #[inline(always)]
+    unsafe fn and(a: __mmask8, b: __mmask8) -> __mmask8 {
+        a & b
+    }
+    #[inline(always)]
+    unsafe fn none(m: __mmask8) -> bool {
+        m == 0
+    }
+    #[inline(always)]
+    unsafe fn first(lanes: usize) -> __mmask8 {
+        if lanes >= 8 { 0xff } else { (1u8 << lanes) - 1 }
+    }
+    #[inline(always)]
+    unsafe fn select(m: __mmask8, a: __m512d, b: __m512d) -> __m512d {
+        unsafe { _mm512_mask_blend_pd(m, b, a) }
+    }
+    #[inline(always)]
+    unsafe fn offsets(m: __mmask8, idx: *const u32) -> __m256i {
+        unsafe {
+            _mm256_mullo_epi32(
+                _mm256_maskz_loadu_epi32(m, idx as *const i32),
+                _mm256_set1_epi32(STRIDE),
+            )
+        }
+    }
+    #[inline(always)]
+    unsafe fn gather(m: __mmask8, off: __m256i, base: *const f64) -> __m512d {
+        unsafe { _mm512_mask_i32gather_pd::<8>(_mm512_setzero_pd(), m, off, base) }
+    }
+    #[inline(always)]
+    unsafe fn load(m: __mmask8, p: *const f64) -> __m512d {
+        unsafe { _mm512_maskz_loadu_pd(m, p) }
+    }
+    #[inline(always)]
+    unsafe fn store(m: __mmask8, p: *mut f64, v: __m512d) {
+        unsafe { _mm512_mask_storeu_pd(p, m, v) }
+    }
+    /// An 8 × 8 transpose (rows 6 and 7 zero) in three stages of shuffles, then one
+    /// 64-byte store per pair.
+    #[inline(always)]
+    unsafe fn store_records(live: __mmask8, out: *mut PairOut, rows: &[__m512d; 6]) {
+        unsafe {
+            let z = _mm512_setzero_pd();
+            let [a, b, c, d, e, f] = *rows;
+            // stage 1: pairs of rows, even lanes and odd lanes
+            let (ab0, ab1) = (_mm512_unpacklo_pd(a, b), _mm512_unpackhi_pd(a, b));
+            let (cd0, cd1) = (_mm512_unpacklo_pd(c, d), _mm512_unpackhi_pd(c, d));
+            let (ef0, ef1) = (_mm512_unpacklo_pd(e, f), _mm512_unpackhi_pd(e, f));
+            // stage 2: four rows, lanes (0, 4) / (2, 6) of the even half, (1, 5) / (3, 7) odd
+            let lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+            let hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+            let abcd = [
+                _mm512_permutex2var_pd(ab0, lo, cd0),
+                _mm512_permutex2var_pd(ab1, lo, cd1),
+                _mm512_permutex2var_pd(ab0, hi, cd0),
+                _mm512_permutex2var_pd(ab1, hi, cd1),
+            ];
+            let ef = [
+                _mm512_permutex2var_pd(ef0, lo, z),
+                _mm512_permutex2var_pd(ef1, lo, z),
+                _mm512_permutex2var_pd(ef0, hi, z),
+                _mm512_permutex2var_pd(ef1, hi, z),
+            ];
+            // stage 3: lane q of abcd[q % 4] (first half for q < 4) with the same of ef
+            let first = _mm512_setr_epi64(0, 1, 2, 3, 8, 9, 10, 11);
+            let second = _mm512_setr_epi64(4, 5, 6, 7, 12, 13, 14, 15);
+            let base = out as *mut f64;
+            for q in 0..8 {
+                if live & (1 << q) != 0 {
+                    let idx = if q < 4 { first } else { second };
+                    let rec = _mm512_permutex2var_pd(abcd[q % 4], idx, ef[q % 4]);
+                    _mm512_store_pd(base.add(8 * q), rec);
+                }
+            }
+        }
+    }
+}
+
+/// `lanes::pairs` eight at a time.
+///
+/// # Safety
+/// The CPU has AVX-512 F and VL (and AVX2); see `lanes::pairs` for the slices.
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx512f,avx512vl,avx2")]
+pub(super) unsafe fn pairs(
+    law: &LaneLaw,
+    mu: f64,
+    cap: TangentialCap,
+    dt: f64,
+    images: &Images,
+    input: &[PairInput],
+    pairs: &PairSlice,
+    out: &mut PairBlock,
+) {
+    unsafe { lanes::pairs::<Avx512>(law, mu, cap, dt, images, input, pairs, out) }
+}
