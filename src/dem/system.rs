@@ -223,6 +223,44 @@ pub(super) struct PairInput {
     pub(super) mass: f64,
 }
 
+impl PairInput {
+    /// The record of a particle at position `x`, velocity `v`, spin `w` (zero spin
+    /// without `rotation`).
+    #[inline(always)]
+    fn of(x: V3, v: V3, w: V3, radius: f64, mass: f64, rotation: bool) -> Self {
+        PairInput {
+            pos: x,
+            vel: v,
+            spin: if rotation { w * radius } else { V3::zeros() },
+            radius,
+            mass,
+        }
+    }
+}
+
+/// How far the particles have moved since the last rebuild: the largest squared
+/// displacement (minimum image, d²) and the lowest height (d).
+#[derive(Clone, Copy, Debug)]
+struct Moved {
+    max_disp2: f64,
+    min_z: f64,
+}
+
+impl Moved {
+    fn none() -> Self {
+        Moved {
+            max_disp2: 0.0,
+            min_z: f64::INFINITY,
+        }
+    }
+    fn max(a: Self, b: Self) -> Self {
+        Moved {
+            max_disp2: a.max_disp2.max(b.max_disp2),
+            min_z: a.min_z.min(b.min_z),
+        }
+    }
+}
+
 /// Half neighbour list in CSR form over the particle order at the last rebuild.
 #[derive(Clone, Debug, Default)]
 struct NeighborList {
@@ -449,7 +487,7 @@ impl<M: ContactModel> System<M> {
         };
         sys.kernel = PairKernel::fastest(&sys.model, &sys.config.domain);
         sys.rebuild();
-        sys.compute_forces();
+        sys.compute_forces(false, false);
         Ok(sys)
     }
 
@@ -475,7 +513,7 @@ impl<M: ContactModel> System<M> {
     pub fn set_wall_shape(&mut self, k: usize, shape: WallShape) {
         self.walls[k].shape = shape;
         self.rebuild();
-        self.compute_forces();
+        self.compute_forces(false, false);
     }
 
     /// Rebuilds the neighbour list now (re-sorting particles and carrying contact history
@@ -496,88 +534,83 @@ impl<M: ContactModel> System<M> {
         }
     }
 
-    /// Advances one time step.
+    /// Advances one time step (velocity Verlet: half kick, drift, forces, half kick).
     pub fn step(&mut self) {
         let dt = self.config.dt;
-        let rotation = self.config.rotation;
         if let Some(le) = self.config.domain.lees_edwards.as_mut() {
             let d = self.config.domain.hi - self.config.domain.lo;
             le.offset = (le.offset + le.shear_rate * d.y * dt).rem_euclid(d.x);
         }
-        let domain = self.config.domain;
-        // decided once per step: a per-particle test of the periodic axes costs ~1 % here
-        let wrap = domain.any_periodic();
-        {
-            let p = &mut self.particles;
-            let (pos, vel, omega) = (&mut p.pos, &mut p.vel, &mut p.omega);
-            let (force, torque, radius, mass) = (&p.force, &p.torque, &p.radius, &p.mass);
-            pos.par_iter_mut()
-                .zip(vel.par_iter_mut())
-                .zip(omega.par_iter_mut())
-                .enumerate()
-                .with_min_len(512)
-                .for_each(|(i, ((x, v), w))| {
-                    *v += force[i] * (0.5 * dt / mass[i]);
-                    if rotation {
-                        let inertia = 0.4 * mass[i] * radius[i] * radius[i];
-                        *w += torque[i] * (0.5 * dt / inertia);
-                    }
-                    *x += *v * dt;
-                    if wrap {
-                        domain.wrap(x, v);
-                    }
-                });
-        }
+        let moved = self.kick_and_drift();
         // positions are now those of t + dt: removals found by the rebuild carry that time
         self.steps += 1;
         self.time += dt;
-        if self.needs_rebuild() {
+        let input_fresh = !self.needs_rebuild(moved);
+        if !input_fresh {
             self.rebuild();
         }
-        self.compute_forces();
-        {
-            let p = &mut self.particles;
-            let (vel, omega) = (&mut p.vel, &mut p.omega);
-            let (force, torque, radius, mass) = (&p.force, &p.torque, &p.radius, &p.mass);
-            vel.par_iter_mut()
-                .zip(omega.par_iter_mut())
-                .enumerate()
-                .with_min_len(512)
-                .for_each(|(i, (v, w))| {
-                    *v += force[i] * (0.5 * dt / mass[i]);
-                    if rotation {
-                        let inertia = 0.4 * mass[i] * radius[i] * radius[i];
-                        *w += torque[i] * (0.5 * dt / inertia);
-                    }
-                });
-        }
+        self.compute_forces(input_fresh, true);
     }
 
-    fn needs_rebuild(&self) -> bool {
+    /// The first half kick and the drift, in one pass that also writes the pair kernel's
+    /// record of each particle's new state (`input`) and returns the largest squared
+    /// displacement since the last rebuild (d²) and the lowest height (d).
+    fn kick_and_drift(&mut self) -> Moved {
+        let dt = self.config.dt;
+        let rotation = self.config.rotation;
+        let domain = self.config.domain;
+        // decided once per step: a per-particle test of the periodic axes costs ~1 % here
+        let wrap = domain.any_periodic();
+        let n = self.particles.len();
+        self.input.resize(n, PairInput::default());
+        let p = &mut self.particles;
+        let (pos, vel, omega) = (&mut p.pos, &mut p.vel, &mut p.omega);
+        let (force, torque, radius, mass) = (&p.force, &p.torque, &p.radius, &p.mass);
+        let at_build = &self.nl.pos_at_build;
+        pos.par_iter_mut()
+            .zip(vel.par_iter_mut())
+            .zip(omega.par_iter_mut())
+            .zip(self.input.par_iter_mut())
+            .enumerate()
+            .with_min_len(512)
+            .map(|(i, (((x, v), w), q))| {
+                *v += force[i] * (0.5 * dt / mass[i]);
+                if rotation {
+                    let inertia = 0.4 * mass[i] * radius[i] * radius[i];
+                    *w += torque[i] * (0.5 * dt / inertia);
+                }
+                *x += *v * dt;
+                if wrap {
+                    domain.wrap(x, v);
+                }
+                *q = PairInput::of(*x, *v, *w, radius[i], mass[i], rotation);
+                let disp2 = at_build
+                    .get(i)
+                    .map_or(f64::INFINITY, |x0| domain.min_image(*x - x0).norm_squared());
+                Moved {
+                    max_disp2: disp2,
+                    min_z: x.z,
+                }
+            })
+            .reduce(Moved::none, Moved::max)
+    }
+
+    /// Whether a particle has moved far enough (or fallen below the removal height) for the
+    /// neighbour list to miss a contact before the next rebuild.
+    fn needs_rebuild(&self, moved: Moved) -> bool {
         let domain = &self.config.domain;
         if let Some(le) = domain.lees_edwards {
             // a pair across the sheared boundary also moves by the offset's change
             let lx = domain.hi.x - domain.lo.x;
-            let moved = (le.offset - self.offset_at_build).rem_euclid(lx);
-            let moved = moved.min(lx - moved);
-            // 2 max |Δx| + moved > skin, as soon as one particle exceeds its share
-            let share = 0.5 * (self.config.skin - moved);
-            return share <= 0.0
-                || self
-                    .particles
-                    .pos
-                    .iter()
-                    .zip(&self.nl.pos_at_build)
-                    .any(|(x, x0)| domain.min_image(x - x0).norm_squared() > share * share);
+            let shift = (le.offset - self.offset_at_build).rem_euclid(lx);
+            let shift = shift.min(lx - shift);
+            // 2 max |Δx| + shift > skin, as soon as one particle exceeds its share
+            let share = 0.5 * (self.config.skin - shift);
+            return share <= 0.0 || moved.max_disp2 > share * share;
         }
         let half_skin2 = 0.25 * self.config.skin * self.config.skin;
         let zmin = self.config.removal_z.unwrap_or(f64::NEG_INFINITY);
-        self.particles
-            .pos
-            .par_iter()
-            .zip(&self.nl.pos_at_build)
-            .with_min_len(2048)
-            .any(|(x, x0)| x.z < zmin || domain.min_image(x - x0).norm_squared() > half_skin2)
+        moved.min_z < zmin || moved.max_disp2 > half_skin2
     }
 
     /// Removes discharged particles, re-sorts particles by cell, rebuilds the pair list and
@@ -709,14 +742,40 @@ impl<M: ContactModel> System<M> {
         self.nl = nl;
     }
 
-    /// Evaluates all forces and torques at the current positions and velocities.
-    fn compute_forces(&mut self) {
+    /// Evaluates all forces and torques at the current positions and velocities
+    /// (`input_fresh`: the pair kernel's records already hold them, as `kick_and_drift`
+    /// left them), then, with `kick`, the second half kick of the step.
+    fn compute_forces(&mut self, input_fresh: bool, kick: bool) {
+        if !input_fresh {
+            self.gather_input();
+        }
         if !self.config.domain.any_periodic() {
             self.pair_forces::<false>();
         } else {
             self.pair_forces::<true>();
         }
-        self.sum_forces();
+        self.sum_forces(kick);
+    }
+
+    /// The pair kernel's record of every particle, from the particle arrays.
+    fn gather_input(&mut self) {
+        let rotation = self.config.rotation;
+        let p = &self.particles;
+        self.input.resize(p.len(), PairInput::default());
+        self.input
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(|(i, q)| {
+                *q = PairInput::of(
+                    p.pos[i],
+                    p.vel[i],
+                    p.omega[i],
+                    p.radius[i],
+                    p.mass[i],
+                    rotation,
+                )
+            });
     }
 
     /// Pass 1: the force of every pair, one task per block of rows (particles as first
@@ -728,27 +787,7 @@ impl<M: ContactModel> System<M> {
         let mu = self.friction;
         let cap = self.config.tangential_cap;
         let domain = self.config.domain;
-        let rotation = self.config.rotation;
-        let p = &self.particles;
-        let n = p.len();
-        self.input.resize(n, PairInput::default());
-        self.input
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(1024)
-            .for_each(|(i, q)| {
-                *q = PairInput {
-                    pos: p.pos[i],
-                    vel: p.vel[i],
-                    spin: if rotation {
-                        p.omega[i] * p.radius[i]
-                    } else {
-                        V3::zeros()
-                    },
-                    radius: p.radius[i],
-                    mass: p.mass[i],
-                }
-            });
+        let n = self.particles.len();
         let input = &self.input[..];
         let nl = &mut self.nl;
         // blocks of ROWS particles: disjoint slices of the per-pair arrays
@@ -822,13 +861,14 @@ impl<M: ContactModel> System<M> {
     }
 
     /// Pass 2: per particle, gravity + walls + the pairs of its own row (summed from zero in
-    /// list order) + the pairs in which it is the second partner, in a fixed order.
-    fn sum_forces(&mut self) {
+    /// list order) + the pairs in which it is the second partner, in a fixed order; then,
+    /// with `kick`, the step's second half kick of that particle.
+    fn sum_forces(&mut self, kick: bool) {
         let dt = self.config.dt;
         let cap = self.config.tangential_cap;
         let rotation = self.config.rotation;
         let p = &mut self.particles;
-        let (pos, vel, omega, radius, mass) = (&p.pos, &p.vel, &p.omega, &p.radius, &p.mass);
+        let (pos, radius, mass) = (&p.pos, &p.radius, &p.mass);
         let stride = self.walls.len().max(1);
         let walls = &self.walls;
         let wall_models = &self.wall_models;
@@ -842,14 +882,17 @@ impl<M: ContactModel> System<M> {
         }
         let wall_force = &mut self.wall_force;
         let (force, torque) = (&mut p.force, &mut p.torque);
+        let (vel, omega) = (&mut p.vel, &mut p.omega);
         force
             .par_iter_mut()
             .zip(torque.par_iter_mut())
+            .zip(vel.par_iter_mut())
+            .zip(omega.par_iter_mut())
             .zip(wall_hist.par_chunks_mut(stride))
             .zip(wall_force.par_chunks_mut(stride))
             .enumerate()
             .with_min_len(256)
-            .for_each(|(i, (((f, t), wh), wf))| {
+            .for_each(|(i, (((((f, t), v), spin), wh), wf))| {
                 let a = radius[i];
                 let mut fi = gravity * mass[i];
                 let mut ti = V3::zeros();
@@ -868,8 +911,8 @@ impl<M: ContactModel> System<M> {
                                 reff: a,
                                 n: c.n,
                                 r_ij: c.r,
-                                v_ij: vel[i],
-                                spin_sum: if rotation { omega[i] * a } else { V3::zeros() },
+                                v_ij: *v,
+                                spin_sum: if rotation { *spin * a } else { V3::zeros() },
                             };
                             let cf =
                                 contact_force(&wall_models[w.model], w.friction, cap, &kin, u, dt);
@@ -893,6 +936,13 @@ impl<M: ContactModel> System<M> {
                 }
                 *f = fi;
                 *t = ti - nft * a;
+                if kick {
+                    *v += fi * (0.5 * dt / mass[i]);
+                    if rotation {
+                        let inertia = 0.4 * mass[i] * a * a;
+                        *spin += *t * (0.5 * dt / inertia);
+                    }
+                }
             });
     }
 
