@@ -134,6 +134,52 @@ impl Lanes for Avx2 {
             }
         }
     }
+
+    /// Two 16-byte loads per record (fields f, f+1 and f+2, f+3), paired into 32-byte
+    /// vectors of records 0/2 and 1/3, then unpacked: 8 loads and 8 shuffles where four
+    /// gathers cost several times that on AMD Zen 3 (`perf annotate`, 2026-12-22).
+    #[inline(always)]
+    unsafe fn records4(
+        m: __m256d,
+        count: usize,
+        idx: *const u32,
+        base: *const f64,
+        field: usize,
+    ) -> [__m256d; 4] {
+        let _ = m;
+        unsafe {
+            // lanes past `count` repeat the last record (valid; their results are masked)
+            let rec =
+                |l: usize| base.add(*idx.add(l.min(count - 1)) as usize * STRIDE as usize + field);
+            let (p0, p1, p2, p3) = (rec(0), rec(1), rec(2), rec(3));
+            let pair = |a: *const f64, b: *const f64| {
+                _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_loadu_pd(a)), _mm_loadu_pd(b))
+            };
+            let (lo02, lo13) = (pair(p0, p2), pair(p1, p3));
+            let (hi02, hi13) = (pair(p0.add(2), p2.add(2)), pair(p1.add(2), p3.add(2)));
+            [
+                _mm256_unpacklo_pd(lo02, lo13),
+                _mm256_unpackhi_pd(lo02, lo13),
+                _mm256_unpacklo_pd(hi02, hi13),
+                _mm256_unpackhi_pd(hi02, hi13),
+            ]
+        }
+    }
+    #[inline(always)]
+    unsafe fn record1(
+        m: __m256d,
+        count: usize,
+        idx: *const u32,
+        base: *const f64,
+        field: usize,
+    ) -> __m256d {
+        let _ = m;
+        unsafe {
+            let at =
+                |l: usize| *base.add(*idx.add(l.min(count - 1)) as usize * STRIDE as usize + field);
+            _mm256_setr_pd(at(0), at(1), at(2), at(3))
+        }
+    }
 }
 
 /// `lanes::pairs` four at a time.

@@ -65,6 +65,37 @@ pub(super) trait Lanes {
     unsafe fn store(m: Self::M, p: *mut f64, v: Self::F);
     /// `out[l] = PairOut([rows[0][l], …, rows[5][l], 0, 0])` for the lanes of `live`.
     unsafe fn store_records(live: Self::M, out: *mut PairOut, rows: &[Self::F; 6]);
+
+    /// Fields `field` … `field + 3` of the records `idx[0..count]` (`count` ≥ 1 lanes, the
+    /// first lanes of `m`), one vector per field: exact in the lanes of `m`, unspecified
+    /// elsewhere. Gathers by default; a width whose gathers are slow (AVX2 on AMD Zen)
+    /// loads each record's four fields and transposes.
+    #[inline(always)]
+    unsafe fn records4(
+        m: Self::M,
+        count: usize,
+        idx: *const u32,
+        base: *const f64,
+        field: usize,
+    ) -> [Self::F; 4] {
+        let _ = count;
+        unsafe {
+            let off = Self::offsets(m, idx);
+            std::array::from_fn(|c| Self::gather(m, off, base.add(field + c)))
+        }
+    }
+    /// Field `field` of the records `idx[0..count]`, as `records4` does it.
+    #[inline(always)]
+    unsafe fn record1(
+        m: Self::M,
+        count: usize,
+        idx: *const u32,
+        base: *const f64,
+        field: usize,
+    ) -> Self::F {
+        let _ = count;
+        unsafe { Self::gather(m, Self::offsets(m, idx), base.add(field)) }
+    }
 }
 
 /// N 3-vectors, one per lane.
@@ -132,18 +163,6 @@ unsafe fn wselect<L: Lanes>(m: L::M, a: W<L::F>, b: W<L::F>) -> W<L::F> {
         }
     }
 }
-/// One 3-vector field (at `field`) of the lanes' records, zero outside `m`.
-#[inline(always)]
-unsafe fn gather3<L: Lanes>(m: L::M, off: L::I, base: *const f64, field: usize) -> W<L::F> {
-    unsafe {
-        W {
-            x: L::gather(m, off, base.add(field)),
-            y: L::gather(m, off, base.add(field + 1)),
-            z: L::gather(m, off, base.add(field + 2)),
-        }
-    }
-}
-
 /// The pairs of one block, `L::N` at a time (see `contact::contact_force`, whose
 /// operations this repeats lane by lane).
 ///
@@ -178,12 +197,23 @@ pub(super) unsafe fn pairs<L: Lanes>(
         let n = pairs.i.len();
         let mut k = 0;
         while k < n {
-            let live = L::first((n - k).min(L::N));
-            let oi = L::offsets(live, pairs.i.as_ptr().add(k));
-            let oj = L::offsets(live, pairs.j.as_ptr().add(k));
+            let count = (n - k).min(L::N);
+            let live = L::first(count);
+            let (idx_i, idx_j) = (pairs.i.as_ptr().add(k), pairs.j.as_ptr().add(k));
+            // x, y, z and v_x of each partner
+            let [xi, yi, zi, vxi] = L::records4(live, count, idx_i, base, POS);
+            let [xj, yj, zj, vxj] = L::records4(live, count, idx_j, base, POS);
             let (pos_i, pos_j) = (
-                gather3::<L>(live, oi, base, POS),
-                gather3::<L>(live, oj, base, POS),
+                W {
+                    x: xi,
+                    y: yi,
+                    z: zi,
+                },
+                W {
+                    x: xj,
+                    y: yj,
+                    z: zj,
+                },
             );
             // eq A.1: the pairs that touch, at the minimum image (`Domain::min_image_velocity`,
             // its operations in its order) where the scene is periodic
@@ -225,14 +255,33 @@ pub(super) unsafe fn pairs<L: Lanes>(
                 k += L::N;
                 continue;
             }
-            let (vel_i, vel_j) = (
-                gather3::<L>(m, oi, base, VEL),
-                gather3::<L>(m, oj, base, VEL),
+            // v_y, v_z, s_x, s_y and s_z (s = a ω) of each partner
+            let [vyi, vzi, sxi, syi] = L::records4(m, count, idx_i, base, VEL + 1);
+            let [vyj, vzj, sxj, syj] = L::records4(m, count, idx_j, base, VEL + 1);
+            let (szi, szj) = (
+                L::record1(m, count, idx_i, base, SPIN + 2),
+                L::record1(m, count, idx_j, base, SPIN + 2),
             );
-            let (spin_i, spin_j) = (
-                gather3::<L>(m, oi, base, SPIN),
-                gather3::<L>(m, oj, base, SPIN),
-            );
+            let vel_i = W {
+                x: vxi,
+                y: vyi,
+                z: vzi,
+            };
+            let vel_j = W {
+                x: vxj,
+                y: vyj,
+                z: vzj,
+            };
+            let spin_i = W {
+                x: sxi,
+                y: syi,
+                z: szi,
+            };
+            let spin_j = W {
+                x: sxj,
+                y: syj,
+                z: szj,
+            };
             let meff = L::load(m, pairs.meff.as_ptr().add(k));
             let r = L::sqrt(r2);
             let delta = L::sub(sum, r);
