@@ -366,7 +366,7 @@ pub fn bench_shear(
     let mut rows = Vec::new();
     for &t in threads {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
-        let (secs, used) = pool.install(|| {
+        let (secs, used, rebuilds) = pool.install(|| {
             crate::with_contact_models!(case.contact, |pair, _wall| {
                 let build = || {
                     crate::dem::shear::shear_system(
@@ -388,13 +388,14 @@ pub fn bench_shear(
                 for _ in 0..warmup {
                     sys.step();
                 }
+                let before = sys.rebuilds;
                 let t0 = std::time::Instant::now();
                 for _ in 0..steps {
                     sys.step();
                 }
                 let secs = t0.elapsed().as_secs_f64();
                 sys.check_finite()?;
-                Ok::<_, anyhow::Error>((secs, sys.pair_kernel()))
+                Ok::<_, anyhow::Error>((secs, sys.pair_kernel(), sys.rebuilds - before))
             })
         })?;
         rows.push(BenchRow {
@@ -408,7 +409,7 @@ pub fn bench_shear(
             steps,
             wall_seconds: secs,
             particle_steps_per_second: (steps * spec.particles as u64) as f64 / secs,
-            rebuilds: None,
+            rebuilds: Some(rebuilds),
             pair_kernel: Some(used),
             peak_bytes_per_particle: peak_resident_bytes().unwrap_or(f64::NAN)
                 / spec.particles as f64,

@@ -120,7 +120,7 @@ impl Domain {
         if let Some(le) = self.lees_edwards {
             let ly = self.hi.y - self.lo.y;
             // ties to even, as the vector kernels' rounding instruction does
-            let images = (d.y / ly).round_ties_even();
+            let images = round_ties_even(d.y / ly);
             d.y -= images * ly;
             d.x -= images * le.offset;
             dv.x = images * le.shear_rate * ly;
@@ -128,7 +128,7 @@ impl Domain {
         for ax in 0..3 {
             if self.periodic[ax] {
                 let l = self.hi[ax] - self.lo[ax];
-                d[ax] -= l * (d[ax] / l).round_ties_even();
+                d[ax] -= l * round_ties_even(d[ax] / l);
             }
         }
         (d, dv)
@@ -136,9 +136,16 @@ impl Domain {
     /// Puts `p` back into the box; across a Lees-Edwards boundary the particle enters at
     /// the image position with the image's velocity.
     fn wrap(&self, p: &mut V3, v: &mut V3) {
+        // floor and rem_euclid are library calls on baseline x86-64: skipped (same bits)
+        // for the particles still inside, nearly all of them at each step
         if let Some(le) = self.lees_edwards {
             let ly = self.hi.y - self.lo.y;
-            let images = ((p.y - self.lo.y) / ly).floor();
+            let t = (p.y - self.lo.y) / ly;
+            let images = if (0.0..1.0).contains(&t) {
+                0.0
+            } else {
+                t.floor()
+            };
             if images != 0.0 {
                 p.y -= images * ly;
                 p.x -= images * le.offset;
@@ -148,9 +155,31 @@ impl Domain {
         for ax in 0..3 {
             if self.periodic[ax] {
                 let l = self.hi[ax] - self.lo[ax];
-                p[ax] = self.lo[ax] + (p[ax] - self.lo[ax]).rem_euclid(l);
+                let r = p[ax] - self.lo[ax];
+                let r = if (0.0..l).contains(&r) {
+                    r
+                } else {
+                    r.rem_euclid(l)
+                };
+                p[ax] = self.lo[ax] + r;
             }
         }
+    }
+}
+
+/// `x.round_ties_even()` without the library call it is on baseline x86-64 (no SSE4.1
+/// `roundsd`): adding and subtracting 1.5 × 2⁵² rounds to an integer in the current
+/// (round-to-nearest-even) mode, exactly, for |x| < 2⁵¹ (with x's sign on a zero);
+/// larger values go to the library.
+#[inline(always)]
+fn round_ties_even(x: f64) -> f64 {
+    const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5 × 2⁵²
+    if x.abs() < 2_251_799_813_685_248.0 {
+        // 2⁵¹
+        // the sign of x on a zero result, as the library gives −0.0 for −0.3
+        ((x + SHIFT) - SHIFT).copysign(x)
+    } else {
+        x.round_ties_even()
     }
 }
 
@@ -1155,5 +1184,44 @@ impl<M: ContactModel> From<&System<M>> for crate::analysis::ParticleFrame {
             time: sys.time,
             ..crate::analysis::ParticleFrame::from(&sys.particles)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::round_ties_even;
+
+    /// The shift trick against the library on ties, signs, zeros and the range edges.
+    #[test]
+    fn fast_round_ties_even_matches_the_library() {
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            -0.3,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.49999999999999994,
+            1e15 + 0.5,
+        ];
+        xs.extend([
+            2f64.powi(51) - 0.5,
+            2f64.powi(51),
+            2f64.powi(52) + 1.0,
+            1e300,
+            -1e300,
+        ]);
+        xs.extend((0..20_000).map(|k| (k as f64 - 10_000.0) * 0.013_7));
+        xs.extend([f64::INFINITY, f64::NEG_INFINITY]);
+        for x in xs {
+            assert_eq!(
+                round_ties_even(x).to_bits(),
+                x.round_ties_even().to_bits(),
+                "{x}"
+            );
+        }
+        assert!(round_ties_even(f64::NAN).is_nan());
     }
 }
