@@ -4,6 +4,8 @@ use silo_verify::dem::contact::{gamma_n_for_restitution, linear_contact_time};
 use silo_verify::dem::silo::*;
 use silo_verify::dem::*;
 
+mod common;
+
 fn short_silo_run() -> (Particles, Vec<RemovalEvent>) {
     short_silo_run_with(Default::default(), linear)
 }
@@ -122,36 +124,8 @@ fn assert_bitwise_equal(a: (Particles, Vec<RemovalEvent>), b: (Particles, Vec<Re
 /// on x86-64 with AVX2 (the CI machines).
 #[test]
 fn vector_and_scalar_pair_kernels_give_bitwise_identical_silo_runs() {
-    let probe = LinearSpringDashpot {
-        kn: 1.0,
-        kt: 1.0,
-        gamma_n: 0.0,
-        gamma_t: 0.0,
-    };
-    let silo_domain = Domain {
-        lo: V3::zeros(),
-        hi: V3::repeat(10.0),
-        periodic: [false; 3],
-        lees_edwards: None,
-    };
-    let kernels: Vec<PairKernel> = [PairKernel::Avx2, PairKernel::Avx512]
-        .into_iter()
-        .filter(|k| {
-            let here = k.available(&probe, &silo_domain);
-            if !here {
-                eprintln!("this CPU has no {k:?}: that kernel is not compared here");
-            }
-            here
-        })
-        .collect();
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        assert!(kernels.contains(&PairKernel::Avx2));
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap();
+    let kernels = common::vector_kernels_here();
+    let pool = common::pool(2);
     let both = |run: &(dyn Fn() -> (Particles, Vec<RemovalEvent>) + Sync)| {
         let scalar = pool.install(|| PairKernel::Scalar.with(run));
         for &k in &kernels {

@@ -303,27 +303,8 @@ fn vector_and_scalar_pair_kernels_give_bitwise_identical_shear_runs() {
         "particles = 256\nsolid_fraction = 0.60\nk_star = 1.0e4\nstrain = 0.5\ntransient_strain = 0.1\nsample_strain = 0.05\nblocks = 4",
     );
     let spec = case.shear_spec().unwrap();
-    let kernels: Vec<PairKernel> = [PairKernel::Avx2, PairKernel::Avx512]
-        .into_iter()
-        .filter(|k| {
-            let sys = k.with(|| {
-                shear::shear_system(&spec, common::linear(2e5, 0.7, 0.5), 0.5, case.dt).unwrap()
-            });
-            let here = sys.pair_kernel() == *k;
-            if !here {
-                eprintln!("this CPU has no {k:?}: that kernel is not compared here");
-            }
-            here
-        })
-        .collect();
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        assert!(kernels.contains(&PairKernel::Avx2));
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap();
+    let kernels = common::vector_kernels_here();
+    let pool = common::pool(2);
     fn run<M: ContactModel>(spec: &shear::ShearSpec, m: M, dt: f64, k: PairKernel) -> Particles {
         let mut sys = k.with(|| shear::shear_system(spec, m, 0.5, dt).unwrap());
         assert_eq!(sys.pair_kernel(), k);

@@ -15,7 +15,7 @@
 
 use super::V3;
 use super::contact::{ContactKinematics, ContactModel, TangentialCap, contact_force};
-use super::pair_kernel::{Images, PairBlock, PairKernel, PairOut, PairSlice};
+use super::pair_kernel::{Images, PairBlock, PairKernel, PairOut, PairSlice, PairStep};
 use super::walls::{Wall, WallShape};
 use rayon::prelude::*;
 
@@ -840,7 +840,12 @@ impl<M: ContactModel> System<M> {
         let (row_start, pair_i, pair_j) = (&nl.row_start[..], &nl.pair_i[..], &nl.pair_j[..]);
         let (pair_diameter, pair_meff) = (&nl.pair_diameter[..], &nl.pair_meff[..]);
         let kernel = self.kernel;
-        let images = Images::of(&domain);
+        let step = PairStep {
+            mu,
+            cap,
+            dt,
+            images: Images::of(&domain),
+        };
         blocks.into_par_iter().for_each(|(i0, i1, mut out)| {
             let (s, e) = (row_start[i0] as usize, row_start[i1] as usize);
             let pairs = PairSlice {
@@ -849,7 +854,7 @@ impl<M: ContactModel> System<M> {
                 diameter: &pair_diameter[s..e],
                 meff: &pair_meff[s..e],
             };
-            if kernel.run(&model, mu, cap, dt, &images, input, &pairs, &mut out) {
+            if kernel.run(&model, &step, input, &pairs, &mut out) {
                 return;
             }
             for i in i0..i1 {

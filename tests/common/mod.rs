@@ -220,3 +220,44 @@ print("vtk read midplane.vti and", n, "snapshots")
     let args = [dir.display().to_string(), want_cell_arrays.join(",")];
     run_python_check("vtk", "python3-vtk9", SCRIPT, &args, "vtk read", dir);
 }
+
+/// The vector pair kernels this CPU has for the appendix's laws (one it lacks is named on
+/// stderr); on x86-64 with AVX2 (the CI machines) AVX2 must be among them, so that a test
+/// comparing them with the scalar kernel cannot pass by comparing nothing.
+pub fn vector_kernels_here() -> Vec<PairKernel> {
+    let probe = LinearSpringDashpot {
+        kn: 1.0,
+        kt: 1.0,
+        gamma_n: 0.0,
+        gamma_t: 0.0,
+    };
+    let domain = Domain {
+        lo: V3::zeros(),
+        hi: V3::repeat(10.0),
+        periodic: [false; 3],
+        lees_edwards: None,
+    };
+    let kernels: Vec<PairKernel> = [PairKernel::Avx2, PairKernel::Avx512]
+        .into_iter()
+        .filter(|k| {
+            let here = k.available(&probe, &domain);
+            if !here {
+                eprintln!("this CPU has no {k:?}: that kernel is not compared here");
+            }
+            here
+        })
+        .collect();
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        assert!(kernels.contains(&PairKernel::Avx2));
+    }
+    kernels
+}
+
+/// A rayon pool of `threads` threads.
+pub fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+}

@@ -2,7 +2,7 @@
 //! is a vector of all-ones / all-zero lanes (`__m256d`), as AVX2's compares return it.
 
 use super::lanes::{self, Lanes, STRIDE};
-use super::{Images, LaneLaw, PairBlock, PairInput, PairOut, PairSlice, TangentialCap};
+use super::{LaneLaw, PairBlock, PairInput, PairOut, PairSlice, PairStep};
 use std::arch::x86_64::*;
 
 pub(super) struct Avx2;
@@ -186,17 +186,13 @@ impl Lanes for Avx2 {
 ///
 /// # Safety
 /// The CPU has AVX2; see `lanes::pairs` for the slices.
-#[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx2")]
 pub(super) unsafe fn pairs(
     law: &LaneLaw,
-    mu: f64,
-    cap: TangentialCap,
-    dt: f64,
-    images: &Images,
+    step: &PairStep,
     input: &[PairInput],
     pairs: &PairSlice,
     out: &mut PairBlock,
 ) {
-    unsafe { lanes::pairs::<Avx2>(law, mu, cap, dt, images, input, pairs, out) }
+    unsafe { lanes::pairs::<Avx2>(law, step, input, pairs, out) }
 }

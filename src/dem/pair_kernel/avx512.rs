@@ -2,7 +2,7 @@
 //! each (masks are `__mmask8`).
 
 use super::lanes::{self, Lanes, STRIDE};
-use super::{Images, LaneLaw, PairBlock, PairInput, PairOut, PairSlice, TangentialCap};
+use super::{LaneLaw, PairBlock, PairInput, PairOut, PairSlice, PairStep};
 use std::arch::x86_64::*;
 
 pub(super) struct Avx512;
@@ -135,17 +135,13 @@ impl Lanes for Avx512 {
 ///
 /// # Safety
 /// The CPU has AVX-512 F and VL (and AVX2); see `lanes::pairs` for the slices.
-#[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx512f,avx512vl,avx2")]
 pub(super) unsafe fn pairs(
     law: &LaneLaw,
-    mu: f64,
-    cap: TangentialCap,
-    dt: f64,
-    images: &Images,
+    step: &PairStep,
     input: &[PairInput],
     pairs: &PairSlice,
     out: &mut PairBlock,
 ) {
-    unsafe { lanes::pairs::<Avx512>(law, mu, cap, dt, images, input, pairs, out) }
+    unsafe { lanes::pairs::<Avx512>(law, step, input, pairs, out) }
 }

@@ -9,7 +9,7 @@
 //! `#[target_feature]`; this body and the `Lanes` methods are `#[inline(always)]` into
 //! them, so the intrinsics are compiled with the features enabled.
 
-use super::{Images, LaneLaw, PairBlock, PairInput, PairOut, PairSlice, TangentialCap};
+use super::{LaneLaw, PairBlock, PairInput, PairOut, PairSlice, PairStep, TangentialCap};
 
 /// f64 per `PairInput` record, and the offsets of its fields (`repr(C)`).
 pub(super) const STRIDE: i32 = 11;
@@ -170,13 +170,9 @@ unsafe fn wselect<L: Lanes>(m: L::M, a: W<L::F>, b: W<L::F>) -> W<L::F> {
 /// The CPU has `L`'s features; every entry of `pairs.i` and `pairs.j` is < input.len();
 /// every slice of `pairs` and `out` is pairs.i.len() long.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn pairs<L: Lanes>(
     law: &LaneLaw,
-    mu: f64,
-    cap: TangentialCap,
-    dt: f64,
-    images: &Images,
+    step: &PairStep,
     input: &[PairInput],
     pairs: &PairSlice,
     out: &mut PairBlock,
@@ -184,6 +180,12 @@ pub(super) unsafe fn pairs<L: Lanes>(
     // SAFETY (the whole body): the features are the caller's; k + l < n for every lane l
     // of `live` (and of every mask inside it); indices < input.len()
     unsafe {
+        let PairStep {
+            mu,
+            cap,
+            dt,
+            ref images,
+        } = *step;
         let base = input.as_ptr() as *const f64;
         let (kn, kt) = (L::splat(law.kn), L::splat(law.kt));
         let (gamma_n, gamma_t) = (L::splat(law.gamma_n), L::splat(law.gamma_t));

@@ -127,6 +127,16 @@ impl Images {
     }
 }
 
+/// What every pair of a step shares beyond the contact law: the friction coefficient μ,
+/// what the Coulomb limit caps, the time step (sqrt(d/g)) and the periodic images.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct PairStep {
+    pub(super) mu: f64,
+    pub(super) cap: TangentialCap,
+    pub(super) dt: f64,
+    pub(super) images: Images,
+}
+
 /// Which implementation evaluates the pair forces (see the module docs).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -178,15 +188,11 @@ impl PairKernel {
 
     /// Evaluates the block's pairs (`pairs`: the block's slice of the list) if this kernel
     /// is a vector one for `model`; returns false otherwise (the caller's loop does it).
-    #[allow(clippy::too_many_arguments)]
     #[inline]
     pub(super) fn run<M: ContactModel>(
         self,
         model: &M,
-        mu: f64,
-        cap: TangentialCap,
-        dt: f64,
-        images: &Images,
+        step: &PairStep,
         input: &[PairInput],
         pairs: &PairSlice,
         out: &mut PairBlock,
@@ -224,14 +230,14 @@ impl PairKernel {
             // `fastest`, which checks them); the slices and indices are checked above.
             unsafe {
                 if self == PairKernel::Avx512 {
-                    avx512::pairs(&law, mu, cap, dt, images, input, pairs, out)
+                    avx512::pairs(&law, step, input, pairs, out)
                 } else {
-                    avx2::pairs(&law, mu, cap, dt, images, input, pairs, out)
+                    avx2::pairs(&law, step, input, pairs, out)
                 }
             };
             return true;
         }
-        let _ = (model, mu, cap, dt, images, input, pairs, out);
+        let _ = (model, step, input, pairs, out);
         false
     }
 
