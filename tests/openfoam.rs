@@ -59,6 +59,11 @@ fn unmappable_parameters_are_refused_with_the_key() {
     let c = variant(&dir, "amin", "[openfoam]\nalpha_min_friction = 0.66\n");
     let e = openfoam::settings_for(&c, None).unwrap_err().to_string();
     assert!(e.contains("openfoam.alpha_min_friction"), "{e}");
+    for bad in ["0.6", "0.8"] {
+        let c = variant(&dir, "amax", &format!("[openfoam]\nalpha_max = {bad}\n"));
+        let e = openfoam::settings_for(&c, None).unwrap_err().to_string();
+        assert!(e.contains("openfoam.alpha_max"), "{bad}: {e}");
+    }
     let c = variant(&dir, "dtmax", "[openfoam]\ndt_max = -1e-4\n");
     let e = openfoam::settings_for(&c, None).unwrap_err().to_string();
     assert!(e.contains("openfoam.dt_max"), "{e}");
@@ -333,13 +338,31 @@ fn live_cooling_box_follows_openfoams_cooling_law() {
     assert!(!no_drag[0].pass && no_drag[0].error < -0.05, "{no_drag:?}");
 }
 
-/// OpenFOAM writes the cooling and Couette boxes, not the column (it starts above alphaMax).
+/// OpenFOAM runs the column box only with a packing limit above the bed's start
+/// (`openfoam.alpha_max`, as the shipped column sets it); without, it is refused with the key.
 #[test]
-fn openfoam_refuses_the_column_box_with_the_reason() {
+fn openfoam_runs_the_column_box_only_above_its_alpha_max() {
+    let column = load_any_case("tfm-ladder-column").unwrap();
+    assert!(
+        silo_verify::backend::Backend::OpenFoam
+            .unsupported(&column)
+            .is_none()
+    );
+    let dir = std::env::temp_dir().join(format!("sv-of-column-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("column-at-nu-max.toml");
+    std::fs::write(
+        &p,
+        "base = \"tfm-ladder-column\"\n[openfoam]\nalpha_max = 0.65\n",
+    )
+    .unwrap();
     let e = silo_verify::backend::Backend::OpenFoam
-        .unsupported(&load_any_case("tfm-ladder-column").unwrap())
+        .unsupported(&load_any_case(p.to_str().unwrap()).unwrap())
         .unwrap();
-    assert!(e.contains("alphaMax"), "{e}");
+    assert!(
+        e.contains("initial.solid_fraction") && e.contains("openfoam.alpha_max"),
+        "{e}"
+    );
     for ok in ["tfm-ladder-cooling", "tfm-ladder-couette"] {
         assert!(
             silo_verify::backend::Backend::OpenFoam
@@ -348,4 +371,25 @@ fn openfoam_refuses_the_column_box_with_the_reason() {
             "{ok}"
         );
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The column's deck: OpenFOAM's alphaMax from `openfoam.alpha_max` in both places it is
+/// read (the phase's MULES bound and kineticTheory's g0), Schaeffer from alphaMinFriction.
+#[test]
+fn column_deck_writes_the_packing_limit_apart_from_the_friction_onset() {
+    let case = tfm("tfm-ladder-column");
+    let set = openfoam::settings_for(&case, None).unwrap();
+    assert_eq!((set.alpha_max, set.alpha_min_friction), (0.70, 0.65));
+    assert_eq!(set.friction_model, "Schaeffer");
+    let dir = std::env::temp_dir().join(format!("sv-of-column-deck-{}", std::process::id()));
+    silo_verify::backend::openfoam_box::write_box_case(&case, &set, &dir).unwrap();
+    let phase = std::fs::read_to_string(dir.join("constant/phaseProperties")).unwrap();
+    let kt = std::fs::read_to_string(dir.join("constant/turbulenceProperties.particles")).unwrap();
+    assert!(phase.contains("alphaMax 0.7;"), "{phase}");
+    assert!(
+        kt.contains("alphaMax 0.7;") && kt.contains("alphaMinFriction 0.65;"),
+        "{kt}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -318,14 +318,6 @@ fn couette_cases_refuse_what_the_rung_cannot_be() {
     assert!(e.contains("couette.start"), "{e}");
 }
 
-#[test]
-fn openfoam_refuses_the_column_box_and_a_suite_skips_it() {
-    let e = silo_verify::backend::Backend::OpenFoam
-        .unsupported(&load_any_case("tfm-ladder-column").unwrap())
-        .unwrap();
-    assert!(e.contains("cooling and Couette boxes only"), "{e}");
-}
-
 /// The ladder table reads the stored MFIX results: every box rung has MFIX's numbers, and
 /// MFIX's failures (its default Θ under-relaxation, the free-surface half cell) show as such.
 #[test]
@@ -354,6 +346,15 @@ fn ladder_table_reads_the_stored_mfix_results() {
         .find(|r| r.case == "tfm-ladder-cooling")
         .unwrap();
     assert!(cooling.verdict.contains("mfix pass"), "{md}");
+    // OpenFOAM's stored column (`openfoam.alpha_max` set apart): its P(α) at the bottom
+    // carries 0.758 of the weight (README, the ladder's footnote 1)
+    let column = rows
+        .iter()
+        .find(|r| r.case == "tfm-ladder-column" && r.quantity.starts_with("bottom pressure"))
+        .unwrap();
+    let foam = column.values[1].expect("stored OpenFOAM column");
+    assert!((foam - 0.758).abs() < 1e-3, "{md}");
+    assert!(column.verdict.contains("openfoam FAIL"), "{md}");
     assert!(out.path().join("ladder.json").is_file());
 }
 

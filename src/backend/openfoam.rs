@@ -54,7 +54,7 @@ pub const MAPPING: &[(&str, &str, &str)] = &[
     (
         "material.nu_max",
         "kineticTheoryCoeffs/alphaMax; phaseProperties: particles/alphaMax",
-        "g0 of SinclairJackson diverges there (native: Lun-Savage g0, the same form)",
+        "g0 of SinclairJackson diverges there (native: Lun-Savage g0, the same form); `openfoam.alpha_max` sets it apart (a bed that starts above nu_max)",
     ),
     (
         "material.internal_friction_deg",
@@ -164,6 +164,9 @@ pub const MAPPING: &[(&str, &str, &str)] = &[
 pub struct FoamSettings {
     pub gas: Gas,
     pub alpha_min_friction: f64,
+    /// `alphaMax` of the phase and of kineticTheory (`openfoam.alpha_max`, default
+    /// material.nu_max).
+    pub alpha_max: f64,
     /// OpenFOAM's frictional model name.
     pub friction_model: &'static str,
     /// `(Fr Pa, eta, p)` of the Johnson-Jackson forms.
@@ -186,6 +189,15 @@ fn bad(case: &TfmCase, key: &str, what: &str, fix: &str) -> anyhow::Error {
     )
 }
 
+/// OpenFOAM's alphaMax for a case: `openfoam.alpha_max`, default `material.nu_max`.
+pub fn alpha_max_of(case: &TfmCase) -> f64 {
+    case.file
+        .openfoam
+        .as_ref()
+        .and_then(|o| o.alpha_max)
+        .unwrap_or(case.file.material.nu_max)
+}
+
 /// The mapping of a case onto OpenFOAM, with an error naming the key where none exists;
 /// `gas` overrides `openfoam.gas`.
 pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
@@ -194,6 +206,17 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
         sec.gas = g;
     }
     let nu_max = case.file.material.nu_max;
+    let alpha_max = alpha_max_of(case);
+    if !(alpha_max >= nu_max && alpha_max < 0.74) {
+        return Err(bad(
+            case,
+            "openfoam.alpha_max",
+            &format!(
+                "{alpha_max} is not in [material.nu_max = {nu_max}, 0.74) (random close packing to the densest sphere packing)"
+            ),
+            "remove the key (alphaMax = nu_max) or give a packing limit between nu_max and 0.74",
+        ));
+    }
     let (friction_model, default_min, jj, label) = match case.file.model.friction {
         FrictionKind::Schaeffer => {
             let a = case
@@ -215,14 +238,14 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
             // alphaMinFriction (see the module docs and the README).
             let onset = case.file.schaeffer.as_ref().and_then(|s| s.onset);
             if let Some(o) = onset
-                && o >= nu_max
+                && o >= alpha_max
                 && sec.alpha_min_friction.is_none()
             {
                 return Err(bad(
                     case,
                     "schaeffer.onset",
                     &format!(
-                        "{o} is OpenFOAM's alphaMinFriction here and must lie below material.nu_max = {nu_max} (OpenFOAM caps g0 there)"
+                        "{o} is OpenFOAM's alphaMinFriction here and must lie below its alphaMax = {alpha_max} (OpenFOAM caps g0 there)"
                     ),
                     "set schaeffer.onset below nu_max, or openfoam.alpha_min_friction",
                 ));
@@ -281,12 +304,12 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
         ));
     }
     let amin = sec.alpha_min_friction.unwrap_or(default_min);
-    if !(0.3..nu_max).contains(&amin) {
+    if !(0.3..alpha_max).contains(&amin) {
         return Err(bad(
             case,
             "openfoam.alpha_min_friction",
-            &format!("{amin} is not in [0.3, material.nu_max = {nu_max})"),
-            "choose a value below nu_max (OpenFOAM caps g0 there)",
+            &format!("{amin} is not in [0.3, alphaMax = {alpha_max})"),
+            "choose a value below nu_max, or raise openfoam.alpha_max (OpenFOAM caps g0 at alphaMinFriction)",
         ));
     }
     if sec.dt_initial <= 0.0 || !(1e-3..=1.0).contains(&sec.max_courant) {
@@ -315,6 +338,7 @@ pub fn settings_for(case: &TfmCase, gas: Option<Gas>) -> Result<FoamSettings> {
     Ok(FoamSettings {
         gas: sec.gas,
         alpha_min_friction: amin,
+        alpha_max,
         friction_model,
         jj,
         label: format!(
@@ -658,7 +682,7 @@ fn zero_fields(case: &TfmCase, p_top: f64, p_out: f64) -> Vec<(String, String)> 
     out
 }
 
-pub(super) fn phase_properties(case: &TfmCase) -> String {
+pub(super) fn phase_properties(case: &TfmCase, set: &FoamSettings) -> String {
     let mut s = header("dictionary", "constant", "phaseProperties");
     let _ = write!(
         s,
@@ -668,7 +692,7 @@ drag\n(\n    (particles in air)\n    {{\n        type GidaspowErgunWenYu;\n     
 virtualMass\n(\n    (particles in air)\n    {{\n        type constantCoefficient;\n        Cvm 0.5;\n    }}\n);\n\n\
 heatTransfer\n(\n    (particles in air)\n    {{\n        type RanzMarshall;\n        residualAlpha 1e-3;\n    }}\n);\n\n\
 lift ();\n\nwallLubrication ();\n\nturbulentDispersion ();\n\npMin 10000;\n",
-        case.d, case.file.material.nu_max
+        case.d, set.alpha_max
     );
     s
 }
@@ -698,7 +722,7 @@ pub(super) fn turbulence_particles(case: &TfmCase, set: &FoamSettings) -> String
         HrenyaSinclairCoeffs {{ L {l}; }}\n    }}\n}}\n",
         if set.equilibrium { "on" } else { "off" },
         m.restitution,
-        m.nu_max,
+        set.alpha_max,
         set.alpha_min_friction,
         set.max_nut,
         set.friction_model,
@@ -833,7 +857,10 @@ pub(super) fn constant_files(case: &TfmCase, set: &FoamSettings) -> Vec<(String,
     let g = case.file.material.gravity;
     let (rho_g, mu_g) = set.gas.properties();
     vec![
-        ("constant/phaseProperties".into(), phase_properties(case)),
+        (
+            "constant/phaseProperties".into(),
+            phase_properties(case, set),
+        ),
         (
             "constant/thermophysicalProperties.particles".into(),
             thermo(
@@ -1153,7 +1180,7 @@ pub fn reanalyse_openfoam_case(
     let work = opts.out.join(&case.name).join(format!("{backend}.work"));
     let log = std::fs::read_to_string(work.join("log.twoPhaseEulerFoam"))
         .with_context(|| format!("{}: no solver log to re-analyse", work.display()))?;
-    if let Some(line) = log_failure(&log, case.file.material.nu_max) {
+    if let Some(line) = log_failure(&log, set.alpha_max) {
         return Err(diverged(&log, &line, &work.join("log.twoPhaseEulerFoam")));
     }
     let old: Option<serde_json::Value> =
@@ -1224,6 +1251,7 @@ fn run_solver(
     };
     let run = &case.file.run;
     let rho = case.file.material.density;
+    let alpha_max = alpha_max_of(case);
     let mut bar =
         crate::output::progress::progress_bar(opts.quiet, &format!("{} (OpenFOAM)", case.name));
     let mut end_reason = "max_time";
@@ -1241,7 +1269,7 @@ fn run_solver(
     let ended = child.supervise(t_start, Duration::MAX, Duration::from_secs(1), || {
         // scan only the complete lines appended since the last look
         let new = log_tail.read_new();
-        if let Some(line) = log_failure(&new, case.file.material.nu_max) {
+        if let Some(line) = log_failure(&new, alpha_max) {
             let text = std::fs::read_to_string(&log).unwrap_or_default();
             return Err(diverged(&text, &line, &log));
         }
@@ -1275,7 +1303,7 @@ fn run_solver(
     let wall = t_start.elapsed().as_secs_f64();
     let text = std::fs::read_to_string(&log).unwrap_or_default();
     if let Some(st) = status {
-        if let Some(line) = log_failure(&text, case.file.material.nu_max) {
+        if let Some(line) = log_failure(&text, alpha_max) {
             return Err(diverged(&text, &line, &log));
         }
         if !st.success() {
@@ -1454,9 +1482,9 @@ fn read_time(
     let mut stress = vec![vec![0.0; n]; crate::result::continuum::STRESS_FIELDS.len()];
     for c in 0..n {
         let a = alpha[c].max(0.0);
-        let g0 = set.radial_distribution(a, m.nu_max);
+        let g0 = set.radial_distribution(a, set.alpha_max);
         let p_kin = foam::lun_pressure(rho, a, theta[c], e, g0);
-        let p_f = frictional_pressure(set, a, m.nu_max);
+        let p_f = frictional_pressure(set, a, set.alpha_max);
         let lambda_kin = foam::bulk_viscosity_kinematic(a, d, g0, e, theta[c]);
         // grad(U)_ij = ∂U_j/∂x_i; D = sym
         let gr: &[f64; 9] = grad[c].as_slice().try_into().with_context(|| {
@@ -1787,6 +1815,7 @@ mod tests {
         let mut set = FoamSettings {
             gas: Gas::Air,
             alpha_min_friction: 0.6,
+            alpha_max: 0.65,
             friction_model: "Schaeffer",
             jj: (0.05, 2.0, 5.0),
             label: String::new(),

@@ -17,8 +17,12 @@
 //! √π α/6 + 10 √π/(96 (1+e) g0)); `JohnsonJackson` frictional ν = 0.5 s × (P_f/ρ) sin φ;
 //! ν_t clamped at `maxNut` before the frictional part is added and the sum again after.
 //!
-//! The column at rest (rung 3) is not written here: it starts at ν = 0.655, above the
-//! `alphaMax` = ν_max = 0.65 of OpenFOAM's phase model (see `unsupported`).
+//! The column at rest (rung 3) starts at ν = 0.655, above ν_max = 0.65, where the native
+//! Schaeffer pressure holds it: OpenFOAM runs it with its Schaeffer model from
+//! alphaMinFriction = ν_max (the same P_f = 10^24 Pa (α − ν_max)^10) and a packing limit
+//! alphaMax above the bed's (`openfoam.alpha_max`; MULES bounds α by it). Its g0 is then
+//! capped at alphaMinFriction with the pole at alphaMax; the bed at rest has Θ → 0, where
+//! the kinetic pressure that g0 scales vanishes.
 
 use super::Backend;
 use super::openfoam::{
@@ -31,20 +35,22 @@ use super::openfoam_closures as foam;
 use super::process::{Ended, LogTail, Tick};
 use crate::analysis::ladder::{BoxSample, CouetteCore, ShearEquilibrium, in_couette_core};
 use crate::case::TfmCase;
-use crate::case::tfm::{CouetteStart, Rung};
+use crate::case::tfm::CouetteStart;
 use crate::result::ladder::{BackendAnalytic, BoxRun, write_box_result};
 use anyhow::{Context, Result, bail};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-/// Why OpenFOAM cannot run this box rung, if it cannot.
+/// Why OpenFOAM cannot run this box rung, if it cannot: a bed that starts at or above
+/// OpenFOAM's alphaMax (MULES bounds α by it).
 pub fn unsupported(case: &TfmCase) -> Option<String> {
-    let rung = case.file.ladder.as_ref().map(|l| l.rung)?;
-    (rung == Rung::ColumnAtRest).then(|| {
+    let nu0 = case.file.initial.solid_fraction;
+    let alpha_max = openfoam::alpha_max_of(case);
+    (nu0 >= alpha_max).then(|| {
         format!(
-            "{}: the column rung starts at nu = {} (above nu_max, where the native Schaeffer pressure holds it), which OpenFOAM's alphaMax = nu_max = {} does not allow; the OpenFOAM driver writes the cooling and Couette boxes only",
-            case.name, case.file.initial.solid_fraction, case.file.material.nu_max
+            "{}: key `initial.solid_fraction`: the bed starts at nu = {nu0}, at or above OpenFOAM's alphaMax = {alpha_max}, which bounds its solids fraction; fix: set `openfoam.alpha_max` above {nu0} (and `openfoam.alpha_min_friction` to the native friction onset)",
+            case.source
         )
     })
 }
@@ -128,7 +134,7 @@ fn zero_slip_drag(case: &TfmCase, set: &FoamSettings, alpha: f64) -> f64 {
 /// OpenFOAM's dissipation coefficient k of γ = k Θ^{3/2}: 12 (1 − e²) α² ρ g0 / (d √π).
 fn dissipation_coefficient(case: &TfmCase, set: &FoamSettings, alpha: f64) -> f64 {
     let m = &case.file.material;
-    let g0 = set.radial_distribution(alpha, m.nu_max);
+    let g0 = set.radial_distribution(alpha, set.alpha_max);
     12.0 * (1.0 - m.restitution * m.restitution) * alpha * alpha * m.density * g0
         / (case.d * std::f64::consts::PI.sqrt())
 }
@@ -158,7 +164,7 @@ pub fn foam_shear_equilibrium(
 ) -> ShearEquilibrium {
     let m = &case.file.material;
     let (rho, e, d) = (m.density, m.restitution, case.d);
-    let g0 = set.radial_distribution(alpha, m.nu_max);
+    let g0 = set.radial_distribution(alpha, set.alpha_max);
     let f = foam::gidaspow_viscosity_coefficient(alpha, g0, e);
     // production ρ ν_kin γ̇² = ρ d f √Θ γ̇² against k Θ^{3/2} + 3 K Θ: with x = √Θ,
     // k x² + 3K x − ρ d f γ̇² = 0
@@ -170,7 +176,7 @@ pub fn foam_shear_equilibrium(
     let x = (-3.0 * kd + (9.0 * kd * kd + 4.0 * k * prod).sqrt()) / (2.0 * k);
     let theta = x * x;
     let nu_kin = (d * theta.sqrt() * f).min(set.max_nut);
-    let p_f = openfoam::frictional_pressure(set, alpha, m.nu_max);
+    let p_f = openfoam::frictional_pressure(set, alpha, set.alpha_max);
     let nu_fric = foam::frictional_viscosity(
         set.friction_model,
         p_f / rho,
@@ -186,7 +192,8 @@ pub fn foam_shear_equilibrium(
 }
 
 /// Writes the box case into `dir` (replaced if present); `0/` as `0.orig`.
-fn write_box_case(case: &TfmCase, set: &FoamSettings, dir: &Path) -> Result<()> {
+/// Writes the box as an OpenFOAM case in `dir` (replacing it): mesh, fields, dictionaries.
+pub fn write_box_case(case: &TfmCase, set: &FoamSettings, dir: &Path) -> Result<()> {
     if set.section.kinetic_model != crate::case::tfm::KineticModel::Gidaspow
         && case.file.couette.is_some()
     {
@@ -574,7 +581,7 @@ fn run_box_solver(
     let log = work.join("log.twoPhaseEulerFoam");
     let mut child = openfoam::command(work, "twoPhaseEulerFoam", &[], &log)?;
     let max_time = case.file.run.max_time;
-    let nu_max = case.file.material.nu_max;
+    let alpha_max = openfoam::alpha_max_of(case);
     let mut bar =
         crate::output::progress::progress_bar(opts.quiet, &format!("{} (OpenFOAM)", case.name));
     let mut tail = LogTail {
@@ -584,7 +591,7 @@ fn run_box_solver(
     let mut t = 0.0;
     let ended = child.supervise(t_start, Duration::MAX, Duration::from_secs(1), || {
         let new = tail.read_new();
-        if let Some(line) = openfoam::log_failure(&new, nu_max) {
+        if let Some(line) = openfoam::log_failure(&new, alpha_max) {
             let text = std::fs::read_to_string(&log).unwrap_or_default();
             return Err(diverged(&text, &line, &log));
         }
@@ -604,7 +611,7 @@ fn run_box_solver(
     })?;
     bar.finish_and_clear();
     let text = std::fs::read_to_string(&log).unwrap_or_default();
-    if let Some(line) = openfoam::log_failure(&text, nu_max) {
+    if let Some(line) = openfoam::log_failure(&text, alpha_max) {
         return Err(diverged(&text, &line, &log));
     }
     match ended {
@@ -663,9 +670,9 @@ fn box_sample(
     let (rho, e) = (m.density, m.restitution);
     let pressure = |c: usize| {
         let a = alpha[c].max(0.0);
-        let g0 = set.radial_distribution(a, m.nu_max);
+        let g0 = set.radial_distribution(a, set.alpha_max);
         foam::lun_pressure(rho, a, theta[c], e, g0)
-            + openfoam::frictional_pressure(set, a, m.nu_max)
+            + openfoam::frictional_pressure(set, a, set.alpha_max)
     };
     let nc = cells(case);
     let layer = nc[0] * nc[1];

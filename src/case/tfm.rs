@@ -1301,6 +1301,10 @@ pub struct OpenFoamSection {
     pub gas: Gas,
     /// `alphaMinFriction`; default per model (see `crate::backend::openfoam::settings_for`).
     pub alpha_min_friction: Option<f64>,
+    /// OpenFOAM's `alphaMax` (the phase's packing limit, which MULES bounds α by, and the
+    /// pole of its radial distribution); default `material.nu_max`. Above it for a bed that
+    /// starts above nu_max (the ladder's column, held by Schaeffer's pressure from nu_max on).
+    pub alpha_max: Option<f64>,
     /// First time step, s.
     #[serde(default = "dt0")]
     pub dt_initial: f64,
