@@ -69,6 +69,28 @@ fn native_rungs_meet_their_analytic_answers_within_two_percent() {
     }
 }
 
+/// The column rung tells the two discrete forms of the solids-pressure force apart: with
+/// OpenFOAM's (the face's mean ∂P/∂ν times the jump in ν, `tfm-ladder-column-foam-faces`)
+/// the native column's bottom P(ν) carries only about 0.80 of the weight (OpenFOAM's own
+/// column 0.758; the jump in P, the native default, 1.000), the controlled run behind the
+/// README's ladder footnote 1.
+#[test]
+fn column_rung_fails_with_openfoams_face_form_of_the_pressure_force() {
+    let out = tempfile::tempdir().unwrap();
+    let s = run_native("tfm-ladder-column-foam-faces", out.path());
+    let bottom = s
+        .quantities
+        .iter()
+        .find(|q| q.name.starts_with("bottom pressure"))
+        .unwrap();
+    eprintln!("face form: bottom pressure / weight = {:.4}", bottom.value);
+    assert!(
+        !bottom.pass && (0.75..0.85).contains(&bottom.value),
+        "{:?}",
+        s.quantities
+    );
+}
+
 /// The cooling rung tells the two radial distributions apart: the native history (Lun &
 /// Savage's g0, 4.40 at ν = 0.3) judged against Haff's law with Carnahan & Starling's g0
 /// (2.48) misses by far more than the 2 % tolerance.

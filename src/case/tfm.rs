@@ -513,6 +513,9 @@ impl TfmCase {
             PressureForce::OpenfoamAlphaGradient => {
                 ", OpenFOAM's pPrime grad(alpha) pressure force"
             }
+            PressureForce::OpenfoamFaceSlope => {
+                ", OpenFOAM's face pPrime times the jump in alpha as the pressure force"
+            }
         };
         format!(
             "{f} (granular energy: {:?}{g0}{transport}{onset}{force})",

@@ -154,6 +154,15 @@ pub enum PressureForce {
     /// native −∇P_s gets + C_f ∇Θ at each face, C = ρ ν (1 + 4 η ν g0) at the face's mean,
     /// explicit with the step's Θ (which P_s uses too).
     OpenfoamAlphaGradient,
+    /// OpenFOAM's discrete form, a mirror for controlled comparisons: on each face the
+    /// cells' ∂P_s/∂ν at fixed Θ (`pPrime`), averaged to the face, times the jump in ν
+    /// (twoPhaseEulerFoam's `pU/pEqn.H`: `Df1 = interpolate(rAU1 pPrime)`, flux
+    /// `Df1 snGrad(alpha1)`), in place of the jump in P_s. Here the native −ΔP_s gets the
+    /// difference of the two, ΔP_s − ½ (P'_l + P'_r) Δν, at each face from the step's start
+    /// (ν^n, Θ^n; explicit, a deferred correction). At uniform ν it leaves out the
+    /// Θ-gradient force as `OpenfoamAlphaGradient` does; where P_s is strongly nonlinear in
+    /// ν (Schaeffer's (ν − ν_max)^10 at a free surface) the two forms differ at first order.
+    OpenfoamFaceSlope,
 }
 
 /// The walls of plane Couette flow: the wall at y = 0 slides at −`speed` along x, the wall
@@ -1331,12 +1340,18 @@ impl<F: FrictionalModel> Solver<F> {
                 d[0] + d[4] + d[8]
             };
             rhs[f] += (fl.lambda[r] * trd(r) - fl.lambda[l] * trd(l)) * area;
-            if self.physics.pressure_force == PressureForce::OpenfoamAlphaGradient
-                && !self.physics.friction.is_whole_stress()
-            {
-                rhs[f] += self.theta_gradient_force_coefficient(l, r, nu_n)
-                    * (fl.theta[r] - fl.theta[l])
-                    * area;
+            match self.physics.pressure_force {
+                PressureForce::OpenfoamAlphaGradient
+                    if !self.physics.friction.is_whole_stress() =>
+                {
+                    rhs[f] += self.theta_gradient_force_coefficient(l, r, nu_n)
+                        * (fl.theta[r] - fl.theta[l])
+                        * area;
+                }
+                PressureForce::OpenfoamFaceSlope => {
+                    rhs[f] += self.face_slope_defect(l, r, nu_n) * area;
+                }
+                _ => {}
             }
             // convection, explicit first-order upwind: −ρ ν_f V (U·∇) u
             let conv = self.upwind_convection(a, f, ijk);
@@ -1394,6 +1409,15 @@ impl<F: FrictionalModel> Solver<F> {
         let m = &self.physics.material;
         let nu_f = 0.5 * (nu_n[l] + nu_n[r]);
         closures::kinetic_pressure(m, nu_f, 1.0)
+    }
+
+    /// OpenFOAM's face force less the native one per unit area, Pa, between cells `l` and
+    /// `r` at ν^n ([`PressureForce::OpenfoamFaceSlope`]): −P'_f (ν_r − ν_l) − (P_l − P_r),
+    /// P'_f = ½ (∂P_s/∂ν|_l + ∂P_s/∂ν|_r) at each cell's Θ and frozen strain rate.
+    fn face_slope_defect(&self, l: usize, r: usize, nu_n: &[f64]) -> f64 {
+        let (p_l, k_l) = self.pressure_and_slope(l, nu_n[l]);
+        let (p_r, k_r) = self.pressure_and_slope(r, nu_n[r]);
+        (p_r - p_l) - 0.5 * (k_l + k_r) * (nu_n[r] - nu_n[l])
     }
 
     /// Solves the momentum system of component `a` with the pressure `p_used` and the
