@@ -205,9 +205,9 @@ pub struct ModelSection {
     /// comparisons: `tfm::closures`).
     #[serde(default)]
     pub kinetic_transport: KineticTransport,
-    /// The solids-pressure force: `gradient` (default, −∇P_s) or `openfoam-alpha-gradient`
-    /// (OpenFOAM's pPrime ∇α form, a mirror for controlled comparisons:
-    /// `tfm::solver::PressureForce`).
+    /// The solids-pressure force: `gradient` (default, −∇P_s), `openfoam-alpha-gradient`
+    /// (OpenFOAM's pPrime ∇α form) or `openfoam-face-slope` (its discrete form on each
+    /// face), mirrors for controlled comparisons: `tfm::solver::PressureForce`.
     #[serde(default)]
     pub pressure_force: PressureForce,
 }
