@@ -142,6 +142,7 @@ fn strain_rate_of_a_linear_velocity_field_is_exact() {
         gravity: [0.0; 3],
         moving_walls: None,
         pressure_force: Default::default(),
+        plate: Default::default(),
     };
     let mut s = Solver::new(
         g.clone(),
@@ -195,6 +196,7 @@ fn homogeneous_cooling_follows_haffs_law_within_one_percent() {
         gravity: [0.0; 3],
         moving_walls: None,
         pressure_force: Default::default(),
+        plate: Default::default(),
     };
     let numerics = Numerics {
         cooling_fraction: Some(0.002),
@@ -253,6 +255,7 @@ fn column_at_rest_carries_its_weight() {
         gravity: [0.0, 0.0, -9.81],
         moving_walls: None,
         pressure_force: Default::default(),
+        plate: Default::default(),
     };
     let mut nu = vec![0.0; g.cells()];
     for c in 0..g.cells() {
@@ -561,6 +564,7 @@ fn a_failing_step_names_time_cell_and_quantity() {
         gravity: [0.0, 0.0, -9.81],
         moving_walls: None,
         pressure_force: Default::default(),
+        plate: Default::default(),
     };
     let numerics = Numerics {
         nu_reject: 0.61,
@@ -678,6 +682,7 @@ fn hot_cold_interface_velocity(force: PressureForce) -> f64 {
         gravity: [0.0; 3],
         moving_walls: None,
         pressure_force: force,
+        plate: Default::default(),
     };
     let numerics = Numerics {
         dt_max: 1e-5,

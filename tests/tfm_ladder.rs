@@ -205,6 +205,18 @@ fn mfix_refuses_what_mfix_cannot_run() {
         let e = mfix::settings_for(&tfm(case)).unwrap_err().to_string();
         assert!(e.contains(key), "{case}: {e}");
     }
+    // the native mirror of MFIX's surface plate runs in MFIX only with that plate
+    let p = dir.path().join("plate.toml");
+    std::fs::write(
+        &p,
+        "base = \"tfm-silo-quick\"\n[walls]\nplate = \"frictionless\"\n",
+    )
+    .unwrap();
+    let e = mfix::settings_for(&tfm(p.to_str().unwrap()))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("walls.plate") && e.contains("mfix.plate"), "{e}");
+    assert!(mfix::settings_for(&tfm("tfm-silo-quick-plate-surface")).is_ok());
     let p = dir.path().join("fill.toml");
     std::fs::write(
         &p,

@@ -37,7 +37,7 @@ use crate::result::continuum::{
 };
 use crate::tfm::closures::{KineticTransport, RadialDistribution};
 use crate::tfm::friction::StrainRate;
-use crate::tfm::solver::{PressureForce, ThetaModel, cell_stress};
+use crate::tfm::solver::{PlateWall, PressureForce, ThetaModel, cell_stress};
 use anyhow::{Context, Result, bail};
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -191,6 +191,14 @@ pub fn settings_for(case: &TfmCase) -> Result<MfixSettings> {
     }
     let mfix = f.mfix.clone().unwrap_or_default();
     let plate = mfix.plate;
+    if f.walls.plate == PlateWall::Frictionless && plate != MfixPlate::Surface {
+        return Err(bad(
+            case,
+            "walls.plate",
+            "`frictionless` is the native mirror of MFIX's zero-thickness surface plate, but this case gives MFIX its plate of wall cells",
+            "set mfix.plate = \"surface\" (or remove walls.plate for an MFIX run)",
+        ));
+    }
     let dt_max = mfix.dt_max.unwrap_or(case.numerics.dt_max);
     let theta_under_relaxation = mfix.theta_under_relaxation.unwrap_or(0.5);
     let plate_text = if case.is_box() {

@@ -17,7 +17,7 @@ use crate::tfm::friction::schaeffer::SCHAEFFER_PREFACTOR_PA;
 use crate::tfm::friction::{Css, Friction, Schaeffer, SrivastavaSundaresan};
 use crate::tfm::grid::SiloGeometry;
 use crate::tfm::linsolve::Preconditioner;
-use crate::tfm::solver::{MovingWalls, Numerics, Physics, PressureForce, ThetaModel};
+use crate::tfm::solver::{MovingWalls, Numerics, Physics, PlateWall, PressureForce, ThetaModel};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -145,6 +145,10 @@ pub struct WallsSection {
     pub restitution: f64,
     /// Wall friction angle δ, degrees.
     pub friction_deg: f64,
+    /// The plate's wall condition: `johnson-jackson` (default, as the side walls) or
+    /// `frictionless` (a mirror of MFIX's `surface` plate: `tfm::solver::PlateWall`).
+    #[serde(default)]
+    pub plate: PlateWall,
 }
 
 /// Lengths in particle diameters.
@@ -517,8 +521,12 @@ impl TfmCase {
                 ", OpenFOAM's face pPrime times the jump in alpha as the pressure force"
             }
         };
+        let plate = match self.file.walls.plate {
+            PlateWall::JohnsonJackson => "",
+            PlateWall::Frictionless => ", frictionless plate",
+        };
         format!(
-            "{f} (granular energy: {:?}{g0}{transport}{onset}{force})",
+            "{f} (granular energy: {:?}{g0}{transport}{onset}{force}{plate})",
             self.file.model.granular_energy
         )
     }
@@ -616,6 +624,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
             speed: c.wall_speed,
         }),
         pressure_force: f.model.pressure_force,
+        plate: f.walls.plate,
     };
     Ok(TfmCase {
         name,

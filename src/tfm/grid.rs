@@ -233,6 +233,23 @@ impl Grid {
     }
 
     /// The edge of face (axis `a`, `ijk`) on its `side` (−1 or +1) along direction `b ≠ a`.
+    /// Whether the edge of `edge` is the plate (closed on both faces' columns).
+    pub fn plate_edge(&self, a: usize, ijk: [usize; 3], b: usize, side: i32) -> bool {
+        let idx = ijk[b];
+        if b != 2 || a == 2 {
+            return false;
+        }
+        let Some(p) = self.plate else {
+            return false;
+        };
+        if !((side < 0 && idx == p) || (side > 0 && idx + 1 == p)) || ijk[a] == 0 {
+            return false;
+        }
+        let mut lo = ijk;
+        lo[a] -= 1;
+        self.plate_closed(lo[0], lo[1]) && self.plate_closed(ijk[0], ijk[1])
+    }
+
     pub fn edge(&self, a: usize, ijk: [usize; 3], b: usize, side: i32) -> EdgeKind {
         let idx = ijk[b];
         let at_boundary = if side < 0 {
@@ -415,6 +432,37 @@ mod tests {
         );
         assert_eq!(g.edge(0, [0, 0, 0], 1, -1), EdgeKind::Wall);
         assert_eq!(g.edge(0, [1, 0, 0], 2, -1), EdgeKind::Free);
+    }
+
+    /// The plate's edges: the tangential faces just above and just below the plate in
+    /// closed columns are on it (a wall edge along z); in the orifice's columns and for
+    /// the vertical faces they are not.
+    #[test]
+    fn plate_edges_are_the_closed_plate_under_and_over_tangential_faces() {
+        let g = SiloGeometry {
+            width: [6.0, 6.0],
+            height: 4.0,
+            headspace: 0.0,
+            orifice: 2.0,
+            below: 2.0,
+            dx: 1.0,
+            dz_silo: 1.0,
+            dz_below: 1.0,
+        }
+        .grid();
+        let p = g.plate.unwrap();
+        assert_eq!(p, 2);
+        // an x-face in a closed column, in the layer above the plate: its lower edge
+        assert!(g.plate_edge(0, [1, 0, p], 2, -1));
+        assert_eq!(g.edge(0, [1, 0, p], 2, -1), EdgeKind::Wall);
+        // and in the layer below the plate: its upper edge
+        assert!(g.plate_edge(0, [1, 0, p - 1], 2, 1));
+        // an x-face between the orifice's two columns is not on the plate
+        assert!(!g.plate_edge(0, [3, 2, p], 2, -1));
+        assert!(matches!(g.edge(0, [3, 2, p], 2, -1), EdgeKind::Interior(_)));
+        // a side-wall edge is a wall but not the plate; z-faces have no plate edge along z
+        assert!(!g.plate_edge(0, [1, 0, p + 1], 1, -1));
+        assert!(!g.plate_edge(2, [1, 1, p], 2, -1));
     }
 
     /// Without a periodic axis nothing wraps (the silo and the closed boxes).

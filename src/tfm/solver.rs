@@ -138,6 +138,23 @@ pub struct Physics<F = Friction> {
     pub moving_walls: Option<MovingWalls>,
     /// How the solids pressure enters the momentum equation.
     pub pressure_force: PressureForce,
+    /// What the plate's closed faces exert on the solids along them.
+    pub plate: PlateWall,
+}
+
+/// The plate's wall condition (`walls.plate`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlateWall {
+    /// Johnson-Jackson on both faces, as the side walls (the native default).
+    #[default]
+    JohnsonJackson,
+    /// A mirror of MFIX's impermeable internal surface (`mfix.plate = "surface"`, which
+    /// applies no Johnson-Jackson friction: `source_u_s.f` treats it in the normal component
+    /// only): no flow through the plate, no shear stress along it and no granular-energy
+    /// flux through it (MFIX couples the tangential velocities across it instead; below the
+    /// plate the cells are empty, where it has no solids viscosity to couple through).
+    Frictionless,
 }
 
 /// The solids-pressure force in the momentum equation.
@@ -280,6 +297,7 @@ impl Physics<Friction> {
             gravity: self.gravity,
             moving_walls: self.moving_walls,
             pressure_force: self.pressure_force,
+            plate: self.plate,
         }
     }
 }
@@ -1361,7 +1379,10 @@ impl<F: FrictionalModel> Solver<F> {
                 let c3 = if b == b1 { b2 } else { b1 };
                 let edge_area = ha * ext(c3);
                 for side in [-1, 1] {
-                    if g.edge(a, ijk, b, side) == EdgeKind::Wall {
+                    if g.edge(a, ijk, b, side) == EdgeKind::Wall
+                        && !(self.physics.plate == PlateWall::Frictionless
+                            && g.plate_edge(a, ijk, b, side))
+                    {
                         let h2 = 0.5 * ext(b);
                         if let Some(mw) = self.physics.moving_walls {
                             // no slip: μ (u − U_wall) / h2 through the half cell
@@ -1538,6 +1559,12 @@ impl<F: FrictionalModel> Solver<F> {
                                 || self.physics.moving_walls.is_some()
                             {
                                 continue; // moving walls are adiabatic
+                            }
+                            if self.physics.plate == PlateWall::Frictionless
+                                && b == 2
+                                && g.plate == Some(fijk[2])
+                            {
+                                continue; // the frictionless plate is adiabatic
                             }
                             let area = g.face_area(b, ijk[2]);
                             let slip2: f64 = (0..3).filter(|&t| t != b).map(|t| v[t] * v[t]).sum();
