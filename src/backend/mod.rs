@@ -122,7 +122,8 @@ impl Backend {
     }
 
     /// Why this backend cannot run `case`'s scene, if it cannot (the OpenFOAM driver
-    /// writes silos and the cooling and Couette boxes, not the column).
+    /// writes silos and the ladder's boxes, a box only where its bed starts below
+    /// OpenFOAM's alphaMax).
     pub fn unsupported(self, case: &AnyCase) -> Option<String> {
         match (self, case) {
             (Backend::OpenFoam | Backend::OpenFoamInert, AnyCase::Tfm(t)) if t.is_box() => {

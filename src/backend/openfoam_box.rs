@@ -1,10 +1,10 @@
 //! OpenFOAM v1912 `twoPhaseEulerFoam` on the continuum ladder's closed boxes: homogeneous
-//! cooling (rung 1) and plane Couette flow (rung 2). Writes the box as one blockMesh block
-//! (walls with Johnson-Jackson conditions and a slip top; or, for Couette, cyclic x,
-//! sliding no-slip y walls with zero-gradient Θ and an `empty` z), runs the solver to
-//! `run.max_time` as a supervised child process, reads every written time and hands the
-//! history to the same ladder analysis as the native solver (`result::ladder`), judged
-//! against the analytic answer with OpenFOAM's own closures.
+//! cooling (rung 1), plane Couette flow (rung 2) and the column at rest (rung 3). Writes
+//! the box as one blockMesh block (walls with Johnson-Jackson conditions and a slip top; or,
+//! for Couette, cyclic x, sliding no-slip y walls with zero-gradient Θ and an `empty` z),
+//! runs the solver to `run.max_time` as a supervised child process, reads every written
+//! time and hands the history to the same ladder analysis as the native solver
+//! (`result::ladder`), judged against the analytic answer with OpenFOAM's own closures.
 //!
 //! OpenFOAM's forms used for the analytic answers (read in OpenFOAM-v1912's
 //! `kineticTheoryModels`, not copied): the granular-energy equation of
@@ -192,7 +192,6 @@ pub fn foam_shear_equilibrium(
 }
 
 /// Writes the box case into `dir` (replaced if present); `0/` as `0.orig`.
-/// Writes the box as an OpenFOAM case in `dir` (replacing it): mesh, fields, dictionaries.
 pub fn write_box_case(case: &TfmCase, set: &FoamSettings, dir: &Path) -> Result<()> {
     if set.section.kinetic_model != crate::case::tfm::KineticModel::Gidaspow
         && case.file.couette.is_some()

@@ -232,8 +232,8 @@ impl Grid {
         }
     }
 
-    /// The edge of face (axis `a`, `ijk`) on its `side` (−1 or +1) along direction `b ≠ a`.
-    /// Whether the edge of `edge` is the plate (closed on both faces' columns).
+    /// Whether the edge that [`Grid::edge`] gives for these arguments is the plate's (the
+    /// plate closed in the columns on both sides of the face).
     pub fn plate_edge(&self, a: usize, ijk: [usize; 3], b: usize, side: i32) -> bool {
         let idx = ijk[b];
         if b != 2 || a == 2 {
@@ -250,6 +250,7 @@ impl Grid {
         self.plate_closed(lo[0], lo[1]) && self.plate_closed(ijk[0], ijk[1])
     }
 
+    /// The edge of face (axis `a`, `ijk`) on its `side` (−1 or +1) along direction `b ≠ a`.
     pub fn edge(&self, a: usize, ijk: [usize; 3], b: usize, side: i32) -> EdgeKind {
         let idx = ijk[b];
         let at_boundary = if side < 0 {
