@@ -1010,8 +1010,9 @@ pub fn last_time(log: &str) -> Option<f64> {
 }
 
 /// Scans a solver log for the failures a finished-looking run can hide: a NaN residual,
-/// negative or overfull solids fraction, a Courant blow-up. Returns the offending line.
-pub fn log_failure(log: &str, nu_max: f64) -> Option<String> {
+/// negative or overfull solids fraction (above OpenFOAM's `alpha_max` + 0.05), a Courant
+/// blow-up. Returns the offending line.
+pub fn log_failure(log: &str, alpha_max: f64) -> Option<String> {
     for l in log.lines() {
         let t = l.trim();
         if t.contains("FOAM FATAL") || t.contains("sigFpe::sigHandler") {
@@ -1027,7 +1028,7 @@ pub fn log_failure(log: &str, nu_max: f64) -> Option<String> {
                 .skip(1)
                 .filter_map(|w| w.split_whitespace().next()?.parse().ok())
                 .collect();
-            if v.len() == 3 && (v[1] < -1e-3 || v[2] > nu_max + 0.05) {
+            if v.len() == 3 && (v[1] < -1e-3 || v[2] > alpha_max + 0.05) {
                 return Some(format!("solids fraction out of bounds: {t}"));
             }
         }
@@ -1482,9 +1483,9 @@ fn read_time(
     let mut stress = vec![vec![0.0; n]; crate::result::continuum::STRESS_FIELDS.len()];
     for c in 0..n {
         let a = alpha[c].max(0.0);
-        let g0 = set.radial_distribution(a, set.alpha_max);
+        let g0 = set.radial_distribution(a);
         let p_kin = foam::lun_pressure(rho, a, theta[c], e, g0);
-        let p_f = frictional_pressure(set, a, set.alpha_max);
+        let p_f = frictional_pressure(set, a);
         let lambda_kin = foam::bulk_viscosity_kinematic(a, d, g0, e, theta[c]);
         // grad(U)_ij = ∂U_j/∂x_i; D = sym
         let gr: &[f64; 9] = grad[c].as_slice().try_into().with_context(|| {
@@ -1507,22 +1508,22 @@ fn read_time(
 }
 
 impl FoamSettings {
-    /// g0 of the `radialModel` the driver writes, at α with alphaMax `alpha_max`.
-    pub fn radial_distribution(&self, alpha: f64, alpha_max: f64) -> f64 {
+    /// g0 of the `radialModel` the driver writes, at α (with the run's alphaMax).
+    pub fn radial_distribution(&self, alpha: f64) -> f64 {
         match self.radial_model {
             "CarnahanStarling" => crate::tfm::closures::carnahan_starling(alpha),
-            _ => foam::radial_distribution(alpha, self.alpha_min_friction, alpha_max),
+            _ => foam::radial_distribution(alpha, self.alpha_min_friction, self.alpha_max),
         }
     }
 }
 
-/// OpenFOAM's frictional pressure of the model it runs, Pa.
-pub fn frictional_pressure(set: &FoamSettings, alpha: f64, alpha_max: f64) -> f64 {
+/// OpenFOAM's frictional pressure of the model it runs, Pa (with the run's alphaMax).
+pub fn frictional_pressure(set: &FoamSettings, alpha: f64) -> f64 {
     foam::frictional_pressure(
         set.friction_model,
         alpha,
         set.alpha_min_friction,
-        alpha_max,
+        set.alpha_max,
         set.jj,
     )
 }
@@ -1824,11 +1825,11 @@ mod tests {
             section: OpenFoamSection::default(),
             radial_model: "SinclairJackson",
         };
-        assert!((frictional_pressure(&set, 0.61, 0.65) - 1e24 * 0.01f64.powi(10)).abs() < 1e-6);
-        assert_eq!(frictional_pressure(&set, 0.59, 0.65), 0.0);
+        assert!((frictional_pressure(&set, 0.61) - 1e24 * 0.01f64.powi(10)).abs() < 1e-6);
+        assert_eq!(frictional_pressure(&set, 0.59), 0.0);
         set.friction_model = "JohnsonJackson";
         set.alpha_min_friction = 0.5;
         let want = 0.05 * 0.1f64.powi(2) / 0.05f64.powi(5);
-        assert!((frictional_pressure(&set, 0.6, 0.65) - want).abs() < 1e-9 * want);
+        assert!((frictional_pressure(&set, 0.6) - want).abs() < 1e-9 * want);
     }
 }

@@ -134,7 +134,7 @@ fn zero_slip_drag(case: &TfmCase, set: &FoamSettings, alpha: f64) -> f64 {
 /// OpenFOAM's dissipation coefficient k of γ = k Θ^{3/2}: 12 (1 − e²) α² ρ g0 / (d √π).
 fn dissipation_coefficient(case: &TfmCase, set: &FoamSettings, alpha: f64) -> f64 {
     let m = &case.file.material;
-    let g0 = set.radial_distribution(alpha, set.alpha_max);
+    let g0 = set.radial_distribution(alpha);
     12.0 * (1.0 - m.restitution * m.restitution) * alpha * alpha * m.density * g0
         / (case.d * std::f64::consts::PI.sqrt())
 }
@@ -164,7 +164,7 @@ pub fn foam_shear_equilibrium(
 ) -> ShearEquilibrium {
     let m = &case.file.material;
     let (rho, e, d) = (m.density, m.restitution, case.d);
-    let g0 = set.radial_distribution(alpha, set.alpha_max);
+    let g0 = set.radial_distribution(alpha);
     let f = foam::gidaspow_viscosity_coefficient(alpha, g0, e);
     // production ρ ν_kin γ̇² = ρ d f √Θ γ̇² against k Θ^{3/2} + 3 K Θ: with x = √Θ,
     // k x² + 3K x − ρ d f γ̇² = 0
@@ -176,7 +176,7 @@ pub fn foam_shear_equilibrium(
     let x = (-3.0 * kd + (9.0 * kd * kd + 4.0 * k * prod).sqrt()) / (2.0 * k);
     let theta = x * x;
     let nu_kin = (d * theta.sqrt() * f).min(set.max_nut);
-    let p_f = openfoam::frictional_pressure(set, alpha, set.alpha_max);
+    let p_f = openfoam::frictional_pressure(set, alpha);
     let nu_fric = foam::frictional_viscosity(
         set.friction_model,
         p_f / rho,
@@ -669,9 +669,8 @@ fn box_sample(
     let (rho, e) = (m.density, m.restitution);
     let pressure = |c: usize| {
         let a = alpha[c].max(0.0);
-        let g0 = set.radial_distribution(a, set.alpha_max);
-        foam::lun_pressure(rho, a, theta[c], e, g0)
-            + openfoam::frictional_pressure(set, a, set.alpha_max)
+        let g0 = set.radial_distribution(a);
+        foam::lun_pressure(rho, a, theta[c], e, g0) + openfoam::frictional_pressure(set, a)
     };
     let nc = cells(case);
     let layer = nc[0] * nc[1];

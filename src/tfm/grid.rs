@@ -272,16 +272,8 @@ impl Grid {
             };
         }
         // the edge at z = plate between layers p−1 and p
-        if b == 2
-            && a != 2
-            && let Some(p) = self.plate
-            && ((side < 0 && idx == p) || (side > 0 && idx + 1 == p))
-        {
-            let mut lo = ijk;
-            lo[a] -= 1;
-            if self.plate_closed(lo[0], lo[1]) && self.plate_closed(ijk[0], ijk[1]) {
-                return EdgeKind::Wall;
-            }
+        if self.plate_edge(a, ijk, b, side) {
+            return EdgeKind::Wall;
         }
         let mut g = ijk;
         if side < 0 {
