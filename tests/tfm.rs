@@ -861,17 +861,49 @@ fn a_silo_step_is_mirror_equivariant() {
     );
 }
 
-/// `numerics.rejection_ceiling`: after a rejected step the later ones stay below that
-/// fraction of the rejected dt (with `ceiling_relax` = 1 for the rest of the run), so the
-/// step no longer grows back into the size just rejected. Off (1, 1) by default.
-#[test]
-fn a_rejection_ceiling_keeps_later_steps_below_the_rejected_one() {
-    let AnyCase::Tfm(case) = load_any_case("tfm-silo-ss").unwrap() else {
+/// The paper S&S silo's case (with its Newton slope replaced by `slope`) and its model.
+fn ss_silo(slope: NewtonSlope) -> (silo_verify::case::TfmCase, SrivastavaSundaresan) {
+    let AnyCase::Tfm(mut case) = load_any_case("tfm-silo-ss").unwrap() else {
         panic!("tfm-silo-ss is a TFM case");
     };
     let Friction::SrivastavaSundaresan(model) = case.physics.friction else {
         panic!("tfm-silo-ss runs Srivastava-Sundaresan");
     };
+    case.numerics.newton_slope = slope;
+    (*case, model)
+}
+
+/// The S&S silo of `case` run from its fill to `until` seconds, its step counts printed.
+fn run_ss_silo(
+    case: &silo_verify::case::TfmCase,
+    model: SrivastavaSundaresan,
+    until: f64,
+    label: &str,
+) -> Solver<SrivastavaSundaresan> {
+    let mut s = silo_verify::backend::native_tfm::solver_for(case, model);
+    while s.state.time < until {
+        s.step().unwrap();
+    }
+    let st = &s.stats;
+    eprintln!(
+        "{label}: t {:.5}, {} steps, {} rejected, {} retries, {} outer, {} Newton iterations",
+        s.state.time,
+        st.steps,
+        st.rejected_steps,
+        st.outer_retries,
+        st.outer_iterations,
+        st.newton_iterations
+    );
+    s
+}
+
+/// `numerics.rejection_ceiling`: after a rejected step the later ones stay below that
+/// fraction of the rejected dt (with `ceiling_relax` = 1 for the rest of the run), so the
+/// step no longer grows back into the size just rejected. Off (1, 1) by default.
+#[test]
+fn a_rejection_ceiling_keeps_later_steps_below_the_rejected_one() {
+    // measured with the tangent Newton slope (the case's before 2026-12-22)
+    let (case, model) = ss_silo(NewtonSlope::Tangent);
     let run = |ceiling: f64| {
         let mut c = case.clone();
         c.numerics.outer_retry = 0; // rejections in the first 0.03 s (see below)
@@ -921,24 +953,12 @@ fn a_rejection_ceiling_keeps_later_steps_below_the_rejected_one() {
 /// rejected, with two they are accepted after a third outer iteration.
 #[test]
 fn outer_retries_accept_steps_that_would_be_rejected() {
-    let AnyCase::Tfm(case) = load_any_case("tfm-silo-ss").unwrap() else {
-        panic!("tfm-silo-ss is a TFM case");
-    };
-    let Friction::SrivastavaSundaresan(model) = case.physics.friction else {
-        panic!("tfm-silo-ss runs Srivastava-Sundaresan");
-    };
+    // the changes above were measured with the tangent (the case's before 2026-12-22)
+    let (case, model) = ss_silo(NewtonSlope::Tangent);
     let run = |retry: usize| {
         let mut c = case.clone();
         c.numerics.outer_retry = retry;
-        let mut s = silo_verify::backend::native_tfm::solver_for(&c, model);
-        while s.state.time < 0.03 {
-            s.step().unwrap();
-        }
-        eprintln!(
-            "outer_retry {retry}: {} steps, {} rejected, {} retries",
-            s.stats.steps, s.stats.rejected_steps, s.stats.outer_retries
-        );
-        s.stats
+        run_ss_silo(&c, model, 0.03, &format!("outer_retry {retry}")).stats
     };
     let (none, two) = (run(0), run(2));
     assert_eq!(none.outer_retries, 0);
@@ -946,4 +966,96 @@ fn outer_retries_accept_steps_that_would_be_rejected() {
     assert!(two.outer_retries > 0, "{two:?}");
     assert!(two.rejected_steps < none.rejected_steps, "{two:?}");
     assert!(two.steps < none.steps, "{two:?}");
+}
+
+/// One Newton step ν₁ = ν₀ − (P(ν₀) − p)/k with the slope `k` of `slope`.
+fn newton_step(slope: NewtonSlope, p_of: impl Fn(f64) -> (f64, f64), nu0: f64, p: f64) -> f64 {
+    let (p0, tangent) = p_of(nu0);
+    nu0 - (p0 - p) / slope.slope(tangent, p0, p)
+}
+
+#[test]
+fn the_log_pressure_slope_solves_an_exponential_pressure_in_one_step() {
+    // P(ν) = A exp(b ν): ln P is linear in ν, so Newton on ln P lands on the root in one
+    // step from either side; Newton on P does not (it walks back from the stiff side by
+    // 1/b per step).
+    let (a, b) = (1.0, 200.0);
+    let p_of = |nu: f64| (a * (b * nu).exp(), a * b * (b * nu).exp());
+    let p = 1e3;
+    let root = (p / a).ln() / b;
+    for nu0 in [root + 0.05, root - 0.02] {
+        let log = newton_step(NewtonSlope::LogPressure, p_of, nu0, p);
+        assert!(
+            (log - root).abs() < 1e-12,
+            "log-pressure step from {nu0}: {log} against {root}"
+        );
+        let tangent = newton_step(NewtonSlope::Tangent, p_of, nu0, p);
+        assert!(
+            (tangent - root).abs() > 1e-3,
+            "the tangent step lands too: {tangent}"
+        );
+    }
+    // S&S's critical pressure from its stiff side, (ν_max − ν)^{−5}: the log step covers
+    // at least 5× the tangent's distance towards the root
+    let ss = |nu: f64| {
+        let gap: f64 = 0.65 - nu;
+        (0.05 * gap.powf(-5.0), 0.05 * 5.0 * gap.powf(-6.0))
+    };
+    let p = ss(0.62).0;
+    let nu0 = 0.6497;
+    let log_move = nu0 - newton_step(NewtonSlope::LogPressure, ss, nu0, p);
+    let tangent_move = nu0 - newton_step(NewtonSlope::Tangent, ss, nu0, p);
+    assert!(
+        log_move > 5.0 * tangent_move,
+        "log {log_move} against tangent {tangent_move}"
+    );
+    assert!(
+        nu0 - log_move > 0.62,
+        "the log step overshoots the root: {}",
+        nu0 - log_move
+    );
+    // near the root both are Newton's step to second order
+    let (p0, k) = ss(0.62 + 1e-6);
+    let ratio = NewtonSlope::LogPressure.slope(k, p0, p) / k;
+    assert!(
+        (ratio - 1.0).abs() < 1e-3,
+        "slope ratio at the root {ratio}"
+    );
+    // no positive pressure: the tangent
+    assert_eq!(NewtonSlope::LogPressure.slope(3.0, 0.0, 1.0), 3.0);
+    assert_eq!(NewtonSlope::LogPressure.slope(3.0, 1.0, -1.0), 3.0);
+}
+
+/// `numerics.newton_slope = "log-pressure"` (the paper S&S silo's choice) takes fewer
+/// Newton iterations than the tangent over the S&S silo's first 0.05 s, where cells
+/// overshoot towards ν_max and the tangent walks back from the stiff side (measured 1,491
+/// against 2,708), and discharges the same mass (that the whole runs' rates agree is the
+/// sweep's finding: README, continuum speed, fifth pass).
+#[test]
+fn log_pressure_newton_takes_fewer_iterations_on_the_ss_silo() {
+    let (case, model) = ss_silo(NewtonSlope::LogPressure);
+    let AnyCase::Tfm(stored) = load_any_case("tfm-silo-ss").unwrap() else {
+        panic!("tfm-silo-ss is a TFM case");
+    };
+    assert_eq!(stored.numerics.newton_slope, NewtonSlope::LogPressure);
+    let run = |slope: NewtonSlope| {
+        let mut c = case.clone();
+        c.numerics.newton_slope = slope;
+        run_ss_silo(&c, model, 0.05, &format!("{slope:?}"))
+    };
+    let (tangent, log) = (run(NewtonSlope::Tangent), run(NewtonSlope::LogPressure));
+    // the two stop at slightly different times (0.0501 and 0.0504 s): the mass inside
+    // differs by the discharge in between (1.5e-4 of it)
+    let (mt, ml) = (tangent.mass_inside(), log.mass_inside());
+    eprintln!("mass inside {mt:.6e} against {ml:.6e}");
+    assert!(
+        (log.stats.newton_iterations as f64) < 0.8 * tangent.stats.newton_iterations as f64,
+        "{:?} against {:?}",
+        log.stats,
+        tangent.stats
+    );
+    assert!(
+        ((mt - ml) / mt).abs() < 1e-3,
+        "mass inside {mt} against {ml}"
+    );
 }

@@ -17,7 +17,9 @@ use crate::tfm::friction::schaeffer::SCHAEFFER_PREFACTOR_PA;
 use crate::tfm::friction::{Css, Friction, Schaeffer, SrivastavaSundaresan};
 use crate::tfm::grid::SiloGeometry;
 use crate::tfm::linsolve::Preconditioner;
-use crate::tfm::solver::{MovingWalls, Numerics, Physics, PlateWall, PressureForce, ThetaModel};
+use crate::tfm::solver::{
+    MovingWalls, NewtonSlope, Numerics, Physics, PlateWall, PressureForce, ThetaModel,
+};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -315,6 +317,10 @@ pub struct NumericsSection {
     /// Preconditioner of the linear solves: "jacobi" (default) or "dic".
     #[serde(default = "preconditioner")]
     pub preconditioner: Preconditioner,
+    /// Slope of the solids-pressure Newton iterations: "tangent" (default) or
+    /// "log-pressure" (`tfm::solver::NewtonSlope`).
+    #[serde(default = "newton_slope")]
+    pub newton_slope: NewtonSlope,
 }
 
 impl Default for NumericsSection {
@@ -391,6 +397,9 @@ fn dt_max() -> f64 {
 }
 fn preconditioner() -> Preconditioner {
     Numerics::default().preconditioner
+}
+fn newton_slope() -> NewtonSlope {
+    Numerics::default().newton_slope
 }
 fn cfl() -> f64 {
     Numerics::default().cfl
@@ -1187,6 +1196,7 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
         slip_floor: nm.slip_floor,
         cooling_fraction: nm.cooling_fraction,
         preconditioner: nm.preconditioner,
+        newton_slope: nm.newton_slope,
         ..Numerics::default()
     })
 }

@@ -94,6 +94,56 @@ pub struct Numerics {
     /// 2.6-2.9× fewer iterations but each costs 3-5× more (its triangular sweeps are a
     /// chain of dependent rows), and the runs were slower (README: continuum speed).
     pub preconditioner: Preconditioner,
+    /// How the Newton iterations on the solids pressure linearise P(ν) (README: continuum
+    /// speed, fifth pass).
+    pub newton_slope: NewtonSlope,
+}
+
+/// The slope with which a Newton iteration of the solids-pressure correction linearises
+/// P(ν) about a cell's advected ν (Θ and the frozen frictional factors fixed). Both reach
+/// the same solution, P(ν) equal to the pressure the momentum equations used; they differ
+/// in the path.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NewtonSlope {
+    /// The tangent ∂P/∂ν: Newton's method on P(ν) = p (the default, and the only form
+    /// before 2026-12-22).
+    /// On a stiff branch (S&S's (ν_max − ν)^{−s}, Lun's g0 near its cap) a cell that
+    /// overshoots towards the limit walks back by a fixed fraction of its distance to it
+    /// per iteration (1/s for S&S): in the paper S&S silo's first 0.4 s, 84 % of the
+    /// Newton iterations were in the steps that took more than 20.
+    #[default]
+    Tangent,
+    /// Newton's method on ln P(ν) = ln p, written as a slope so that the correction keeps
+    /// its symmetric form: with r = p / P(ν) (p the pressure the momentum equations used),
+    /// ∂P/∂ν (1 − r) / ln(1/r), which tends to the tangent as r → 1 (quadratic convergence
+    /// kept) and takes the step the logarithm predicts far from it. Chosen per case by
+    /// `silo-verify sweep <case> --vary numerics.newton_slope=tangent,log-pressure`
+    /// (README: continuum speed, fifth pass): the paper S&S silo's Newton iterations
+    /// −48 % and its rate +0.11 % (0.08 σ); Schaeffer's rate −0.67 % (1.1 σ) at
+    /// `dt_max`, CSS 11 % slower.
+    LogPressure,
+}
+
+impl NewtonSlope {
+    /// The slope of the linearised P(ν) at a cell where P(ν) = `p_at_nu` with tangent
+    /// `tangent` and the momentum equations used `p_used`, Pa per unit ν.
+    pub fn slope(self, tangent: f64, p_at_nu: f64, p_used: f64) -> f64 {
+        match self {
+            NewtonSlope::Tangent => tangent,
+            NewtonSlope::LogPressure => {
+                if !(p_at_nu > 0.0 && p_used > 0.0) {
+                    return tangent;
+                }
+                let r = p_used / p_at_nu;
+                // (1 − r)/ln(1/r) = 1 − (1 − r)/2 + O((1 − r)²): the tangent to 5e-4 here
+                if (r - 1.0).abs() < 1e-3 || !r.is_finite() {
+                    return tangent;
+                }
+                tangent * (1.0 - r) / (-r.ln())
+            }
+        }
+    }
 }
 
 impl Default for Numerics {
@@ -119,6 +169,7 @@ impl Default for Numerics {
             slip_floor: 1e-5,
             cooling_fraction: None,
             preconditioner: Preconditioner::Jacobi,
+            newton_slope: NewtonSlope::Tangent,
         }
     }
 }
@@ -923,7 +974,8 @@ impl<F: FrictionalModel> Solver<F> {
                 newton.sys.clear_off_diagonal();
                 for c in 0..n {
                     let v = self.cell_volume[c];
-                    let (p, k) = self.pressure_and_slope(c, nu_cur[c]);
+                    let (p, tangent) = self.pressure_and_slope(c, nu_cur[c]);
+                    let k = self.numerics.newton_slope.slope(tangent, p, p_used[c]);
                     let d = v / (dt * k.max(1e-6));
                     newton.sys.diag[c] = d;
                     newton.rhs[c] = d * (p - p_used[c]);
