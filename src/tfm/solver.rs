@@ -121,7 +121,7 @@ pub enum NewtonSlope {
     /// `silo-verify sweep <case> --vary numerics.newton_slope=tangent,log-pressure`
     /// (README: continuum speed, fifth pass): the paper S&S silo's Newton iterations
     /// −48 % and its rate +0.11 % (0.08 σ); Schaeffer's rate −0.67 % (1.1 σ) at
-    /// `dt_max`, CSS 11 % slower.
+    /// `dt_max`, CSS 4 % slower.
     LogPressure,
 }
 
