@@ -94,7 +94,7 @@ enum Command {
     /// `ci`, `paper`) and classify them; with --silo, label that DEM result's midplane bins
     /// (Figure 6).
     RegimeMap {
-        /// A regime map: `ci`, `figure9`, `paper`, `paper-stiff` (cases/maps/) or a path to a map TOML.
+        /// A regime map: `ci`, `figure9`, `paper`, `paper-stiff`, `silo-e0.88`, `silo-e0.91` (cases/maps/) or a path to a map TOML.
         map: String,
         #[arg(long, default_value = "runs")]
         out: PathBuf,
