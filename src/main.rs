@@ -94,7 +94,8 @@ enum Command {
     /// `ci`, `paper`) and classify them; with --silo, label that DEM result's midplane bins
     /// (Figure 6).
     RegimeMap {
-        /// A regime map: `ci`, `figure9`, `paper`, `paper-stiff`, `silo-e0.88`, `silo-e0.91` (cases/maps/) or a path to a map TOML.
+        /// A regime map: the name of any file in cases/maps/ (built in, e.g. `ci`, `paper`,
+        /// `silo-e0.91`; an unknown name lists them all) or a path to a map TOML.
         map: String,
         #[arg(long, default_value = "runs")]
         out: PathBuf,
