@@ -15,8 +15,16 @@ fn main() {
         quiet: false,
         command: "cargo bench".into(),
     };
-    let rows = silo_verify::bench::bench_discharge(&case, &opts, &[1, 2], 2000, 210, 1, None)
-        .expect("bench");
+    let rows = silo_verify::bench::bench_discharge(
+        &case,
+        &opts,
+        &[1, 2],
+        2000,
+        210,
+        silo_verify::bench::BenchLayout::AS_IS,
+        None,
+    )
+    .expect("bench");
     for r in &rows {
         println!(
             "discharge/{}/threads={}: {:.4e} particle-steps/s ({} particles, {} steps, {:.3} s)",

@@ -76,15 +76,41 @@ pub fn peak_resident_bytes() -> Option<f64> {
     Some(kb * 1024.0)
 }
 
-/// The silo widened to `tile` × `tile` copies of `packing` ([`tile_packing`]); `tile` = 1
-/// leaves both as they are.
+/// What a benchmark changes in the case's settled silo before timing it.
+#[derive(Clone, Copy, Debug)]
+pub struct BenchLayout {
+    /// `tile` × `tile` copies of the packing side by side (1: the case's silo).
+    pub tile: usize,
+    /// The neighbour skin of the timed discharge, d (None: the case's `silo.skin`); the
+    /// packing is still the one the case's own skin filled, so that every skin is timed on
+    /// the same particles. Applied to every code (the reference decks use the native skin).
+    pub skin: Option<f64>,
+}
+
+impl BenchLayout {
+    /// The case's silo as it is.
+    pub const AS_IS: BenchLayout = BenchLayout {
+        tile: 1,
+        skin: None,
+    };
+}
+
+/// The silo widened to `tile` × `tile` copies of `packing` ([`tile_packing`]; `tile` = 1
+/// leaves both as they are), with the layout's skin.
 fn widen_silo(
     spec: &mut crate::dem::silo::SiloSpec,
     packing: crate::dem::Particles,
-    tile: usize,
+    layout: BenchLayout,
 ) -> Result<crate::dem::Particles> {
+    let tile = layout.tile;
     if tile == 0 {
         bail!("--tile must be at least 1");
+    }
+    if let Some(s) = layout.skin {
+        if !(0.01..=2.0).contains(&s) {
+            bail!("--skin {s}: the neighbour skin must lie in [0.01, 2] d");
+        }
+        spec.skin = s * spec.diameter;
     }
     if tile == 1 {
         return Ok(packing);
@@ -136,14 +162,14 @@ pub fn bench_discharge(
     threads: &[usize],
     steps: u64,
     warmup: u64,
-    tile: usize,
+    layout: BenchLayout,
     kernel: Option<crate::dem::PairKernel>,
 ) -> Result<Vec<BenchRow>> {
     if case.file.scene != Scene::Silo {
         bail!("{}: bench needs a silo case", case.source);
     }
     crate::with_contact_models!(case.contact, |pair, wall| bench_generic(
-        case, opts, pair, wall, threads, steps, warmup, tile, kernel
+        case, opts, pair, wall, threads, steps, warmup, layout, kernel
     ))
 }
 
@@ -156,7 +182,7 @@ fn bench_generic<M: ContactModel>(
     threads: &[usize],
     steps: u64,
     warmup: u64,
-    tile: usize,
+    layout: BenchLayout,
     kernel: Option<crate::dem::PairKernel>,
 ) -> Result<Vec<BenchRow>> {
     let (mut spec, fill_spec, mut dspec, _) = silo_specs(case);
@@ -164,7 +190,7 @@ fn bench_generic<M: ContactModel>(
     let mut ui = ProgressUi::new(opts.quiet, &case.name);
     let (packing, _) = settled_packing(case, opts, &spec, &fill_spec, &mat, &mut ui)?;
     ui.finish();
-    let packing = widen_silo(&mut spec, packing, tile)?;
+    let packing = widen_silo(&mut spec, packing, layout)?;
     dspec.sample_interval = f64::INFINITY;
     dspec.snapshot_interval = f64::INFINITY;
     dspec.stop_fraction = 1.0;
@@ -232,7 +258,7 @@ fn bench_generic<M: ContactModel>(
 fn bench_packing(
     case: &Case,
     opts: &RunOptions,
-    tile: usize,
+    layout: BenchLayout,
 ) -> Result<(crate::dem::silo::SiloSpec, crate::analysis::ParticleFrame)> {
     if case.file.scene != Scene::Silo {
         bail!("{}: bench needs a silo case", case.source);
@@ -250,7 +276,7 @@ fn bench_packing(
         )
     })?;
     ui.finish();
-    let packing = widen_silo(&mut spec, packing, tile)?;
+    let packing = widen_silo(&mut spec, packing, layout)?;
     Ok((spec, crate::analysis::ParticleFrame::from(&packing)))
 }
 
@@ -262,10 +288,10 @@ pub fn bench_lammps_silo(
     opts: &RunOptions,
     ranks: &[usize],
     steps: u64,
-    tile: usize,
+    layout: BenchLayout,
 ) -> Result<Vec<BenchRow>> {
     use crate::backend::lammps;
-    let (spec, frame) = bench_packing(case, opts, tile)?;
+    let (spec, frame) = bench_packing(case, opts, layout)?;
     let bin = lammps::find_binary()?;
     let mut rows = Vec::new();
     for &n in ranks {
@@ -307,10 +333,10 @@ pub fn bench_liggghts(
     opts: &RunOptions,
     ranks: &[usize],
     steps: u64,
-    tile: usize,
+    layout: BenchLayout,
 ) -> Result<Vec<BenchRow>> {
     use crate::backend::liggghts;
-    let (spec, frame) = bench_packing(case, opts, tile)?;
+    let (spec, frame) = bench_packing(case, opts, layout)?;
     let obs = crate::result::particles::SiloObservables::new(case, &spec);
     let mut rows = Vec::new();
     for &n in ranks {

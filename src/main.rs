@@ -223,6 +223,10 @@ enum Command {
         /// size: 1 ≈ 1.2e4 particles for silo-paper, 3 ≈ 1.1e5, 9 ≈ 9.7e5).
         #[arg(long, default_value_t = 1)]
         tile: usize,
+        /// The neighbour skin of the timed discharge, d, for every code (default: the
+        /// case's `silo.skin`); the packing is the one the case's own skin filled.
+        #[arg(long)]
+        skin: Option<f64>,
         /// Repeat the whole set of backends this many times, interleaved, and report the
         /// median of each row (wall times on a shared machine vary by ±20 %).
         #[arg(long, default_value_t = 1)]
@@ -392,13 +396,14 @@ fn real_main() -> Result<bool> {
             quiet,
             backends,
             tile,
+            skin,
             rounds,
         } => bench(
             &case,
             &threads,
             steps,
             &backends,
-            (tile, rounds),
+            (silo_verify::bench::BenchLayout { tile, skin }, rounds),
             &run_options(&out, Some(1), quiet, command_line),
         ),
     }?;
@@ -1117,16 +1122,19 @@ fn bench(
     threads: &[usize],
     steps: u64,
     backends: &[String],
-    (tile, rounds): (usize, usize),
+    (layout, rounds): (silo_verify::bench::BenchLayout, usize),
     opts: &RunOptions,
 ) -> Result<()> {
     if let AnyCase::Tfm(t) = load_any_case(case)? {
-        return bench_tfm(&AnyCase::Tfm(t), backends, (tile, rounds), opts);
+        if layout.skin.is_some() {
+            bail!("--skin sets a DEM neighbour skin; {case} is a two-fluid case");
+        }
+        return bench_tfm(&AnyCase::Tfm(t), backends, (layout.tile, rounds), opts);
     }
     let c = load_case(case)?;
     let shear = c.file.scene == silo_verify::case::Scene::Shear;
-    if shear && tile != 1 {
-        bail!("--tile widens a silo; {case} is a shear case");
+    if shear && (layout.tile != 1 || layout.skin.is_some()) {
+        bail!("--tile and --skin apply to a silo; {case} is a shear case");
     }
     if rounds == 0 {
         bail!("--rounds must be at least 1");
@@ -1141,7 +1149,14 @@ fn bench(
         if rounds > 1 && !opts.quiet {
             eprintln!("bench round {}/{rounds}", round + 1);
         }
-        all.extend(bench_round(&c, threads, steps, &dem_backends, tile, opts)?);
+        all.extend(bench_round(
+            &c,
+            threads,
+            steps,
+            &dem_backends,
+            layout,
+            opts,
+        )?);
     }
     let rows = silo_verify::bench::median_rows(&all);
     print_bench_table(&c, &rows, steps, shear, rounds);
@@ -1250,7 +1265,7 @@ fn bench_round(
     threads: &[usize],
     steps: u64,
     backends: &[String],
-    tile: usize,
+    layout: silo_verify::bench::BenchLayout,
     opts: &RunOptions,
 ) -> Result<Vec<silo_verify::bench::BenchRow>> {
     let shear = c.file.scene == silo_verify::case::Scene::Shear;
@@ -1279,14 +1294,14 @@ fn bench_round(
                 threads,
                 steps,
                 steps / 10 + 10,
-                tile,
+                layout,
                 kernel,
             )?),
             Backend::Liggghts => rows.extend(silo_verify::bench::bench_liggghts(
-                &c, opts, threads, steps, tile,
+                &c, opts, threads, steps, layout,
             )?),
             Backend::Lammps => rows.extend(silo_verify::bench::bench_lammps_silo(
-                &c, opts, threads, steps, tile,
+                &c, opts, threads, steps, layout,
             )?),
             other => bail!(
                 "backend `{other}` has no benchmark for this case (silo: native-dem, native-dem-scalar, liggghts, lammps; shear: native-dem, native-dem-scalar, lammps)"

@@ -169,7 +169,7 @@ fn silo_quick_runs_and_writes_every_output() {
         &[1],
         50,
         10,
-        1,
+        silo_verify::bench::BenchLayout::AS_IS,
         Some(silo_verify::dem::PairKernel::Scalar),
     )
     .unwrap();
@@ -179,7 +179,16 @@ fn silo_quick_runs_and_writes_every_output() {
         Some(silo_verify::dem::PairKernel::Scalar)
     );
     assert!(scalar[0].particle_steps_per_second > 0.0);
-    let default = silo_verify::bench::bench_discharge(&case, &opts, &[1], 50, 10, 1, None).unwrap();
+    let default = silo_verify::bench::bench_discharge(
+        &case,
+        &opts,
+        &[1],
+        50,
+        10,
+        silo_verify::bench::BenchLayout::AS_IS,
+        None,
+    )
+    .unwrap();
     assert_eq!(default[0].backend, "native-dem");
     let law = silo_verify::dem::LinearSpringDashpot {
         kn: 1.0,

@@ -423,6 +423,12 @@ pub struct System<M: ContactModel> {
     /// Per particle, bit k set when wall k is within `radius + skin` at the last rebuild
     /// (no other wall can be reached before the next rebuild).
     wall_near: Vec<u32>,
+    /// Per particle, the half kick's factors [0.5 dt / m, 0.5 dt / I] (I = 0.4 m a²),
+    /// evaluated at each rebuild with the expressions the kicks evaluated every step
+    /// before (so bitwise the same): four divisions per particle and step fewer.
+    kick: Vec<[f64; 2]>,
+    /// The dt of `kick` (a changed `config.dt` refreshes it).
+    kick_dt: f64,
     nl: NeighborList,
     /// Scratch of the pair kernel: per-particle inputs.
     input: Vec<PairInput>,
@@ -508,6 +514,8 @@ impl<M: ContactModel> System<M> {
             wall_hist: vec![V3::zeros(); n * nw.max(1)],
             wall_force: Vec::new(),
             wall_near: Vec::new(),
+            kick: Vec::new(),
+            kick_dt: f64::NAN,
             nl: NeighborList::default(),
             input: Vec::new(),
             kernel: PairKernel::Scalar,
@@ -566,6 +574,9 @@ impl<M: ContactModel> System<M> {
     /// Advances one time step (velocity Verlet: half kick, drift, forces, half kick).
     pub fn step(&mut self) {
         let dt = self.config.dt;
+        if dt.to_bits() != self.kick_dt.to_bits() {
+            self.refresh_kick_factors();
+        }
         if let Some(le) = self.config.domain.lees_edwards.as_mut() {
             let d = self.config.domain.hi - self.config.domain.lo;
             le.offset = (le.offset + le.shear_rate * d.y * dt).rem_euclid(d.x);
@@ -595,6 +606,7 @@ impl<M: ContactModel> System<M> {
         let p = &mut self.particles;
         let (pos, vel, omega) = (&mut p.pos, &mut p.vel, &mut p.omega);
         let (force, torque, radius, mass) = (&p.force, &p.torque, &p.radius, &p.mass);
+        let kick = &self.kick;
         let at_build = &self.nl.pos_at_build;
         pos.par_iter_mut()
             .zip(vel.par_iter_mut())
@@ -603,10 +615,10 @@ impl<M: ContactModel> System<M> {
             .enumerate()
             .with_min_len(512)
             .map(|(i, (((x, v), w), q))| {
-                *v += force[i] * (0.5 * dt / mass[i]);
+                let [kv, kw] = kick[i];
+                *v += force[i] * kv;
                 if rotation {
-                    let inertia = 0.4 * mass[i] * radius[i] * radius[i];
-                    *w += torque[i] * (0.5 * dt / inertia);
+                    *w += torque[i] * kw;
                 }
                 *x += *v * dt;
                 if wrap {
@@ -622,6 +634,19 @@ impl<M: ContactModel> System<M> {
                 }
             })
             .reduce(Moved::none, Moved::max)
+    }
+
+    /// The half kick's factors of every particle (`kick`), in the current order.
+    fn refresh_kick_factors(&mut self) {
+        let dt = self.config.dt;
+        let p = &self.particles;
+        self.kick = (0..p.len())
+            .map(|i| {
+                let inertia = 0.4 * p.mass[i] * p.radius[i] * p.radius[i];
+                [0.5 * dt / p.mass[i], 0.5 * dt / inertia]
+            })
+            .collect();
+        self.kick_dt = dt;
     }
 
     /// Whether a particle has moved far enough (or fallen below the removal height) for the
@@ -769,6 +794,7 @@ impl<M: ContactModel> System<M> {
         nl.out = vec![PairOut::default(); nl.pair_i.len()];
         nl.pos_at_build = self.particles.pos.clone();
         self.nl = nl;
+        self.refresh_kick_factors();
     }
 
     /// Evaluates all forces and torques at the current positions and velocities
@@ -908,6 +934,7 @@ impl<M: ContactModel> System<M> {
         let wall_models = &self.wall_models;
         let gravity = self.config.gravity;
         let nl = &self.nl;
+        let kick_factors = &self.kick;
         let wall_hist = &mut self.wall_hist;
         let wall_near = &self.wall_near;
         // only the slots in contact are written (and read by `contacts`)
@@ -971,10 +998,10 @@ impl<M: ContactModel> System<M> {
                 *f = fi;
                 *t = ti - nft * a;
                 if kick {
-                    *v += fi * (0.5 * dt / mass[i]);
+                    let [kv, kw] = kick_factors[i];
+                    *v += fi * kv;
                     if rotation {
-                        let inertia = 0.4 * mass[i] * a * a;
-                        *spin += *t * (0.5 * dt / inertia);
+                        *spin += *t * kw;
                     }
                 }
             });
