@@ -128,8 +128,8 @@ impl Lanes for Avx2 {
             let base = out as *mut f64;
             for q in 0..4 {
                 if bits & (1 << q) != 0 {
-                    _mm256_store_pd(base.add(8 * q), head[q]);
-                    _mm256_store_pd(base.add(8 * q + 4), tail[q]);
+                    _mm256_storeu_pd(base.add(6 * q), head[q]);
+                    _mm_storeu_pd(base.add(6 * q + 4), _mm256_castpd256_pd128(tail[q]));
                 }
             }
         }

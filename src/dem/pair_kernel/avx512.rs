@@ -124,7 +124,7 @@ impl Lanes for Avx512 {
                 if live & (1 << q) != 0 {
                     let idx = if q < 4 { first } else { second };
                     let rec = _mm512_permutex2var_pd(abcd[q % 4], idx, ef[q % 4]);
-                    _mm512_store_pd(base.add(8 * q), rec);
+                    _mm512_mask_storeu_pd(base.add(6 * q), 0x3f, rec);
                 }
             }
         }

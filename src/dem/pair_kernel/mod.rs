@@ -29,11 +29,12 @@ use super::system::{Domain, PairInput};
 
 /// What the kernel writes of one pair: the force on i (minus the force on j), m g, and
 /// n × F_t (the torque on each partner is −a n × F_t), zero when the pair is not touching.
-/// One cache line per pair, so that the second partner's sum (pass 2, in pair order of the
-/// reverse index) reads one line per pair.
+/// 48 bytes, unpadded: padded to a 64-byte line (so that the second partner's sum read one
+/// line per pair) it was 2 % slower on silo-paper (more bytes written and read per pair
+/// outweigh the records that straddle two lines; AVX2, AMD Zen 3, 2026-12-23).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[repr(C, align(64))]
-pub(super) struct PairOut([f64; 8]);
+#[repr(C)]
+pub(super) struct PairOut([f64; 6]);
 
 impl PairOut {
     #[inline(always)]
@@ -45,8 +46,6 @@ impl PairOut {
             n_cross_ft.x,
             n_cross_ft.y,
             n_cross_ft.z,
-            0.0,
-            0.0,
         ])
     }
     #[inline(always)]
