@@ -144,3 +144,100 @@ fn vector_and_scalar_pair_kernels_give_bitwise_identical_silo_runs() {
         })
     });
 }
+
+/// A dense random cloud of 343 spheres on a 1 d lattice (radii 0.47-0.53 d, random velocities and spins) in
+/// a walled box under gravity with friction, or in a periodic Lees-Edwards shear box.
+fn cloud(sheared: bool) -> System<LinearSpringDashpot> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let l = 7.5;
+    let mut p = Particles::default();
+    let mut id = 0;
+    // in the shear box the first layer straddles y = 0: particles cross the sheared boundary
+    let y0 = if sheared { 0.05 } else { 0.6 };
+    for i in 0..7 {
+        for j in 0..7 {
+            for k in 0..7 {
+                let x = V3::new(
+                    0.6 + 1.0 * i as f64,
+                    y0 + 1.0 * j as f64,
+                    0.6 + 1.0 * k as f64,
+                );
+                let mut r = || rng.gen_range(-1.0..1.0);
+                let scale = if sheared { 2.0 } else { 0.2 };
+                let v = V3::new(r(), r(), r()) * scale;
+                let w = V3::new(r(), r(), r());
+                let a = 0.5 + 0.03 * r();
+                p.push(id, x, v, w, a, 8.0 * a * a * a);
+                id += 1;
+            }
+        }
+    }
+    let model = common::linear(2.0e4, 0.7, 0.5);
+    let tc = contact::linear_contact_time(2.0e4, 0.5, model.gamma_n);
+    let zero = V3::zeros();
+    let mut cfg = common::config(
+        tc / 50.0,
+        if sheared { zero } else { -V3::z() },
+        zero,
+        V3::new(l, l, l),
+    );
+    let walls = if sheared {
+        cfg.domain.periodic = [true; 3];
+        cfg.domain.lees_edwards = Some(LeesEdwards {
+            shear_rate: 2.0,
+            offset: 0.0,
+        });
+        Vec::new()
+    } else {
+        vec![
+            common::plane(zero, V3::x(), 0.3),
+            common::plane(V3::new(l, 0.0, 0.0), -V3::x(), 0.3),
+            common::plane(zero, V3::y(), 0.3),
+            common::plane(V3::new(0.0, l, 0.0), -V3::y(), 0.3),
+            common::plane(zero, V3::z(), 0.3),
+        ]
+    };
+    let wall = common::linear(2.0e4, 0.7, 1.0);
+    System::new(p, model, 0.5, walls, vec![wall], cfg).unwrap()
+}
+
+/// `advance(n)` fuses each step's second half kick with the next step's first half kick
+/// and drift: it must give the bits of n calls of `step`, with walls, friction and
+/// rotation, and across a Lees-Edwards boundary (the offset moves between the two kicks).
+#[test]
+fn advance_fuses_steps_bitwise_as_single_steps() {
+    for sheared in [false, true] {
+        let mut single = cloud(sheared);
+        let contacts = single.contact_count();
+        assert!(
+            contacts > 100,
+            "a dense cloud: many contacts, got {contacts}"
+        );
+        let mut fused = single.clone();
+        for _ in 0..600 {
+            single.step();
+        }
+        let mut done = 0;
+        for chunk in [1, 7, 250, 2, 340] {
+            done += fused.advance(chunk);
+        }
+        assert_eq!(done, 600);
+        assert!(single.rebuilds > 1, "the run must cross neighbour rebuilds");
+        assert_eq!(
+            (single.steps, single.time.to_bits()),
+            (fused.steps, fused.time.to_bits())
+        );
+        let bits = |s: &System<LinearSpringDashpot>| -> Vec<u64> {
+            let p = &s.particles;
+            (0..p.len())
+                .flat_map(|i| {
+                    [p.pos[i], p.vel[i], p.omega[i], p.force[i]]
+                        .into_iter()
+                        .flat_map(|v| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()])
+                })
+                .collect()
+        };
+        assert_eq!(bits(&single), bits(&fused), "sheared = {sheared}");
+    }
+}

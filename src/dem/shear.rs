@@ -161,8 +161,13 @@ pub fn run_shear<M: ContactModel>(
     on_progress: &mut dyn FnMut(ShearProgress),
 ) -> Result<u64, SystemError> {
     let (every, steps_total) = spec.steps(sys.config.dt);
-    for _ in 0..steps_total {
-        sys.step();
+    let mut done = 0;
+    while done < steps_total {
+        // to the next sample, check or the end; the steps in between fused (`advance`)
+        let chunk = (every - sys.steps % every)
+            .min(500 - sys.steps % 500)
+            .min(steps_total - done);
+        done += sys.advance(chunk);
         if sys.steps.is_multiple_of(every) {
             let mut f = ParticleFrame::from(&*sys);
             f.contacts = Some(sys.contacts());

@@ -573,23 +573,59 @@ impl<M: ContactModel> System<M> {
 
     /// Advances one time step (velocity Verlet: half kick, drift, forces, half kick).
     pub fn step(&mut self) {
-        let dt = self.config.dt;
-        if dt.to_bits() != self.kick_dt.to_bits() {
-            self.refresh_kick_factors();
+        self.advance(1);
+    }
+
+    /// Advances up to `n` time steps, bitwise as `n` calls of [`System::step`] (each
+    /// particle's operations are the same, in the same order), but with each step's second
+    /// half kick and the next step's first half kick and drift in one pass over the
+    /// particles (one pass fewer per step). Returns after the first step whose rebuild
+    /// removed particles (`removed` grew), so that a caller sees every removal at the step
+    /// it happened; returns the steps done (≥ 1 for n ≥ 1). Between calls the state is
+    /// that of `step`: positions and velocities at the same time.
+    pub fn advance(&mut self, n: u64) -> u64 {
+        let removed_before = self.removed.len();
+        // Some: the next step's first half kick and drift are done (by the fused pass)
+        let mut drifted: Option<Moved> = None;
+        for s in 0..n {
+            let dt = self.config.dt;
+            if dt.to_bits() != self.kick_dt.to_bits() {
+                self.refresh_kick_factors();
+            }
+            let moved = match drifted.take() {
+                Some(m) => m,
+                None => {
+                    self.shift_lees_edwards_offset();
+                    self.kick_and_drift()
+                }
+            };
+            // positions are now those of t + dt: removals found by the rebuild carry that time
+            self.steps += 1;
+            self.time += dt;
+            let input_fresh = !self.needs_rebuild(moved);
+            if !input_fresh {
+                self.rebuild();
+            }
+            self.evaluate_pairs(input_fresh);
+            let last = s + 1 >= n || self.removed.len() > removed_before;
+            if last {
+                self.sum_forces::<false>(true);
+                return s + 1;
+            }
+            // the next step's boundary offset, before its drift wraps particles
+            self.shift_lees_edwards_offset();
+            drifted = Some(self.sum_forces::<true>(true));
         }
+        n
+    }
+
+    /// Moves the Lees-Edwards image offset on by one step (γ̇ L_y dt, modulo L_x).
+    fn shift_lees_edwards_offset(&mut self) {
+        let dt = self.config.dt;
         if let Some(le) = self.config.domain.lees_edwards.as_mut() {
             let d = self.config.domain.hi - self.config.domain.lo;
             le.offset = (le.offset + le.shear_rate * d.y * dt).rem_euclid(d.x);
         }
-        let moved = self.kick_and_drift();
-        // positions are now those of t + dt: removals found by the rebuild carry that time
-        self.steps += 1;
-        self.time += dt;
-        let input_fresh = !self.needs_rebuild(moved);
-        if !input_fresh {
-            self.rebuild();
-        }
-        self.compute_forces(input_fresh, true);
     }
 
     /// The first half kick and the drift, in one pass that also writes the pair kernel's
@@ -801,6 +837,13 @@ impl<M: ContactModel> System<M> {
     /// (`input_fresh`: the pair kernel's records already hold them, as `kick_and_drift`
     /// left them), then, with `kick`, the second half kick of the step.
     fn compute_forces(&mut self, input_fresh: bool, kick: bool) {
+        self.evaluate_pairs(input_fresh);
+        self.sum_forces::<false>(kick);
+    }
+
+    /// Pass 1 of the force evaluation (`pair_forces`), the kernel's records first gathered
+    /// from the particle arrays unless `input_fresh`.
+    fn evaluate_pairs(&mut self, input_fresh: bool) {
         if !input_fresh {
             self.gather_input();
         }
@@ -809,7 +852,6 @@ impl<M: ContactModel> System<M> {
         } else {
             self.pair_forces::<true>();
         }
-        self.sum_forces(kick);
     }
 
     /// The pair kernel's record of every particle, from the particle arrays.
@@ -922,13 +964,24 @@ impl<M: ContactModel> System<M> {
 
     /// Pass 2: per particle, gravity + walls + the pairs of its own row (summed from zero in
     /// list order) + the pairs in which it is the second partner, in a fixed order; then,
-    /// with `kick`, the step's second half kick of that particle.
-    fn sum_forces(&mut self, kick: bool) {
+    /// with `kick`, the step's second half kick of that particle; with `FUSED` (and `kick`)
+    /// also the next step's first half kick and drift of that particle and its pair
+    /// kernel record, as `kick_and_drift` does them (same operations, same order), returning
+    /// what `kick_and_drift` would (otherwise `Moved::none()`). The offset of a Lees-Edwards
+    /// boundary must already be the next step's.
+    fn sum_forces<const FUSED: bool>(&mut self, kick: bool) -> Moved {
+        debug_assert!(kick || !FUSED);
         let dt = self.config.dt;
         let cap = self.config.tangential_cap;
         let rotation = self.config.rotation;
+        let domain = self.config.domain;
+        let wrap = domain.any_periodic();
+        let n = self.particles.len();
+        self.input.resize(n, PairInput::default());
+        let input = &mut self.input;
+        let at_build = &self.nl.pos_at_build;
         let p = &mut self.particles;
-        let (pos, radius, mass) = (&p.pos, &p.radius, &p.mass);
+        let (pos, radius, mass) = (&mut p.pos, &p.radius, &p.mass);
         let stride = self.walls.len().max(1);
         let walls = &self.walls;
         let wall_models = &self.wall_models;
@@ -951,9 +1004,11 @@ impl<M: ContactModel> System<M> {
             .zip(omega.par_iter_mut())
             .zip(wall_hist.par_chunks_mut(stride))
             .zip(wall_force.par_chunks_mut(stride))
+            .zip(pos.par_iter_mut())
+            .zip(input.par_iter_mut())
             .enumerate()
             .with_min_len(256)
-            .for_each(|(i, (((((f, t), v), spin), wh), wf))| {
+            .map(|(i, (((((((f, t), v), spin), wh), wf), x), q))| {
                 let a = radius[i];
                 let mut fi = gravity * mass[i];
                 let mut ti = V3::zeros();
@@ -963,7 +1018,7 @@ impl<M: ContactModel> System<M> {
                     let k = near.trailing_zeros() as usize;
                     near &= near - 1;
                     let (w, u) = (&walls[k], &mut wh[k]);
-                    match w.shape.contact(&pos[i], a) {
+                    match w.shape.contact(x, a) {
                         Some(c) => {
                             let kin = ContactKinematics {
                                 delta: c.delta,
@@ -1003,8 +1058,29 @@ impl<M: ContactModel> System<M> {
                     if rotation {
                         *spin += *t * kw;
                     }
+                    if FUSED {
+                        // the next step's `kick_and_drift` of this particle
+                        *v += *f * kv;
+                        if rotation {
+                            *spin += *t * kw;
+                        }
+                        *x += *v * dt;
+                        if wrap {
+                            domain.wrap(x, v);
+                        }
+                        *q = PairInput::of(*x, *v, *spin, a, mass[i], rotation);
+                        let disp2 = at_build
+                            .get(i)
+                            .map_or(f64::INFINITY, |x0| domain.min_image(*x - x0).norm_squared());
+                        return Moved {
+                            max_disp2: disp2,
+                            min_z: x.z,
+                        };
+                    }
                 }
-            });
+                Moved::none()
+            })
+            .reduce(Moved::none, Moved::max)
     }
 
     /// Translational + rotational kinetic energy, m g d.
