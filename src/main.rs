@@ -1133,6 +1133,11 @@ fn bench(
     }
     let c = load_case(case)?;
     let shear = c.file.scene == silo_verify::case::Scene::Shear;
+    if let Some(skin) = layout.skin
+        && !(0.01..=2.0).contains(&skin)
+    {
+        bail!("--skin {skin}: the neighbour skin must lie in [0.01, 2] d");
+    }
     if shear && (layout.tile != 1 || layout.skin.is_some()) {
         bail!("--tile and --skin apply to a silo; {case} is a shear case");
     }

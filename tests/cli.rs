@@ -91,3 +91,33 @@ fn a_suite_file_anywhere_is_recognised_by_its_contents() {
         "{out}"
     );
 }
+
+/// `bench --skin` out of range, or on a case without a DEM silo, is refused before any
+/// packing is filled (a fill of the paper silo takes minutes), naming the flag.
+#[test]
+fn bench_skin_is_checked_before_any_fill() {
+    let out = tempfile::tempdir().unwrap();
+    for (case, skin, expect) in [
+        (
+            "silo-paper",
+            "5",
+            "--skin 5: the neighbour skin must lie in [0.01, 2] d",
+        ),
+        ("silo-paper", "nan", "--skin NaN"),
+        ("tfm-silo-quick", "0.1", "is a two-fluid case"),
+        ("shear-quick", "0.1", "is a shear case"),
+    ] {
+        let o = Command::new(BIN)
+            .args(["bench", case, "--skin", skin, "--quiet", "--out"])
+            .arg(out.path())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{case} --skin {skin}: {err}");
+        assert!(err.contains(expect), "{case} --skin {skin}: {err}");
+        assert!(
+            !out.path().join(".packings").exists(),
+            "{case}: a packing was filled"
+        );
+    }
+}
