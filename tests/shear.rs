@@ -92,10 +92,11 @@ fn shear_runs_are_bitwise_identical_across_thread_counts() {
 
 /// Bagnold scaling (paper section 2.4, ref 30): in the rigid limit σ_xy ∝ γ̇², so
 /// σ_xy / (ρ_s d² γ̇²) is the same at γ̇ and 2γ̇. Reduced for CI (256 spheres, ν = 0.50 well
-/// below jamming, k* = 4e6 and 1e6, 10 strain): agreement within 3 combined standard errors;
-/// the 2 % at k* ≥ 1e7 needs a campaign that has not been run: about 22 √k* steps
-/// per strain unit at t_c/50, and standard errors of ~0.5 % instead of this run's ~6 %,
-/// an estimated 2.5 h on this 2-core machine (4.5 h on one core).
+/// below jamming, k* = 4e6 and 1e6, 10 strain): agreement within 3 combined standard errors.
+/// The 2 % at k* ≥ 1e7 is a campaign (`silo-verify run bagnold`, 2,048 spheres, 80
+/// strain at k* = 4e7 and 1e7, 100 minutes on one core; `reference/bagnold-campaign-2026-12-23/`):
+/// +1.24 % ± 1.66 %, inside 2 % but not resolving it at three standard errors (that needs
+/// ~0.5 % on each run, about 10 hours on one core).
 #[test]
 fn bagnold_scaled_shear_stress_is_the_same_at_twice_the_shear_rate() {
     let dir = tempfile::tempdir().unwrap();
