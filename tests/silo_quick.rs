@@ -163,32 +163,26 @@ fn silo_quick_runs_and_writes_every_output() {
     );
     // `bench` from the cached packing: the scalar kernel asked for by name, and the
     // default (the fastest this CPU has: AVX-512 where detected)
-    let scalar = silo_verify::bench::bench_discharge(
-        &case,
-        &opts,
-        &[1],
-        50,
-        10,
-        silo_verify::bench::BenchLayout::AS_IS,
-        Some(silo_verify::dem::PairKernel::Scalar),
-    )
-    .unwrap();
+    let bench = |kernel| {
+        silo_verify::bench::bench_discharge(
+            &case,
+            &opts,
+            &[1],
+            50,
+            10,
+            silo_verify::bench::BenchLayout::AS_IS,
+            kernel,
+        )
+        .unwrap()
+    };
+    let scalar = bench(Some(silo_verify::dem::PairKernel::Scalar));
     assert_eq!(scalar[0].backend, "native-dem-scalar");
     assert_eq!(
         scalar[0].pair_kernel,
         Some(silo_verify::dem::PairKernel::Scalar)
     );
     assert!(scalar[0].particle_steps_per_second > 0.0);
-    let default = silo_verify::bench::bench_discharge(
-        &case,
-        &opts,
-        &[1],
-        50,
-        10,
-        silo_verify::bench::BenchLayout::AS_IS,
-        None,
-    )
-    .unwrap();
+    let default = bench(None);
     assert_eq!(default[0].backend, "native-dem");
     let law = silo_verify::dem::LinearSpringDashpot {
         kn: 1.0,

@@ -267,6 +267,55 @@ impl PairInput {
     }
 }
 
+/// What one particle's first half kick and drift need: `kick_and_drift`'s body, which the
+/// fused pass of `sum_forces` calls too, so that the two are the same operations.
+struct Drift<'a> {
+    domain: &'a Domain,
+    /// Any periodic axis (decided once per step: a per-particle test costs ~1 %).
+    wrap: bool,
+    rotation: bool,
+    dt: f64,
+    /// Per particle [0.5 dt / m, 0.5 dt / I] (`System::kick`).
+    kick: &'a [[f64; 2]],
+    /// Positions at the last rebuild (empty before the first).
+    at_build: &'a [V3],
+    radius: &'a [f64],
+    mass: &'a [f64],
+}
+
+impl Drift<'_> {
+    /// Particle i's half kick by its force and torque, drift, wrap into the box and pair
+    /// kernel record (`q`); returns its squared displacement since the last rebuild and its
+    /// height.
+    #[inline(always)]
+    fn particle(
+        &self,
+        i: usize,
+        force: V3,
+        torque: V3,
+        (x, v, w): (&mut V3, &mut V3, &mut V3),
+        q: &mut PairInput,
+    ) -> Moved {
+        let [kv, kw] = self.kick[i];
+        *v += force * kv;
+        if self.rotation {
+            *w += torque * kw;
+        }
+        *x += *v * self.dt;
+        if self.wrap {
+            self.domain.wrap(x, v);
+        }
+        *q = PairInput::of(*x, *v, *w, self.radius[i], self.mass[i], self.rotation);
+        let disp2 = self.at_build.get(i).map_or(f64::INFINITY, |x0| {
+            self.domain.min_image(*x - x0).norm_squared()
+        });
+        Moved {
+            max_disp2: disp2,
+            min_z: x.z,
+        }
+    }
+}
+
 /// How far the particles have moved since the last rebuild: the largest squared
 /// displacement (minimum image, d²) and the lowest height (d).
 #[derive(Clone, Copy, Debug)]
@@ -641,34 +690,24 @@ impl<M: ContactModel> System<M> {
         self.input.resize(n, PairInput::default());
         let p = &mut self.particles;
         let (pos, vel, omega) = (&mut p.pos, &mut p.vel, &mut p.omega);
-        let (force, torque, radius, mass) = (&p.force, &p.torque, &p.radius, &p.mass);
-        let kick = &self.kick;
-        let at_build = &self.nl.pos_at_build;
+        let (force, torque) = (&p.force, &p.torque);
+        let drift = Drift {
+            domain: &domain,
+            wrap,
+            rotation,
+            dt,
+            kick: &self.kick,
+            at_build: &self.nl.pos_at_build,
+            radius: &p.radius,
+            mass: &p.mass,
+        };
         pos.par_iter_mut()
             .zip(vel.par_iter_mut())
             .zip(omega.par_iter_mut())
             .zip(self.input.par_iter_mut())
             .enumerate()
             .with_min_len(512)
-            .map(|(i, (((x, v), w), q))| {
-                let [kv, kw] = kick[i];
-                *v += force[i] * kv;
-                if rotation {
-                    *w += torque[i] * kw;
-                }
-                *x += *v * dt;
-                if wrap {
-                    domain.wrap(x, v);
-                }
-                *q = PairInput::of(*x, *v, *w, radius[i], mass[i], rotation);
-                let disp2 = at_build
-                    .get(i)
-                    .map_or(f64::INFINITY, |x0| domain.min_image(*x - x0).norm_squared());
-                Moved {
-                    max_disp2: disp2,
-                    min_z: x.z,
-                }
-            })
+            .map(|(i, (((x, v), w), q))| drift.particle(i, force[i], torque[i], (x, v, w), q))
             .reduce(Moved::none, Moved::max)
     }
 
@@ -975,13 +1014,21 @@ impl<M: ContactModel> System<M> {
         let cap = self.config.tangential_cap;
         let rotation = self.config.rotation;
         let domain = self.config.domain;
-        let wrap = domain.any_periodic();
         let n = self.particles.len();
         self.input.resize(n, PairInput::default());
         let input = &mut self.input;
-        let at_build = &self.nl.pos_at_build;
         let p = &mut self.particles;
         let (pos, radius, mass) = (&mut p.pos, &p.radius, &p.mass);
+        let drift = Drift {
+            domain: &domain,
+            wrap: domain.any_periodic(),
+            rotation,
+            dt,
+            kick: &self.kick,
+            at_build: &self.nl.pos_at_build,
+            radius,
+            mass,
+        };
         let stride = self.walls.len().max(1);
         let walls = &self.walls;
         let wall_models = &self.wall_models;
@@ -1060,22 +1107,7 @@ impl<M: ContactModel> System<M> {
                     }
                     if FUSED {
                         // the next step's `kick_and_drift` of this particle
-                        *v += *f * kv;
-                        if rotation {
-                            *spin += *t * kw;
-                        }
-                        *x += *v * dt;
-                        if wrap {
-                            domain.wrap(x, v);
-                        }
-                        *q = PairInput::of(*x, *v, *spin, a, mass[i], rotation);
-                        let disp2 = at_build
-                            .get(i)
-                            .map_or(f64::INFINITY, |x0| domain.min_image(*x - x0).norm_squared());
-                        return Moved {
-                            max_disp2: disp2,
-                            min_z: x.z,
-                        };
+                        return drift.particle(i, *f, *t, (x, v, spin), q);
                     }
                 }
                 Moved::none()
