@@ -306,13 +306,194 @@ impl Drift<'_> {
             self.domain.wrap(x, v);
         }
         *q = PairInput::of(*x, *v, *w, self.radius[i], self.mass[i], self.rotation);
-        let disp2 = self.at_build.get(i).map_or(f64::INFINITY, |x0| {
-            self.domain.min_image(*x - x0).norm_squared()
-        });
+        // written out, not `map_or`: the closure was not inlined (28 instructions per
+        // particle-step, callgrind); without periodic axes `min_image` is the identity
+        let disp2 = match self.at_build.get(i) {
+            Some(x0) if self.wrap => self.domain.min_image(*x - x0).norm_squared(),
+            Some(x0) => (*x - x0).norm_squared(),
+            None => f64::INFINITY,
+        };
         Moved {
             max_disp2: disp2,
             min_z: x.z,
         }
+    }
+}
+
+/// Particles per task of `sum_forces`.
+const FORCE_SUM_BLOCK: usize = 256;
+
+/// One block of `sum_forces`: force, torque, velocity, ω, wall history, wall force,
+/// position, pair kernel record.
+type ForceSumBlock<'a> = (
+    (
+        (
+            (
+                (((&'a mut [V3], &'a mut [V3]), &'a mut [V3]), &'a mut [V3]),
+                &'a mut [V3],
+            ),
+            &'a mut [V3],
+        ),
+        &'a mut [V3],
+    ),
+    &'a mut [PairInput],
+);
+
+/// One particle of `sum_forces`: force, torque, velocity, ω, its wall slots (history,
+/// force), position, pair kernel record.
+type ForceSumParticle<'a> = (
+    &'a mut V3,
+    &'a mut V3,
+    &'a mut V3,
+    &'a mut V3,
+    &'a mut [V3],
+    &'a mut [V3],
+    &'a mut V3,
+    &'a mut PairInput,
+);
+
+/// What pass 2 of the force evaluation (`System::sum_forces`) reads: per particle,
+/// gravity + walls + its pair records, then the kicks and (fused) the next drift.
+struct ForceSum<'a, M: ContactModel> {
+    radius: &'a [f64],
+    mass: &'a [f64],
+    gravity: V3,
+    walls: &'a [Wall],
+    wall_models: &'a [M],
+    wall_near: &'a [u32],
+    rotation: bool,
+    cap: TangentialCap,
+    dt: f64,
+    nl: &'a NeighborList,
+    /// Whether to apply the step's second half kick.
+    kick: bool,
+    kick_factors: &'a [[f64; 2]],
+    drift: Drift<'a>,
+    /// Wall slots per particle.
+    stride: usize,
+}
+
+impl<M: ContactModel> ForceSum<'_, M> {
+    /// Whether this CPU has every feature `block_avx2` is compiled for.
+    fn avx2_detected() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+                && std::arch::is_x86_feature_detected!("bmi1")
+                && std::arch::is_x86_feature_detected!("bmi2")
+                && std::arch::is_x86_feature_detected!("lzcnt")
+                && std::arch::is_x86_feature_detected!("popcnt")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    }
+
+    /// `block`, compiled with AVX2, FMA and BMI for a system whose pair kernel is a
+    /// vector one: 11 % fewer instructions in this pass than compiled for baseline
+    /// x86-64 (callgrind, silo-paper at skin 0.05: the six-component sums four lanes at
+    /// a time, three-operand forms, `tzcnt`). Rust never contracts a multiply and an add
+    /// into an FMA, so every result is bitwise that of the baseline code (silo-quick's
+    /// CSVs and shear-quick's stress.csv `cmp`-equal; tests/determinism.rs compares the
+    /// scalar kernel, which uses the baseline `block`, with the vector ones).
+    ///
+    /// # Safety
+    /// The CPU must have the features (`avx2_detected`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    unsafe fn block_avx2<const FUSED: bool>(&self, c: usize, b: ForceSumBlock) -> Moved {
+        self.block::<FUSED>(c, b)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    unsafe fn block_avx2<const FUSED: bool>(&self, c: usize, b: ForceSumBlock) -> Moved {
+        self.block::<FUSED>(c, b)
+    }
+
+    /// Block c of `FORCE_SUM_BLOCK` particles, in order.
+    #[inline(always)]
+    fn block<const FUSED: bool>(&self, c: usize, b: ForceSumBlock) -> Moved {
+        let (((((((f, t), v), w), wh), wf), x), q) = b;
+        let stride = self.stride;
+        let slots = wh.chunks_mut(stride).zip(wf.chunks_mut(stride));
+        let particles = f.iter_mut().zip(t).zip(v).zip(w).zip(slots).zip(x).zip(q);
+        let mut moved = Moved::none();
+        for (k, ((((((f, t), v), w), (wh, wf)), x), q)) in particles.enumerate() {
+            let one = (f, t, v, w, wh, wf, x, q);
+            moved = Moved::max(moved, self.particle::<FUSED>(c * FORCE_SUM_BLOCK + k, one));
+        }
+        moved
+    }
+
+    /// Particle i: gravity + walls + the pairs of its own row (summed from zero in list
+    /// order) + the pairs in which it is the second partner; then, with `kick`, the
+    /// step's second half kick; with `FUSED` also the next step's first half kick and
+    /// drift (`Drift::particle`).
+    #[inline(always)]
+    fn particle<const FUSED: bool>(
+        &self,
+        i: usize,
+        (f, t, v, spin, wh, wf, x, q): ForceSumParticle,
+    ) -> Moved {
+        let a = self.radius[i];
+        let mut fi = self.gravity * self.mass[i];
+        let mut ti = V3::zeros();
+        // walls within reach at the last rebuild, lowest index first
+        let mut near = self.wall_near[i];
+        while near != 0 {
+            let k = near.trailing_zeros() as usize;
+            near &= near - 1;
+            let (w, u) = (&self.walls[k], &mut wh[k]);
+            match w.shape.contact(x, a) {
+                Some(c) => {
+                    let kin = ContactKinematics {
+                        delta: c.delta,
+                        d_ij: 2.0 * a,
+                        meff: self.mass[i],
+                        reff: a,
+                        n: c.n,
+                        r_ij: c.r,
+                        v_ij: *v,
+                        spin_sum: if self.rotation {
+                            *spin * a
+                        } else {
+                            V3::zeros()
+                        },
+                    };
+                    let cf = contact_force(
+                        &self.wall_models[w.model],
+                        w.friction,
+                        self.cap,
+                        &kin,
+                        u,
+                        self.dt,
+                    );
+                    wf[k] = cf.total;
+                    fi += cf.total;
+                    ti -= c.n.cross(&cf.tangential) * a;
+                }
+                None => *u = V3::zeros(),
+            }
+        }
+        let nl = self.nl;
+        let row = &nl.out[nl.row_start[i] as usize..nl.row_start[i + 1] as usize];
+        let rev = &nl.rev_pair[nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize];
+        let (fi, nft) = PairOut::sum_for_particle(fi, row, rev, &nl.out);
+        *f = fi;
+        *t = ti - nft * a;
+        if self.kick {
+            let [kv, kw] = self.kick_factors[i];
+            *v += fi * kv;
+            if self.rotation {
+                *spin += *t * kw;
+            }
+            if FUSED {
+                // the next step's `kick_and_drift` of this particle
+                return self.drift.particle(i, *f, *t, (x, v, spin), q);
+            }
+        }
+        Moved::none()
     }
 }
 
@@ -1044,73 +1225,40 @@ impl<M: ContactModel> System<M> {
         let wall_force = &mut self.wall_force;
         let (force, torque) = (&mut p.force, &mut p.torque);
         let (vel, omega) = (&mut p.vel, &mut p.omega);
+        let sum = ForceSum {
+            radius,
+            mass,
+            gravity,
+            walls,
+            wall_models,
+            wall_near,
+            rotation,
+            cap,
+            dt,
+            nl,
+            kick,
+            kick_factors,
+            drift,
+            stride,
+        };
+        let vector_isa = self.kernel != PairKernel::Scalar && ForceSum::<M>::avx2_detected();
         force
-            .par_iter_mut()
-            .zip(torque.par_iter_mut())
-            .zip(vel.par_iter_mut())
-            .zip(omega.par_iter_mut())
-            .zip(wall_hist.par_chunks_mut(stride))
-            .zip(wall_force.par_chunks_mut(stride))
-            .zip(pos.par_iter_mut())
-            .zip(input.par_iter_mut())
+            .par_chunks_mut(FORCE_SUM_BLOCK)
+            .zip(torque.par_chunks_mut(FORCE_SUM_BLOCK))
+            .zip(vel.par_chunks_mut(FORCE_SUM_BLOCK))
+            .zip(omega.par_chunks_mut(FORCE_SUM_BLOCK))
+            .zip(wall_hist.par_chunks_mut(FORCE_SUM_BLOCK * stride))
+            .zip(wall_force.par_chunks_mut(FORCE_SUM_BLOCK * stride))
+            .zip(pos.par_chunks_mut(FORCE_SUM_BLOCK))
+            .zip(input.par_chunks_mut(FORCE_SUM_BLOCK))
             .enumerate()
-            .with_min_len(256)
-            .map(|(i, (((((((f, t), v), spin), wh), wf), x), q))| {
-                let a = radius[i];
-                let mut fi = gravity * mass[i];
-                let mut ti = V3::zeros();
-                // walls within reach at the last rebuild, lowest index first
-                let mut near = wall_near[i];
-                while near != 0 {
-                    let k = near.trailing_zeros() as usize;
-                    near &= near - 1;
-                    let (w, u) = (&walls[k], &mut wh[k]);
-                    match w.shape.contact(x, a) {
-                        Some(c) => {
-                            let kin = ContactKinematics {
-                                delta: c.delta,
-                                d_ij: 2.0 * a,
-                                meff: mass[i],
-                                reff: a,
-                                n: c.n,
-                                r_ij: c.r,
-                                v_ij: *v,
-                                spin_sum: if rotation { *spin * a } else { V3::zeros() },
-                            };
-                            let cf =
-                                contact_force(&wall_models[w.model], w.friction, cap, &kin, u, dt);
-                            wf[k] = cf.total;
-                            fi += cf.total;
-                            ti -= c.n.cross(&cf.tangential) * a;
-                        }
-                        None => *u = V3::zeros(),
-                    }
+            .map(|(c, block)| {
+                if vector_isa {
+                    // SAFETY: `avx2_detected` found every feature `block_avx2` needs.
+                    unsafe { sum.block_avx2::<FUSED>(c, block) }
+                } else {
+                    sum.block::<FUSED>(c, block)
                 }
-                let (mut row_f, mut nft) = (V3::zeros(), V3::zeros());
-                for o in &nl.out[nl.row_start[i] as usize..nl.row_start[i + 1] as usize] {
-                    row_f += o.force();
-                    nft += o.n_cross_ft();
-                }
-                fi += row_f;
-                for &k in &nl.rev_pair[nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize] {
-                    let o = &nl.out[k as usize];
-                    fi -= o.force();
-                    nft += o.n_cross_ft();
-                }
-                *f = fi;
-                *t = ti - nft * a;
-                if kick {
-                    let [kv, kw] = kick_factors[i];
-                    *v += fi * kv;
-                    if rotation {
-                        *spin += *t * kw;
-                    }
-                    if FUSED {
-                        // the next step's `kick_and_drift` of this particle
-                        return drift.particle(i, *f, *t, (x, v, spin), q);
-                    }
-                }
-                Moved::none()
             })
             .reduce(Moved::none, Moved::max)
     }

@@ -52,9 +52,46 @@ impl PairOut {
     pub(super) fn force(&self) -> super::V3 {
         super::V3::new(self.0[0], self.0[1], self.0[2])
     }
+
+    /// Particle i's share of the pair records: `fi` (gravity and walls, m g) plus the sum
+    /// of its own row (pairs (i, j), summed from zero in list order) minus the force of
+    /// each pair (j, i) in `rev` order, and the sum Σ n × F_t of both (row first), which
+    /// the torque needs (−a Σ n × F_t). The six components are added as one array (the
+    /// compiler adds them two or four at a time): each component sees the same additions
+    /// in the same order as three-vector sums, and x − y is x + (−y) exactly, so the
+    /// result is bitwise that of the three-vector form.
     #[inline(always)]
-    pub(super) fn n_cross_ft(&self) -> super::V3 {
-        super::V3::new(self.0[3], self.0[4], self.0[5])
+    pub(super) fn sum_for_particle(
+        fi: super::V3,
+        row: &[PairOut],
+        rev: &[u32],
+        out: &[PairOut],
+    ) -> (super::V3, super::V3) {
+        let mut acc = [0.0f64; 6];
+        for o in row {
+            for (a, x) in acc.iter_mut().zip(o.0) {
+                *a += x;
+            }
+        }
+        let mut s = [
+            fi.x + acc[0],
+            fi.y + acc[1],
+            fi.z + acc[2],
+            acc[3],
+            acc[4],
+            acc[5],
+        ];
+        for &k in rev {
+            let o = &out[k as usize].0;
+            let signed = [-o[0], -o[1], -o[2], o[3], o[4], o[5]];
+            for (a, x) in s.iter_mut().zip(signed) {
+                *a += x;
+            }
+        }
+        (
+            super::V3::new(s[0], s[1], s[2]),
+            super::V3::new(s[3], s[4], s[5]),
+        )
     }
 }
 
