@@ -363,3 +363,89 @@ fn contact_history_survives_neighbour_rebuilds() {
     assert!(rebuilds_b > rebuilds_a + 300, "rebuilds were not forced");
     assert_eq!(a, b, "history lost or altered at a rebuild");
 }
+
+/// The pair kernel's records keep each particle's radius and mass from the last rebuild
+/// (the drift writes only position, velocity and spin): a rebuild that re-orders the
+/// particles must refresh them. Three spheres of different radii, in three neighbour cells
+/// and within the skin of each other, move on by one place (the cell order turns over),
+/// `rebuild_neighbors` re-sorts them, and the contacts that follow (Hertz-Mindlin: the force
+/// depends on both radii through R*; with two spheres a stale swap would cancel in
+/// R* = a_i a_j / (a_i + a_j)) must be bitwise those of a system built afresh from that
+/// state.
+#[test]
+fn rebuild_refreshes_the_radius_and_mass_of_reordered_pair_records() {
+    let model = HertzMindlin::from_material(1.0e6, 0.3, 0.8);
+    let lo = V3::new(-5.0, -5.0, -5.0);
+    let build = |p: Particles| {
+        System::new(
+            p,
+            model,
+            0.5,
+            vec![],
+            vec![],
+            config(2.0e-4, V3::zeros(), lo, -lo),
+        )
+        .unwrap()
+    };
+    // centres 0.9 d apart: gaps of 0.1 and 0.25 d (inside the 0.3 d skin), cells 1.43 d wide
+    let xs = [-0.95, -0.05, 0.85];
+    let radii = [0.5, 0.3, 0.35];
+    let masses = [1.0, 0.2, 0.5];
+    let mut before = Particles::default();
+    for k in 0..3 {
+        let v = V3::new(-0.05 * xs[k], 0.02, 0.0);
+        before.push(
+            k as u32,
+            V3::new(xs[k], 0.0, 0.0),
+            v,
+            V3::z(),
+            radii[k],
+            masses[k],
+        );
+    }
+    let mut moved = build(before);
+    let first = moved.particles.id.clone();
+    // every sphere to the next one's place (the last to the first's): gaps of 0.1 and
+    // 0.05 d, no contact yet (the forces of the last evaluation are zero in both systems)
+    let p = &mut moved.particles;
+    let places: Vec<V3> = p.pos.clone();
+    for i in 0..3 {
+        p.pos[i] = places[(i + 1) % 3];
+        // towards the middle: both pairs in contact within 0.6 time units
+        p.vel[i] = V3::new(-0.2 * p.pos[i].x, 0.02, 0.0);
+    }
+    moved.rebuild_neighbors();
+    assert_ne!(
+        moved.particles.id, first,
+        "the rebuild did not re-order the particles"
+    );
+    assert_eq!(
+        moved.pair_count(),
+        2,
+        "the neighbouring pairs are not listed at the rebuild"
+    );
+    let mut fresh = build(moved.particles.clone());
+    let state = |s: &System<HertzMindlin>| {
+        let p = &s.particles;
+        let mut rows: Vec<(u32, [u64; 9])> = (0..p.len())
+            .map(|i| {
+                let (x, v, w) = (p.pos[i], p.vel[i], p.omega[i]);
+                let bits = [x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z].map(f64::to_bits);
+                (p.id[i], bits)
+            })
+            .collect();
+        rows.sort();
+        rows
+    };
+    let start = state(&moved);
+    for _ in 0..5_000 {
+        moved.step();
+        fresh.step();
+    }
+    let end = state(&moved);
+    assert!(
+        start.iter().zip(&end).all(|(a, b)| a.1[3..6] != b.1[3..6]),
+        "no contact force changed a velocity"
+    );
+    assert_eq!(end, state(&fresh));
+}

@@ -265,6 +265,17 @@ impl PairInput {
             mass,
         }
     }
+    /// The record's moving part (position, velocity, spin) updated in place; its radius
+    /// and mass are constant between rebuilds (writing the whole record cost 39
+    /// instructions per particle-step, callgrind, silo-paper).
+    #[inline(always)]
+    fn move_to(&mut self, x: V3, v: V3, w: V3, radius: f64, rotation: bool) {
+        self.pos = x;
+        self.vel = v;
+        if rotation {
+            self.spin = w * radius;
+        }
+    }
 }
 
 /// What one particle's first half kick and drift need: `kick_and_drift`'s body, which the
@@ -280,7 +291,6 @@ struct Drift<'a> {
     /// Positions at the last rebuild (empty before the first).
     at_build: &'a [V3],
     radius: &'a [f64],
-    mass: &'a [f64],
 }
 
 impl Drift<'_> {
@@ -305,7 +315,9 @@ impl Drift<'_> {
         if self.wrap {
             self.domain.wrap(x, v);
         }
-        *q = PairInput::of(*x, *v, *w, self.radius[i], self.mass[i], self.rotation);
+        // radius and mass of the record stay those of the last `gather_input` (the order
+        // only changes at a rebuild, after which every record is gathered anew)
+        q.move_to(*x, *v, *w, self.radius[i], self.rotation);
         // written out, not `map_or`: the closure was not inlined (28 instructions per
         // particle-step, callgrind); without periodic axes `min_image` is the identity
         let disp2 = match self.at_build.get(i) {
@@ -880,7 +892,6 @@ impl<M: ContactModel> System<M> {
             kick: &self.kick,
             at_build: &self.nl.pos_at_build,
             radius: &p.radius,
-            mass: &p.mass,
         };
         pos.par_iter_mut()
             .zip(vel.par_iter_mut())
@@ -1051,6 +1062,18 @@ impl<M: ContactModel> System<M> {
         nl.pos_at_build = self.particles.pos.clone();
         self.nl = nl;
         self.refresh_kick_factors();
+        self.refresh_record_constants();
+    }
+
+    /// The constant part (radius, mass) of every pair kernel record, in the order of the
+    /// last rebuild: the drift writes only the moving part (`PairInput::move_to`).
+    fn refresh_record_constants(&mut self) {
+        let p = &self.particles;
+        self.input.resize(p.len(), PairInput::default());
+        for (q, (&radius, &mass)) in self.input.iter_mut().zip(p.radius.iter().zip(&p.mass)) {
+            q.radius = radius;
+            q.mass = mass;
+        }
     }
 
     /// Evaluates all forces and torques at the current positions and velocities
@@ -1208,7 +1231,6 @@ impl<M: ContactModel> System<M> {
             kick: &self.kick,
             at_build: &self.nl.pos_at_build,
             radius,
-            mass,
         };
         let stride = self.walls.len().max(1);
         let walls = &self.walls;

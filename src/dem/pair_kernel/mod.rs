@@ -253,15 +253,12 @@ impl PairKernel {
                 .iter()
                 .all(|&l| l == n)
             );
-            // every index of the list is < input.len() (checked once per block: a block is
-            // ~800 pairs, the check ~1 % of its cost)
-            assert!(
-                pairs
-                    .i
-                    .iter()
-                    .chain(pairs.j)
-                    .all(|&k| (k as usize) < input.len())
-            );
+            // every index of the list is < input.len(), checked once per block as the
+            // largest index (a branch-free max, eight lanes at a time: `chain().all()`
+            // cost 35 instructions per particle-step, callgrind, silo-paper)
+            // SAFETY: a vector kernel is only chosen where AVX2 was detected (`fastest`).
+            let largest = unsafe { largest_index(pairs.i).max(largest_index(pairs.j)) };
+            assert!(n == 0 || (largest as usize) < input.len());
             // SAFETY: `available` checked the CPU features (a system's kernel comes from
             // `fastest`, which checks them); the slices and indices are checked above.
             unsafe {
@@ -296,4 +293,14 @@ impl PairKernel {
             self == PairKernel::Scalar
         }
     }
+}
+
+/// The largest of `ks` (0 when empty), compiled with AVX2 (eight `vpmaxud` lanes).
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn largest_index(ks: &[u32]) -> u32 {
+    ks.iter().fold(0u32, |m, &k| m.max(k))
 }
