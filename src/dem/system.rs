@@ -404,9 +404,9 @@ impl<M: ContactModel> ForceSum<'_, M> {
     }
 
     /// `block`, compiled with AVX2, FMA and BMI for a system whose pair kernel is a
-    /// vector one: 11 % fewer instructions in this pass than compiled for baseline
-    /// x86-64 (callgrind, silo-paper at skin 0.05: the six-component sums four lanes at
-    /// a time, three-operand forms, `tzcnt`). Rust never contracts a multiply and an add
+    /// vector one: 18 % fewer instructions in this pass than the same blocks compiled for
+    /// baseline x86-64 (1.91e9 -> 1.57e9, callgrind, silo-paper at skin 0.05, 300 steps:
+    /// wider adds, three-operand forms, `tzcnt`). Rust never contracts a multiply and an add
     /// into an FMA, so every result is bitwise that of the baseline code (silo-quick's
     /// CSVs and shear-quick's stress.csv `cmp`-equal; tests/determinism.rs compares the
     /// scalar kernel, which uses the baseline `block`, with the vector ones).
