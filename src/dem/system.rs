@@ -315,8 +315,8 @@ impl Drift<'_> {
         if self.wrap {
             self.domain.wrap(x, v);
         }
-        // radius and mass of the record stay those of the last `gather_input` (the order
-        // only changes at a rebuild, after which every record is gathered anew)
+        // radius and mass of the record stay those of the last `gather_input`, at the last
+        // rebuild (the order only changes there)
         q.move_to(*x, *v, *w, self.radius[i], self.rotation);
         // written out, not `map_or`: the closure was not inlined (28 instructions per
         // particle-step, callgrind); without periodic axes `min_image` is the identity
@@ -766,7 +766,7 @@ impl<M: ContactModel> System<M> {
         };
         sys.kernel = PairKernel::fastest(&sys.model, &sys.config.domain);
         sys.rebuild();
-        sys.compute_forces(false, false);
+        sys.compute_forces(false);
         Ok(sys)
     }
 
@@ -792,7 +792,7 @@ impl<M: ContactModel> System<M> {
     pub fn set_wall_shape(&mut self, k: usize, shape: WallShape) {
         self.walls[k].shape = shape;
         self.rebuild();
-        self.compute_forces(false, false);
+        self.compute_forces(false);
     }
 
     /// Rebuilds the neighbour list now (re-sorting particles and carrying contact history
@@ -844,11 +844,10 @@ impl<M: ContactModel> System<M> {
             // positions are now those of t + dt: removals found by the rebuild carry that time
             self.steps += 1;
             self.time += dt;
-            let input_fresh = !self.needs_rebuild(moved);
-            if !input_fresh {
+            if self.needs_rebuild(moved) {
                 self.rebuild();
             }
-            self.evaluate_pairs(input_fresh);
+            self.evaluate_pairs();
             let last = s + 1 >= n || self.removed.len() > removed_before;
             if last {
                 self.sum_forces::<false>(true);
@@ -1062,34 +1061,21 @@ impl<M: ContactModel> System<M> {
         nl.pos_at_build = self.particles.pos.clone();
         self.nl = nl;
         self.refresh_kick_factors();
-        self.refresh_record_constants();
+        // every record in the new order: from here on the drift writes only their moving
+        // part (`PairInput::move_to`), so the records are always those of the particles
+        self.gather_input();
     }
 
-    /// The constant part (radius, mass) of every pair kernel record, in the order of the
-    /// last rebuild: the drift writes only the moving part (`PairInput::move_to`).
-    fn refresh_record_constants(&mut self) {
-        let p = &self.particles;
-        self.input.resize(p.len(), PairInput::default());
-        for (q, (&radius, &mass)) in self.input.iter_mut().zip(p.radius.iter().zip(&p.mass)) {
-            q.radius = radius;
-            q.mass = mass;
-        }
-    }
-
-    /// Evaluates all forces and torques at the current positions and velocities
-    /// (`input_fresh`: the pair kernel's records already hold them, as `kick_and_drift`
-    /// left them), then, with `kick`, the second half kick of the step.
-    fn compute_forces(&mut self, input_fresh: bool, kick: bool) {
-        self.evaluate_pairs(input_fresh);
+    /// Evaluates all forces and torques at the current positions and velocities (the pair
+    /// kernel's records hold them: gathered at the last rebuild, moved by each drift),
+    /// then, with `kick`, the second half kick of the step.
+    fn compute_forces(&mut self, kick: bool) {
+        self.evaluate_pairs();
         self.sum_forces::<false>(kick);
     }
 
-    /// Pass 1 of the force evaluation (`pair_forces`), the kernel's records first gathered
-    /// from the particle arrays unless `input_fresh`.
-    fn evaluate_pairs(&mut self, input_fresh: bool) {
-        if !input_fresh {
-            self.gather_input();
-        }
+    /// Pass 1 of the force evaluation (`pair_forces`).
+    fn evaluate_pairs(&mut self) {
         if !self.config.domain.any_periodic() {
             self.pair_forces::<false>();
         } else {
