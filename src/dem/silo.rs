@@ -299,7 +299,7 @@ pub fn fill<M: ContactModel>(
     let mut ke = f64::INFINITY;
     let mut settled = false;
     while sys.time < fill.max_time {
-        sys.advance(steps_before(&sys, report_every, fill.max_time));
+        sys.advance(steps_before(&sys, &[report_every], |t| t >= fill.max_time));
         if sys.steps % report_every == 0 {
             sys.check_finite()?;
             ke = sys.translational_kinetic_energy() / n;
@@ -322,7 +322,7 @@ pub fn fill<M: ContactModel>(
     sys.set_wall_friction(mat.wall_friction);
     let t_relax_end = sys.time + fill.relax_time;
     while sys.time < t_relax_end {
-        sys.advance(steps_before(&sys, report_every, t_relax_end));
+        sys.advance(steps_before(&sys, &[report_every], |t| t >= t_relax_end));
         if sys.steps % report_every == 0 {
             sys.check_finite()?;
             progress(Progress::of_time(
@@ -399,19 +399,9 @@ pub fn discharge<M: ContactModel>(
         // steps to the next step at which the loop below looks at the state (a sample, a
         // snapshot, the 500-step check, the stall or time limit) or a removal happens
         // (`advance` returns there): in between, the steps are fused (`System::advance`)
-        let mut chunk = [steps_per_sample, steps_per_snapshot, 500]
-            .iter()
-            .map(|&every| every - sys.steps % every)
-            .min()
-            .unwrap_or(1);
-        let mut t = sys.time;
-        for j in 1..=chunk {
-            t += sys.config.dt;
-            if t - last_removal_time > dspec.stall_time || t >= dspec.max_time {
-                chunk = j;
-                break;
-            }
-        }
+        let chunk = steps_before(&sys, &[steps_per_sample, steps_per_snapshot, 500], |t| {
+            t - last_removal_time > dspec.stall_time || t >= dspec.max_time
+        });
         let len = sys.len() as u64;
         particle_steps += len * sys.advance(chunk);
         if sys.removed.len() > seen {
@@ -464,15 +454,20 @@ pub fn discharge<M: ContactModel>(
     })
 }
 
-/// Steps from `sys`'s state to the next multiple of `every` steps or to the first step that
-/// reaches `t_end` (a loop `while time < t_end { step }` stops there), whichever is first:
-/// the steps a loop that looks at the state only then may fuse (`System::advance`).
-fn steps_before<M: ContactModel>(sys: &System<M>, every: u64, t_end: f64) -> u64 {
-    let chunk = every - sys.steps % every;
+/// Steps from `sys`'s state to the next multiple of any of `every` steps or to the first
+/// step whose time satisfies `stop` (the time as `System::step` accumulates it), whichever
+/// comes first: the steps a loop that looks at the state only then may fuse
+/// (`System::advance`).
+fn steps_before<M: ContactModel>(
+    sys: &System<M>,
+    every: &[u64],
+    stop: impl Fn(f64) -> bool,
+) -> u64 {
+    let chunk = every.iter().map(|&e| e - sys.steps % e).min().unwrap_or(1);
     let mut t = sys.time;
     for j in 1..=chunk {
         t += sys.config.dt;
-        if t >= t_end {
+        if stop(t) {
             return j;
         }
     }
