@@ -495,6 +495,15 @@ fn bad_tfm_input_names_the_key_and_the_fix() {
     assert!(e.contains("numerics.rejection_ceiling"), "{e}");
     let e = case_error("base = \"tfm-silo-schaeffer\"\n[numerics]\nceiling_relax = 0.5\n");
     assert!(e.contains("numerics.ceiling_relax"), "{e}");
+    // a linear solve that never stops, or one that stops before it starts, is refused
+    for key in ["pressure_tol", "momentum_tol", "theta_tol"] {
+        for bad in ["0.0", "1.0", "nan"] {
+            let e = case_error(&format!(
+                "base = \"tfm-silo-schaeffer\"\n[numerics]\n{key} = {bad}\n"
+            ));
+            assert!(e.contains(&format!("numerics.{key}")), "{key} = {bad}: {e}");
+        }
+    }
 }
 
 #[test]
@@ -895,6 +904,47 @@ fn run_ss_silo(
         st.newton_iterations
     );
     s
+}
+
+/// `numerics.pressure_tol`: the solids-pressure correction solved to 1e-3 instead of 1e-8
+/// (relative residual) takes far fewer conjugate-gradient iterations and leaves the state
+/// where the Newton and outer iterations put it: they iterate on ν (to `inner_tol`,
+/// 1e-7, and `outer_tol`, 1e-5) whatever the linear tolerance, so after the first 0.02 s
+/// (53 steps) of the paper S&S silo ν agrees within `outer_tol` everywhere (measured:
+/// 2.6e-6, the same steps and Newton iterations, 3,735 -> 1,577 CG iterations). Fails if
+/// the iterations stopped on the linear solve's accuracy rather than on ν.
+#[test]
+fn a_loose_pressure_tolerance_cuts_linear_iterations_not_the_newton_solution() {
+    let (case, model) = ss_silo(NewtonSlope::LogPressure);
+    let run = |tol: f64| {
+        let mut c = case.clone();
+        c.numerics.pressure_tol = tol;
+        run_ss_silo(&c, model, 0.02, &format!("pressure_tol {tol:e}"))
+    };
+    let (tight, loose) = (run(1e-8), run(1e-3));
+    let (t, l) = (&tight.stats, &loose.stats);
+    assert!(
+        (l.pressure_linear_iterations as f64) < 0.7 * t.pressure_linear_iterations as f64,
+        "pressure CG iterations {} at 1e-3 against {} at 1e-8",
+        l.pressure_linear_iterations,
+        t.pressure_linear_iterations
+    );
+    assert_eq!(l.steps, t.steps, "the same steps");
+    let dnu = tight
+        .state
+        .nu
+        .iter()
+        .zip(&loose.state.nu)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(dnu < 1e-5, "largest difference in nu after 0.02 s: {dnu:e}");
+    eprintln!(
+        "pressure CG iterations {} -> {}, Newton {} -> {}, max |dnu| {dnu:e}",
+        t.pressure_linear_iterations,
+        l.pressure_linear_iterations,
+        t.newton_iterations,
+        l.newton_iterations
+    );
 }
 
 /// `numerics.rejection_ceiling`: after a rejected step the later ones stay below that

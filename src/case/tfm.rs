@@ -321,6 +321,14 @@ pub struct NumericsSection {
     /// "log-pressure" (`tfm::solver::NewtonSlope`).
     #[serde(default = "newton_slope")]
     pub newton_slope: NewtonSlope,
+    /// Relative residuals at which the linear solves stop: the solids-pressure correction,
+    /// each momentum component and the granular energy (`tfm::solver::Numerics`).
+    #[serde(default = "pressure_tol")]
+    pub pressure_tol: f64,
+    #[serde(default = "momentum_tol")]
+    pub momentum_tol: f64,
+    #[serde(default = "theta_tol")]
+    pub theta_tol: f64,
 }
 
 impl Default for NumericsSection {
@@ -400,6 +408,15 @@ fn preconditioner() -> Preconditioner {
 }
 fn newton_slope() -> NewtonSlope {
     Numerics::default().newton_slope
+}
+fn pressure_tol() -> f64 {
+    Numerics::default().pressure_tol
+}
+fn momentum_tol() -> f64 {
+    Numerics::default().momentum_tol
+}
+fn theta_tol() -> f64 {
+    Numerics::default().theta_tol
 }
 fn cfl() -> f64 {
     Numerics::default().cfl
@@ -1181,6 +1198,20 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
         2.0,
         "the factor the ceiling rises by per accepted step (1 with a ceiling below 1 keeps it for the run)",
     )?;
+    for (key, v) in [
+        ("numerics.pressure_tol", nm.pressure_tol),
+        ("numerics.momentum_tol", nm.momentum_tol),
+        ("numerics.theta_tol", nm.theta_tol),
+    ] {
+        in_range(
+            fl,
+            key,
+            v,
+            1e-14,
+            0.1,
+            "a linear solve's relative residual at which it stops",
+        )?;
+    }
     Ok(Numerics {
         dt_max: nm.dt_max,
         cfl: nm.cfl,
@@ -1197,6 +1228,9 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
         cooling_fraction: nm.cooling_fraction,
         preconditioner: nm.preconditioner,
         newton_slope: nm.newton_slope,
+        pressure_tol: nm.pressure_tol,
+        momentum_tol: nm.momentum_tol,
+        theta_tol: nm.theta_tol,
         ..Numerics::default()
     })
 }

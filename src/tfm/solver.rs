@@ -97,6 +97,19 @@ pub struct Numerics {
     /// How the Newton iterations on the solids pressure linearise P(ν) (README: continuum
     /// speed, fifth pass).
     pub newton_slope: NewtonSlope,
+    /// Relative residual (‖r‖/‖b‖) at which the conjugate-gradient solves stop: the
+    /// solids-pressure correction of each Newton iteration, each momentum component and
+    /// the granular energy. The Newton iterations stop on their change in ν (`inner_tol`)
+    /// and the step on its outer change (`outer_tol`), not on the linear residual, so the
+    /// correction needs only a modest accuracy (an inexact Newton method): 1e-3 since
+    /// 2026-12-23 (1e-8 before, 1e-10 until 2026-12-16). On the paper's three silos 1e-8 →
+    /// 1e-3 cut the pressure iterations by 59-64 % and every conjugate-gradient iteration by
+    /// 20-32 %, with the same Newton iteration counts to 1 % and the rates within 0.1 of
+    /// their standard errors (README: continuum speed, sixth pass). The momentum solves
+    /// keep 1e-7: on `tfm-silo-quick` 1e-5 moved the rate by −0.6 % and 1e-4 by −3.5 %.
+    pub pressure_tol: f64,
+    pub momentum_tol: f64,
+    pub theta_tol: f64,
 }
 
 /// The slope with which a Newton iteration of the solids-pressure correction linearises
@@ -170,6 +183,9 @@ impl Default for Numerics {
             cooling_fraction: None,
             preconditioner: Preconditioner::Jacobi,
             newton_slope: NewtonSlope::Tangent,
+            pressure_tol: 1e-3,
+            momentum_tol: 1e-7,
+            theta_tol: 1e-10,
         }
     }
 }
@@ -992,10 +1008,9 @@ impl<F: FrictionalModel> Solver<F> {
                 }
                 let pc = &mut newton.correction;
                 pc.fill(0.0);
-                // relative tolerance 1e-8 (was 1e-10): the Newton loop and the outer
-                // iterations converge ν to 1e-5 anyway; rates unchanged to 0.001 g/s on the
-                // reduced and the paper silo, CG iterations −33 % (README: continuum speed)
-                let s = self.linear_solve(&newton.sys, &newton.rhs, pc, 1e-8, 2000);
+                // relative tolerance `pressure_tol` (1e-3, an inexact Newton step): the
+                // Newton loop and the outer iterations converge ν anyway
+                let s = self.linear_solve(&newton.sys, &newton.rhs, pc, nm.pressure_tol, 2000);
                 self.stats.linear_iterations += s.iterations as u64;
                 self.stats.pressure_linear_iterations += s.iterations as u64;
                 self.stats.newton_iterations += 1;
@@ -1527,7 +1542,7 @@ impl<F: FrictionalModel> Solver<F> {
         }
         // relative tolerance 1e-7 (was 1e-10): a momentum solve inside outer iterations
         // that stop at a change of 1e-5 in ν needs no more (see the pressure solve)
-        let s = self.linear_solve(&m.sys, &rhs, &mut u, 1e-7, 4000);
+        let s = self.linear_solve(&m.sys, &rhs, &mut u, self.numerics.momentum_tol, 4000);
         (u, s.iterations)
     }
 
@@ -1632,7 +1647,7 @@ impl<F: FrictionalModel> Solver<F> {
                 let active: Vec<bool> = st.nu.iter().map(|&v| v >= self.numerics.nu_void).collect();
                 add_cell_diffusion(g, &fl.conductivity, &active, &mut sys);
                 let mut th = th_n.clone();
-                let s = self.linear_solve(&sys, &rhs, &mut th, 1e-10, 4000);
+                let s = self.linear_solve(&sys, &rhs, &mut th, self.numerics.theta_tol, 4000);
                 self.stats.linear_iterations += s.iterations as u64;
                 self.stats.theta_linear_iterations += s.iterations as u64;
                 let mut floored = 0;
