@@ -1540,8 +1540,8 @@ impl<F: FrictionalModel> Solver<F> {
         for &(row, ff, c) in &m.links {
             rhs[row] += c * u[ff];
         }
-        // relative tolerance 1e-7 (was 1e-10): a momentum solve inside outer iterations
-        // that stop at a change of 1e-5 in ν needs no more (see the pressure solve)
+        // relative tolerance `momentum_tol` (1e-7; 1e-10 until 2026-12-16): unlike the
+        // pressure correction's, looser moves the rate (`Numerics::pressure_tol`)
         let s = self.linear_solve(&m.sys, &rhs, &mut u, self.numerics.momentum_tol, 4000);
         (u, s.iterations)
     }
