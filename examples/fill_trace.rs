@@ -26,6 +26,7 @@ fn main() {
             dt: case.dt,
             gravity: V3::new(0.0, 0.0, -1.0),
             skin: 0.3,
+            contact_skin: 0.3,
             rotation: true,
             removal_z: None,
             domain: silo_domain(&spec, top),

@@ -24,6 +24,9 @@ pub struct BenchRow {
     pub particle_steps_per_second: f64,
     /// Neighbour-list rebuilds during the timed steps (native only).
     pub rebuilds: Option<u64>,
+    /// Contact-list selections between rebuilds during the timed steps (native only;
+    /// `silo.contact_skin`).
+    pub selections: Option<u64>,
     /// The native DEM's pair kernel (scalar, AVX2 or AVX-512; native rows only).
     pub pair_kernel: Option<crate::dem::PairKernel>,
     /// Peak resident memory of this process after the row (VmHWM), bytes per particle;
@@ -245,6 +248,7 @@ fn bench_generic<M: ContactModel>(
                 wall_seconds: secs,
                 particle_steps_per_second: (r.particle_steps.saturating_sub(ps_warm)) as f64 / secs,
                 rebuilds: Some(r.rebuilds.saturating_sub(warm.rebuilds)),
+                selections: Some(r.selections.saturating_sub(warm.selections)),
                 peak_bytes_per_particle: peak_resident_bytes().unwrap_or(f64::NAN)
                     / packing.len() as f64,
             })
@@ -317,6 +321,7 @@ pub fn bench_lammps_silo(
             wall_seconds: secs,
             particle_steps_per_second: (m * k) as f64 / secs,
             rebuilds: None,
+            selections: None,
             pair_kernel: None,
             peak_bytes_per_particle: f64::NAN,
         });
@@ -369,6 +374,7 @@ pub fn bench_liggghts(
             wall_seconds: secs,
             particle_steps_per_second: (m * k) as f64 / secs,
             rebuilds: None,
+            selections: None,
             pair_kernel: None,
             peak_bytes_per_particle: f64::NAN,
         });
@@ -392,7 +398,7 @@ pub fn bench_shear(
     let mut rows = Vec::new();
     for &t in threads {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
-        let (secs, used, rebuilds) = pool.install(|| {
+        let (secs, used, (rebuilds, selections)) = pool.install(|| {
             crate::with_contact_models!(case.contact, |pair, _wall| {
                 let build = || {
                     crate::dem::shear::shear_system(
@@ -414,14 +420,15 @@ pub fn bench_shear(
                 for _ in 0..warmup {
                     sys.step();
                 }
-                let before = sys.rebuilds;
+                let before = (sys.rebuilds, sys.selections);
                 let t0 = std::time::Instant::now();
                 for _ in 0..steps {
                     sys.step();
                 }
                 let secs = t0.elapsed().as_secs_f64();
                 sys.check_finite()?;
-                Ok::<_, anyhow::Error>((secs, sys.pair_kernel(), sys.rebuilds - before))
+                let lists = (sys.rebuilds - before.0, sys.selections - before.1);
+                Ok::<_, anyhow::Error>((secs, sys.pair_kernel(), lists))
             })
         })?;
         rows.push(BenchRow {
@@ -436,6 +443,7 @@ pub fn bench_shear(
             wall_seconds: secs,
             particle_steps_per_second: (steps * spec.particles as u64) as f64 / secs,
             rebuilds: Some(rebuilds),
+            selections: Some(selections),
             pair_kernel: Some(used),
             peak_bytes_per_particle: peak_resident_bytes().unwrap_or(f64::NAN)
                 / spec.particles as f64,
@@ -486,6 +494,7 @@ pub fn bench_lammps_shear(case: &Case, opts: &RunOptions, steps: u64) -> Result<
         wall_seconds: secs,
         particle_steps_per_second: (n * atoms) as f64 / secs,
         rebuilds: None,
+        selections: None,
         pair_kernel: None,
         peak_bytes_per_particle: f64::NAN,
     }])

@@ -1331,7 +1331,7 @@ fn print_bench_table(
         rounds_note(rounds)
     );
     println!(
-        "{:>17} {:>8} {:>12} {:>22} {:>14} {:>24} {:>12} {:>9}",
+        "{:>17} {:>8} {:>12} {:>22} {:>14} {:>24} {:>12} {:>9} {:>11}",
         "backend",
         "cores",
         "wall s",
@@ -1339,7 +1339,8 @@ fn print_bench_table(
         "vs 1st row",
         "vs fastest other code",
         "peak B/part",
-        "rebuilds"
+        "rebuilds",
+        "selections"
     );
     let base = rows
         .first()
@@ -1359,7 +1360,7 @@ fn print_bench_table(
             .map(|o| o.particle_steps_per_second)
             .fold(f64::NAN, f64::max);
         println!(
-            "{:>17} {:>8} {:>12.3} {:>22.4e} {:>14.2} {:>24} {:>12} {:>9}",
+            "{:>17} {:>8} {:>12.3} {:>22.4e} {:>14.2} {:>24} {:>12} {:>9} {:>11}",
             r.backend,
             r.threads,
             r.wall_seconds,
@@ -1375,7 +1376,8 @@ fn print_bench_table(
             } else {
                 format!("{:.0}", r.peak_bytes_per_particle)
             },
-            r.rebuilds.map_or("-".to_string(), |n| n.to_string())
+            r.rebuilds.map_or("-".to_string(), |n| n.to_string()),
+            r.selections.map_or("-".to_string(), |n| n.to_string())
         );
     }
 }

@@ -10,6 +10,14 @@ fn short_silo_run() -> (Particles, Vec<RemovalEvent>) {
     short_silo_run_with(Default::default(), linear)
 }
 
+fn short_silo_run_with<M: ContactModel>(
+    tangential_cap: TangentialCap,
+    law: impl Fn(f64, f64) -> M,
+) -> (Particles, Vec<RemovalEvent>) {
+    let (p, e, _) = short_silo_run_at(tangential_cap, law, 0.05);
+    (p, e)
+}
+
 fn linear(kn: f64, gn: f64) -> LinearSpringDashpot {
     LinearSpringDashpot {
         kn,
@@ -19,10 +27,13 @@ fn linear(kn: f64, gn: f64) -> LinearSpringDashpot {
     }
 }
 
-fn short_silo_run_with<M: ContactModel>(
+/// The fill and discharge with the given contact-list skin (d); also the discharge's
+/// contact-list selections.
+fn short_silo_run_at<M: ContactModel>(
     tangential_cap: TangentialCap,
     law: impl Fn(f64, f64) -> M,
-) -> (Particles, Vec<RemovalEvent>) {
+    contact_skin: f64,
+) -> (Particles, Vec<RemovalEvent>, u64) {
     let spec = SiloSpec {
         width: [8.0, 8.0],
         height: 10.0,
@@ -35,6 +46,7 @@ fn short_silo_run_with<M: ContactModel>(
         seed: 7,
         removal_depth: 1.0,
         skin: 0.3,
+        contact_skin,
         rotation: true,
     };
     let kn = 2.0e4;
@@ -86,7 +98,33 @@ fn short_silo_run_with<M: ContactModel>(
     )
     .unwrap();
     assert!(!r.events.is_empty(), "the test must discharge something");
-    (last, r.events)
+    (last, r.events, r.selections)
+}
+
+/// The contact list (the Verlet list's pairs within 0.05 d, selected again as particles
+/// move) leaves out only pairs that are apart: the fill and discharge are bitwise those of
+/// the whole Verlet list (a 0.3 d contact skin, the Verlet skin: off), at 2 threads, with
+/// the fastest pair kernel here and with the scalar one.
+#[test]
+fn the_contact_list_gives_bitwise_the_run_of_the_whole_verlet_list() {
+    let pool = common::pool(2);
+    let mut kernels = vec![PairKernel::Scalar];
+    kernels.extend(common::vector_kernels_here());
+    for k in kernels {
+        let run =
+            |s: f64| pool.install(|| k.with(|| short_silo_run_at(Default::default(), linear, s)));
+        let (pa, ea, off) = run(0.3);
+        let (pb, eb, on) = run(0.05);
+        assert_eq!(
+            off, 0,
+            "a contact skin equal to the Verlet skin selects nothing"
+        );
+        assert!(
+            on > 10,
+            "the discharge must select the contact list again ({on} times)"
+        );
+        assert_bitwise_equal((pa, ea), (pb, eb));
+    }
 }
 
 #[test]

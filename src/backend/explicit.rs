@@ -83,6 +83,7 @@ pub fn build_system<M: ContactModel>(case: &Case, pair: M, wall: M) -> Result<Sy
         dt: case.dt,
         gravity: V3::from(e.gravity),
         skin: 0.3 * case.file.particle().diameter,
+        contact_skin: 0.05 * case.file.particle().diameter,
         rotation: e.rotation,
         removal_z: None,
         tangential_cap: case.file.contact.tangential_cap,

@@ -171,6 +171,12 @@ pub struct SiloSection {
     /// physics is the same for any value.
     #[serde(default = "skin")]
     pub skin: f64,
+    /// Skin of the contact list, d (default 0.05 d): each step's force evaluation visits
+    /// only the Verlet list's pairs closer than a_i + a_j + contact_skin, selected again
+    /// from the list when a particle has moved half of it. Speed only: the results are
+    /// bitwise the same for any value; at or above `skin` every pair is visited.
+    #[serde(default = "contact_skin")]
+    pub contact_skin: f64,
     /// Integrate rotation (default true; false: a "model only what the scene needs"
     /// experiment, spheres that translate only).
     #[serde(default = "yes")]
@@ -328,6 +334,9 @@ fn half() -> f64 {
 }
 fn skin() -> f64 {
     0.3
+}
+fn contact_skin() -> f64 {
+    0.05
 }
 fn yes() -> bool {
     true
@@ -1046,6 +1055,14 @@ fn validate_silo(file: &CaseFile, f: &str, p: &ParticleSection) -> Result<(), Ca
         "removal height below the plate, d",
     )?;
     in_range(f, "silo.skin", s.skin, 0.01, 2.0, "Verlet skin, d")?;
+    in_range(
+        f,
+        "silo.contact_skin",
+        s.contact_skin,
+        0.001,
+        2.0,
+        "contact-list skin, d",
+    )?;
     let fill = s.fill.clone().unwrap_or_else(default_fill);
     in_range(
         f,
@@ -1217,6 +1234,7 @@ pub fn silo_specs(case: &Case) -> (SiloSpec, FillSpec, DischargeSpec, RateWindow
         seed: s.seed,
         removal_depth: s.removal_depth,
         skin: s.skin * p.diameter,
+        contact_skin: s.contact_skin * p.diameter,
         rotation: s.rotation,
     };
     let fill = FillSpec {

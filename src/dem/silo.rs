@@ -37,6 +37,9 @@ pub struct SiloSpec {
     pub removal_depth: f64,
     /// Verlet skin, d.
     pub skin: f64,
+    /// Skin of the contact list selected from the Verlet list, d
+    /// (`SystemConfig::contact_skin`; at or above `skin`: off).
+    pub contact_skin: f64,
     /// Integrate rotation (off: spheres translate only).
     pub rotation: bool,
 }
@@ -157,6 +160,8 @@ pub struct DischargeResult {
     /// Σ over steps of the particles in the system (for particle-steps per second).
     pub particle_steps: u64,
     pub rebuilds: u64,
+    /// Contact-list selections between rebuilds (`SystemConfig::contact_skin`).
+    pub selections: u64,
     /// The pair kernel that evaluated the forces (`dem::pair_kernel`).
     pub pair_kernel: super::PairKernel,
 }
@@ -265,6 +270,7 @@ fn system_config<M: ContactModel>(
         dt,
         gravity: V3::new(0.0, 0.0, -1.0),
         skin: spec.skin,
+        contact_skin: spec.contact_skin,
         rotation: spec.rotation,
         removal_z: removal.then_some(-spec.removal_depth),
         domain: silo_domain(spec, top),
@@ -450,6 +456,7 @@ pub fn discharge<M: ContactModel>(
         steps: sys.steps,
         particle_steps,
         rebuilds: sys.rebuilds,
+        selections: sys.selections,
         pair_kernel: sys.pair_kernel(),
     })
 }

@@ -1,7 +1,10 @@
 //! The DEM system and its time step.
 //!
 //! Layout: structure of arrays, particles kept sorted by neighbour cell (re-sorted at every
-//! list rebuild), half neighbour list (pairs i < j) with a Verlet skin.
+//! list rebuild), half neighbour list (pairs i < j) with a Verlet skin, and a contact list
+//! of its pairs within a smaller contact skin (selected from the Verlet list again, without
+//! a cell search, when a particle has moved half of that), which the force evaluation
+//! visits.
 //!
 //! Determinism: the pair kernel writes one force per pair (each pair is owned by exactly
 //! one task), and a second pass sums, for every particle, its pair forces and wall forces in
@@ -201,6 +204,14 @@ pub struct SystemConfig {
     pub gravity: V3,
     /// Verlet skin, d. The list is rebuilt when a particle has moved skin/2.
     pub skin: f64,
+    /// Skin of the contact list, d: the force evaluation visits only the Verlet list's
+    /// pairs closer than a_i + a_j + contact_skin, selected from the list again when a
+    /// particle has moved contact_skin/2 since the last selection (a list of the list:
+    /// `skin` sets how often the cell search runs, this how many pairs each step visits).
+    /// At or above `skin`, or in a Lees-Edwards box, every pair of the Verlet list is
+    /// visited. The results do not depend on it: a pair left out is apart, exerts no force
+    /// and has no history, as the kernel would have found.
+    pub contact_skin: f64,
     /// Integrate rotation (off: spheres translate only, torques ignored).
     pub rotation: bool,
     /// Particles whose centre falls below this height are removed and counted.
@@ -290,6 +301,8 @@ struct Drift<'a> {
     kick: &'a [[f64; 2]],
     /// Positions at the last rebuild (empty before the first).
     at_build: &'a [V3],
+    /// Positions at the last contact selection (empty when every pair is visited).
+    at_selection: &'a [V3],
     radius: &'a [f64],
 }
 
@@ -325,8 +338,14 @@ impl Drift<'_> {
             Some(x0) => (*x - x0).norm_squared(),
             None => f64::INFINITY,
         };
+        let disp2_selection = match self.at_selection.get(i) {
+            Some(x0) if self.wrap => self.domain.min_image(*x - x0).norm_squared(),
+            Some(x0) => (*x - x0).norm_squared(),
+            None => 0.0,
+        };
         Moved {
             max_disp2: disp2,
+            max_disp2_selection: disp2_selection,
             min_z: x.z,
         }
     }
@@ -509,11 +528,13 @@ impl<M: ContactModel> ForceSum<'_, M> {
     }
 }
 
-/// How far the particles have moved since the last rebuild: the largest squared
-/// displacement (minimum image, d²) and the lowest height (d).
+/// How far the particles have moved since the last rebuild and since the last contact
+/// selection: the largest squared displacements (minimum image, d²), and the lowest
+/// height (d).
 #[derive(Clone, Copy, Debug)]
 struct Moved {
     max_disp2: f64,
+    max_disp2_selection: f64,
     min_z: f64,
 }
 
@@ -521,18 +542,34 @@ impl Moved {
     fn none() -> Self {
         Moved {
             max_disp2: 0.0,
+            max_disp2_selection: 0.0,
             min_z: f64::INFINITY,
         }
     }
     fn max(a: Self, b: Self) -> Self {
         Moved {
             max_disp2: a.max_disp2.max(b.max_disp2),
+            max_disp2_selection: a.max_disp2_selection.max(b.max_disp2_selection),
             min_z: a.min_z.min(b.min_z),
         }
     }
 }
 
-/// Half neighbour list in CSR form over the particle order at the last rebuild.
+/// The Verlet list: every pair i < j closer than a_i + a_j + skin at the last rebuild, in
+/// CSR form over the particle order of that rebuild (rows by first partner).
+#[derive(Clone, Debug, Default)]
+struct VerletList {
+    row_start: Vec<u32>,
+    pair_j: Vec<u32>,
+    /// Contact diameter a_i + a_j (d) and reduced mass m_i m_j / (m_i + m_j) (m) per pair.
+    pair_diameter: Vec<f64>,
+    pair_meff: Vec<f64>,
+    pos_at_build: Vec<V3>,
+}
+
+/// The contact list the force evaluation visits: the Verlet list's pairs closer than
+/// a_i + a_j + contact_skin at the last selection (all of them when the contact skin is
+/// off), in the Verlet list's order, half list in CSR form.
 #[derive(Clone, Debug, Default)]
 struct NeighborList {
     pair_i: Vec<u32>,
@@ -550,7 +587,10 @@ struct NeighborList {
     /// Pairs of particle j as second partner: rev_pair[rev_start[j]..rev_start[j+1]].
     rev_start: Vec<u32>,
     rev_pair: Vec<u32>,
-    pos_at_build: Vec<V3>,
+    /// Per pair, its index in the Verlet list.
+    verlet_k: Vec<u32>,
+    /// Positions at the selection (empty when every pair of the Verlet list is visited).
+    pos_at_selection: Vec<V3>,
 }
 
 /// Cell grid of the neighbour search.
@@ -655,6 +695,8 @@ pub struct System<M: ContactModel> {
     pub time: f64,
     pub steps: u64,
     pub rebuilds: u64,
+    /// Contact selections from the Verlet list between rebuilds (`contact_skin`).
+    pub selections: u64,
     pub removed: Vec<RemovalEvent>,
     wall_hist: Vec<V3>,
     /// Force of each (particle, wall) slot at the last force evaluation, m g, written only
@@ -671,6 +713,7 @@ pub struct System<M: ContactModel> {
     kick: Vec<[f64; 2]>,
     /// The dt of `kick` (a changed `config.dt` refreshes it).
     kick_dt: f64,
+    verlet: VerletList,
     nl: NeighborList,
     /// Scratch of the pair kernel: per-particle inputs.
     input: Vec<PairInput>,
@@ -752,12 +795,14 @@ impl<M: ContactModel> System<M> {
             time: 0.0,
             steps: 0,
             rebuilds: 0,
+            selections: 0,
             removed: Vec::new(),
             wall_hist: vec![V3::zeros(); n * nw.max(1)],
             wall_force: Vec::new(),
             wall_near: Vec::new(),
             kick: Vec::new(),
             kick_dt: f64::NAN,
+            verlet: VerletList::default(),
             nl: NeighborList::default(),
             input: Vec::new(),
             kernel: PairKernel::Scalar,
@@ -782,8 +827,13 @@ impl<M: ContactModel> System<M> {
         self.kernel
     }
 
-    /// Number of particle pairs in the neighbour list.
+    /// Number of particle pairs in the Verlet list.
     pub fn pair_count(&self) -> usize {
+        self.verlet.pair_j.len()
+    }
+
+    /// Number of particle pairs the force evaluation visits (the contact list).
+    pub fn contact_list_len(&self) -> usize {
         self.nl.pair_i.len()
     }
 
@@ -846,6 +896,9 @@ impl<M: ContactModel> System<M> {
             self.time += dt;
             if self.needs_rebuild(moved) {
                 self.rebuild();
+            } else if self.needs_selection(moved) {
+                self.selections += 1;
+                self.select_contacts_again();
             }
             self.evaluate_pairs();
             let last = s + 1 >= n || self.removed.len() > removed_before;
@@ -889,7 +942,8 @@ impl<M: ContactModel> System<M> {
             rotation,
             dt,
             kick: &self.kick,
-            at_build: &self.nl.pos_at_build,
+            at_build: &self.verlet.pos_at_build,
+            at_selection: &self.nl.pos_at_selection,
             radius: &p.radius,
         };
         pos.par_iter_mut()
@@ -933,8 +987,112 @@ impl<M: ContactModel> System<M> {
         moved.min_z < zmin || moved.max_disp2 > half_skin2
     }
 
-    /// Removes discharged particles, re-sorts particles by cell, rebuilds the pair list and
-    /// carries the tangential history of surviving pairs over.
+    /// The contact skin in force (`SystemConfig::contact_skin`), or None when the force
+    /// evaluation visits the whole Verlet list.
+    fn active_contact_skin(&self) -> Option<f64> {
+        let c = &self.config;
+        (c.contact_skin < c.skin && c.domain.lees_edwards.is_none()).then_some(c.contact_skin)
+    }
+
+    /// Whether a particle has moved half the contact skin since the last selection, so
+    /// that a pair left out of the contact list could touch before the next one.
+    fn needs_selection(&self, moved: Moved) -> bool {
+        match self.active_contact_skin() {
+            Some(s) => moved.max_disp2_selection > 0.25 * s * s,
+            None => false,
+        }
+    }
+
+    /// Selects the contact list again from the Verlet list at the current positions,
+    /// carrying every visited pair's history over.
+    fn select_contacts_again(&mut self) {
+        let mut hist = vec![V3::zeros(); self.verlet.pair_j.len()];
+        for (q, &k) in self.nl.verlet_k.iter().enumerate() {
+            hist[k as usize] = self.nl.hist.get(q);
+        }
+        self.select_contacts(&hist);
+    }
+
+    /// The contact list from the Verlet list: the pairs within the contact skin at the
+    /// current positions (every pair when it is off), in the Verlet list's order, with
+    /// `hist` per Verlet pair; its reverse index; positions at the selection.
+    ///
+    /// Why left-out pairs cannot touch before the next selection: each was at least
+    /// a_i + a_j + s apart at the selection, and the next selection comes as soon as a
+    /// particle has moved s/2 (`needs_selection`); a pair not in the Verlet list cannot
+    /// touch before the next rebuild (`needs_rebuild`). A left-out pair is one the kernel
+    /// would have found apart: zero force and zero history, so the sums of pass 2 differ
+    /// only by additions of zero.
+    fn select_contacts(&mut self, hist: &[V3]) {
+        let contact_skin = self.active_contact_skin();
+        let vl = &self.verlet;
+        let n = vl.row_start.len().saturating_sub(1);
+        let cap = match contact_skin {
+            Some(_) => self.nl.pair_i.len().max(vl.pair_j.len() / 2),
+            None => vl.pair_j.len(),
+        };
+        let mut nl = NeighborList {
+            row_start: Vec::with_capacity(n + 1),
+            pair_i: Vec::with_capacity(cap),
+            pair_j: Vec::with_capacity(cap),
+            pair_diameter: Vec::with_capacity(cap),
+            pair_meff: Vec::with_capacity(cap),
+            hist: PairVectors::with_capacity(cap),
+            verlet_k: Vec::with_capacity(cap),
+            ..Default::default()
+        };
+        let domain = &self.config.domain;
+        let pos = &self.particles.pos;
+        for i in 0..n {
+            nl.row_start.push(nl.pair_i.len() as u32);
+            let row = vl.row_start[i] as usize..vl.row_start[i + 1] as usize;
+            let pairs = vl.pair_j[row.clone()]
+                .iter()
+                .zip(&vl.pair_diameter[row.clone()]);
+            for (k, (&j, &diameter)) in row.zip(pairs) {
+                let keep = match contact_skin {
+                    Some(s) => {
+                        let cut = diameter + s;
+                        domain.min_image(pos[i] - pos[j as usize]).norm_squared() < cut * cut
+                    }
+                    None => true,
+                };
+                if keep {
+                    nl.pair_i.push(i as u32);
+                    nl.pair_j.push(j);
+                    nl.pair_diameter.push(diameter);
+                    nl.pair_meff.push(vl.pair_meff[k]);
+                    nl.hist.push(hist[k]);
+                    nl.verlet_k.push(k as u32);
+                }
+            }
+        }
+        nl.row_start.push(nl.pair_i.len() as u32);
+        // reverse index: pairs in which each particle is the second partner.
+        let mut rev_start = vec![0u32; n + 1];
+        for &j in &nl.pair_j {
+            rev_start[j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            rev_start[k + 1] += rev_start[k];
+        }
+        let mut cursor = rev_start.clone();
+        let mut rev_pair = vec![0u32; nl.pair_j.len()];
+        for (k, &j) in nl.pair_j.iter().enumerate() {
+            rev_pair[cursor[j as usize] as usize] = k as u32;
+            cursor[j as usize] += 1;
+        }
+        nl.rev_start = rev_start;
+        nl.rev_pair = rev_pair;
+        nl.out = vec![PairOut::default(); nl.pair_i.len()];
+        if contact_skin.is_some() {
+            nl.pos_at_selection = pos.clone();
+        }
+        self.nl = nl;
+    }
+
+    /// Removes discharged particles, re-sorts particles by cell, rebuilds the Verlet list
+    /// and the contact list and carries the tangential history of surviving pairs over.
     fn rebuild(&mut self) {
         self.rebuilds += 1;
         let n_old = self.particles.len();
@@ -998,23 +1156,24 @@ impl<M: ContactModel> System<M> {
                 mask
             })
             .collect();
-        // 3. pairs, with history looked up in the old list by old indices.
+        // 3. the Verlet list, with history looked up in the old contact list by old
+        // indices (a pair not in it was apart: zero history).
         let old = std::mem::take(&mut self.nl);
-        let mut nl = NeighborList {
+        let cap = self.verlet.pair_j.len();
+        let mut vl = VerletList {
             row_start: Vec::with_capacity(n + 1),
-            pair_i: Vec::with_capacity(old.pair_i.len()),
-            pair_j: Vec::with_capacity(old.pair_i.len()),
-            pair_diameter: Vec::with_capacity(old.pair_i.len()),
-            pair_meff: Vec::with_capacity(old.pair_i.len()),
-            hist: PairVectors::with_capacity(old.pair_i.len()),
-            ..Default::default()
+            pair_j: Vec::with_capacity(cap),
+            pair_diameter: Vec::with_capacity(cap),
+            pair_meff: Vec::with_capacity(cap),
+            pos_at_build: Vec::new(),
         };
+        let mut hist = Vec::with_capacity(cap);
         let domain = self.config.domain;
         let p = &self.particles;
         let mut stencil = Vec::with_capacity(27);
         let mut last_cell = usize::MAX;
         for i in 0..n {
-            nl.row_start.push(nl.pair_i.len() as u32);
+            vl.row_start.push(vl.pair_j.len() as u32);
             let ci = self.grid.coords(&p.pos[i]);
             let cidx = self.grid.index(ci);
             if cidx != last_cell {
@@ -1028,38 +1187,21 @@ impl<M: ContactModel> System<M> {
                     let cut = p.radius[i] + p.radius[j] + skin;
                     let d = domain.min_image(p.pos[i] - p.pos[j]);
                     if d.norm_squared() < cut * cut {
-                        let hist = old.lookup(order[i], order[j]);
-                        nl.pair_i.push(i as u32);
-                        nl.pair_j.push(j as u32);
-                        nl.pair_diameter.push(p.radius[i] + p.radius[j]);
-                        nl.pair_meff
+                        hist.push(old.lookup(order[i], order[j]));
+                        vl.pair_j.push(j as u32);
+                        vl.pair_diameter.push(p.radius[i] + p.radius[j]);
+                        vl.pair_meff
                             .push(p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]));
-                        nl.hist.push(hist);
                     }
                 }
             }
         }
-        nl.row_start.push(nl.pair_i.len() as u32);
+        vl.row_start.push(vl.pair_j.len() as u32);
         self.offset_at_build = domain.lees_edwards.map_or(0.0, |le| le.offset);
-        // 4. reverse index: pairs in which each particle is the second partner.
-        let mut rev_start = vec![0u32; n + 1];
-        for &j in &nl.pair_j {
-            rev_start[j as usize + 1] += 1;
-        }
-        for k in 0..n {
-            rev_start[k + 1] += rev_start[k];
-        }
-        let mut cursor = rev_start.clone();
-        let mut rev_pair = vec![0u32; nl.pair_j.len()];
-        for (k, &j) in nl.pair_j.iter().enumerate() {
-            rev_pair[cursor[j as usize] as usize] = k as u32;
-            cursor[j as usize] += 1;
-        }
-        nl.rev_start = rev_start;
-        nl.rev_pair = rev_pair;
-        nl.out = vec![PairOut::default(); nl.pair_i.len()];
-        nl.pos_at_build = self.particles.pos.clone();
-        self.nl = nl;
+        vl.pos_at_build = self.particles.pos.clone();
+        self.verlet = vl;
+        // 4. the contact list from it.
+        self.select_contacts(&hist);
         self.refresh_kick_factors();
         // every record in the new order: from here on the drift writes only their moving
         // part (`PairInput::move_to`), so the records are always those of the particles
@@ -1215,7 +1357,8 @@ impl<M: ContactModel> System<M> {
             rotation,
             dt,
             kick: &self.kick,
-            at_build: &self.nl.pos_at_build,
+            at_build: &self.verlet.pos_at_build,
+            at_selection: &self.nl.pos_at_selection,
             radius,
         };
         let stride = self.walls.len().max(1);

@@ -6,6 +6,7 @@ pub fn config(dt: f64, gravity: V3, lo: V3, hi: V3) -> SystemConfig {
         dt,
         gravity,
         skin: 0.3,
+        contact_skin: 0.3,
         rotation: true,
         removal_z: None,
         tangential_cap: TangentialCap::default(),
