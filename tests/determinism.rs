@@ -186,6 +186,11 @@ fn vector_and_scalar_pair_kernels_give_bitwise_identical_silo_runs() {
 /// A dense random cloud of 343 spheres on a 1 d lattice (radii 0.47-0.53 d, random velocities and spins) in
 /// a walled box under gravity with friction, or in a periodic Lees-Edwards shear box.
 fn cloud(sheared: bool) -> System<LinearSpringDashpot> {
+    cloud_with(sheared, 0.3)
+}
+
+/// `cloud` with the given contact skin (d; 0.3, the Verlet skin: off).
+fn cloud_with(sheared: bool, contact_skin: f64) -> System<LinearSpringDashpot> {
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     let l = 7.5;
@@ -220,6 +225,7 @@ fn cloud(sheared: bool) -> System<LinearSpringDashpot> {
         zero,
         V3::new(l, l, l),
     );
+    cfg.contact_skin = contact_skin;
     let walls = if sheared {
         cfg.domain.periodic = [true; 3];
         cfg.domain.lees_edwards = Some(LeesEdwards {
@@ -278,4 +284,99 @@ fn advance_fuses_steps_bitwise_as_single_steps() {
         };
         assert_eq!(bits(&single), bits(&fused), "sheared = {sheared}");
     }
+}
+
+/// The contact list in the walled cloud and across a moving Lees-Edwards boundary (the
+/// selection also follows the offset's change): 600 steps bitwise those of the whole
+/// Verlet list.
+#[test]
+fn the_contact_list_gives_bitwise_the_cloud_and_the_shear_box_of_the_whole_list() {
+    for sheared in [false, true] {
+        let mut whole = cloud_with(sheared, 0.3);
+        let mut listed = cloud_with(sheared, 0.05);
+        assert!(
+            listed.contact_list_len() < listed.pair_count(),
+            "the contact list must leave pairs out ({} of {})",
+            listed.contact_list_len(),
+            listed.pair_count()
+        );
+        whole.advance(600);
+        listed.advance(600);
+        assert!(listed.selections > 0, "sheared = {sheared}: no selection");
+        assert_eq!(whole.rebuilds, listed.rebuilds);
+        let bits = |s: &System<LinearSpringDashpot>| -> Vec<u64> {
+            let p = &s.particles;
+            (0..p.len())
+                .flat_map(|i| {
+                    [p.pos[i], p.vel[i], p.omega[i], p.force[i]]
+                        .into_iter()
+                        .flat_map(|v| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()])
+                })
+                .collect()
+        };
+        assert!(
+            bits(&whole) == bits(&listed),
+            "sheared = {sheared}: the runs differ"
+        );
+    }
+}
+
+/// Two spheres at rest on either side of a moving Lees-Edwards boundary, 0.9 d apart in y
+/// and 0.6 d in x through the boundary's image (1.08 d centre to centre: in the Verlet
+/// list, outside a 0.05 d contact list): only the offset's change brings them together (in
+/// one of the two directions), so the contact list must be selected again by the offset's
+/// change alone. Each run must be bitwise that of the whole Verlet list, and the pair must
+/// collide in one of them.
+#[test]
+fn the_contact_list_follows_the_lees_edwards_offset_alone() {
+    let mut collided = false;
+    for xb in [0.4, 1.6] {
+        let run = |contact_skin: f64| {
+            let mut p = Particles::default();
+            p.push(
+                0,
+                V3::new(1.0, 0.01, 2.0),
+                V3::zeros(),
+                V3::zeros(),
+                0.5,
+                1.0,
+            );
+            p.push(
+                1,
+                V3::new(xb, 3.11, 2.0),
+                V3::zeros(),
+                V3::zeros(),
+                0.5,
+                1.0,
+            );
+            let model = common::linear(2.0e4, 0.7, 0.5);
+            let tc = contact::linear_contact_time(2.0e4, 0.5, model.gamma_n);
+            let zero = V3::zeros();
+            let mut cfg = common::config(tc / 50.0, zero, zero, V3::new(4.0, 4.0, 4.0));
+            cfg.contact_skin = contact_skin;
+            cfg.domain.periodic = [true; 3];
+            cfg.domain.lees_edwards = Some(LeesEdwards {
+                shear_rate: 2.0,
+                offset: 0.0,
+            });
+            let mut s = System::new(p, model, 0.5, vec![], vec![], cfg).unwrap();
+            assert_eq!(s.pair_count(), 1, "the pair must be in the Verlet list");
+            s.advance(400);
+            s
+        };
+        let (whole, listed) = (run(0.3), run(0.05));
+        let bits = |s: &System<LinearSpringDashpot>| -> Vec<u64> {
+            let p = &s.particles;
+            (0..p.len())
+                .flat_map(|i| [p.pos[i], p.vel[i], p.omega[i]])
+                .flat_map(|v| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()])
+                .collect()
+        };
+        assert!(bits(&whole) == bits(&listed), "x_B = {xb}: the runs differ");
+        collided |= whole.particles.vel[0] != V3::zeros();
+    }
+    assert!(
+        collided,
+        "the offset must bring the pair into contact in one direction"
+    );
 }

@@ -129,8 +129,7 @@ pub fn shear_system<M: ContactModel>(
         dt,
         gravity: V3::zeros(),
         skin: 0.3 * spec.diameter,
-        // a Lees-Edwards box visits the whole Verlet list
-        contact_skin: 0.3 * spec.diameter,
+        contact_skin: 0.05 * spec.diameter,
         rotation: true,
         removal_z: None,
         tangential_cap: spec.tangential_cap,

@@ -208,8 +208,7 @@ pub struct SystemConfig {
     /// pairs closer than a_i + a_j + contact_skin, selected from the list again when a
     /// particle has moved contact_skin/2 since the last selection (a list of the list:
     /// `skin` sets how often the cell search runs, this how many pairs each step visits).
-    /// At or above `skin`, or in a Lees-Edwards box, every pair of the Verlet list is
-    /// visited. The results do not depend on it: a pair left out is apart, exerts no force
+    /// At or above `skin` every pair of the Verlet list is visited. The results do not depend on it: a pair left out is apart, exerts no force
     /// and has no history, as the kernel would have found.
     pub contact_skin: f64,
     /// Integrate rotation (off: spheres translate only, torques ignored).
@@ -719,8 +718,9 @@ pub struct System<M: ContactModel> {
     input: Vec<PairInput>,
     /// Which pair kernel evaluates the pair forces (chosen at construction).
     kernel: PairKernel,
-    /// The Lees-Edwards offset at the last rebuild.
+    /// The Lees-Edwards offset at the last rebuild and at the last contact selection.
     offset_at_build: f64,
+    offset_at_selection: f64,
     grid: CellGrid,
 }
 
@@ -807,6 +807,7 @@ impl<M: ContactModel> System<M> {
             input: Vec::new(),
             kernel: PairKernel::Scalar,
             offset_at_build: 0.0,
+            offset_at_selection: 0.0,
             grid,
         };
         sys.kernel = PairKernel::fastest(&sys.model, &sys.config.domain);
@@ -991,16 +992,27 @@ impl<M: ContactModel> System<M> {
     /// evaluation visits the whole Verlet list.
     fn active_contact_skin(&self) -> Option<f64> {
         let c = &self.config;
-        (c.contact_skin < c.skin && c.domain.lees_edwards.is_none()).then_some(c.contact_skin)
+        (c.contact_skin < c.skin).then_some(c.contact_skin)
     }
 
-    /// Whether a particle has moved half the contact skin since the last selection, so
-    /// that a pair left out of the contact list could touch before the next one.
+    /// Whether a particle has moved half the contact skin since the last selection (less
+    /// the Lees-Edwards offset's change, as in `needs_rebuild`), so that a pair left out of
+    /// the contact list could touch before the next one.
     fn needs_selection(&self, moved: Moved) -> bool {
-        match self.active_contact_skin() {
-            Some(s) => moved.max_disp2_selection > 0.25 * s * s,
-            None => false,
-        }
+        let Some(s) = self.active_contact_skin() else {
+            return false;
+        };
+        let domain = &self.config.domain;
+        let share = match domain.lees_edwards {
+            Some(le) => {
+                // a pair across the sheared boundary also moves by the offset's change
+                let lx = domain.hi.x - domain.lo.x;
+                let shift = (le.offset - self.offset_at_selection).rem_euclid(lx);
+                0.5 * (s - shift.min(lx - shift))
+            }
+            None => 0.5 * s,
+        };
+        share <= 0.0 || moved.max_disp2_selection > share * share
     }
 
     /// Selects the contact list again from the Verlet list at the current positions,
@@ -1019,7 +1031,8 @@ impl<M: ContactModel> System<M> {
     ///
     /// Why left-out pairs cannot touch before the next selection: each was at least
     /// a_i + a_j + s apart at the selection, and the next selection comes as soon as a
-    /// particle has moved s/2 (`needs_selection`); a pair not in the Verlet list cannot
+    /// particle has moved s/2, less half the Lees-Edwards offset's change since the
+    /// selection (`needs_selection`); a pair not in the Verlet list cannot
     /// touch before the next rebuild (`needs_rebuild`). A left-out pair is one the kernel
     /// would have found apart: zero force and zero history, so the sums of pass 2 differ
     /// only by additions of zero.
@@ -1088,6 +1101,7 @@ impl<M: ContactModel> System<M> {
         if contact_skin.is_some() {
             nl.pos_at_selection = pos.clone();
         }
+        self.offset_at_selection = domain.lees_edwards.map_or(0.0, |le| le.offset);
         self.nl = nl;
     }
 
