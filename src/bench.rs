@@ -27,6 +27,11 @@ pub struct BenchRow {
     /// Contact-list selections between rebuilds during the timed steps (native only;
     /// `silo.contact_skin`).
     pub selections: Option<u64>,
+    /// Pairs per particle at the end of the timed steps in the Verlet list and in the
+    /// contact list the force evaluation visits (native silo rows only; LAMMPS's log
+    /// says "Ave neighs/atom" for its half list).
+    pub verlet_pairs_per_particle: Option<f64>,
+    pub contact_pairs_per_particle: Option<f64>,
     /// The native DEM's pair kernel (scalar, AVX2 or AVX-512; native rows only).
     pub pair_kernel: Option<crate::dem::PairKernel>,
     /// Peak resident memory of this process after the row (VmHWM), bytes per particle;
@@ -154,6 +159,11 @@ pub fn tile_packing(
     out
 }
 
+/// Particles left in the silo at the end of a discharge (at least one).
+fn remaining(r: &silo::DischargeResult) -> f64 {
+    (r.initial_particles - r.events.len()).max(1) as f64
+}
+
 /// Discharges the case's settled packing for `steps` steps (after `warmup` steps) at each
 /// thread count, with the pair kernel `kernel` (None: the fastest this machine has; the row's
 /// backend is `native-dem-scalar` for the scalar kernel asked for by name). The packing comes from the cache (or is filled once, not timed); a `tile`
@@ -249,6 +259,8 @@ fn bench_generic<M: ContactModel>(
                 particle_steps_per_second: (r.particle_steps.saturating_sub(ps_warm)) as f64 / secs,
                 rebuilds: Some(r.rebuilds.saturating_sub(warm.rebuilds)),
                 selections: Some(r.selections.saturating_sub(warm.selections)),
+                verlet_pairs_per_particle: Some(r.verlet_pairs as f64 / remaining(&r)),
+                contact_pairs_per_particle: Some(r.contact_pairs as f64 / remaining(&r)),
                 peak_bytes_per_particle: peak_resident_bytes().unwrap_or(f64::NAN)
                     / packing.len() as f64,
             })
@@ -322,6 +334,8 @@ pub fn bench_lammps_silo(
             particle_steps_per_second: (m * k) as f64 / secs,
             rebuilds: None,
             selections: None,
+            verlet_pairs_per_particle: None,
+            contact_pairs_per_particle: None,
             pair_kernel: None,
             peak_bytes_per_particle: f64::NAN,
         });
@@ -375,6 +389,8 @@ pub fn bench_liggghts(
             particle_steps_per_second: (m * k) as f64 / secs,
             rebuilds: None,
             selections: None,
+            verlet_pairs_per_particle: None,
+            contact_pairs_per_particle: None,
             pair_kernel: None,
             peak_bytes_per_particle: f64::NAN,
         });
@@ -444,6 +460,8 @@ pub fn bench_shear(
             particle_steps_per_second: (steps * spec.particles as u64) as f64 / secs,
             rebuilds: Some(rebuilds),
             selections: Some(selections),
+            verlet_pairs_per_particle: None,
+            contact_pairs_per_particle: None,
             pair_kernel: Some(used),
             peak_bytes_per_particle: peak_resident_bytes().unwrap_or(f64::NAN)
                 / spec.particles as f64,
@@ -495,6 +513,8 @@ pub fn bench_lammps_shear(case: &Case, opts: &RunOptions, steps: u64) -> Result<
         particle_steps_per_second: (n * atoms) as f64 / secs,
         rebuilds: None,
         selections: None,
+        verlet_pairs_per_particle: None,
+        contact_pairs_per_particle: None,
         pair_kernel: None,
         peak_bytes_per_particle: f64::NAN,
     }])

@@ -162,6 +162,9 @@ pub struct DischargeResult {
     pub rebuilds: u64,
     /// Contact-list selections between rebuilds (`SystemConfig::contact_skin`).
     pub selections: u64,
+    /// Pairs in the Verlet list and in the contact list at the end.
+    pub verlet_pairs: usize,
+    pub contact_pairs: usize,
     /// The pair kernel that evaluated the forces (`dem::pair_kernel`).
     pub pair_kernel: super::PairKernel,
 }
@@ -457,6 +460,8 @@ pub fn discharge<M: ContactModel>(
         particle_steps,
         rebuilds: sys.rebuilds,
         selections: sys.selections,
+        verlet_pairs: sys.pair_count(),
+        contact_pairs: sys.contact_list_len(),
         pair_kernel: sys.pair_kernel(),
     })
 }
