@@ -135,3 +135,24 @@ fn a_wall_material_sets_the_hertz_mindlin_wall_law_and_is_refused_elsewhere() {
         "{e}"
     );
 }
+
+#[test]
+fn a_bad_verlet_or_contact_skin_names_the_key_and_the_fix() {
+    for (key, value) in [
+        ("skin", "0.0"),
+        ("skin", "nan"),
+        ("contact_skin", "0.0"),
+        ("contact_skin", "-0.05"),
+        ("contact_skin", "nan"),
+        ("contact_skin", "inf"),
+    ] {
+        let (e, p) = err_of(&format!("{BASE}[silo]\n{key} = {value}\n"));
+        assert!(
+            e.contains(&p) && e.contains(&format!("silo.{key}")) && e.contains("fix:"),
+            "{key} = {value}: {e}"
+        );
+    }
+    // a contact skin at or above the Verlet skin is valid: every pair is visited
+    let (_d, p) = case_with(&format!("{BASE}[silo]\nskin = 0.2\ncontact_skin = 0.3\n"));
+    load_case(&p).expect("a contact skin above the Verlet skin turns the contact list off");
+}
