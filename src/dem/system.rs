@@ -208,8 +208,9 @@ pub struct SystemConfig {
     /// pairs closer than a_i + a_j + contact_skin, selected from the list again when a
     /// particle has moved contact_skin/2 since the last selection (a list of the list:
     /// `skin` sets how often the cell search runs, this how many pairs each step visits).
-    /// At or above `skin` every pair of the Verlet list is visited. The results do not depend on it: a pair left out is apart, exerts no force
-    /// and has no history, as the kernel would have found.
+    /// At or above `skin` every pair of the Verlet list is visited. The results do not
+    /// depend on it: a pair left out is apart, exerts no force and has no history, as the
+    /// kernel would have found.
     pub contact_skin: f64,
     /// Integrate rotation (off: spheres translate only, torques ignored).
     pub rotation: bool,
