@@ -246,6 +246,15 @@ fn cloud_with(sheared: bool, contact_skin: f64) -> System<LinearSpringDashpot> {
     System::new(p, model, 0.5, walls, vec![wall], cfg).unwrap()
 }
 
+/// Every particle's position, velocity, spin and force, as bits.
+fn state_bits(s: &System<LinearSpringDashpot>) -> Vec<u64> {
+    let p = &s.particles;
+    (0..p.len())
+        .flat_map(|i| [p.pos[i], p.vel[i], p.omega[i], p.force[i]])
+        .flat_map(|v| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()])
+        .collect()
+}
+
 /// `advance(n)` fuses each step's second half kick with the next step's first half kick
 /// and drift: it must give the bits of n calls of `step`, with walls, friction and
 /// rotation, and across a Lees-Edwards boundary (the offset moves between the two kicks).
@@ -272,17 +281,11 @@ fn advance_fuses_steps_bitwise_as_single_steps() {
             (single.steps, single.time.to_bits()),
             (fused.steps, fused.time.to_bits())
         );
-        let bits = |s: &System<LinearSpringDashpot>| -> Vec<u64> {
-            let p = &s.particles;
-            (0..p.len())
-                .flat_map(|i| {
-                    [p.pos[i], p.vel[i], p.omega[i], p.force[i]]
-                        .into_iter()
-                        .flat_map(|v| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()])
-                })
-                .collect()
-        };
-        assert_eq!(bits(&single), bits(&fused), "sheared = {sheared}");
+        assert_eq!(
+            state_bits(&single),
+            state_bits(&fused),
+            "sheared = {sheared}"
+        );
     }
 }
 
@@ -304,18 +307,8 @@ fn the_contact_list_gives_bitwise_the_cloud_and_the_shear_box_of_the_whole_list(
         listed.advance(600);
         assert!(listed.selections > 0, "sheared = {sheared}: no selection");
         assert_eq!(whole.rebuilds, listed.rebuilds);
-        let bits = |s: &System<LinearSpringDashpot>| -> Vec<u64> {
-            let p = &s.particles;
-            (0..p.len())
-                .flat_map(|i| {
-                    [p.pos[i], p.vel[i], p.omega[i], p.force[i]]
-                        .into_iter()
-                        .flat_map(|v| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()])
-                })
-                .collect()
-        };
         assert!(
-            bits(&whole) == bits(&listed),
+            state_bits(&whole) == state_bits(&listed),
             "sheared = {sheared}: the runs differ"
         );
     }
@@ -365,14 +358,10 @@ fn the_contact_list_follows_the_lees_edwards_offset_alone() {
             s
         };
         let (whole, listed) = (run(0.3), run(0.05));
-        let bits = |s: &System<LinearSpringDashpot>| -> Vec<u64> {
-            let p = &s.particles;
-            (0..p.len())
-                .flat_map(|i| [p.pos[i], p.vel[i], p.omega[i]])
-                .flat_map(|v| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()])
-                .collect()
-        };
-        assert!(bits(&whole) == bits(&listed), "x_B = {xb}: the runs differ");
+        assert!(
+            state_bits(&whole) == state_bits(&listed),
+            "x_B = {xb}: the runs differ"
+        );
         collided |= whole.particles.vel[0] != V3::zeros();
     }
     assert!(
