@@ -965,6 +965,7 @@ fn run_silo(
         end_time: last.0 as f64 * case.dt,
         steps: last.0,
         neighbor_rebuilds: None,
+        contact_selections: None,
         threads: ranks,
         wall_seconds_fill: 0.0,
         wall_seconds_discharge: wall_discharge,

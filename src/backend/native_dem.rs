@@ -406,6 +406,7 @@ fn run_silo<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M, wall: M) -
         end_time: result.end_time,
         steps: result.steps,
         neighbor_rebuilds: Some(result.rebuilds),
+        contact_selections: Some(result.selections),
         threads: rayon::current_num_threads(),
         wall_seconds_fill: wall_fill,
         wall_seconds_discharge: wall_discharge,

@@ -208,6 +208,8 @@ pub struct SiloRun {
     pub end_time: f64,
     pub steps: u64,
     pub neighbor_rebuilds: Option<u64>,
+    /// Contact-list selections between rebuilds (native: `silo.contact_skin`).
+    pub contact_selections: Option<u64>,
     pub threads: usize,
     pub wall_seconds_fill: f64,
     pub wall_seconds_discharge: f64,
@@ -527,6 +529,7 @@ fn particle_summary(
         collision_time: case.contact.collision_time,
         dt: case.dt,
         neighbor_rebuilds: run.neighbor_rebuilds,
+        contact_selections: run.contact_selections,
         wall_seconds_fill: run.wall_seconds_fill,
         wall_seconds_discharge: run.wall_seconds_discharge,
         particle_steps_per_second: run.particle_steps as f64 / run.wall_seconds_discharge.max(1e-9),

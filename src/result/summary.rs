@@ -69,6 +69,9 @@ pub struct ParticleSummary {
     /// Time step, sqrt(d/g).
     pub dt: f64,
     pub neighbor_rebuilds: Option<u64>,
+    /// Contact-list selections between rebuilds (native DEM only; absent in older results).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_selections: Option<u64>,
     pub wall_seconds_fill: f64,
     pub wall_seconds_discharge: f64,
     pub particle_steps_per_second: f64,
