@@ -349,6 +349,7 @@ pub fn run_shear_case(case: &Case, opts: &RunOptions, timeout: Duration) -> Resu
                 .lines()
                 .find_map(|l| l.strip_prefix("Neighbor list builds = "))
                 .and_then(|v| v.trim().parse().ok()),
+            contact_selections: None,
             threads: 1,
             wall_seconds,
             particle_steps: total * spec.particles as u64,

@@ -165,6 +165,7 @@ fn run_shear_case<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M) -> R
             samples,
             steps,
             neighbor_rebuilds: Some(sys.rebuilds),
+            contact_selections: Some(sys.selections),
             threads: rayon::current_num_threads(),
             wall_seconds,
             particle_steps: steps * spec.particles as u64,

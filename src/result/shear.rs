@@ -17,6 +17,8 @@ pub struct ShearRun {
     pub steps: u64,
     /// Neighbour-list rebuilds (native), None where the backend does not say.
     pub neighbor_rebuilds: Option<u64>,
+    /// Contact-list selections between rebuilds (native only).
+    pub contact_selections: Option<u64>,
     pub threads: usize,
     pub wall_seconds: f64,
     pub particle_steps: u64,
@@ -59,6 +61,9 @@ pub struct ShearSummary {
     pub steps: u64,
     #[serde(default)]
     pub neighbor_rebuilds: Option<u64>,
+    /// Contact-list selections between rebuilds (native DEM only; absent in older results).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact_selections: Option<u64>,
     pub threads: usize,
     pub wall_seconds: f64,
     pub particle_steps_per_second: f64,
@@ -159,6 +164,7 @@ pub fn write_shear_result(
         averages: a,
         steps: run.steps,
         neighbor_rebuilds: run.neighbor_rebuilds,
+        contact_selections: run.contact_selections,
         threads: run.threads,
         wall_seconds: run.wall_seconds,
         particle_steps_per_second: run.particle_steps as f64 / run.wall_seconds.max(1e-9),
