@@ -107,6 +107,15 @@ impl Domain {
     fn length(&self) -> V3 {
         self.hi - self.lo
     }
+    /// How far the Lees-Edwards image has moved along x since its offset was `offset_then`
+    /// (the shorter way round the box, d): a pair across the sheared boundary moves by it
+    /// too. None without Lees-Edwards boundaries.
+    fn offset_change_since(&self, offset_then: f64) -> Option<f64> {
+        let le = self.lees_edwards?;
+        let lx = self.hi.x - self.lo.x;
+        let shift = (le.offset - offset_then).rem_euclid(lx);
+        Some(shift.min(lx - shift))
+    }
     /// Minimum-image displacement along periodic axes.
     #[inline(always)]
     fn min_image(&self, d: V3) -> V3 {
@@ -331,22 +340,23 @@ impl Drift<'_> {
         // radius and mass of the record stay those of the last `gather_input`, at the last
         // rebuild (the order only changes there)
         q.move_to(*x, *v, *w, self.radius[i], self.rotation);
-        // written out, not `map_or`: the closure was not inlined (28 instructions per
-        // particle-step, callgrind); without periodic axes `min_image` is the identity
-        let disp2 = match self.at_build.get(i) {
-            Some(x0) if self.wrap => self.domain.min_image(*x - x0).norm_squared(),
-            Some(x0) => (*x - x0).norm_squared(),
-            None => f64::INFINITY,
-        };
-        let disp2_selection = match self.at_selection.get(i) {
-            Some(x0) if self.wrap => self.domain.min_image(*x - x0).norm_squared(),
-            Some(x0) => (*x - x0).norm_squared(),
-            None => 0.0,
-        };
         Moved {
-            max_disp2: disp2,
-            max_disp2_selection: disp2_selection,
+            max_disp2: self.displacement2(self.at_build.get(i), x, f64::INFINITY),
+            max_disp2_selection: self.displacement2(self.at_selection.get(i), x, 0.0),
             min_z: x.z,
+        }
+    }
+
+    /// Squared displacement (minimum image, d²) of position `x` from `x0`, or `none`
+    /// without a reference position. Written out, not `map_or`: the closure was not
+    /// inlined (28 instructions per particle-step, callgrind); without periodic axes
+    /// `min_image` is the identity.
+    #[inline(always)]
+    fn displacement2(&self, x0: Option<&V3>, x: &V3, none: f64) -> f64 {
+        match x0 {
+            Some(x0) if self.wrap => self.domain.min_image(*x - x0).norm_squared(),
+            Some(x0) => (*x - x0).norm_squared(),
+            None => none,
         }
     }
 }
@@ -975,11 +985,7 @@ impl<M: ContactModel> System<M> {
     /// neighbour list to miss a contact before the next rebuild.
     fn needs_rebuild(&self, moved: Moved) -> bool {
         let domain = &self.config.domain;
-        if let Some(le) = domain.lees_edwards {
-            // a pair across the sheared boundary also moves by the offset's change
-            let lx = domain.hi.x - domain.lo.x;
-            let shift = (le.offset - self.offset_at_build).rem_euclid(lx);
-            let shift = shift.min(lx - shift);
+        if let Some(shift) = domain.offset_change_since(self.offset_at_build) {
             // 2 max |Δx| + shift > skin, as soon as one particle exceeds its share
             let share = 0.5 * (self.config.skin - shift);
             return share <= 0.0 || moved.max_disp2 > share * share;
@@ -1003,14 +1009,12 @@ impl<M: ContactModel> System<M> {
         let Some(s) = self.active_contact_skin() else {
             return false;
         };
-        let domain = &self.config.domain;
-        let share = match domain.lees_edwards {
-            Some(le) => {
-                // a pair across the sheared boundary also moves by the offset's change
-                let lx = domain.hi.x - domain.lo.x;
-                let shift = (le.offset - self.offset_at_selection).rem_euclid(lx);
-                0.5 * (s - shift.min(lx - shift))
-            }
+        let share = match self
+            .config
+            .domain
+            .offset_change_since(self.offset_at_selection)
+        {
+            Some(shift) => 0.5 * (s - shift),
             None => 0.5 * s,
         };
         share <= 0.0 || moved.max_disp2_selection > share * share
