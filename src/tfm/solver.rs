@@ -23,8 +23,9 @@
 //! quantity.
 
 use super::closures::{self, JohnsonJackson, Material, algebraic_temperature, kinetic};
+use super::face_plan::{InteriorFace, MomentumPlan, others};
 use super::friction::{Friction, FrictionalModel, StrainRate};
-use super::grid::{EdgeKind, FaceKind, Grid};
+use super::grid::{FaceKind, Grid};
 use super::linsolve::{Preconditioner, SolveStats, Stencil, Tolerance, solve};
 
 /// How the granular temperature is obtained.
@@ -382,6 +383,8 @@ pub struct Solver<F: FrictionalModel> {
     dt_ceiling: f64,
     /// Every face that can carry mass (interior and outflow), precomputed.
     flux_faces: Vec<FluxFace>,
+    /// The momentum systems' fixed geometry, by component ([`MomentumPlan`]).
+    momentum_plans: [MomentumPlan; 3],
     /// Cell volumes, m³, by cell index.
     cell_volume: Vec<f64>,
     /// Each cell's frictional-pressure factors at its Θ and strain rate
@@ -467,14 +470,6 @@ fn flux_faces(g: &Grid) -> Vec<FluxFace> {
         }
     }
     out
-}
-
-fn others(a: usize) -> [usize; 2] {
-    match a {
-        0 => [1, 2],
-        1 => [0, 2],
-        _ => [0, 1],
-    }
 }
 
 /// A face the pressure correction moves in this step: u += (A / a_P)(p'_l − p'_r).
@@ -579,6 +574,8 @@ impl<F: FrictionalModel> Solver<F> {
         let cell_volume = (0..grid.cells())
             .map(|c| grid.volume(grid.cell_ijk(c)))
             .collect();
+        let frictionless_plate = physics.plate == PlateWall::Frictionless;
+        let momentum_plans = [0, 1, 2].map(|a| MomentumPlan::new(&grid, a, frictionless_plate));
         let mut s = Solver {
             state: State {
                 time: 0.0,
@@ -595,6 +592,7 @@ impl<F: FrictionalModel> Solver<F> {
             numerics,
             fields: CellFields::default(),
             flux_faces: Vec::new(),
+            momentum_plans,
             cell_volume,
             frozen: Vec::new(),
             stats: StepStats {
@@ -1237,49 +1235,30 @@ impl<F: FrictionalModel> Solver<F> {
         c_slip * mu / (mu + c_slip * h2)
     }
 
-    /// (U·∇) u_a at face `f` of component `a` (index `ijk`), explicit first-order upwind
-    /// on the old velocities; the other components are averaged from the four faces
-    /// around.
-    fn upwind_convection(&self, a: usize, f: usize, ijk: [usize; 3]) -> f64 {
-        let g = &self.grid;
+    /// (U·∇) u_a at face `f` of component `a`, explicit first-order upwind on the old
+    /// velocities; the other components are averaged from the four faces around.
+    fn upwind_convection(&self, a: usize, f: usize, face: &InteriorFace) -> f64 {
         let old = &self.state.vel;
         let mut conv = 0.0;
         for b in 0..3 {
             let ub = if b == a {
                 old[a][f]
             } else {
-                let l = g
-                    .face_lo_cell(a, ijk)
-                    .expect("an unknown face has cells both sides");
-                let lo_l = g.face(b, l);
-                let hi_l = g.face(b, g.cell_hi_face(b, l));
-                let lo_r = g.face(b, ijk);
-                let hi_r = g.face(b, g.cell_hi_face(b, ijk));
+                let [lo_l, hi_l, lo_r, hi_r] = face.average[b];
                 0.25 * (old[b][lo_l] + old[b][hi_l] + old[b][lo_r] + old[b][hi_r])
             };
             if ub == 0.0 {
                 continue;
             }
-            let up_idx = g.face_neighbour(a, ijk, b, if ub > 0.0 { -1 } else { 1 });
-            if let Some(q) = up_idx {
-                let dist = if b == 2 {
-                    let (k0, k1) = (ijk[2].min(q[2]), ijk[2].max(q[2]));
-                    if a == 2 {
-                        g.dz[k0.min(g.n[2] - 1)]
-                    } else {
-                        g.centre_distance(2, k1)
-                    }
-                } else {
-                    g.size(b, 0)
-                };
-                // u_b ∂u_a/∂x_b upwind: |u_b| (u_f − u_up) / dist for either sign of u_b
-                // (the upwind face q lies against the flow). Until 2026-12-17 this was
-                // multiplied by sign(u_b), which reversed the term wherever u_b < 0 (the
-                // silo's downward flow, the left half's inward flow): the step was not
-                // mirror-equivariant and a round-off asymmetry grew ×4 per step (README:
-                // "The convection fix of 2026-12-17"; tests/tfm.rs
+            // the upwind face lies against the flow: the one below for u_b > 0
+            if let Some(q) = face.upwind[b][if ub > 0.0 { 0 } else { 1 }] {
+                // u_b ∂u_a/∂x_b upwind: |u_b| (u_f − u_up) / dist for either sign of u_b.
+                // Until 2026-12-17 this was multiplied by sign(u_b), which reversed the term
+                // wherever u_b < 0 (the silo's downward flow, the left half's inward flow):
+                // the step was not mirror-equivariant and a round-off asymmetry grew ×4 per
+                // step (README: "The convection fix of 2026-12-17"; tests/tfm.rs
                 // `a_silo_step_is_mirror_equivariant`).
-                conv += ub.abs() * (old[a][f] - old[a][g.face(a, q)]) / dist;
+                conv += ub.abs() * (old[a][f] - old[a][q.face]) / q.dist;
             }
         }
         conv
@@ -1293,14 +1272,10 @@ impl<F: FrictionalModel> Solver<F> {
         links: &mut Vec<(usize, usize, f64)>,
         fixed: &[bool],
     ) {
-        let g = &self.grid;
         let fl = &self.fields;
-        for c in 0..g.cells() {
-            let ijk = g.cell_ijk(c);
-            let (f0, f1) = (g.face(a, ijk), g.face(a, g.cell_hi_face(a, ijk)));
-            let area = g.face_area(a, ijk[2]);
-            let coef = 2.0 * fl.viscosity[c] * area / g.size(a, ijk[a]);
-            couple_or_link(sys, links, fixed, f0, f1, coef);
+        for nc in &self.momentum_plans[a].normal {
+            let coef = 2.0 * fl.viscosity[nc.cell] * nc.area / nc.size;
+            couple_or_link(sys, links, fixed, nc.f0, nc.f1, coef);
         }
     }
 
@@ -1314,52 +1289,19 @@ impl<F: FrictionalModel> Solver<F> {
         fixed: &[bool],
         rhs: &mut [f64],
     ) {
-        let g = &self.grid;
         let fl = &self.fields;
         let old = &self.state.vel;
-        let nf = g.faces(a);
-        let [b1, b2] = others(a);
-        for f in 0..nf {
-            let ijk = g.face_ijk(a, f);
-            if !g.is_periodic(a) && (ijk[a] == 0 || ijk[a] == g.n[a]) {
-                continue;
+        for e in &self.momentum_plans[a].edges {
+            let mu_e = e.cells.iter().map(|&c| fl.viscosity[c]).sum::<f64>() / 4.0;
+            couple_or_link(sys, links, fixed, e.f, e.gf, mu_e * e.edge_area / e.dist);
+            // cross term μ_e ∂u_b/∂x_a at the edge
+            let (ub_r, ub_l) = (old[e.b][e.cross_r], old[e.b][e.cross_l]);
+            let tau = mu_e * (ub_r - ub_l) / e.ha * e.edge_area;
+            if !fixed[e.f] {
+                rhs[e.f] += tau;
             }
-            for b in [b1, b2] {
-                let EdgeKind::Interior(gf) = g.edge(a, ijk, b, 1) else {
-                    continue;
-                };
-                let c3 = if b == b1 { b2 } else { b1 };
-                let lz = ijk[2].min(g.n[2] - 1);
-                let ha = if a == 2 {
-                    g.centre_distance(2, ijk[2])
-                } else {
-                    g.size(a, 0)
-                };
-                let ext3 = if c3 == 2 { g.dz[lz] } else { g.size(c3, 0) };
-                let edge_area = ha * ext3;
-                let dist = if b == 2 {
-                    g.centre_distance(2, ijk[2] + 1)
-                } else {
-                    g.size(b, 0)
-                };
-                let (l, r) = (g.face_lo_cell(a, ijk).expect("not a boundary face"), ijk);
-                let across = |q: [usize; 3]| {
-                    g.cell_neighbour(q, b, 1)
-                        .expect("an interior edge has cells beyond it")
-                };
-                let cells = [l, r, across(l), across(r)].map(|q| g.cell(q));
-                let mu_e = cells.iter().map(|&c| fl.viscosity[c]).sum::<f64>() / 4.0;
-                couple_or_link(sys, links, fixed, f, gf, mu_e * edge_area / dist);
-                // cross term μ_e ∂u_b/∂x_a at the edge
-                let ub_r = old[b][g.face(b, g.cell_hi_face(b, r))];
-                let ub_l = old[b][g.face(b, g.cell_hi_face(b, l))];
-                let tau = mu_e * (ub_r - ub_l) / ha * edge_area;
-                if !fixed[f] {
-                    rhs[f] += tau;
-                }
-                if !fixed[gf] {
-                    rhs[gf] -= tau;
-                }
+            if !fixed[e.gf] {
+                rhs[e.gf] -= tau;
             }
         }
     }
@@ -1384,33 +1326,22 @@ impl<F: FrictionalModel> Solver<F> {
         // SIMPLEC: the correction uses a_P − Σ a_nb = inertia + wall friction
         let mut ap_c = vec![0.0; nf];
         let void = self.numerics.nu_void;
+        let plan = &self.momentum_plans[a];
         for f in 0..nf {
-            let ijk = g.face_ijk(a, f);
-            fixed[f] = g.face_kind(a, ijk) != FaceKind::Interior
-                || g.face_lo_cell(a, ijk)
-                    .is_none_or(|l| nu_n[g.cell(l)] < void)
-                || nu_n[g.cell(ijk)] < void;
+            fixed[f] = plan.interior[f].is_none_or(|q| nu_n[q.l] < void || nu_n[q.r] < void);
         }
-        let [b1, b2] = others(a);
         for f in 0..nf {
             if fixed[f] {
                 sys.diag[f] = 1.0;
                 continue;
             }
-            let ijk = g.face_ijk(a, f);
-            let l = g
-                .face_lo_cell(a, ijk)
-                .expect("an unknown face has cells both sides");
-            let (l, r) = (g.cell(l), g.cell(ijk));
+            let face = plan.interior[f]
+                .as_ref()
+                .expect("an unknown face is interior");
+            let (l, r) = (face.l, face.r);
             lr[f] = (l, r);
-            let lz = ijk[2].min(g.n[2] - 1);
-            let ha = if a == 2 {
-                g.centre_distance(2, ijk[2])
-            } else {
-                g.size(a, 0)
-            };
-            let ext = |b: usize| if b == 2 { g.dz[lz] } else { g.size(b, 0) };
-            let area = ext(b1) * ext(b2);
+            let ha = face.ha;
+            let area = face.ext[0] * face.ext[1];
             p_area[f] = area;
             let vol = ha * area;
             let nu_f = 0.5 * (nu_n[l] + nu_n[r]);
@@ -1439,30 +1370,25 @@ impl<F: FrictionalModel> Solver<F> {
                 _ => {}
             }
             // convection, explicit first-order upwind: −ρ ν_f V (U·∇) u
-            let conv = self.upwind_convection(a, f, ijk);
+            let conv = self.upwind_convection(a, f, face);
             rhs[f] -= rho * nu_f * vol * conv;
-            // wall edges
-            for b in [b1, b2] {
-                let c3 = if b == b1 { b2 } else { b1 };
-                let edge_area = ha * ext(c3);
-                for side in [-1, 1] {
-                    if g.edge(a, ijk, b, side) == EdgeKind::Wall
-                        && !(self.physics.plate == PlateWall::Frictionless
-                            && g.plate_edge(a, ijk, b, side))
-                    {
-                        let h2 = 0.5 * ext(b);
-                        if let Some(mw) = self.physics.moving_walls {
-                            // no slip: μ (u − U_wall) / h2 through the half cell
-                            let cw = 0.5 * (fl.viscosity[l] + fl.viscosity[r]) / h2;
-                            sys.diag[f] += cw * edge_area;
-                            ap_c[f] += cw * edge_area;
-                            rhs[f] += cw * edge_area * mw.velocity(a, b, side);
-                        } else {
-                            let cw = self.wall_coefficient(&[l, r], old[a][f], h2);
-                            sys.diag[f] += cw * edge_area;
-                            ap_c[f] += cw * edge_area;
-                        }
-                    }
+            // wall edges, in the plan's order (b1, −), (b1, +), (b2, −), (b2, +)
+            for (k, (bi, side)) in [(0, -1), (0, 1), (1, -1), (1, 1)].into_iter().enumerate() {
+                if !face.friction_wall[k] {
+                    continue;
+                }
+                let edge_area = ha * face.ext[1 - bi];
+                let h2 = 0.5 * face.ext[bi];
+                if let Some(mw) = self.physics.moving_walls {
+                    // no slip: μ (u − U_wall) / h2 through the half cell
+                    let cw = 0.5 * (fl.viscosity[l] + fl.viscosity[r]) / h2;
+                    sys.diag[f] += cw * edge_area;
+                    ap_c[f] += cw * edge_area;
+                    rhs[f] += cw * edge_area * mw.velocity(a, others(a)[bi], side);
+                } else {
+                    let cw = self.wall_coefficient(&[l, r], old[a][f], h2);
+                    sys.diag[f] += cw * edge_area;
+                    ap_c[f] += cw * edge_area;
                 }
             }
         }

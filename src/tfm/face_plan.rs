@@ -1,0 +1,253 @@
+//! The fixed geometry of the momentum systems, listed once per run.
+//!
+//! Assembling a velocity component's system each step needs, for every face, its cells,
+//! lengths and areas, which of its edges are walls, the faces its upwind convection and
+//! its viscous couplings reach, and for every cell the two faces its normal viscous
+//! coupling joins. All of it follows from the grid alone, which does not change during a
+//! run, yet the index arithmetic behind it (divisions for a face's (i, j, k), the
+//! boundary and plate tests of every edge) cost more than the physics it served: 26 % of
+//! the paper Schaeffer silo's time went to assembling the momentum systems (2026-12-24,
+//! README "Continuum speed, seventh pass"). [`MomentumPlan`] lists it once; the solver's
+//! assembly then reads it in the order it used to compute it, so every sum keeps its
+//! operands and order (the same results to the last bit).
+
+use super::grid::{EdgeKind, FaceKind, Grid};
+
+/// A face's upwind neighbour along one direction for one sign of the transporting
+/// velocity: the neighbouring face of the same component and the distance to it, m.
+#[derive(Clone, Copy, Debug)]
+pub struct Upwind {
+    pub face: usize,
+    pub dist: f64,
+}
+
+/// One face of a velocity component whose value can be solved for (an interior face with
+/// a cell on both sides).
+#[derive(Clone, Copy, Debug)]
+pub struct InteriorFace {
+    /// Cells on the low and high side along the component's axis.
+    pub l: usize,
+    pub r: usize,
+    /// The momentum cell's length along the axis, m (centre distance for z faces).
+    pub ha: f64,
+    /// The face's extent along the two other axes (`others(a)` order), m.
+    pub ext: [f64; 2],
+    /// Walls on the face's edges that take wall friction, in the order (b1, −), (b1, +),
+    /// (b2, −), (b2, +): a wall edge, less the plate's where the plate is frictionless.
+    pub friction_wall: [bool; 4],
+    /// For each axis b ≠ a: the four faces of component b averaged to this face (low
+    /// cell's low and high face, high cell's low and high face); unused for b = a.
+    pub average: [[usize; 4]; 3],
+    /// For each axis b: the upwind face for a positive and for a negative u_b.
+    pub upwind: [[Option<Upwind>; 2]; 3],
+}
+
+/// A tangential viscous coupling of face `f` to face `gf` through their shared interior
+/// edge along axis `b`, with what its coefficient and cross term need.
+#[derive(Clone, Copy, Debug)]
+pub struct EdgeCoupling {
+    pub f: usize,
+    pub gf: usize,
+    pub b: usize,
+    /// Edge area (ha × the third axis's extent), m², the distance between the two faces,
+    /// m, and ha, m.
+    pub edge_area: f64,
+    pub dist: f64,
+    pub ha: f64,
+    /// The four cells around the edge: low, high, and each one across the edge.
+    pub cells: [usize; 4],
+    /// The faces of component b whose difference is ∂u_b/∂x_a at the edge (high cell's,
+    /// low cell's high face along b).
+    pub cross_r: usize,
+    pub cross_l: usize,
+}
+
+/// A normal viscous coupling between the two faces of one cell along the axis.
+#[derive(Clone, Copy, Debug)]
+pub struct NormalCoupling {
+    pub cell: usize,
+    pub f0: usize,
+    pub f1: usize,
+    /// Face area, m², and the cell's length along the axis, m.
+    pub area: f64,
+    pub size: f64,
+}
+
+/// Everything the momentum assembly of one component reads from the grid.
+#[derive(Clone, Debug)]
+pub struct MomentumPlan {
+    /// Each face's kind and (i, j, k).
+    pub kind: Vec<FaceKind>,
+    pub ijk: Vec<[usize; 3]>,
+    /// Each face's geometry if it is interior with a cell on both sides (else None: the
+    /// face's value is always set, never solved).
+    pub interior: Vec<Option<InteriorFace>>,
+    /// In the order the assembly adds them: by cell, and by face then b1, b2.
+    pub normal: Vec<NormalCoupling>,
+    pub edges: Vec<EdgeCoupling>,
+}
+
+/// The two axes other than `a`, in increasing order.
+pub fn others(a: usize) -> [usize; 2] {
+    match a {
+        0 => [1, 2],
+        1 => [0, 2],
+        _ => [0, 1],
+    }
+}
+
+impl MomentumPlan {
+    /// The plan of component `a` on grid `g`; `frictionless_plate`: the plate's edges take
+    /// no wall friction (`walls.plate = "frictionless"`).
+    pub fn new(g: &Grid, a: usize, frictionless_plate: bool) -> Self {
+        let nf = g.faces(a);
+        let ijk: Vec<[usize; 3]> = (0..nf).map(|f| g.face_ijk(a, f)).collect();
+        let kind = ijk.iter().map(|&q| g.face_kind(a, q)).collect();
+        let interior = ijk
+            .iter()
+            .map(|&q| interior_face(g, a, q, frictionless_plate))
+            .collect();
+        let normal = (0..g.cells())
+            .map(|c| {
+                let q = g.cell_ijk(c);
+                NormalCoupling {
+                    cell: c,
+                    f0: g.face(a, q),
+                    f1: g.face(a, g.cell_hi_face(a, q)),
+                    area: g.face_area(a, q[2]),
+                    size: g.size(a, q[a]),
+                }
+            })
+            .collect();
+        let edges = ijk
+            .iter()
+            .enumerate()
+            .flat_map(|(f, &q)| edge_couplings(g, a, f, q))
+            .collect();
+        MomentumPlan {
+            kind,
+            ijk,
+            interior,
+            normal,
+            edges,
+        }
+    }
+}
+
+/// The extent of the face of component a at (i, j, k) along axis b ≠ a, m.
+fn extent(g: &Grid, ijk: [usize; 3], b: usize) -> f64 {
+    if b == 2 {
+        g.dz[ijk[2].min(g.n[2] - 1)]
+    } else {
+        g.size(b, 0)
+    }
+}
+
+/// The momentum cell's length along its own axis a, m.
+fn momentum_length(g: &Grid, a: usize, ijk: [usize; 3]) -> f64 {
+    if a == 2 {
+        g.centre_distance(2, ijk[2])
+    } else {
+        g.size(a, 0)
+    }
+}
+
+fn interior_face(
+    g: &Grid,
+    a: usize,
+    ijk: [usize; 3],
+    frictionless_plate: bool,
+) -> Option<InteriorFace> {
+    if g.face_kind(a, ijk) != FaceKind::Interior {
+        return None;
+    }
+    let lo = g.face_lo_cell(a, ijk)?;
+    let [b1, b2] = others(a);
+    let mut friction_wall = [false; 4];
+    for (k, (b, side)) in [(b1, -1), (b1, 1), (b2, -1), (b2, 1)]
+        .into_iter()
+        .enumerate()
+    {
+        friction_wall[k] = g.edge(a, ijk, b, side) == EdgeKind::Wall
+            && !(frictionless_plate && g.plate_edge(a, ijk, b, side));
+    }
+    let mut average = [[0; 4]; 3];
+    let mut upwind = [[None; 2]; 3];
+    for b in 0..3 {
+        if b != a {
+            average[b] = [
+                g.face(b, lo),
+                g.face(b, g.cell_hi_face(b, lo)),
+                g.face(b, ijk),
+                g.face(b, g.cell_hi_face(b, ijk)),
+            ];
+        }
+        for (s, side) in [-1, 1].into_iter().enumerate() {
+            // the upwind face lies against the flow: below it for u_b > 0
+            upwind[b][s] = g.face_neighbour(a, ijk, b, side).map(|q| {
+                let dist = if b == 2 {
+                    let (k0, k1) = (ijk[2].min(q[2]), ijk[2].max(q[2]));
+                    if a == 2 {
+                        g.dz[k0.min(g.n[2] - 1)]
+                    } else {
+                        g.centre_distance(2, k1)
+                    }
+                } else {
+                    g.size(b, 0)
+                };
+                Upwind {
+                    face: g.face(a, q),
+                    dist,
+                }
+            });
+        }
+    }
+    Some(InteriorFace {
+        l: g.cell(lo),
+        r: g.cell(ijk),
+        ha: momentum_length(g, a, ijk),
+        ext: [extent(g, ijk, b1), extent(g, ijk, b2)],
+        friction_wall,
+        average,
+        upwind,
+    })
+}
+
+/// The tangential couplings of face (a, `ijk`) through its interior edges on the high side
+/// of b1 and b2 (boundary faces of a non-periodic axis have none).
+fn edge_couplings(g: &Grid, a: usize, f: usize, ijk: [usize; 3]) -> Vec<EdgeCoupling> {
+    let mut out = Vec::new();
+    if !g.is_periodic(a) && (ijk[a] == 0 || ijk[a] == g.n[a]) {
+        return out;
+    }
+    let [b1, b2] = others(a);
+    for b in [b1, b2] {
+        let EdgeKind::Interior(gf) = g.edge(a, ijk, b, 1) else {
+            continue;
+        };
+        let c3 = if b == b1 { b2 } else { b1 };
+        let ha = momentum_length(g, a, ijk);
+        let dist = if b == 2 {
+            g.centre_distance(2, ijk[2] + 1)
+        } else {
+            g.size(b, 0)
+        };
+        let (l, r) = (g.face_lo_cell(a, ijk).expect("not a boundary face"), ijk);
+        let across = |q: [usize; 3]| {
+            g.cell_neighbour(q, b, 1)
+                .expect("an interior edge has cells beyond it")
+        };
+        out.push(EdgeCoupling {
+            f,
+            gf,
+            b,
+            edge_area: ha * extent(g, ijk, c3),
+            dist,
+            ha,
+            cells: [l, r, across(l), across(r)].map(|q| g.cell(q)),
+            cross_r: g.face(b, g.cell_hi_face(b, r)),
+            cross_l: g.face(b, g.cell_hi_face(b, l)),
+        });
+    }
+    out
+}
