@@ -251,3 +251,57 @@ fn edge_couplings(g: &Grid, a: usize, f: usize, ijk: [usize; 3]) -> Vec<EdgeCoup
     }
     out
 }
+
+/// A centred (or, at a wall, one-sided) difference of a cell-centred quantity along one
+/// axis: (φ[hi] − φ[lo]) / span, with `lo` or `hi` the cell itself at a wall.
+#[derive(Clone, Copy, Debug)]
+pub struct CellDifference {
+    pub lo: usize,
+    pub hi: usize,
+    /// Distance between the two centres, m.
+    pub span: f64,
+}
+
+/// What the strain rate of one cell reads from the grid: its low and high face along each
+/// axis, its size along each, and for each pair of axes a ≠ b the difference of the
+/// cell-centred u_a along b (None where the cell has no neighbour either side).
+#[derive(Clone, Copy, Debug)]
+pub struct CellPlan {
+    pub lo_face: [usize; 3],
+    pub hi_face: [usize; 3],
+    pub size: [f64; 3],
+    /// By b (the direction of the difference); None also for b = a's own slot.
+    pub difference: [Option<CellDifference>; 3],
+}
+
+impl CellPlan {
+    /// Every cell's plan on grid `g`.
+    pub fn all(g: &Grid) -> Vec<CellPlan> {
+        (0..g.cells())
+            .map(|c| {
+                let ijk = g.cell_ijk(c);
+                let face = |a: usize| g.face(a, ijk);
+                let hi_face = |a: usize| g.face(a, g.cell_hi_face(a, ijk));
+                let difference = |b: usize| {
+                    // central inside, one-sided at a wall, wrapped across a periodic axis
+                    let (lo, hi) = (g.cell_neighbour(ijk, b, -1), g.cell_neighbour(ijk, b, 1));
+                    let (lo, hi) = match (lo, hi) {
+                        (None, None) => return None,
+                        (lo, hi) => (lo.unwrap_or(ijk), hi.unwrap_or(ijk)),
+                    };
+                    Some(CellDifference {
+                        lo: g.cell(lo),
+                        hi: g.cell(hi),
+                        span: g.centre_span(b, lo[b], hi[b]),
+                    })
+                };
+                CellPlan {
+                    lo_face: [0, 1, 2].map(face),
+                    hi_face: [0, 1, 2].map(hi_face),
+                    size: [0, 1, 2].map(|a| g.size(a, ijk[a])),
+                    difference: [0, 1, 2].map(difference),
+                }
+            })
+            .collect()
+    }
+}

@@ -23,7 +23,7 @@
 //! quantity.
 
 use super::closures::{self, JohnsonJackson, Material, algebraic_temperature, kinetic};
-use super::face_plan::{InteriorFace, MomentumPlan, others};
+use super::face_plan::{CellPlan, InteriorFace, MomentumPlan, others};
 use super::friction::{Friction, FrictionalModel, StrainRate};
 use super::grid::{FaceKind, Grid};
 use super::linsolve::{Preconditioner, SolveStats, Stencil, Tolerance, solve};
@@ -385,6 +385,8 @@ pub struct Solver<F: FrictionalModel> {
     flux_faces: Vec<FluxFace>,
     /// The momentum systems' fixed geometry, by component ([`MomentumPlan`]).
     momentum_plans: [MomentumPlan; 3],
+    /// Each cell's faces and centred differences for the strain rate ([`CellPlan`]).
+    cell_plans: Vec<CellPlan>,
     /// Cell volumes, m³, by cell index.
     cell_volume: Vec<f64>,
     /// Each cell's frictional-pressure factors at its Θ and strain rate
@@ -576,6 +578,7 @@ impl<F: FrictionalModel> Solver<F> {
             .collect();
         let frictionless_plate = physics.plate == PlateWall::Frictionless;
         let momentum_plans = [0, 1, 2].map(|a| MomentumPlan::new(&grid, a, frictionless_plate));
+        let cell_plans = CellPlan::all(&grid);
         let mut s = Solver {
             state: State {
                 time: 0.0,
@@ -593,6 +596,7 @@ impl<F: FrictionalModel> Solver<F> {
             fields: CellFields::default(),
             flux_faces: Vec::new(),
             momentum_plans,
+            cell_plans,
             cell_volume,
             frozen: Vec::new(),
             stats: StepStats {
@@ -665,32 +669,25 @@ impl<F: FrictionalModel> Solver<F> {
         let g = &self.grid;
         let n = g.cells();
         let st = &self.state;
+        let plan = &self.cell_plans;
         let mut velocity = vec![[0.0; 3]; n];
         for c in 0..n {
-            let ijk = g.cell_ijk(c);
+            let p = &plan[c];
             for a in 0..3 {
-                velocity[c][a] = 0.5
-                    * (st.vel[a][g.face(a, ijk)] + st.vel[a][g.face(a, g.cell_hi_face(a, ijk))]);
+                velocity[c][a] = 0.5 * (st.vel[a][p.lo_face[a]] + st.vel[a][p.hi_face[a]]);
             }
         }
         let mut strain = vec![[0.0; 9]; n];
         for c in 0..n {
-            let ijk = g.cell_ijk(c);
+            let p = &plan[c];
             let mut grad = [[0.0; 3]; 3]; // grad[a][b] = ∂v_a/∂x_b
             for a in 0..3 {
-                grad[a][a] = (st.vel[a][g.face(a, g.cell_hi_face(a, ijk))]
-                    - st.vel[a][g.face(a, ijk)])
-                    / g.size(a, ijk[a]);
+                grad[a][a] = (st.vel[a][p.hi_face[a]] - st.vel[a][p.lo_face[a]]) / p.size[a];
                 for b in others(a) {
-                    let val = |q: [usize; 3]| velocity[g.cell(q)][a];
                     // central inside, one-sided at a wall, wrapped across a periodic axis
-                    grad[a][b] = match (g.cell_neighbour(ijk, b, -1), g.cell_neighbour(ijk, b, 1)) {
-                        (Some(lo), Some(hi)) => {
-                            (val(hi) - val(lo)) / g.centre_span(b, lo[b], hi[b])
-                        }
-                        (None, Some(hi)) => (val(hi) - val(ijk)) / g.centre_span(b, ijk[b], hi[b]),
-                        (Some(lo), None) => (val(ijk) - val(lo)) / g.centre_span(b, lo[b], ijk[b]),
-                        _ => 0.0,
+                    grad[a][b] = match p.difference[b] {
+                        Some(d) => (velocity[d.hi][a] - velocity[d.lo][a]) / d.span,
+                        None => 0.0,
                     };
                 }
             }
