@@ -97,30 +97,10 @@ impl Stencil {
             "stencil apply: vector lengths differ"
         );
         match self.strides[..] {
-            [s0, s1, s2] if n > 2 * s2 => {
+            [_, _, s2] if n > 2 * s2 => {
                 // rows with all six band neighbours in one pass over contiguous streams
                 // (one read of y's row instead of seven); the first and last s2 rows by row
-                let (b0, b1, b2) = (&self.band[0], &self.band[1], &self.band[2]);
-                let m = n - 2 * s2;
-                let rows = s2..n - s2;
-                let yy = &mut y[rows.clone()];
-                let d = &self.diag[rows.clone()];
-                let xc = &x[rows.clone()];
-                let (u0, l0) = (&b0[s2..s2 + m], &b0[s2 - s0..s2 - s0 + m]);
-                let (u1, l1) = (&b1[s2..s2 + m], &b1[s2 - s1..s2 - s1 + m]);
-                let (u2, l2) = (&b2[s2..s2 + m], &b2[..m]);
-                let (xp0, xm0) = (&x[s2 + s0..s2 + s0 + m], &x[s2 - s0..s2 - s0 + m]);
-                let (xp1, xm1) = (&x[s2 + s1..s2 + s1 + m], &x[s2 - s1..s2 - s1 + m]);
-                let (xp2, xm2) = (&x[2 * s2..2 * s2 + m], &x[..m]);
-                for i in 0..m {
-                    yy[i] = d[i] * xc[i]
-                        + u0[i] * xp0[i]
-                        + l0[i] * xm0[i]
-                        + u1[i] * xp1[i]
-                        + l1[i] * xm1[i]
-                        + u2[i] * xp2[i]
-                        + l2[i] * xm2[i];
-                }
+                self.interior_rows(x, y, s2..n - s2);
                 for i in (0..s2).chain(n - s2..n) {
                     y[i] = self.banded_row(i, x);
                 }
@@ -147,6 +127,102 @@ impl Stencil {
             y[lo] += v * x[hi];
             y[hi] += v * x[lo];
         }
+    }
+
+    /// y[i] = (A x)[i] for the rows in `rows` only, with the arithmetic of [`Self::apply`]
+    /// row by row (so the same bits); no off-band couplings (callers check `extra` is
+    /// empty).
+    fn apply_rows(&self, x: &[f64], y: &mut [f64], rows: std::ops::Range<usize>) {
+        let n = self.len();
+        assert!(
+            self.extra.is_empty() && rows.end <= n,
+            "apply_rows: off-band couplings or rows past the matrix"
+        );
+        match self.strides[..] {
+            [_, _, s2] if n > 2 * s2 => {
+                // by row below s2 and from n − s2 up, as in `apply`
+                let f0 = rows.start.max(s2).min(rows.end);
+                let f1 = rows.end.min(n - s2).max(f0);
+                for i in rows.start..f0 {
+                    y[i] = self.banded_row(i, x);
+                }
+                self.interior_rows(x, y, f0..f1);
+                for i in f1..rows.end {
+                    y[i] = self.banded_row(i, x);
+                }
+            }
+            _ => {
+                for i in rows {
+                    y[i] = self.banded_row(i, x);
+                }
+            }
+        }
+    }
+
+    /// y[i] = (A x)[i] for rows `rows` of a three-band matrix, every one with all six band
+    /// neighbours (s2 ≤ i < n − s2): one pass over contiguous streams that the compiler
+    /// vectorises.
+    fn interior_rows(&self, x: &[f64], y: &mut [f64], rows: std::ops::Range<usize>) {
+        let [s0, s1, s2] = self.strides[..] else {
+            unreachable!("interior_rows needs three bands")
+        };
+        let (lo, hi) = (rows.start, rows.end);
+        if lo >= hi {
+            return;
+        }
+        assert!(
+            lo >= s2 && hi + s2 <= self.len(),
+            "interior_rows: rows without six neighbours"
+        );
+        let (b0, b1, b2) = (&self.band[0], &self.band[1], &self.band[2]);
+        let yy = &mut y[lo..hi];
+        let d = &self.diag[lo..hi];
+        let xc = &x[lo..hi];
+        let (u0, l0) = (&b0[lo..hi], &b0[lo - s0..hi - s0]);
+        let (u1, l1) = (&b1[lo..hi], &b1[lo - s1..hi - s1]);
+        let (u2, l2) = (&b2[lo..hi], &b2[lo - s2..hi - s2]);
+        let (xp0, xm0) = (&x[lo + s0..hi + s0], &x[lo - s0..hi - s0]);
+        let (xp1, xm1) = (&x[lo + s1..hi + s1], &x[lo - s1..hi - s1]);
+        let (xp2, xm2) = (&x[lo + s2..hi + s2], &x[lo - s2..hi - s2]);
+        for i in 0..hi - lo {
+            yy[i] = d[i] * xc[i]
+                + u0[i] * xp0[i]
+                + l0[i] * xm0[i]
+                + u1[i] * xp1[i]
+                + l1[i] * xm1[i]
+                + u2[i] * xp2[i]
+                + l2[i] * xm2[i];
+        }
+    }
+
+    /// Whether row i couples to any other row (a non-zero band entry in its row or column).
+    fn row_is_coupled(&self, i: usize) -> bool {
+        let n = self.len();
+        self.strides
+            .iter()
+            .zip(&self.band)
+            .any(|(&s, b)| (i + s < n && b[i] != 0.0) || (i >= s && b[i - s] != 0.0))
+    }
+
+    /// The rows a conjugate-gradient solve from residual `r` can change: every row outside
+    /// the returned range has r = 0 and no coupling, so its r, z, p, q stay exactly zero
+    /// and its x unchanged. The range's ends are rounded out to multiples of [`LANES`] (or
+    /// to n), so that each dot product over it adds the same non-zero terms in the same
+    /// lanes as one over all rows (the same bits). All rows when there are off-band
+    /// couplings (periodic links).
+    fn active_rows(&self, r: &[f64]) -> std::ops::Range<usize> {
+        let n = self.len();
+        if !self.extra.is_empty() {
+            return 0..n;
+        }
+        let active = |i: usize| r[i] != 0.0 || self.row_is_coupled(i);
+        let Some(first) = (0..n).find(|&i| active(i)) else {
+            return 0..0;
+        };
+        let last = (first..n).rev().find(|&i| active(i)).unwrap_or(first);
+        let lo = first / LANES * LANES;
+        let hi = (last + 1).div_ceil(LANES) * LANES;
+        lo..if hi > n - n % LANES { n } else { hi }
     }
 
     /// (A x)[i] over the diagonal and the bands (not the off-band couplings).
@@ -526,6 +602,43 @@ pub fn pcg_with(
     let mut rz = dot(r, z);
     let mut rnorm = dot(r, r).sqrt();
     let mut it = 0;
+    if pre == Preconditioner::Jacobi && a.extra.is_empty() {
+        // the rows the solve can change (the silo's empty headspace has none): the same
+        // iterations on them alone, bit for bit (periodic links: all rows, below)
+        let w = a.active_rows(r);
+        let (x, r, z, p, q, inv_d) = (
+            &mut x[w.clone()],
+            &mut r[w.clone()],
+            &mut z[w.clone()],
+            &mut p[..],
+            &mut q[..],
+            &inv_d[w.clone()],
+        );
+        while rnorm > target && it < tol.max_iter {
+            a.apply_rows(p, q, w.clone());
+            let pq = dot(&p[w.clone()], &q[w.clone()]);
+            if pq <= 0.0 || !pq.is_finite() {
+                break;
+            }
+            let alpha = rz / pq;
+            rnorm = update_solution_and_residual(alpha, &p[w.clone()], &q[w.clone()], x, r).sqrt();
+            for ((z, r), d) in z.iter_mut().zip(r.iter()).zip(inv_d) {
+                *z = r * d;
+            }
+            let rz_new = dot(r, z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            for (p, z) in p[w.clone()].iter_mut().zip(z.iter()) {
+                *p = z + beta * *p;
+            }
+            it += 1;
+        }
+        return SolveStats {
+            iterations: it,
+            relative_residual: if bnorm > 0.0 { rnorm / bnorm } else { rnorm },
+            converged: rnorm <= target,
+        };
+    }
     while rnorm > target && it < tol.max_iter {
         let pq = a.apply_dot(p, q);
         if pq <= 0.0 || !pq.is_finite() {
@@ -573,6 +686,78 @@ mod tests {
         for i in 0..n {
             assert!((y[i] - 1.0).abs() < 1e-9);
         }
+    }
+
+    /// A 6 × 5 × 9 grid operator whose top planes are decoupled fixed rows (diagonal 1,
+    /// right-hand side = initial value, as the momentum systems' empty faces): the solve on
+    /// the active rows only must give the bits and the iterations of the solve over all.
+    #[test]
+    fn a_solve_on_the_active_rows_gives_the_bits_of_the_solve_over_all_rows() {
+        let n = [6, 5, 9];
+        let cells = n[0] * n[1] * n[2];
+        let id = |i: usize, j: usize, k: usize| i + n[0] * (j + n[1] * k);
+        let build = |full_path: bool| {
+            let mut a = Stencil::banded(cells, &[1, n[0], n[0] * n[1]]);
+            let (mut b, mut x) = (vec![0.0; cells], vec![0.0; cells]);
+            for k in 0..n[2] {
+                for j in 0..n[1] {
+                    for i in 0..n[0] {
+                        let c = id(i, j, k);
+                        if k >= 6 {
+                            a.diag[c] = 1.0;
+                            b[c] = 0.3 + 0.01 * c as f64;
+                            x[c] = b[c];
+                            continue;
+                        }
+                        a.diag[c] += 0.05 * (1 + (c % 5)) as f64;
+                        b[c] = (c % 11) as f64 - 4.0;
+                        if i + 1 < n[0] {
+                            a.couple(c, id(i + 1, j, k), 1.0 + 0.1 * k as f64);
+                        }
+                        if j + 1 < n[1] {
+                            a.couple(c, id(i, j + 1, k), 2.0 + 0.1 * k as f64);
+                        }
+                        if k + 1 < 6 {
+                            a.couple(c, id(i, j, k + 1), 0.5);
+                        }
+                    }
+                }
+            }
+            if full_path {
+                // a zero off-band link sends the solve down the all-rows path
+                a.couple(0, 2, 0.0);
+            }
+            (a, b, x)
+        };
+        let r_of = |a: &Stencil, b: &[f64], x: &[f64]| {
+            let mut r = vec![0.0; cells];
+            a.apply(x, &mut r);
+            r.iter().zip(b).map(|(ax, b)| b - ax).collect::<Vec<_>>()
+        };
+        let (a, b, mut x) = build(false);
+        let w = a.active_rows(&r_of(&a, &b, &x));
+        assert_eq!(
+            w,
+            0..184,
+            "rows 0..180 active, rounded up to a multiple of 8"
+        );
+        let (a_all, b_all, mut x_all) = build(true);
+        assert_eq!(a_all.active_rows(&r_of(&a_all, &b_all, &x_all)), 0..cells);
+        let tol = Tolerance {
+            relative: 1e-10,
+            absolute: 0.0,
+            max_iter: 500,
+        };
+        let s = solve(&a, &b, &mut x, tol, Preconditioner::Jacobi);
+        let s_all = solve(&a_all, &b_all, &mut x_all, tol, Preconditioner::Jacobi);
+        assert!(s.converged && s.iterations > 10);
+        assert_eq!(s.iterations, s_all.iterations);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&x), bits(&x_all));
+        assert!(
+            (180..cells).all(|c| x[c] == b[c]),
+            "fixed rows keep their values"
+        );
     }
 
     /// A 3D grid operator with a periodic link along x (off the bands), a varying
