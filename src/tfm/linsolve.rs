@@ -99,28 +99,13 @@ impl Stencil {
         match self.strides[..] {
             [_, _, s2] if n > 2 * s2 => {
                 // rows with all six band neighbours in one pass over contiguous streams
-                // (one read of y's row instead of seven); the first and last s2 rows by row
+                // (one read of y's row instead of seven); the first and last s2 rows band
+                // by band
+                self.rows_by_band(x, y, 0..s2);
                 self.interior_rows(x, y, s2..n - s2);
-                for i in (0..s2).chain(n - s2..n) {
-                    y[i] = self.banded_row(i, x);
-                }
+                self.rows_by_band(x, y, n - s2..n);
             }
-            _ => {
-                for ((y, d), x) in y.iter_mut().zip(&self.diag).zip(x) {
-                    *y = d * x;
-                }
-                for (&s, band) in self.strides.iter().zip(&self.band) {
-                    let b = &band[..n - s];
-                    // upper part: y[i] += A[i][i+s] x[i+s]
-                    for ((y, b), x) in y[..n - s].iter_mut().zip(b).zip(&x[s..]) {
-                        *y += b * x;
-                    }
-                    // lower part: y[i+s] += A[i+s][i] x[i]
-                    for ((y, b), x) in y[s..].iter_mut().zip(b).zip(&x[..n - s]) {
-                        *y += b * x;
-                    }
-                }
-            }
+            _ => self.rows_by_band(x, y, 0..n),
         }
         for &(lo, hi, v) in &self.extra {
             let (lo, hi) = (lo as usize, hi as usize);
@@ -140,22 +125,14 @@ impl Stencil {
         );
         match self.strides[..] {
             [_, _, s2] if n > 2 * s2 => {
-                // by row below s2 and from n − s2 up, as in `apply`
+                // band by band below s2 and from n − s2 up, as in `apply`
                 let f0 = rows.start.max(s2).min(rows.end);
                 let f1 = rows.end.min(n - s2).max(f0);
-                for i in rows.start..f0 {
-                    y[i] = self.banded_row(i, x);
-                }
+                self.rows_by_band(x, y, rows.start..f0);
                 self.interior_rows(x, y, f0..f1);
-                for i in f1..rows.end {
-                    y[i] = self.banded_row(i, x);
-                }
+                self.rows_by_band(x, y, f1..rows.end);
             }
-            _ => {
-                for i in rows {
-                    y[i] = self.banded_row(i, x);
-                }
-            }
+            _ => self.rows_by_band(x, y, rows),
         }
     }
 
@@ -225,19 +202,38 @@ impl Stencil {
         lo..if hi > n - n % LANES { n } else { hi }
     }
 
-    /// (A x)[i] over the diagonal and the bands (not the off-band couplings).
-    fn banded_row(&self, i: usize, x: &[f64]) -> f64 {
+    /// y[i] = (A x)[i] over the diagonal and the bands (not the off-band couplings) for the
+    /// rows in `rows`: y = D x, then each band's upper part (rows i < n − s) and lower part
+    /// (rows i ≥ s) in turn, one contiguous pass each. Row by row this is the order of
+    /// [`Self::interior_rows`] with the terms outside the matrix left out (the same bits
+    /// where a row has all six).
+    fn rows_by_band(&self, x: &[f64], y: &mut [f64], rows: std::ops::Range<usize>) {
         let n = self.len();
-        let mut v = self.diag[i] * x[i];
-        for (&s, b) in self.strides.iter().zip(&self.band) {
-            if i + s < n {
-                v += b[i] * x[i + s];
+        let (lo, hi) = (rows.start, rows.end);
+        if lo >= hi {
+            return;
+        }
+        for ((y, d), x) in y[lo..hi].iter_mut().zip(&self.diag[lo..hi]).zip(&x[lo..hi]) {
+            *y = d * x;
+        }
+        for (&s, band) in self.strides.iter().zip(&self.band) {
+            // upper part: y[i] += A[i][i+s] x[i+s]
+            let up = hi.min(n - s);
+            if lo < up {
+                let (b, xs) = (&band[lo..up], &x[lo + s..up + s]);
+                for ((y, b), x) in y[lo..up].iter_mut().zip(b).zip(xs) {
+                    *y += b * x;
+                }
             }
-            if i >= s {
-                v += b[i - s] * x[i - s];
+            // lower part: y[i] += A[i][i−s] x[i−s]
+            let down = lo.max(s);
+            if down < hi {
+                let (b, xs) = (&band[down - s..hi - s], &x[down - s..hi - s]);
+                for ((y, b), x) in y[down..hi].iter_mut().zip(b).zip(xs) {
+                    *y += b * x;
+                }
             }
         }
-        v
     }
 
     /// q = A p; returns p·q.
