@@ -74,6 +74,29 @@ impl Stencil {
         self.diag[b] += c;
         self.add_off(a, b, -c);
     }
+    /// Where A[a][b] (= A[b][a]) is stored if it lies on a band: (band, row of its upper
+    /// entry); None for a coupling off the bands or of a row with itself.
+    pub fn band_slot(&self, a: usize, b: usize) -> Option<(usize, usize)> {
+        let (lo, hi) = (a.min(b), a.max(b));
+        let k = self.strides.iter().position(|&s| s == hi - lo)?;
+        (hi < self.len()).then_some((k, lo))
+    }
+
+    /// Makes the symmetric coupling of rows a and b, stored at `slot` (their
+    /// [`Self::band_slot`]), `c (x_a − x_b)` if c > 0 and nothing otherwise: the off-diagonal
+    /// entry is set to −c (or 0), c added to both diagonals. On a matrix whose slot holds 0
+    /// this is [`Self::couple`] to the bit (0 + (−c) = −c); a caller that sets each slot once
+    /// per assembly can skip [`Self::clear_off_diagonal`].
+    pub fn set_band_coupling(&mut self, (k, lo): (usize, usize), a: usize, b: usize, c: f64) {
+        if c > 0.0 {
+            self.diag[a] += c;
+            self.diag[b] += c;
+            self.band[k][lo] = -c;
+        } else {
+            self.band[k][lo] = 0.0;
+        }
+    }
+
     /// Adds v to A[a][b] and A[b][a].
     fn add_off(&mut self, a: usize, b: usize, v: f64) {
         let n = self.len();

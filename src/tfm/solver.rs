@@ -421,6 +421,9 @@ struct NewtonScratch {
     rhs: Vec<f64>,
     correction: Vec<f64>,
     upwind_coupling: Vec<[f64; 2]>,
+    /// Each correction face's band slot in `sys`, when every face has its own (then the
+    /// couplings are set in place each iteration instead of cleared and added).
+    slots: Option<Vec<(usize, usize)>>,
 }
 
 /// A face of a step's [`Solver::surface_plan`].
@@ -936,8 +939,18 @@ impl<F: FrictionalModel> Solver<F> {
             })
             .collect();
         let surface = self.surface_plan(&nu_n);
+        let sys = Stencil::banded(n, &g.cell_strides());
+        let slots: Option<Vec<(usize, usize)>> =
+            corr.iter().map(|cf| sys.band_slot(cf.l, cf.r)).collect();
+        // a periodic axis two cells long has two faces between the same cells: they add
+        let slots = slots.filter(|v| {
+            let mut sorted = v.clone();
+            sorted.sort_unstable();
+            sorted.windows(2).all(|w| w[0] != w[1])
+        });
         let mut newton = NewtonScratch {
-            sys: Stencil::banded(n, &g.cell_strides()),
+            sys,
+            slots,
             rhs: vec![0.0; n],
             correction: vec![0.0; n],
             // the upwind ν^n A²/a_P of each correction face for either sign of its velocity
@@ -982,7 +995,9 @@ impl<F: FrictionalModel> Solver<F> {
             inner_ok = false;
             let mut nu_cur = self.advect_nu(&nu_n, &vel, dt);
             for _ in 0..self.numerics.max_inner {
-                newton.sys.clear_off_diagonal();
+                if newton.slots.is_none() {
+                    newton.sys.clear_off_diagonal();
+                }
                 for c in 0..n {
                     let v = self.cell_volume[c];
                     let (p, tangent) = self.pressure_and_slope(c, nu_cur[c]);
@@ -991,14 +1006,17 @@ impl<F: FrictionalModel> Solver<F> {
                     newton.sys.diag[c] = d;
                     newton.rhs[c] = d * (p - p_used[c]);
                 }
-                for (cf, &[c_lo, c_hi]) in corr.iter().zip(&newton.upwind_coupling) {
+                for (i, (cf, &[c_lo, c_hi])) in corr.iter().zip(&newton.upwind_coupling).enumerate()
+                {
                     let c = if vel[cf.axis][cf.face] >= 0.0 {
                         c_lo
                     } else {
                         c_hi
                     };
-                    if c > 0.0 {
-                        newton.sys.couple(cf.l, cf.r, c);
+                    match &newton.slots {
+                        Some(slots) => newton.sys.set_band_coupling(slots[i], cf.l, cf.r, c),
+                        None if c > 0.0 => newton.sys.couple(cf.l, cf.r, c),
+                        None => {}
                     }
                 }
                 let pc = &mut newton.correction;
