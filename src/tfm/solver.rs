@@ -383,6 +383,8 @@ pub struct Solver<F: FrictionalModel> {
     dt_ceiling: f64,
     /// Every face that can carry mass (interior and outflow), precomputed.
     flux_faces: Vec<FluxFace>,
+    /// The same faces by axis, compact, for the mass fluxes of every Newton iteration.
+    advect_faces: [Vec<AdvectFace>; 3],
     /// The momentum systems' fixed geometry, by component ([`MomentumPlan`]).
     momentum_plans: [MomentumPlan; 3],
     /// Each cell's faces and centred differences for the strain rate ([`CellPlan`]).
@@ -447,6 +449,45 @@ struct FluxFace {
     interior: bool,
     /// The face's (i, j, k) on its axis's face grid.
     ijk: [usize; 3],
+}
+
+/// A [`FluxFace`] as the continuity update reads it: its index on its axis, the cells either
+/// side (`NO_CELL` outside the domain) and 1/volume of each (0 outside), its area. A fifth
+/// of the full record's bytes: the update streams every face at every Newton iteration.
+#[derive(Clone, Copy, Debug)]
+struct AdvectFace {
+    face: u32,
+    lo: u32,
+    hi: u32,
+    area: f64,
+    inv_vol_lo: f64,
+    inv_vol_hi: f64,
+}
+
+/// The cell index of an [`AdvectFace`] side outside the domain.
+const NO_CELL: u32 = u32::MAX;
+
+/// `faces` split by axis in their order, compact.
+fn advect_faces(faces: &[FluxFace]) -> [Vec<AdvectFace>; 3] {
+    let index = |c: Option<usize>| {
+        c.map_or(NO_CELL, |c| {
+            u32::try_from(c).expect("cell index beyond 32 bits")
+        })
+    };
+    [0, 1, 2].map(|a| {
+        faces
+            .iter()
+            .filter(|ff| ff.axis == a)
+            .map(|ff| AdvectFace {
+                face: u32::try_from(ff.face).expect("face index beyond 32 bits"),
+                lo: index(ff.lo),
+                hi: index(ff.hi),
+                area: ff.area,
+                inv_vol_lo: ff.inv_vol_lo,
+                inv_vol_hi: ff.inv_vol_hi,
+            })
+            .collect()
+    })
 }
 
 fn flux_faces(g: &Grid) -> Vec<FluxFace> {
@@ -598,6 +639,7 @@ impl<F: FrictionalModel> Solver<F> {
             numerics,
             fields: CellFields::default(),
             flux_faces: Vec::new(),
+            advect_faces: [Vec::new(), Vec::new(), Vec::new()],
             momentum_plans,
             cell_plans,
             cell_volume,
@@ -608,6 +650,7 @@ impl<F: FrictionalModel> Solver<F> {
             },
         };
         s.flux_faces = flux_faces(&s.grid);
+        s.advect_faces = advect_faces(&s.flux_faces);
         s.update_fields();
         s
     }
@@ -1212,20 +1255,25 @@ impl<F: FrictionalModel> Solver<F> {
     fn advect_nu_into(&self, nu_n: &[f64], vel: &[Vec<f64>; 3], dt: f64, nu: &mut Vec<f64>) {
         nu.clear();
         nu.extend_from_slice(nu_n);
-        for ff in &self.flux_faces {
-            let u = vel[ff.axis][ff.face];
-            if u == 0.0 {
-                continue;
-            }
-            let Some(up) = (if u > 0.0 { ff.lo } else { ff.hi }) else {
-                continue;
-            };
-            let flux = nu_n[up] * u * ff.area * dt; // m³ of solid crossing toward +axis
-            if let Some(l) = ff.lo {
-                nu[l] -= flux * ff.inv_vol_lo;
-            }
-            if let Some(h) = ff.hi {
-                nu[h] += flux * ff.inv_vol_hi;
+        // axis by axis, each in face order: the flux_faces order, so every cell receives
+        // its contributions in the same order (the same bits)
+        for (u_axis, faces) in vel.iter().zip(&self.advect_faces) {
+            for ff in faces {
+                let u = u_axis[ff.face as usize];
+                if u == 0.0 {
+                    continue;
+                }
+                let up = if u > 0.0 { ff.lo } else { ff.hi };
+                if up == NO_CELL {
+                    continue;
+                }
+                let flux = nu_n[up as usize] * u * ff.area * dt; // m³ of solid toward +axis
+                if ff.lo != NO_CELL {
+                    nu[ff.lo as usize] -= flux * ff.inv_vol_lo;
+                }
+                if ff.hi != NO_CELL {
+                    nu[ff.hi as usize] += flux * ff.inv_vol_hi;
+                }
             }
         }
     }
