@@ -473,6 +473,53 @@ fn update_solution_and_residual(
     dot(r, r)
 }
 
+/// [`update_solution_and_residual`], then z = r / diag (Jacobi) and r·z, in one pass:
+/// returns (r·r, r·z). Each sum in the lanes of [`dot`], element by element in its order, so
+/// the same bits as the three passes.
+fn update_and_precondition(
+    alpha: f64,
+    (p, q, inv_d): (&[f64], &[f64], &[f64]),
+    x: &mut [f64],
+    r: &mut [f64],
+    z: &mut [f64],
+) -> (f64, f64) {
+    let n = x.len();
+    assert!(
+        p.len() == n && q.len() == n && r.len() == n && z.len() == n && inv_d.len() == n,
+        "update_and_precondition: vector lengths differ"
+    );
+    let (mut rr, mut rz) = ([0.0; LANES], [0.0; LANES]);
+    let m = n - n % LANES;
+    let chunks = x[..m]
+        .chunks_exact_mut(LANES)
+        .zip(r[..m].chunks_exact_mut(LANES))
+        .zip(z[..m].chunks_exact_mut(LANES))
+        .zip(p[..m].chunks_exact(LANES))
+        .zip(q[..m].chunks_exact(LANES))
+        .zip(inv_d[..m].chunks_exact(LANES));
+    for (((((x, r), z), p), q), d) in chunks {
+        for l in 0..LANES {
+            x[l] += alpha * p[l];
+            r[l] -= alpha * q[l];
+            z[l] = r[l] * d[l];
+            rr[l] += r[l] * r[l];
+            rz[l] += r[l] * z[l];
+        }
+    }
+    let (mut rr_tail, mut rz_tail) = (0.0, 0.0);
+    for i in m..n {
+        x[i] += alpha * p[i];
+        r[i] -= alpha * q[i];
+        z[i] = r[i] * inv_d[i];
+        rr_tail += r[i] * r[i];
+        rz_tail += r[i] * z[i];
+    }
+    (
+        rr.iter().sum::<f64>() + rr_tail,
+        rz.iter().sum::<f64>() + rz_tail,
+    )
+}
+
 /// Outcome of a solve.
 #[derive(Clone, Copy, Debug)]
 pub struct SolveStats {
@@ -640,11 +687,9 @@ pub fn pcg_with(
                 break;
             }
             let alpha = rz / pq;
-            rnorm = update_solution_and_residual(alpha, &p[w.clone()], &q[w.clone()], x, r).sqrt();
-            for ((z, r), d) in z.iter_mut().zip(r.iter()).zip(inv_d) {
-                *z = r * d;
-            }
-            let rz_new = dot(r, z);
+            let (rr, rz_new) =
+                update_and_precondition(alpha, (&p[w.clone()], &q[w.clone()], inv_d), x, r, z);
+            rnorm = rr.sqrt();
             let beta = rz_new / rz;
             rz = rz_new;
             for (p, z) in p[w.clone()].iter_mut().zip(z.iter()) {
