@@ -9,7 +9,9 @@
 //! A only on the diagonal; OpenFOAM's `DIC`, Meijerink & van der Vorst 1977). A general
 //! sparse crate (faer) was not adopted: its symbolic factorisation would have to be redone
 //! whenever the set of occupied cells changes, which is most steps during a discharge; see
-//! the README. `cargo bench --bench linsolve` times both preconditioners.
+//! the README. A Jacobi solve iterates only over the rows it can change (the range outside
+//! which every row has zero residual and no coupling: a silo's empty headspace), with the
+//! same bits as over all rows. `cargo bench --bench linsolve` times both preconditioners.
 
 /// A symmetric matrix, stored as bands at fixed offsets (the strides of a structured grid:
 /// A[i][i + s] for s in `strides`, at `band[k][i]`) plus a list of any other couplings

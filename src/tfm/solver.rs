@@ -981,6 +981,14 @@ impl<F: FrictionalModel> Solver<F> {
                 area_over_ap: ff.area / ap[ff.axis][ff.face],
             })
             .collect();
+        // the correction faces of each axis (corr is in flux_faces' axis-major order)
+        assert!(
+            corr.is_sorted_by_key(|cf| cf.axis),
+            "correction faces out of axis order"
+        );
+        let corr_by_axis: [std::ops::Range<usize>; 3] = [0, 1, 2].map(|a| {
+            corr.partition_point(|cf| cf.axis < a)..corr.partition_point(|cf| cf.axis <= a)
+        });
         let surface = self.surface_plan(&nu_n);
         let sys = Stencil::banded(n, &g.cell_strides());
         let slots: Option<Vec<(usize, usize)>> =
@@ -1049,17 +1057,16 @@ impl<F: FrictionalModel> Solver<F> {
                     newton.sys.diag[c] = d;
                     newton.rhs[c] = d * (p - p_used[c]);
                 }
-                for (i, (cf, &[c_lo, c_hi])) in corr.iter().zip(&newton.upwind_coupling).enumerate()
-                {
-                    let c = if vel[cf.axis][cf.face] >= 0.0 {
-                        c_lo
-                    } else {
-                        c_hi
-                    };
-                    match &newton.slots {
-                        Some(slots) => newton.sys.set_band_coupling(slots[i], cf.l, cf.r, c),
-                        None if c > 0.0 => newton.sys.couple(cf.l, cf.r, c),
-                        None => {}
+                for (u_axis, range) in vel.iter().zip(&corr_by_axis) {
+                    for i in range.clone() {
+                        let cf = &corr[i];
+                        let [c_lo, c_hi] = newton.upwind_coupling[i];
+                        let c = if u_axis[cf.face] >= 0.0 { c_lo } else { c_hi };
+                        match &newton.slots {
+                            Some(slots) => newton.sys.set_band_coupling(slots[i], cf.l, cf.r, c),
+                            None if c > 0.0 => newton.sys.couple(cf.l, cf.r, c),
+                            None => {}
+                        }
                     }
                 }
                 let pc = &mut newton.correction;
@@ -1070,8 +1077,10 @@ impl<F: FrictionalModel> Solver<F> {
                 self.stats.linear_iterations += s.iterations as u64;
                 self.stats.pressure_linear_iterations += s.iterations as u64;
                 self.stats.newton_iterations += 1;
-                for cf in &corr {
-                    vel[cf.axis][cf.face] += cf.area_over_ap * (pc[cf.l] - pc[cf.r]);
+                for (u_axis, range) in vel.iter_mut().zip(&corr_by_axis) {
+                    for cf in &corr[range.clone()] {
+                        u_axis[cf.face] += cf.area_over_ap * (pc[cf.l] - pc[cf.r]);
+                    }
                 }
                 for c in 0..n {
                     p_used[c] += pc[c];
