@@ -1516,14 +1516,14 @@ impl<F: FrictionalModel> Solver<F> {
         p_used: &[f64],
         vel: &[Vec<f64>; 3],
     ) -> (Vec<f64>, usize) {
-        let g = &self.grid;
+        let plan = &self.momentum_plans[a];
         let nf = m.fixed.len();
         let mut u = vel[a].clone();
         let mut rhs = m.rhs.clone();
         for f in 0..nf {
             if m.fixed[f] {
-                let ijk = g.face_ijk(a, f);
-                let v = match g.face_kind(a, ijk) {
+                let ijk = plan.ijk[f];
+                let v = match plan.kind[f] {
                     FaceKind::Outflow => vel[a][f],
                     FaceKind::Interior => self.surface_value(a, ijk, nu_n, vel).unwrap_or(0.0),
                     _ => 0.0,
