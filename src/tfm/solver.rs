@@ -385,6 +385,10 @@ pub struct Solver<F: FrictionalModel> {
     flux_faces: Vec<FluxFace>,
     /// The same faces by axis, compact, for the mass fluxes of every Newton iteration.
     advect_faces: [Vec<AdvectFace>; 3],
+    /// Whether every interior flux face has a band slot of its own in the Newton system
+    /// (not so on a periodic axis two cells long, whose two faces join the same cells and
+    /// add): found once, it holds for each step's correction faces, a subset.
+    own_band_slots: bool,
     /// The momentum systems' fixed geometry, by component ([`MomentumPlan`]).
     momentum_plans: [MomentumPlan; 3],
     /// Each cell's faces and centred differences for the strain rate ([`CellPlan`]).
@@ -487,6 +491,22 @@ fn advect_faces(faces: &[FluxFace]) -> [Vec<AdvectFace>; 3] {
                 inv_vol_hi: ff.inv_vol_hi,
             })
             .collect()
+    })
+}
+
+/// Whether each interior face with cells on both sides has a band slot of its own in a
+/// cell-centred stencil on `g` (see `Solver::own_band_slots`).
+fn own_band_slots(g: &Grid, faces: &[FluxFace]) -> bool {
+    let layout = Stencil::banded(g.cells(), &g.cell_strides());
+    let slots: Option<Vec<(usize, usize)>> = faces
+        .iter()
+        .filter(|ff| ff.interior)
+        .filter_map(|ff| Some((ff.lo?, ff.hi?)))
+        .map(|(l, r)| layout.band_slot(l, r))
+        .collect();
+    slots.is_some_and(|mut v| {
+        v.sort_unstable();
+        v.windows(2).all(|w| w[0] != w[1])
     })
 }
 
@@ -640,6 +660,7 @@ impl<F: FrictionalModel> Solver<F> {
             fields: CellFields::default(),
             flux_faces: Vec::new(),
             advect_faces: [Vec::new(), Vec::new(), Vec::new()],
+            own_band_slots: false,
             momentum_plans,
             cell_plans,
             cell_volume,
@@ -651,6 +672,7 @@ impl<F: FrictionalModel> Solver<F> {
         };
         s.flux_faces = flux_faces(&s.grid);
         s.advect_faces = advect_faces(&s.flux_faces);
+        s.own_band_slots = own_band_slots(&s.grid, &s.flux_faces);
         s.update_fields();
         s
     }
@@ -991,14 +1013,11 @@ impl<F: FrictionalModel> Solver<F> {
         });
         let surface = self.surface_plan(&nu_n);
         let sys = Stencil::banded(n, &g.cell_strides());
-        let slots: Option<Vec<(usize, usize)>> =
-            corr.iter().map(|cf| sys.band_slot(cf.l, cf.r)).collect();
-        // a periodic axis two cells long has two faces between the same cells: they add
-        let slots = slots.filter(|v| {
-            let mut sorted = v.clone();
-            sorted.sort_unstable();
-            sorted.windows(2).all(|w| w[0] != w[1])
-        });
+        let slots: Option<Vec<(usize, usize)>> = if self.own_band_slots {
+            corr.iter().map(|cf| sys.band_slot(cf.l, cf.r)).collect()
+        } else {
+            None
+        };
         let mut newton = NewtonScratch {
             sys,
             slots,
