@@ -325,24 +325,52 @@ impl Drift<'_> {
         i: usize,
         force: V3,
         torque: V3,
+        state: (&mut V3, &mut V3, &mut V3),
+        q: &mut PairInput,
+    ) -> Moved {
+        let own = DriftOwn {
+            kick: self.kick[i],
+            radius: self.radius[i],
+            at_build: self.at_build.get(i),
+            at_selection: self.at_selection.get(i),
+        };
+        match (self.rotation, self.wrap) {
+            (true, false) => self.particle_of::<true, false>(own, force, torque, state, q),
+            (true, true) => self.particle_of::<true, true>(own, force, torque, state, q),
+            (false, false) => self.particle_of::<false, false>(own, force, torque, state, q),
+            (false, true) => self.particle_of::<false, true>(own, force, torque, state, q),
+        }
+    }
+
+    /// `particle` with what it reads of the particle's own arrays already taken
+    /// (`ForceSum::block` takes them from per-block slices), and `rotation` (`ROT`) and
+    /// `wrap` (`WRAP`) as constants of the instance: tested at run time they cost 24
+    /// instructions per particle-step in `ForceSum` (callgrind, silo-paper).
+    #[inline(always)]
+    fn particle_of<const ROT: bool, const WRAP: bool>(
+        &self,
+        own: DriftOwn,
+        force: V3,
+        torque: V3,
         (x, v, w): (&mut V3, &mut V3, &mut V3),
         q: &mut PairInput,
     ) -> Moved {
-        let [kv, kw] = self.kick[i];
+        debug_assert!(ROT == self.rotation && WRAP == self.wrap);
+        let [kv, kw] = own.kick;
         *v += force * kv;
-        if self.rotation {
+        if ROT {
             *w += torque * kw;
         }
         *x += *v * self.dt;
-        if self.wrap {
+        if WRAP {
             self.domain.wrap(x, v);
         }
         // radius and mass of the record stay those of the last `gather_input`, at the last
         // rebuild (the order only changes there)
-        q.move_to(*x, *v, *w, self.radius[i], self.rotation);
+        q.move_to(*x, *v, *w, own.radius, ROT);
         Moved {
-            max_disp2: self.displacement2(self.at_build.get(i), x, f64::INFINITY),
-            max_disp2_selection: self.displacement2(self.at_selection.get(i), x, 0.0),
+            max_disp2: self.displacement2::<WRAP>(own.at_build, x, f64::INFINITY),
+            max_disp2_selection: self.displacement2::<WRAP>(own.at_selection, x, 0.0),
             min_z: x.z,
         }
     }
@@ -352,13 +380,23 @@ impl Drift<'_> {
     /// inlined (28 instructions per particle-step, callgrind); without periodic axes
     /// `min_image` is the identity.
     #[inline(always)]
-    fn displacement2(&self, x0: Option<&V3>, x: &V3, none: f64) -> f64 {
+    fn displacement2<const WRAP: bool>(&self, x0: Option<&V3>, x: &V3, none: f64) -> f64 {
         match x0 {
-            Some(x0) if self.wrap => self.domain.min_image(*x - x0).norm_squared(),
+            Some(x0) if WRAP => self.domain.min_image(*x - x0).norm_squared(),
             Some(x0) => (*x - x0).norm_squared(),
             None => none,
         }
     }
+}
+
+/// What `Drift::particle` reads of one particle's own arrays: its half-kick factors
+/// [0.5 dt / m, 0.5 dt / I], radius (d) and positions at the last rebuild and selection.
+#[derive(Clone, Copy)]
+struct DriftOwn<'a> {
+    kick: [f64; 2],
+    radius: f64,
+    at_build: Option<&'a V3>,
+    at_selection: Option<&'a V3>,
 }
 
 /// Particles per task of `sum_forces`.
@@ -444,44 +482,105 @@ impl<M: ContactModel> ForceSum<'_, M> {
     /// The CPU must have the features (`avx2_detected`).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
-    unsafe fn block_avx2<const FUSED: bool>(&self, c: usize, b: ForceSumBlock) -> Moved {
-        self.block::<FUSED>(c, b)
+    unsafe fn block_avx2<const FUSED: bool, const ROT: bool, const WRAP: bool>(
+        &self,
+        c: usize,
+        b: ForceSumBlock,
+    ) -> Moved {
+        self.block::<FUSED, ROT, WRAP>(c, b)
     }
     #[cfg(not(target_arch = "x86_64"))]
-    unsafe fn block_avx2<const FUSED: bool>(&self, c: usize, b: ForceSumBlock) -> Moved {
-        self.block::<FUSED>(c, b)
+    unsafe fn block_avx2<const FUSED: bool, const ROT: bool, const WRAP: bool>(
+        &self,
+        c: usize,
+        b: ForceSumBlock,
+    ) -> Moved {
+        self.block::<FUSED, ROT, WRAP>(c, b)
     }
 
-    /// Block c of `FORCE_SUM_BLOCK` particles, in order.
+    /// Block c, compiled for this system's vector ISA (`vector_isa`: `block_avx2`) or for
+    /// baseline x86-64, with `rotation` and the drift's `wrap` as constants.
+    fn block_for<const FUSED: bool>(&self, vector_isa: bool, c: usize, b: ForceSumBlock) -> Moved {
+        macro_rules! run {
+            ($rot:literal, $wrap:literal) => {
+                if vector_isa {
+                    // SAFETY: `avx2_detected` found every feature `block_avx2` needs.
+                    unsafe { self.block_avx2::<FUSED, $rot, $wrap>(c, b) }
+                } else {
+                    self.block::<FUSED, $rot, $wrap>(c, b)
+                }
+            };
+        }
+        match (self.rotation, self.drift.wrap) {
+            (true, false) => run!(true, false),
+            (true, true) => run!(true, true),
+            (false, false) => run!(false, false),
+            (false, true) => run!(false, true),
+        }
+    }
+
+    /// Block c of `FORCE_SUM_BLOCK` particles, in order. What each particle reads of the
+    /// per-particle arrays comes from the block's share of them, sliced once here: the
+    /// bounds are checked per block, not per particle and array.
     #[inline(always)]
-    fn block<const FUSED: bool>(&self, c: usize, b: ForceSumBlock) -> Moved {
+    fn block<const FUSED: bool, const ROT: bool, const WRAP: bool>(
+        &self,
+        c: usize,
+        b: ForceSumBlock,
+    ) -> Moved {
         let (((((((f, t), v), w), wh), wf), x), q) = b;
+        let (r0, r1) = (c * FORCE_SUM_BLOCK, c * FORCE_SUM_BLOCK + f.len());
+        let nl = self.nl;
+        let own = self.radius[r0..r1]
+            .iter()
+            .zip(&self.mass[r0..r1])
+            .zip(&self.wall_near[r0..r1])
+            .zip(&self.kick_factors[r0..r1])
+            .zip(nl.row_start[r0..=r1].windows(2))
+            .zip(nl.rev_start[r0..=r1].windows(2));
+        // Some(position) exactly where `get(r0 + k)` of the whole array would give one
+        let share = |a: &'_ [V3]| -> std::ops::Range<usize> { r0.min(a.len())..r1.min(a.len()) };
+        let at_build = &self.drift.at_build[share(self.drift.at_build)];
+        let at_selection = &self.drift.at_selection[share(self.drift.at_selection)];
         let stride = self.stride;
         let slots = wh.chunks_mut(stride).zip(wf.chunks_mut(stride));
         let particles = f.iter_mut().zip(t).zip(v).zip(w).zip(slots).zip(x).zip(q);
         let mut moved = Moved::none();
-        for (k, ((((((f, t), v), w), (wh, wf)), x), q)) in particles.enumerate() {
+        for (k, (((((((f, t), v), w), (wh, wf)), x), q), own)) in particles.zip(own).enumerate() {
+            let (((((&radius, &mass), &near), &kick), row), rev) = own;
+            let own = SumOwn {
+                mass,
+                near,
+                row: &nl.out[row[0] as usize..row[1] as usize],
+                rev: &nl.rev_pair[rev[0] as usize..rev[1] as usize],
+                drift: DriftOwn {
+                    kick,
+                    radius,
+                    at_build: at_build.get(k),
+                    at_selection: at_selection.get(k),
+                },
+            };
             let one = (f, t, v, w, wh, wf, x, q);
-            moved = Moved::max(moved, self.particle::<FUSED>(c * FORCE_SUM_BLOCK + k, one));
+            moved = Moved::max(moved, self.particle::<FUSED, ROT, WRAP>(own, one));
         }
         moved
     }
 
-    /// Particle i: gravity + walls + the pairs of its own row (summed from zero in list
+    /// One particle: gravity + walls + the pairs of its own row (summed from zero in list
     /// order) + the pairs in which it is the second partner; then, with `kick`, the
     /// step's second half kick; with `FUSED` also the next step's first half kick and
-    /// drift (`Drift::particle`).
+    /// drift (`Drift::particle_of`).
     #[inline(always)]
-    fn particle<const FUSED: bool>(
+    fn particle<const FUSED: bool, const ROT: bool, const WRAP: bool>(
         &self,
-        i: usize,
+        own: SumOwn,
         (f, t, v, spin, wh, wf, x, q): ForceSumParticle,
     ) -> Moved {
-        let a = self.radius[i];
-        let mut fi = self.gravity * self.mass[i];
+        let a = own.drift.radius;
+        let mut fi = self.gravity * own.mass;
         let mut ti = V3::zeros();
         // walls within reach at the last rebuild, lowest index first
-        let mut near = self.wall_near[i];
+        let mut near = own.near;
         while near != 0 {
             let k = near.trailing_zeros() as usize;
             near &= near - 1;
@@ -491,16 +590,12 @@ impl<M: ContactModel> ForceSum<'_, M> {
                     let kin = ContactKinematics {
                         delta: c.delta,
                         d_ij: 2.0 * a,
-                        meff: self.mass[i],
+                        meff: own.mass,
                         reff: a,
                         n: c.n,
                         r_ij: c.r,
                         v_ij: *v,
-                        spin_sum: if self.rotation {
-                            *spin * a
-                        } else {
-                            V3::zeros()
-                        },
+                        spin_sum: if ROT { *spin * a } else { V3::zeros() },
                     };
                     let cf = contact_force(
                         &self.wall_models[w.model],
@@ -517,25 +612,36 @@ impl<M: ContactModel> ForceSum<'_, M> {
                 None => *u = V3::zeros(),
             }
         }
-        let nl = self.nl;
-        let row = &nl.out[nl.row_start[i] as usize..nl.row_start[i + 1] as usize];
-        let rev = &nl.rev_pair[nl.rev_start[i] as usize..nl.rev_start[i + 1] as usize];
-        let (fi, nft) = PairOut::sum_for_particle(fi, row, rev, &nl.out);
+        let (fi, nft) = PairOut::sum_for_particle(fi, own.row, own.rev, &self.nl.out);
         *f = fi;
         *t = ti - nft * a;
         if self.kick {
-            let [kv, kw] = self.kick_factors[i];
+            let [kv, kw] = own.drift.kick;
             *v += fi * kv;
-            if self.rotation {
+            if ROT {
                 *spin += *t * kw;
             }
             if FUSED {
                 // the next step's `kick_and_drift` of this particle
-                return self.drift.particle(i, *f, *t, (x, v, spin), q);
+                let state = (x, v, spin);
+                return self
+                    .drift
+                    .particle_of::<ROT, WRAP>(own.drift, *f, *t, state, q);
             }
         }
         Moved::none()
     }
+}
+
+/// What `ForceSum::particle` reads of one particle's own arrays: its mass (m), the walls
+/// within reach (bit k: wall k), its pair records as first partner (`row`) and the indices
+/// of those in which it is the second (`rev`), and what its drift reads.
+struct SumOwn<'a> {
+    mass: f64,
+    near: u32,
+    row: &'a [PairOut],
+    rev: &'a [u32],
+    drift: DriftOwn<'a>,
 }
 
 /// How far the particles have moved since the last rebuild and since the last contact
@@ -556,11 +662,17 @@ impl Moved {
             min_z: f64::INFINITY,
         }
     }
+    /// The larger displacements and the lower height of the two. Written as comparisons,
+    /// not `f64::max`/`min` (whose NaN handling cost 12 instructions per particle-step,
+    /// callgrind, silo-paper): the same values, a NaN never replacing a number (`b`'s NaN
+    /// is not greater) and the accumulators starting from `none()`'s numbers.
+    #[inline(always)]
     fn max(a: Self, b: Self) -> Self {
+        let larger = |x: f64, y: f64| if y > x { y } else { x };
         Moved {
-            max_disp2: a.max_disp2.max(b.max_disp2),
-            max_disp2_selection: a.max_disp2_selection.max(b.max_disp2_selection),
-            min_z: a.min_z.min(b.min_z),
+            max_disp2: larger(a.max_disp2, b.max_disp2),
+            max_disp2_selection: larger(a.max_disp2_selection, b.max_disp2_selection),
+            min_z: if b.min_z < a.min_z { b.min_z } else { a.min_z },
         }
     }
 }
@@ -1422,14 +1534,7 @@ impl<M: ContactModel> System<M> {
             .zip(pos.par_chunks_mut(FORCE_SUM_BLOCK))
             .zip(input.par_chunks_mut(FORCE_SUM_BLOCK))
             .enumerate()
-            .map(|(c, block)| {
-                if vector_isa {
-                    // SAFETY: `avx2_detected` found every feature `block_avx2` needs.
-                    unsafe { sum.block_avx2::<FUSED>(c, block) }
-                } else {
-                    sum.block::<FUSED>(c, block)
-                }
-            })
+            .map(|(c, block)| sum.block_for::<FUSED>(vector_isa, c, block))
             .reduce(Moved::none, Moved::max)
     }
 
