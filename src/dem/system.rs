@@ -418,15 +418,14 @@ type ForceSumBlock<'a> = (
     &'a mut [PairInput],
 );
 
-/// One particle of `sum_forces`: force, torque, velocity, ω, its wall slots (history,
-/// force), position, pair kernel record.
+/// One particle of `sum_forces`: force, torque, velocity, ω, the block's wall slots
+/// (history, force) with the index of the particle's first, position, pair kernel record.
 type ForceSumParticle<'a> = (
     &'a mut V3,
     &'a mut V3,
     &'a mut V3,
     &'a mut V3,
-    &'a mut [V3],
-    &'a mut [V3],
+    (&'a mut [V3], &'a mut [V3], usize),
     &'a mut V3,
     &'a mut PairInput,
 );
@@ -542,11 +541,11 @@ impl<M: ContactModel> ForceSum<'_, M> {
         let share = |a: &'_ [V3]| -> std::ops::Range<usize> { r0.min(a.len())..r1.min(a.len()) };
         let at_build = &self.drift.at_build[share(self.drift.at_build)];
         let at_selection = &self.drift.at_selection[share(self.drift.at_selection)];
-        let stride = self.stride;
-        let slots = wh.chunks_mut(stride).zip(wf.chunks_mut(stride));
-        let particles = f.iter_mut().zip(t).zip(v).zip(w).zip(slots).zip(x).zip(q);
+        // the wall slots are indexed only for a particle with walls in reach (few of them):
+        // slicing them per particle cost 9 instructions per particle-step (callgrind)
+        let particles = f.iter_mut().zip(t).zip(v).zip(w).zip(x).zip(q);
         let mut moved = Moved::none();
-        for (k, (((((((f, t), v), w), (wh, wf)), x), q), own)) in particles.zip(own).enumerate() {
+        for (k, ((((((f, t), v), w), x), q), own)) in particles.zip(own).enumerate() {
             let (((((&radius, &mass), &near), &kick), row), rev) = own;
             let own = SumOwn {
                 mass,
@@ -560,7 +559,8 @@ impl<M: ContactModel> ForceSum<'_, M> {
                     at_selection: at_selection.get(k),
                 },
             };
-            let one = (f, t, v, w, wh, wf, x, q);
+            let slots = (&mut *wh, &mut *wf, k * self.stride);
+            let one = (f, t, v, w, slots, x, q);
             moved = Moved::max(moved, self.particle::<FUSED, ROT, WRAP>(own, one));
         }
         moved
@@ -574,7 +574,7 @@ impl<M: ContactModel> ForceSum<'_, M> {
     fn particle<const FUSED: bool, const ROT: bool, const WRAP: bool>(
         &self,
         own: SumOwn,
-        (f, t, v, spin, wh, wf, x, q): ForceSumParticle,
+        (f, t, v, spin, (wh, wf, first), x, q): ForceSumParticle,
     ) -> Moved {
         let a = own.drift.radius;
         let mut fi = self.gravity * own.mass;
@@ -584,7 +584,7 @@ impl<M: ContactModel> ForceSum<'_, M> {
         while near != 0 {
             let k = near.trailing_zeros() as usize;
             near &= near - 1;
-            let (w, u) = (&self.walls[k], &mut wh[k]);
+            let (w, u) = (&self.walls[k], &mut wh[first + k]);
             match w.shape.contact(x, a) {
                 Some(c) => {
                     let kin = ContactKinematics {
@@ -605,7 +605,7 @@ impl<M: ContactModel> ForceSum<'_, M> {
                         u,
                         self.dt,
                     );
-                    wf[k] = cf.total;
+                    wf[first + k] = cf.total;
                     fi += cf.total;
                     ti -= c.n.cross(&cf.tangential) * a;
                 }
@@ -616,18 +616,25 @@ impl<M: ContactModel> ForceSum<'_, M> {
         *f = fi;
         *t = ti - nft * a;
         if self.kick {
+            // the state in locals, each stored once (the same operations as in place)
             let [kv, kw] = own.drift.kick;
-            *v += fi * kv;
+            let (mut vi, mut wi) = (*v, *spin);
+            let ti = *t;
+            vi += fi * kv;
             if ROT {
-                *spin += *t * kw;
+                wi += ti * kw;
             }
             if FUSED {
                 // the next step's `kick_and_drift` of this particle
-                let state = (x, v, spin);
-                return self
+                let mut xi = *x;
+                let state = (&mut xi, &mut vi, &mut wi);
+                let moved = self
                     .drift
-                    .particle_of::<ROT, WRAP>(own.drift, *f, *t, state, q);
+                    .particle_of::<ROT, WRAP>(own.drift, fi, ti, state, q);
+                (*x, *v, *spin) = (xi, vi, wi);
+                return moved;
             }
+            (*v, *spin) = (vi, wi);
         }
         Moved::none()
     }
