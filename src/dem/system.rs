@@ -612,7 +612,9 @@ impl<M: ContactModel> ForceSum<'_, M> {
                 None => *u = V3::zeros(),
             }
         }
-        let (fi, nft) = PairOut::sum_for_particle(fi, own.row, own.rev, &self.nl.out);
+        // SAFETY: every reverse index is below the records' count (`select_contacts`
+        // checks it when it builds them)
+        let (fi, nft) = unsafe { PairOut::sum_for_particle(fi, own.row, own.rev, &self.nl.out) };
         *f = fi;
         *t = ti - nft * a;
         if self.kick {
@@ -1219,9 +1221,14 @@ impl<M: ContactModel> System<M> {
             rev_pair[cursor[j as usize] as usize] = k as u32;
             cursor[j as usize] += 1;
         }
+        nl.out = vec![PairOut::default(); nl.pair_i.len()];
+        // what `PairOut::sum_for_particle` relies on to read the records unchecked
+        assert!(
+            rev_pair.iter().all(|&k| (k as usize) < nl.out.len()),
+            "a reverse pair index past the pair records"
+        );
         nl.rev_start = rev_start;
         nl.rev_pair = rev_pair;
-        nl.out = vec![PairOut::default(); nl.pair_i.len()];
         if contact_skin.is_some() {
             nl.pos_at_selection = pos.clone();
         }

@@ -60,8 +60,13 @@ impl PairOut {
     /// compiler adds them two or four at a time): each component sees the same additions
     /// in the same order as three-vector sums, and x − y is x + (−y) exactly, so the
     /// result is bitwise that of the three-vector form.
+    ///
+    /// # Safety
+    /// Every index in `rev` is below `out.len()` (the neighbour list's reverse index,
+    /// checked where it is built: `System::select_contacts`). The reverse records are read
+    /// without a bounds check: 11 instructions per particle-step (callgrind, silo-paper).
     #[inline(always)]
-    pub(super) fn sum_for_particle(
+    pub(super) unsafe fn sum_for_particle(
         fi: super::V3,
         row: &[PairOut],
         rev: &[u32],
@@ -82,7 +87,8 @@ impl PairOut {
             acc[5],
         ];
         for &k in rev {
-            let o = &out[k as usize].0;
+            // SAFETY: k < out.len(), the caller's contract
+            let o = unsafe { &out.get_unchecked(k as usize).0 };
             let signed = [-o[0], -o[1], -o[2], o[3], o[4], o[5]];
             for (a, x) in s.iter_mut().zip(signed) {
                 *a += x;
