@@ -488,27 +488,22 @@ impl<M: ContactModel> ForceSum<'_, M> {
     ) -> Moved {
         self.block::<FUSED, ROT, WRAP>(c, b)
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    unsafe fn block_avx2<const FUSED: bool, const ROT: bool, const WRAP: bool>(
-        &self,
-        c: usize,
-        b: ForceSumBlock,
-    ) -> Moved {
-        self.block::<FUSED, ROT, WRAP>(c, b)
-    }
 
     /// Block c, compiled for this system's vector ISA (`vector_isa`: `block_avx2`) or for
     /// baseline x86-64, with `rotation` and the drift's `wrap` as constants.
     fn block_for<const FUSED: bool>(&self, vector_isa: bool, c: usize, b: ForceSumBlock) -> Moved {
+        // off x86-64 `avx2_detected` is false: the baseline blocks only
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = vector_isa;
         macro_rules! run {
-            ($rot:literal, $wrap:literal) => {
+            ($rot:literal, $wrap:literal) => {{
+                #[cfg(target_arch = "x86_64")]
                 if vector_isa {
                     // SAFETY: `avx2_detected` found every feature `block_avx2` needs.
-                    unsafe { self.block_avx2::<FUSED, $rot, $wrap>(c, b) }
-                } else {
-                    self.block::<FUSED, $rot, $wrap>(c, b)
+                    return unsafe { self.block_avx2::<FUSED, $rot, $wrap>(c, b) };
                 }
-            };
+                self.block::<FUSED, $rot, $wrap>(c, b)
+            }};
         }
         match (self.rotation, self.drift.wrap) {
             (true, false) => run!(true, false),
