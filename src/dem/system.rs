@@ -610,13 +610,18 @@ impl<M: ContactModel> ForceSum<'_, M> {
         // SAFETY: every reverse index is below the records' count (`select_contacts`
         // checks it when it builds them)
         let (fi, nft) = unsafe { PairOut::sum_for_particle(fi, own.row, own.rev, &self.nl.out) };
-        *f = fi;
-        *t = ti - nft * a;
+        let ti = ti - nft * a;
+        if !FUSED {
+            // the fused pass leaves force and torque unwritten: its own next pass (fused
+            // or not) overwrites them before anything reads them (`System::advance` ends
+            // on an unfused pass, and `kick_and_drift` follows one)
+            *f = fi;
+            *t = ti;
+        }
         if self.kick {
             // the state in locals, each stored once (the same operations as in place)
             let [kv, kw] = own.drift.kick;
             let (mut vi, mut wi) = (*v, *spin);
-            let ti = *t;
             vi += fi * kv;
             if ROT {
                 wi += ti * kw;
