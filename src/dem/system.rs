@@ -433,7 +433,6 @@ type ForceSumParticle<'a> = (
 /// What pass 2 of the force evaluation (`System::sum_forces`) reads: per particle,
 /// gravity + walls + its pair records, then the kicks and (fused) the next drift.
 struct ForceSum<'a, M: ContactModel> {
-    radius: &'a [f64],
     mass: &'a [f64],
     gravity: V3,
     walls: &'a [Wall],
@@ -445,7 +444,8 @@ struct ForceSum<'a, M: ContactModel> {
     nl: &'a NeighborList,
     /// Whether to apply the step's second half kick.
     kick: bool,
-    kick_factors: &'a [[f64; 2]],
+    /// The next step's drift; its radii and half-kick factors serve the sum and this
+    /// step's second half kick too.
     drift: Drift<'a>,
     /// Wall slots per particle.
     stride: usize,
@@ -525,11 +525,11 @@ impl<M: ContactModel> ForceSum<'_, M> {
         let (((((((f, t), v), w), wh), wf), x), q) = b;
         let (r0, r1) = (c * FORCE_SUM_BLOCK, c * FORCE_SUM_BLOCK + f.len());
         let nl = self.nl;
-        let own = self.radius[r0..r1]
+        let own = self.drift.radius[r0..r1]
             .iter()
             .zip(&self.mass[r0..r1])
             .zip(&self.wall_near[r0..r1])
-            .zip(&self.kick_factors[r0..r1])
+            .zip(&self.drift.kick[r0..r1])
             .zip(nl.row_start[r0..=r1].windows(2))
             .zip(nl.rev_start[r0..=r1].windows(2));
         // Some(position) exactly where `get(r0 + k)` of the whole array would give one
@@ -1511,7 +1511,6 @@ impl<M: ContactModel> System<M> {
         let wall_models = &self.wall_models;
         let gravity = self.config.gravity;
         let nl = &self.nl;
-        let kick_factors = &self.kick;
         let wall_hist = &mut self.wall_hist;
         let wall_near = &self.wall_near;
         // only the slots in contact are written (and read by `contacts`)
@@ -1522,7 +1521,6 @@ impl<M: ContactModel> System<M> {
         let (force, torque) = (&mut p.force, &mut p.torque);
         let (vel, omega) = (&mut p.vel, &mut p.omega);
         let sum = ForceSum {
-            radius,
             mass,
             gravity,
             walls,
@@ -1533,7 +1531,6 @@ impl<M: ContactModel> System<M> {
             dt,
             nl,
             kick,
-            kick_factors,
             drift,
             stride,
         };
