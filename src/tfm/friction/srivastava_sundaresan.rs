@@ -29,7 +29,7 @@ impl SrivastavaSundaresan {
             stiff_pressure(self.prefactor, nu, self.nu_max)
         } else if nu > self.nu_min {
             // ν → ν_max from below diverges; evaluated as written (MFIX adds 1e-15).
-            self.fr * (nu - self.nu_min).powf(self.r) / (self.nu_max - nu + 1e-15).powf(self.s)
+            self.fr * power(nu - self.nu_min, self.r) / power(self.nu_max - nu + 1e-15, self.s)
         } else {
             0.0
         }
@@ -113,6 +113,18 @@ impl SrivastavaSundaresan {
     }
 }
 
+/// x^e for x ≥ 0, by repeated multiplication when e is a whole number of at most 16 (the
+/// paper's r = 2 and s = 5: eq 14 is evaluated in every cell at every Newton iteration, and
+/// `powf` was 8 % of the paper S&S silo's instructions), else `powf`. The two agree to a few
+/// units in the last place.
+fn power(x: f64, e: f64) -> f64 {
+    if e.fract() == 0.0 && e.abs() <= 16.0 {
+        x.powi(e as i32)
+    } else {
+        x.powf(e)
+    }
+}
+
 /// The ν-independent pieces of eqs 15-16: sin φ, ζ (1/s), n and P_f / P_c.
 struct DilatancyRatio {
     sin_phi: f64,
@@ -140,5 +152,25 @@ impl FrictionalModel for SrivastavaSundaresan {
             return (0.0, 0.0);
         }
         (pc * ratio, self.critical_pressure_slope(nu, pc) * ratio)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::power;
+
+    #[test]
+    fn whole_powers_agree_with_powf_to_a_few_ulp() {
+        for &x in &[1e-6, 0.003, 0.15, 0.149_999_999_999, 1.0, 7.5] {
+            for e in [2.0, 5.0, 9.0] {
+                let (a, b) = (power(x, e), f64::powf(x, e));
+                assert!(
+                    (a - b).abs() <= 8.0 * f64::EPSILON * b,
+                    "{x}^{e}: {a} against {b}"
+                );
+            }
+            // not whole: powf itself
+            assert_eq!(power(x, 2.5), x.powf(2.5));
+        }
     }
 }
