@@ -1227,6 +1227,14 @@ impl<M: ContactModel> System<M> {
             rev_pair.iter().all(|&k| (k as usize) < nl.out.len()),
             "a reverse pair index past the pair records"
         );
+        // what the vector pair kernels rely on to gather the partners unchecked
+        // (`PairKernel::run`; `pair_forces` checks that the count is still n): the first
+        // partners are rows 0..n by construction, the second come from the Verlet list
+        let largest_j = nl.pair_j.iter().fold(0u32, |m, &j| m.max(j));
+        assert!(
+            nl.pair_j.is_empty() || (largest_j as usize) < n,
+            "a partner index past the particles"
+        );
         nl.rev_start = rev_start;
         nl.rev_pair = rev_pair;
         if contact_skin.is_some() {
@@ -1423,6 +1431,11 @@ impl<M: ContactModel> System<M> {
         }
         let (row_start, pair_i, pair_j) = (&nl.row_start[..], &nl.pair_i[..], &nl.pair_j[..]);
         let (pair_diameter, pair_meff) = (&nl.pair_diameter[..], &nl.pair_meff[..]);
+        // what the vector kernels rely on to gather the partners unchecked
+        assert!(
+            pair_i.is_empty() || row_start.len() == input.len() + 1,
+            "the contact list was selected for another particle count"
+        );
         let kernel = self.kernel;
         let step = PairStep {
             mu,
@@ -1438,7 +1451,10 @@ impl<M: ContactModel> System<M> {
                 diameter: &pair_diameter[s..e],
                 meff: &pair_meff[s..e],
             };
-            if kernel.run(&model, &step, input, &pairs, &mut out) {
+            // SAFETY: every partner index of the contact list is below the particle
+            // count at its selection (`select_contacts` asserts it), which is
+            // input.len() (asserted above)
+            if unsafe { kernel.run::<_, PERIODIC>(&model, &step, input, &pairs, &mut out) } {
                 return;
             }
             for i in i0..i1 {

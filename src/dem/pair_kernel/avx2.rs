@@ -187,12 +187,12 @@ impl Lanes for Avx2 {
 /// # Safety
 /// The CPU has AVX2; see `lanes::pairs` for the slices.
 #[target_feature(enable = "avx2")]
-pub(super) unsafe fn pairs(
+pub(super) unsafe fn pairs<const PERIODIC: bool>(
     law: &LaneLaw,
     step: &PairStep,
     input: &[PairInput],
     pairs: &PairSlice,
     out: &mut PairBlock,
 ) {
-    unsafe { lanes::pairs::<Avx2>(law, step, input, pairs, out) }
+    unsafe { lanes::pairs::<Avx2, PERIODIC>(law, step, input, pairs, out) }
 }

@@ -136,12 +136,12 @@ impl Lanes for Avx512 {
 /// # Safety
 /// The CPU has AVX-512 F and VL (and AVX2); see `lanes::pairs` for the slices.
 #[target_feature(enable = "avx512f,avx512vl,avx2")]
-pub(super) unsafe fn pairs(
+pub(super) unsafe fn pairs<const PERIODIC: bool>(
     law: &LaneLaw,
     step: &PairStep,
     input: &[PairInput],
     pairs: &PairSlice,
     out: &mut PairBlock,
 ) {
-    unsafe { lanes::pairs::<Avx512>(law, step, input, pairs, out) }
+    unsafe { lanes::pairs::<Avx512, PERIODIC>(law, step, input, pairs, out) }
 }

@@ -166,11 +166,15 @@ unsafe fn wselect<L: Lanes>(m: L::M, a: W<L::F>, b: W<L::F>) -> W<L::F> {
 /// The pairs of one block, `L::N` at a time (see `contact::contact_force`, whose
 /// operations this repeats lane by lane).
 ///
+/// `PERIODIC` = false leaves the minimum image out (a silo: `step.images` has no periodic
+/// axis, which `PairKernel::run` asserts): the four tests of `images` per vector of pairs
+/// were about 8 instructions per particle-step (callgrind, silo-paper).
+///
 /// # Safety
 /// The CPU has `L`'s features; every entry of `pairs.i` and `pairs.j` is < input.len();
 /// every slice of `pairs` and `out` is pairs.i.len() long.
 #[inline(always)]
-pub(super) unsafe fn pairs<L: Lanes>(
+pub(super) unsafe fn pairs<L: Lanes, const PERIODIC: bool>(
     law: &LaneLaw,
     step: &PairStep,
     input: &[PairInput],
@@ -221,22 +225,22 @@ pub(super) unsafe fn pairs<L: Lanes>(
             // its operations in its order) where the scene is periodic
             let mut d = wsub::<L>(pos_i, pos_j);
             let mut image_vx = None;
-            if let Some(le) = images.lees_edwards {
+            if PERIODIC && let Some(le) = images.lees_edwards {
                 let (ly, offset) = (L::splat(le.ly), L::splat(le.offset));
                 let shifts = L::round(L::div(d.y, ly));
                 d.y = L::sub(d.y, L::mul(shifts, ly));
                 d.x = L::sub(d.x, L::mul(shifts, offset));
                 image_vx = Some(L::mul(L::mul(shifts, L::splat(le.shear_rate)), ly));
             }
-            if let Some(l) = images.length[0] {
+            if PERIODIC && let Some(l) = images.length[0] {
                 let l = L::splat(l);
                 d.x = L::sub(d.x, L::mul(l, L::round(L::div(d.x, l))));
             }
-            if let Some(l) = images.length[1] {
+            if PERIODIC && let Some(l) = images.length[1] {
                 let l = L::splat(l);
                 d.y = L::sub(d.y, L::mul(l, L::round(L::div(d.y, l))));
             }
-            if let Some(l) = images.length[2] {
+            if PERIODIC && let Some(l) = images.length[2] {
                 let l = L::splat(l);
                 d.z = L::sub(d.z, L::mul(l, L::round(L::div(d.z, l))));
             }

@@ -156,6 +156,11 @@ pub(super) struct ShearImage {
 }
 
 impl Images {
+    /// Whether the scene has any periodic axis.
+    pub(super) fn any(&self) -> bool {
+        self.lees_edwards.is_some() || self.length.iter().any(Option::is_some)
+    }
+
     pub(super) fn of(domain: &Domain) -> Self {
         let l = domain.hi - domain.lo;
         Images {
@@ -230,8 +235,16 @@ impl PairKernel {
 
     /// Evaluates the block's pairs (`pairs`: the block's slice of the list) if this kernel
     /// is a vector one for `model`; returns false otherwise (the caller's loop does it).
+    /// `PERIODIC` = false: the scene has no periodic axis (asserted), and the minimum
+    /// image is left out.
+    ///
+    /// # Safety
+    /// Every entry of `pairs.i` and `pairs.j` is below `input.len()` (the contact list's
+    /// invariant, checked once per contact selection where the list is built:
+    /// `System::select_contacts`). Checking it here, per block and step, was 1.2 % of the
+    /// silo-paper discharge's time (`perf record -e cpu-clock`, one thread).
     #[inline]
-    pub(super) fn run<M: ContactModel>(
+    pub(super) unsafe fn run<M: ContactModel, const PERIODIC: bool>(
         self,
         model: &M,
         step: &PairStep,
@@ -244,6 +257,10 @@ impl PairKernel {
             assert!(
                 input.len() < (i32::MAX as usize) / lanes::STRIDE as usize,
                 "too many particles for 32-bit gather offsets"
+            );
+            assert!(
+                PERIODIC || !step.images.any(),
+                "a periodic scene through the silo's pair kernel"
             );
             let n = pairs.i.len();
             assert!(
@@ -259,19 +276,14 @@ impl PairKernel {
                 .iter()
                 .all(|&l| l == n)
             );
-            // every index of the list is < input.len(), checked once per block as the
-            // largest index (a branch-free max, eight lanes at a time: `chain().all()`
-            // cost 35 instructions per particle-step, callgrind, silo-paper)
-            // SAFETY: a vector kernel is only chosen where AVX2 was detected (`fastest`).
-            let largest = unsafe { largest_index(pairs.i).max(largest_index(pairs.j)) };
-            assert!(n == 0 || (largest as usize) < input.len());
             // SAFETY: `available` checked the CPU features (a system's kernel comes from
-            // `fastest`, which checks them); the slices and indices are checked above.
+            // `fastest`, which checks them); the slices are checked above, the indices are
+            // the caller's contract.
             unsafe {
                 if self == PairKernel::Avx512 {
-                    avx512::pairs(&law, step, input, pairs, out)
+                    avx512::pairs::<PERIODIC>(&law, step, input, pairs, out)
                 } else {
-                    avx2::pairs(&law, step, input, pairs, out)
+                    avx2::pairs::<PERIODIC>(&law, step, input, pairs, out)
                 }
             };
             return true;
@@ -299,14 +311,4 @@ impl PairKernel {
             self == PairKernel::Scalar
         }
     }
-}
-
-/// The largest of `ks` (0 when empty), compiled with AVX2 (eight `vpmaxud` lanes).
-///
-/// # Safety
-/// The CPU must have AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn largest_index(ks: &[u32]) -> u32 {
-    ks.iter().fold(0u32, |m, &k| m.max(k))
 }
