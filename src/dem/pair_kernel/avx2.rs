@@ -101,6 +101,10 @@ impl Lanes for Avx2 {
     unsafe fn store(m: __m256d, p: *mut f64, v: __m256d) {
         unsafe { _mm256_maskstore_pd(p, _mm256_castpd_si256(m), v) }
     }
+    #[inline(always)]
+    unsafe fn store_all(p: *mut f64, v: __m256d) {
+        unsafe { _mm256_storeu_pd(p, v) }
+    }
     /// A 4 × 4 transpose of rows 0-3 (two stages of shuffles) and the pairs of rows 4-5
     /// with two zeros: two 32-byte stores per pair.
     #[inline(always)]
@@ -126,6 +130,14 @@ impl Lanes for Avx2 {
             ];
             let bits = _mm256_movemask_pd(live);
             let base = out as *mut f64;
+            if bits == 0b1111 {
+                // a full vector (nearly every one): no test per pair
+                for q in 0..4 {
+                    _mm256_storeu_pd(base.add(6 * q), head[q]);
+                    _mm_storeu_pd(base.add(6 * q + 4), _mm256_castpd256_pd128(tail[q]));
+                }
+                return;
+            }
             for q in 0..4 {
                 if bits & (1 << q) != 0 {
                     _mm256_storeu_pd(base.add(6 * q), head[q]);

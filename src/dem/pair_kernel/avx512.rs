@@ -90,6 +90,10 @@ impl Lanes for Avx512 {
     unsafe fn store(m: __mmask8, p: *mut f64, v: __m512d) {
         unsafe { _mm512_mask_storeu_pd(p, m, v) }
     }
+    #[inline(always)]
+    unsafe fn store_all(p: *mut f64, v: __m512d) {
+        unsafe { _mm512_storeu_pd(p, v) }
+    }
     /// An 8 × 8 transpose (rows 6 and 7 zero) in three stages of shuffles, then one
     /// 64-byte store per pair.
     #[inline(always)]

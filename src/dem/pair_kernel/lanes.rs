@@ -63,6 +63,8 @@ pub(super) trait Lanes {
     unsafe fn load(m: Self::M, p: *const f64) -> Self::F;
     /// `p[l] = v[l]` for the lanes of `m`.
     unsafe fn store(m: Self::M, p: *mut f64, v: Self::F);
+    /// `p[l] = v[l]` for every lane (a plain store).
+    unsafe fn store_all(p: *mut f64, v: Self::F);
     /// `out[l] = PairOut([rows[0][l], …, rows[5][l], 0, 0])` for the lanes of `live`.
     unsafe fn store_records(live: Self::M, out: *mut PairOut, rows: &[Self::F; 6]);
 
@@ -95,6 +97,21 @@ pub(super) trait Lanes {
     ) -> Self::F {
         let _ = count;
         unsafe { Self::gather(m, Self::offsets(m, idx), base.add(field)) }
+    }
+}
+
+/// `p[l] = v[l]` for the lanes of `live`, or for every lane of a full vector (`full`:
+/// every lane live): a plain store instead of a masked one for nearly every vector, 5
+/// instructions per particle-step (callgrind, AVX2, silo-paper; plain loads for the
+/// masked loads as well were 10 more, not kept).
+#[inline(always)]
+unsafe fn store_in<L: Lanes>(full: bool, live: L::M, p: *mut f64, v: L::F) {
+    unsafe {
+        if full {
+            L::store_all(p, v)
+        } else {
+            L::store(live, p, v)
+        }
     }
 }
 
@@ -205,6 +222,7 @@ pub(super) unsafe fn pairs<L: Lanes, const PERIODIC: bool>(
         while k < n {
             let count = (n - k).min(L::N);
             let live = L::first(count);
+            let full = count == L::N;
             let (idx_i, idx_j) = (pairs.i.as_ptr().add(k), pairs.j.as_ptr().add(k));
             // x, y, z and v_x of each partner
             let [xi, yi, zi, vxi] = L::records4(live, count, idx_i, base, POS);
@@ -254,9 +272,9 @@ pub(super) unsafe fn pairs<L: Lanes, const PERIODIC: bool>(
             );
             let records = out.out.as_mut_ptr().add(k);
             if L::none(m) {
-                L::store(live, hist_x, zero);
-                L::store(live, hist_y, zero);
-                L::store(live, hist_z, zero);
+                store_in::<L>(full, live, hist_x, zero);
+                store_in::<L>(full, live, hist_y, zero);
+                store_in::<L>(full, live, hist_z, zero);
                 L::store_records(live, records, &[zero; 6]);
                 k += L::N;
                 continue;
@@ -383,9 +401,9 @@ pub(super) unsafe fn pairs<L: Lanes, const PERIODIC: bool>(
                 wselect::<L>(m, total, zero3),
                 wselect::<L>(m, nft, zero3),
             );
-            L::store(live, hist_x, u.x);
-            L::store(live, hist_y, u.y);
-            L::store(live, hist_z, u.z);
+            store_in::<L>(full, live, hist_x, u.x);
+            store_in::<L>(full, live, hist_y, u.y);
+            store_in::<L>(full, live, hist_z, u.z);
             L::store_records(
                 live,
                 records,
