@@ -545,8 +545,12 @@ impl<M: ContactModel> ForceSum<'_, M> {
             let own = SumOwn {
                 mass,
                 near,
-                row: &nl.out[row[0] as usize..row[1] as usize],
-                rev: &nl.rev_pair[rev[0] as usize..rev[1] as usize],
+                // SAFETY: row_start and rev_start are non-decreasing and end at out.len()
+                // and rev_pair.len() (`select_contacts`, their only writer, asserts it):
+                // the two slices' bounds checks were 10 instructions per particle-step
+                // (callgrind, silo-paper)
+                row: unsafe { nl.out.get_unchecked(row[0] as usize..row[1] as usize) },
+                rev: unsafe { nl.rev_pair.get_unchecked(rev[0] as usize..rev[1] as usize) },
                 drift: DriftOwn {
                     kick,
                     radius,
@@ -1226,6 +1230,14 @@ impl<M: ContactModel> System<M> {
         assert!(
             rev_pair.iter().all(|&k| (k as usize) < nl.out.len()),
             "a reverse pair index past the pair records"
+        );
+        // what `ForceSum::block` relies on to slice each particle's records unchecked
+        let ends_at = |start: &[u32], len: usize| {
+            start.windows(2).all(|w| w[0] <= w[1]) && start.last() == Some(&(len as u32))
+        };
+        assert!(
+            ends_at(&nl.row_start, nl.out.len()) && ends_at(&rev_start, rev_pair.len()),
+            "a pair row past the pair records"
         );
         // what the vector pair kernels rely on to gather the partners unchecked
         // (`PairKernel::run`; `pair_forces` checks that the count is still n): the first
