@@ -102,10 +102,33 @@ pub fn radial_distribution(m: &Material, nu: f64) -> f64 {
     match m.rdf {
         RadialDistribution::LunSavage => {
             let nu = nu.clamp(0.0, m.g0_cap_fraction * m.nu_max);
-            1.0 / (1.0 - (nu / m.nu_max).cbrt())
+            1.0 / (1.0 - cube_root(nu / m.nu_max))
         }
         RadialDistribution::CarnahanStarling => carnahan_starling(nu),
     }
+}
+
+/// x^{1/3} for x ≥ 0, within one unit in the last place of the correctly rounded value
+/// (`f64::cbrt`) and about 2.5× faster: g0 is evaluated in every cell at every Newton
+/// iteration of the solids-pressure correction, and `cbrt` was 7 % of the paper S&S silo's
+/// instructions (callgrind, its first 0.15 s; `scripts/count-tfm-instructions.sh`: −6.5 %
+/// Schaeffer, −4.3 % S&S with this one). Not from a
+/// crate: the standard library's is the correctly rounded one, and we found no crate with a
+/// faster double-precision cube root. The guess divides the exponent by three (the bits of
+/// x/3 plus two thirds of the bits of 1.0, a few per cent off), two Halley steps
+/// y ← y (y³ + 2x)/(2y³ + x) (cubic convergence: about 10⁻¹³) and one Newton step
+/// y ← y − (y³ − x)/(3y²) round it to within one ulp (tested on 2×10⁷ points of (0, 1]).
+/// Zero and subnormal x (a guess from bits that are not a float's) go to `f64::cbrt`.
+pub fn cube_root(x: f64) -> f64 {
+    if x < f64::MIN_POSITIVE || !x.is_finite() {
+        return x.cbrt();
+    }
+    let mut y = f64::from_bits(x.to_bits() / 3 + 0x2AA0_0000_0000_0000);
+    for _ in 0..2 {
+        let y3 = y * y * y;
+        y = y * (y3 + 2.0 * x) / (2.0 * y3 + x);
+    }
+    y - (y * y * y - x) / (3.0 * y * y)
 }
 
 /// Carnahan & Starling's g0 = (1 − ν/2) / (1 − ν)³ (MFIX `rdf_mod.f`, `CARNAHAN_STARLING`).
@@ -303,5 +326,28 @@ impl JohnsonJackson {
     /// D_w in the dissipation D_w Θ^{3/2} of eq 11.
     pub fn wall_dissipation_coeff(&self, rho_s: f64, nu: f64, g0: f64) -> f64 {
         PI * 3f64.sqrt() / (4.0 * self.nu_max) * (1.0 - self.e_w * self.e_w) * rho_s * nu * g0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cube_root;
+
+    #[test]
+    fn cube_root_is_within_one_ulp_of_the_correctly_rounded_one() {
+        let ulps = |a: f64, b: f64| (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs();
+        let n = 200_000;
+        let mut worst = 0;
+        for k in 0..=n {
+            // (0, 1] uniformly, and six decades below it
+            for x in [k as f64 / n as f64, 10f64.powf(-6.0 * k as f64 / n as f64)] {
+                worst = worst.max(ulps(cube_root(x), x.cbrt()));
+            }
+        }
+        assert!(worst <= 1, "{worst} ulp");
+        assert_eq!(cube_root(0.0), 0.0);
+        assert_eq!(cube_root(1.0), 1.0);
+        assert_eq!(cube_root(0.125), 0.5);
+        assert!(ulps(cube_root(1e-310), 1e-310f64.cbrt()) == 0);
     }
 }
