@@ -546,11 +546,14 @@ impl<M: ContactModel> ForceSum<'_, M> {
                 mass,
                 near,
                 // SAFETY: row_start and rev_start are non-decreasing and end at out.len()
-                // and rev_pair.len() (`select_contacts`, their only writer, asserts it):
+                // and rev_offset.len() (`select_contacts`, their only writer, asserts it):
                 // the two slices' bounds checks were 10 instructions per particle-step
                 // (callgrind, silo-paper)
                 row: unsafe { nl.out.get_unchecked(row[0] as usize..row[1] as usize) },
-                rev: unsafe { nl.rev_pair.get_unchecked(rev[0] as usize..rev[1] as usize) },
+                rev: unsafe {
+                    nl.rev_offset
+                        .get_unchecked(rev[0] as usize..rev[1] as usize)
+                },
                 drift: DriftOwn {
                     kick,
                     radius,
@@ -647,8 +650,9 @@ impl<M: ContactModel> ForceSum<'_, M> {
 }
 
 /// What `ForceSum::particle` reads of one particle's own arrays: its mass (m), the walls
-/// within reach (bit k: wall k), its pair records as first partner (`row`) and the indices
-/// of those in which it is the second (`rev`), and what its drift reads.
+/// within reach (bit k: wall k), its pair records as first partner (`row`) and the record
+/// offsets (`NeighborList::rev_offset`) of those in which it is the second (`rev`), and what
+/// its drift reads.
 struct SumOwn<'a> {
     mass: f64,
     near: u32,
@@ -719,9 +723,11 @@ struct NeighborList {
     out: Vec<PairOut>,
     /// Pairs of particle i as first partner: row_start[i]..row_start[i+1].
     row_start: Vec<u32>,
-    /// Pairs of particle j as second partner: rev_pair[rev_start[j]..rev_start[j+1]].
+    /// Pairs of particle j as second partner: rev_offset[rev_start[j]..rev_start[j+1]],
+    /// each the offset of the pair's record in `out` in f64 (6 × its index: the reverse sum
+    /// addresses it without a multiplication, 7 instructions per particle-step, callgrind).
     rev_start: Vec<u32>,
-    rev_pair: Vec<u32>,
+    rev_offset: Vec<u32>,
     /// Per pair, its index in the Verlet list.
     verlet_k: Vec<u32>,
     /// Positions at the selection (empty when every pair of the Verlet list is visited).
@@ -1231,12 +1237,17 @@ impl<M: ContactModel> System<M> {
             rev_pair.iter().all(|&k| (k as usize) < nl.out.len()),
             "a reverse pair index past the pair records"
         );
+        assert!(
+            nl.out.len() <= u32::MAX as usize / PairOut::LEN,
+            "too many pairs for 32-bit record offsets"
+        );
+        let rev_offset: Vec<u32> = rev_pair.iter().map(|&k| k * PairOut::LEN as u32).collect();
         // what `ForceSum::block` relies on to slice each particle's records unchecked
         let ends_at = |start: &[u32], len: usize| {
             start.windows(2).all(|w| w[0] <= w[1]) && start.last() == Some(&(len as u32))
         };
         assert!(
-            ends_at(&nl.row_start, nl.out.len()) && ends_at(&rev_start, rev_pair.len()),
+            ends_at(&nl.row_start, nl.out.len()) && ends_at(&rev_start, rev_offset.len()),
             "a pair row past the pair records"
         );
         // what the vector pair kernels rely on to gather the partners unchecked
@@ -1248,7 +1259,7 @@ impl<M: ContactModel> System<M> {
             "a partner index past the particles"
         );
         nl.rev_start = rev_start;
-        nl.rev_pair = rev_pair;
+        nl.rev_offset = rev_offset;
         if contact_skin.is_some() {
             nl.pos_at_selection = pos.clone();
         }

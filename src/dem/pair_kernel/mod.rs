@@ -34,9 +34,12 @@ use super::system::{Domain, PairInput};
 /// outweigh the records that straddle two lines; AVX2, AMD Zen 3, 2026-12-23).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C)]
-pub(super) struct PairOut([f64; 6]);
+pub(super) struct PairOut([f64; PairOut::LEN]);
 
 impl PairOut {
+    /// f64 per record.
+    pub(super) const LEN: usize = 6;
+
     #[inline(always)]
     pub(super) fn new(force: super::V3, n_cross_ft: super::V3) -> Self {
         PairOut([
@@ -62,9 +65,10 @@ impl PairOut {
     /// result is bitwise that of the three-vector form.
     ///
     /// # Safety
-    /// Every index in `rev` is below `out.len()` (the neighbour list's reverse index,
-    /// checked where it is built: `System::select_contacts`). The reverse records are read
-    /// without a bounds check: 11 instructions per particle-step (callgrind, silo-paper).
+    /// Every entry of `rev` is `LEN` × the index of a record of `out` (the neighbour list's
+    /// reverse index, checked where it is built: `System::select_contacts`). The reverse
+    /// records are read without a bounds check: 11 instructions per particle-step
+    /// (callgrind, silo-paper).
     #[inline(always)]
     pub(super) unsafe fn sum_for_particle(
         fi: super::V3,
@@ -86,9 +90,11 @@ impl PairOut {
             acc[4],
             acc[5],
         ];
-        for &k in rev {
-            // SAFETY: k < out.len(), the caller's contract
-            let o = unsafe { &out.get_unchecked(k as usize).0 };
+        let base = out.as_ptr() as *const f64;
+        for &offset in rev {
+            // SAFETY: offset / LEN < out.len(), the caller's contract; PairOut is repr(C)
+            // over [f64; LEN]
+            let o = unsafe { &*(base.add(offset as usize) as *const [f64; Self::LEN]) };
             let signed = [-o[0], -o[1], -o[2], o[3], o[4], o[5]];
             for (a, x) in s.iter_mut().zip(signed) {
                 *a += x;
