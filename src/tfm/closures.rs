@@ -111,14 +111,14 @@ pub fn radial_distribution(m: &Material, nu: f64) -> f64 {
 /// x^{1/3} for x ≥ 0, within one unit in the last place of the correctly rounded value
 /// (`f64::cbrt`) and about 2.5× faster: g0 is evaluated in every cell at every Newton
 /// iteration of the solids-pressure correction, and `cbrt` was 7 % of the paper S&S silo's
-/// instructions (callgrind, its first 0.15 s; `scripts/count-tfm-instructions.sh`: −6.5 %
-/// Schaeffer, −4.3 % S&S with this one). Not from a
-/// crate: the standard library's is the correctly rounded one, and we found no crate with a
-/// faster double-precision cube root. The guess divides the exponent by three (the bits of
-/// x/3 plus two thirds of the bits of 1.0, a few per cent off), two Halley steps
-/// y ← y (y³ + 2x)/(2y³ + x) (cubic convergence: about 10⁻¹³) and one Newton step
-/// y ← y − (y³ − x)/(3y²) round it to within one ulp (tested on 2×10⁷ points of (0, 1]).
-/// Zero and subnormal x (a guess from bits that are not a float's) go to `f64::cbrt`.
+/// instructions (callgrind, its first 0.15 s; `scripts/count-tfm-instructions.sh` with this
+/// one: −5.7 % Schaeffer, −4.3 % S&S). Not from a crate: the standard library's is the
+/// correctly rounded one, and we found no crate with a faster double-precision cube root.
+/// The guess divides the exponent by three (the bits of x/3 plus two thirds of the bits of
+/// 1.0, a few per cent off); two Halley steps y ← y (y³ + 2x)/(2y³ + x) (cubic convergence:
+/// about 10⁻¹³) and one Newton step y ← y − (y³ − x)/(3y²) bring it within one ulp (2×10⁷
+/// points of (0, 1] in a micro-benchmark; the unit test checks 4×10⁵). Zero, negative,
+/// subnormal and non-finite x go to `f64::cbrt` (the guess needs a normal float).
 pub fn cube_root(x: f64) -> f64 {
     if x < f64::MIN_POSITIVE || !x.is_finite() {
         return x.cbrt();
