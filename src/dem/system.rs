@@ -614,8 +614,8 @@ impl<M: ContactModel> ForceSum<'_, M> {
                 None => *u = V3::zeros(),
             }
         }
-        // SAFETY: every reverse index is below the records' count (`select_contacts`
-        // checks it when it builds them)
+        // SAFETY: every reverse offset is that of a record (`select_contacts` checks it
+        // when it builds them)
         let (fi, nft) = unsafe { PairOut::sum_for_particle(fi, own.row, own.rev, &self.nl.out) };
         let ti = ti - nft * a;
         if !FUSED {
@@ -1217,7 +1217,11 @@ impl<M: ContactModel> System<M> {
             }
         }
         nl.row_start.push(nl.pair_i.len() as u32);
-        // reverse index: pairs in which each particle is the second partner.
+        // reverse index: pairs in which each particle is the second partner. The count's
+        // `rev_start[j + 1]` is a checked index, so every second partner j is < n here:
+        // what the vector pair kernels rely on to gather the partners unchecked
+        // (`PairKernel::run`; `pair_forces` checks that the count is still n); the first
+        // partners are rows 0..n by construction
         let mut rev_start = vec![0u32; n + 1];
         for &j in &nl.pair_j {
             rev_start[j as usize + 1] += 1;
@@ -1225,23 +1229,24 @@ impl<M: ContactModel> System<M> {
         for k in 0..n {
             rev_start[k + 1] += rev_start[k];
         }
-        let mut cursor = rev_start.clone();
-        let mut rev_pair = vec![0u32; nl.pair_j.len()];
-        for (k, &j) in nl.pair_j.iter().enumerate() {
-            rev_pair[cursor[j as usize] as usize] = k as u32;
-            cursor[j as usize] += 1;
-        }
         nl.out = vec![PairOut::default(); nl.pair_i.len()];
-        // what `PairOut::sum_for_particle` relies on to read the records unchecked
-        assert!(
-            rev_pair.iter().all(|&k| (k as usize) < nl.out.len()),
-            "a reverse pair index past the pair records"
-        );
         assert!(
             nl.out.len() <= u32::MAX as usize / PairOut::LEN,
             "too many pairs for 32-bit record offsets"
         );
-        let rev_offset: Vec<u32> = rev_pair.iter().map(|&k| k * PairOut::LEN as u32).collect();
+        let mut cursor = rev_start.clone();
+        let mut rev_offset = vec![0u32; nl.pair_j.len()];
+        for (k, &j) in nl.pair_j.iter().enumerate() {
+            rev_offset[cursor[j as usize] as usize] = (k * PairOut::LEN) as u32;
+            cursor[j as usize] += 1;
+        }
+        // what `PairOut::sum_for_particle` relies on to read the records unchecked
+        assert!(
+            rev_offset
+                .iter()
+                .all(|&o| (o as usize) / PairOut::LEN < nl.out.len()),
+            "a reverse pair offset past the pair records"
+        );
         // what `ForceSum::block` relies on to slice each particle's records unchecked
         let ends_at = |start: &[u32], len: usize| {
             start.windows(2).all(|w| w[0] <= w[1]) && start.last() == Some(&(len as u32))
@@ -1249,14 +1254,6 @@ impl<M: ContactModel> System<M> {
         assert!(
             ends_at(&nl.row_start, nl.out.len()) && ends_at(&rev_start, rev_offset.len()),
             "a pair row past the pair records"
-        );
-        // what the vector pair kernels rely on to gather the partners unchecked
-        // (`PairKernel::run`; `pair_forces` checks that the count is still n): the first
-        // partners are rows 0..n by construction, the second come from the Verlet list
-        let largest_j = nl.pair_j.iter().fold(0u32, |m, &j| m.max(j));
-        assert!(
-            nl.pair_j.is_empty() || (largest_j as usize) < n,
-            "a partner index past the particles"
         );
         nl.rev_start = rev_start;
         nl.rev_offset = rev_offset;
@@ -1454,10 +1451,15 @@ impl<M: ContactModel> System<M> {
         }
         let (row_start, pair_i, pair_j) = (&nl.row_start[..], &nl.pair_i[..], &nl.pair_j[..]);
         let (pair_diameter, pair_meff) = (&nl.pair_diameter[..], &nl.pair_meff[..]);
-        // what the vector kernels rely on to gather the partners unchecked
+        // what the vector kernels rely on to gather the partners unchecked, and to leave
+        // the minimum image out
         assert!(
             pair_i.is_empty() || row_start.len() == input.len() + 1,
             "the contact list was selected for another particle count"
+        );
+        assert!(
+            PERIODIC || !domain.any_periodic(),
+            "a periodic scene through the silo's pair forces"
         );
         let kernel = self.kernel;
         let step = PairStep {

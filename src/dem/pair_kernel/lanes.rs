@@ -184,7 +184,7 @@ unsafe fn wselect<L: Lanes>(m: L::M, a: W<L::F>, b: W<L::F>) -> W<L::F> {
 /// operations this repeats lane by lane).
 ///
 /// `PERIODIC` = false leaves the minimum image out (a silo: `step.images` has no periodic
-/// axis, which `PairKernel::run` asserts): the four tests of `images` per vector of pairs
+/// axis, which `System::pair_forces` asserts): the four tests of `images` per vector of pairs
 /// were about 8 instructions per particle-step (callgrind, silo-paper).
 ///
 /// # Safety

@@ -162,11 +162,6 @@ pub(super) struct ShearImage {
 }
 
 impl Images {
-    /// Whether the scene has any periodic axis.
-    pub(super) fn any(&self) -> bool {
-        self.lees_edwards.is_some() || self.length.iter().any(Option::is_some)
-    }
-
     pub(super) fn of(domain: &Domain) -> Self {
         let l = domain.hi - domain.lo;
         Images {
@@ -241,8 +236,8 @@ impl PairKernel {
 
     /// Evaluates the block's pairs (`pairs`: the block's slice of the list) if this kernel
     /// is a vector one for `model`; returns false otherwise (the caller's loop does it).
-    /// `PERIODIC` = false: the scene has no periodic axis (asserted), and the minimum
-    /// image is left out.
+    /// `PERIODIC` = false: the scene has no periodic axis (`pair_forces` asserts it), and
+    /// the minimum image is left out.
     ///
     /// # Safety
     /// Every entry of `pairs.i` and `pairs.j` is below `input.len()` (the contact list's
@@ -263,10 +258,6 @@ impl PairKernel {
             assert!(
                 input.len() < (i32::MAX as usize) / lanes::STRIDE as usize,
                 "too many particles for 32-bit gather offsets"
-            );
-            assert!(
-                PERIODIC || !step.images.any(),
-                "a periodic scene through the silo's pair kernel"
             );
             let n = pairs.i.len();
             assert!(
