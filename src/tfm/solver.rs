@@ -430,6 +430,10 @@ struct NewtonScratch {
     /// Each correction face's band slot in `sys`, when every face has its own (then the
     /// couplings are set in place each iteration instead of cleared and added).
     slots: Option<Vec<(usize, usize)>>,
+    /// P(ν) (Pa) and its tangent ∂P/∂ν (Pa) at each cell's current ν
+    /// ([`Solver::pressures_and_slopes`]).
+    p_at: Vec<f64>,
+    tangent: Vec<f64>,
 }
 
 /// A face of a step's [`Solver::surface_plan`].
@@ -711,6 +715,34 @@ impl<F: FrictionalModel> Solver<F> {
         };
         let (pf, kf) = model.frozen_pressure_and_slope(nu, &self.frozen[c]);
         (pk + pf, (kk + kf).max(0.0))
+    }
+
+    /// [`Solver::pressure_and_slope`] of every cell at `nu` into `p` (Pa) and `slope`
+    /// (Pa): the same operations (the same bits: `tests::the_pressure_passes_are_each_cells_pressure_and_slope`)
+    /// in two passes over the cells, kinetic theory's, then the frictional model's. Each
+    /// cell's evaluation is a long chain of dependent divisions (g0's cube root, S&S's
+    /// eq 14 and its slope); in shorter passes the chains of neighbouring cells overlap.
+    /// Cell by cell the evaluation was a quarter of the paper S&S silo's time (`perf`, its
+    /// first 0.25 s); in two passes that run took 8 % less wall time (README: continuum
+    /// speed, ninth pass).
+    fn pressures_and_slopes(&self, nu: &[f64], p: &mut [f64], slope: &mut [f64]) {
+        let m = &self.physics.material;
+        let model = &self.physics.friction;
+        let theta = &self.fields.theta[..nu.len()];
+        let (p, slope) = (&mut p[..nu.len()], &mut slope[..nu.len()]);
+        if model.is_whole_stress() {
+            p.fill(0.0);
+            slope.fill(0.0);
+        } else {
+            for (((&nu, &th), p), k) in nu.iter().zip(theta).zip(&mut *p).zip(&mut *slope) {
+                (*p, *k) = closures::kinetic_pressure_and_slope(m, nu, th);
+            }
+        }
+        let frozen = &self.frozen[..nu.len()];
+        for (((&nu, frozen), p), k) in nu.iter().zip(frozen).zip(p).zip(slope) {
+            let (pf, kf) = model.frozen_pressure_and_slope(nu, frozen);
+            (*p, *k) = (*p + pf, (*k + kf).max(0.0));
+        }
     }
 
     /// Solves A x = b with the case's preconditioner to relative residual `relative` in at
@@ -1033,6 +1065,8 @@ impl<F: FrictionalModel> Solver<F> {
                     ]
                 })
                 .collect(),
+            p_at: vec![0.0; n],
+            tangent: vec![0.0; n],
         };
         let mut surface_values = Vec::with_capacity(surface.len());
         let mut converged = false;
@@ -1068,9 +1102,10 @@ impl<F: FrictionalModel> Solver<F> {
                 if newton.slots.is_none() {
                     newton.sys.clear_off_diagonal();
                 }
+                self.pressures_and_slopes(&nu_cur, &mut newton.p_at, &mut newton.tangent);
                 for c in 0..n {
                     let v = self.cell_volume[c];
-                    let (p, tangent) = self.pressure_and_slope(c, nu_cur[c]);
+                    let (p, tangent) = (newton.p_at[c], newton.tangent[c]);
                     let k = self.numerics.newton_slope.slope(tangent, p, p_used[c]);
                     let d = v / (dt * k.max(1e-6));
                     newton.sys.diag[c] = d;
@@ -1732,5 +1767,107 @@ pub fn cell_stress<F: FrictionalModel>(
         lambda: lam,
         kinetic: kin,
         capped: fs.viscosity >= mu_max,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tfm::friction::{Css, KineticOnly, Schaeffer, SrivastavaSundaresan};
+
+    /// A closed 4 × 3 × 5 box of 1 mm cells holding `nu` cell by cell (Θ = 10⁻⁴ m²/s²).
+    fn solver_with<F: FrictionalModel>(friction: F, nu: &[f64]) -> Solver<F> {
+        let n = [4, 3, 5];
+        let grid = Grid {
+            n,
+            dx: 1e-3,
+            dy: 1e-3,
+            dz: vec![1e-3; n[2]],
+            zf: (0..=n[2]).map(|k| k as f64 * 1e-3).collect(),
+            plate: None,
+            orifice: vec![false; n[0] * n[1]],
+            bottom: FaceKind::Wall,
+            periodic: [false; 2],
+        };
+        let material = Material {
+            rho_s: 2900.0,
+            d: 1e-3,
+            e: 0.91,
+            nu_max: 0.65,
+            g0_cap_fraction: 0.999,
+            transport: Default::default(),
+            rdf: Default::default(),
+        };
+        let physics = Physics {
+            material,
+            friction,
+            theta_model: ThetaModel::Pde,
+            walls: JohnsonJackson {
+                specularity: 0.25,
+                e_w: 0.91,
+                delta: 12.3f64.to_radians(),
+                nu_max: 0.65,
+            },
+            gravity: [0.0, 0.0, -9.81],
+            moving_walls: None,
+            pressure_force: Default::default(),
+            plate: Default::default(),
+        };
+        let cells = grid.cells();
+        let nu = (0..cells).map(|c| nu[c % nu.len()]).collect();
+        Solver::new(grid, physics, Numerics::default(), nu, 1e-4)
+    }
+
+    /// Each model's two-pass evaluation against the cell-by-cell one, on every branch:
+    /// empty, dilute, below and above S&S's ν_min, near and above ν_max, at g0's cap.
+    fn passes_match<F: FrictionalModel>(friction: F) {
+        let values = [
+            0.0, 1e-9, 0.2, 0.45, 0.5, 0.52, 0.58, 0.6, 0.63, 0.6493, 0.6499, 0.65, 0.6502,
+        ];
+        let s = solver_with(friction, &values);
+        let n = s.grid.cells();
+        // at the state's ν and at a shifted one (the Newton iterates differ from it)
+        for shift in [0.0, 1.3e-3] {
+            let nu: Vec<f64> = s.state.nu.iter().map(|v| v + shift).collect();
+            let (mut p, mut k) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+            s.pressures_and_slopes(&nu, &mut p, &mut k);
+            for c in 0..n {
+                let (pc, kc) = s.pressure_and_slope(c, nu[c]);
+                assert_eq!(
+                    (p[c].to_bits(), k[c].to_bits()),
+                    (pc.to_bits(), kc.to_bits()),
+                    "{}: cell {c} at ν = {}",
+                    friction.label(),
+                    nu[c]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_pressure_passes_are_each_cells_pressure_and_slope() {
+        passes_match(KineticOnly);
+        passes_match(Schaeffer {
+            phi: 26.56f64.to_radians(),
+            prefactor: 1e24,
+            nu_max: 0.65,
+        });
+        passes_match(SrivastavaSundaresan {
+            phi: 26.56f64.to_radians(),
+            fr: 0.05,
+            r: 2.0,
+            s: 5.0,
+            nu_min: 0.5,
+            nu_max: 0.65,
+            prefactor: 1e24,
+            n_compaction: 1.03,
+            d: 1e-3,
+        });
+        passes_match(Css {
+            nu_c: 0.587,
+            kn: 2e5 * 2900.0 * 1e-9 * 9.81 / 1e-3,
+            rho_s: 2900.0,
+            d: 1e-3,
+        });
     }
 }
