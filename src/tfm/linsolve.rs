@@ -115,6 +115,7 @@ impl Stencil {
     }
 
     /// y = A x.
+    #[inline(always)]
     pub fn apply(&self, x: &[f64], y: &mut [f64]) {
         let n = self.len();
         assert!(
@@ -142,6 +143,7 @@ impl Stencil {
     /// y[i] = (A x)[i] for the rows in `rows` only, with the arithmetic of [`Self::apply`]
     /// row by row (so the same bits); no off-band couplings (callers check `extra` is
     /// empty).
+    #[inline(always)]
     fn apply_rows(&self, x: &[f64], y: &mut [f64], rows: std::ops::Range<usize>) {
         let n = self.len();
         assert!(
@@ -164,6 +166,7 @@ impl Stencil {
     /// y[i] = (A x)[i] for rows `rows` of a three-band matrix, every one with all six band
     /// neighbours (s2 ≤ i < n − s2): one pass over contiguous streams that the compiler
     /// vectorises.
+    #[inline(always)]
     fn interior_rows(&self, x: &[f64], y: &mut [f64], rows: std::ops::Range<usize>) {
         let [s0, s1, s2] = self.strides[..] else {
             unreachable!("interior_rows needs three bands")
@@ -232,6 +235,7 @@ impl Stencil {
     /// (rows i ≥ s) in turn, one contiguous pass each. Row by row this is the order of
     /// [`Self::interior_rows`] with the terms outside the matrix left out (the same bits
     /// where a row has all six).
+    #[inline(always)]
     fn rows_by_band(&self, x: &[f64], y: &mut [f64], rows: std::ops::Range<usize>) {
         let n = self.len();
         let (lo, hi) = (rows.start, rows.end);
@@ -262,6 +266,7 @@ impl Stencil {
     }
 
     /// q = A p; returns p·q.
+    #[inline(always)]
     pub fn apply_dot(&self, p: &[f64], q: &mut [f64]) -> f64 {
         self.apply(p, q);
         dot(p, q)
@@ -441,6 +446,7 @@ impl Dic {
 const LANES: usize = 8;
 
 /// a · b, in `LANES` partial sums.
+#[inline(always)]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len(), "dot: lengths differ");
     let mut acc = [0.0; LANES];
@@ -459,6 +465,7 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// x += α p and r −= α q; returns r·r afterwards.
+#[inline(always)]
 fn update_solution_and_residual(
     alpha: f64,
     p: &[f64],
@@ -478,6 +485,7 @@ fn update_solution_and_residual(
 /// [`update_solution_and_residual`], then z = r / diag (Jacobi) and r·z, in one pass:
 /// returns (r·r, r·z). Each sum in the lanes of [`dot`], element by element in its order, so
 /// the same bits as the three passes.
+#[inline(always)]
 fn update_and_precondition(
     alpha: f64,
     (p, q, inv_d): (&[f64], &[f64], &[f64]),
@@ -620,8 +628,75 @@ pub struct Tolerance {
 }
 
 /// Solves A x = b from the initial guess in `x` with the given preconditioner, using (and
-/// keeping) the scratch space in `ws`.
+/// keeping) the scratch space in `ws`. Compiled twice: for baseline x86-64 (SSE2, two
+/// lanes) and with AVX2 (four lanes), chosen at run time ([`vector_isa_detected`]); the
+/// same operations in the same order either way (no FMA: a fused multiply-add rounds
+/// once), so the same bits (`tests::the_avx2_build_gives_the_bits_of_the_baseline_build`).
 pub fn pcg_with(
+    a: &Stencil,
+    b: &[f64],
+    x: &mut [f64],
+    tol: Tolerance,
+    pre: Preconditioner,
+    ws: &mut Workspace,
+) -> SolveStats {
+    pcg_on(vector_isa_detected(), a, b, x, tol, pre, ws)
+}
+
+/// Whether this CPU runs the AVX2 build of the solves (checked once, then cached by the
+/// standard library).
+pub fn vector_isa_detected() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// [`pcg_with`] in its AVX2 build when `vector_isa` (which the caller has checked with
+/// [`vector_isa_detected`]), else the baseline one.
+fn pcg_on(
+    vector_isa: bool,
+    a: &Stencil,
+    b: &[f64],
+    x: &mut [f64],
+    tol: Tolerance,
+    pre: Preconditioner,
+    ws: &mut Workspace,
+) -> SolveStats {
+    #[cfg(target_arch = "x86_64")]
+    if vector_isa && vector_isa_detected() {
+        // SAFETY: the CPU has AVX2 (and so AVX), the features `pcg_avx2` is built for
+        return unsafe { pcg_avx2(a, b, x, tol, pre, ws) };
+    }
+    let _ = vector_isa;
+    pcg_body(a, b, x, tol, pre, ws)
+}
+
+/// [`pcg_body`] built for AVX2. On the paper's S&S silo the conjugate gradients were 48 %
+/// of the instructions (callgrind, its first 0.08 s), in two-lane SSE2 loops.
+///
+/// # Safety
+/// The CPU must have AVX2 ([`vector_isa_detected`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+unsafe fn pcg_avx2(
+    a: &Stencil,
+    b: &[f64],
+    x: &mut [f64],
+    tol: Tolerance,
+    pre: Preconditioner,
+    ws: &mut Workspace,
+) -> SolveStats {
+    pcg_body(a, b, x, tol, pre, ws)
+}
+
+/// The conjugate-gradient iterations of [`pcg_with`], inlined into each of its builds.
+#[inline(always)]
+fn pcg_body(
     a: &Stencil,
     b: &[f64],
     x: &mut [f64],
@@ -885,6 +960,93 @@ mod tests {
         for i in 0..a.len() {
             for j in 0..a.len() {
                 assert!((da[i][j] - da[j][i]).abs() < 1e-14);
+            }
+        }
+    }
+
+    /// A 7 × 6 × 11 grid's Jacobi-dominant stencil (odd sizes: every loop has a tail),
+    /// its top two layers uncoupled with zero right-hand side (a silo's empty headspace:
+    /// the active-row window), with or without periodic links in x.
+    fn uneven_system(periodic: bool) -> (Stencil, Vec<f64>) {
+        let n = [7, 6, 11];
+        let cells = n[0] * n[1] * n[2];
+        let id = |i: usize, j: usize, k: usize| i + n[0] * (j + n[1] * k);
+        let mut a = Stencil::banded(cells, &[1, n[0], n[0] * n[1]]);
+        let mut b = vec![0.0; cells];
+        for k in 0..n[2] {
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    let c = id(i, j, k);
+                    a.diag[c] += 0.3 + 0.01 * (c % 13) as f64;
+                    if k >= n[2] - 2 {
+                        continue;
+                    }
+                    b[c] = ((c * 37) % 11) as f64 - 5.0 + 1e-3 * c as f64;
+                    if i + 1 < n[0] {
+                        a.couple(c, id(i + 1, j, k), 1.0 + 0.1 * j as f64);
+                    } else if periodic {
+                        a.couple(c, id(0, j, k), 0.7);
+                    }
+                    if j + 1 < n[1] {
+                        a.couple(c, id(i, j + 1, k), 2.0 + 0.03 * i as f64);
+                    }
+                    if k + 3 < n[2] {
+                        a.couple(c, id(i, j, k + 1), 0.5 + 0.2 * i as f64);
+                    }
+                }
+            }
+        }
+        (a, b)
+    }
+
+    /// The AVX2 build of the solves (where this CPU has AVX2; on one without, the test has
+    /// nothing to compare and says so) gives the baseline build's iterates to the bit: on
+    /// the active-row window, over all rows (periodic links) and with DIC.
+    #[test]
+    fn the_avx2_build_gives_the_bits_of_the_baseline_build() {
+        if !vector_isa_detected() {
+            eprintln!("no AVX2 on this CPU: only the baseline build runs");
+            return;
+        }
+        let tol = Tolerance {
+            relative: 1e-9,
+            absolute: 0.0,
+            max_iter: 10_000,
+        };
+        for periodic in [false, true] {
+            let (a, b) = uneven_system(periodic);
+            for pre in [Preconditioner::Jacobi, Preconditioner::Dic] {
+                let x0: Vec<f64> = (0..a.len()).map(|c| 1e-2 * (c % 5) as f64).collect();
+                let runs = [false, true].map(|vector_isa| {
+                    let mut x = x0.clone();
+                    let s = pcg_on(
+                        vector_isa,
+                        &a,
+                        &b,
+                        &mut x,
+                        tol,
+                        pre,
+                        &mut Workspace::default(),
+                    );
+                    (x, s)
+                });
+                let [(x_base, s_base), (x_avx, s_avx)] = &runs;
+                assert!(s_base.converged && s_base.iterations > 5, "{s_base:?}");
+                assert_eq!(
+                    s_base.iterations, s_avx.iterations,
+                    "periodic {periodic}, {pre:?}"
+                );
+                assert_eq!(
+                    s_base.relative_residual.to_bits(),
+                    s_avx.relative_residual.to_bits()
+                );
+                for (c, (u, v)) in x_base.iter().zip(x_avx).enumerate() {
+                    assert_eq!(
+                        u.to_bits(),
+                        v.to_bits(),
+                        "periodic {periodic}, {pre:?}: row {c}"
+                    );
+                }
             }
         }
     }
