@@ -11,7 +11,9 @@
 //! whenever the set of occupied cells changes, which is most steps during a discharge; see
 //! the README. A Jacobi solve iterates only over the rows it can change (the range outside
 //! which every row has zero residual and no coupling: a silo's empty headspace), with the
-//! same bits as over all rows. `cargo bench --bench linsolve` times both preconditioners.
+//! same bits as over all rows. The solves are compiled for baseline x86-64 and for AVX2
+//! and the build is chosen at run time ([`pcg_with`]): the same bits either way.
+//! `cargo bench --bench linsolve` times both preconditioners.
 
 /// A symmetric matrix, stored as bands at fixed offsets (the strides of a structured grid:
 /// A[i][i + s] for s in `strides`, at `band[k][i]`) plus a list of any other couplings
