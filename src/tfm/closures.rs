@@ -180,6 +180,130 @@ pub fn kinetic_pressure_and_slope(m: &Material, nu: f64, theta: f64) -> (f64, f6
     )
 }
 
+/// [`kinetic_pressure_and_slope`] of every cell (`nu`, `theta`) into `p` and `slope`, Pa:
+/// with the Lun-Savage g0 on a CPU with AVX2, four cells per vector (the same operations
+/// in the same order as the scalar function, no FMA, so the same bits:
+/// `tests::the_vector_kinetic_pass_gives_the_scalar_bits`), else cell by cell. A group of
+/// four with any cell off the plain branch (ν ≤ 0, g0 at its cap, Θ ≤ 0 or NaN, ν/ν_max
+/// subnormal) goes through the scalar function. The Newton iterations evaluate this in
+/// every cell at every iteration: g0's cube root and the slope are a chain of seven
+/// divisions per cell, a tenth of the paper S&S silo's time cell by cell (`perf`).
+pub fn kinetic_pressures_and_slopes(
+    m: &Material,
+    nu: &[f64],
+    theta: &[f64],
+    p: &mut [f64],
+    slope: &mut [f64],
+) {
+    let n = nu.len();
+    assert!(
+        theta.len() == n && p.len() == n && slope.len() == n,
+        "kinetic_pressures_and_slopes: lengths differ"
+    );
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if m.rdf == RadialDistribution::LunSavage && std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (and so AVX)
+        done = unsafe { lun_savage_pass_avx2(m, nu, theta, p, slope) };
+    }
+    for i in done..n {
+        (p[i], slope[i]) = kinetic_pressure_and_slope(m, nu[i], theta[i]);
+    }
+}
+
+/// The whole groups of four of [`kinetic_pressures_and_slopes`] with the Lun-Savage g0;
+/// returns how many cells it did (the rest is the caller's).
+///
+/// # Safety
+/// The CPU must have AVX and AVX2; `theta`, `p` and `slope` at least as long as `nu`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2")]
+unsafe fn lun_savage_pass_avx2(
+    m: &Material,
+    nu: &[f64],
+    theta: &[f64],
+    p: &mut [f64],
+    slope: &mut [f64],
+) -> usize {
+    use std::arch::x86_64::*;
+    let n = nu.len() - nu.len() % 4;
+    let cap = m.g0_cap_fraction * m.nu_max;
+    let eta = m.eta();
+    let (four_eta, eight_eta) = (4.0 * eta, 8.0 * eta);
+    let splat = |v: f64| _mm256_set1_pd(v);
+    let (one, two, three) = (splat(1.0), splat(2.0), splat(3.0));
+    for c in (0..n).step_by(4) {
+        // SAFETY: c + 4 ≤ n ≤ each slice's length (the caller's contract)
+        let (v, th) = unsafe {
+            (
+                _mm256_loadu_pd(nu.as_ptr().add(c)),
+                _mm256_loadu_pd(theta.as_ptr().add(c)),
+            )
+        };
+        let x = _mm256_div_pd(v, splat(m.nu_max));
+        // the plain branch in every lane: 0 < ν < cap (no clamp, g0′ not zeroed), Θ > 0
+        // (Θ.max(0) is Θ), ν/ν_max normal (`cube_root`'s guess)
+        let plain = _mm256_and_pd(
+            _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GT_OQ>(v, _mm256_setzero_pd()),
+                _mm256_cmp_pd::<_CMP_LT_OQ>(v, splat(cap)),
+            ),
+            _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GT_OQ>(th, _mm256_setzero_pd()),
+                _mm256_cmp_pd::<_CMP_GE_OQ>(x, splat(f64::MIN_POSITIVE)),
+            ),
+        );
+        if _mm256_movemask_pd(plain) != 0b1111 {
+            for i in c..c + 4 {
+                (p[i], slope[i]) = kinetic_pressure_and_slope(m, nu[i], theta[i]);
+            }
+            continue;
+        }
+        // `cube_root`: the exponent guess lane by lane (no 64-bit vector division), then
+        // its two Halley steps and one Newton step
+        let mut xs = [0.0f64; 4];
+        // SAFETY: four lanes into four f64
+        unsafe { _mm256_storeu_pd(xs.as_mut_ptr(), x) };
+        let guess = xs.map(|x| f64::from_bits(x.to_bits() / 3 + 0x2AA0_0000_0000_0000));
+        // SAFETY: four f64 into four lanes
+        let mut y = unsafe { _mm256_loadu_pd(guess.as_ptr()) };
+        for _ in 0..2 {
+            let y3 = _mm256_mul_pd(_mm256_mul_pd(y, y), y);
+            let num = _mm256_mul_pd(y, _mm256_add_pd(y3, _mm256_mul_pd(two, x)));
+            y = _mm256_div_pd(num, _mm256_add_pd(_mm256_mul_pd(two, y3), x));
+        }
+        let y3 = _mm256_mul_pd(_mm256_mul_pd(y, y), y);
+        let den = _mm256_mul_pd(_mm256_mul_pd(three, y), y);
+        let t_cbrt = _mm256_sub_pd(y, _mm256_div_pd(_mm256_sub_pd(y3, x), den));
+        // g0 = 1/(1 − t); ν² g0′ = ν g0² t / 3 with t = 1 − 1/g0
+        let g0 = _mm256_div_pd(one, _mm256_sub_pd(one, t_cbrt));
+        let t = _mm256_sub_pd(one, _mm256_div_pd(one, g0));
+        let nu2_dg0 = _mm256_div_pd(
+            _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(v, g0), g0), t),
+            three,
+        );
+        // ρ ν Θ (1 + 4 η ν g0) and ρ Θ (1 + 8 η ν g0 + 4 η ν² g0′), in the scalar order
+        let rho = splat(m.rho_s);
+        let pressure = _mm256_mul_pd(
+            _mm256_mul_pd(_mm256_mul_pd(rho, v), th),
+            _mm256_add_pd(one, _mm256_mul_pd(_mm256_mul_pd(splat(four_eta), v), g0)),
+        );
+        let k = _mm256_mul_pd(
+            _mm256_mul_pd(rho, th),
+            _mm256_add_pd(
+                _mm256_add_pd(one, _mm256_mul_pd(_mm256_mul_pd(splat(eight_eta), v), g0)),
+                _mm256_mul_pd(splat(four_eta), nu2_dg0),
+            ),
+        );
+        // SAFETY: c + 4 ≤ n ≤ the outputs' lengths
+        unsafe {
+            _mm256_storeu_pd(p.as_mut_ptr().add(c), pressure);
+            _mm256_storeu_pd(slope.as_mut_ptr().add(c), k);
+        }
+    }
+    n
+}
+
 /// Kinetic-collisional transport coefficients at (ν, Θ).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Kinetic {
@@ -332,6 +456,52 @@ impl JohnsonJackson {
 #[cfg(test)]
 mod tests {
     use super::cube_root;
+    use super::{
+        Material, RadialDistribution, kinetic_pressure_and_slope, kinetic_pressures_and_slopes,
+    };
+
+    /// The vector pass against the scalar function to the bit, on every branch and on
+    /// groups of four that mix them (ν ≤ 0, tiny, dilute, dense, at and past g0's cap, Θ
+    /// zero, negative and NaN), for both radial distributions.
+    #[test]
+    fn the_vector_kinetic_pass_gives_the_scalar_bits() {
+        let mut nu = vec![-0.1, 0.0, 1e-310, 1e-9, 0.6494, 0.64935, 0.65, 0.7];
+        let mut theta = vec![1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4];
+        nu.extend([0.3, 0.3, 0.3, 0.3, 0.2, 0.2, 0.2, 0.2]);
+        theta.extend([0.0, -1e-6, f64::NAN, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3]);
+        for k in 0..4001 {
+            // a sweep over (0, ν_max) with Θ over six decades (4001: a partial last group)
+            nu.push(0.65 * (k as f64 + 0.5) / 4001.0);
+            theta.push(10f64.powf(-9.0 + 6.0 * ((k * 7919) % 4001) as f64 / 4001.0));
+        }
+        for rdf in [
+            RadialDistribution::LunSavage,
+            RadialDistribution::CarnahanStarling,
+        ] {
+            let m = Material {
+                rho_s: 2900.0,
+                d: 1e-3,
+                e: 0.91,
+                nu_max: 0.65,
+                g0_cap_fraction: 0.999,
+                rdf,
+                transport: Default::default(),
+            };
+            let n = nu.len();
+            let (mut p, mut k) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+            kinetic_pressures_and_slopes(&m, &nu, &theta, &mut p, &mut k);
+            for i in 0..n {
+                let (ps, ks) = kinetic_pressure_and_slope(&m, nu[i], theta[i]);
+                assert_eq!(
+                    (p[i].to_bits(), k[i].to_bits()),
+                    (ps.to_bits(), ks.to_bits()),
+                    "{rdf:?}: ν = {}, Θ = {}",
+                    nu[i],
+                    theta[i]
+                );
+            }
+        }
+    }
 
     #[test]
     fn cube_root_is_within_one_ulp_of_the_correctly_rounded_one() {

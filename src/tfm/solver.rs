@@ -734,9 +734,7 @@ impl<F: FrictionalModel> Solver<F> {
             p.fill(0.0);
             slope.fill(0.0);
         } else {
-            for (((&nu, &th), p), k) in nu.iter().zip(theta).zip(&mut *p).zip(&mut *slope) {
-                (*p, *k) = closures::kinetic_pressure_and_slope(m, nu, th);
-            }
+            closures::kinetic_pressures_and_slopes(m, nu, theta, p, slope);
         }
         let frozen = &self.frozen[..nu.len()];
         for (((&nu, frozen), p), k) in nu.iter().zip(frozen).zip(p).zip(slope) {
