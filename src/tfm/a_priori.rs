@@ -38,21 +38,13 @@ pub fn model_stress(physics: &Physics, mu_max: f64, s: &BinState) -> [f64; 6] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tfm::closures::{JohnsonJackson, Material, kinetic_pressure};
+    use crate::tfm::closures::{JohnsonJackson, kinetic_pressure, paper_material};
     use crate::tfm::friction::Friction;
     use crate::tfm::solver::ThetaModel;
 
     #[test]
     fn at_rest_kinetic_theory_alone_gives_minus_the_lun_pressure_on_the_diagonal() {
-        let material = Material {
-            rho_s: 2900.0,
-            d: 1e-3,
-            e: 0.91,
-            nu_max: 0.65,
-            g0_cap_fraction: 0.999,
-            transport: Default::default(),
-            rdf: Default::default(),
-        };
+        let material = paper_material();
         let physics = Physics {
             material,
             friction: Friction::None,

@@ -453,11 +453,27 @@ impl JohnsonJackson {
     }
 }
 
+/// The paper's material (Table 1: 1 mm, 2.9 g/cm³, e = 0.91, ν_max = 0.65) with the
+/// default closures, for the crate's unit tests.
+#[cfg(test)]
+pub(crate) fn paper_material() -> Material {
+    Material {
+        rho_s: 2900.0,
+        d: 1e-3,
+        e: 0.91,
+        nu_max: 0.65,
+        g0_cap_fraction: 0.999,
+        transport: Default::default(),
+        rdf: Default::default(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::cube_root;
     use super::{
         Material, RadialDistribution, kinetic_pressure_and_slope, kinetic_pressures_and_slopes,
+        paper_material,
     };
 
     /// The vector pass against the scalar function to the bit, on every branch and on
@@ -479,13 +495,8 @@ mod tests {
             RadialDistribution::CarnahanStarling,
         ] {
             let m = Material {
-                rho_s: 2900.0,
-                d: 1e-3,
-                e: 0.91,
-                nu_max: 0.65,
-                g0_cap_fraction: 0.999,
                 rdf,
-                transport: Default::default(),
+                ..paper_material()
             };
             let n = nu.len();
             let (mut p, mut k) = (vec![f64::NAN; n], vec![f64::NAN; n]);

@@ -642,7 +642,17 @@ pub fn pcg_with(
     pre: Preconditioner,
     ws: &mut Workspace,
 ) -> SolveStats {
-    pcg_on(vector_isa_detected(), a, b, x, tol, pre, ws)
+    pcg_on(
+        vector_isa_detected(),
+        Pcg {
+            a,
+            b,
+            x,
+            tol,
+            pre,
+            ws,
+        },
+    )
 }
 
 /// Whether this CPU runs the AVX2 build of the solves (checked once, then cached by the
@@ -658,24 +668,26 @@ pub fn vector_isa_detected() -> bool {
     }
 }
 
-/// [`pcg_with`] in its AVX2 build when `vector_isa` (which the caller has checked with
-/// [`vector_isa_detected`]), else the baseline one.
-fn pcg_on(
-    vector_isa: bool,
-    a: &Stencil,
-    b: &[f64],
-    x: &mut [f64],
+/// The arguments of one [`pcg_with`] solve, handed to the build that runs it.
+struct Pcg<'a> {
+    a: &'a Stencil,
+    b: &'a [f64],
+    x: &'a mut [f64],
     tol: Tolerance,
     pre: Preconditioner,
-    ws: &mut Workspace,
-) -> SolveStats {
+    ws: &'a mut Workspace,
+}
+
+/// The solve in its AVX2 build when `vector_isa` (and the CPU has AVX2), else the
+/// baseline one.
+fn pcg_on(vector_isa: bool, solve: Pcg) -> SolveStats {
     #[cfg(target_arch = "x86_64")]
     if vector_isa && vector_isa_detected() {
         // SAFETY: the CPU has AVX2 (and so AVX), the features `pcg_avx2` is built for
-        return unsafe { pcg_avx2(a, b, x, tol, pre, ws) };
+        return unsafe { pcg_avx2(solve) };
     }
     let _ = vector_isa;
-    pcg_body(a, b, x, tol, pre, ws)
+    pcg_body(solve)
 }
 
 /// [`pcg_body`] built for AVX2. On the paper's S&S silo the conjugate gradients were 48 %
@@ -685,26 +697,21 @@ fn pcg_on(
 /// The CPU must have AVX2 ([`vector_isa_detected`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx,avx2")]
-unsafe fn pcg_avx2(
-    a: &Stencil,
-    b: &[f64],
-    x: &mut [f64],
-    tol: Tolerance,
-    pre: Preconditioner,
-    ws: &mut Workspace,
-) -> SolveStats {
-    pcg_body(a, b, x, tol, pre, ws)
+unsafe fn pcg_avx2(solve: Pcg) -> SolveStats {
+    pcg_body(solve)
 }
 
 /// The conjugate-gradient iterations of [`pcg_with`], inlined into each of its builds.
 #[inline(always)]
 fn pcg_body(
-    a: &Stencil,
-    b: &[f64],
-    x: &mut [f64],
-    tol: Tolerance,
-    pre: Preconditioner,
-    ws: &mut Workspace,
+    Pcg {
+        a,
+        b,
+        x,
+        tol,
+        pre,
+        ws,
+    }: Pcg,
 ) -> SolveStats {
     let n = a.len();
     assert!(
@@ -1021,15 +1028,16 @@ mod tests {
                 let x0: Vec<f64> = (0..a.len()).map(|c| 1e-2 * (c % 5) as f64).collect();
                 let runs = [false, true].map(|vector_isa| {
                     let mut x = x0.clone();
-                    let s = pcg_on(
-                        vector_isa,
-                        &a,
-                        &b,
-                        &mut x,
+                    let ws = &mut Workspace::default();
+                    let solve = Pcg {
+                        a: &a,
+                        b: &b,
+                        x: &mut x,
                         tol,
                         pre,
-                        &mut Workspace::default(),
-                    );
+                        ws,
+                    };
+                    let s = pcg_on(vector_isa, solve);
                     (x, s)
                 });
                 let [(x_base, s_base), (x_avx, s_avx)] = &runs;

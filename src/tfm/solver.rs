@@ -1771,7 +1771,7 @@ pub fn cell_stress<F: FrictionalModel>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tfm::friction::{Css, KineticOnly, Schaeffer, SrivastavaSundaresan};
+    use crate::tfm::friction::{KineticOnly, test_models};
 
     /// A closed 4 × 3 × 5 box of 1 mm cells holding `nu` cell by cell (Θ = 10⁻⁴ m²/s²).
     fn solver_with<F: FrictionalModel>(friction: F, nu: &[f64]) -> Solver<F> {
@@ -1787,17 +1787,8 @@ mod tests {
             bottom: FaceKind::Wall,
             periodic: [false; 2],
         };
-        let material = Material {
-            rho_s: 2900.0,
-            d: 1e-3,
-            e: 0.91,
-            nu_max: 0.65,
-            g0_cap_fraction: 0.999,
-            transport: Default::default(),
-            rdf: Default::default(),
-        };
         let physics = Physics {
-            material,
+            material: closures::paper_material(),
             friction,
             theta_model: ThetaModel::Pde,
             walls: JohnsonJackson {
@@ -1845,27 +1836,8 @@ mod tests {
     #[test]
     fn the_pressure_passes_are_each_cells_pressure_and_slope() {
         passes_match(KineticOnly);
-        passes_match(Schaeffer {
-            phi: 26.56f64.to_radians(),
-            prefactor: 1e24,
-            nu_max: 0.65,
-        });
-        passes_match(SrivastavaSundaresan {
-            phi: 26.56f64.to_radians(),
-            fr: 0.05,
-            r: 2.0,
-            s: 5.0,
-            nu_min: 0.5,
-            nu_max: 0.65,
-            prefactor: 1e24,
-            n_compaction: 1.03,
-            d: 1e-3,
-        });
-        passes_match(Css {
-            nu_c: 0.587,
-            kn: 2e5 * 2900.0 * 1e-9 * 9.81 / 1e-3,
-            rho_s: 2900.0,
-            d: 1e-3,
-        });
+        passes_match(test_models::schaeffer());
+        passes_match(test_models::srivastava_sundaresan());
+        passes_match(test_models::css());
     }
 }

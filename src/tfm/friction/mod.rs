@@ -134,6 +134,44 @@ macro_rules! with_frictional_model {
 }
 pub use with_frictional_model;
 
+/// The paper silo's models (Table 1, eqs 12-17, CSS at k* = 2×10⁵) for the crate's unit
+/// tests.
+#[cfg(test)]
+pub(crate) mod test_models {
+    use super::{Css, Schaeffer, SrivastavaSundaresan};
+
+    pub(crate) fn schaeffer() -> Schaeffer {
+        Schaeffer {
+            phi: 26.56f64.to_radians(),
+            prefactor: 1e24,
+            nu_max: 0.65,
+        }
+    }
+
+    pub(crate) fn srivastava_sundaresan() -> SrivastavaSundaresan {
+        SrivastavaSundaresan {
+            phi: 26.56f64.to_radians(),
+            fr: 0.05,
+            r: 2.0,
+            s: 5.0,
+            nu_min: 0.5,
+            nu_max: 0.65,
+            prefactor: 1e24,
+            n_compaction: 1.03,
+            d: 1e-3,
+        }
+    }
+
+    pub(crate) fn css() -> Css {
+        Css {
+            nu_c: 0.587,
+            kn: 2e5 * 2900.0 * 1e-9 * 9.81 / 1e-3,
+            rho_s: 2900.0,
+            d: 1e-3,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -172,26 +210,12 @@ mod tests {
 
     #[test]
     fn analytic_pressure_slopes_match_central_differences() {
-        let schaeffer = Schaeffer {
-            phi: 26.56f64.to_radians(),
-            prefactor: 1e24,
-            nu_max: 0.65,
-        };
+        let schaeffer = test_models::schaeffer();
         slopes_match_the_difference(
             schaeffer,
             &[(0.60, 1e-4, 4.0), (0.6502, 1e-4, 4.0), (0.66, 0.0, 0.0)],
         );
-        let ss = SrivastavaSundaresan {
-            phi: 26.56f64.to_radians(),
-            fr: 0.05,
-            r: 2.0,
-            s: 5.0,
-            nu_min: 0.5,
-            nu_max: 0.65,
-            prefactor: 1e24,
-            n_compaction: 1.03,
-            d: 1e-3,
-        };
+        let ss = test_models::srivastava_sundaresan();
         slopes_match_the_difference(
             ss,
             &[
@@ -202,12 +226,7 @@ mod tests {
                 (0.6505, 1e-4, 4.0),
             ],
         );
-        let css = Css {
-            nu_c: 0.587,
-            kn: 2e5 * 2900.0 * 1e-9 * 9.81 / 1e-3,
-            rho_s: 2900.0,
-            d: 1e-3,
-        };
+        let css = test_models::css();
         slopes_match_the_difference(
             css,
             &[
