@@ -718,13 +718,15 @@ impl<F: FrictionalModel> Solver<F> {
     }
 
     /// [`Solver::pressure_and_slope`] of every cell at `nu` into `p` (Pa) and `slope`
-    /// (Pa): the same operations (the same bits: `tests::the_pressure_passes_are_each_cells_pressure_and_slope`)
-    /// in two passes over the cells, kinetic theory's, then the frictional model's. Each
+    /// (Pa): the same operations, so the same bits
+    /// (`tests::the_pressure_passes_are_each_cells_pressure_and_slope`), in two passes over
+    /// the cells, kinetic theory's (in AVX2 vectors where the CPU has them:
+    /// [`closures::kinetic_pressures_and_slopes`]), then the frictional model's. Each
     /// cell's evaluation is a long chain of dependent divisions (g0's cube root, S&S's
     /// eq 14 and its slope); in shorter passes the chains of neighbouring cells overlap.
     /// Cell by cell the evaluation was a quarter of the paper S&S silo's time (`perf`, its
-    /// first 0.25 s); in two passes that run took 8 % less wall time (README: continuum
-    /// speed, ninth pass).
+    /// first 0.25 s); in two scalar passes that run took 8 % less wall time (README:
+    /// continuum speed, ninth pass).
     fn pressures_and_slopes(&self, nu: &[f64], p: &mut [f64], slope: &mut [f64]) {
         let m = &self.physics.material;
         let model = &self.physics.friction;
