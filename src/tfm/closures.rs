@@ -203,7 +203,7 @@ pub fn kinetic_pressures_and_slopes(
     );
     let mut done = 0;
     #[cfg(target_arch = "x86_64")]
-    if m.rdf == RadialDistribution::LunSavage && std::arch::is_x86_feature_detected!("avx2") {
+    if m.rdf == RadialDistribution::LunSavage && super::vector_isa_detected() {
         // SAFETY: the CPU has AVX2 (and so AVX)
         done = unsafe { lun_savage_pass_avx2(m, nu, theta, p, slope) };
     }

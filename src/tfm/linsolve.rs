@@ -15,6 +15,8 @@
 //! and the build is chosen at run time ([`pcg_with`]): the same bits either way.
 //! `cargo bench --bench linsolve` times both preconditioners.
 
+use super::vector_isa_detected;
+
 /// A symmetric matrix, stored as bands at fixed offsets (the strides of a structured grid:
 /// A[i][i + s] for s in `strides`, at `band[k][i]`) plus a list of any other couplings
 /// (periodic links). Which band a coupling lands in is pure algebra (its column minus its
@@ -653,19 +655,6 @@ pub fn pcg_with(
             ws,
         },
     )
-}
-
-/// Whether this CPU runs the AVX2 build of the solves (checked once, then cached by the
-/// standard library).
-pub fn vector_isa_detected() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
 }
 
 /// The arguments of one [`pcg_with`] solve, handed to the build that runs it.
