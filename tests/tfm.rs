@@ -143,6 +143,7 @@ fn strain_rate_of_a_linear_velocity_field_is_exact() {
         moving_walls: None,
         pressure_force: Default::default(),
         plate: Default::default(),
+        edge_viscosity: Default::default(),
     };
     let mut s = Solver::new(
         g.clone(),
@@ -197,6 +198,7 @@ fn homogeneous_cooling_follows_haffs_law_within_one_percent() {
         moving_walls: None,
         pressure_force: Default::default(),
         plate: Default::default(),
+        edge_viscosity: Default::default(),
     };
     let numerics = Numerics {
         cooling_fraction: Some(0.002),
@@ -256,6 +258,7 @@ fn column_at_rest_carries_its_weight() {
         moving_walls: None,
         pressure_force: Default::default(),
         plate: Default::default(),
+        edge_viscosity: Default::default(),
     };
     let mut nu = vec![0.0; g.cells()];
     for c in 0..g.cells() {
@@ -574,6 +577,7 @@ fn a_failing_step_names_time_cell_and_quantity() {
         moving_walls: None,
         pressure_force: Default::default(),
         plate: Default::default(),
+        edge_viscosity: Default::default(),
     };
     let numerics = Numerics {
         nu_reject: 0.61,
@@ -692,6 +696,7 @@ fn hot_cold_interface_velocity(force: PressureForce) -> f64 {
         moving_walls: None,
         pressure_force: force,
         plate: Default::default(),
+        edge_viscosity: Default::default(),
     };
     let numerics = Numerics {
         dt_max: 1e-5,

@@ -18,7 +18,8 @@ use crate::tfm::friction::{Css, Friction, Schaeffer, SrivastavaSundaresan};
 use crate::tfm::grid::SiloGeometry;
 use crate::tfm::linsolve::Preconditioner;
 use crate::tfm::solver::{
-    MovingWalls, NewtonSlope, Numerics, Physics, PlateWall, PressureForce, ThetaModel,
+    EdgeViscosity, MovingWalls, NewtonSlope, Numerics, Physics, PlateWall, PressureForce,
+    ThetaModel,
 };
 use serde::{Deserialize, Serialize};
 
@@ -216,6 +217,11 @@ pub struct ModelSection {
     /// face), mirrors for controlled comparisons: `tfm::solver::PressureForce`.
     #[serde(default)]
     pub pressure_force: PressureForce,
+    /// The solids viscosity at momentum control-volume edges: `arithmetic` (default, the
+    /// four cells' mean) or `mfix-harmonic` (MFIX's nested harmonic means, a mirror for
+    /// controlled comparisons: `tfm::solver::EdgeViscosity`).
+    #[serde(default)]
+    pub edge_viscosity: EdgeViscosity,
 }
 
 impl ModelSection {
@@ -551,8 +557,12 @@ impl TfmCase {
             PlateWall::JohnsonJackson => "",
             PlateWall::Frictionless => ", frictionless plate",
         };
+        let edge = match self.file.model.edge_viscosity {
+            EdgeViscosity::Arithmetic => "",
+            EdgeViscosity::MfixHarmonic => ", MFIX's harmonic edge viscosity",
+        };
         format!(
-            "{f} (granular energy: {:?}{g0}{transport}{onset}{force}{plate})",
+            "{f} (granular energy: {:?}{g0}{transport}{onset}{force}{plate}{edge})",
             self.file.model.granular_energy
         )
     }
@@ -651,6 +661,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         }),
         pressure_force: f.model.pressure_force,
         plate: f.walls.plate,
+        edge_viscosity: f.model.edge_viscosity,
     };
     Ok(TfmCase {
         name,

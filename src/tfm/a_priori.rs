@@ -58,6 +58,7 @@ mod tests {
             gravity: [0.0, 0.0, -9.81],
             moving_walls: None,
             pressure_force: Default::default(),
+            edge_viscosity: Default::default(),
             plate: Default::default(),
         };
         let s = BinState {

@@ -208,6 +208,48 @@ pub struct Physics<F = Friction> {
     pub pressure_force: PressureForce,
     /// What the plate's closed faces exert on the solids along them.
     pub plate: PlateWall,
+    /// How the solids viscosity at a momentum control volume's edge is taken from the
+    /// four cells around it.
+    pub edge_viscosity: EdgeViscosity,
+}
+
+/// The solids viscosity at the edge of a momentum control volume (the tangential viscous
+/// coupling μ_e A_e / dist and its cross term μ_e ∂u_b/∂x_a), from the four cells around
+/// the edge (`model.edge_viscosity`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EdgeViscosity {
+    /// The mean of the four cells (the native default).
+    #[default]
+    Arithmetic,
+    /// MFIX's form, a mirror for controlled comparisons: nested distance-weighted harmonic
+    /// means, first across the edge (along b, between each cell and its neighbour), then
+    /// along the component's axis a between the two results (MFIX 21.3
+    /// `model/conv_dif_w_s.f` lines 335-349 and `model/tau_w_s.f` lines 189-204 for w, the
+    /// same nesting for u and v; `AVG_X_H` etc. in `model/include/fun_avg.inc` lines
+    /// 93-129: m p / max(10⁻¹⁵, f m + (1 − f) p) with f = h_p / (h_m + h_p),
+    /// `model/set_geometry.f` line 346). A harmonic mean is the series resistance of the
+    /// two cells: it follows the smaller viscosity, so a flowing column beside a stagnant
+    /// zone at the viscosity cap is coupled to it much less than by the mean.
+    MfixHarmonic,
+}
+
+/// MFIX's distance-weighted harmonic mean of `m` (a cell of length `h_m` along the axis)
+/// and `p` (the next cell, `h_p`): `AVG_X_H` of `model/include/fun_avg.inc` (lines 93-101).
+fn mfix_harmonic_mean(m: f64, p: f64, h_m: f64, h_p: f64) -> f64 {
+    let f = h_p / (h_m + h_p);
+    m * p / (f * m + (1.0 - f) * p).max(1e-15)
+}
+
+/// [`EdgeViscosity::MfixHarmonic`] of the four cells around an edge of component a's
+/// control volume, in the order of [`super::face_plan::EdgeCoupling`]'s cells (low and high along a,
+/// then each one's neighbour across the edge along b): viscosities `mu` (Pa s), lengths
+/// along b `h_b` and along a `h_a` (the low and high cell), m. Across the edge first, then
+/// along a (MFIX's `AVG_Z_H(AVG_X_H(C, E), AVG_X_H(T, TE))` for w at an east edge).
+fn mfix_edge_viscosity(mu: [f64; 4], h_b: [f64; 4], h_a: [f64; 2]) -> f64 {
+    let low = mfix_harmonic_mean(mu[0], mu[2], h_b[0], h_b[2]);
+    let high = mfix_harmonic_mean(mu[1], mu[3], h_b[1], h_b[3]);
+    mfix_harmonic_mean(low, high, h_a[0], h_a[1])
 }
 
 /// The plate's wall condition (`walls.plate`).
@@ -365,6 +407,7 @@ impl Physics<Friction> {
             gravity: self.gravity,
             moving_walls: self.moving_walls,
             pressure_force: self.pressure_force,
+            edge_viscosity: self.edge_viscosity,
             plate: self.plate,
         }
     }
@@ -1417,8 +1460,17 @@ impl<F: FrictionalModel> Solver<F> {
     ) {
         let fl = &self.fields;
         let old = &self.state.vel;
+        let g = &self.grid;
+        let harmonic = self.physics.edge_viscosity == EdgeViscosity::MfixHarmonic;
         for e in &self.momentum_plans[a].edges {
-            let mu_e = e.cells.iter().map(|&c| fl.viscosity[c]).sum::<f64>() / 4.0;
+            let mu = e.cells.map(|c| fl.viscosity[c]);
+            let mu_e = if harmonic {
+                let h = |c: usize, axis: usize| g.size(axis, g.cell_ijk(c)[axis]);
+                let [l, r, ..] = e.cells;
+                mfix_edge_viscosity(mu, e.cells.map(|c| h(c, e.b)), [h(l, a), h(r, a)])
+            } else {
+                mu.iter().sum::<f64>() / 4.0
+            };
             couple_or_link(sys, links, fixed, e.f, e.gf, mu_e * e.edge_area / e.dist);
             // cross term μ_e ∂u_b/∂x_a at the edge
             let (ub_r, ub_l) = (old[e.b][e.cross_r], old[e.b][e.cross_l]);
@@ -1773,6 +1825,39 @@ pub fn cell_stress<F: FrictionalModel>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// MFIX's harmonic mean is the series resistance of the two cells, (h_m + h_p) /
+    /// (h_m/m + h_p/p), and the edge viscosity nests it across the edge first: a flowing
+    /// column beside a stagnant one at the viscosity cap couples through about twice the
+    /// smaller viscosity, not half the larger.
+    #[test]
+    fn mfix_edge_viscosity_is_the_nested_series_resistance() {
+        let series = |m: f64, p: f64, hm: f64, hp: f64| (hm + hp) / (hm / m + hp / p);
+        assert!(
+            (mfix_harmonic_mean(1.0, 3.0, 1.0, 2.0) - series(1.0, 3.0, 1.0, 2.0)).abs() < 1e-12
+        );
+        assert!((mfix_harmonic_mean(1.0, 3.0, 1.0, 2.0) - 1.8).abs() < 1e-12);
+        assert_eq!(mfix_harmonic_mean(0.0, 3.0, 1.0, 1.0), 0.0);
+        // uniform viscosity: every mean gives it back
+        let uniform = mfix_edge_viscosity([7.0; 4], [1.0, 2.0, 1.0, 2.0], [1.0, 2.0]);
+        assert!((uniform - 7.0).abs() < 1e-12);
+        // a stagnant zone (100 Pa s) across the edge from a flowing one (1e-3 Pa s)
+        let mu = [100.0, 100.0, 1e-3, 1e-3];
+        let h = mfix_edge_viscosity(mu, [1.0; 4], [1.0, 1.0]);
+        assert!((h - 2.0 * 100.0 * 1e-3 / 100.001).abs() < 1e-12, "{h}");
+        // with unequal lengths: the nested means are the weighted mean of 1/μ over the four
+        // cells, each weighted by its own share of the lengths across (h_b) and along (h_a)
+        let (mu, hb, ha) = ([1.0, 4.0, 9.0, 16.0], [1.0, 1.0, 2.0, 2.0], [1.0, 3.0]);
+        let (wb, wa) = ([1.0 / 3.0, 2.0 / 3.0], [1.0 / 4.0, 3.0 / 4.0]);
+        let inverse =
+            wa[0] * (wb[0] / mu[0] + wb[1] / mu[2]) + wa[1] * (wb[0] / mu[1] + wb[1] / mu[3]);
+        let got = mfix_edge_viscosity(mu, hb, ha);
+        assert!(
+            (got - 1.0 / inverse).abs() < 1e-12,
+            "{got} against {}",
+            1.0 / inverse
+        );
+    }
     use crate::tfm::friction::{KineticOnly, test_models};
 
     /// A closed 4 × 3 × 5 box of 1 mm cells holding `nu` cell by cell (Θ = 10⁻⁴ m²/s²).
@@ -1802,6 +1887,7 @@ mod tests {
             gravity: [0.0, 0.0, -9.81],
             moving_walls: None,
             pressure_force: Default::default(),
+            edge_viscosity: Default::default(),
             plate: Default::default(),
         };
         let cells = grid.cells();
