@@ -1825,6 +1825,7 @@ pub fn cell_stress<F: FrictionalModel>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tfm::friction::{KineticOnly, test_models};
 
     /// MFIX's harmonic mean is the series resistance of the two cells, (h_m + h_p) /
     /// (h_m/m + h_p/p), and the edge viscosity nests it across the edge first: a flowing
@@ -1858,7 +1859,6 @@ mod tests {
             1.0 / inverse
         );
     }
-    use crate::tfm::friction::{KineticOnly, test_models};
 
     /// A closed 4 × 3 × 5 box of 1 mm cells holding `nu` cell by cell (Θ = 10⁻⁴ m²/s²).
     fn solver_with<F: FrictionalModel>(friction: F, nu: &[f64]) -> Solver<F> {
