@@ -144,6 +144,7 @@ fn strain_rate_of_a_linear_velocity_field_is_exact() {
         pressure_force: Default::default(),
         plate: Default::default(),
         edge_viscosity: Default::default(),
+        convection: Default::default(),
     };
     let mut s = Solver::new(
         g.clone(),
@@ -199,6 +200,7 @@ fn homogeneous_cooling_follows_haffs_law_within_one_percent() {
         pressure_force: Default::default(),
         plate: Default::default(),
         edge_viscosity: Default::default(),
+        convection: Default::default(),
     };
     let numerics = Numerics {
         cooling_fraction: Some(0.002),
@@ -259,6 +261,7 @@ fn column_at_rest_carries_its_weight() {
         pressure_force: Default::default(),
         plate: Default::default(),
         edge_viscosity: Default::default(),
+        convection: Default::default(),
     };
     let mut nu = vec![0.0; g.cells()];
     for c in 0..g.cells() {
@@ -578,6 +581,7 @@ fn a_failing_step_names_time_cell_and_quantity() {
         pressure_force: Default::default(),
         plate: Default::default(),
         edge_viscosity: Default::default(),
+        convection: Default::default(),
     };
     let numerics = Numerics {
         nu_reject: 0.61,
@@ -697,6 +701,7 @@ fn hot_cold_interface_velocity(force: PressureForce) -> f64 {
         pressure_force: force,
         plate: Default::default(),
         edge_viscosity: Default::default(),
+        convection: Default::default(),
     };
     let numerics = Numerics {
         dt_max: 1e-5,

@@ -18,8 +18,8 @@ use crate::tfm::friction::{Css, Friction, Schaeffer, SrivastavaSundaresan};
 use crate::tfm::grid::SiloGeometry;
 use crate::tfm::linsolve::Preconditioner;
 use crate::tfm::solver::{
-    EdgeViscosity, MovingWalls, NewtonSlope, Numerics, Physics, PlateWall, PressureForce,
-    ThetaModel,
+    Convection, EdgeViscosity, MovingWalls, NewtonSlope, Numerics, Physics, PlateWall,
+    PressureForce, ThetaModel,
 };
 use serde::{Deserialize, Serialize};
 
@@ -222,6 +222,11 @@ pub struct ModelSection {
     /// controlled comparisons: `tfm::solver::EdgeViscosity`).
     #[serde(default)]
     pub edge_viscosity: EdgeViscosity,
+    /// The momentum convection term: `non-conservative` (default, u_b ∂u_a/∂x_b upwind with
+    /// the face's mean ν) or `mfix-conservative` (MFIX's upwind on the control volume's mass
+    /// fluxes, a mirror for controlled comparisons: `tfm::solver::Convection`).
+    #[serde(default)]
+    pub convection: Convection,
 }
 
 impl ModelSection {
@@ -561,8 +566,12 @@ impl TfmCase {
             EdgeViscosity::Arithmetic => "",
             EdgeViscosity::MfixHarmonic => ", MFIX's harmonic edge viscosity",
         };
+        let convection = match self.file.model.convection {
+            Convection::NonConservative => "",
+            Convection::MfixConservative => ", MFIX's conservative convection",
+        };
         format!(
-            "{f} (granular energy: {:?}{g0}{transport}{onset}{force}{plate}{edge})",
+            "{f} (granular energy: {:?}{g0}{transport}{onset}{force}{plate}{edge}{convection})",
             self.file.model.granular_energy
         )
     }
@@ -662,6 +671,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         pressure_force: f.model.pressure_force,
         plate: f.walls.plate,
         edge_viscosity: f.model.edge_viscosity,
+        convection: f.model.convection,
     };
     Ok(TfmCase {
         name,

@@ -59,6 +59,7 @@ mod tests {
             moving_walls: None,
             pressure_force: Default::default(),
             edge_viscosity: Default::default(),
+            convection: Default::default(),
             plate: Default::default(),
         };
         let s = BinState {

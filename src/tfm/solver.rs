@@ -211,6 +211,50 @@ pub struct Physics<F = Friction> {
     /// How the solids viscosity at a momentum control volume's edge is taken from the
     /// four cells around it.
     pub edge_viscosity: EdgeViscosity,
+    /// The form of the momentum equations' convection term.
+    pub convection: Convection,
+}
+
+/// The convection term of the solids momentum equations, explicit in the step's starting
+/// velocities either way (`model.convection`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Convection {
+    /// ρ ν_f V (U·∇) u_a, first-order upwind, with ν_f the mean of the face's two cells and
+    /// U at the face (the native default).
+    #[default]
+    NonConservative,
+    /// MFIX's form, a mirror for controlled comparisons: first-order upwind on the mass
+    /// fluxes through the momentum control volume's six faces, each the mean of the two
+    /// continuity fluxes (ν upwind) it spans (MFIX 21.3 `model/conv_dif_w_s.f` lines
+    /// 244-249, the same for u and v), the upstream neighbour taken where a flux enters
+    /// (`STORE_A_W_S0`, lines 428-484: a_nb = D + the entering flux) and u_f times the net
+    /// flux subtracted (continuity), so Σ_entering |F| (u_f − u_nb). Where ν varies
+    /// steeply (the orifice) it carries the momentum of the cell the mass comes from, not
+    /// the face's mean ν. Explicit here, implicit in MFIX.
+    MfixConservative,
+}
+
+/// The convective force on a momentum control volume from the two faces normal to one
+/// axis, conservative first-order upwind less continuity: `flux_lo` and `flux_hi` the mass
+/// fluxes (kg/s, positive along the axis) through its low and high face, `u` the face's
+/// velocity and `u_lo`, `u_hi` its neighbours' along the axis (None at a wall), N:
+/// F_lo (u − u_lo) if mass enters from below, −F_hi (u − u_hi) if from above.
+fn entering_flux_force(
+    flux_lo: f64,
+    flux_hi: f64,
+    u: f64,
+    u_lo: Option<f64>,
+    u_hi: Option<f64>,
+) -> f64 {
+    let mut force = 0.0;
+    if let Some(ul) = u_lo.filter(|_| flux_lo > 0.0) {
+        force += flux_lo * (u - ul);
+    }
+    if let Some(uh) = u_hi.filter(|_| flux_hi < 0.0) {
+        force -= flux_hi * (u - uh);
+    }
+    force
 }
 
 /// The solids viscosity at the edge of a momentum control volume (the tangential viscous
@@ -408,6 +452,7 @@ impl Physics<Friction> {
             moving_walls: self.moving_walls,
             pressure_force: self.pressure_force,
             edge_viscosity: self.edge_viscosity,
+            convection: self.convection,
             plate: self.plate,
         }
     }
@@ -1406,6 +1451,65 @@ impl<F: FrictionalModel> Solver<F> {
 
     /// (U·∇) u_a at face `f` of component `a`, explicit first-order upwind on the old
     /// velocities; the other components are averaged from the four faces around.
+    /// The mass flux through every face of each component at the step's start, kg/s: ρ ν
+    /// of the upwind cell × u × the face's area (0 on a boundary face); what
+    /// [`Convection::MfixConservative`] interpolates to the momentum control volumes.
+    fn mass_fluxes(&self, nu_n: &[f64]) -> [Vec<f64>; 3] {
+        let g = &self.grid;
+        let rho = self.physics.material.rho_s;
+        let old = &self.state.vel;
+        [0, 1, 2].map(|b| {
+            (0..g.faces(b))
+                .map(|q| {
+                    let u = old[b][q];
+                    let ijk = g.face_ijk(b, q);
+                    let donor = if u > 0.0 {
+                        g.face_lo_cell(b, ijk)
+                    } else {
+                        g.face_hi_cell(b, ijk)
+                    };
+                    donor.map_or(0.0, |c| {
+                        let k = ijk[2].min(g.n[2] - 1);
+                        rho * nu_n[g.cell(c)] * u * g.face_area(b, k)
+                    })
+                })
+                .collect()
+        })
+    }
+
+    /// [`Convection::MfixConservative`] at face f of component a: the six faces' entering
+    /// mass fluxes times (u_f − u_upstream), N (the force the rhs loses).
+    fn conservative_convection(
+        &self,
+        a: usize,
+        f: usize,
+        face: &InteriorFace,
+        flux: &[Vec<f64>; 3],
+    ) -> f64 {
+        let u = &self.state.vel[a];
+        (0..3)
+            .map(|b| {
+                let (flux_lo, flux_hi) = if b == a {
+                    // the control volume's faces along a are the centres of cells l and r
+                    let lo =
+                        face.upwind[a][0].map_or(0.0, |q| 0.5 * (flux[a][q.face] + flux[a][f]));
+                    let hi =
+                        face.upwind[a][1].map_or(0.0, |q| 0.5 * (flux[a][f] + flux[a][q.face]));
+                    (lo, hi)
+                } else {
+                    // along b: half of each cell's b-face on either side
+                    let [lo_l, hi_l, lo_r, hi_r] = face.average[b];
+                    (
+                        0.5 * (flux[b][lo_l] + flux[b][lo_r]),
+                        0.5 * (flux[b][hi_l] + flux[b][hi_r]),
+                    )
+                };
+                let nb = |k: usize| face.upwind[b][k].map(|q| u[q.face]);
+                entering_flux_force(flux_lo, flux_hi, u[f], nb(0), nb(1))
+            })
+            .sum()
+    }
+
     fn upwind_convection(&self, a: usize, f: usize, face: &InteriorFace) -> f64 {
         let old = &self.state.vel;
         let mut conv = 0.0;
@@ -1504,6 +1608,8 @@ impl<F: FrictionalModel> Solver<F> {
         // SIMPLEC: the correction uses a_P − Σ a_nb = inertia + wall friction
         let mut ap_c = vec![0.0; nf];
         let void = self.numerics.nu_void;
+        let cflux = (self.physics.convection == Convection::MfixConservative)
+            .then(|| self.mass_fluxes(nu_n));
         let plan = &self.momentum_plans[a];
         for f in 0..nf {
             fixed[f] = plan.interior[f].is_none_or(|q| nu_n[q.l] < void || nu_n[q.r] < void);
@@ -1548,8 +1654,12 @@ impl<F: FrictionalModel> Solver<F> {
                 _ => {}
             }
             // convection, explicit first-order upwind: −ρ ν_f V (U·∇) u
-            let conv = self.upwind_convection(a, f, face);
-            rhs[f] -= rho * nu_f * vol * conv;
+            if let Some(flux) = &cflux {
+                rhs[f] -= self.conservative_convection(a, f, face, flux);
+            } else {
+                let conv = self.upwind_convection(a, f, face);
+                rhs[f] -= rho * nu_f * vol * conv;
+            }
             // wall edges, in the plan's order (b1, −), (b1, +), (b2, −), (b2, +)
             for (k, (bi, side)) in [(0, -1), (0, 1), (1, -1), (1, 1)].into_iter().enumerate() {
                 if !face.friction_wall[k] {
@@ -1827,6 +1937,39 @@ mod tests {
     use super::*;
     use crate::tfm::friction::{KineticOnly, test_models};
 
+    /// Mass entering a control volume carries its neighbour's velocity in; leaving, it
+    /// carries the volume's own, which the continuity term cancels: only entering faces
+    /// exert a force, F (u − u_upstream), and a wall side none.
+    #[test]
+    fn only_entering_mass_fluxes_exert_a_convective_force() {
+        // mass enters from below (F_lo > 0) and leaves at the top (F_hi > 0)
+        assert_eq!(
+            entering_flux_force(2.0, 3.0, 1.0, Some(0.25), Some(4.0)),
+            2.0 * 0.75
+        );
+        // enters from above (F_hi < 0) and leaves at the bottom (F_lo < 0)
+        assert_eq!(
+            entering_flux_force(-2.0, -3.0, 1.0, Some(4.0), Some(0.5)),
+            3.0 * 0.5
+        );
+        // enters from both sides
+        assert_eq!(
+            entering_flux_force(1.0, -1.0, 1.0, Some(0.0), Some(3.0)),
+            1.0 - 2.0
+        );
+        // leaves on both sides: no force; a wall below: nothing from there
+        assert_eq!(
+            entering_flux_force(-1.0, 1.0, 1.0, Some(0.0), Some(3.0)),
+            0.0
+        );
+        assert_eq!(entering_flux_force(5.0, 0.0, 1.0, None, Some(3.0)), 0.0);
+        // uniform velocity: no force whatever the fluxes
+        assert_eq!(
+            entering_flux_force(2.0, -7.0, 0.3, Some(0.3), Some(0.3)),
+            0.0
+        );
+    }
+
     /// MFIX's harmonic mean is the series resistance of the two cells, (h_m + h_p) /
     /// (h_m/m + h_p/p), and the edge viscosity nests it across the edge first: a flowing
     /// column beside a stagnant one at the viscosity cap couples through about twice the
@@ -1888,6 +2031,7 @@ mod tests {
             moving_walls: None,
             pressure_force: Default::default(),
             edge_viscosity: Default::default(),
+            convection: Default::default(),
             plate: Default::default(),
         };
         let cells = grid.cells();
