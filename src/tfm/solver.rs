@@ -1449,8 +1449,6 @@ impl<F: FrictionalModel> Solver<F> {
         c_slip * mu / (mu + c_slip * h2)
     }
 
-    /// (U·∇) u_a at face `f` of component `a`, explicit first-order upwind on the old
-    /// velocities; the other components are averaged from the four faces around.
     /// The mass flux through every face of each component at the step's start, kg/s: ρ ν
     /// of the upwind cell × u × the face's area (0 on a boundary face); what
     /// [`Convection::MfixConservative`] interpolates to the momentum control volumes.
@@ -1510,6 +1508,8 @@ impl<F: FrictionalModel> Solver<F> {
             .sum()
     }
 
+    /// (U·∇) u_a at face `f` of component `a`, explicit first-order upwind on the old
+    /// velocities; the other components are averaged from the four faces around.
     fn upwind_convection(&self, a: usize, f: usize, face: &InteriorFace) -> f64 {
         let old = &self.state.vel;
         let mut conv = 0.0;
