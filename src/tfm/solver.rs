@@ -1109,7 +1109,9 @@ impl<F: FrictionalModel> Solver<F> {
         let mut vel = self.state.vel.clone();
         let mut nu_new = nu_n.clone();
         let mut nu_prev_outer: Option<Vec<f64>> = None;
-        let msys = [0, 1, 2].map(|a| self.assemble_momentum(a, dt, &nu_n));
+        let cflux = (self.physics.convection == Convection::MfixConservative)
+            .then(|| self.mass_fluxes(&nu_n));
+        let msys = [0, 1, 2].map(|a| self.assemble_momentum(a, dt, &nu_n, cflux.as_ref()));
         let ap = [0, 1, 2].map(|a| msys[a].ap.clone());
         // the faces the pressure correction moves, fixed for the step (a_P is)
         let corr: Vec<CorrectionFace> = self
@@ -1450,29 +1452,21 @@ impl<F: FrictionalModel> Solver<F> {
     }
 
     /// The mass flux through every face of each component at the step's start, kg/s: ρ ν
-    /// of the upwind cell × u × the face's area (0 on a boundary face); what
-    /// [`Convection::MfixConservative`] interpolates to the momentum control volumes.
+    /// of the upwind cell × u × the face's area over the faces that carry mass
+    /// (`flux_faces`; 0 elsewhere); what [`Convection::MfixConservative`] interpolates to
+    /// the momentum control volumes. Once per step, for the three components' systems.
     fn mass_fluxes(&self, nu_n: &[f64]) -> [Vec<f64>; 3] {
-        let g = &self.grid;
         let rho = self.physics.material.rho_s;
         let old = &self.state.vel;
-        [0, 1, 2].map(|b| {
-            (0..g.faces(b))
-                .map(|q| {
-                    let u = old[b][q];
-                    let ijk = g.face_ijk(b, q);
-                    let donor = if u > 0.0 {
-                        g.face_lo_cell(b, ijk)
-                    } else {
-                        g.face_hi_cell(b, ijk)
-                    };
-                    donor.map_or(0.0, |c| {
-                        let k = ijk[2].min(g.n[2] - 1);
-                        rho * nu_n[g.cell(c)] * u * g.face_area(b, k)
-                    })
-                })
-                .collect()
-        })
+        let mut flux = [0, 1, 2].map(|b| vec![0.0; self.grid.faces(b)]);
+        for ff in &self.flux_faces {
+            let u = old[ff.axis][ff.face];
+            let donor = if u > 0.0 { ff.lo } else { ff.hi };
+            if let Some(c) = donor {
+                flux[ff.axis][ff.face] = rho * nu_n[c] * u * ff.area;
+            }
+        }
+        flux
     }
 
     /// [`Convection::MfixConservative`] at face f of component a: the six faces' entering
@@ -1591,7 +1585,14 @@ impl<F: FrictionalModel> Solver<F> {
     /// The momentum system of component `a` for this step: everything but the pressure
     /// and the values of fixed faces, which change between outer iterations (the matrix,
     /// the explicit terms and the wall coefficients use the old velocity and are fixed).
-    fn assemble_momentum(&self, a: usize, dt: f64, nu_n: &[f64]) -> MomentumSystem {
+    /// `cflux`: the step's [`Self::mass_fluxes`] with [`Convection::MfixConservative`].
+    fn assemble_momentum(
+        &self,
+        a: usize,
+        dt: f64,
+        nu_n: &[f64],
+        cflux: Option<&[Vec<f64>; 3]>,
+    ) -> MomentumSystem {
         let g = &self.grid;
         let nf = g.faces(a);
         let rho = self.physics.material.rho_s;
@@ -1608,8 +1609,6 @@ impl<F: FrictionalModel> Solver<F> {
         // SIMPLEC: the correction uses a_P − Σ a_nb = inertia + wall friction
         let mut ap_c = vec![0.0; nf];
         let void = self.numerics.nu_void;
-        let cflux = (self.physics.convection == Convection::MfixConservative)
-            .then(|| self.mass_fluxes(nu_n));
         let plan = &self.momentum_plans[a];
         for f in 0..nf {
             fixed[f] = plan.interior[f].is_none_or(|q| nu_n[q.l] < void || nu_n[q.r] < void);
@@ -1654,7 +1653,7 @@ impl<F: FrictionalModel> Solver<F> {
                 _ => {}
             }
             // convection, explicit first-order upwind: −ρ ν_f V (U·∇) u
-            if let Some(flux) = &cflux {
+            if let Some(flux) = cflux {
                 rhs[f] -= self.conservative_convection(a, f, face, flux);
             } else {
                 let conv = self.upwind_convection(a, f, face);
