@@ -145,6 +145,7 @@ fn strain_rate_of_a_linear_velocity_field_is_exact() {
         plate: Default::default(),
         edge_viscosity: Default::default(),
         convection: Default::default(),
+        outflow: Default::default(),
     };
     let mut s = Solver::new(
         g.clone(),
@@ -201,6 +202,7 @@ fn homogeneous_cooling_follows_haffs_law_within_one_percent() {
         plate: Default::default(),
         edge_viscosity: Default::default(),
         convection: Default::default(),
+        outflow: Default::default(),
     };
     let numerics = Numerics {
         cooling_fraction: Some(0.002),
@@ -262,6 +264,7 @@ fn column_at_rest_carries_its_weight() {
         plate: Default::default(),
         edge_viscosity: Default::default(),
         convection: Default::default(),
+        outflow: Default::default(),
     };
     let mut nu = vec![0.0; g.cells()];
     for c in 0..g.cells() {
@@ -582,6 +585,7 @@ fn a_failing_step_names_time_cell_and_quantity() {
         plate: Default::default(),
         edge_viscosity: Default::default(),
         convection: Default::default(),
+        outflow: Default::default(),
     };
     let numerics = Numerics {
         nu_reject: 0.61,
@@ -702,6 +706,7 @@ fn hot_cold_interface_velocity(force: PressureForce) -> f64 {
         plate: Default::default(),
         edge_viscosity: Default::default(),
         convection: Default::default(),
+        outflow: Default::default(),
     };
     let numerics = Numerics {
         dt_max: 1e-5,

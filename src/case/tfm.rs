@@ -18,7 +18,7 @@ use crate::tfm::friction::{Css, Friction, Schaeffer, SrivastavaSundaresan};
 use crate::tfm::grid::SiloGeometry;
 use crate::tfm::linsolve::Preconditioner;
 use crate::tfm::solver::{
-    Convection, EdgeViscosity, MovingWalls, NewtonSlope, Numerics, Physics, PlateWall,
+    Convection, EdgeViscosity, MovingWalls, NewtonSlope, Numerics, Outflow, Physics, PlateWall,
     PressureForce, ThetaModel,
 };
 use serde::{Deserialize, Serialize};
@@ -227,6 +227,12 @@ pub struct ModelSection {
     /// fluxes, a mirror for controlled comparisons: `tfm::solver::Convection`).
     #[serde(default)]
     pub convection: Convection,
+    /// The solids velocity on the bottom outflow faces: `zero-gradient` (default, the face
+    /// above's, outflow only) or `mfix-pressure` (MFIX's pressure outflow: solved from its
+    /// momentum equation with a ghost cell that copies the bottom cell, a mirror for
+    /// controlled comparisons: `tfm::solver::Outflow`).
+    #[serde(default)]
+    pub outflow: Outflow,
 }
 
 impl ModelSection {
@@ -570,8 +576,12 @@ impl TfmCase {
             Convection::NonConservative => "",
             Convection::MfixConservative => ", MFIX's conservative convection",
         };
+        let outflow = match self.file.model.outflow {
+            Outflow::ZeroGradient => "",
+            Outflow::MfixPressure => ", MFIX's pressure outflow",
+        };
         format!(
-            "{f} (granular energy: {:?}{g0}{transport}{onset}{force}{plate}{edge}{convection})",
+            "{f} (granular energy: {:?}{g0}{transport}{onset}{force}{plate}{edge}{convection}{outflow})",
             self.file.model.granular_energy
         )
     }
@@ -672,6 +682,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         plate: f.walls.plate,
         edge_viscosity: f.model.edge_viscosity,
         convection: f.model.convection,
+        outflow: f.model.outflow,
     };
     Ok(TfmCase {
         name,

@@ -60,6 +60,7 @@ mod tests {
             pressure_force: Default::default(),
             edge_viscosity: Default::default(),
             convection: Default::default(),
+            outflow: Default::default(),
             plate: Default::default(),
         };
         let s = BinState {

@@ -79,8 +79,9 @@ pub struct MomentumPlan {
     /// Each face's kind and (i, j, k).
     pub kind: Vec<FaceKind>,
     pub ijk: Vec<[usize; 3]>,
-    /// Each face's geometry if it is interior with a cell on both sides (else None: the
-    /// face's value is always set, never solved).
+    /// Each face's geometry if it is interior with a cell on both sides, or an outflow face
+    /// solved as MFIX's pressure outflow (its ghost cell below a copy of the cell above:
+    /// `l == r`); else None: the face's value is always set, never solved.
     pub interior: Vec<Option<InteriorFace>>,
     /// In the order the assembly adds them: by cell, and by face then b1, b2.
     pub normal: Vec<NormalCoupling>,
@@ -98,14 +99,16 @@ pub fn others(a: usize) -> [usize; 2] {
 
 impl MomentumPlan {
     /// The plan of component `a` on grid `g`; `frictionless_plate`: the plate's edges take
-    /// no wall friction (`walls.plate = "frictionless"`).
-    pub fn new(g: &Grid, a: usize, frictionless_plate: bool) -> Self {
+    /// no wall friction (`walls.plate = "frictionless"`); `solved_outflow`: the bottom
+    /// outflow faces of w are unknowns whose ghost cell copies the cell above
+    /// (`model.outflow = "mfix-pressure"`, `tfm::solver::Outflow`).
+    pub fn new(g: &Grid, a: usize, frictionless_plate: bool, solved_outflow: bool) -> Self {
         let nf = g.faces(a);
         let ijk: Vec<[usize; 3]> = (0..nf).map(|f| g.face_ijk(a, f)).collect();
         let kind = ijk.iter().map(|&q| g.face_kind(a, q)).collect();
         let interior = ijk
             .iter()
-            .map(|&q| interior_face(g, a, q, frictionless_plate))
+            .map(|&q| interior_face(g, a, q, frictionless_plate, solved_outflow))
             .collect();
         let normal = (0..g.cells())
             .map(|c| {
@@ -122,7 +125,7 @@ impl MomentumPlan {
         let edges = ijk
             .iter()
             .enumerate()
-            .flat_map(|(f, &q)| edge_couplings(g, a, f, q))
+            .flat_map(|(f, &q)| edge_couplings(g, a, f, q, solved_outflow))
             .collect();
         MomentumPlan {
             kind,
@@ -143,13 +146,21 @@ fn extent(g: &Grid, ijk: [usize; 3], b: usize) -> f64 {
     }
 }
 
-/// The momentum cell's length along its own axis a, m.
+/// The momentum cell's length along its own axis a, m (at the bottom outflow face: the
+/// bottom cell's height, the ghost cell below it being as high, as in MFIX).
 fn momentum_length(g: &Grid, a: usize, ijk: [usize; 3]) -> f64 {
-    if a == 2 {
+    if a == 2 && ijk[2] == 0 {
+        g.dz[0]
+    } else if a == 2 {
         g.centre_distance(2, ijk[2])
     } else {
         g.size(a, 0)
     }
+}
+
+/// Whether face (a, `ijk`) is a bottom outflow face solved with a ghost cell below it.
+fn is_solved_outflow(g: &Grid, a: usize, ijk: [usize; 3], solved_outflow: bool) -> bool {
+    solved_outflow && a == 2 && ijk[2] == 0 && g.face_kind(a, ijk) == FaceKind::Outflow
 }
 
 fn interior_face(
@@ -157,11 +168,14 @@ fn interior_face(
     a: usize,
     ijk: [usize; 3],
     frictionless_plate: bool,
+    solved_outflow: bool,
 ) -> Option<InteriorFace> {
-    if g.face_kind(a, ijk) != FaceKind::Interior {
+    let ghost = is_solved_outflow(g, a, ijk, solved_outflow);
+    if g.face_kind(a, ijk) != FaceKind::Interior && !ghost {
         return None;
     }
-    let lo = g.face_lo_cell(a, ijk)?;
+    // below a solved outflow face: the ghost cell, a copy of the cell above it
+    let lo = if ghost { ijk } else { g.face_lo_cell(a, ijk)? };
     let [b1, b2] = others(a);
     let mut friction_wall = [false; 4];
     for (k, (b, side)) in [(b1, -1), (b1, 1), (b2, -1), (b2, 1)]
@@ -214,10 +228,18 @@ fn interior_face(
 }
 
 /// The tangential couplings of face (a, `ijk`) through its interior edges on the high side
-/// of b1 and b2 (boundary faces of a non-periodic axis have none).
-fn edge_couplings(g: &Grid, a: usize, f: usize, ijk: [usize; 3]) -> Vec<EdgeCoupling> {
+/// of b1 and b2 (boundary faces of a non-periodic axis have none, but for solved outflow
+/// faces: their ghost cells copy the cells above, so the low cells are the face's own).
+fn edge_couplings(
+    g: &Grid,
+    a: usize,
+    f: usize,
+    ijk: [usize; 3],
+    solved_outflow: bool,
+) -> Vec<EdgeCoupling> {
     let mut out = Vec::new();
-    if !g.is_periodic(a) && (ijk[a] == 0 || ijk[a] == g.n[a]) {
+    let ghost = is_solved_outflow(g, a, ijk, solved_outflow);
+    if !g.is_periodic(a) && (ijk[a] == 0 || ijk[a] == g.n[a]) && !ghost {
         return out;
     }
     let [b1, b2] = others(a);
@@ -232,7 +254,12 @@ fn edge_couplings(g: &Grid, a: usize, f: usize, ijk: [usize; 3]) -> Vec<EdgeCoup
         } else {
             g.size(b, 0)
         };
-        let (l, r) = (g.face_lo_cell(a, ijk).expect("not a boundary face"), ijk);
+        let l = if ghost {
+            ijk
+        } else {
+            g.face_lo_cell(a, ijk).expect("not a boundary face")
+        };
+        let r = ijk;
         let across = |q: [usize; 3]| {
             g.cell_neighbour(q, b, 1)
                 .expect("an interior edge has cells beyond it")

@@ -213,6 +213,34 @@ pub struct Physics<F = Friction> {
     pub edge_viscosity: EdgeViscosity,
     /// The form of the momentum equations' convection term.
     pub convection: Convection,
+    /// The bottom outflow boundary's solids velocity.
+    pub outflow: Outflow,
+}
+
+/// The solids velocity on the bottom outflow faces (`model.outflow`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Outflow {
+    /// w on each outflow face is the face above's, outflow only (zero gradient): the
+    /// native default. The face's speed is then the one the bottom cell's top face gets
+    /// from its own momentum balance, against the pressure of the bottom cell.
+    #[default]
+    ZeroGradient,
+    /// MFIX's pressure outflow (PO), a mirror for controlled comparisons. MFIX's ghost
+    /// cell below the boundary copies the cell above it: its solids density where the
+    /// solids leave (`model/set_outflow.f` lines 295-330 and `SET_OUTFLOW_EP` lines
+    /// 505-512; none where they would enter) and its solids pressures P_s and P* (lines
+    /// 421-422), and the w face between the two is an unknown of the w momentum equation
+    /// like an interior face (`model/source_w_s.f` line 130: only wall cells are skipped;
+    /// its PO branch, lines 837-859, fixes only a top boundary's outer face): gravity,
+    /// inertia, convection and viscous stress act on it and no solids-pressure
+    /// difference. MFIX's volume-fraction correction moves it as well, the ghost's
+    /// correction being 0 (`model/calc_e.f` lines 228-240: e_T ≠ 0 at a PO face;
+    /// `model/conv_source_epp.f` lines 236-250). Here: the face is solved with its ghost
+    /// cell taken as the bottom cell itself (`MomentumPlan` with `solved_outflow`), and
+    /// the pressure correction moves it by (A / a_P)(0 − p'_cell). Where the bottom cell
+    /// is empty the face falls back to the zero-gradient value.
+    MfixPressure,
 }
 
 /// The convection term of the solids momentum equations, explicit in the step's starting
@@ -453,6 +481,7 @@ impl Physics<Friction> {
             pressure_force: self.pressure_force,
             edge_viscosity: self.edge_viscosity,
             convection: self.convection,
+            outflow: self.outflow,
             plate: self.plate,
         }
     }
@@ -642,6 +671,17 @@ struct CorrectionFace {
     area_over_ap: f64,
 }
 
+/// A solved outflow face the pressure correction moves ([`Outflow::MfixPressure`]):
+/// w −= (A / a_P) p'_cell.
+struct OutflowCorrection {
+    face: usize,
+    cell: usize,
+    /// A / a_P, m² s/kg.
+    area_over_ap: f64,
+    /// ν^n A² / a_P of the bottom cell (the upwind one while the solids leave), m³ s/kg.
+    coupling: f64,
+}
+
 /// The momentum system of one velocity component for one step (see `assemble_momentum`).
 struct MomentumSystem {
     sys: Stencil,
@@ -733,7 +773,9 @@ impl<F: FrictionalModel> Solver<F> {
             .map(|c| grid.volume(grid.cell_ijk(c)))
             .collect();
         let frictionless_plate = physics.plate == PlateWall::Frictionless;
-        let momentum_plans = [0, 1, 2].map(|a| MomentumPlan::new(&grid, a, frictionless_plate));
+        let solved_outflow = physics.outflow == Outflow::MfixPressure;
+        let momentum_plans =
+            [0, 1, 2].map(|a| MomentumPlan::new(&grid, a, frictionless_plate, solved_outflow));
         let cell_plans = CellPlan::all(&grid);
         let mut s = Solver {
             state: State {
@@ -1133,6 +1175,10 @@ impl<F: FrictionalModel> Solver<F> {
         let corr_by_axis: [std::ops::Range<usize>; 3] = [0, 1, 2].map(|a| {
             corr.partition_point(|cf| cf.axis < a)..corr.partition_point(|cf| cf.axis <= a)
         });
+        // solved outflow faces (`Outflow::MfixPressure`): moved by the bottom cell's
+        // correction alone, the ghost cell's being 0
+        let outflow_corr = self.outflow_correction_faces(&ap, &nu_n);
+        let outflow_fixed = &msys[2].fixed;
         let surface = self.surface_plan(&nu_n);
         let sys = Stencil::banded(n, &g.cell_strides());
         let slots: Option<Vec<(usize, usize)>> = if self.own_band_slots {
@@ -1184,7 +1230,7 @@ impl<F: FrictionalModel> Solver<F> {
                 self.stats.momentum_linear_iterations += iterations as u64;
             }
             Self::extrapolate_surface(&surface, &mut vel, &mut surface_values);
-            self.apply_outflow(&mut vel);
+            self.apply_outflow(&mut vel, outflow_fixed);
             // Newton iterations on the stiff P(ν) with the momentum coefficients fixed
             inner_ok = false;
             let mut nu_cur = self.advect_nu(&nu_n, &vel, dt);
@@ -1213,6 +1259,11 @@ impl<F: FrictionalModel> Solver<F> {
                         }
                     }
                 }
+                for oc in &outflow_corr {
+                    if vel[2][oc.face] < 0.0 {
+                        newton.sys.diag[oc.cell] += oc.coupling;
+                    }
+                }
                 let pc = &mut newton.correction;
                 pc.fill(0.0);
                 // relative tolerance `pressure_tol` (1e-3, an inexact Newton step): the
@@ -1226,11 +1277,14 @@ impl<F: FrictionalModel> Solver<F> {
                         u_axis[cf.face] += cf.area_over_ap * (pc[cf.l] - pc[cf.r]);
                     }
                 }
+                for oc in &outflow_corr {
+                    vel[2][oc.face] -= oc.area_over_ap * pc[oc.cell];
+                }
                 for c in 0..n {
                     p_used[c] += pc[c];
                 }
                 Self::extrapolate_surface(&surface, &mut vel, &mut surface_values);
-                self.apply_outflow(&mut vel);
+                self.apply_outflow(&mut vel, outflow_fixed);
                 self.advect_nu_into(&nu_n, &vel, dt, &mut nu_new);
                 let change = (0..n)
                     .map(|c| (nu_new[c] - nu_cur[c]).abs())
@@ -1383,18 +1437,47 @@ impl<F: FrictionalModel> Solver<F> {
         }
     }
 
-    /// w on the outflow faces: zero gradient, outflow only.
-    fn apply_outflow(&self, vel: &mut [Vec<f64>; 3]) {
+    /// w on the outflow faces that are not solved (`fixed`, by w face: all of them with
+    /// [`Outflow::ZeroGradient`], those under an empty cell with
+    /// [`Outflow::MfixPressure`]): zero gradient, outflow only.
+    fn apply_outflow(&self, vel: &mut [Vec<f64>; 3], fixed: &[bool]) {
         let g = &self.grid;
         if g.bottom != FaceKind::Outflow {
             return;
         }
         for j in 0..g.n[1] {
             for i in 0..g.n[0] {
-                let w1 = vel[2][g.face(2, [i, j, 1])];
-                vel[2][g.face(2, [i, j, 0])] = w1.min(0.0);
+                let f0 = g.face(2, [i, j, 0]);
+                if fixed[f0] {
+                    let w1 = vel[2][g.face(2, [i, j, 1])];
+                    vel[2][f0] = w1.min(0.0);
+                }
             }
         }
+    }
+
+    /// The solved outflow faces of [`Outflow::MfixPressure`] (a_P > 0), with what the
+    /// pressure correction needs: the ghost cell's correction is 0, so the face moves by
+    /// (A / a_P)(0 − p'_cell) and the cell's Newton row gains ν A² / a_P on its diagonal
+    /// while the solids leave (MFIX 21.3 `model/conv_source_epp.f` lines 236-250).
+    fn outflow_correction_faces(&self, ap: &[Vec<f64>; 3], nu_n: &[f64]) -> Vec<OutflowCorrection> {
+        if self.physics.outflow != Outflow::MfixPressure {
+            return Vec::new();
+        }
+        self.flux_faces
+            .iter()
+            .filter(|ff| ff.axis == 2 && !ff.interior && ff.lo.is_none())
+            .filter_map(|ff| {
+                let cell = ff.hi?;
+                let a_p = ap[2][ff.face];
+                (a_p > 0.0).then(|| OutflowCorrection {
+                    face: ff.face,
+                    cell,
+                    area_over_ap: ff.area / a_p,
+                    coupling: nu_n[cell] * ff.area * ff.area / a_p,
+                })
+            })
+            .collect()
     }
 
     /// ν^{n+1} = ν^n − dt/V Σ ν_up u·n A (eq 4, upwind ν^n): conservative by construction.
@@ -1973,6 +2056,74 @@ mod tests {
     /// (h_m/m + h_p/p), and the edge viscosity nests it across the edge first: a flowing
     /// column beside a stagnant one at the viscosity cap couples through about twice the
     /// smaller viscosity, not half the larger.
+    /// A lone occupied cell at the bottom of a column, empty above, at rest and nearly
+    /// cold (Θ 10⁻⁸ m²/s²: the viscosity and the wall slip almost nil, no frictional
+    /// pressure below the onset). The face above it takes 0 (the free surface rule), so the
+    /// zero-gradient outflow holds the cell's solids up for ever; MFIX's pressure outflow
+    /// solves its face with no pressure difference, and after one step from rest the
+    /// solids leave at the free-fall speed g dt.
+    fn lone_bottom_cell_after_one_step(outflow: Outflow) -> (f64, f64) {
+        let n = [1, 1, 3];
+        let grid = Grid {
+            n,
+            dx: 1e-3,
+            dy: 1e-3,
+            dz: vec![1e-3; n[2]],
+            zf: (0..=n[2]).map(|k| k as f64 * 1e-3).collect(),
+            plate: None,
+            orifice: vec![false; 1],
+            bottom: FaceKind::Outflow,
+            periodic: [false; 2],
+        };
+        let physics = Physics {
+            material: closures::paper_material(),
+            friction: KineticOnly,
+            theta_model: ThetaModel::Pde,
+            walls: JohnsonJackson {
+                specularity: 0.25,
+                e_w: 0.91,
+                delta: 12.3f64.to_radians(),
+                nu_max: 0.65,
+            },
+            gravity: [0.0, 0.0, -9.81],
+            moving_walls: None,
+            pressure_force: Default::default(),
+            edge_viscosity: Default::default(),
+            convection: Default::default(),
+            outflow,
+            plate: Default::default(),
+        };
+        let mut s = Solver::new(
+            grid,
+            physics,
+            Numerics::default(),
+            vec![0.3, 0.0, 0.0],
+            1e-8,
+        );
+        let dt = 1e-4;
+        let st = s.try_step(dt).expect("the step converges");
+        (st.vel[2][0], st.nu[0])
+    }
+
+    #[test]
+    fn mfix_pressure_outflow_lets_a_lone_bottom_cell_fall_freely() {
+        let g_dt = 9.81 * 1e-4;
+        let (w0, nu0) = lone_bottom_cell_after_one_step(Outflow::ZeroGradient);
+        assert_eq!(w0, 0.0, "zero gradient: the face above is at rest");
+        assert_eq!(nu0, 0.3);
+        let (w0, nu0) = lone_bottom_cell_after_one_step(Outflow::MfixPressure);
+        assert!(
+            (w0 + g_dt).abs() < 1e-3 * g_dt,
+            "outflow speed {w0} m/s, free fall {g_dt} m/s"
+        );
+        // the mass that left: ν w A dt out of a cell of height dz (upwind ν^n)
+        let expected = 0.3 * (1.0 + w0 * 1e-4 / 1e-3);
+        assert!(
+            (nu0 - expected).abs() < 1e-12,
+            "ν {nu0}, expected {expected}"
+        );
+    }
+
     #[test]
     fn mfix_edge_viscosity_is_the_nested_series_resistance() {
         let series = |m: f64, p: f64, hm: f64, hp: f64| (hm + hp) / (hm / m + hp / p);
@@ -2031,6 +2182,7 @@ mod tests {
             pressure_force: Default::default(),
             edge_viscosity: Default::default(),
             convection: Default::default(),
+            outflow: Default::default(),
             plate: Default::default(),
         };
         let cells = grid.cells();
