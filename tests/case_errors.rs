@@ -156,3 +156,26 @@ fn a_bad_verlet_or_contact_skin_names_the_key_and_the_fix() {
     let (_d, p) = case_with(&format!("{BASE}[silo]\nskin = 0.2\ncontact_skin = 0.3\n"));
     load_case(&p).expect("a contact skin above the Verlet skin turns the contact list off");
 }
+
+#[test]
+fn mfix_zero_theta_is_refused_outside_schaeffer_with_the_theta_pde() {
+    // MFIX's rule belongs to its Schaeffer model (tfm::solver::FrictionalTheta)
+    let (_d, p) = case_with(concat!(
+        "base = \"tfm-silo-ss\"\n[model]\nfriction = \"srivastava-sundaresan\"\n",
+        "granular_energy = \"pde\"\nfrictional_theta = \"mfix-schaeffer-zero\"\n"
+    ));
+    let Err(e) = silo_verify::case::load_any_case(&p) else {
+        panic!("must be rejected")
+    };
+    let e = e.to_string();
+    assert!(
+        e.contains(&p) && e.contains("model.frictional_theta") && e.contains("fix:"),
+        "{e}"
+    );
+    // and it loads with Schaeffer and the Θ PDE
+    let (_d, p) = case_with(concat!(
+        "base = \"tfm-silo-quick\"\n[model]\nfriction = \"schaeffer\"\n",
+        "granular_energy = \"pde\"\nfrictional_theta = \"mfix-schaeffer-zero\"\n"
+    ));
+    silo_verify::case::load_any_case(&p).expect("Schaeffer with the PDE takes MFIX's rule");
+}

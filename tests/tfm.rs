@@ -146,6 +146,7 @@ fn strain_rate_of_a_linear_velocity_field_is_exact() {
         edge_viscosity: Default::default(),
         convection: Default::default(),
         outflow: Default::default(),
+        frictional_theta: Default::default(),
     };
     let mut s = Solver::new(
         g.clone(),
@@ -203,6 +204,7 @@ fn homogeneous_cooling_follows_haffs_law_within_one_percent() {
         edge_viscosity: Default::default(),
         convection: Default::default(),
         outflow: Default::default(),
+        frictional_theta: Default::default(),
     };
     let numerics = Numerics {
         cooling_fraction: Some(0.002),
@@ -265,6 +267,7 @@ fn column_at_rest_carries_its_weight() {
         edge_viscosity: Default::default(),
         convection: Default::default(),
         outflow: Default::default(),
+        frictional_theta: Default::default(),
     };
     let mut nu = vec![0.0; g.cells()];
     for c in 0..g.cells() {
@@ -586,6 +589,7 @@ fn a_failing_step_names_time_cell_and_quantity() {
         edge_viscosity: Default::default(),
         convection: Default::default(),
         outflow: Default::default(),
+        frictional_theta: Default::default(),
     };
     let numerics = Numerics {
         nu_reject: 0.61,
@@ -707,6 +711,7 @@ fn hot_cold_interface_velocity(force: PressureForce) -> f64 {
         edge_viscosity: Default::default(),
         convection: Default::default(),
         outflow: Default::default(),
+        frictional_theta: Default::default(),
     };
     let numerics = Numerics {
         dt_max: 1e-5,

@@ -18,8 +18,8 @@ use crate::tfm::friction::{Css, Friction, Schaeffer, SrivastavaSundaresan};
 use crate::tfm::grid::SiloGeometry;
 use crate::tfm::linsolve::Preconditioner;
 use crate::tfm::solver::{
-    Convection, EdgeViscosity, MovingWalls, NewtonSlope, Numerics, Outflow, Physics, PlateWall,
-    PressureForce, ThetaModel,
+    Convection, EdgeViscosity, FrictionalTheta, MovingWalls, NewtonSlope, Numerics, Outflow,
+    Physics, PlateWall, PressureForce, ThetaModel,
 };
 use serde::{Deserialize, Serialize};
 
@@ -233,6 +233,11 @@ pub struct ModelSection {
     /// controlled comparisons: `tfm::solver::Outflow`).
     #[serde(default)]
     pub outflow: Outflow,
+    /// Θ past the frictional onset: `solved` (default) or `mfix-schaeffer-zero` (MFIX's
+    /// Schaeffer rule, Θ = 10⁻⁸ m²/s² where ν > ν_max; Schaeffer with the Θ PDE only, a
+    /// mirror for controlled comparisons: `tfm::solver::FrictionalTheta`).
+    #[serde(default)]
+    pub frictional_theta: FrictionalTheta,
 }
 
 impl ModelSection {
@@ -580,8 +585,12 @@ impl TfmCase {
             Outflow::ZeroGradient => "",
             Outflow::MfixPressure => ", MFIX's pressure outflow",
         };
+        let ftheta = match self.file.model.frictional_theta {
+            FrictionalTheta::Solved => "",
+            FrictionalTheta::MfixSchaefferZero => ", MFIX's zero Theta past the onset",
+        };
         format!(
-            "{f} (granular energy: {:?}{g0}{transport}{onset}{force}{plate}{edge}{convection}{outflow})",
+            "{f} (granular energy: {:?}{g0}{transport}{onset}{force}{plate}{edge}{convection}{outflow}{ftheta})",
             self.file.model.granular_energy
         )
     }
@@ -683,6 +692,7 @@ pub(crate) fn validate_tfm(m: MergedCase) -> Result<TfmCase, CaseError> {
         edge_viscosity: f.model.edge_viscosity,
         convection: f.model.convection,
         outflow: f.model.outflow,
+        frictional_theta: f.model.frictional_theta,
     };
     Ok(TfmCase {
         name,
@@ -1143,6 +1153,17 @@ fn check_granular_energy(fl: &str, f: &TfmCaseFile, friction: &Friction) -> Resu
             } else {
                 "set granular_energy = \"pde\" or \"algebraic\""
             },
+        ));
+    }
+    if f.model.frictional_theta == FrictionalTheta::MfixSchaefferZero
+        && (!matches!(friction, Friction::Schaeffer(_))
+            || f.model.granular_energy != ThetaModel::Pde)
+    {
+        return Err(invalid(
+            fl,
+            "model.frictional_theta",
+            "\"mfix-schaeffer-zero\" is MFIX's rule for Schaeffer's model with the granular-energy equation",
+            "use it with friction = \"schaeffer\" and granular_energy = \"pde\", or remove it",
         ));
     }
     Ok(())

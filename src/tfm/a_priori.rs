@@ -61,6 +61,7 @@ mod tests {
             edge_viscosity: Default::default(),
             convection: Default::default(),
             outflow: Default::default(),
+            frictional_theta: Default::default(),
             plate: Default::default(),
         };
         let s = BinState {

@@ -215,7 +215,33 @@ pub struct Physics<F = Friction> {
     pub convection: Convection,
     /// The bottom outflow boundary's solids velocity.
     pub outflow: Outflow,
+    /// The granular temperature of cells past a sharp frictional onset.
+    pub frictional_theta: FrictionalTheta,
 }
+
+/// The granular temperature where the frictional model's stress acts
+/// (`model.frictional_theta`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FrictionalTheta {
+    /// Θ solved from its equation in every occupied cell (the native default).
+    #[default]
+    Solved,
+    /// MFIX's Schaeffer rule, a mirror for controlled comparisons: in every cell past
+    /// Schaeffer's onset (ν > ν_max; MFIX: ε_g < EP_g_blend_start, which is EP_star without
+    /// stress blending, `model/set_constprop.f` lines 243-245) the granular-energy equation
+    /// is replaced by Θ = 10⁻⁸ m²/s² (`smallTheta` = ZERO_EP_S, `model/init_namelist.f`
+    /// line 911), "Schaeffer (1987)", `model/solve_granular_energy.f` lines 200-217; so
+    /// such cells carry no kinetic pressure or viscosity. MFIX's conduction coefficient at
+    /// a face is the harmonic mean of the two cells' (`model/conv_dif_phi.f`), about 0 next
+    /// to such a cell (its conductivity ∝ √Θ), so the native mirror couples them to no
+    /// neighbour by conduction. Only with Schaeffer and the Θ PDE (checked by the case
+    /// loader).
+    MfixSchaefferZero,
+}
+
+/// Θ of the cells [`FrictionalTheta::MfixSchaefferZero`] fixes, m²/s².
+pub const MFIX_SMALL_THETA: f64 = 1e-8;
 
 /// The solids velocity on the bottom outflow faces (`model.outflow`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -482,6 +508,7 @@ impl Physics<Friction> {
             edge_viscosity: self.edge_viscosity,
             convection: self.convection,
             outflow: self.outflow,
+            frictional_theta: self.frictional_theta,
             plate: self.plate,
         }
     }
@@ -1865,6 +1892,12 @@ impl<F: FrictionalModel> Solver<F> {
                 let mut sys = Stencil::banded(n, &g.cell_strides());
                 let mut rhs = vec![0.0; n];
                 let th_n = &self.state.theta;
+                // cells whose Θ is fixed by MFIX's Schaeffer rule (none by default)
+                let onset = match self.physics.frictional_theta {
+                    FrictionalTheta::Solved => None,
+                    FrictionalTheta::MfixSchaefferZero => self.physics.friction.sharp_onset(),
+                };
+                let pinned = |c: usize| onset.is_some_and(|o| st.nu[c] > o);
                 for c in 0..n {
                     let ijk = g.cell_ijk(c);
                     let vol = g.volume(ijk);
@@ -1872,6 +1905,11 @@ impl<F: FrictionalModel> Solver<F> {
                     if nu < self.numerics.nu_void {
                         sys.diag[c] = 1.0;
                         rhs[c] = th_n[c];
+                        continue;
+                    }
+                    if pinned(c) {
+                        sys.diag[c] = 1.0;
+                        rhs[c] = MFIX_SMALL_THETA;
                         continue;
                     }
                     let cap = 1.5 * rho * nu * vol / dt;
@@ -1940,7 +1978,9 @@ impl<F: FrictionalModel> Solver<F> {
                     }
                 }
                 // conduction between neighbouring occupied cells
-                let active: Vec<bool> = st.nu.iter().map(|&v| v >= self.numerics.nu_void).collect();
+                let active: Vec<bool> = (0..n)
+                    .map(|c| st.nu[c] >= self.numerics.nu_void && !pinned(c))
+                    .collect();
                 add_cell_diffusion(g, &fl.conductivity, &active, &mut sys);
                 let mut th = th_n.clone();
                 let s = self.linear_solve(&sys, &rhs, &mut th, self.numerics.theta_tol, 4000);
@@ -1948,6 +1988,9 @@ impl<F: FrictionalModel> Solver<F> {
                 self.stats.theta_linear_iterations += s.iterations as u64;
                 let mut floored = 0;
                 for c in 0..n {
+                    if pinned(c) {
+                        th[c] = MFIX_SMALL_THETA; // exactly, not to the solver's tolerance
+                    }
                     if !th[c].is_finite() {
                         return Err(c);
                     }
@@ -2091,6 +2134,7 @@ mod tests {
             edge_viscosity: Default::default(),
             convection: Default::default(),
             outflow,
+            frictional_theta: Default::default(),
             plate: Default::default(),
         };
         let mut s = Solver::new(
@@ -2122,6 +2166,42 @@ mod tests {
             (nu0 - expected).abs() < 1e-12,
             "ν {nu0}, expected {expected}"
         );
+    }
+
+    /// One step of a Schaeffer bed whose cells alternate about the onset (ν 0.66 and 0.55,
+    /// ν_max 0.65) with Θ0 10⁻⁴ m²/s²; returns each cell's new ν and Θ.
+    fn schaeffer_bed_after_one_step(rule: FrictionalTheta) -> (Vec<f64>, Vec<f64>) {
+        let friction = crate::tfm::friction::Schaeffer {
+            phi: 28.5f64.to_radians(),
+            prefactor: crate::tfm::friction::schaeffer::SCHAEFFER_PREFACTOR_PA,
+            nu_max: 0.65,
+        };
+        let mut s = solver_with(friction, &[0.66, 0.55]);
+        s.physics.frictional_theta = rule;
+        let dt = 1e-5;
+        let st = s.try_step(dt).expect("the step converges");
+        (st.nu, st.theta)
+    }
+
+    #[test]
+    fn mfix_schaeffer_rule_fixes_theta_past_the_onset_only() {
+        let (nu, theta) = schaeffer_bed_after_one_step(FrictionalTheta::MfixSchaefferZero);
+        let past = nu.iter().filter(|&&v| v > 0.65).count();
+        assert!(
+            past > 0 && past < nu.len(),
+            "{past} of {} cells past the onset",
+            nu.len()
+        );
+        for (c, (&v, &t)) in nu.iter().zip(&theta).enumerate() {
+            if v > 0.65 {
+                assert_eq!(t, MFIX_SMALL_THETA, "cell {c}: ν {v}");
+            } else {
+                assert!(t > 1e-6, "cell {c}: ν {v}, Θ {t} m²/s² (solved, near Θ0)");
+            }
+        }
+        // the native default solves Θ everywhere: nothing is pinned at 10⁻⁸
+        let (_, theta) = schaeffer_bed_after_one_step(FrictionalTheta::Solved);
+        assert!(theta.iter().all(|&t| t > 1e-6), "{theta:?}");
     }
 
     #[test]
@@ -2183,6 +2263,7 @@ mod tests {
             edge_viscosity: Default::default(),
             convection: Default::default(),
             outflow: Default::default(),
+            frictional_theta: Default::default(),
             plate: Default::default(),
         };
         let cells = grid.cells();

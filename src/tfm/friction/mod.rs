@@ -26,6 +26,12 @@ pub trait FrictionalModel: Copy + std::fmt::Debug + Send + Sync {
     fn is_whole_stress(&self) -> bool {
         false
     }
+    /// The volume fraction above which the model's frictional stress acts, where it has one
+    /// sharp onset that does not depend on Θ or the strain rate (Schaeffer's ν_max); None
+    /// otherwise. What [`crate::tfm::solver::FrictionalTheta::MfixSchaefferZero`] reads.
+    fn sharp_onset(&self) -> Option<f64> {
+        None
+    }
     /// Frictional pressure (Pa) and viscosity (Pa·s, at most `mu_max`) at volume fraction
     /// ν, granular temperature Θ (m²/s²) and the cell's strain-rate invariants.
     fn stress_at(&self, nu: f64, theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress;

@@ -41,6 +41,9 @@ impl FrictionalModel for Schaeffer {
     fn label(&self) -> &'static str {
         "Schaeffer"
     }
+    fn sharp_onset(&self) -> Option<f64> {
+        Some(self.nu_max)
+    }
     fn stress_at(&self, nu: f64, _theta: f64, rate: StrainRate, mu_max: f64) -> FrictionalStress {
         self.stress(nu, rate, mu_max)
     }
