@@ -233,9 +233,9 @@ pub enum FrictionalTheta {
     /// is replaced by Θ = 10⁻⁸ m²/s² (`smallTheta` = ZERO_EP_S, `model/init_namelist.f`
     /// line 911), "Schaeffer (1987)", `model/solve_granular_energy.f` lines 200-217; so
     /// such cells carry no kinetic pressure or viscosity. MFIX's conduction coefficient at
-    /// a face is the harmonic mean of the two cells' (`model/conv_dif_phi.f`), about 0 next
-    /// to such a cell (its conductivity ∝ √Θ), so the native mirror couples them to no
-    /// neighbour by conduction. Only with Schaeffer and the Θ PDE (checked by the case
+    /// a face is the harmonic mean of the two cells' (`model/conv_dif_phi.f` lines 176-192),
+    /// about 0 next to such a cell (its conductivity ∝ √Θ), so the native mirror couples
+    /// them to no neighbour by conduction. Only with Schaeffer and the Θ PDE (checked by the case
     /// loader).
     MfixSchaefferZero,
 }
