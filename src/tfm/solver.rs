@@ -2095,10 +2095,6 @@ mod tests {
         );
     }
 
-    /// MFIX's harmonic mean is the series resistance of the two cells, (h_m + h_p) /
-    /// (h_m/m + h_p/p), and the edge viscosity nests it across the edge first: a flowing
-    /// column beside a stagnant one at the viscosity cap couples through about twice the
-    /// smaller viscosity, not half the larger.
     /// A lone occupied cell at the bottom of a column, empty above, at rest and nearly
     /// cold (Θ 10⁻⁸ m²/s²: the viscosity and the wall slip almost nil, no frictional
     /// pressure below the onset). The face above it takes 0 (the free surface rule), so the
@@ -2106,36 +2102,10 @@ mod tests {
     /// solves its face with no pressure difference, and after one step from rest the
     /// solids leave at the free-fall speed g dt.
     fn lone_bottom_cell_after_one_step(outflow: Outflow) -> (f64, f64) {
-        let n = [1, 1, 3];
-        let grid = Grid {
-            n,
-            dx: 1e-3,
-            dy: 1e-3,
-            dz: vec![1e-3; n[2]],
-            zf: (0..=n[2]).map(|k| k as f64 * 1e-3).collect(),
-            plate: None,
-            orifice: vec![false; 1],
-            bottom: FaceKind::Outflow,
-            periodic: [false; 2],
-        };
+        let grid = test_grid([1, 1, 3], FaceKind::Outflow);
         let physics = Physics {
-            material: closures::paper_material(),
-            friction: KineticOnly,
-            theta_model: ThetaModel::Pde,
-            walls: JohnsonJackson {
-                specularity: 0.25,
-                e_w: 0.91,
-                delta: 12.3f64.to_radians(),
-                nu_max: 0.65,
-            },
-            gravity: [0.0, 0.0, -9.81],
-            moving_walls: None,
-            pressure_force: Default::default(),
-            edge_viscosity: Default::default(),
-            convection: Default::default(),
             outflow,
-            frictional_theta: Default::default(),
-            plate: Default::default(),
+            ..test_physics(KineticOnly)
         };
         let mut s = Solver::new(
             grid,
@@ -2204,6 +2174,10 @@ mod tests {
         assert!(theta.iter().all(|&t| t > 1e-6), "{theta:?}");
     }
 
+    /// MFIX's harmonic mean is the series resistance of the two cells, (h_m + h_p) /
+    /// (h_m/m + h_p/p), and the edge viscosity nests it across the edge first: a flowing
+    /// column beside a stagnant one at the viscosity cap couples through about twice the
+    /// smaller viscosity, not half the larger.
     #[test]
     fn mfix_edge_viscosity_is_the_nested_series_resistance() {
         let series = |m: f64, p: f64, hm: f64, hp: f64| (hm + hp) / (hm / m + hp / p);
@@ -2234,9 +2208,9 @@ mod tests {
     }
 
     /// A closed 4 × 3 × 5 box of 1 mm cells holding `nu` cell by cell (Θ = 10⁻⁴ m²/s²).
-    fn solver_with<F: FrictionalModel>(friction: F, nu: &[f64]) -> Solver<F> {
-        let n = [4, 3, 5];
-        let grid = Grid {
+    /// `n` cells of 1 mm, no plate, the given bottom.
+    fn test_grid(n: [usize; 3], bottom: FaceKind) -> Grid {
+        Grid {
             n,
             dx: 1e-3,
             dy: 1e-3,
@@ -2244,10 +2218,14 @@ mod tests {
             zf: (0..=n[2]).map(|k| k as f64 * 1e-3).collect(),
             plate: None,
             orifice: vec![false; n[0] * n[1]],
-            bottom: FaceKind::Wall,
+            bottom,
             periodic: [false; 2],
-        };
-        let physics = Physics {
+        }
+    }
+
+    /// The paper's material and walls, the Θ PDE and every native default, with `friction`.
+    fn test_physics<F: FrictionalModel>(friction: F) -> Physics<F> {
+        Physics {
             material: closures::paper_material(),
             friction,
             theta_model: ThetaModel::Pde,
@@ -2265,7 +2243,12 @@ mod tests {
             outflow: Default::default(),
             frictional_theta: Default::default(),
             plate: Default::default(),
-        };
+        }
+    }
+
+    fn solver_with<F: FrictionalModel>(friction: F, nu: &[f64]) -> Solver<F> {
+        let grid = test_grid([4, 3, 5], FaceKind::Wall);
+        let physics = test_physics(friction);
         let cells = grid.cells();
         let nu = (0..cells).map(|c| nu[c % nu.len()]).collect();
         Solver::new(grid, physics, Numerics::default(), nu, 1e-4)
