@@ -53,21 +53,32 @@ fn result_dir(out: &Path, case: &str, code: &str) -> Option<PathBuf> {
 }
 
 /// The result directory of `case` for `code`; MFIX runs Carnahan-Starling whatever g0 a
-/// case names, so a `-cs` variant's MFIX result is its base case's.
-fn code_result_dir(out: &Path, case: &str, code: &str) -> Option<PathBuf> {
-    result_dir(out, case, code).or_else(|| {
-        let base = case.strip_suffix("-cs")?;
-        (code == "mfix")
-            .then(|| result_dir(out, base, code))
-            .flatten()
-    })
+/// case names, so a `-cs` variant's MFIX result is its base case's; and a like-for-like
+/// native case (MFIX's forms mirrored) names the MFIX run of its grid as its gate
+/// reference (`[gate] reference = "reference/tfm-ladder/<mfix case>/mfix"`).
+fn code_result_dir(out: &Path, case: &TfmCase, code: &str) -> Option<PathBuf> {
+    let name = case.name.as_str();
+    result_dir(out, name, code)
+        .or_else(|| {
+            let base = name.strip_suffix("-cs")?;
+            (code == "mfix")
+                .then(|| result_dir(out, base, code))
+                .flatten()
+        })
+        .or_else(|| {
+            let reference = Path::new(&case.file.gate.as_ref()?.reference).to_path_buf();
+            (code == "mfix"
+                && reference.file_name().is_some_and(|f| f == "mfix")
+                && reference.join("summary.json").is_file())
+            .then_some(reference)
+        })
 }
 
 fn box_rows(out: &Path, case: &TfmCase) -> Vec<LadderRow> {
     let results: Vec<Option<(LadderSummary, PathBuf)>> = CODES
         .iter()
         .map(|c| {
-            let d = code_result_dir(out, &case.name, c)?;
+            let d = code_result_dir(out, case, c)?;
             Some((LadderSummary::read(&d).ok()?, d))
         })
         .collect();
@@ -118,7 +129,7 @@ fn silo_row(out: &Path, case: &TfmCase, number: u32) -> LadderRow {
     let results: Vec<Option<(Summary, PathBuf)>> = CODES
         .iter()
         .map(|c| {
-            let d = code_result_dir(out, &case.name, c)?;
+            let d = code_result_dir(out, case, c)?;
             Some((Summary::read(&d).ok()?, d))
         })
         .collect();
@@ -157,18 +168,23 @@ fn silo_row(out: &Path, case: &TfmCase, number: u32) -> LadderRow {
 
 /// The table's rows for a suite's cases, in order: a box's rung number is its
 /// `[ladder].number`; a silo takes the next number after the rungs before it, and its
-/// `-cs` variant (the same silo with MFIX's g0) the same number.
+/// variants (a name that extends the silo's with `-`: `-cs`, the same silo with MFIX's g0,
+/// or the like-for-like cases with MFIX's forms) the same number.
 pub fn ladder_rows(out: &Path, cases: &[&TfmCase]) -> Vec<LadderRow> {
     let mut rows = Vec::new();
     let mut last = 0;
+    let mut rung_silo: Option<&str> = None;
     for c in cases {
         if c.is_box() {
             last = c.file.ladder.as_ref().map_or(last, |l| l.number);
+            rung_silo = None;
             rows.extend(box_rows(out, c));
         } else {
-            // a `-cs` variant is its base's rung with MFIX's g0
-            if !c.name.ends_with("-cs") {
+            let variant = rung_silo
+                .is_some_and(|s| c.name.strip_prefix(s).is_some_and(|t| t.starts_with('-')));
+            if !variant {
                 last += 1;
+                rung_silo = Some(c.name.as_str());
             }
             rows.push(silo_row(out, c, last));
         }
@@ -212,8 +228,10 @@ pub fn write_ladder_table_in(out: &Path, dest: &Path, cases: &[&TfmCase]) -> Res
         "# Continuum verification ladder\n\n\
          Boxes (rungs 1-3): each code against the analytic answer with its own closures \
          (its g0); gaps are errors against the analytic value. Silos (rungs 4 and 5): the \
-         discharge rate, gaps against MFIX (the code the paper used). Values are read from \
-         each code's result directory (this run's, else `reference/tfm-ladder/<case>/<code>/`).\n\n\
+         discharge rate, gaps against MFIX (the code the paper used; a like-for-like \
+         variant against the MFIX run of its grid, which its `[gate] reference` names). Values \
+         are read from each code's result directory (this run's, else \
+         `reference/tfm-ladder/<case>/<code>/`).\n\n\
          | rung | case | quantity | native | OpenFOAM | MFIX | analytic | native gap | OpenFOAM gap | MFIX gap | tolerance | verdict |\n\
          |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );

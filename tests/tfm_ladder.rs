@@ -362,6 +362,8 @@ fn ladder_table_reads_the_stored_mfix_results() {
         "tfm-ladder-cooling-mfix-default",
         "tfm-ladder-column",
         "tfm-silo-quick",
+        "tfm-silo-quick-cs",
+        "tfm-silo-quick-plate-surface-harmonic-conservative-po-theta",
     ]
     .iter()
     .map(|c| tfm(c))
@@ -389,6 +391,16 @@ fn ladder_table_reads_the_stored_mfix_results() {
     let foam = column.values[1].expect("stored OpenFOAM column");
     assert!((foam - 0.758).abs() < 1e-3, "{md}");
     assert!(column.verdict.contains("openfoam FAIL"), "{md}");
+    // the like-for-like case is a variant of the reduced silo's rung, compared with the
+    // MFIX run its gate names (the surface-plate run, 3.246 g/s), not the wall-cell one
+    let rung = |case: &str| rows.iter().find(|r| r.case == case).unwrap();
+    let quick = rung("tfm-silo-quick");
+    let like = rung("tfm-silo-quick-plate-surface-harmonic-conservative-po-theta");
+    assert_eq!(like.rung, quick.rung, "{md}");
+    assert_eq!(rung("tfm-silo-quick-cs").rung, quick.rung, "{md}");
+    let m = like.values[2].expect("the MFIX run of its grid");
+    assert!((m - 3.2459).abs() < 1e-3, "{m} g/s: {md}");
+    assert!((quick.values[2].unwrap() - m).abs() > 1.0, "{md}");
     assert!(out.path().join("ladder.json").is_file());
 }
 
