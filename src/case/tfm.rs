@@ -1136,7 +1136,8 @@ fn resolve_friction(fl: &str, f: &TfmCaseFile, d: f64) -> Result<Friction, CaseE
     })
 }
 
-/// CSS carries the whole stress and no Θ; kinetic theory needs Θ.
+/// CSS carries the whole stress and no Θ; kinetic theory needs Θ; MFIX's zero-Θ rule
+/// (`model.frictional_theta`) needs Schaeffer's model and the Θ PDE.
 fn check_granular_energy(fl: &str, f: &TfmCaseFile, friction: &Friction) -> Result<(), CaseError> {
     let css = friction.is_whole_stress();
     if css != (f.model.granular_energy == ThetaModel::None) {
