@@ -1189,7 +1189,12 @@ pub struct VtuFrame {
     pub time: f64,
     pub boxes: Vec<([f64; 3], [f64; 3])>,
     pub ep_g: Vec<f64>,
-    pub vel: Vec<[f64; 3]>,
+    /// MFIX's staggered solids velocities as written (m/s): component a of cell c is the
+    /// velocity on c's high face along a (U_s on the east face, V_s north, W_s top). MFIX's
+    /// grid is staggered and `vtk_out.f` (`WRITE_VECTOR_IN_VTU_BIN`) writes `U_S(:,M)`,
+    /// `V_S(:,M)`, `W_S(:,M)` without interpolating them to the cell centre:
+    /// [`cell_centred_velocities`] does.
+    pub face_vel: Vec<[f64; 3]>,
     pub theta: Vec<f64>,
     pub p_star: Vec<f64>,
 }
@@ -1303,13 +1308,88 @@ pub fn parse_vtu(bytes: &[u8]) -> Result<VtuFrame> {
         ep_g: scalar("EP_G")?,
         theta: scalar("Granular_temperature_1")?,
         p_star: scalar("P_STAR")?,
-        vel: v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        face_vel: v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
         boxes,
     })
 }
 
-/// Cell-centred velocity gradient g[3i+j] = ∂v_j/∂x_i by central differences between the
-/// neighbouring fluid cells (one-sided at walls, zero without neighbours).
+/// What lies beyond a cell face that has no cell of the VTK file behind it.
+#[derive(Clone, Copy, Debug)]
+pub struct FaceLayout {
+    /// Axes that wrap (MFIX `CYCLIC_X` and the like): the first cell's low face is the
+    /// last cell's high face.
+    pub periodic: [bool; 3],
+    /// The domain's bottom is MFIX's pressure outflow (`PO`, the silos): the velocity on
+    /// it is taken equal to the bottom cell's top face (zero gradient; MFIX's own value
+    /// there is its ghost cell's, which the VTK file does not hold). Any other missing
+    /// face is a wall or a blocked cell: no flow through it.
+    pub outflow_bottom: bool,
+}
+
+impl FaceLayout {
+    pub fn for_case(case: &TfmCase) -> Self {
+        FaceLayout {
+            periodic: [case.file.couette.is_some(), false, false],
+            outflow_bottom: !case.is_box(),
+        }
+    }
+}
+
+/// Cell-centre velocities (m/s) and normal strain rates ∂v_a/∂x_a (1/s) from MFIX's
+/// staggered face velocities: the centre value is the mean of the cell's low and high
+/// faces along each axis and the normal rate their difference over the cell's size, as
+/// the native solver forms both from its own staggered faces (`Solver::update_fields`),
+/// so the two codes' cell fields are the same functions of their face velocities.
+pub fn cell_centred_velocities(
+    boxes: &[([f64; 3], [f64; 3])],
+    face_vel: &[[f64; 3]],
+    layout: FaceLayout,
+) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let key = |p: [f64; 3]| p.map(|x| (x * 1e7).round() as i64);
+    let by_hi: HashMap<[i64; 3], usize> = boxes
+        .iter()
+        .enumerate()
+        .map(|(i, b)| (key(b.1), i))
+        .collect();
+    let mut lo_end = [f64::INFINITY; 3];
+    let mut hi_end = [f64::NEG_INFINITY; 3];
+    for (lo, hi) in boxes {
+        for a in 0..3 {
+            lo_end[a] = lo_end[a].min(lo[a]);
+            hi_end[a] = hi_end[a].max(hi[a]);
+        }
+    }
+    let mut centre = vec![[0.0; 3]; boxes.len()];
+    let mut normal = vec![[0.0; 3]; boxes.len()];
+    for (c, &(lo, hi)) in boxes.iter().enumerate() {
+        for a in 0..3 {
+            let high_face = face_vel[c][a];
+            // the cell below along a has this cell's low face as its high face
+            let mut below = hi;
+            below[a] = lo[a];
+            let at_end = (lo[a] - lo_end[a]).abs() < 1e-9;
+            if layout.periodic[a] && at_end {
+                below[a] = hi_end[a];
+            }
+            let low_face = match by_hi.get(&key(below)) {
+                Some(&b) => face_vel[b][a],
+                None if a == 2 && at_end && layout.outflow_bottom => high_face,
+                None => 0.0,
+            };
+            centre[c][a] = 0.5 * (low_face + high_face);
+            let size = hi[a] - lo[a];
+            if size > 0.0 {
+                normal[c][a] = (high_face - low_face) / size;
+            }
+        }
+    }
+    (centre, normal)
+}
+
+/// Cell-centred velocity gradient g[3i+j] = ∂v_j/∂x_i by central differences of the
+/// cell-centre velocities between the neighbouring fluid cells (one-sided at walls, zero
+/// without neighbours), as the native solver forms its cross derivatives; `cell_fields`
+/// replaces the diagonal by the face differences of [`cell_centred_velocities`].
 fn velocity_gradients(boxes: &[([f64; 3], [f64; 3])], vel: &[[f64; 3]]) -> Vec<[f64; 9]> {
     let key = |p: [f64; 3]| p.map(|x| (x * 1e7).round() as i64);
     let by_lo: HashMap<[i64; 3], usize> = boxes
@@ -1364,16 +1444,22 @@ fn cell_fields(case: &TfmCase, v: &VtuFrame) -> Result<(Vec<CellSample>, Vec<Vec
     let d = case.d;
     let v_unit = (case.file.material.gravity * d).sqrt();
     let n = v.boxes.len();
+    let (vel, normal) = cell_centred_velocities(&v.boxes, &v.face_vel, FaceLayout::for_case(case));
     let cells: Vec<CellSample> = (0..n)
         .map(|c| CellSample {
             lo: v.boxes[c].0.map(|x| x / d),
             hi: v.boxes[c].1.map(|x| x / d),
             solid_fraction: (1.0 - v.ep_g[c]).max(0.0),
-            vel: v.vel[c].map(|x| x / v_unit),
+            vel: vel[c].map(|x| x / v_unit),
         })
         .collect();
     let mat = mfix_material(case);
-    let grads = velocity_gradients(&v.boxes, &v.vel);
+    let mut grads = velocity_gradients(&v.boxes, &vel);
+    for (g, rate) in grads.iter_mut().zip(&normal) {
+        for a in 0..3 {
+            g[4 * a] = rate[a];
+        }
+    }
     let mut stress = vec![vec![0.0; n]; STRESS_FIELDS.len()];
     crate::with_frictional_model!(case.physics.friction, |model| {
         for c in 0..n {
@@ -1497,12 +1583,65 @@ mod tests {
             v.boxes,
             vec![([0.0; 3], [1.0; 3]), ([1.0, 0.0, 0.0], [2.0, 1.0, 1.0])]
         );
-        assert_eq!(v.vel[0], [0.0, 0.0, -1.0]);
+        assert_eq!(v.face_vel[0], [0.0, 0.0, -1.0]);
         assert!((v.ep_g[0] - 0.4).abs() < 1e-7);
-        let g = velocity_gradients(&v.boxes, &v.vel);
+        let g = velocity_gradients(&v.boxes, &v.face_vel);
         // ∂w/∂x = (1 − (−1)) / 1
         assert!((g[0][2] - 2.0).abs() < 1e-12);
         // truncated data is an error, not a panic
         assert!(parse_vtu(&bytes[..bytes.len() - 3]).is_err());
+    }
+
+    /// Unit cubes (m) at the given integer corners.
+    fn unit_boxes(corners: &[[f64; 3]]) -> Vec<([f64; 3], [f64; 3])> {
+        corners
+            .iter()
+            .map(|&lo| (lo, lo.map(|x| x + 1.0)))
+            .collect()
+    }
+
+    /// MFIX writes each cell's high-face velocities; the centre value is the mean of the
+    /// low and high faces (the parser took the high face as the centre's before
+    /// 2026-12-24, half a cell off: this test fails for that reading).
+    #[test]
+    fn staggered_velocities_are_centred_between_their_two_faces() {
+        // a column of three cells on an outflow bottom, a wall above
+        let boxes = unit_boxes(&[[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 2.0]]);
+        let faces = [[0.0, 0.0, -3.0], [0.0, 0.0, -2.0], [0.0, 0.0, 0.0]];
+        let silo = FaceLayout {
+            periodic: [false; 3],
+            outflow_bottom: true,
+        };
+        let (centre, normal) = cell_centred_velocities(&boxes, &faces, silo);
+        // bottom cell: zero gradient through the outflow face
+        assert_eq!(centre[0][2], -3.0);
+        assert_eq!(normal[0][2], 0.0);
+        // middle: between its faces −3 (below) and −2 (above)
+        assert_eq!(centre[1][2], -2.5);
+        assert_eq!(normal[1][2], 1.0);
+        // top: −2 below, the closed top (its own written face, 0) above
+        assert_eq!(centre[2][2], -1.0);
+        assert_eq!(normal[2][2], 2.0);
+        // a closed bottom (a box) has no flow through it
+        let closed = FaceLayout {
+            periodic: [false; 3],
+            outflow_bottom: false,
+        };
+        let (centre, _) = cell_centred_velocities(&boxes, &faces, closed);
+        assert_eq!(centre[0][2], -1.5);
+        // two cells along a cyclic x: the first cell's low face is the last cell's high face
+        let boxes = unit_boxes(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]);
+        let faces = [[1.0, 0.0, 0.0], [3.0, 0.0, 0.0]];
+        let couette = FaceLayout {
+            periodic: [true, false, false],
+            outflow_bottom: false,
+        };
+        let (centre, normal) = cell_centred_velocities(&boxes, &faces, couette);
+        assert_eq!(centre[0][0], 2.0);
+        assert_eq!(centre[1][0], 2.0);
+        assert_eq!(normal[0][0], -2.0);
+        let (centre, _) = cell_centred_velocities(&boxes, &faces, closed);
+        // without the wrap the first cell's low face is a wall
+        assert_eq!(centre[0][0], 0.5);
     }
 }
