@@ -125,11 +125,64 @@ fn box_rows(out: &Path, case: &TfmCase) -> Vec<LadderRow> {
         .collect()
 }
 
-fn silo_row(out: &Path, case: &TfmCase, number: u32) -> LadderRow {
-    let results: Vec<Option<(Summary, PathBuf)>> = CODES
+/// A result directory's outlet profile, v_z in sqrt(g d) by bin (`outlet_profile.csv`).
+fn outlet_profile(dir: &Path) -> Option<Vec<f64>> {
+    let cols = crate::report::read_csv_columns(&dir.join("outlet_profile.csv"), &["vz"]).ok()?;
+    cols.into_iter().next()
+}
+
+/// The silo's outlet profile against MFIX's: each code's relative L2 difference
+/// ‖v_z − v_z,MFIX‖₂ / ‖v_z,MFIX‖₂ (`analysis::compare::relative_l2`, what `compare`
+/// reports), gated like the rate at [`RATE_TOLERANCE`].
+fn silo_profile_row(case: &TfmCase, number: u32, dirs: &[Option<PathBuf>; 3]) -> LadderRow {
+    let profiles = dirs.clone().map(|d| d.and_then(|d| outlet_profile(&d)));
+    let l2 = [0, 1, 2].map(|i| match (&profiles[i], &profiles[2]) {
+        (Some(a), Some(m)) => crate::analysis::compare::relative_l2(a, m),
+        _ => None,
+    });
+    // MFIX's own column: 0 against itself where it has a profile, no gap
+    let gaps = [l2[0], l2[1], None];
+    let verdict = match l2[0] {
+        Some(e) if e <= RATE_TOLERANCE => format!(
+            "native profile within {:.0} % of MFIX's",
+            100.0 * RATE_TOLERANCE
+        ),
+        Some(e) => format!(
+            "native profile {:.1} % from MFIX's: beyond {:.0} %",
+            100.0 * e,
+            100.0 * RATE_TOLERANCE
+        ),
+        None => "no MFIX or native profile".into(),
+    };
+    LadderRow {
+        rung: number,
+        case: case.name.clone(),
+        quantity: "outlet profile v_z, relative L2 against MFIX".into(),
+        unit: String::new(),
+        gap_is_relative: true,
+        values: l2,
+        sources: dirs.clone().map(|d| d.map(|d| d.display().to_string())),
+        analytic: None,
+        gaps,
+        tolerance: RATE_TOLERANCE,
+        verdict,
+    }
+}
+
+/// A silo's two rows: its discharge rate and its outlet profile, each code against MFIX.
+fn silo_rows(out: &Path, case: &TfmCase, number: u32) -> [LadderRow; 2] {
+    let dirs = CODES.map(|c| code_result_dir(out, case, c));
+    [
+        silo_row(case, number, &dirs),
+        silo_profile_row(case, number, &dirs),
+    ]
+}
+
+fn silo_row(case: &TfmCase, number: u32, dirs: &[Option<PathBuf>; 3]) -> LadderRow {
+    let results: Vec<Option<(Summary, PathBuf)>> = dirs
         .iter()
-        .map(|c| {
-            let d = code_result_dir(out, case, c)?;
+        .map(|d| {
+            let d = d.clone()?;
             Some((Summary::read(&d).ok()?, d))
         })
         .collect();
@@ -186,7 +239,7 @@ pub fn ladder_rows(out: &Path, cases: &[&TfmCase]) -> Vec<LadderRow> {
                 last += 1;
                 rung_silo = Some(c.name.as_str());
             }
-            rows.push(silo_row(out, c, last));
+            rows.extend(silo_rows(out, c, last));
         }
     }
     rows
@@ -228,8 +281,9 @@ pub fn write_ladder_table_in(out: &Path, dest: &Path, cases: &[&TfmCase]) -> Res
         "# Continuum verification ladder\n\n\
          Boxes (rungs 1-3): each code against the analytic answer with its own closures \
          (its g0); gaps are errors against the analytic value. Silos (rungs 4 and 5): the \
-         discharge rate, gaps against MFIX (the code the paper used; a like-for-like \
-         variant against the MFIX run of its grid, which its `[gate] reference` names). Values \
+         discharge rate and the outlet profile's relative L2 difference, gaps against MFIX \
+         (the code the paper used; a like-for-like variant against the MFIX run of its grid, \
+         which its `[gate] reference` names). Values \
          are read from each code's result directory (this run's, else \
          `reference/tfm-ladder/<case>/<code>/`).\n\n\
          | rung | case | quantity | native | OpenFOAM | MFIX | analytic | native gap | OpenFOAM gap | MFIX gap | tolerance | verdict |\n\

@@ -401,6 +401,16 @@ fn ladder_table_reads_the_stored_mfix_results() {
     let m = like.values[2].expect("the MFIX run of its grid");
     assert!((m - 3.2459).abs() < 1e-3, "{m} g/s: {md}");
     assert!((quick.values[2].unwrap() - m).abs() > 1.0, "{md}");
+    // each silo also has its outlet profile against MFIX's: the stored OpenFOAM run of the
+    // reduced silo against the MFIX one, MFIX against itself 0
+    let profile = rows
+        .iter()
+        .find(|r| r.case == "tfm-silo-quick" && r.quantity.starts_with("outlet profile"))
+        .unwrap();
+    assert_eq!(profile.rung, quick.rung, "{md}");
+    assert_eq!(profile.values[2], Some(0.0), "{md}");
+    let foam = profile.values[1].expect("the stored OpenFOAM profile");
+    assert!(foam.is_finite() && foam > 0.1, "{md}");
     assert!(out.path().join("ladder.json").is_file());
 }
 
