@@ -148,7 +148,7 @@ fn silo_profile_row(case: &TfmCase, number: u32, dirs: &[Option<PathBuf>; 3]) ->
             100.0 * RATE_TOLERANCE
         ),
         Some(e) => format!(
-            "native profile {:.1} % from MFIX's: beyond {:.0} %",
+            "native profile {:.1} % from MFIX's: beyond {:.0} % (README: the continuum ladder attributes it)",
             100.0 * e,
             100.0 * RATE_TOLERANCE
         ),

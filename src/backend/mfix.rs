@@ -20,7 +20,9 @@
 //!   cells, so Σ `ROP_s` × the (uniform) cell volume of the silo is its solids mass; type 11
 //!   ("volume integral") weights by the phase fraction and is not the mass.
 //! * VTK cell output (`cartesian_grid/vtk_out.f`): XML unstructured grids, raw appended
-//!   big-endian Float32/Int32 blocks each preceded by a 4-byte byte count.
+//!   big-endian Float32/Int32 blocks each preceded by a 4-byte byte count. The solids
+//!   velocity there is MFIX's staggered face values as stored (`U_S` on each cell's east
+//!   face, `V_S` north, `W_S` top), centred by [`cell_centred_velocities`] before sampling.
 //!
 //! The plate (the paper does not say how its MFIX plate was modelled) is the case-level
 //! choice `mfix.plate`: `cells`, a one-layer-thick plate of wall cells with Johnson-Jackson
@@ -1313,6 +1315,23 @@ pub fn parse_vtu(bytes: &[u8]) -> Result<VtuFrame> {
     })
 }
 
+/// A cell corner (m) as an exact key: MFIX's Float32 coordinates rounded to 0.1 µm.
+fn corner_key(p: [f64; 3]) -> [i64; 3] {
+    p.map(|x| (x * 1e7).round() as i64)
+}
+
+/// Each cell by one of its corners (its low or its high one: `corner`).
+fn corner_index(
+    boxes: &[([f64; 3], [f64; 3])],
+    corner: impl Fn(&([f64; 3], [f64; 3])) -> [f64; 3],
+) -> HashMap<[i64; 3], usize> {
+    boxes
+        .iter()
+        .enumerate()
+        .map(|(i, b)| (corner_key(corner(b)), i))
+        .collect()
+}
+
 /// What lies beyond a cell face that has no cell of the VTK file behind it.
 #[derive(Clone, Copy, Debug)]
 pub struct FaceLayout {
@@ -1345,12 +1364,7 @@ pub fn cell_centred_velocities(
     face_vel: &[[f64; 3]],
     layout: FaceLayout,
 ) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-    let key = |p: [f64; 3]| p.map(|x| (x * 1e7).round() as i64);
-    let by_hi: HashMap<[i64; 3], usize> = boxes
-        .iter()
-        .enumerate()
-        .map(|(i, b)| (key(b.1), i))
-        .collect();
+    let by_hi = corner_index(boxes, |b| b.1);
     let mut lo_end = [f64::INFINITY; 3];
     let mut hi_end = [f64::NEG_INFINITY; 3];
     for (lo, hi) in boxes {
@@ -1371,7 +1385,7 @@ pub fn cell_centred_velocities(
             if layout.periodic[a] && at_end {
                 below[a] = hi_end[a];
             }
-            let low_face = match by_hi.get(&key(below)) {
+            let low_face = match by_hi.get(&corner_key(below)) {
                 Some(&b) => face_vel[b][a],
                 None if a == 2 && at_end && layout.outflow_bottom => high_face,
                 None => 0.0,
@@ -1391,17 +1405,9 @@ pub fn cell_centred_velocities(
 /// without neighbours), as the native solver forms its cross derivatives; `cell_fields`
 /// replaces the diagonal by the face differences of [`cell_centred_velocities`].
 fn velocity_gradients(boxes: &[([f64; 3], [f64; 3])], vel: &[[f64; 3]]) -> Vec<[f64; 9]> {
-    let key = |p: [f64; 3]| p.map(|x| (x * 1e7).round() as i64);
-    let by_lo: HashMap<[i64; 3], usize> = boxes
-        .iter()
-        .enumerate()
-        .map(|(i, b)| (key(b.0), i))
-        .collect();
-    let by_hi: HashMap<[i64; 3], usize> = boxes
-        .iter()
-        .enumerate()
-        .map(|(i, b)| (key(b.1), i))
-        .collect();
+    let by_lo = corner_index(boxes, |b| b.0);
+    let by_hi = corner_index(boxes, |b| b.1);
+    let key = corner_key;
     let centre = |i: usize| -> [f64; 3] {
         let (lo, hi) = boxes[i];
         [0, 1, 2].map(|a| 0.5 * (lo[a] + hi[a]))
