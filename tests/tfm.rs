@@ -134,20 +134,13 @@ fn diffusion_operator_is_second_order_under_refinement() {
 #[test]
 fn strain_rate_of_a_linear_velocity_field_is_exact() {
     let g = box_grid([4, 4, 4], [1e-3, 1e-3, 2e-3], false);
-    let physics = Physics {
-        material: material(),
-        friction: KineticOnly,
-        theta_model: ThetaModel::Pde,
-        walls: walls(0.0, 1.0, 0.0),
-        gravity: [0.0; 3],
-        moving_walls: None,
-        pressure_force: Default::default(),
-        plate: Default::default(),
-        edge_viscosity: Default::default(),
-        convection: Default::default(),
-        outflow: Default::default(),
-        frictional_theta: Default::default(),
-    };
+    let physics = Physics::native(
+        material(),
+        KineticOnly,
+        ThetaModel::Pde,
+        walls(0.0, 1.0, 0.0),
+        [0.0; 3],
+    );
     let mut s = Solver::new(
         g.clone(),
         physics,
@@ -191,21 +184,14 @@ fn strain_rate_of_a_linear_velocity_field_is_exact() {
 fn homogeneous_cooling_follows_haffs_law_within_one_percent() {
     let g = box_grid([3, 3, 3], [1e-3, 1e-3, 1e-3], false);
     let m = material();
-    let physics = Physics {
-        material: m,
-        friction: KineticOnly,
-        theta_model: ThetaModel::Pde,
+    let physics = Physics::native(
+        m,
+        KineticOnly,
+        ThetaModel::Pde,
         // adiabatic walls: no specular slip production, elastic wall collisions
-        walls: walls(0.0, 1.0, 0.0),
-        gravity: [0.0; 3],
-        moving_walls: None,
-        pressure_force: Default::default(),
-        plate: Default::default(),
-        edge_viscosity: Default::default(),
-        convection: Default::default(),
-        outflow: Default::default(),
-        frictional_theta: Default::default(),
-    };
+        walls(0.0, 1.0, 0.0),
+        [0.0; 3],
+    );
     let numerics = Numerics {
         cooling_fraction: Some(0.002),
         dt_max: 1.0,
@@ -251,24 +237,17 @@ fn column_at_rest_carries_its_weight() {
     let g = box_grid([4, 4, 12], [d, d, 2.0 * d], false);
     let m = material();
     let phi = 26.56f64.to_radians();
-    let physics = Physics {
-        material: m,
-        friction: (Schaeffer {
+    let physics = Physics::native(
+        m,
+        Schaeffer {
             phi,
             prefactor: 1e24,
             nu_max: 0.65,
-        }),
-        theta_model: ThetaModel::Pde,
-        walls: walls(0.0, 0.91, 0.0),
-        gravity: [0.0, 0.0, -9.81],
-        moving_walls: None,
-        pressure_force: Default::default(),
-        plate: Default::default(),
-        edge_viscosity: Default::default(),
-        convection: Default::default(),
-        outflow: Default::default(),
-        frictional_theta: Default::default(),
-    };
+        },
+        ThetaModel::Pde,
+        walls(0.0, 0.91, 0.0),
+        [0.0, 0.0, -9.81],
+    );
     let mut nu = vec![0.0; g.cells()];
     for c in 0..g.cells() {
         if g.cell_ijk(c)[2] < 10 {
@@ -573,24 +552,17 @@ fn a_failing_step_names_time_cell_and_quantity() {
     // the first compaction is rejected and the run stops with the reason
     let d = 1e-3;
     let g = box_grid([3, 3, 6], [d, d, 2.0 * d], false);
-    let physics = Physics {
-        material: material(),
-        friction: (Schaeffer {
+    let physics = Physics::native(
+        material(),
+        Schaeffer {
             phi: 0.46,
             prefactor: 1e24,
             nu_max: 0.65,
-        }),
-        theta_model: ThetaModel::Pde,
-        walls: walls(0.0, 0.91, 0.0),
-        gravity: [0.0, 0.0, -9.81],
-        moving_walls: None,
-        pressure_force: Default::default(),
-        plate: Default::default(),
-        edge_viscosity: Default::default(),
-        convection: Default::default(),
-        outflow: Default::default(),
-        frictional_theta: Default::default(),
-    };
+        },
+        ThetaModel::Pde,
+        walls(0.0, 0.91, 0.0),
+        [0.0, 0.0, -9.81],
+    );
     let numerics = Numerics {
         nu_reject: 0.61,
         dt_min: 1e-4,
@@ -700,18 +672,14 @@ fn kinetic_pressure_and_slope_returns_the_kinetic_pressure() {
 fn hot_cold_interface_velocity(force: PressureForce) -> f64 {
     let g = box_grid([4, 1, 1], [1e-3, 1e-3, 1e-3], false);
     let physics = Physics {
-        material: material(),
-        friction: KineticOnly,
-        theta_model: ThetaModel::Pde,
-        walls: walls(0.0, 1.0, 0.0),
-        gravity: [0.0; 3],
-        moving_walls: None,
         pressure_force: force,
-        plate: Default::default(),
-        edge_viscosity: Default::default(),
-        convection: Default::default(),
-        outflow: Default::default(),
-        frictional_theta: Default::default(),
+        ..Physics::native(
+            material(),
+            KineticOnly,
+            ThetaModel::Pde,
+            walls(0.0, 1.0, 0.0),
+            [0.0; 3],
+        )
     };
     let numerics = Numerics {
         dt_max: 1e-5,

@@ -45,25 +45,18 @@ mod tests {
     #[test]
     fn at_rest_kinetic_theory_alone_gives_minus_the_lun_pressure_on_the_diagonal() {
         let material = paper_material();
-        let physics = Physics {
+        let physics = Physics::native(
             material,
-            friction: Friction::None,
-            theta_model: ThetaModel::Algebraic,
-            walls: JohnsonJackson {
+            Friction::None,
+            ThetaModel::Algebraic,
+            JohnsonJackson {
                 specularity: 0.0,
                 e_w: 0.9,
                 delta: 0.0,
                 nu_max: 0.65,
             },
-            gravity: [0.0, 0.0, -9.81],
-            moving_walls: None,
-            pressure_force: Default::default(),
-            edge_viscosity: Default::default(),
-            convection: Default::default(),
-            outflow: Default::default(),
-            frictional_theta: Default::default(),
-            plate: Default::default(),
-        };
+            [0.0, 0.0, -9.81],
+        );
         let s = BinState {
             nu: 0.55,
             theta: 1e-4,

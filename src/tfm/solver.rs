@@ -494,6 +494,35 @@ pub struct StepStats {
     pub last_rejection: String,
 }
 
+impl<F> Physics<F> {
+    /// The given material, frictional model, granular-energy model, walls and gravity with
+    /// every formulation option at the native default (no sliding walls; the pressure
+    /// force, plate, edge viscosity, convection, outflow and Θ past the onset as
+    /// `Default`): the base that a mirror or a test changes one field of.
+    pub fn native(
+        material: Material,
+        friction: F,
+        theta_model: ThetaModel,
+        walls: JohnsonJackson,
+        gravity: [f64; 3],
+    ) -> Self {
+        Physics {
+            material,
+            friction,
+            theta_model,
+            walls,
+            gravity,
+            moving_walls: None,
+            pressure_force: Default::default(),
+            plate: Default::default(),
+            edge_viscosity: Default::default(),
+            convection: Default::default(),
+            outflow: Default::default(),
+            frictional_theta: Default::default(),
+        }
+    }
+}
+
 impl Physics<Friction> {
     /// The same physics with the frictional model given as its concrete type.
     pub fn with_model<F: FrictionalModel>(&self, friction: F) -> Physics<F> {
@@ -2225,25 +2254,18 @@ mod tests {
 
     /// The paper's material and walls, the Θ PDE and every native default, with `friction`.
     fn test_physics<F: FrictionalModel>(friction: F) -> Physics<F> {
-        Physics {
-            material: closures::paper_material(),
+        Physics::native(
+            closures::paper_material(),
             friction,
-            theta_model: ThetaModel::Pde,
-            walls: JohnsonJackson {
+            ThetaModel::Pde,
+            JohnsonJackson {
                 specularity: 0.25,
                 e_w: 0.91,
                 delta: 12.3f64.to_radians(),
                 nu_max: 0.65,
             },
-            gravity: [0.0, 0.0, -9.81],
-            moving_walls: None,
-            pressure_force: Default::default(),
-            edge_viscosity: Default::default(),
-            convection: Default::default(),
-            outflow: Default::default(),
-            frictional_theta: Default::default(),
-            plate: Default::default(),
-        }
+            [0.0, 0.0, -9.81],
+        )
     }
 
     fn solver_with<F: FrictionalModel>(friction: F, nu: &[f64]) -> Solver<F> {
