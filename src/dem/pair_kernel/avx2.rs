@@ -11,7 +11,6 @@ impl Lanes for Avx2 {
     const N: usize = 4;
     type F = __m256d;
     type M = __m256d;
-    type I = __m128i;
 
     #[inline(always)]
     unsafe fn splat(x: f64) -> __m256d {
@@ -74,24 +73,6 @@ impl Lanes for Avx2 {
     #[inline(always)]
     unsafe fn select(m: __m256d, a: __m256d, b: __m256d) -> __m256d {
         unsafe { _mm256_blendv_pd(b, a, m) }
-    }
-    #[inline(always)]
-    unsafe fn offsets(m: __m256d, idx: *const u32) -> __m128i {
-        unsafe {
-            // the low half of each 64-bit lane of the mask, as a 32-bit lane mask
-            let m32 = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
-                _mm256_castpd_si256(m),
-                _mm256_setr_epi32(0, 2, 4, 6, 0, 0, 0, 0),
-            ));
-            _mm_mullo_epi32(
-                _mm_maskload_epi32(idx as *const i32, m32),
-                _mm_set1_epi32(STRIDE),
-            )
-        }
-    }
-    #[inline(always)]
-    unsafe fn gather(m: __m256d, off: __m128i, base: *const f64) -> __m256d {
-        unsafe { _mm256_mask_i32gather_pd::<8>(_mm256_setzero_pd(), base, off, m) }
     }
     #[inline(always)]
     unsafe fn load(m: __m256d, p: *const f64) -> __m256d {

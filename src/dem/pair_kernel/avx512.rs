@@ -11,7 +11,6 @@ impl Lanes for Avx512 {
     const N: usize = 8;
     type F = __m512d;
     type M = __mmask8;
-    type I = __m256i;
 
     #[inline(always)]
     unsafe fn splat(x: f64) -> __m512d {
@@ -70,19 +69,6 @@ impl Lanes for Avx512 {
         unsafe { _mm512_mask_blend_pd(m, b, a) }
     }
     #[inline(always)]
-    unsafe fn offsets(m: __mmask8, idx: *const u32) -> __m256i {
-        unsafe {
-            _mm256_mullo_epi32(
-                _mm256_maskz_loadu_epi32(m, idx as *const i32),
-                _mm256_set1_epi32(STRIDE),
-            )
-        }
-    }
-    #[inline(always)]
-    unsafe fn gather(m: __mmask8, off: __m256i, base: *const f64) -> __m512d {
-        unsafe { _mm512_mask_i32gather_pd::<8>(_mm512_setzero_pd(), m, off, base) }
-    }
-    #[inline(always)]
     unsafe fn load(m: __mmask8, p: *const f64) -> __m512d {
         unsafe { _mm512_maskz_loadu_pd(m, p) }
     }
@@ -93,6 +79,62 @@ impl Lanes for Avx512 {
     #[inline(always)]
     unsafe fn store_all(p: *mut f64, v: __m512d) {
         unsafe { _mm512_storeu_pd(p, v) }
+    }
+    /// One 32-byte load per record (fields f … f+3), records l and l + 4 paired in one
+    /// 64-byte vector, then an 8 × 4 transpose (two unpacks and one two-source permute
+    /// per field): 8 loads and 8 shuffles for what four gathers did. AMD Zen 4 runs
+    /// `vgatherdpd` as a microcoded sequence; the instructions after the gathers took
+    /// about half of this kernel's samples (`perf annotate`, silo-paper, one thread,
+    /// 2026-12-24).
+    #[inline(always)]
+    unsafe fn records4(
+        m: __mmask8,
+        count: usize,
+        idx: *const u32,
+        base: *const f64,
+        field: usize,
+    ) -> [__m512d; 4] {
+        let _ = m;
+        unsafe {
+            // lanes past `count` repeat the last record (valid; their results are masked)
+            let rec =
+                |l: usize| base.add(*idx.add(l.min(count - 1)) as usize * STRIDE as usize + field);
+            let pair = |l: usize| {
+                _mm512_insertf64x4::<1>(
+                    _mm512_castpd256_pd512(_mm256_loadu_pd(rec(l))),
+                    _mm256_loadu_pd(rec(l + 4)),
+                )
+            };
+            // a_l = [f0 f1 f2 f3 of record l | the same of record l + 4]
+            let (a0, a1, a2, a3) = (pair(0), pair(1), pair(2), pair(3));
+            // [f0 of l, f0 of l+1, f2 of l, f2 of l+1 | the same of l+4, l+5], and f1, f3
+            let (lo01, hi01) = (_mm512_unpacklo_pd(a0, a1), _mm512_unpackhi_pd(a0, a1));
+            let (lo23, hi23) = (_mm512_unpacklo_pd(a2, a3), _mm512_unpackhi_pd(a2, a3));
+            let even = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+            let odd = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+            [
+                _mm512_permutex2var_pd(lo01, even, lo23),
+                _mm512_permutex2var_pd(hi01, even, hi23),
+                _mm512_permutex2var_pd(lo01, odd, lo23),
+                _mm512_permutex2var_pd(hi01, odd, hi23),
+            ]
+        }
+    }
+    /// Field `field` of the records, one scalar load each.
+    #[inline(always)]
+    unsafe fn record1(
+        m: __mmask8,
+        count: usize,
+        idx: *const u32,
+        base: *const f64,
+        field: usize,
+    ) -> __m512d {
+        let _ = m;
+        unsafe {
+            let at =
+                |l: usize| *base.add(*idx.add(l.min(count - 1)) as usize * STRIDE as usize + field);
+            _mm512_setr_pd(at(0), at(1), at(2), at(3), at(4), at(5), at(6), at(7))
+        }
     }
     /// An 8 × 8 transpose (rows 6 and 7 zero) in three stages of shuffles, then one
     /// 64-byte store per pair.

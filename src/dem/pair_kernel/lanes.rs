@@ -1,5 +1,5 @@
 //! The vector pair kernel, written once for any lane width: `Lanes` names the handful of
-//! vector operations it needs (arithmetic, compares to masks, blends, gathers, masked loads
+//! vector operations it needs (arithmetic, compares to masks, blends, masked loads
 //! and stores), and `avx512` (8 lanes) and `avx2` (4 lanes) implement them with one
 //! intrinsic each. The body repeats `contact::contact_force`'s operations lane by lane: no
 //! fused multiply-add, the same association of every sum, so every lane gives the scalar
@@ -31,8 +31,6 @@ pub(super) trait Lanes {
     type F: Copy;
     /// A lane mask.
     type M: Copy;
-    /// N record offsets (record index × STRIDE, in f64).
-    type I: Copy;
 
     unsafe fn splat(x: f64) -> Self::F;
     unsafe fn add(a: Self::F, b: Self::F) -> Self::F;
@@ -55,10 +53,6 @@ pub(super) trait Lanes {
     unsafe fn first(lanes: usize) -> Self::M;
     /// `a` where `m` is set, else `b`.
     unsafe fn select(m: Self::M, a: Self::F, b: Self::F) -> Self::F;
-    /// STRIDE × `idx[l]` for the lanes of `m` (zero elsewhere).
-    unsafe fn offsets(m: Self::M, idx: *const u32) -> Self::I;
-    /// `base[off[l]]` for the lanes of `m`, zero elsewhere.
-    unsafe fn gather(m: Self::M, off: Self::I, base: *const f64) -> Self::F;
     /// `p[l]` for the lanes of `m`, zero elsewhere.
     unsafe fn load(m: Self::M, p: *const f64) -> Self::F;
     /// `p[l] = v[l]` for the lanes of `m`.
@@ -70,34 +64,23 @@ pub(super) trait Lanes {
 
     /// Fields `field` … `field + 3` of the records `idx[0..count]` (`count` ≥ 1 lanes, the
     /// first lanes of `m`), one vector per field: exact in the lanes of `m`, unspecified
-    /// elsewhere. Gathers by default; a width whose gathers are slow (AVX2 on AMD Zen)
-    /// loads each record's four fields and transposes.
-    #[inline(always)]
+    /// elsewhere. Both widths load each record's four fields and transpose: AMD Zen's
+    /// `vgatherdpd` is slow at either width (`avx2::records4`, `avx512::records4`).
     unsafe fn records4(
         m: Self::M,
         count: usize,
         idx: *const u32,
         base: *const f64,
         field: usize,
-    ) -> [Self::F; 4] {
-        let _ = count;
-        unsafe {
-            let off = Self::offsets(m, idx);
-            std::array::from_fn(|c| Self::gather(m, off, base.add(field + c)))
-        }
-    }
+    ) -> [Self::F; 4];
     /// Field `field` of the records `idx[0..count]`, as `records4` does it.
-    #[inline(always)]
     unsafe fn record1(
         m: Self::M,
         count: usize,
         idx: *const u32,
         base: *const f64,
         field: usize,
-    ) -> Self::F {
-        let _ = count;
-        unsafe { Self::gather(m, Self::offsets(m, idx), base.add(field)) }
-    }
+    ) -> Self::F;
 }
 
 /// `p[l] = v[l]` for the lanes of `live`, or for every lane of a full vector (`full`:

@@ -9,7 +9,7 @@
 //!   lane widths (`avx512`, `avx2`: the CPU features detected at run time), for the
 //!   appendix's laws (linear and Hertzian spring-dashpot, [`LaneLaw`]), in a silo and in a
 //!   periodic (Lees-Edwards) box alike: the minimum image is taken lane by lane. Branch-free:
-//!   the contact test and the Coulomb cap are lane masks; partners' data are gathered from
+//!   the contact test and the Coulomb cap are lane masks; partners' data are loaded from
 //!   the 88-byte `PairInput` records.
 //!
 //! The vector kernels perform, lane by lane, the same IEEE operations in the same order as
@@ -255,10 +255,6 @@ impl PairKernel {
     ) -> bool {
         #[cfg(target_arch = "x86_64")]
         if let (PairKernel::Avx2 | PairKernel::Avx512, Some(law)) = (self, model.lane_law()) {
-            assert!(
-                input.len() < (i32::MAX as usize) / lanes::STRIDE as usize,
-                "too many particles for 32-bit gather offsets"
-            );
             let n = pairs.i.len();
             assert!(
                 [
