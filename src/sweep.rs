@@ -164,6 +164,10 @@ pub fn finest_index(vary: &Vary) -> (usize, String) {
         "cfl",
         "outer_tol",
         "outer_accept",
+        "pressure_tol",
+        "momentum_tol",
+        "first_outer_momentum_tol",
+        "theta_tol",
     ];
     let largest = ["kn", "youngs_modulus", "cells", "outer_iterations"];
     if let Some(nums) = nums {

@@ -487,7 +487,12 @@ fn bad_tfm_input_names_the_key_and_the_fix() {
     let e = case_error("base = \"tfm-silo-schaeffer\"\n[numerics]\nceiling_relax = 0.5\n");
     assert!(e.contains("numerics.ceiling_relax"), "{e}");
     // a linear solve that never stops, or one that stops before it starts, is refused
-    for key in ["pressure_tol", "momentum_tol", "theta_tol"] {
+    for key in [
+        "pressure_tol",
+        "momentum_tol",
+        "first_outer_momentum_tol",
+        "theta_tol",
+    ] {
         for bad in ["0.0", "1.0", "nan"] {
             let e = case_error(&format!(
                 "base = \"tfm-silo-schaeffer\"\n[numerics]\n{key} = {bad}\n"

@@ -349,6 +349,9 @@ pub struct NumericsSection {
     pub pressure_tol: f64,
     #[serde(default = "momentum_tol")]
     pub momentum_tol: f64,
+    /// The momentum solves' relative residual in each step's first outer iteration
+    /// (absent: `momentum_tol`).
+    pub first_outer_momentum_tol: Option<f64>,
     #[serde(default = "theta_tol")]
     pub theta_tol: f64,
 }
@@ -1253,10 +1256,15 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
         "the factor the ceiling rises by per accepted step (1 with a ceiling below 1 keeps it for the run)",
     )?;
     for (key, v) in [
-        ("numerics.pressure_tol", nm.pressure_tol),
-        ("numerics.momentum_tol", nm.momentum_tol),
-        ("numerics.theta_tol", nm.theta_tol),
+        ("numerics.pressure_tol", Some(nm.pressure_tol)),
+        ("numerics.momentum_tol", Some(nm.momentum_tol)),
+        (
+            "numerics.first_outer_momentum_tol",
+            nm.first_outer_momentum_tol,
+        ),
+        ("numerics.theta_tol", Some(nm.theta_tol)),
     ] {
+        let Some(v) = v else { continue };
         in_range(
             fl,
             key,
@@ -1284,6 +1292,7 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
         newton_slope: nm.newton_slope,
         pressure_tol: nm.pressure_tol,
         momentum_tol: nm.momentum_tol,
+        first_outer_momentum_tol: nm.first_outer_momentum_tol,
         theta_tol: nm.theta_tol,
         ..Numerics::default()
     })

@@ -110,6 +110,11 @@ pub struct Numerics {
     /// keep 1e-7: on `tfm-silo-quick` 1e-5 moved the rate by −0.6 % and 1e-4 by −3.5 %.
     pub pressure_tol: f64,
     pub momentum_tol: f64,
+    /// The momentum solves' relative residual in a step's first outer iteration, where
+    /// the pressure is still the previous step's and the next outer iteration replaces
+    /// the velocities anyway (an inexact first iterate); None: `momentum_tol` there too
+    /// (the default). A per-case choice (README: continuum speed, tenth pass).
+    pub first_outer_momentum_tol: Option<f64>,
     pub theta_tol: f64,
 }
 
@@ -186,6 +191,7 @@ impl Default for Numerics {
             newton_slope: NewtonSlope::Tangent,
             pressure_tol: 1e-3,
             momentum_tol: 1e-7,
+            first_outer_momentum_tol: None,
             theta_tol: 1e-10,
         }
     }
@@ -1279,8 +1285,13 @@ impl<F: FrictionalModel> Solver<F> {
             if outer >= nm.max_outer {
                 self.stats.outer_retries += 1;
             }
+            let momentum_tol = match nm.first_outer_momentum_tol {
+                Some(tol) if outer == 0 => tol,
+                _ => nm.momentum_tol,
+            };
             for a in 0..3 {
-                let (u, iterations) = self.solve_momentum(&msys[a], a, &nu_n, &p_used, &vel);
+                let (u, iterations) =
+                    self.solve_momentum(&msys[a], a, (&nu_n, &p_used, &vel), momentum_tol);
                 vel[a] = u;
                 self.stats.linear_iterations += iterations as u64;
                 self.stats.momentum_linear_iterations += iterations as u64;
@@ -1866,9 +1877,8 @@ impl<F: FrictionalModel> Solver<F> {
         &self,
         m: &MomentumSystem,
         a: usize,
-        nu_n: &[f64],
-        p_used: &[f64],
-        vel: &[Vec<f64>; 3],
+        (nu_n, p_used, vel): (&[f64], &[f64], &[Vec<f64>; 3]),
+        tol: f64,
     ) -> (Vec<f64>, usize) {
         let plan = &self.momentum_plans[a];
         let nf = m.fixed.len();
@@ -1892,9 +1902,10 @@ impl<F: FrictionalModel> Solver<F> {
         for &(row, ff, c) in &m.links {
             rhs[row] += c * u[ff];
         }
-        // relative tolerance `momentum_tol` (1e-7; 1e-10 until 2026-12-16): unlike the
-        // pressure correction's, looser moves the rate (`Numerics::pressure_tol`)
-        let s = self.linear_solve(&m.sys, &rhs, &mut u, self.numerics.momentum_tol, 4000);
+        // relative tolerance `tol`: `momentum_tol` (1e-7; 1e-10 until 2026-12-16) or, in a
+        // step's first outer iteration, `first_outer_momentum_tol`; unlike the pressure
+        // correction's, a looser `momentum_tol` moves the rate (`Numerics::pressure_tol`)
+        let s = self.linear_solve(&m.sys, &rhs, &mut u, tol, 4000);
         (u, s.iterations)
     }
 
