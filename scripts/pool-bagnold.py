@@ -1,0 +1,88 @@
+#!/usr/bin/env python3
+"""Pool replicas of the Bagnold campaign and test the scaling (issue: homogeneous shear,
+test (a)): sigma_xy / (rho_s d^2 gamma_dot^2) at gamma_dot and 2 gamma_dot agree within 2 %.
+
+    scripts/pool-bagnold.py DIR [DIR ...]
+
+Each DIR holds a run's `summary.json` (`silo-verify run <case> --backend native-dem`, the
+case `shear-bagnold-4e7` or `shear-bagnold-1e7` or a replica of one that differs only in
+`shear.seed`). Runs are grouped by k*. Each run contributes Bagnold's scaled shear stress B
+(`bagnold_shear_stress`), with the relative standard error of its block-averaged shear
+stress (`averages.shear_stress`). Runs of one k* are pooled by inverse-variance weights.
+The script prints each group, then the relative difference of the smaller k* (the faster
+shear, 2 gamma_dot) from the larger, with its combined standard error. It exits 1 when a
+group is missing, or when a replica differs from the first run of its group in anything
+but the seed (particles, solid fraction, shear rate, contact law, strain).
+"""
+import json
+import math
+import sys
+
+
+def run(path):
+    with open(f"{path}/summary.json") as f:
+        s = json.load(f)
+    tau = s["averages"]["shear_stress"]
+    b = s["bagnold_shear_stress"]
+    return {
+        "path": path,
+        "k_star": s["k_star"],
+        "b": b,
+        "se": b * tau["stderr"] / tau["value"],
+        "steps": s["steps"],
+        "same": (
+            s["particles"],
+            s["solid_fraction"],
+            s["shear_rate"],
+            s["friction"],
+            s["restitution"],
+            s["contact_model"],
+            s["strain"],
+            s["transient_strain"],
+        ),
+    }
+
+
+def pool(runs):
+    w = [1.0 / r["se"] ** 2 for r in runs]
+    mean = sum(wi * r["b"] for wi, r in zip(w, runs)) / sum(w)
+    return mean, math.sqrt(1.0 / sum(w))
+
+
+def main(dirs):
+    groups = {}
+    for d in dirs:
+        r = run(d)
+        groups.setdefault(r["k_star"], []).append(r)
+    for k, runs in sorted(groups.items()):
+        first = runs[0]["same"]
+        for r in runs[1:]:
+            if r["same"] != first:
+                print(f"{r['path']}: not a replica of {runs[0]['path']} (only shear.seed may differ)")
+                return 1
+    if len(groups) != 2:
+        print(f"need runs at two k* (found {sorted(groups)})")
+        return 1
+    pooled = {}
+    for k, runs in sorted(groups.items(), reverse=True):
+        for r in runs:
+            print(f"k* = {k:.0e}: {r['path']}: B = {r['b']:.4f} +- {r['se']:.4f} ({100 * r['se'] / r['b']:.2f} %), {r['steps']} steps")
+        mean, se = pool(runs)
+        pooled[k] = (mean, se)
+        print(f"k* = {k:.0e}, {len(runs)} runs pooled: B = {mean:.4f} +- {se:.4f} ({100 * se / mean:.2f} %)")
+    (k_lo, (b_lo, se_lo)), (k_hi, (b_hi, se_hi)) = sorted(pooled.items())
+    diff = b_lo / b_hi - 1.0
+    se = (b_lo / b_hi) * math.hypot(se_lo / b_lo, se_hi / b_hi)
+    print(
+        f"B at k* = {k_lo:.0e} (2 gamma_dot) against k* = {k_hi:.0e} (gamma_dot): "
+        f"{100 * diff:+.2f} % +- {100 * se:.2f} % ({abs(diff) / se:.2f} combined standard errors); "
+        f"2 % is {0.02 / se:.2f} combined standard errors"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 3:
+        print(__doc__)
+        sys.exit(2)
+    sys.exit(main(sys.argv[1:]))
