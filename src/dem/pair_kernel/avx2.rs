@@ -1,7 +1,7 @@
 //! Four lanes with AVX2: the lane operations of `lanes::pairs`, one intrinsic each. A mask
 //! is a vector of all-ones / all-zero lanes (`__m256d`), as AVX2's compares return it.
 
-use super::lanes::{self, Lanes, STRIDE};
+use super::lanes::{self, Lanes};
 use super::{LaneLaw, PairBlock, PairInput, PairOut, PairSlice, PairStep};
 use std::arch::x86_64::*;
 
@@ -141,9 +141,7 @@ impl Lanes for Avx2 {
     ) -> [__m256d; 4] {
         let _ = m;
         unsafe {
-            // lanes past `count` repeat the last record (valid; their results are masked)
-            let rec =
-                |l: usize| base.add(*idx.add(l.min(count - 1)) as usize * STRIDE as usize + field);
+            let rec = |l: usize| lanes::record_ptr(idx, count, l, base, field);
             let (p0, p1, p2, p3) = (rec(0), rec(1), rec(2), rec(3));
             let pair = |a: *const f64, b: *const f64| {
                 _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(_mm_loadu_pd(a)), _mm_loadu_pd(b))
@@ -168,8 +166,7 @@ impl Lanes for Avx2 {
     ) -> __m256d {
         let _ = m;
         unsafe {
-            let at =
-                |l: usize| *base.add(*idx.add(l.min(count - 1)) as usize * STRIDE as usize + field);
+            let at = |l: usize| *lanes::record_ptr(idx, count, l, base, field);
             _mm256_setr_pd(at(0), at(1), at(2), at(3))
         }
     }

@@ -1,7 +1,7 @@
 //! Eight lanes with AVX-512 F/VL: the lane operations of `lanes::pairs`, one intrinsic
 //! each (masks are `__mmask8`).
 
-use super::lanes::{self, Lanes, STRIDE};
+use super::lanes::{self, Lanes};
 use super::{LaneLaw, PairBlock, PairInput, PairOut, PairSlice, PairStep};
 use std::arch::x86_64::*;
 
@@ -96,9 +96,7 @@ impl Lanes for Avx512 {
     ) -> [__m512d; 4] {
         let _ = m;
         unsafe {
-            // lanes past `count` repeat the last record (valid; their results are masked)
-            let rec =
-                |l: usize| base.add(*idx.add(l.min(count - 1)) as usize * STRIDE as usize + field);
+            let rec = |l: usize| lanes::record_ptr(idx, count, l, base, field);
             let pair = |l: usize| {
                 _mm512_insertf64x4::<1>(
                     _mm512_castpd256_pd512(_mm256_loadu_pd(rec(l))),
@@ -131,8 +129,7 @@ impl Lanes for Avx512 {
     ) -> __m512d {
         let _ = m;
         unsafe {
-            let at =
-                |l: usize| *base.add(*idx.add(l.min(count - 1)) as usize * STRIDE as usize + field);
+            let at = |l: usize| *lanes::record_ptr(idx, count, l, base, field);
             _mm512_setr_pd(at(0), at(1), at(2), at(3), at(4), at(5), at(6), at(7))
         }
     }

@@ -83,6 +83,23 @@ pub(super) trait Lanes {
     ) -> Self::F;
 }
 
+/// Where field `field` of lane l's record lies: `base` + STRIDE × `idx[l]` + `field`, with
+/// the lanes past `count` taking the last record (a valid one; their results are masked).
+/// The `records4` and `record1` of both widths load from here.
+///
+/// # Safety
+/// `idx[0..count]` (count ≥ 1) are record indices of `base`, `field` < STRIDE.
+#[inline(always)]
+pub(super) unsafe fn record_ptr(
+    idx: *const u32,
+    count: usize,
+    l: usize,
+    base: *const f64,
+    field: usize,
+) -> *const f64 {
+    unsafe { base.add(*idx.add(l.min(count - 1)) as usize * STRIDE as usize + field) }
+}
+
 /// `p[l] = v[l]` for the lanes of `live`, or for every lane of a full vector (`full`:
 /// every lane live): a plain store instead of a masked one for nearly every vector, 5
 /// instructions per particle-step (callgrind, AVX2, silo-paper; plain loads for the
