@@ -133,13 +133,11 @@ impl Lanes for Avx2 {
     /// gathers cost several times that on AMD Zen 3 (`perf annotate`, 2026-12-22).
     #[inline(always)]
     unsafe fn records4(
-        m: __m256d,
         count: usize,
         idx: *const u32,
         base: *const f64,
         field: usize,
     ) -> [__m256d; 4] {
-        let _ = m;
         unsafe {
             let rec = |l: usize| lanes::record_ptr(idx, count, l, base, field);
             let (p0, p1, p2, p3) = (rec(0), rec(1), rec(2), rec(3));
@@ -157,14 +155,7 @@ impl Lanes for Avx2 {
         }
     }
     #[inline(always)]
-    unsafe fn record1(
-        m: __m256d,
-        count: usize,
-        idx: *const u32,
-        base: *const f64,
-        field: usize,
-    ) -> __m256d {
-        let _ = m;
+    unsafe fn record1(count: usize, idx: *const u32, base: *const f64, field: usize) -> __m256d {
         unsafe {
             let at = |l: usize| *lanes::record_ptr(idx, count, l, base, field);
             _mm256_setr_pd(at(0), at(1), at(2), at(3))

@@ -88,13 +88,11 @@ impl Lanes for Avx512 {
     /// 2026-12-24).
     #[inline(always)]
     unsafe fn records4(
-        m: __mmask8,
         count: usize,
         idx: *const u32,
         base: *const f64,
         field: usize,
     ) -> [__m512d; 4] {
-        let _ = m;
         unsafe {
             let rec = |l: usize| lanes::record_ptr(idx, count, l, base, field);
             let pair = |l: usize| {
@@ -120,14 +118,7 @@ impl Lanes for Avx512 {
     }
     /// Field `field` of the records, one scalar load each.
     #[inline(always)]
-    unsafe fn record1(
-        m: __mmask8,
-        count: usize,
-        idx: *const u32,
-        base: *const f64,
-        field: usize,
-    ) -> __m512d {
-        let _ = m;
+    unsafe fn record1(count: usize, idx: *const u32, base: *const f64, field: usize) -> __m512d {
         unsafe {
             let at = |l: usize| *lanes::record_ptr(idx, count, l, base, field);
             _mm512_setr_pd(at(0), at(1), at(2), at(3), at(4), at(5), at(6), at(7))

@@ -62,25 +62,19 @@ pub(super) trait Lanes {
     /// `out[l] = PairOut([rows[0][l], …, rows[5][l], 0, 0])` for the lanes of `live`.
     unsafe fn store_records(live: Self::M, out: *mut PairOut, rows: &[Self::F; 6]);
 
-    /// Fields `field` … `field + 3` of the records `idx[0..count]` (`count` ≥ 1 lanes, the
-    /// first lanes of `m`), one vector per field: exact in the lanes of `m`, unspecified
-    /// elsewhere. Both widths load each record's four fields and transpose: AMD Zen's
-    /// `vgatherdpd` is slow at either width (`avx2::records4`, `avx512::records4`).
+    /// Fields `field` … `field + 3` of the records `idx[0..count]` (`count` ≥ 1 lanes),
+    /// one vector per field; the lanes past `count` repeat the last record. Both widths
+    /// load each record's four fields and transpose: AMD Zen's `vgatherdpd` is slow at
+    /// either width (`avx2::records4`, `avx512::records4`). Plain loads read every lane,
+    /// so no lane mask is taken.
     unsafe fn records4(
-        m: Self::M,
         count: usize,
         idx: *const u32,
         base: *const f64,
         field: usize,
     ) -> [Self::F; 4];
     /// Field `field` of the records `idx[0..count]`, as `records4` does it.
-    unsafe fn record1(
-        m: Self::M,
-        count: usize,
-        idx: *const u32,
-        base: *const f64,
-        field: usize,
-    ) -> Self::F;
+    unsafe fn record1(count: usize, idx: *const u32, base: *const f64, field: usize) -> Self::F;
 }
 
 /// Where field `field` of lane l's record lies: `base` + STRIDE × `idx[l]` + `field`, with
@@ -88,7 +82,8 @@ pub(super) trait Lanes {
 /// The `records4` and `record1` of both widths load from here.
 ///
 /// # Safety
-/// `idx[0..count]` (count ≥ 1) are record indices of `base`, `field` < STRIDE.
+/// `idx[0..count]` (count ≥ 1) are record indices of `base`; `field` and the fields the
+/// caller loads after it lie within the record (< STRIDE).
 #[inline(always)]
 pub(super) unsafe fn record_ptr(
     idx: *const u32,
@@ -225,8 +220,8 @@ pub(super) unsafe fn pairs<L: Lanes, const PERIODIC: bool>(
             let full = count == L::N;
             let (idx_i, idx_j) = (pairs.i.as_ptr().add(k), pairs.j.as_ptr().add(k));
             // x, y, z and v_x of each partner
-            let [xi, yi, zi, vxi] = L::records4(live, count, idx_i, base, POS);
-            let [xj, yj, zj, vxj] = L::records4(live, count, idx_j, base, POS);
+            let [xi, yi, zi, vxi] = L::records4(count, idx_i, base, POS);
+            let [xj, yj, zj, vxj] = L::records4(count, idx_j, base, POS);
             let (pos_i, pos_j) = (
                 W {
                     x: xi,
@@ -280,11 +275,11 @@ pub(super) unsafe fn pairs<L: Lanes, const PERIODIC: bool>(
                 continue;
             }
             // v_y, v_z, s_x, s_y and s_z (s = a ω) of each partner
-            let [vyi, vzi, sxi, syi] = L::records4(m, count, idx_i, base, VEL + 1);
-            let [vyj, vzj, sxj, syj] = L::records4(m, count, idx_j, base, VEL + 1);
+            let [vyi, vzi, sxi, syi] = L::records4(count, idx_i, base, VEL + 1);
+            let [vyj, vzj, sxj, syj] = L::records4(count, idx_j, base, VEL + 1);
             let (szi, szj) = (
-                L::record1(m, count, idx_i, base, SPIN + 2),
-                L::record1(m, count, idx_j, base, SPIN + 2),
+                L::record1(count, idx_i, base, SPIN + 2),
+                L::record1(count, idx_j, base, SPIN + 2),
             );
             let vel_i = W {
                 x: vxi,
