@@ -152,10 +152,10 @@ fn every_stored_reference_summary_reads_as_the_typed_summary() {
     for p in &all {
         let dir = p.parent().unwrap();
         // a shear-scene result has its own typed summary
-        let command = match silo_verify::result::shear::ShearSummary::read(dir) {
+        let (command, case_source) = match silo_verify::result::shear::ShearSummary::read(dir) {
             Ok(s) => {
                 assert!(s.averages.shear_stress.value.is_finite(), "{}", p.display());
-                s.command
+                (s.command, s.case_source)
             }
             // a ladder rung (`tfm-box`) has its own typed summary too
             Err(_) if silo_verify::result::ladder::LadderSummary::read(dir).is_ok() => {
@@ -165,17 +165,22 @@ fn every_stored_reference_summary_reads_as_the_typed_summary() {
                     "{}",
                     p.display()
                 );
-                s.command
+                (s.command, s.case_source)
             }
             Err(_) => {
                 let s = silo_verify::result::Summary::read(dir).unwrap_or_else(|e| panic!("{e:#}"));
                 assert!(s.discharge_rate.value.is_finite(), "{}", p.display());
-                s.command
+                (s.command, s.case_source)
             }
         };
         assert!(
             !command.contains("/work/") && !command.contains("/tmp/"),
             "{}: command names a machine's path: {command}",
+            p.display(),
+        );
+        assert!(
+            !case_source.starts_with('/'),
+            "{}: case_source names a machine's path: {case_source}",
             p.display(),
         );
     }
