@@ -1073,7 +1073,7 @@ fn the_log_pressure_slope_solves_an_exponential_pressure_in_one_step() {
 /// Newton iterations than the tangent over the S&S silo's first 0.05 s, where cells
 /// overshoot towards ν_max and the tangent walks back from the stiff side (measured 1,491
 /// against 2,708), and discharges the same mass (that the whole runs' rates agree is the
-/// sweep's finding: README, continuum speed, fifth pass).
+/// sweep's finding: `reference/speed-history/continuum.md`, fifth pass).
 #[test]
 fn log_pressure_newton_takes_fewer_iterations_on_the_ss_silo() {
     let (case, model) = ss_silo(NewtonSlope::LogPressure);

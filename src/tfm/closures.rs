@@ -188,7 +188,7 @@ pub fn kinetic_pressure_and_slope(m: &Material, nu: f64, theta: f64) -> (f64, f6
 /// subnormal) goes through the scalar function. The Newton iterations evaluate this in
 /// every cell at every iteration: g0's cube root and the slope are a chain of seven
 /// divisions per cell, about a tenth of the whole paper S&S run's time in scalar code
-/// (`perf`, README: continuum speed, ninth pass).
+/// (`perf`, `reference/speed-history/continuum.md`, ninth pass).
 pub fn kinetic_pressures_and_slopes(
     m: &Material,
     nu: &[f64],

@@ -7,7 +7,7 @@
 //! run, yet the index arithmetic behind it (divisions for a face's (i, j, k), the
 //! boundary and plate tests of every edge) cost more than the physics it served: a quarter
 //! of the paper Schaeffer silo's time went to assembling the momentum systems (2026-12-24,
-//! README "Continuum speed, seventh pass"). [`MomentumPlan`] lists it once; the solver's
+//! `reference/speed-history/continuum.md`, seventh pass). [`MomentumPlan`] lists it once; the solver's
 //! assembly then reads it in the order it used to compute it, so every sum keeps its
 //! operands and order (the same results to the last bit).
 

@@ -51,7 +51,7 @@ pub struct Numerics {
     /// Outer iterations (momentum solves) per step at most, and their tolerance on ν.
     /// Two by default (four until 2026-12-16): on the paper's Schaeffer silo 4 → 2 left
     /// the rate at 70.304 particles/sqrt(d/g) (±2.18) for 1.36× less time, on
-    /// `tfm-silo-quick` it moved it by +0.23 % (0.1 σ) for 1.30× (README: continuum speed).
+    /// `tfm-silo-quick` it moved it by +0.23 % (0.1 σ) for 1.30× (`reference/speed-history/continuum.md`).
     pub max_outer: usize,
     pub outer_tol: f64,
     /// A step whose last outer change in ν is below this (but above outer_tol) is accepted
@@ -61,13 +61,13 @@ pub struct Numerics {
     /// still above `outer_accept`, only while its Newton iterations converge and its outer
     /// changes shrink, before it is rejected and retried at half the step. Two by default:
     /// on the paper's S&S silo 2,729 rejections → 33 and 2.35× less time, rate +1.27 %
-    /// without (0.6 σ; README: continuum speed, third pass).
+    /// without (0.6 σ; `reference/speed-history/continuum.md`, third pass).
     pub outer_retry: usize,
     /// After a step is rejected at dt, later steps stay below this fraction of dt, a
     /// ceiling that rises by `ceiling_relax` per accepted step back to `dt_max`. Off by
     /// default (a ceiling of 1 is no ceiling: the step grows back ×1.25 per step to the
     /// size just rejected, as before 2026-12-17).
-    /// At 0.8 and 1.02 on the paper grid (README: continuum speed, fourth pass): CSS
+    /// At 0.8 and 1.02 on the paper grid (`reference/speed-history/continuum.md`, fourth pass): CSS
     /// 2,132 → 612 rejections and −25 % CG iterations, Schaeffer 480 → 247 and −14 %,
     /// but S&S +40 % (more outer iterations per step): a per-case choice.
     pub rejection_ceiling: f64,
@@ -93,10 +93,10 @@ pub struct Numerics {
     pub cooling_fraction: Option<f64>,
     /// Preconditioner of every conjugate-gradient solve. Jacobi by default: DIC needs
     /// 2.6-2.9× fewer iterations but each costs 3-5× more (its triangular sweeps are a
-    /// chain of dependent rows), and the runs were slower (README: continuum speed).
+    /// chain of dependent rows), and the runs were slower (`reference/speed-history/continuum.md`).
     pub preconditioner: Preconditioner,
-    /// How the Newton iterations on the solids pressure linearise P(ν) (README: continuum
-    /// speed, fifth pass).
+    /// How the Newton iterations on the solids pressure linearise P(ν)
+    /// (`reference/speed-history/continuum.md`, fifth pass).
     pub newton_slope: NewtonSlope,
     /// Relative residual (‖r‖/‖b‖) at which the conjugate-gradient solves stop: the
     /// solids-pressure correction of each Newton iteration, each momentum component and
@@ -106,14 +106,14 @@ pub struct Numerics {
     /// 2026-12-23 (1e-8 before, 1e-10 until 2026-12-16). On the paper's three silos 1e-8 →
     /// 1e-3 cut the pressure iterations by 59-64 % and every conjugate-gradient iteration by
     /// 20-32 %, with the same Newton iteration counts to 1 % and the rates within 0.1 of
-    /// their standard errors (README: continuum speed, sixth pass). The momentum solves
+    /// their standard errors (`reference/speed-history/continuum.md`, sixth pass). The momentum solves
     /// keep 1e-7: on `tfm-silo-quick` 1e-5 moved the rate by −0.6 % and 1e-4 by −3.5 %.
     pub pressure_tol: f64,
     pub momentum_tol: f64,
     /// The momentum solves' relative residual in a step's first outer iteration, where
     /// the pressure is still the previous step's and the next outer iteration replaces
     /// the velocities anyway (an inexact first iterate); None: `momentum_tol` there too
-    /// (the default). A per-case choice (README: continuum speed, tenth pass).
+    /// (the default). A per-case choice (`reference/speed-history/continuum.md`, tenth pass).
     pub first_outer_momentum_tol: Option<f64>,
     pub theta_tol: f64,
 }
@@ -138,7 +138,7 @@ pub enum NewtonSlope {
     /// ∂P/∂ν (1 − r) / ln(1/r), which tends to the tangent as r → 1 (quadratic convergence
     /// kept) and takes the step the logarithm predicts far from it. Chosen per case by
     /// `silo-verify sweep <case> --vary numerics.newton_slope=tangent,log-pressure`
-    /// (README: continuum speed, fifth pass): the paper S&S silo's Newton iterations
+    /// (`reference/speed-history/continuum.md`, fifth pass): the paper S&S silo's Newton iterations
     /// −48 % and its rate +0.11 % (0.08 σ); Schaeffer's rate −0.67 % (1.1 σ) at
     /// `dt_max`, CSS 4 % slower.
     LogPressure,
@@ -917,8 +917,8 @@ impl<F: FrictionalModel> Solver<F> {
     /// cell's evaluation is a long chain of dependent divisions (g0's cube root, S&S's
     /// eq 14 and its slope); in shorter passes the chains of neighbouring cells overlap.
     /// Cell by cell the evaluation was a quarter of the paper S&S silo's time (`perf`, its
-    /// first 0.25 s); in two scalar passes that run took 8 % less wall time (README:
-    /// continuum speed, ninth pass).
+    /// first 0.25 s); in two scalar passes that run took 8 % less wall time
+    /// (`reference/speed-history/continuum.md`, ninth pass).
     fn pressures_and_slopes(&self, nu: &[f64], p: &mut [f64], slope: &mut [f64]) {
         let m = &self.physics.material;
         let model = &self.physics.friction;
@@ -1275,7 +1275,7 @@ impl<F: FrictionalModel> Solver<F> {
         for outer in 0..nm.max_outer + nm.outer_retry {
             // retries only for a step that would otherwise be rejected, only while its
             // Newton iterations converge and its outer iterations contract (CSS's often
-            // do not: README, continuum speed)
+            // do not: `reference/speed-history/continuum.md`)
             let worth_retrying =
                 inner_ok && last_change >= nm.outer_accept && last_change < previous_change;
             if outer >= nm.max_outer && !worth_retrying {
