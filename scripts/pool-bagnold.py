@@ -9,8 +9,11 @@ case `shear-bagnold-4e7` or `shear-bagnold-1e7` or a replica of one that differs
 `shear.seed`). Runs are grouped by k*. Each run contributes Bagnold's scaled shear stress B
 (`bagnold_shear_stress`), with the relative standard error of its block-averaged shear
 stress (`averages.shear_stress`). Runs of one k* are pooled by inverse-variance weights.
-The script prints each group, then the relative difference of the smaller k* (the faster
-shear, 2 gamma_dot) from the larger, with its combined standard error. It exits 1 when a
+The script prints each group, with the chi^2 per degree of freedom of its runs about the
+pooled mean and the standard error that their scatter alone gives, then the relative
+difference of the smaller k* (the faster shear, 2 gamma_dot) from the larger, with its
+combined standard error: once from the block-averaged errors, once from the larger of those
+and the scatter's. It exits 1 when a
 group is missing, or when a replica differs from the first run of its group in anything
 but the seed (particles, solid fraction, shear rate, contact law, strain).
 """
@@ -49,6 +52,17 @@ def pool(runs):
     return mean, math.sqrt(1.0 / sum(w))
 
 
+def scatter(runs, mean):
+    """The replicas' own check of their block-averaged errors: chi^2 per degree of freedom
+    of the runs about the pooled mean (near 1 when the errors are right), and the standard
+    error of the plain mean from the scatter between runs, std / sqrt(n)."""
+    n = len(runs)
+    chi2 = sum(((r["b"] - mean) / r["se"]) ** 2 for r in runs) / (n - 1)
+    plain = sum(r["b"] for r in runs) / n
+    std = math.sqrt(sum((r["b"] - plain) ** 2 for r in runs) / (n - 1))
+    return chi2, std / math.sqrt(n)
+
+
 def main(dirs):
     groups = {}
     for d in dirs:
@@ -68,16 +82,29 @@ def main(dirs):
         for r in runs:
             print(f"k* = {k:.0e}: {r['path']}: B = {r['b']:.4f} +- {r['se']:.4f} ({100 * r['se'] / r['b']:.2f} %), {r['steps']} steps")
         mean, se = pool(runs)
-        pooled[k] = (mean, se)
         print(f"k* = {k:.0e}, {len(runs)} runs pooled: B = {mean:.4f} +- {se:.4f} ({100 * se / mean:.2f} %)")
-    (k_lo, (b_lo, se_lo)), (k_hi, (b_hi, se_hi)) = sorted(pooled.items())
+        if len(runs) > 1:
+            chi2, se_scatter = scatter(runs, mean)
+            print(
+                f"k* = {k:.0e}, scatter between the {len(runs)} runs: chi^2/dof = {chi2:.2f}, "
+                f"standard error of the mean from the scatter {se_scatter:.4f} ({100 * se_scatter / mean:.2f} %)"
+            )
+            se_wide = max(se, se_scatter)
+        else:
+            se_wide = se
+        pooled[k] = (mean, se, se_wide)
+    (k_lo, (b_lo, se_lo, wide_lo)), (k_hi, (b_hi, se_hi, wide_hi)) = sorted(pooled.items())
     diff = b_lo / b_hi - 1.0
-    se = (b_lo / b_hi) * math.hypot(se_lo / b_lo, se_hi / b_hi)
-    print(
-        f"B at k* = {k_lo:.0e} (2 gamma_dot) against k* = {k_hi:.0e} (gamma_dot): "
-        f"{100 * diff:+.2f} % +- {100 * se:.2f} % ({abs(diff) / se:.2f} combined standard errors); "
-        f"2 % is {0.02 / se:.2f} combined standard errors"
-    )
+    for label, e_lo, e_hi in (
+        ("block-averaged errors", se_lo, se_hi),
+        ("the larger of block-averaged and scatter errors", wide_lo, wide_hi),
+    ):
+        se = (b_lo / b_hi) * math.hypot(e_lo / b_lo, e_hi / b_hi)
+        print(
+            f"B at k* = {k_lo:.0e} (2 gamma_dot) against k* = {k_hi:.0e} (gamma_dot), {label}: "
+            f"{100 * diff:+.2f} % +- {100 * se:.2f} % ({abs(diff) / se:.2f} combined standard errors); "
+            f"2 % is {0.02 / se:.2f} combined standard errors"
+        )
     return 0
 
 
