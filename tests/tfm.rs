@@ -904,7 +904,8 @@ fn run_ss_silo(
 /// where the Newton and outer iterations put it: they iterate on ν (to `inner_tol`,
 /// 1e-7, and `outer_tol`, 1e-5) whatever the linear tolerance, so after the first 0.02 s
 /// (53 steps) of the paper S&S silo ν agrees within `outer_tol` everywhere (measured:
-/// 2.6e-6, the same steps and Newton iterations, 3,735 -> 1,577 CG iterations). Fails if
+/// 2.6e-6, the same steps and Newton iterations, 3,735 -> 1,577 CG iterations; with the
+/// case's cross terms per outer iteration since 2026-12-25, 1.3e-8 and 3,809 -> 1,612). Fails if
 /// the iterations stopped on the linear solve's accuracy rather than on ν.
 #[test]
 fn a_loose_pressure_tolerance_cuts_linear_iterations_not_the_newton_solution() {
@@ -1073,10 +1074,15 @@ fn the_log_pressure_slope_solves_an_exponential_pressure_in_one_step() {
 /// Newton iterations than the tangent over the S&S silo's first 0.05 s, where cells
 /// overshoot towards ν_max and the tangent walks back from the stiff side (measured 1,491
 /// against 2,708), and discharges the same mass (that the whole runs' rates agree is the
-/// sweep's finding: `reference/speed-history/continuum.md`, fifth pass).
+/// sweep's finding: `reference/speed-history/continuum.md`, fifth pass). Measured, as then,
+/// with the cross terms from the step's old velocities: taken per outer iteration (the
+/// case's form since 2026-12-25) the two slopes take 598 (tangent) and 603 Newton
+/// iterations over the same 0.05 s, so the overshoots the log slope walked back were
+/// part of the two-step cycle of `outer_iterate_cross_terms_end_the_two_step_cycle_of_the_ss_silo`.
 #[test]
 fn log_pressure_newton_takes_fewer_iterations_on_the_ss_silo() {
-    let (case, model) = ss_silo(NewtonSlope::LogPressure);
+    let (mut case, model) = ss_silo(NewtonSlope::LogPressure);
+    case.numerics.cross_terms = CrossTerms::StepStart;
     let AnyCase::Tfm(stored) = load_any_case("tfm-silo-ss").unwrap() else {
         panic!("tfm-silo-ss is a TFM case");
     };
@@ -1100,5 +1106,54 @@ fn log_pressure_newton_takes_fewer_iterations_on_the_ss_silo() {
     assert!(
         ((mt - ml) / mt).abs() < 1e-3,
         "mass inside {mt} against {ml}"
+    );
+}
+
+/// `numerics.cross_terms`: with the viscous cross terms μ ∂u_b/∂x_a taken from the step's
+/// old velocities (explicit in time, MFIX's form), the paper S&S silo's dense cells by the
+/// walls 10-12 d above the plate cycle with a period of two steps (their horizontal face
+/// velocities change sign every step: there the frictional viscosity makes the explicit
+/// term's diffusion number μ dt/(ρ ν Δx²) far larger than 1/2), and every other step needs
+/// two outer retries (measured: 100 retries in the 100 steps from 0.1 to 0.15 s; over the
+/// whole run 50-57 of every 100 steps from 0.1 to 1.1 s needed them). Taken from each
+/// outer iteration's starting velocities (a Picard iteration: at the new time level once
+/// the step converges) the cycle is gone (no retry in those 100 steps, none after 0.1 s
+/// in the whole run) and the case uses that form. Fails if the S&S silo falls back to
+/// the old velocities, or if the old form stops cycling (then this finding is stale).
+#[test]
+fn outer_iterate_cross_terms_end_the_two_step_cycle_of_the_ss_silo() {
+    let (case, model) = ss_silo(NewtonSlope::LogPressure);
+    assert_eq!(
+        case.numerics.cross_terms,
+        CrossTerms::OuterIterate,
+        "tfm-silo-ss takes its cross terms per outer iteration"
+    );
+    // the steps and retries from 0.1 s to 0.15 s, past the fill's first transient
+    let retries_per_step = |form: CrossTerms| {
+        let mut c = case.clone();
+        c.numerics.cross_terms = form;
+        let mut s = silo_verify::backend::native_tfm::solver_for(&c, model);
+        while s.state.time < 0.1 {
+            s.step().unwrap();
+        }
+        let (steps, retries) = (s.stats.steps, s.stats.outer_retries);
+        while s.state.time < 0.15 {
+            s.step().unwrap();
+        }
+        let (steps, retries) = (s.stats.steps - steps, s.stats.outer_retries - retries);
+        eprintln!("{form:?}: {retries} outer retries in {steps} steps from 0.1 to 0.15 s");
+        retries as f64 / steps as f64
+    };
+    let (old, per_outer) = (
+        retries_per_step(CrossTerms::StepStart),
+        retries_per_step(CrossTerms::OuterIterate),
+    );
+    assert!(
+        old > 0.3,
+        "step-start cross terms: {old:.3} retries per step"
+    );
+    assert!(
+        per_outer < 0.05,
+        "outer-iterate cross terms: {per_outer:.3} retries per step"
     );
 }

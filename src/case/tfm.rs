@@ -18,8 +18,8 @@ use crate::tfm::friction::{Css, Friction, Schaeffer, SrivastavaSundaresan};
 use crate::tfm::grid::SiloGeometry;
 use crate::tfm::linsolve::Preconditioner;
 use crate::tfm::solver::{
-    Convection, EdgeViscosity, FrictionalTheta, MovingWalls, NewtonSlope, Numerics, Outflow,
-    Physics, PlateWall, PressureForce, ThetaModel,
+    Convection, CrossTerms, EdgeViscosity, FrictionalTheta, MovingWalls, NewtonSlope, Numerics,
+    Outflow, Physics, PlateWall, PressureForce, ThetaModel,
 };
 use serde::{Deserialize, Serialize};
 
@@ -354,6 +354,10 @@ pub struct NumericsSection {
     pub first_outer_momentum_tol: Option<f64>,
     #[serde(default = "theta_tol")]
     pub theta_tol: f64,
+    /// Which velocities the viscous cross terms take: "step-start" (default, MFIX's form)
+    /// or "outer-iterate" (`tfm::solver::CrossTerms`).
+    #[serde(default = "cross_terms")]
+    pub cross_terms: CrossTerms,
 }
 
 impl Default for NumericsSection {
@@ -433,6 +437,9 @@ fn preconditioner() -> Preconditioner {
 }
 fn newton_slope() -> NewtonSlope {
     Numerics::default().newton_slope
+}
+fn cross_terms() -> CrossTerms {
+    Numerics::default().cross_terms
 }
 fn pressure_tol() -> f64 {
     Numerics::default().pressure_tol
@@ -1294,6 +1301,7 @@ fn resolve_numerics(fl: &str, f: &TfmCaseFile) -> Result<Numerics, CaseError> {
         momentum_tol: nm.momentum_tol,
         first_outer_momentum_tol: nm.first_outer_momentum_tol,
         theta_tol: nm.theta_tol,
+        cross_terms: nm.cross_terms,
         ..Numerics::default()
     })
 }

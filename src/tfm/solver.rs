@@ -116,6 +116,30 @@ pub struct Numerics {
     /// (the default). A per-case choice (`reference/speed-history/continuum.md`, tenth pass).
     pub first_outer_momentum_tol: Option<f64>,
     pub theta_tol: f64,
+    /// Which velocities the viscous cross terms μ ∂u_b/∂x_a take ([`CrossTerms`]).
+    pub cross_terms: CrossTerms,
+}
+
+/// The velocities from which the momentum equations' explicit viscous cross terms
+/// μ_e ∂u_b/∂x_a (the part of the stress that is not μ ∇u_a) are evaluated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CrossTerms {
+    /// The step's old velocities, once per step: explicit in time (the default, and
+    /// MFIX's form: its `time_march.f` calls `CALC_TRD_AND_TAU` once per time step, before
+    /// `ITERATE`, and `iterate.f` updates them per iteration only for its manufactured-
+    /// solution cases, `USE_MMS`). Where the frictional viscosity is large the explicit
+    /// term's diffusion number μ dt/(ρ ν Δx²) is far above 1/2: on the paper S&S silo's
+    /// near-wall cells 10-12 d above the plate it drives a two-step cycle (the horizontal
+    /// velocities change sign every step), and every other step needs the outer retries
+    /// (`reference/speed-history/continuum.md`, eleventh pass).
+    #[default]
+    StepStart,
+    /// Each outer iteration's starting velocities (the previous outer iteration's
+    /// corrected ones; the step's old velocities in the first): a Picard iteration, so
+    /// that a converged step has them at the new time level (backward Euler, as the
+    /// implicit μ ∇u_a part).
+    OuterIterate,
 }
 
 /// The slope with which a Newton iteration of the solids-pressure correction linearises
@@ -193,6 +217,7 @@ impl Default for Numerics {
             momentum_tol: 1e-7,
             first_outer_momentum_tol: None,
             theta_tol: 1e-10,
+            cross_terms: CrossTerms::StepStart,
         }
     }
 }
@@ -758,6 +783,37 @@ struct MomentumSystem {
     p_area: Vec<f64>,
     /// Velocity-correction coefficient a_P per face (0 where fixed).
     ap: Vec<f64>,
+    /// With [`CrossTerms::OuterIterate`], the viscous cross terms evaluated per outer
+    /// iteration (empty with `StepStart`: they are in `rhs`).
+    cross: Vec<CrossTerm>,
+}
+
+/// One edge's viscous cross term of a momentum component: τ = c (u_b[hi] − u_b[lo]) is
+/// added to face `f`'s right-hand side and taken from face `gf`'s (a face that is not
+/// fixed).
+#[derive(Clone, Copy, Debug)]
+struct CrossTerm {
+    f: usize,
+    gf: usize,
+    /// μ_e A_e / h_a, kg/s.
+    c: f64,
+    /// The other component b and its two faces across the edge.
+    b: usize,
+    hi: usize,
+    lo: usize,
+}
+
+impl CrossTerm {
+    /// Adds this cross term, from the velocities `vel`, to a momentum right-hand side.
+    fn add_to(&self, vel: &[Vec<f64>; 3], fixed: &[bool], rhs: &mut [f64]) {
+        let tau = self.c * (vel[self.b][self.hi] - vel[self.b][self.lo]);
+        if !fixed[self.f] {
+            rhs[self.f] += tau;
+        }
+        if !fixed[self.gf] {
+            rhs[self.gf] -= tau;
+        }
+    }
 }
 
 /// Adds a coupling between unknowns f0 and f1, or records a link to a fixed neighbour.
@@ -1289,9 +1345,26 @@ impl<F: FrictionalModel> Solver<F> {
                 Some(tol) if outer == 0 => tol,
                 _ => nm.momentum_tol,
             };
+            // `CrossTerms::OuterIterate`: the cross terms from this outer iteration's
+            // starting velocities, all three before any component is solved
+            let cross_rhs = [0, 1, 2].map(|a| {
+                let m = &msys[a];
+                (!m.cross.is_empty()).then(|| {
+                    let mut r = m.rhs.clone();
+                    for ct in &m.cross {
+                        ct.add_to(&vel, &m.fixed, &mut r);
+                    }
+                    r
+                })
+            });
             for a in 0..3 {
-                let (u, iterations) =
-                    self.solve_momentum(&msys[a], a, (&nu_n, &p_used, &vel), momentum_tol);
+                let (u, iterations) = self.solve_momentum(
+                    &msys[a],
+                    cross_rhs[a].as_deref().unwrap_or(&msys[a].rhs),
+                    a,
+                    (&nu_n, &p_used, &vel),
+                    momentum_tol,
+                );
                 vel[a] = u;
                 self.stats.linear_iterations += iterations as u64;
                 self.stats.momentum_linear_iterations += iterations as u64;
@@ -1705,9 +1778,11 @@ impl<F: FrictionalModel> Solver<F> {
         links: &mut Vec<(usize, usize, f64)>,
         fixed: &[bool],
         rhs: &mut [f64],
+        cross: &mut Vec<CrossTerm>,
     ) {
         let fl = &self.fields;
         let old = &self.state.vel;
+        let per_outer = self.numerics.cross_terms == CrossTerms::OuterIterate;
         let g = &self.grid;
         let harmonic = self.physics.edge_viscosity == EdgeViscosity::MfixHarmonic;
         for e in &self.momentum_plans[a].edges {
@@ -1721,6 +1796,17 @@ impl<F: FrictionalModel> Solver<F> {
             };
             couple_or_link(sys, links, fixed, e.f, e.gf, mu_e * e.edge_area / e.dist);
             // cross term μ_e ∂u_b/∂x_a at the edge
+            if per_outer {
+                cross.push(CrossTerm {
+                    f: e.f,
+                    gf: e.gf,
+                    c: mu_e / e.ha * e.edge_area,
+                    b: e.b,
+                    hi: e.cross_r,
+                    lo: e.cross_l,
+                });
+                continue;
+            }
             let (ub_r, ub_l) = (old[e.b][e.cross_r], old[e.b][e.cross_l]);
             let tau = mu_e * (ub_r - ub_l) / e.ha * e.edge_area;
             if !fixed[e.f] {
@@ -1830,7 +1916,8 @@ impl<F: FrictionalModel> Solver<F> {
             }
         }
         self.add_normal_viscous_couplings(a, &mut sys, &mut links, &fixed);
-        self.add_edge_viscous_couplings(a, &mut sys, &mut links, &fixed, &mut rhs);
+        let mut cross = Vec::new();
+        self.add_edge_viscous_couplings(a, &mut sys, &mut links, &fixed, &mut rhs, &mut cross);
         let ap = (0..nf)
             .map(|f| {
                 if fixed[f] {
@@ -1850,6 +1937,7 @@ impl<F: FrictionalModel> Solver<F> {
             lr,
             p_area,
             ap,
+            cross,
         }
     }
 
@@ -1876,6 +1964,7 @@ impl<F: FrictionalModel> Solver<F> {
     fn solve_momentum(
         &self,
         m: &MomentumSystem,
+        rhs_without_pressure: &[f64],
         a: usize,
         (nu_n, p_used, vel): (&[f64], &[f64], &[Vec<f64>; 3]),
         tol: f64,
@@ -1883,7 +1972,7 @@ impl<F: FrictionalModel> Solver<F> {
         let plan = &self.momentum_plans[a];
         let nf = m.fixed.len();
         let mut u = vel[a].clone();
-        let mut rhs = m.rhs.clone();
+        let mut rhs = rhs_without_pressure.to_vec();
         for f in 0..nf {
             if m.fixed[f] {
                 let ijk = plan.ijk[f];
