@@ -792,10 +792,20 @@ fn a_silo_step_is_mirror_equivariant() {
     // One step of the reduced silo (symmetric in x) from an asymmetric state S, and from
     // its mirror image M S: step(M S) must be M step(S) to round-off. It was not while the
     // upwind convection had the wrong sign for negative velocities (a defect of the size
-    // of S's asymmetry, 1e-3 here, which grew a round-off asymmetry ×4 per step).
-    let AnyCase::Tfm(case) = load_any_case("tfm-silo-quick").unwrap() else {
+    // of S's asymmetry, 1e-3 here, which grew a round-off asymmetry ×4 per step). With
+    // the viscous cross terms from the step's old velocities and from each outer
+    // iteration's (`numerics.cross_terms`).
+    for form in [CrossTerms::StepStart, CrossTerms::OuterIterate] {
+        eprintln!("cross terms {form:?}");
+        mirror_equivariance_with(form);
+    }
+}
+
+fn mirror_equivariance_with(form: CrossTerms) {
+    let AnyCase::Tfm(mut case) = load_any_case("tfm-silo-quick").unwrap() else {
         panic!("tfm-silo-quick is a two-fluid case")
     };
+    case.numerics.cross_terms = form;
     let Friction::Schaeffer(model) = case.physics.friction else {
         panic!("tfm-silo-quick uses Schaeffer")
     };
@@ -1129,9 +1139,12 @@ fn outer_iterate_cross_terms_end_the_two_step_cycle_of_the_ss_silo() {
         "tfm-silo-ss takes its cross terms per outer iteration"
     );
     // the steps and retries from 0.1 s to 0.15 s, past the fill's first transient
+    // every momentum solve to `momentum_tol` (the case's loose first outer iteration adds
+    // retries of its own: 22 in these 100 steps)
     let retries_per_step = |form: CrossTerms| {
         let mut c = case.clone();
         c.numerics.cross_terms = form;
+        c.numerics.first_outer_momentum_tol = None;
         let mut s = silo_verify::backend::native_tfm::solver_for(&c, model);
         while s.state.time < 0.1 {
             s.step().unwrap();
@@ -1156,4 +1169,38 @@ fn outer_iterate_cross_terms_end_the_two_step_cycle_of_the_ss_silo() {
         per_outer < 0.05,
         "outer-iterate cross terms: {per_outer:.3} retries per step"
     );
+}
+
+/// The S&S silo's MFIX like-for-like children keep the numerics every stored result of
+/// theirs was made with (MFIX's cross terms from the step start, every momentum solve to
+/// `momentum_tol`), while the paper case itself takes the cross terms per outer iteration
+/// and a loose first outer iteration (2026-12-25).
+#[test]
+fn like_for_like_ss_cases_keep_the_numerics_of_their_stored_results() {
+    let AnyCase::Tfm(paper) = load_any_case("tfm-silo-ss").unwrap() else {
+        panic!("tfm-silo-ss is a TFM case");
+    };
+    assert_eq!(paper.numerics.cross_terms, CrossTerms::OuterIterate);
+    assert_eq!(paper.numerics.first_outer_momentum_tol, Some(1e-4));
+    for name in [
+        "tfm-silo-ss-cs",
+        "tfm-silo-ss-plate-surface",
+        "tfm-silo-ss-plate-surface-harmonic",
+        "tfm-silo-ss-plate-surface-harmonic-conservative",
+        "tfm-silo-ss-plate-surface-harmonic-conservative-po",
+        "tfm-silo-ss-mfix-forms",
+        "tfm-silo-ss-mfix-forms-po",
+    ] {
+        let AnyCase::Tfm(c) = load_any_case(name).unwrap() else {
+            panic!("{name} is a TFM case");
+        };
+        let nm = &c.numerics;
+        assert_eq!(nm.cross_terms, CrossTerms::StepStart, "{name}");
+        assert_eq!(
+            nm.first_outer_momentum_tol.unwrap_or(nm.momentum_tol),
+            nm.momentum_tol,
+            "{name}: the first outer iteration's momentum tolerance"
+        );
+        assert_eq!(nm.newton_slope, NewtonSlope::LogPressure, "{name}");
+    }
 }
