@@ -5,8 +5,10 @@
 //!    theory and the frictional model give P, μ, λ; the pressure is then *frozen as a
 //!    function of ν alone* (strain rate and Θ held) for the implicit coupling.
 //! 2. Outer iterations: (a) momentum predictor for u, v, w with implicit viscous terms
-//!    (the 2μ ∂u_a/∂a and μ ∂u_a/∂b parts; cross terms, bulk term, convection explicit,
-//!    first-order upwind), pressure at the current iterate ν_k; (b) a solids volume
+//!    (the 2μ ∂u_a/∂a and μ ∂u_a/∂b parts; bulk term and convection explicit,
+//!    first-order upwind; the cross terms μ ∂u_b/∂x_a from the old velocity or, with
+//!    [`CrossTerms::OuterIterate`], from the outer iteration's), pressure at the current
+//!    iterate ν_k; (b) a solids volume
 //!    fraction / pressure correction in the spirit of MFIX's solids-pressure correction:
 //!    with u' = (A/a_P)(P'_L − P'_R) and P' = K (ν − ν_k), K = dP/dν, the continuity
 //!    equation gives a symmetric positive-definite equation for P'; (c) velocities are
@@ -772,7 +774,8 @@ struct OutflowCorrection {
 /// The momentum system of one velocity component for one step (see `assemble_momentum`).
 struct MomentumSystem {
     sys: Stencil,
-    /// Right-hand side without the pressure and without the fixed faces' values.
+    /// Right-hand side without the pressure and without the fixed faces' values (and,
+    /// with [`CrossTerms::OuterIterate`], without the cross terms: `cross`).
     rhs: Vec<f64>,
     /// Faces whose value is set, not solved (walls, outflow, free surface, empty).
     fixed: Vec<bool>,
@@ -1820,7 +1823,9 @@ impl<F: FrictionalModel> Solver<F> {
 
     /// The momentum system of component `a` for this step: everything but the pressure
     /// and the values of fixed faces, which change between outer iterations (the matrix,
-    /// the explicit terms and the wall coefficients use the old velocity and are fixed).
+    /// the explicit terms and the wall coefficients use the old velocity and are fixed;
+    /// with [`CrossTerms::OuterIterate`] the cross terms are listed for each outer
+    /// iteration to evaluate instead).
     /// `cflux`: the step's [`Self::mass_fluxes`] with [`Convection::MfixConservative`].
     fn assemble_momentum(
         &self,
