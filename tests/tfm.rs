@@ -230,6 +230,15 @@ fn homogeneous_cooling_follows_haffs_law_within_one_percent() {
 
 #[test]
 fn column_at_rest_carries_its_weight() {
+    // with the viscous cross terms from the step's old velocities and from each outer
+    // iteration's (`numerics.cross_terms`)
+    for form in [CrossTerms::StepStart, CrossTerms::OuterIterate] {
+        eprintln!("cross terms {form:?}");
+        column_at_rest_with(form);
+    }
+}
+
+fn column_at_rest_with(form: CrossTerms) {
     // 4 x 4 d column, 20 d of material at ν = 0.655 (just above ν_max, where Schaeffer's
     // pressure holds it; from 0.60 the model keeps compacting as Θ decays), frictionless
     // walls
@@ -254,7 +263,11 @@ fn column_at_rest_carries_its_weight() {
             nu[c] = 0.655;
         }
     }
-    let mut s = Solver::new(g.clone(), physics, Numerics::default(), nu, 0.01 * d * 9.81);
+    let numerics = Numerics {
+        cross_terms: form,
+        ..Numerics::default()
+    };
+    let mut s = Solver::new(g.clone(), physics, numerics, nu, 0.01 * d * 9.81);
     let m0 = s.mass_inside();
     while s.state.time < 0.3 {
         s.step().unwrap();
@@ -1138,7 +1151,7 @@ fn outer_iterate_cross_terms_end_the_two_step_cycle_of_the_ss_silo() {
         CrossTerms::OuterIterate,
         "tfm-silo-ss takes its cross terms per outer iteration"
     );
-    // the steps and retries from 0.1 s to 0.15 s, past the fill's first transient
+    // the steps and retries from 0.1 s to 0.15 s, past the fill's first transient, with
     // every momentum solve to `momentum_tol` (the case's loose first outer iteration adds
     // retries of its own: 22 in these 100 steps)
     let retries_per_step = |form: CrossTerms| {
@@ -1177,9 +1190,7 @@ fn outer_iterate_cross_terms_end_the_two_step_cycle_of_the_ss_silo() {
 /// and a loose first outer iteration (2026-12-25).
 #[test]
 fn like_for_like_ss_cases_keep_the_numerics_of_their_stored_results() {
-    let AnyCase::Tfm(paper) = load_any_case("tfm-silo-ss").unwrap() else {
-        panic!("tfm-silo-ss is a TFM case");
-    };
+    let (paper, _) = ss_silo(NewtonSlope::LogPressure);
     assert_eq!(paper.numerics.cross_terms, CrossTerms::OuterIterate);
     assert_eq!(paper.numerics.first_outer_momentum_tol, Some(1e-4));
     for name in [

@@ -1350,7 +1350,7 @@ impl<F: FrictionalModel> Solver<F> {
             };
             // `CrossTerms::OuterIterate`: the cross terms from this outer iteration's
             // starting velocities, all three before any component is solved
-            let cross_rhs = [0, 1, 2].map(|a| {
+            let mut cross_rhs = [0, 1, 2].map(|a| {
                 let m = &msys[a];
                 (!m.cross.is_empty()).then(|| {
                     let mut r = m.rhs.clone();
@@ -1363,7 +1363,7 @@ impl<F: FrictionalModel> Solver<F> {
             for a in 0..3 {
                 let (u, iterations) = self.solve_momentum(
                     &msys[a],
-                    cross_rhs[a].as_deref().unwrap_or(&msys[a].rhs),
+                    cross_rhs[a].take().unwrap_or_else(|| msys[a].rhs.clone()),
                     a,
                     (&nu_n, &p_used, &vel),
                     momentum_tol,
@@ -1965,11 +1965,13 @@ impl<F: FrictionalModel> Solver<F> {
     }
 
     /// Solves the momentum system of component `a` with the pressure `p_used` and the
-    /// fixed faces' current values; returns the velocities and the CG iterations.
+    /// fixed faces' current values, from `rhs`: the system's right-hand side without the
+    /// pressure (with this outer iteration's cross terms under
+    /// [`CrossTerms::OuterIterate`]); returns the velocities and the CG iterations.
     fn solve_momentum(
         &self,
         m: &MomentumSystem,
-        rhs_without_pressure: &[f64],
+        mut rhs: Vec<f64>,
         a: usize,
         (nu_n, p_used, vel): (&[f64], &[f64], &[Vec<f64>; 3]),
         tol: f64,
@@ -1977,7 +1979,6 @@ impl<F: FrictionalModel> Solver<F> {
         let plan = &self.momentum_plans[a];
         let nf = m.fixed.len();
         let mut u = vel[a].clone();
-        let mut rhs = rhs_without_pressure.to_vec();
         for f in 0..nf {
             if m.fixed[f] {
                 let ijk = plan.ijk[f];
