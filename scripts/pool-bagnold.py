@@ -14,7 +14,7 @@ pooled mean and the standard error that their scatter alone gives, then the rela
 difference of the smaller k* (the faster shear, 2 gamma_dot) from the larger, with its
 combined standard error: once from the block-averaged errors, once from the larger of those
 and the scatter's. It exits 1 when a
-group is missing, or when a replica differs from the first run of its group in anything
+directory holds no shear summary, when a group is missing, or when a replica differs from the first run of its group in anything
 but the seed (particles, solid fraction, shear rate, contact law, strain).
 """
 import json
@@ -22,9 +22,33 @@ import math
 import sys
 
 
+class NotARun(Exception):
+    """A directory that holds no readable shear summary."""
+
+
+def read_summary(path):
+    """`path/summary.json` of a finished native shear run, or NotARun naming the file, the
+    key and the fix (a missing file is the usual case: the run did not finish, or the
+    directory is the case's, not its backend's `native-dem/`)."""
+    file = f"{path.rstrip('/')}/summary.json"
+    try:
+        with open(file) as f:
+            s = json.load(f)
+    except FileNotFoundError:
+        raise NotARun(f"{file}: no such file (give a run's backend directory, e.g. runs/<case>/native-dem, of a finished run)")
+    except (OSError, ValueError) as e:
+        raise NotARun(f"{file}: not a readable JSON summary ({e})")
+    keys = ("averages", "bagnold_shear_stress", "k_star", "steps", "particles", "solid_fraction",
+            "shear_rate", "friction", "restitution", "contact_model", "strain", "transient_strain")
+    missing = [k for k in keys if k not in s]
+    if missing or s.get("scene") != "shear" or "shear_stress" not in s["averages"]:
+        what = f"lacks {', '.join(missing)}" if missing else "is not a shear-scene summary with averages.shear_stress"
+        raise NotARun(f"{file}: {what} (pool only `silo-verify run <shear case> --backend native-dem` results)")
+    return s
+
+
 def run(path):
-    with open(f"{path}/summary.json") as f:
-        s = json.load(f)
+    s = read_summary(path)
     tau = s["averages"]["shear_stress"]
     b = s["bagnold_shear_stress"]
     return {
@@ -66,7 +90,11 @@ def scatter(runs, mean):
 def main(dirs):
     groups = {}
     for d in dirs:
-        r = run(d)
+        try:
+            r = run(d)
+        except NotARun as e:
+            print(f"pool-bagnold: {e}", file=sys.stderr)
+            return 1
         groups.setdefault(r["k_star"], []).append(r)
     for k, runs in sorted(groups.items()):
         first = runs[0]["same"]
