@@ -179,3 +179,21 @@ fn mfix_zero_theta_is_refused_outside_schaeffer_with_the_theta_pde() {
     ));
     silo_verify::case::load_any_case(&p).expect("Schaeffer with the PDE takes MFIX's rule");
 }
+
+#[test]
+fn a_shear_sub_sample_spacing_that_is_not_positive_or_exceeds_the_sample_is_named() {
+    for (every, what) in [
+        ("-0.2", "not positive"),
+        ("0", "not positive"),
+        ("1e9", "longer than"),
+    ] {
+        let (e, p) = err_of(&format!(
+            "base = \"shear-quick\"\n[shear]\nsub_sample_every = {every}\n"
+        ));
+        assert!(
+            e.contains(&p) && e.contains("shear.sub_sample_every") && e.contains("fix:"),
+            "{every}: {e}"
+        );
+        assert!(e.contains(what), "{every}: {e}");
+    }
+}

@@ -352,3 +352,90 @@ fn vector_and_scalar_pair_kernels_give_bitwise_identical_shear_runs() {
         );
     }
 }
+
+/// `shear.sub_sample_every`: each stress sample the mean over its interval of
+/// sub-samples every 0.2 t_c (LAMMPS's `fix ave/time` with a small Nevery), against the
+/// instantaneous samples of the same trajectory. In a stiff, collisional state (ν 0.50,
+/// k* 4e6, coordination about 0.07: some 9 of 256 spheres' contacts under way at an
+/// instant) the instantaneous virial is mostly the sampling noise of the few collisions in
+/// progress. The sub-samples must leave the dynamics alone (the same steps, samples at the
+/// same strains), agree on the mean shear stress and pressure within 3 combined standard
+/// errors (an estimate of the same time average; the two share the trajectory, so the
+/// bound is loose), and cut the scatter of the samples about their mean by more than a
+/// third (measured: see the printed ratio; at 2,048 spheres, k* 4e7,
+/// `reference/bagnold-softness-2026-12-25/`). The LAMMPS backend refuses the key (its
+/// deck samples instantaneous thermo states) with an error naming it.
+#[test]
+fn sub_sampled_shear_stress_samples_average_out_the_collisions_in_progress() {
+    let dir = tempfile::tempdir().unwrap();
+    let table = "particles = 256\nsolid_fraction = 0.50\nk_star = 4.0e6\nstrain = 6.0\ntransient_strain = 1.0\nsample_strain = 0.05";
+    let run = |name: &str, extra: &str| {
+        let case = shear_case(dir.path(), name, &format!("{table}\n{extra}"));
+        let d = run_case(&case, &common::test_options(&dir.path().join(name), 2)).unwrap();
+        let text = std::fs::read_to_string(d.join("stress.csv")).unwrap();
+        let mut r = csv::Reader::from_reader(text.as_bytes());
+        let h = r.headers().unwrap().clone();
+        let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+        let (strain, xy) = (col("strain"), col("sigma_xy"));
+        let rows: Vec<(f64, f64)> = r
+            .records()
+            .map(|rec| {
+                let rec = rec.unwrap();
+                (rec[strain].parse().unwrap(), rec[xy].parse().unwrap())
+            })
+            .collect();
+        (ShearSummary::read(&d).unwrap(), rows, case)
+    };
+    let (inst, inst_rows, _) = run("instantaneous", "");
+    let (sub, sub_rows, sub_case) = run("sub-sampled", "sub_sample_every = 0.2");
+    assert_eq!(inst.steps, sub.steps);
+    assert_eq!(inst_rows.len(), sub_rows.len());
+    for (a, b) in inst_rows.iter().zip(&sub_rows) {
+        assert_eq!(a.0, b.0, "the samples fall at other strains");
+    }
+    assert!(
+        sub.steady_state_rule.contains("sub-samples every 10 steps"),
+        "{}",
+        sub.steady_state_rule
+    );
+    let z = |a: &silo_verify::analysis::shear::Estimate,
+             b: &silo_verify::analysis::shear::Estimate| {
+        (a.value - b.value) / a.stderr.hypot(b.stderr)
+    };
+    let (zt, zp) = (
+        z(&inst.averages.shear_stress, &sub.averages.shear_stress),
+        z(&inst.averages.pressure, &sub.averages.pressure),
+    );
+    // the scatter of the samples past the transient about their mean
+    let scatter = |rows: &[(f64, f64)]| {
+        let v: Vec<f64> = rows.iter().filter(|r| r.0 > 1.0).map(|r| r.1).collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt() / m.abs()
+    };
+    let (si, ss) = (scatter(&inst_rows), scatter(&sub_rows));
+    eprintln!(
+        "tau {:.5} ± {:.5} (instantaneous) and {:.5} ± {:.5} (sub-sampled): {zt:+.2} combined se; p {zp:+.2}; relative scatter of the samples {si:.3} and {ss:.3} (ratio {:.2}); coordination {:.4}",
+        inst.averages.shear_stress.value,
+        inst.averages.shear_stress.stderr,
+        sub.averages.shear_stress.value,
+        sub.averages.shear_stress.stderr,
+        ss / si,
+        sub.averages.coordination.value
+    );
+    assert!(
+        zt.abs() < 3.0 && zp.abs() < 3.0,
+        "tau {zt:.2}, p {zp:.2} combined standard errors"
+    );
+    assert!(ss < 2.0 / 3.0 * si, "scatter {ss:.3} against {si:.3}");
+    let e = lammps::run_shear_case(
+        &sub_case,
+        &common::test_options(&dir.path().join("lmp"), 1),
+        std::time::Duration::from_secs(60),
+    )
+    .expect_err("LAMMPS must refuse sub-sampling")
+    .to_string();
+    assert!(
+        e.contains("shear.sub_sample_every") && e.contains("remove the key"),
+        "{e}"
+    );
+}

@@ -36,6 +36,46 @@ pub fn shear_sample(
     })
 }
 
+/// The sample of one interval of `shear.sample_strain` from its sub-samples
+/// (`shear.sub_sample_every`): the stress, Θ and coordination averaged with equal weights,
+/// at the strain of the interval's end (its last sub-sample). A lone sub-sample (no
+/// sub-sampling) is the sample unchanged.
+#[derive(Debug, Default)]
+pub struct IntervalMean {
+    subs: Vec<ShearSample>,
+}
+
+impl IntervalMean {
+    pub fn add(&mut self, sample: ShearSample) {
+        self.subs.push(sample);
+    }
+
+    /// The interval's sample, and a fresh interval; None when it had no sub-sample.
+    pub fn close(&mut self) -> Option<ShearSample> {
+        let subs = std::mem::take(&mut self.subs);
+        let last = *subs.last()?;
+        if subs.len() == 1 {
+            return Some(last);
+        }
+        let n = subs.len() as f64;
+        let mut sigma = [0.0; 6];
+        let (mut theta, mut coordination) = (0.0, 0.0);
+        for s in &subs {
+            for (acc, v) in sigma.iter_mut().zip(s.sigma) {
+                *acc += v;
+            }
+            theta += s.theta;
+            coordination += s.coordination;
+        }
+        Some(ShearSample {
+            strain: last.strain,
+            sigma: sigma.map(|v| v / n),
+            theta: theta / n,
+            coordination: coordination / n,
+        })
+    }
+}
+
 /// A mean and its block-means standard error (NaN, written as JSON null, where a backend
 /// does not report the quantity).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -140,6 +180,33 @@ pub fn shear_averages(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_interval_mean_averages_its_sub_samples_at_the_last_strain() {
+        let sample = |strain: f64, k: f64| ShearSample {
+            strain,
+            sigma: [k, 2.0 * k, 3.0 * k, -k, 0.5 * k, 0.0],
+            theta: 10.0 * k,
+            coordination: 0.1 * k,
+        };
+        let mut m = IntervalMean::default();
+        assert!(
+            m.close().is_none(),
+            "an interval without sub-samples has no sample"
+        );
+        // one sub-sample is the sample itself, bit for bit (a -0.0 stays -0.0)
+        let mut lone = sample(0.05, 1.0);
+        lone.sigma[5] = -0.0;
+        m.add(lone);
+        let got = m.close().unwrap();
+        assert_eq!(got, lone);
+        assert!(got.sigma[5].is_sign_negative());
+        for (t, k) in [(0.06, 1.0), (0.08, 2.0), (0.10, 6.0)] {
+            m.add(sample(t, k));
+        }
+        assert_eq!(m.close().unwrap(), sample(0.10, 3.0));
+        assert!(m.close().is_none(), "closing starts a fresh interval");
+    }
 
     #[test]
     fn block_estimate_of_independent_noise_matches_sigma_over_root_n() {

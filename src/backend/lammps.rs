@@ -305,10 +305,16 @@ pub fn run_shear_case(case: &Case, opts: &RunOptions, timeout: Duration) -> Resu
             case.source
         );
     }
-    let bin = find_binary()?;
     let spec = case
         .shear_spec()
         .with_context(|| format!("{}: no valid [shear] table", case.source))?;
+    if spec.sub_sample_time.is_some() {
+        bail!(
+            "{}: shear.sub_sample_every (samples averaged over their interval) is native-only: the LAMMPS deck samples the instantaneous thermo state every sample_strain; remove the key to run this case with --backend lammps",
+            case.source
+        );
+    }
+    let bin = find_binary()?;
     let work = opts.out.join(&case.name).join("lammps.work");
     if work.exists() {
         std::fs::remove_dir_all(&work)?;

@@ -124,7 +124,7 @@ pub fn run_case(case: &Case, opts: &RunOptions) -> Result<PathBuf> {
 
 /// The native shear run: `dem::shear` with its frames through `analysis::shear`.
 fn run_shear_case<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M) -> Result<PathBuf> {
-    use crate::analysis::shear::shear_sample;
+    use crate::analysis::shear::{IntervalMean, shear_sample};
     use crate::dem::shear::{run_shear, shear_system};
     use crate::result::shear::{ShearRun, write_shear_result};
     let spec = case
@@ -135,13 +135,19 @@ fn run_shear_case<M: ContactModel>(case: &Case, opts: &RunOptions, pair: M) -> R
     let mut ui = ProgressUi::new(opts.quiet, &case.name);
     let t0 = std::time::Instant::now();
     let mut samples = Vec::new();
+    let mut interval = IntervalMean::default();
     let volume = spec.volume();
     let steps = run_shear(
         &mut sys,
         &spec,
-        &mut |f| {
+        &mut |f, closes| {
             let strain = f.time * spec.shear_rate;
-            samples.extend(shear_sample(f, strain, volume, |x| spec.streaming(x)));
+            if let Some(s) = shear_sample(f, strain, volume, |x| spec.streaming(x)) {
+                interval.add(s);
+            }
+            if closes {
+                samples.extend(interval.close());
+            }
         },
         &mut |p| {
             ui.update(crate::dem::silo::Progress::of_time(

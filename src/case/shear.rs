@@ -33,6 +33,14 @@ pub struct ShearSection {
     /// Seed of the lattice jitter and the initial velocity fluctuations.
     #[serde(default = "seed")]
     pub seed: u64,
+    /// Collision times t_c between the sub-samples averaged into each stress sample: each
+    /// sample is then the mean over its interval of `sample_strain` (as LAMMPS's `fix
+    /// ave/time` with a small Nevery), not the instantaneous state at its end. In a stiff,
+    /// collisional state only a few collisions are under way at any instant (coordination
+    /// 0.02 at k* = 4e7, nu = 0.5), and the instantaneous virial is mostly their sampling
+    /// noise. Absent: instantaneous samples. Native DEM only.
+    #[serde(default)]
+    pub sub_sample_every: Option<f64>,
 }
 
 fn total_strain() -> f64 {
@@ -166,6 +174,30 @@ pub fn shear_spec(
             "use at least 3 blocks and 2 samples per block (more strain or a smaller sample_strain)",
         ));
     }
+    let sub_sample_time = match s.sub_sample_every {
+        None => None,
+        Some(every) => {
+            positive(
+                f,
+                "shear.sub_sample_every",
+                every,
+                "collision times between the sub-samples of a stress sample",
+            )?;
+            let interval = s.sample_strain / shear_rate;
+            let t = every * contact.collision_time;
+            if t > interval {
+                return Err(invalid(
+                    f,
+                    "shear.sub_sample_every",
+                    format!(
+                        "{every} collision times ({t:.4e} sqrt(d/g)) is longer than a sample's interval ({interval:.4e} sqrt(d/g), shear.sample_strain / shear rate)"
+                    ),
+                    "use a fraction of a collision time (0.2 resolves each collision with five sub-samples), or remove the key",
+                ));
+            }
+            Some(t)
+        }
+    };
     let volume =
         s.particles as f64 * std::f64::consts::PI / 6.0 * p.diameter.powi(3) / s.solid_fraction;
     let box_length = volume.cbrt();
@@ -193,5 +225,6 @@ pub fn shear_spec(
         density: p.density,
         kn,
         tangential_cap: file.contact.tangential_cap,
+        sub_sample_time,
     })
 }

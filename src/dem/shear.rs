@@ -38,6 +38,9 @@ pub struct ShearSpec {
     pub kn: Option<f64>,
     /// What the Coulomb limit caps (`contact.tangential_cap`).
     pub tangential_cap: super::TangentialCap,
+    /// Time between the sub-samples averaged into each stress sample, sqrt(d/g); None:
+    /// instantaneous samples (`shear.sub_sample_every` × t_c).
+    pub sub_sample_time: Option<f64>,
 }
 
 impl ShearSpec {
@@ -59,6 +62,15 @@ impl ShearSpec {
         let total = (self.strain / (self.shear_rate * dt)).ceil() as u64;
         let every = ((self.sample_strain / (self.shear_rate * dt)).round() as u64).max(1);
         (every, total)
+    }
+    /// Steps between the sub-samples of a sample at time step `dt` (`sub_sample_time`
+    /// rounded to whole steps, at most a sample's `every`): sub-samples fall on the steps
+    /// that are multiples of it and on each sample's own step, and a sample averages those
+    /// of its interval. `every` itself (one instantaneous state) without sub-sampling.
+    pub fn sub_steps(&self, dt: f64) -> u64 {
+        let (every, _) = self.steps(dt);
+        self.sub_sample_time
+            .map_or(every, |t| ((t / dt).round() as u64).clamp(1, every))
     }
     pub fn mass(&self) -> f64 {
         self.density * std::f64::consts::PI / 6.0 * self.diameter.powi(3)
@@ -153,26 +165,32 @@ pub struct ShearProgress {
     pub steps: u64,
 }
 
-/// Runs `sys` to the spec's strain, handing a frame with its contacts to `on_sample` every
-/// `sample_strain` (the strain of the frame is `γ̇ t`). Returns the steps taken.
+/// Runs `sys` to the spec's strain, handing a frame with its contacts to `on_frame` at
+/// every sub-sample step and every sample step ([`ShearSpec::sub_steps`]), with `true`
+/// where the frame closes a sample's interval (every `sample_strain`; the strain of the
+/// frame is `γ̇ t`). Without sub-sampling every frame closes one. Returns the steps taken.
 pub fn run_shear<M: ContactModel>(
     sys: &mut System<M>,
     spec: &ShearSpec,
-    on_sample: &mut dyn FnMut(&ParticleFrame),
+    on_frame: &mut dyn FnMut(&ParticleFrame, bool),
     on_progress: &mut dyn FnMut(ShearProgress),
 ) -> Result<u64, SystemError> {
     let (every, steps_total) = spec.steps(sys.config.dt);
+    let sub = spec.sub_steps(sys.config.dt);
     let mut done = 0;
     while done < steps_total {
-        // to the next sample, check or the end; the steps in between fused (`advance`)
+        // to the next sub-sample, sample, check or the end; the steps in between fused
+        // (`advance`)
         let chunk = (every - sys.steps % every)
+            .min(sub - sys.steps % sub)
             .min(500 - sys.steps % 500)
             .min(steps_total - done);
         done += sys.advance(chunk);
-        if sys.steps.is_multiple_of(every) {
+        let closes = sys.steps.is_multiple_of(every);
+        if closes || sys.steps.is_multiple_of(sub) {
             let mut f = ParticleFrame::from(&*sys);
             f.contacts = Some(sys.contacts());
-            on_sample(&f);
+            on_frame(&f, closes);
         }
         if sys.steps.is_multiple_of(500) {
             sys.check_finite()?;

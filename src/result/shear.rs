@@ -156,8 +156,17 @@ pub fn write_shear_result(
         strain: spec.strain,
         transient_strain: spec.transient_strain,
         steady_state_rule: format!(
-            "samples every {} strain past strain {}; {} block means; steady when the halves' means of τ and p differ by less than 3 combined standard errors",
-            spec.sample_strain, spec.transient_strain, spec.blocks
+            "samples every {} strain past strain {}{}; {} block means; steady when the halves' means of τ and p differ by less than 3 combined standard errors",
+            spec.sample_strain,
+            spec.transient_strain,
+            match spec.sub_sample_time {
+                Some(t) => format!(
+                    ", each the mean over its interval of sub-samples every {} steps ({t:.4e} sqrt(d/g))",
+                    spec.sub_steps(case.dt)
+                ),
+                None => String::new(),
+            },
+            spec.blocks
         ),
         bagnold_shear_stress: a.shear_stress.value
             / (spec.density * spec.diameter.powi(2) * spec.shear_rate.powi(2)),
