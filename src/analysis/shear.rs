@@ -112,6 +112,31 @@ pub fn block_estimate(v: &[f64], blocks: usize) -> Estimate {
     }
 }
 
+/// The ratio of the means of `num` and `den`, with the standard error from the ratios of
+/// their `blocks` consecutive block means (the ratio estimator). Not the mean of the
+/// per-sample ratios: where the denominator fluctuates strongly from sample to sample (the
+/// instantaneous pressure of a stiff, collisional state, whose few collisions in progress
+/// make its relative scatter 0.5 or more) that mean is biased, E[τ/p] ≠ E[τ]/E[p]; on 500
+/// spheres at ν 0.50, k* 4e7 it read σ_xy/p = 0.594 where the means give 0.66.
+pub fn ratio_estimate(num: &[f64], den: &[f64], blocks: usize) -> Estimate {
+    let n = num.len().min(den.len());
+    let value = num[..n].iter().sum::<f64>() / den[..n].iter().sum::<f64>();
+    let Some(batches) = super::consecutive_batches(n, blocks) else {
+        return Estimate {
+            value,
+            stderr: f64::NAN,
+        };
+    };
+    let ratios: Vec<f64> = batches
+        .into_iter()
+        .map(|r| num[r.clone()].iter().sum::<f64>() / den[r].iter().sum::<f64>())
+        .collect();
+    Estimate {
+        value,
+        stderr: super::batch_mean_stderr(&ratios).1,
+    }
+}
+
 /// Everything a shear result reports (reduced units: stress m g / d², Θ g d).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ShearAverages {
@@ -120,7 +145,8 @@ pub struct ShearAverages {
     pub pressure: Estimate,
     /// τ = σ_xy.
     pub shear_stress: Estimate,
-    /// τ / p, from the block means of the ratio.
+    /// τ / p: the ratio of the means, with the standard error of the blocks' ratios
+    /// ([`ratio_estimate`]).
     pub stress_ratio: Estimate,
     pub theta: Estimate,
     pub coordination: Estimate,
@@ -150,7 +176,6 @@ pub fn shear_averages(
     let sigma = std::array::from_fn(|k| block_estimate(&series(&|s| s.sigma[k]), blocks));
     let p = series(&|s| pressure(&s.sigma));
     let tau = series(&|s| s.sigma[3]);
-    let ratio: Vec<f64> = tau.iter().zip(&p).map(|(t, p)| t / p).collect();
     let pressure_est = block_estimate(&p, blocks);
     let drift = |v: &[f64]| {
         let h = v.len() / 2;
@@ -166,7 +191,7 @@ pub fn shear_averages(
         sigma,
         pressure: pressure_est,
         shear_stress: block_estimate(&tau, blocks),
-        stress_ratio: block_estimate(&ratio, blocks),
+        stress_ratio: ratio_estimate(&tau, &p, blocks),
         theta: block_estimate(&series(&|s| s.theta), blocks),
         coordination: block_estimate(&series(&|s| s.coordination), blocks),
         inertial_number: shear_rate * diameter / (pressure_est.value / density).sqrt(),
@@ -180,6 +205,33 @@ pub fn shear_averages(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// τ and p with independent noise, p's relative scatter 0.29 (uniform on 0.5-1.5):
+    /// the mean of the per-sample ratios reads 0.6 ln 3 = 0.659; the ratio of the means
+    /// 0.6 within its standard error, and that error about the scatter of the estimate.
+    #[test]
+    fn the_stress_ratio_is_the_ratio_of_the_means_not_the_mean_of_the_ratios() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let n = 8000;
+        let tau: Vec<f64> = (0..n)
+            .map(|_| 0.6 + 0.3 * (rng.r#gen::<f64>() - 0.5))
+            .collect();
+        let p: Vec<f64> = (0..n).map(|_| 0.5 + rng.r#gen::<f64>()).collect();
+        let mean_of_ratios = tau.iter().zip(&p).map(|(t, p)| t / p).sum::<f64>() / n as f64;
+        assert!(
+            (mean_of_ratios - 0.6 * 3f64.ln()).abs() < 0.01,
+            "{mean_of_ratios}"
+        );
+        let e = ratio_estimate(&tau, &p, 8);
+        // the estimate's own scatter: about 0.6 × 0.29 / sqrt(n) ≈ 0.002
+        assert!((e.value - 0.6).abs() < 4.0 * e.stderr, "{e:?}");
+        assert!(e.stderr > 0.0005 && e.stderr < 0.006, "{e:?}");
+        // exactly proportional samples give the ratio exactly, whatever p's scatter
+        let tau_prop: Vec<f64> = p.iter().map(|p| 0.625 * p).collect();
+        let e = ratio_estimate(&tau_prop, &p, 8);
+        assert!((e.value - 0.625).abs() < 1e-12 && e.stderr < 1e-12, "{e:?}");
+    }
 
     #[test]
     fn an_interval_mean_averages_its_sub_samples_at_the_last_strain() {
