@@ -15,7 +15,9 @@ difference of the smaller k* (the faster shear, 2 gamma_dot) from the larger, wi
 combined standard error: once from the block-averaged errors, once from the larger of those
 and the scatter's. It exits 1 when a
 directory holds no shear summary, when a group is missing, or when a replica differs from the first run of its group in anything
-but the seed (particles, solid fraction, shear rate, contact law, strain).
+but the seed (particles, solid fraction, shear rate, contact law, strain). Runs whose samples
+average their interval (`shear.sub_sample_every`) pool with the others: the same state,
+with a smaller standard error; they are marked "sub-sampled".
 """
 import json
 import math
@@ -57,6 +59,9 @@ def run(path):
         "b": b,
         "se": b * tau["stderr"] / tau["value"],
         "steps": s["steps"],
+        # shear.sub_sample_every: samples averaged over their interval (the same state,
+        # a smaller error)
+        "sub": "sub-samples" in s.get("steady_state_rule", ""),
         "same": (
             s["particles"],
             s["solid_fraction"],
@@ -108,7 +113,8 @@ def main(dirs):
     pooled = {}
     for k, runs in sorted(groups.items(), reverse=True):
         for r in runs:
-            print(f"k* = {k:.0e}: {r['path']}: B = {r['b']:.4f} +- {r['se']:.4f} ({100 * r['se'] / r['b']:.2f} %), {r['steps']} steps")
+            sub = ", sub-sampled" if r["sub"] else ""
+            print(f"k* = {k:.0e}: {r['path']}: B = {r['b']:.4f} +- {r['se']:.4f} ({100 * r['se'] / r['b']:.2f} %), {r['steps']} steps{sub}")
         mean, se = pool(runs)
         print(f"k* = {k:.0e}, {len(runs)} runs pooled: B = {mean:.4f} +- {se:.4f} ({100 * se / mean:.2f} %)")
         if len(runs) > 1:
