@@ -30,47 +30,10 @@ more than their errors say (chi^2/dof > 1), the fit's covariance is scaled by ch
 Each fit is done twice: with the block-averaged errors, and with the larger of those and
 the standard error from the scatter between a group's runs.
 """
-import json
 import math
 import sys
 
-SAME = ("particles", "solid_fraction", "friction", "restitution", "contact_model", "strain",
-        "transient_strain")
-
-
-class NotARun(Exception):
-    """A directory that holds no readable shear summary."""
-
-
-def read_run(path):
-    file = f"{path.rstrip('/')}/summary.json"
-    try:
-        with open(file) as f:
-            s = json.load(f)
-    except FileNotFoundError:
-        raise NotARun(f"{file}: no such file (give a run's backend directory, e.g. runs/<case>/native-dem, of a finished run)")
-    except (OSError, ValueError) as e:
-        raise NotARun(f"{file}: not a readable JSON summary ({e})")
-    need = SAME + ("averages", "bagnold_shear_stress", "k_star")
-    missing = [k for k in need if k not in s]
-    if missing or s.get("scene") != "shear":
-        what = f"lacks {', '.join(missing)}" if missing else "is not a shear-scene summary"
-        raise NotARun(f"{file}: {what} (give `silo-verify run <shear case> --backend native-dem` results)")
-    av = s["averages"]
-    for key in ("shear_stress", "coordination"):
-        if key not in av:
-            raise NotARun(f"{file}: averages lacks {key}")
-    tau = av["shear_stress"]
-    b = s["bagnold_shear_stress"]
-    return {
-        "path": path,
-        "k_star": s["k_star"],
-        "b": b,
-        "se": b * tau["stderr"] / tau["value"],
-        "z": av["coordination"]["value"],
-        "same": tuple(s[k] for k in SAME),
-    }
-
+from shear_runs import STATE, NotARun, run_record
 
 def pooled_groups(runs):
     groups = {}
@@ -146,14 +109,14 @@ def main(argv):
         print(__doc__)
         return 2
     try:
-        runs = [read_run(d) for d in dirs]
+        runs = [run_record(d) for d in dirs]
     except NotARun as e:
         print(f"bagnold-ladder: {e}", file=sys.stderr)
         return 1
     for r in runs[1:]:
-        if r["same"] != runs[0]["same"]:
+        if r["state"] != runs[0]["state"]:
             print(f"bagnold-ladder: {r['path']}: not the state of {runs[0]['path']} "
-                  f"(only shear.seed and shear.k_star may differ: {', '.join(SAME)})", file=sys.stderr)
+                  f"(only shear.seed and shear.k_star may differ: {', '.join(STATE)})", file=sys.stderr)
             return 1
     groups = pooled_groups(runs)
     fitted = [g for g in groups if g["z"] <= z_max]

@@ -14,65 +14,22 @@ pooled mean and the standard error that their scatter alone gives, then the rela
 difference of the smaller k* (the faster shear, 2 gamma_dot) from the larger, with its
 combined standard error: once from the block-averaged errors, once from the larger of those
 and the scatter's. It exits 1 when a
-directory holds no shear summary, when a group is missing, or when a replica differs from the first run of its group in anything
+directory holds no shear summary, when a group is missing, when the two groups' shear
+rates are not a factor of 2 apart, or when a replica differs from the first run of its group in anything
 but the seed (particles, solid fraction, shear rate, contact law, strain). Runs whose samples
 average their interval (`shear.sub_sample_every`) pool with the others: the same state,
 with a smaller standard error; they are marked "sub-sampled".
 """
-import json
 import math
 import sys
 
-
-class NotARun(Exception):
-    """A directory that holds no readable shear summary."""
-
-
-def read_summary(path):
-    """`path/summary.json` of a finished native shear run, or NotARun naming the file, the
-    key and the fix (a missing file is the usual case: the run did not finish, or the
-    directory is the case's, not its backend's `native-dem/`)."""
-    file = f"{path.rstrip('/')}/summary.json"
-    try:
-        with open(file) as f:
-            s = json.load(f)
-    except FileNotFoundError:
-        raise NotARun(f"{file}: no such file (give a run's backend directory, e.g. runs/<case>/native-dem, of a finished run)")
-    except (OSError, ValueError) as e:
-        raise NotARun(f"{file}: not a readable JSON summary ({e})")
-    keys = ("averages", "bagnold_shear_stress", "k_star", "steps", "particles", "solid_fraction",
-            "shear_rate", "friction", "restitution", "contact_model", "strain", "transient_strain")
-    missing = [k for k in keys if k not in s]
-    if missing or s.get("scene") != "shear" or "shear_stress" not in s["averages"]:
-        what = f"lacks {', '.join(missing)}" if missing else "is not a shear-scene summary with averages.shear_stress"
-        raise NotARun(f"{file}: {what} (pool only `silo-verify run <shear case> --backend native-dem` results)")
-    return s
+from shear_runs import NotARun, run_record
 
 
 def run(path):
-    s = read_summary(path)
-    tau = s["averages"]["shear_stress"]
-    b = s["bagnold_shear_stress"]
-    return {
-        "path": path,
-        "k_star": s["k_star"],
-        "b": b,
-        "se": b * tau["stderr"] / tau["value"],
-        "steps": s["steps"],
-        # shear.sub_sample_every: samples averaged over their interval (the same state,
-        # a smaller error)
-        "sub": "sub-samples" in s.get("steady_state_rule", ""),
-        "same": (
-            s["particles"],
-            s["solid_fraction"],
-            s["shear_rate"],
-            s["friction"],
-            s["restitution"],
-            s["contact_model"],
-            s["strain"],
-            s["transient_strain"],
-        ),
-    }
+    r = run_record(path)
+    r["same"] = r["state"] + (r["shear_rate"],)
+    return r
 
 
 def pool(runs):
@@ -110,17 +67,23 @@ def main(dirs):
     if len(groups) != 2:
         print(f"need runs at two k* (found {sorted(groups)})")
         return 1
+    (k_lo, lo_runs), (k_hi, hi_runs) = sorted(groups.items())
+    rate_ratio = lo_runs[0]["shear_rate"] / hi_runs[0]["shear_rate"]
+    if abs(rate_ratio - 2.0) > 1e-9:
+        print(f"the two groups shear at rates {rate_ratio:.4g} times apart (k* {k_lo:.4g} and {k_hi:.4g}): "
+              "the test compares gamma_dot and 2 gamma_dot (k* four times apart)")
+        return 1
     pooled = {}
     for k, runs in sorted(groups.items(), reverse=True):
         for r in runs:
             sub = ", sub-sampled" if r["sub"] else ""
-            print(f"k* = {k:.0e}: {r['path']}: B = {r['b']:.4f} +- {r['se']:.4f} ({100 * r['se'] / r['b']:.2f} %), {r['steps']} steps{sub}")
+            print(f"k* = {k:.4g}: {r['path']}: B = {r['b']:.4f} +- {r['se']:.4f} ({100 * r['se'] / r['b']:.2f} %), {r['steps']} steps{sub}")
         mean, se = pool(runs)
-        print(f"k* = {k:.0e}, {len(runs)} runs pooled: B = {mean:.4f} +- {se:.4f} ({100 * se / mean:.2f} %)")
+        print(f"k* = {k:.4g}, {len(runs)} runs pooled: B = {mean:.4f} +- {se:.4f} ({100 * se / mean:.2f} %)")
         if len(runs) > 1:
             chi2, se_scatter = scatter(runs, mean)
             print(
-                f"k* = {k:.0e}, scatter between the {len(runs)} runs: chi^2/dof = {chi2:.2f}, "
+                f"k* = {k:.4g}, scatter between the {len(runs)} runs: chi^2/dof = {chi2:.2f}, "
                 f"standard error of the mean from the scatter {se_scatter:.4f} ({100 * se_scatter / mean:.2f} %)"
             )
             se_wide = max(se, se_scatter)
@@ -135,7 +98,7 @@ def main(dirs):
     ):
         se = (b_lo / b_hi) * math.hypot(e_lo / b_lo, e_hi / b_hi)
         print(
-            f"B at k* = {k_lo:.0e} (2 gamma_dot) against k* = {k_hi:.0e} (gamma_dot), {label}: "
+            f"B at k* = {k_lo:.4g} (2 gamma_dot) against k* = {k_hi:.4g} (gamma_dot), {label}: "
             f"{100 * diff:+.2f} % +- {100 * se:.2f} % ({abs(diff) / se:.2f} combined standard errors); "
             f"2 % is {0.02 / se:.2f} combined standard errors"
         )
