@@ -96,8 +96,10 @@ fn shear_runs_are_bitwise_identical_across_thread_counts() {
 /// The 2 % at k* ≥ 1e7 is a campaign (`silo-verify run bagnold`, 2,048 spheres, 80
 /// strain at k* = 4e7 and 1e7, 100 minutes on one core; `reference/bagnold-campaign-2026-12-23/`):
 /// +1.24 % ± 1.66 %, inside 2 % but not resolving it at three standard errors; with the
-/// replicas of `reference/bagnold-campaign-2026-12-2{4,5}/` (six runs at 4e7, five at 1e7,
-/// `scripts/pool-bagnold.py`) +1.75 % ± 0.78 %, still not resolving it.
+/// replicas of `reference/bagnold-campaign-2026-12-2{4,5}/` and
+/// `reference/bagnold-subsampled-2026-12-25/` (seven runs at each k*,
+/// `scripts/pool-bagnold.py`) +1.07 % ± 0.53 %, still not resolving it alone; the softness
+/// ladder's fitted law (`reference/bagnold-softness-2026-12-25/`) gives +0.22 % ± 0.05 %.
 #[test]
 fn bagnold_scaled_shear_stress_is_the_same_at_twice_the_shear_rate() {
     let dir = tempfile::tempdir().unwrap();
