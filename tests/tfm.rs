@@ -928,8 +928,14 @@ fn run_ss_silo(
 /// 1e-7, and `outer_tol`, 1e-5) whatever the linear tolerance, so after the first 0.02 s
 /// (53 steps) of the paper S&S silo ν agrees within `outer_tol` everywhere (measured:
 /// 2.6e-6, the same steps and Newton iterations, 3,735 -> 1,577 CG iterations; with the
-/// case's cross terms per outer iteration since 2026-12-25, 1.3e-8 and 3,809 -> 1,612). Fails if
-/// the iterations stopped on the linear solve's accuracy rather than on ν.
+/// case's cross terms per outer iteration since 2026-12-25, 1.3e-8 and 3,809 -> 1,612; with
+/// its first outer iteration's momentum tolerance of 1e-4 as well, 8.3e-6 and
+/// 3,798 -> 1,629). Fails if the iterations stopped on the linear solve's accuracy rather
+/// than on ν. The margin is thin: 26d4163 evaluated the cross term μ_e Δu_b / h_a A_e in
+/// another rounding order (one home for both cross-term forms), and this test then read
+/// 1.6e-5, with 302 against 301 Newton iterations; that change was reverted, and the
+/// difference between the two runs is as much the spread of rounding-level differences
+/// over 53 steps as the effect of the linear tolerance.
 #[test]
 fn a_loose_pressure_tolerance_cuts_linear_iterations_not_the_newton_solution() {
     let (case, model) = ss_silo(NewtonSlope::LogPressure);

@@ -791,21 +791,15 @@ struct MomentumSystem {
     cross: Vec<CrossTerm>,
 }
 
-/// One edge's viscous cross term of a momentum component a, the force μ_e ∂u_b/∂x_a A_e =
-/// μ_e (u_b[hi] − u_b[lo]) / h_a × A_e, added to face `f`'s right-hand side and taken from
-/// face `gf`'s (a face that is not fixed). The one home of this formula: the step-start
-/// form applies it once to the old velocities, the outer-iterate form to each outer
-/// iteration's.
+/// One edge's viscous cross term of a momentum component: τ = c (u_b[hi] − u_b[lo]) is
+/// added to face `f`'s right-hand side and taken from face `gf`'s (a face that is not
+/// fixed).
 #[derive(Clone, Copy, Debug)]
 struct CrossTerm {
     f: usize,
     gf: usize,
-    /// Edge viscosity μ_e, Pa s.
-    mu_e: f64,
-    /// Spacing h_a of the two faces of component b along a, m.
-    ha: f64,
-    /// Edge area A_e, m².
-    area: f64,
+    /// μ_e A_e / h_a, kg/s.
+    c: f64,
     /// The other component b and its two faces across the edge.
     b: usize,
     hi: usize,
@@ -815,8 +809,7 @@ struct CrossTerm {
 impl CrossTerm {
     /// Adds this cross term, from the velocities `vel`, to a momentum right-hand side.
     fn add_to(&self, vel: &[Vec<f64>; 3], fixed: &[bool], rhs: &mut [f64]) {
-        let du_b = vel[self.b][self.hi] - vel[self.b][self.lo];
-        let tau = self.mu_e * du_b / self.ha * self.area;
+        let tau = self.c * (vel[self.b][self.hi] - vel[self.b][self.lo]);
         if !fixed[self.f] {
             rhs[self.f] += tau;
         }
@@ -1806,20 +1799,24 @@ impl<F: FrictionalModel> Solver<F> {
             };
             couple_or_link(sys, links, fixed, e.f, e.gf, mu_e * e.edge_area / e.dist);
             // cross term μ_e ∂u_b/∂x_a at the edge
-            let term = CrossTerm {
-                f: e.f,
-                gf: e.gf,
-                mu_e,
-                ha: e.ha,
-                area: e.edge_area,
-                b: e.b,
-                hi: e.cross_r,
-                lo: e.cross_l,
-            };
             if per_outer {
-                cross.push(term);
-            } else {
-                term.add_to(old, fixed, rhs);
+                cross.push(CrossTerm {
+                    f: e.f,
+                    gf: e.gf,
+                    c: mu_e / e.ha * e.edge_area,
+                    b: e.b,
+                    hi: e.cross_r,
+                    lo: e.cross_l,
+                });
+                continue;
+            }
+            let (ub_r, ub_l) = (old[e.b][e.cross_r], old[e.b][e.cross_l]);
+            let tau = mu_e * (ub_r - ub_l) / e.ha * e.edge_area;
+            if !fixed[e.f] {
+                rhs[e.f] += tau;
+            }
+            if !fixed[e.gf] {
+                rhs[e.gf] -= tau;
             }
         }
     }
