@@ -358,14 +358,14 @@ fn vector_and_scalar_pair_kernels_give_bitwise_identical_shear_runs() {
 /// `shear.sub_sample_every`: each stress sample the mean over its interval of
 /// sub-samples every 0.2 t_c (LAMMPS's `fix ave/time` with a small Nevery), against the
 /// instantaneous samples of the same trajectory. In a stiff, collisional state (ν 0.50,
-/// k* 4e6, coordination about 0.07: some 9 of 256 spheres' contacts under way at an
+/// k* 4e6, coordination about 0.064: some 8 contacts among 256 spheres under way at an
 /// instant) the instantaneous virial is mostly the sampling noise of the few collisions in
 /// progress. The sub-samples must leave the dynamics alone (the same steps, samples at the
 /// same strains), agree on the mean shear stress and pressure within 3 combined standard
 /// errors (an estimate of the same time average; the two share the trajectory, so the
 /// bound is loose), and cut the scatter of the samples about their mean by more than a
-/// third (measured: see the printed ratio; at 2,048 spheres, k* 4e7,
-/// `reference/bagnold-softness-2026-12-25/`). The LAMMPS backend refuses the key (its
+/// third (measured 0.68 -> 0.33; at 2,048 spheres, k* 4e7, 0.47 -> 0.105:
+/// `reference/bagnold-subsampled-2026-12-25/`). The LAMMPS backend refuses the key (its
 /// deck samples instantaneous thermo states) with an error naming it.
 #[test]
 fn sub_sampled_shear_stress_samples_average_out_the_collisions_in_progress() {
