@@ -33,7 +33,8 @@ the standard error from the scatter between a group's runs.
 import math
 import sys
 
-from shear_runs import STATE, NotARun, run_record
+from shear_runs import STATE, NotARun, pool, run_record, scatter
+
 
 def pooled_groups(runs):
     groups = {}
@@ -41,14 +42,8 @@ def pooled_groups(runs):
         groups.setdefault(r["k_star"], []).append(r)
     out = []
     for k, rs in sorted(groups.items()):
-        w = [1.0 / r["se"] ** 2 for r in rs]
-        b = sum(wi * r["b"] for wi, r in zip(w, rs)) / sum(w)
-        se = math.sqrt(1.0 / sum(w))
-        wide = se
-        if len(rs) > 1:
-            plain = sum(r["b"] for r in rs) / len(rs)
-            std = math.sqrt(sum((r["b"] - plain) ** 2 for r in rs) / (len(rs) - 1))
-            wide = max(se, std / math.sqrt(len(rs)))
+        b, se = pool(rs)
+        wide = max(se, scatter(rs, b)[1]) if len(rs) > 1 else se
         out.append({
             "k_star": k,
             "n": len(rs),

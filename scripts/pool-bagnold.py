@@ -23,30 +23,13 @@ with a smaller standard error; they are marked "sub-sampled".
 import math
 import sys
 
-from shear_runs import NotARun, run_record
+from shear_runs import NotARun, pool, run_record, scatter
 
 
 def run(path):
     r = run_record(path)
     r["same"] = r["state"] + (r["shear_rate"],)
     return r
-
-
-def pool(runs):
-    w = [1.0 / r["se"] ** 2 for r in runs]
-    mean = sum(wi * r["b"] for wi, r in zip(w, runs)) / sum(w)
-    return mean, math.sqrt(1.0 / sum(w))
-
-
-def scatter(runs, mean):
-    """The replicas' own check of their block-averaged errors: chi^2 per degree of freedom
-    of the runs about the pooled mean (near 1 when the errors are right), and the standard
-    error of the plain mean from the scatter between runs, std / sqrt(n)."""
-    n = len(runs)
-    chi2 = sum(((r["b"] - mean) / r["se"]) ** 2 for r in runs) / (n - 1)
-    plain = sum(r["b"] for r in runs) / n
-    std = math.sqrt(sum((r["b"] - plain) ** 2 for r in runs) / (n - 1))
-    return chi2, std / math.sqrt(n)
 
 
 def main(dirs):

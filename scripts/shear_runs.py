@@ -1,6 +1,7 @@
-"""Reading finished native shear runs for the Bagnold scripts (`pool-bagnold.py`,
-`bagnold-ladder.py`): one reader, one error."""
+"""Reading and pooling finished native shear runs for the Bagnold scripts
+(`pool-bagnold.py`, `bagnold-ladder.py`): one reader, one error, one pooling rule."""
 import json
+import math
 
 # what defines the sheared state besides the seed and the shear rate
 STATE = ("particles", "solid_fraction", "friction", "restitution", "contact_model", "strain",
@@ -60,3 +61,21 @@ def run_record(path):
         "sub": "sub-samples" in s.get("steady_state_rule", ""),
         "state": tuple(s[k] for k in STATE),
     }
+
+
+def pool(runs):
+    """The inverse-variance mean of the runs' B and its standard error."""
+    w = [1.0 / r["se"] ** 2 for r in runs]
+    mean = sum(wi * r["b"] for wi, r in zip(w, runs)) / sum(w)
+    return mean, math.sqrt(1.0 / sum(w))
+
+
+def scatter(runs, mean):
+    """The replicas' own check of their block-averaged errors: chi^2 per degree of freedom
+    of the runs about the pooled mean (near 1 when the errors are right), and the standard
+    error of the plain mean from the scatter between runs, std / sqrt(n)."""
+    n = len(runs)
+    chi2 = sum(((r["b"] - mean) / r["se"]) ** 2 for r in runs) / (n - 1)
+    plain = sum(r["b"] for r in runs) / n
+    std = math.sqrt(sum((r["b"] - plain) ** 2 for r in runs) / (n - 1))
+    return chi2, std / math.sqrt(n)
