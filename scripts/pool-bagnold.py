@@ -19,9 +19,17 @@ rates are not a factor of 2 apart, or when a replica differs from the first run 
 but the seed (particles, solid fraction, shear rate, contact law, strain). Runs whose samples
 average their interval (`shear.sub_sample_every`) pool with the others: the same state,
 with a smaller standard error; they are marked "sub-sampled".
+
+The verdict: the test is shown when |difference| + 3 combined standard errors < 2 %. Both
+error models are printed; the exit status follows the wider one (0 shown, 3 not shown).
 """
 import math
 import sys
+
+# Test (a): B at gamma_dot and 2 gamma_dot agree within TOLERANCE, shown when the measured
+# |difference| plus SIGMAS combined standard errors lies below it.
+TOLERANCE = 0.02
+SIGMAS = 3.0
 
 from shear_runs import NotARun, pool, run_record, scatter
 
@@ -75,6 +83,7 @@ def main(dirs):
         pooled[k] = (mean, se, se_wide)
     (k_lo, (b_lo, se_lo, wide_lo)), (k_hi, (b_hi, se_hi, wide_hi)) = sorted(pooled.items())
     diff = b_lo / b_hi - 1.0
+    shown = {}
     for label, e_lo, e_hi in (
         ("block-averaged errors", se_lo, se_hi),
         ("the larger of block-averaged and scatter errors", wide_lo, wide_hi),
@@ -85,7 +94,20 @@ def main(dirs):
             f"{100 * diff:+.2f} % +- {100 * se:.2f} % ({abs(diff) / se:.2f} combined standard errors); "
             f"2 % is {0.02 / se:.2f} combined standard errors"
         )
-    return 0
+        bound = abs(diff) + SIGMAS * se
+        shown[label] = bound < TOLERANCE
+        print(
+            f"  within 2 % at {SIGMAS:.0f} combined standard errors ({label}): |difference| + {SIGMAS:.0f} se = "
+            f"{100 * bound:.2f} % -> {'shown' if shown[label] else 'not shown'}; "
+            f"2 % lies {(TOLERANCE - abs(diff)) / se:.2f} se from the difference"
+        )
+    # The verdict takes the wider errors: where the runs scatter more than their block
+    # errors say (chi^2/dof > 1), the block errors alone would claim too much.
+    if shown["the larger of block-averaged and scatter errors"]:
+        print("test (a): shown")
+        return 0
+    print("test (a): not shown at 3 standard errors with the wider errors (exit 3)")
+    return 3
 
 
 if __name__ == "__main__":
