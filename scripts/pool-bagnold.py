@@ -26,12 +26,16 @@ error models are printed; the exit status follows the wider one (0 shown, 3 not 
 import math
 import sys
 
+from shear_runs import NotARun, pool, run_record, scatter
+
 # Test (a): B at gamma_dot and 2 gamma_dot agree within TOLERANCE, shown when the measured
 # |difference| plus SIGMAS combined standard errors lies below it.
 TOLERANCE = 0.02
 SIGMAS = 3.0
-
-from shear_runs import NotARun, pool, run_record, scatter
+BLOCK = "block-averaged errors"
+# The verdict takes these: where the runs scatter more than their block errors say
+# (chi^2/dof > 1), the block errors alone would claim too much.
+WIDE = "the larger of block-averaged and scatter errors"
 
 
 def run(path):
@@ -84,15 +88,12 @@ def main(dirs):
     (k_lo, (b_lo, se_lo, wide_lo)), (k_hi, (b_hi, se_hi, wide_hi)) = sorted(pooled.items())
     diff = b_lo / b_hi - 1.0
     shown = {}
-    for label, e_lo, e_hi in (
-        ("block-averaged errors", se_lo, se_hi),
-        ("the larger of block-averaged and scatter errors", wide_lo, wide_hi),
-    ):
+    for label, e_lo, e_hi in ((BLOCK, se_lo, se_hi), (WIDE, wide_lo, wide_hi)):
         se = (b_lo / b_hi) * math.hypot(e_lo / b_lo, e_hi / b_hi)
         print(
             f"B at k* = {k_lo:.4g} (2 gamma_dot) against k* = {k_hi:.4g} (gamma_dot), {label}: "
             f"{100 * diff:+.2f} % +- {100 * se:.2f} % ({abs(diff) / se:.2f} combined standard errors); "
-            f"2 % is {0.02 / se:.2f} combined standard errors"
+            f"2 % is {TOLERANCE / se:.2f} combined standard errors"
         )
         bound = abs(diff) + SIGMAS * se
         shown[label] = bound < TOLERANCE
@@ -101,9 +102,7 @@ def main(dirs):
             f"{100 * bound:.2f} % -> {'shown' if shown[label] else 'not shown'}; "
             f"2 % lies {(TOLERANCE - abs(diff)) / se:.2f} se from the difference"
         )
-    # The verdict takes the wider errors: where the runs scatter more than their block
-    # errors say (chi^2/dof > 1), the block errors alone would claim too much.
-    if shown["the larger of block-averaged and scatter errors"]:
+    if shown[WIDE]:
         print("test (a): shown")
         return 0
     print("test (a): not shown at 3 standard errors with the wider errors (exit 3)")
