@@ -97,10 +97,10 @@ fn shear_runs_are_bitwise_identical_across_thread_counts() {
 /// strain at k* = 4e7 and 1e7, 100 minutes on one core; `reference/bagnold-campaign-2026-12-23/`):
 /// +1.24 % ± 1.66 %, inside 2 % but not resolving it at three standard errors; with the
 /// replicas of `reference/bagnold-campaign-2026-12-2{4,5}/` and
-/// `reference/bagnold-subsampled-2026-12-25/` (ten runs at each k*,
-/// `scripts/pool-bagnold.py`) +0.44 % ± 0.32 %: shown within 2 % at three standard errors
-/// with the block-averaged errors, not with the wider ± 0.57 % that the runs' scatter
-/// gives (2.74 of them); the softness ladder's fitted law
+/// `reference/bagnold-subsampled-2026-12-25/` (twelve runs at 4e7, ten at 1e7,
+/// `scripts/pool-bagnold.py`) +0.44 % ± 0.30 %: shown within 2 % at three standard errors
+/// with the block-averaged errors and with the wider ± 0.50 % that the runs' scatter
+/// gives (2 % lies 3.13 of them away); the softness ladder's fitted law
 /// (`reference/bagnold-softness-2026-12-25/`) gives +0.19 % ± 0.04 %.
 #[test]
 fn bagnold_scaled_shear_stress_is_the_same_at_twice_the_shear_rate() {
