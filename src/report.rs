@@ -517,8 +517,8 @@ fn comparison_table(c: &Comparison, a: &BackendResult, b: &BackendResult) -> Tab
     if psa.is_finite() && psb.is_finite() {
         row(
             "particle-steps/s",
-            format!("{psa:.3e} ({} threads)", c.threads_a),
-            format!("{psb:.3e} ({} threads)", c.threads_b),
+            format!("{psa:.3e} ({})", counted(c.threads_a, "thread")),
+            format!("{psb:.3e} ({})", counted(c.threads_b, "thread")),
             format!("ratio {:.2}", c.speed_ratio),
         );
     }
@@ -526,18 +526,18 @@ fn comparison_table(c: &Comparison, a: &BackendResult, b: &BackendResult) -> Tab
         row(
             "wall s per simulated s",
             format!(
-                "{:.1} ({} cores)",
+                "{:.1} ({})",
                 a.summary
                     .wall_seconds_per_simulated_second()
                     .unwrap_or(f64::NAN),
-                c.threads_a
+                counted(c.threads_a, "core")
             ),
             format!(
-                "{:.1} ({} cores)",
+                "{:.1} ({})",
                 b.summary
                     .wall_seconds_per_simulated_second()
                     .unwrap_or(f64::NAN),
-                c.threads_b
+                counted(c.threads_b, "core")
             ),
             format!("{} is {r:.2} x as fast", c.a),
         );
@@ -1357,6 +1357,9 @@ pub struct ShearComparison {
     pub a: String,
     pub b: String,
     pub rows: Vec<ShearRow>,
+    /// Particle-steps per second of a and of b.
+    pub particle_steps_per_second_a: f64,
+    pub particle_steps_per_second_b: f64,
     /// Particle-steps per second, a / b.
     pub speed_ratio: f64,
     pub threads_a: usize,
@@ -1401,9 +1404,20 @@ pub fn compare_shear(
         a: a.backend.clone(),
         b: b.backend.clone(),
         rows,
+        particle_steps_per_second_a: a.particle_steps_per_second,
+        particle_steps_per_second_b: b.particle_steps_per_second,
         speed_ratio: a.particle_steps_per_second / b.particle_steps_per_second,
         threads_a: a.threads,
         threads_b: b.threads,
+    }
+}
+
+/// "1 thread", "2 threads": a count with its noun in the number it takes.
+fn counted(n: f64, noun: &str) -> String {
+    if n == 1.0 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
     }
 }
 
@@ -1428,8 +1442,12 @@ pub fn write_shear_comparison(dir: &Path, c: &ShearComparison) -> Result<PathBuf
         ));
     }
     md.push_str(&format!(
-        "| particle-steps/s, ratio | ({} threads) | ({} threads) | {:.2} |\n\nBoth results went through the same analysis code (`analysis::shear`, `particle_stress::box_stress`).\n",
-        c.threads_a, c.threads_b, c.speed_ratio
+        "| particle-steps/s | {:.3e} ({}) | {:.3e} ({}) | ratio {:.2} |\n\nBoth results went through the same analysis code (`analysis::shear`, `particle_stress::box_stress`).\n",
+        c.particle_steps_per_second_a,
+        counted(c.threads_a as f64, "thread"),
+        c.particle_steps_per_second_b,
+        counted(c.threads_b as f64, "thread"),
+        c.speed_ratio
     ));
     let path = dir.join(format!("{stem}.md"));
     crate::output::write_atomic(&path, md.as_bytes())?;
