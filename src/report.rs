@@ -1421,6 +1421,18 @@ fn counted(n: f64, noun: &str) -> String {
     }
 }
 
+/// Where a shear backend's per-sample box stress comes from: the native solver's contact
+/// list through `analysis::particle_stress::box_stress`, or LAMMPS's own virial
+/// (`compute pressure` about the streaming velocity, read from its thermo table by
+/// `backend::lammps`).
+fn shear_stress_source(backend: &str) -> &'static str {
+    if backend == "lammps" {
+        "from LAMMPS's `compute pressure` about the streaming velocity (its own virial)"
+    } else {
+        "from its contacts through `particle_stress::box_stress`"
+    }
+}
+
 /// `comparison-<a>-vs-<b>.{md,json}` of two shear results in `dir`; returns the Markdown
 /// path.
 pub fn write_shear_comparison(dir: &Path, c: &ShearComparison) -> Result<PathBuf> {
@@ -1429,25 +1441,43 @@ pub fn write_shear_comparison(dir: &Path, c: &ShearComparison) -> Result<PathBuf
         "# {}: {} vs {} (homogeneous shear)\n\n| quantity | {} | {} | difference |\n|---|---|---|---|\n",
         c.case, c.a, c.b, c.a, c.b
     );
+    let cell = |e: &crate::analysis::shear::Estimate, backend: &str| {
+        if e.value.is_finite() {
+            format!("{:.5} ± {:.5}", e.value, e.stderr)
+        } else {
+            format!("not reported by {backend}")
+        }
+    };
     for r in &c.rows {
+        let difference = if r.relative_difference.is_finite() {
+            format!(
+                "{:+.2} % ({:+.2} combined standard errors)",
+                100.0 * r.relative_difference,
+                r.difference_in_stderr
+            )
+        } else {
+            "not compared".to_string()
+        };
         md.push_str(&format!(
-            "| {} | {:.5} ± {:.5} | {:.5} ± {:.5} | {:+.2} % ({:+.2} combined standard errors) |\n",
+            "| {} | {} | {} | {difference} |\n",
             r.quantity,
-            r.a.value,
-            r.a.stderr,
-            r.b.value,
-            r.b.stderr,
-            100.0 * r.relative_difference,
-            r.difference_in_stderr
+            cell(&r.a, &c.a),
+            cell(&r.b, &c.b),
         ));
     }
     md.push_str(&format!(
-        "| particle-steps/s | {:.3e} ({}) | {:.3e} ({}) | ratio {:.2} |\n\nBoth results went through the same analysis code (`analysis::shear`, `particle_stress::box_stress`).\n",
+        "| particle-steps/s | {:.3e} ({}) | {:.3e} ({}) | ratio {:.2} |\n\n\
+         Both series went through the same reduction (`analysis::shear`: block means, the \
+         steady-state check, ratios of means). The stress of each sample: {} {}; {} {}.\n",
         c.particle_steps_per_second_a,
         counted(c.threads_a as f64, "thread"),
         c.particle_steps_per_second_b,
         counted(c.threads_b as f64, "thread"),
-        c.speed_ratio
+        c.speed_ratio,
+        c.a,
+        shear_stress_source(&c.a),
+        c.b,
+        shear_stress_source(&c.b),
     ));
     let path = dir.join(format!("{stem}.md"));
     crate::output::write_atomic(&path, md.as_bytes())?;
@@ -1457,4 +1487,58 @@ pub fn write_shear_comparison(dir: &Path, c: &ShearComparison) -> Result<PathBuf
     )?;
     print!("{md}");
     Ok(path)
+}
+
+#[cfg(test)]
+mod shear_comparison_tests {
+    use super::*;
+    use crate::analysis::shear::Estimate;
+
+    /// A quantity one backend does not report (LAMMPS's coordination) reads as such, not as
+    /// a NaN difference; the footer names each backend's source of the stress.
+    #[test]
+    fn a_quantity_one_backend_lacks_is_named_not_printed_as_nan() {
+        let e = |value: f64, stderr: f64| Estimate { value, stderr };
+        let row = |quantity: &str, a: Estimate, b: Estimate| ShearRow {
+            quantity: quantity.into(),
+            relative_difference: (a.value - b.value) / b.value.abs(),
+            difference_in_stderr: (a.value - b.value) / a.stderr.hypot(b.stderr),
+            a,
+            b,
+        };
+        let c = ShearComparison {
+            case: "shear-quick".into(),
+            a: "native-dem".into(),
+            b: "lammps".into(),
+            rows: vec![
+                row("pressure (m g/d^2)", e(2.0, 0.1), e(1.0, 0.1)),
+                row("coordination number", e(3.9, 0.05), e(f64::NAN, f64::NAN)),
+            ],
+            particle_steps_per_second_a: 2.0e6,
+            particle_steps_per_second_b: 1.0e6,
+            speed_ratio: 2.0,
+            threads_a: 2,
+            threads_b: 1,
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let md = std::fs::read_to_string(write_shear_comparison(dir.path(), &c).unwrap()).unwrap();
+        assert!(!md.contains("NaN"), "{md}");
+        assert!(md.contains("| coordination number | 3.90000 ± 0.05000 | not reported by lammps | not compared |"), "{md}");
+        assert!(
+            md.contains("+100.00 % (+7.07 combined standard errors)"),
+            "{md}"
+        );
+        assert!(
+            md.contains("(2 threads)") && md.contains("(1 thread)"),
+            "{md}"
+        );
+        assert!(
+            md.contains("lammps from LAMMPS's `compute pressure`"),
+            "{md}"
+        );
+        assert!(
+            md.contains("native-dem from its contacts through `particle_stress::box_stress`"),
+            "{md}"
+        );
+    }
 }
