@@ -12,6 +12,7 @@
 //! | Lees-Edwards, u = γ̇ y x̂ | triclinic box, `fix deform 1 all deform 1 xy erate γ̇ remap v flip yes` (tilt xy = γ̇ L t, images displaced and moving as `dem::LeesEdwards`) |
 //! | SLLOD, no thermostat | `fix nve/sphere` (Newton for the laboratory velocity; see `dem::shear`) |
 //! | box stress, eq A.9 | `compute pressure` with `compute temp/deform` (kinetic part about u = γ̇ (y − y_lo) x̂): σ = −P |
+//! | coordination number | `compute contact/atom` (touching neighbours, r < r_i + r_j) averaged by `compute reduce ave` |
 //!
 //! Atoms are one type; the start is the native solver's (`dem::shear::fcc_start`), written
 //! as a data file.
@@ -94,38 +95,39 @@ pub fn write_shear_deck(
         "# simple shear: Lees-Edwards by a deforming triclinic box\nfix integr all nve/sphere\nfix shear all deform 1 xy erate {:e} remap v flip yes",
         spec.shear_rate
     );
-    s.push_str("# box stress: virial plus the kinetic part about the streaming profile\ncompute tdef all temp/deform\ncompute p all pressure tdef\n");
+    s.push_str("# box stress: virial plus the kinetic part about the streaming profile\ncompute tdef all temp/deform\ncompute p all pressure tdef\n# coordination: touching neighbours per sphere, averaged over the spheres\ncompute z all contact/atom\ncompute zmean all reduce ave c_z\n");
     let _ = writeln!(
         s,
-        "thermo_style custom step c_p[1] c_p[2] c_p[3] c_p[4] c_p[5] c_p[6] c_tdef\nthermo_modify norm no format float %.10g\nthermo {every}\nrun {total}\nprint \"silo-verify: shear finished\""
+        "thermo_style custom step c_p[1] c_p[2] c_p[3] c_p[4] c_p[5] c_p[6] c_tdef c_zmean\nthermo_modify norm no format float %.10g\nthermo {every}\nrun {total}\nprint \"silo-verify: shear finished\""
     );
     let input = dir.join("in.deck");
     std::fs::write(&input, s)?;
     Ok(input)
 }
 
-/// Thermo rows `(step, P_xx, P_yy, P_zz, P_xy, P_xz, P_yz, T)` of a log.
-pub fn parse_thermo(log: &str) -> Vec<[f64; 8]> {
-    let mut rows: Vec<[f64; 8]> = Vec::new();
-    let mut in_table = false;
+/// Thermo rows `(step, P_xx, P_yy, P_zz, P_xy, P_xz, P_yz, T, Z)` of a log; Z, the mean
+/// coordination, is NaN in a table without its column (the decks before `c_zmean`).
+pub fn parse_thermo(log: &str) -> Vec<[f64; 9]> {
+    let mut rows: Vec<[f64; 9]> = Vec::new();
+    let mut columns = 0;
     for line in log.lines() {
         if line.trim_start().starts_with("Step") {
-            in_table = true;
+            columns = line.split_whitespace().count();
             continue;
         }
         if line.starts_with("Loop time") {
-            in_table = false;
+            columns = 0;
             continue;
         }
-        if !in_table {
+        if !(columns == 8 || columns == 9) {
             continue;
         }
         let v: Vec<f64> = line
             .split_whitespace()
             .filter_map(|w| w.parse().ok())
             .collect();
-        if v.len() == 8 && line.split_whitespace().count() == 8 {
-            let row: [f64; 8] = std::array::from_fn(|k| v[k]);
+        if v.len() == columns && line.split_whitespace().count() == columns {
+            let row: [f64; 9] = std::array::from_fn(|k| v.get(k).copied().unwrap_or(f64::NAN));
             if rows.last().is_none_or(|r| r[0] < row[0]) {
                 rows.push(row);
             }
@@ -134,10 +136,10 @@ pub fn parse_thermo(log: &str) -> Vec<[f64; 8]> {
     rows
 }
 
-/// The samples of a thermo table: σ = −P, strain γ̇ t. LAMMPS reports no per-contact
-/// coordination in thermo output, so `coordination` is NaN; Θ = Σ m v'² / (3 Σ m) from
-/// `compute temp/deform`'s T = Σ m v'² / (3N − 3) (k_B = 1 in `units lj`).
-fn samples_of(rows: &[[f64; 8]], spec: &ShearSpec, dt: f64) -> Vec<ShearSample> {
+/// The samples of a thermo table: σ = −P, strain γ̇ t, the coordination of
+/// `compute contact/atom`; Θ = Σ m v'² / (3 Σ m) from `compute temp/deform`'s
+/// T = Σ m v'² / (3N − 3) (k_B = 1 in `units lj`).
+fn samples_of(rows: &[[f64; 9]], spec: &ShearSpec, dt: f64) -> Vec<ShearSample> {
     let n = spec.particles as f64;
     rows.iter()
         .filter(|r| r[0] > 0.0)
@@ -146,7 +148,7 @@ fn samples_of(rows: &[[f64; 8]], spec: &ShearSpec, dt: f64) -> Vec<ShearSample> 
             // LAMMPS order xx yy zz xy xz yz, the project's Sym6 order
             sigma: [-r[1], -r[2], -r[3], -r[4], -r[5], -r[6]],
             theta: r[7] * (3.0 * n - 3.0) / (3.0 * n * spec.mass()),
-            coordination: f64::NAN,
+            coordination: r[8],
         })
         .collect()
 }
@@ -359,9 +361,7 @@ pub fn run_shear_case(case: &Case, opts: &RunOptions, timeout: Duration) -> Resu
             threads: 1,
             wall_seconds,
             particle_steps: total * spec.particles as u64,
-            warnings: vec![
-                "LAMMPS's thermo output has no coordination number (NaN); Θ is compute temp/deform's temperature".into(),
-            ],
+            warnings: vec![],
             extra,
             keep: vec![input.clone(), log.clone(), work.join("shear.data")],
         },
@@ -380,6 +380,18 @@ mod tests {
         let rows = parse_thermo(log);
         assert_eq!(rows.len(), 2);
         assert_eq!(rows[1][4], -4.0);
+        assert!(
+            rows[1][8].is_nan(),
+            "a table without c_zmean has no coordination"
+        );
+        let log = "Step c_p[1] c_p[2] c_p[3] c_p[4] c_p[5] c_p[6] c_tdef c_zmean \n0 1 2 3 4 5 6 7 0\n100 1.5 2 3 -4 5 6 7 0.25\n100 1.5 2 3 -4 5 6 7\nLoop time of 1 on 1 procs for 100 steps with 500 atoms\n200 1 2 3 4 5 6 7 8\n";
+        let rows = parse_thermo(log);
+        assert_eq!(
+            rows.len(),
+            2,
+            "one row per step, none outside the table: {rows:?}"
+        );
+        assert_eq!(rows[1][8], 0.25);
     }
 
     #[test]
