@@ -1421,16 +1421,14 @@ fn counted(n: f64, noun: &str) -> String {
     }
 }
 
-/// Where a shear backend's per-sample box stress comes from: the native solver's contact
-/// list through `analysis::particle_stress::box_stress`, or LAMMPS's own virial
-/// (`compute pressure` about the streaming velocity, read from its thermo table by
-/// `backend::lammps`).
+/// [`Backend::shear_stress_source`](crate::backend::Backend::shear_stress_source) of a
+/// result's backend name.
 fn shear_stress_source(backend: &str) -> &'static str {
-    if backend == "lammps" {
-        "from LAMMPS's `compute pressure` about the streaming velocity (its own virial)"
-    } else {
-        "from its contacts through `particle_stress::box_stress`"
-    }
+    backend
+        .parse::<crate::backend::Backend>()
+        .map_or("from a backend this program does not know", |b| {
+            b.shear_stress_source()
+        })
 }
 
 /// `comparison-<a>-vs-<b>.{md,json}` of two shear results in `dir`; returns the Markdown

@@ -133,6 +133,19 @@ impl Backend {
         }
     }
 
+    /// Where this backend's per-sample box stress of the shear scene comes from (the shear
+    /// comparison says it): LAMMPS's own virial, read from its thermo table by
+    /// `backend::lammps`; the native solver's contacts through
+    /// `analysis::particle_stress::box_stress`.
+    pub fn shear_stress_source(self) -> &'static str {
+        match self {
+            Backend::Lammps => {
+                "from LAMMPS's `compute pressure` about the streaming velocity (its own virial)"
+            }
+            _ => "from its contacts through `particle_stress::box_stress`",
+        }
+    }
+
     /// One of this program's own solvers (its results go into suite tables).
     pub fn is_native(self) -> bool {
         matches!(self, Backend::NativeDem | Backend::NativeTfm)
