@@ -93,19 +93,19 @@ def main(dirs):
         print(
             f"B at k* = {k_lo:.4g} (2 gamma_dot) against k* = {k_hi:.4g} (gamma_dot), {label}: "
             f"{100 * diff:+.2f} % +- {100 * se:.2f} % ({abs(diff) / se:.2f} combined standard errors); "
-            f"2 % is {TOLERANCE / se:.2f} combined standard errors"
+            f"{100 * TOLERANCE:.0f} % is {TOLERANCE / se:.2f} combined standard errors"
         )
         bound = abs(diff) + SIGMAS * se
         shown[label] = bound < TOLERANCE
         print(
-            f"  within 2 % at {SIGMAS:.0f} combined standard errors ({label}): |difference| + {SIGMAS:.0f} se = "
+            f"  within {100 * TOLERANCE:.0f} % at {SIGMAS:.0f} combined standard errors ({label}): |difference| + {SIGMAS:.0f} se = "
             f"{100 * bound:.2f} % -> {'shown' if shown[label] else 'not shown'}; "
-            f"2 % lies {(TOLERANCE - abs(diff)) / se:.2f} se from the difference"
+            f"{100 * TOLERANCE:.0f} % lies {(TOLERANCE - abs(diff)) / se:.2f} se from the difference"
         )
     if shown[WIDE]:
         print("test (a): shown")
         return 0
-    print("test (a): not shown at 3 standard errors with the wider errors (exit 3)")
+    print(f"test (a): not shown at {SIGMAS:.0f} standard errors with the wider errors (exit 3)")
     return 3
 
 
