@@ -149,7 +149,8 @@ fn have_lammps() -> bool {
 }
 
 /// `shear-quick` (500 spheres, ν = 0.58, μ_p = 0.5, e = 0.7, k* = 1e5) natively and in
-/// LAMMPS from the same start: σ_xy, p and σ_xy/p within 3 combined standard errors.
+/// LAMMPS from the same start: σ_xy, p, σ_xy/p, Θ and the coordination number within 3
+/// combined standard errors.
 #[test]
 fn native_and_lammps_shear_stresses_agree_on_shear_quick() {
     if !have_lammps() {
@@ -176,6 +177,13 @@ fn native_and_lammps_shear_stresses_agree_on_shear_quick() {
             l.averages.stress_ratio,
         ),
         ("theta", n.averages.theta, l.averages.theta),
+        // LAMMPS's compute contact/atom against the native contact count (NaN, and so a
+        // failure, if the deck or the parser loses the column)
+        (
+            "coordination",
+            n.averages.coordination,
+            l.averages.coordination,
+        ),
     ] {
         let z = (a.value - b.value) / (a.stderr.powi(2) + b.stderr.powi(2)).sqrt();
         eprintln!(
